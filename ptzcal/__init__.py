@@ -1,0 +1,44 @@
+"""ptzcal: calibrate pan-tilt-zoom cameras.
+
+Public API (radians inside; names ending in ``_deg`` are degrees)::
+
+    ptzcal.estimate(world, image)      # 3x4 camera matrix (DLT, refined to the ML estimate)
+    ptzcal.decompose(M)                # intrinsics, R, T, camera centre, orientation
+    ptzcal.Intrinsics(fx, fy, ox, oy)  # pinhole intrinsics
+    ptzcal.load_intrinsics(path)       # any camera file ptzcal reads
+
+Names are imported lazily, so ``import ptzcal`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+# public name -> "module:attribute" (relative to ptzcal). A new public function is one line here.
+_LAZY = {
+    "Intrinsics": "geometry.camera:Intrinsics",
+    "load_intrinsics": "io.camera_files:load_intrinsics",
+    "PtzcalError": "errors:PtzcalError",
+    "InputError": "errors:InputError",
+    "DegenerateDataError": "errors:DegenerateDataError",
+    "EstimationError": "errors:EstimationError",
+    "estimate": "geometry.dlt:estimate",
+    "decompose": "geometry.decompose:decompose",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        mod, attr = _LAZY[name].split(":")
+        value = getattr(importlib.import_module(f"{__name__}.{mod}"), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ptzcal' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

@@ -1,0 +1,5 @@
+"""``python -m ptzcal``."""
+
+from .cli.main import main
+
+main()

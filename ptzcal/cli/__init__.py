@@ -1,0 +1,1 @@
+"""The command-line interface: thin modules, one per command, shared options in :mod:`.options`."""

@@ -1,0 +1,94 @@
+"""The ``ptzcal`` command group: lazy command loading, ``--debug``, and error reporting.
+
+Commands are imported only when run, so ``ptzcal --help`` does not import OpenCV or SciPy.
+A :class:`ptzcal.errors.PtzcalError` becomes one line on stderr and exit code 1 (usage errors
+are click's: exit 2); ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import warnings
+
+import click
+
+from .. import __version__
+from ..errors import PtzcalError, PtzcalWarning
+
+# name -> "module:attribute", relative to ptzcal.cli. A new command is one line here.
+COMMANDS = {
+    "estimate": "estimate:estimate",
+    "decompose": "decompose:decompose",
+    "synth": "synth:synth",
+}
+
+HELP = {
+    "estimate": "Estimate the 3x4 camera matrix from 3D points and their pixels (DLT).",
+    "decompose": "Split a 3x4 camera matrix into intrinsics, rotation, translation and centre.",
+    "synth": "Make reproducible synthetic data sets (rigs, rendered pairs, sweeps).",
+}
+
+
+class LazyGroup(click.Group):
+    """A click group whose subcommands are imported on first use."""
+
+    def __init__(self, *args, lazy: dict[str, str], lazy_help: dict[str, str], **kw):
+        super().__init__(*args, **kw)
+        self.lazy = lazy
+        self.lazy_help = lazy_help
+
+    def list_commands(self, ctx):
+        return sorted(set(super().list_commands(ctx)) | set(self.lazy))
+
+    def get_command(self, ctx, name):
+        if name in self.lazy:
+            modname, attr = self.lazy[name].split(":")
+            module = importlib.import_module(f"{__package__}.{modname}")
+            return getattr(module, attr)
+        return super().get_command(ctx, name)
+
+    def format_commands(self, ctx, formatter):
+        # list lazy commands with their one-line help without importing them
+        rows = [(name, self.lazy_help.get(name, "")) for name in self.list_commands(ctx)]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+    def invoke(self, ctx):
+        debug = ctx.params.get("debug", False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", PtzcalWarning)
+            try:
+                return super().invoke(ctx)
+            except PtzcalError as exc:
+                if debug:
+                    raise
+                click.echo(f"ptzcal: error: {exc}", err=True)
+                ctx.exit(1)
+            finally:
+                for w in caught:
+                    if issubclass(w.category, PtzcalWarning):
+                        click.echo(f"ptzcal: warning: {w.message}", err=True)
+                    else:
+                        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+@click.group(cls=LazyGroup, lazy=COMMANDS, lazy_help=HELP,
+             context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("--debug", is_flag=True, help="Show the full traceback on errors.")
+@click.version_option(__version__, prog_name="ptzcal")
+def cli(debug):
+    """ptzcal: calibrate pan-tilt-zoom cameras.
+
+    Conventions (pixels, camera frame, pan/tilt signs) are in docs/conventions.md.
+    """
+
+
+def main(argv=None):
+    """Console-script entry point."""
+    return cli.main(args=argv, prog_name="ptzcal")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""Options shared by every command, defined once (in the spirit of rasterio's ``rio/options.py``).
+
+Usage in a command module::
+
+    @click.command()
+    @options.output
+    @options.fmt()
+    def mycommand(output, fmt): ...
+        options.emit(result, output, fmt)
+"""
+
+from __future__ import annotations
+
+import click
+
+from ..io.output import emit as _emit
+
+#: ``-o FILE``: write the result there (atomically) instead of standard output.
+output = click.option("-o", "--output", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+                      help="Write the result to FILE (atomically) instead of standard output.")
+
+
+def fmt(choices=("yaml", "json"), default="yaml"):
+    """``--format``: the output format."""
+    return click.option("--format", "fmt", type=click.Choice(list(choices)), default=default,
+                        show_default=True, help="Output format.")
+
+
+#: ``--intrinsics FILE``: any camera file ptzcal reads (ptzcal, decompose output, OpenCV, ROS).
+intrinsics = click.option(
+    "--intrinsics", "intrinsics_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+    help="Camera file with the intrinsics: ptzcal model, decompose output, OpenCV or ROS YAML.")
+
+#: ``--seed N`` for reproducible synthetic data.
+seed = click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+
+
+def input_file(name="input", required=True):
+    """A positional input path; ``-`` reads standard input."""
+    return click.argument(name, type=click.Path(dir_okay=False, allow_dash=True), required=required)
+
+
+def emit(result, output, fmt_name):
+    """Write ``result`` in ``fmt_name`` to ``output`` (or stdout); atomic for files."""
+    _emit(result, output, fmt_name)

@@ -1,0 +1,1 @@
+"""Pure geometry: functions on numpy arrays, no files, no click, no printing."""

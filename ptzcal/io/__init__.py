@@ -1,0 +1,1 @@
+"""File formats: every read and write of ptzcal lives in this package."""

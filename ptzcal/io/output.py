@@ -1,0 +1,78 @@
+"""Writing results: YAML (default), JSON or CSV, to standard output or atomically to a file.
+
+Results are plain mappings; numpy scalars and arrays are converted to Python numbers and lists
+(matrices as lists of rows) so that YAML stays readable and safe-loadable.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sys
+
+import numpy as np
+import yaml
+
+from .atomic import write_text
+
+FORMATS = ("yaml", "json", "csv")
+
+
+def to_builtin(obj):
+    """Recursively convert numpy types (and tuples) to plain Python for YAML/JSON."""
+    if isinstance(obj, dict):
+        return {str(k): to_builtin(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_builtin(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_builtin(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+def _repr_list(dumper, data):
+    # short lists of numbers (matrix rows, vectors) in flow style: [1.0, 2.0, 3.0]
+    flow = len(data) <= 12 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(list, _repr_list)
+
+
+def dumps(result, fmt: str = "yaml") -> str:
+    """Serialize ``result`` (a mapping, or for CSV a list of flat mappings) as text."""
+    data = to_builtin(result)
+    if fmt == "json":
+        return json.dumps(data, indent=2) + "\n"
+    if fmt == "csv":
+        rows = data if isinstance(data, list) else [data]
+        buf = io.StringIO()
+        if rows:
+            writer = csv.DictWriter(buf, fieldnames=list(rows[0].keys()), lineterminator="\n")
+            writer.writeheader()
+            for r in rows:
+                writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
+        return buf.getvalue()
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=120)
+
+
+def emit(result, output: str | None = None, fmt: str = "yaml") -> None:
+    """Write ``result`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
+    text = dumps(result, fmt)
+    if output in (None, "-"):
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        write_text(output, text)
