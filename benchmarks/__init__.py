@@ -1,0 +1,1 @@
+"""ptzcal benchmarks: ``python -m benchmarks`` runs them all (see BENCHMARKS.md)."""
