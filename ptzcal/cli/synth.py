@@ -1,0 +1,19 @@
+"""``ptzcal synth``: reproducible synthetic data sets. One module per subcommand (``synth_<name>.py``)."""
+
+from __future__ import annotations
+
+import click
+
+from .main import LazyGroup
+
+SUBCOMMANDS = {
+    "rig": "synth_rig:rig",
+}
+SUBHELP = {
+    "rig": "A known camera viewing a non-planar 3D rig: points file and truth file.",
+}
+
+
+@click.group(cls=LazyGroup, lazy=SUBCOMMANDS, lazy_help=SUBHELP)
+def synth():
+    """Make reproducible synthetic data sets (use --seed)."""

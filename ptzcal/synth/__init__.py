@@ -1,0 +1,1 @@
+"""Synthetic data with known truth: rigs (``rig``), rendered rotation pairs (``pair``), PTZ sweeps (``sweep``)."""
