@@ -56,7 +56,7 @@ class LazyGroup(click.Group):
                 formatter.write_dl(rows)
 
     def invoke(self, ctx):
-        debug = ctx.params.get("debug", False)
+        debug = ctx.find_root().params.get("debug", False)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
             try:
