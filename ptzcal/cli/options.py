@@ -43,3 +43,11 @@ def input_file(name="input", required=True):
 def emit(result, output, fmt_name):
     """Write ``result`` in ``fmt_name`` to ``output`` (or stdout); atomic for files."""
     _emit(result, output, fmt_name)
+
+
+#: ``--zoom Z``: pick the intrinsics at this zoom value from a PTZ model file's zoom table.
+zoom = click.option("--zoom", type=float, default=None,
+                    help="Zoom value: intrinsics interpolated from the model file's zoom table.")
+
+#: ``--extrapolate``: allow a zoom value outside the table.
+extrapolate = click.option("--extrapolate", is_flag=True, help="Allow a zoom value outside the zoom table.")
