@@ -1,0 +1,389 @@
+"""Aiming a pan-tilt head: bring a pixel to the principal point, predict pixels after a move, time the move.
+
+All angles are radians, rates rad/s, accelerations rad/s^2 (the formulas are unit-consistent, so degrees
+in, degrees out works too for :func:`axis_move_time`). Conventions: ``docs/conventions.md``.
+
+Aim (design section 5). For a pixel ``(u, v)`` seen from head pose ``(ψ, τ)``::
+
+    d_cam  = K^-1 [u, v, 1]^T
+    d_base = B(ψ, τ) d_cam                      B = Ry(ψ) Rx(τ)   (rotations.R_base_cam)
+    ψ' = atan2(d_base_x, d_base_z)
+    τ' = atan2(-d_base_y, hypot(d_base_x, d_base_z))
+
+After the move ``B(ψ', τ')^T d_base`` is parallel to the optical axis, so the target lands exactly on
+the principal point ``(ox, oy)`` (the "image centre" of ``ptzcal center``). The commanded change is
+``(wrap(ψ' - ψ), τ' - τ)`` with pan wrapped to (-pi, pi] (the shorter way round).
+
+Predict: ``x2 ~ K R12 K^-1 x1`` with ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)`` (rotations.relative_rotation).
+
+Head kinematics: state ``s = [ψ, τ, ψ', τ']``, ``s(k+1) = A s(k) + B u(k)``,
+``A = [[1,0,dt,0],[0,1,0,dt],[0,0,1,0],[0,0,0,1]]``, ``B = [[0,0],[0,0],[b1,0],[0,b2]]``, ``|u| <= 1``.
+``b1, b2`` are the rate change in one step at full input, ``b_i = a_i dt`` for an acceleration limit
+``a_i`` (the model as written has no dt in B; with dt = 1 s both readings coincide). The time-optimal
+one-axis move over ``d`` with rate limit ``v`` and acceleration ``a`` takes ``2 sqrt(d / a)`` when
+``d <= v^2 / a``, else ``d / v + v / a``; both axes move at once, the slew time is the larger.
+
+Example
+-------
+>>> import numpy as np
+>>> K = np.array([[1000.0, 0, 640], [0, 1000, 360], [0, 0, 1]])
+>>> r = aim(K, [[1640.0, 360.0]])          # 1000 px right of centre: 45 deg to the right
+>>> float(np.round(r.delta_pan_deg[0], 9)), float(np.round(abs(r.delta_tilt_deg[0]), 9))
+(45.0, 0.0)
+>>> p = predict(K, [[1640.0, 360.0]], (0.0, 0.0), (r.pan[0], r.tilt[0]))
+>>> np.round(p.pixels, 6)
+array([[640., 360.]])
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .camera import Intrinsics
+from .rotations import R_base_cam, pan_tilt_from_direction, relative_rotation, wrap_angle
+from .validate import as_points
+
+#: at most this many trajectory samples (a guard against --dt 1e-9)
+MAX_STEPS = 2_000_000
+
+
+def _camera(intrinsics_or_K) -> Intrinsics:
+    """Intrinsics from an :class:`Intrinsics` or a 3x3 K (validated: finite, non-zero focal lengths)."""
+    if isinstance(intrinsics_or_K, Intrinsics):
+        return intrinsics_or_K
+    return Intrinsics.from_K(intrinsics_or_K)
+
+
+def _angle(a, name: str) -> np.ndarray:
+    arr = np.asarray(a, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {a!r}")
+    return arr
+
+
+def rays_from_pixels(K, pixels) -> np.ndarray:
+    """Camera-frame rays ``d_cam = K^-1 [u, v, 1]^T`` of pixels (N, 2); returns (N, 3) with z = 1."""
+    K = np.asarray(K, dtype=np.float64)
+    fx, s, ox, fy, oy = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
+    y = (pixels[:, 1] - oy) / fy
+    x = (pixels[:, 0] - ox - s * y) / fx  # back-substitution through the upper-triangular K
+    return np.column_stack([x, y, np.ones_like(x)])
+
+
+def _rotate(R, d) -> np.ndarray:
+    """``R @ d`` for R (3, 3) or (M, 3, 3) and d (N, 3), broadcasting M against N."""
+    if R.ndim == 2:
+        return d @ R.T
+    return np.matmul(R, d[..., None])[..., 0]
+
+
+@dataclass(frozen=True)
+class AimResult:
+    """Where to point the head so each pixel lands on the principal point (radians, arrays (N,)).
+
+    ``pan``, ``tilt``: the target (absolute) pose; ``delta_pan`` (wrapped to (-pi, pi]) and
+    ``delta_tilt``: the commanded change from the current pose. ``reachable``: the exact target tilt
+    is inside the tilt range (all True without a range); ``clamped``: the pose was clipped to it.
+    """
+
+    pan: np.ndarray
+    tilt: np.ndarray
+    delta_pan: np.ndarray
+    delta_tilt: np.ndarray
+    reachable: np.ndarray
+    clamped: bool = False
+
+    @property
+    def pan_deg(self) -> np.ndarray:
+        return np.degrees(self.pan)
+
+    @property
+    def tilt_deg(self) -> np.ndarray:
+        return np.degrees(self.tilt)
+
+    @property
+    def delta_pan_deg(self) -> np.ndarray:
+        return np.degrees(self.delta_pan)
+
+    @property
+    def delta_tilt_deg(self) -> np.ndarray:
+        return np.degrees(self.delta_tilt)
+
+
+def _tilt_range(tilt_range) -> tuple[float, float] | None:
+    if tilt_range is None:
+        return None
+    arr = _angle(tilt_range, "tilt range").reshape(-1)
+    if arr.size != 2 or not arr[0] <= arr[1]:
+        raise InputError(f"tilt range must be (min, max) with min <= max, got {tilt_range!r}")
+    return float(arr[0]), float(arr[1])
+
+
+def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False) -> AimResult:
+    """Absolute pan/tilt (radians) that bring each pixel to the principal point, exact at any tilt.
+
+    ``intrinsics_or_K``: :class:`Intrinsics` or 3x3 K (skew allowed); ``pixels``: (N, 2) or (2,);
+    ``pan``, ``tilt``: the current pose, scalars or (N,) arrays. Formula in the module docstring.
+    ``tilt_range=(min, max)`` marks targets outside it ``reachable = False``; with ``clamp`` their tilt
+    is clipped to the range (the nearest reachable optical axis: same pan, tilt at the limit).
+
+    >>> import numpy as np
+    >>> K = np.array([[1000.0, 0, 500], [0, 1000, 500], [0, 0, 1]])
+    >>> r = aim(K, [[500.0, 0.0]], tilt_range=(np.radians(-10), np.radians(10)), clamp=True)
+    >>> bool(r.reachable[0]), round(float(r.tilt_deg[0]), 6)   # 26.6 deg up, clipped to 10
+    (False, 10.0)
+    """
+    cam = _camera(intrinsics_or_K)
+    px = as_points(pixels, 2, "pixels")
+    pan = _angle(pan, "pan")
+    tilt = _angle(tilt, "tilt")
+    d_base = _rotate(R_base_cam(pan, tilt), rays_from_pixels(cam.K, px))
+    pan_t, tilt_t = pan_tilt_from_direction(d_base)
+    rng = _tilt_range(tilt_range)
+    if rng is None:
+        reachable = np.ones(tilt_t.shape, dtype=bool)
+    else:
+        reachable = (tilt_t >= rng[0]) & (tilt_t <= rng[1])
+        if clamp:
+            tilt_t = np.clip(tilt_t, rng[0], rng[1])
+    return AimResult(pan=pan_t, tilt=tilt_t, delta_pan=wrap_angle(pan_t - pan), delta_tilt=tilt_t - tilt,
+                     reachable=reachable, clamped=bool(clamp and rng is not None))
+
+
+def aim_shortcut(intrinsics_or_K, pixels, pan=0.0, tilt=0.0) -> AimResult:
+    """The common approximation ``ψ' = ψ + atan((u - ox) / fx)``, ``τ' = τ + atan((oy - v) / fy)``.
+
+    Exact only at zero tilt along the image axes; kept to measure its error (docs/aiming.md).
+    """
+    cam = _camera(intrinsics_or_K)
+    px = as_points(pixels, 2, "pixels")
+    pan, tilt = _angle(pan, "pan"), _angle(tilt, "tilt")
+    dpan = np.arctan((px[:, 0] - cam.ox) / cam.fx)
+    dtilt = np.arctan((cam.oy - px[:, 1]) / cam.fy)
+    return AimResult(pan=wrap_angle(pan + dpan), tilt=tilt + dtilt, delta_pan=dpan, delta_tilt=dtilt,
+                     reachable=np.ones(dpan.shape, dtype=bool))
+
+
+@dataclass(frozen=True)
+class PredictResult:
+    """Where pixels appear after a head move.
+
+    ``pixels`` (N, 2): the predicted ``(u, v)``, NaN where the point is behind the camera
+    (``in_front`` False); ``depth`` (N,): camera-2 z of the unit-z ray (> 0 in front);
+    ``in_view`` (N,) bool, or None when the image size is unknown.
+    """
+
+    pixels: np.ndarray
+    depth: np.ndarray
+    in_front: np.ndarray
+    in_view: np.ndarray | None
+
+
+def in_image(pixels, image_size) -> np.ndarray:
+    """True where ``(u, v)`` lies on the image ``(width, height)``: ``-0.5 <= u <= W - 0.5`` (same for v).
+
+    Pixel centres are at integer coordinates (OpenCV), so the image covers half a pixel beyond them.
+    NaN pixels are outside.
+    """
+    w, h = image_size
+    u, v = pixels[..., 0], pixels[..., 1]
+    with np.errstate(invalid="ignore"):
+        return (u >= -0.5) & (u <= w - 0.5) & (v >= -0.5) & (v <= h - 0.5)
+
+
+def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> PredictResult:
+    """Where pixels seen from head pose ``from_pose = (pan, tilt)`` appear at ``to_pose`` (radians).
+
+    ``x2 ~ K R12 K^-1 x1``, ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)``: the pure-rotation homography. Poses may be
+    scalars or arrays (M,) (e.g. the samples of a trajectory), broadcast against the N pixels.
+    ``image_size`` (width, height) defaults to the intrinsics' own; without one ``in_view`` is None.
+
+    >>> import numpy as np
+    >>> K = np.array([[1000.0, 0, 640], [0, 1000, 480], [0, 0, 1]])
+    >>> r = predict(K, [[640.0, 480.0]], (0, 0), (np.radians(10), 0))   # pan right: scene moves left
+    >>> np.round(r.pixels, 1)
+    array([[463.7, 480. ]])
+    """
+    cam = _camera(intrinsics_or_K)
+    px = as_points(pixels, 2, "pixels")
+    (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
+    R12 = relative_rotation(p1, t1, p2, t2)
+    x2 = _rotate(cam.K @ R12, rays_from_pixels(cam.K, px))
+    depth = x2[..., 2]
+    in_front = depth > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.where(in_front[..., None], x2[..., :2] / depth[..., None], np.nan)
+    size = image_size if image_size is not None else cam.image_size
+    in_view = None if size is None else in_image(uv, size) & in_front
+    return PredictResult(pixels=uv, depth=depth, in_front=in_front, in_view=in_view)
+
+
+def _pose(pose, name: str) -> tuple[np.ndarray, np.ndarray]:
+    if len(pose) != 2:
+        raise InputError(f"{name} must be (pan, tilt), got {pose!r}")
+    return _angle(pose[0], f"{name} pan"), _angle(pose[1], f"{name} tilt")
+
+
+# ---------------------------------------------------------------- kinematics
+
+def _limit(x, name: str) -> np.ndarray:
+    """A per-axis limit: scalar (both axes) or (pan, tilt); positive and finite."""
+    arr = np.broadcast_to(np.asarray(x, dtype=np.float64), (2,)) if np.size(x) in (1, 2) else None
+    if arr is None or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise InputError(f"{name} must be one positive number or two (pan, tilt), got {x!r}")
+    return arr
+
+
+def axis_move_time(distance, max_rate, max_accel):
+    """Time-optimal rest-to-rest move of one axis over ``|distance|``: bang-bang or trapezoidal.
+
+    ``2 sqrt(d / a)`` when ``d <= v^2 / a`` (never reaches the rate limit), else ``d / v + v / a``.
+
+    >>> float(axis_move_time(50.0, 100.0, 100.0)), float(axis_move_time(300.0, 100.0, 100.0))
+    (1.4142135623730951, 4.0)
+    """
+    d = np.abs(np.asarray(distance, dtype=np.float64))
+    v, a = float(max_rate), float(max_accel)
+    return np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
+
+
+@dataclass(frozen=True)
+class SlewTime:
+    """Time-optimal slew (seconds): per axis and the total (both axes move at once)."""
+
+    pan_s: np.ndarray
+    tilt_s: np.ndarray
+
+    @property
+    def total_s(self) -> np.ndarray:
+        return np.maximum(self.pan_s, self.tilt_s)
+
+
+def slew_time(delta_pan, delta_tilt, max_rate, max_accel) -> SlewTime:
+    """Time-optimal slew for a change of pose (radians), under rate (rad/s) and acceleration (rad/s^2) limits.
+
+    ``max_rate`` / ``max_accel``: one value for both axes or a (pan, tilt) pair. Pan distances are taken
+    the shorter way round (wrapped to (-pi, pi]).
+
+    >>> import numpy as np
+    >>> t = slew_time(np.radians(180), np.radians(10), np.radians(100), np.radians(100))
+    >>> round(float(t.pan_s), 6), round(float(t.tilt_s), 6), round(float(t.total_s), 6)   # 1.8 + 1.0; 2 sqrt(0.1)
+    (2.8, 0.632456, 2.8)
+    """
+    v = _limit(max_rate, "max rate")
+    a = _limit(max_accel, "max acceleration")
+    dp = wrap_angle(_angle(delta_pan, "delta pan"))
+    dt = _angle(delta_tilt, "delta tilt")
+    return SlewTime(pan_s=axis_move_time(dp, v[0], a[0]), tilt_s=axis_move_time(dt, v[1], a[1]))
+
+
+def head_state_space(dt: float, b) -> tuple[np.ndarray, np.ndarray]:
+    """The head's discrete model ``s(k+1) = A s(k) + B u(k)``, ``s = [pan, tilt, pan_rate, tilt_rate]``.
+
+    ``b = (b1, b2)``: rate change per step at full input (``a_i dt``). Returns A (4, 4), B (4, 2).
+    """
+    b1, b2 = _limit(b, "b")
+    A = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=np.float64)
+    B = np.array([[0, 0], [0, 0], [b1, 0], [0, b2]], dtype=np.float64)
+    return A, B
+
+
+def simulate_head(s0, inputs, dt: float, b) -> np.ndarray:
+    """States s(0..n) (n + 1, 4) of ``s(k+1) = A s(k) + B u(k)`` for inputs u(0..n-1) (n, 2).
+
+    Closed form of that recurrence for this A and B (no loop over steps):
+    ``rate(k) = rate(0) + b cumsum(u)(k - 1)``, ``angle(k) = angle(0) + dt sum_{j<k} rate(j)``.
+    """
+    s0 = np.asarray(s0, dtype=np.float64)
+    u = np.asarray(inputs, dtype=np.float64).reshape(-1, 2)
+    bb = _limit(b, "b")
+    rates = s0[2:] + np.vstack([np.zeros((1, 2)), np.cumsum(u * bb, axis=0)])
+    angles = s0[:2] + dt * np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1], axis=0)])
+    return np.hstack([angles, rates])
+
+
+def _ceil(x):
+    # ceil that does not turn 2.0000000000001 (rounding) into 3
+    return np.ceil(np.asarray(x) * (1.0 - 1e-12) - 1e-12)
+
+
+def _axis_inputs(distance: float, v: float, a: float, dt: float) -> np.ndarray:
+    """Inputs u(0..n-1) in [-1, 1] that move one axis rest-to-rest over ``distance`` in the discrete model.
+
+    The rate follows the time-optimal trapezoid sampled on the grid: ramp up m steps, hold the peak
+    c + 1 samples, ramp down m steps (n = 2m + c); the peak ``p = d / (dt (m + c))`` makes the sum of
+    the rates land exactly on the target. Constraints ``p <= v`` and ``p / m <= a dt`` give, for each m,
+    the least c; the m with the fewest steps wins. Vectorized over the candidate m.
+    """
+    d = abs(distance)
+    if d == 0:
+        return np.zeros(0)
+    m_max = int(max(_ceil(v / (a * dt)), _ceil(math.sqrt(d / a) / dt))) + 1
+    if 2 * m_max > MAX_STEPS:
+        raise InputError(f"the move needs more than {MAX_STEPS} steps of dt = {dt} s: use a larger --dt")
+    m = np.arange(1, m_max + 1, dtype=np.float64)
+    c = np.maximum.reduce([np.zeros_like(m), _ceil(d / (v * dt) - m), _ceil(d / (a * dt * dt * m) - m)])
+    n = 2 * m + c
+    best = int(np.argmin(n))
+    mb, cb, nb = int(m[best]), int(c[best]), int(n[best])
+    peak = d / (dt * (mb + cb))
+    k = np.arange(nb + 1)
+    rate = peak * np.minimum(np.minimum(k / mb, 1.0), (nb - k) / mb)
+    u = np.clip(np.diff(rate) / (a * dt), -1.0, 1.0)
+    return math.copysign(1.0, distance) * u
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A sampled head move (radians, rad/s, seconds): arrays (n + 1,), and the inputs (n + 1, 2).
+
+    ``pan`` is unwrapped (continuous across +-pi; wrap it for display), ``inputs[k]`` is u(k) applied
+    between samples k and k + 1 (the last row is 0). ``duration_s = n dt`` exceeds the continuous
+    time-optimal slew time by less than 2 dt (whole steps, rounding of the ramp length).
+    """
+
+    t: np.ndarray
+    pan: np.ndarray
+    tilt: np.ndarray
+    pan_rate: np.ndarray
+    tilt_rate: np.ndarray
+    inputs: np.ndarray
+    dt: float
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t[-1])
+
+
+def plan_move(start, target, max_rate, max_accel, dt: float) -> Trajectory:
+    """Simulate the time-optimal move from ``start = (pan, tilt)`` to ``target`` in the state-space model.
+
+    Each axis follows its own time-optimal (bang-bang or trapezoidal) profile under its limits and then
+    holds; pan goes the shorter way round. ``b_i = max_accel_i dt``. The final state is the target with
+    zero rate up to floating-point rounding (tested to 1e-9 rad).
+
+    >>> import numpy as np
+    >>> tr = plan_move((0, 0), (np.radians(30), 0), np.radians(100), np.radians(100), 0.01)
+    >>> round(float(np.degrees(tr.pan[-1])), 9), abs(float(tr.pan_rate[-1])) < 1e-12, round(tr.duration_s, 2)
+    (30.0, True, 1.1)
+    """
+    dt = float(dt)
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"time step dt must be a positive number of seconds, got {dt!r}")
+    v = _limit(max_rate, "max rate")
+    a = _limit(max_accel, "max acceleration")
+    p0, t0 = (float(x) for x in _pose(start, "start pose"))
+    p1, t1 = (float(x) for x in _pose(target, "target pose"))
+    d = (float(wrap_angle(p1 - p0)), t1 - t0)
+    per_axis = [_axis_inputs(d[i], v[i], a[i], dt) for i in range(2)]
+    n = max(len(x) for x in per_axis)
+    u = np.zeros((n + 1, 2))
+    for i, ui in enumerate(per_axis):  # two axes, not a loop over samples
+        u[: len(ui), i] = ui
+    s = simulate_head([p0, t0, 0.0, 0.0], u[:-1], dt, a * dt)
+    return Trajectory(t=np.arange(n + 1) * dt, pan=s[:, 0], tilt=s[:, 1], pan_rate=s[:, 2], tilt_rate=s[:, 3],
+                      inputs=u, dt=dt)
