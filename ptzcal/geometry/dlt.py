@@ -1,0 +1,591 @@
+"""The 3x4 camera matrix from 3D points and their pixels: DLT, refinement, RANSAC (design.md section 2).
+
+Model: ``s [u v 1]^T = P [X Y Z 1]^T`` with ``P = K [R | T]`` (OpenCV frame, ``X_cam = R X + T``).
+Each correspondence gives two linear equations in the 12 entries of P::
+
+    p1 . Xh - u (p3 . Xh) = 0,    p2 . Xh - v (p3 . Xh) = 0,    Xh = [X, Y, Z, 1]
+
+Solvers:
+
+- :func:`dlt_pinv`: the textbook pseudo-inverse, ``a34 = 1`` and a least-squares solve of the
+  2n x 11 system. Fails when the world origin is near the camera's principal plane (true a34 ~ 0).
+- :func:`dlt_normalized`: Hartley-normalized homogeneous DLT. The 12 x 12 normal matrix ``A^T A`` is
+  formed directly from four 4 x 4 moment sums of the normalized points (``A`` is never built), and its
+  eigenvector of the smallest eigenvalue is the solution: the same answer as the SVD of A, far faster.
+- :func:`estimate`: either solver, then (by default) Levenberg-Marquardt on the reprojection error over
+  fx, fy, ox, oy, (skew), rotation and translation, with standard errors ``sigma^2 (J^T J)^-1``,
+  ``sigma^2 = SSR / (2n - p)`` (Hartley and Zisserman, *Multiple View Geometry*, 2nd ed., 7.2 and 5.2).
+  Optional RANSAC over 6-point minimal samples.
+
+Example
+-------
+>>> from ptzcal.synth.rig import make_rig
+>>> rig = make_rig(1, n_points=40, noise_px=0.0)
+>>> est = estimate(rig.world, rig.image)
+>>> bool(est.rms_px < 1e-6), est.method, est.refined
+(True, 'dlt', True)
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
+from .camera import Intrinsics
+from .rotations import rotation_from_rotvec
+from .validate import as_points
+
+METHODS = ("dlt", "pinv")
+MIN_POINTS = 6
+#: relative singular value of the centred world points under which they count as coplanar/collinear
+PLANAR_TOL = 1e-6
+#: |a34| / RMS point depth under which the pinv method (a34 = 1) is declared unreliable
+A34_WARN = 0.05
+
+
+# --------------------------------------------------------------------------------------------------
+# input checks
+# --------------------------------------------------------------------------------------------------
+
+def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Validate world (N, 3) and image (N, 2) points for a DLT; return float64 arrays.
+
+    Raises InputError for wrong shapes, N < 6, non-finite values or mismatched counts, and
+    DegenerateDataError for duplicated world points and (nearly) coplanar or collinear world points
+    (the singular values of the centred world points, relative to the largest, below 1e-6).
+
+    >>> check_correspondences(np.zeros((5, 3)), np.zeros((5, 2)))
+    Traceback (most recent call last):
+    ...
+    ptzcal.errors.InputError: image points must have shape (N, 2) with N >= 6, got (5, 2)
+    """
+    image = as_points(image, 2, "image points", min_points)
+    world = as_points(world, 3, "world points", min_points)
+    if world.shape[0] != image.shape[0]:
+        raise InputError(f"world points ({world.shape[0]}) and image points ({image.shape[0]}) "
+                         "must have the same count")
+    _, first, inverse, counts = np.unique(world, axis=0, return_index=True, return_inverse=True,
+                                          return_counts=True)
+    if np.any(counts > 1):
+        inverse = inverse.ravel()
+        dup_rows = np.flatnonzero(counts[inverse] > 1)
+        row = int(dup_rows[dup_rows != first[inverse[dup_rows]]][0])
+        raise DegenerateDataError(f"world point at row {row} duplicates row {int(first[inverse[row]])} "
+                                  f"({np.count_nonzero(counts > 1)} duplicated point(s)); remove duplicates")
+    centred = world - world.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    if s[1] <= PLANAR_TOL * s[0]:
+        raise DegenerateDataError("world points are collinear: a camera matrix needs points spread in 3D "
+                                  f"(singular values of the centred points {_fmt(s)})")
+    if s[2] <= PLANAR_TOL * s[0]:
+        raise DegenerateDataError("world points are coplanar: a single-view DLT needs non-coplanar points "
+                                  f"(singular values of the centred points {_fmt(s)}); "
+                                  "use a planar calibration (ptzcal calibrate) for planar targets")
+    return world, image
+
+
+def _fmt(s) -> str:
+    return "[" + ", ".join(f"{v:.3g}" for v in s) + "]"
+
+
+# --------------------------------------------------------------------------------------------------
+# linear solvers
+# --------------------------------------------------------------------------------------------------
+
+def homogeneous(world: np.ndarray) -> np.ndarray:
+    """(N, 3) -> (N, 4) with a column of ones."""
+    return np.hstack([world, np.ones((world.shape[0], 1))])
+
+
+def normalization_2d(image: np.ndarray) -> np.ndarray:
+    """Hartley's similarity (3 x 3) moving the centroid to 0 and the mean distance to sqrt(2)."""
+    c = image.mean(axis=0)
+    d = np.sqrt(((image - c) ** 2).sum(axis=1)).mean()
+    s = np.sqrt(2.0) / d if d > 0 else 1.0
+    return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
+
+
+def normalization_3d(world: np.ndarray) -> np.ndarray:
+    """Hartley's similarity (4 x 4) moving the centroid to 0 and the mean distance to sqrt(3)."""
+    c = world.mean(axis=0)
+    d = np.sqrt(((world - c) ** 2).sum(axis=1)).mean()
+    s = np.sqrt(3.0) / d if d > 0 else 1.0
+    U = np.eye(4) * s
+    U[3, 3] = 1.0
+    U[:3, 3] = -s * c
+    return U
+
+
+def normal_matrix(Xn: np.ndarray, un: np.ndarray, vn: np.ndarray) -> np.ndarray:
+    """``A^T A`` (12 x 12) of the homogeneous DLT system, without building the 2n x 12 matrix A.
+
+    With rows ``[Xh, 0, -u Xh]`` and ``[0, Xh, -v Xh]`` of A, and ``S_w = sum_i w_i Xh_i Xh_i^T``::
+
+        A^T A = [[S_1,   0,    -S_u      ],
+                 [0,     S_1,  -S_v      ],
+                 [-S_u, -S_v,  S_(u2+v2) ]]
+
+    ``Xn`` (N, 4) homogeneous (normalized) world points, ``un``, ``vn`` (N,) normalized pixels.
+    Four (4 x N)(N x 4) products: O(16 N) flops.
+    """
+    S1 = Xn.T @ Xn
+    Su = (Xn * un[:, None]).T @ Xn
+    Sv = (Xn * vn[:, None]).T @ Xn
+    Sr = (Xn * (un * un + vn * vn)[:, None]).T @ Xn
+    Z = np.zeros((4, 4))
+    return np.block([[S1, Z, -Su], [Z, S1, -Sv], [-Su, -Sv, Sr]])
+
+
+def dlt_normalized(world, image, *, check: bool = True) -> np.ndarray:
+    """Normalized homogeneous DLT (Hartley): the 3 x 4 camera matrix, scaled by :func:`normalize_camera_matrix`.
+
+    ``P = T^-1 P_n U`` where ``P_n`` minimizes ``||A_n p||`` with ``||p|| = 1`` for the normalized points:
+    the eigenvector of the smallest eigenvalue of ``A_n^T A_n`` (:func:`normal_matrix`). Raises
+    DegenerateDataError when the system is rank deficient (more than one null vector).
+
+    >>> from ptzcal.synth.rig import make_rig
+    >>> rig = make_rig(3, n_points=20, noise_px=0.0)
+    >>> P = dlt_normalized(rig.world, rig.image)
+    >>> bool(np.allclose(P, rig.P, atol=1e-8))
+    True
+    """
+    if check:
+        world, image = check_correspondences(world, image)
+    T = normalization_2d(image)
+    U = normalization_3d(world)
+    Xn = homogeneous(world) @ U.T
+    un = T[0, 0] * image[:, 0] + T[0, 2]
+    vn = T[1, 1] * image[:, 1] + T[1, 2]
+    AtA = normal_matrix(Xn, un, vn)
+    w, V = np.linalg.eigh(AtA)
+    if w[1] <= 1e-12 * max(w[-1], 1e-300):
+        raise DegenerateDataError("the DLT system is rank deficient (more than one camera matrix fits the "
+                                  "points exactly): the points do not determine the camera")
+    Pn = V[:, 0].reshape(3, 4)
+    P = np.linalg.solve(T, Pn) @ U
+    return normalize_camera_matrix(P, world)
+
+
+def dlt_pinv(world, image, *, check: bool = True) -> np.ndarray:
+    """Textbook pseudo-inverse DLT with ``a34 = 1``: least squares of the 2n x 11 system ``D q = r``.
+
+    Rows ``[X Y Z 1 0 0 0 0 -uX -uY -uZ] q = u`` and ``[0 0 0 0 X Y Z 1 -vX -vY -vZ] q = v``,
+    solved stably (``np.linalg.lstsq``, i.e. ``q = (D^T D)^-1 D^T r`` without forming ``D^T D``).
+    Unreliable when the world origin is near the camera's principal plane (see :func:`estimate`).
+    Returns P scaled by :func:`normalize_camera_matrix`.
+    """
+    if check:
+        world, image = check_correspondences(world, image)
+    n = world.shape[0]
+    Xh = homogeneous(world)
+    D = np.zeros((2 * n, 11))
+    D[0::2, 0:4] = Xh
+    D[1::2, 4:8] = Xh
+    D[0::2, 8:11] = -image[:, :1] * world
+    D[1::2, 8:11] = -image[:, 1:] * world
+    r = image.reshape(-1)
+    q, _, rank, _ = np.linalg.lstsq(D, r, rcond=None)
+    if rank < 11:
+        raise DegenerateDataError(f"the pinv DLT system has rank {rank} < 11: the points do not determine "
+                                  "the camera")
+    P = np.append(q, 1.0).reshape(3, 4)
+    return normalize_camera_matrix(P, world)
+
+
+def normalize_camera_matrix(P, world=None) -> np.ndarray:
+    """Scale P so that ``||P[2, :3]|| = 1`` and the points (or the world origin) have positive depth.
+
+    The depth of a point is then ``P[2] . [X, Y, Z, 1]`` in world units. Without ``world`` the sign
+    makes ``det(P[:, :3]) > 0``.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    n = np.linalg.norm(P[2, :3])
+    if not np.isfinite(n) or n == 0:
+        raise EstimationError("the estimated camera matrix has a zero third row (no finite solution)")
+    P = P / n
+    if world is not None:
+        depth = homogeneous(np.asarray(world, dtype=np.float64)) @ P[2]
+        sign = np.sign(np.sum(np.sign(depth)))
+    else:
+        sign = np.sign(np.linalg.det(P[:, :3]))
+    return P * (sign if sign != 0 else 1.0)
+
+
+def reprojection_errors(P, world, image) -> np.ndarray:
+    """Euclidean reprojection error (px) of each point, shape (N,): ``|| pi(P Xh_i) - x_i ||``.
+
+    Points behind or on the camera's principal plane get ``inf`` (never NaN).
+    """
+    P = np.asarray(P, dtype=np.float64)
+    world = np.asarray(world, dtype=np.float64)
+    image = np.asarray(image, dtype=np.float64)
+    proj = world @ P[:, :3].T + P[:, 3]
+    z = proj[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = proj[:, :2] / z[:, None]
+        err = np.sqrt(((uv - image) ** 2).sum(axis=1))
+    return np.where(np.isfinite(err) & (z != 0), err, np.inf)
+
+
+# --------------------------------------------------------------------------------------------------
+# K, R, T from P (start of the refinement) and the projection model with its Jacobian
+# --------------------------------------------------------------------------------------------------
+
+def krt_from_camera_matrix(P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RQ split ``P = lambda K [R | T]`` with K upper triangular, ``K[2, 2] = 1``, fx > 0 and R proper.
+
+    P must be scaled so the points have positive depth (:func:`normalize_camera_matrix`). Mirrored
+    image axes (``det P[:, :3] < 0``) come out as a negative fy with a proper R.
+    """
+    from scipy.linalg import rq
+
+    P = np.asarray(P, dtype=np.float64)
+    Kq, Rq = rq(P[:, :3])
+    D = np.diag(np.sign(np.diag(Kq)) + (np.diag(Kq) == 0))
+    K, R = Kq @ D, D @ Rq
+    if np.linalg.det(R) < 0:  # left-handed image axes: flip the camera's y axis into fy
+        F = np.diag([1.0, -1.0, 1.0])
+        K, R = K @ F, F @ R
+    lam = K[2, 2]
+    K = K / lam
+    T = np.linalg.solve(K, P[:, 3]) / lam
+    return K, R, T
+
+
+def _skew_matrix(x: np.ndarray) -> np.ndarray:
+    """[x]_x for x (..., 3) -> (..., 3, 3)."""
+    z = np.zeros(x.shape[:-1])
+    return np.stack([np.stack([z, -x[..., 2], x[..., 1]], -1),
+                     np.stack([x[..., 2], z, -x[..., 0]], -1),
+                     np.stack([-x[..., 1], x[..., 0], z], -1)], -2)
+
+
+def _rotvec_jacobian(v: np.ndarray, R: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """d(R(v) u)/dv (N, 3, 3) for points u (N, 3), Gallego and Yezzi (2015), eq. (8):
+    ``-R [u]_x (v v^T + (R^T - I)[v]_x) / |v|^2``; at v = 0 it is ``-[u]_x``."""
+    th2 = float(v @ v)
+    if th2 < 1e-20:
+        return -_skew_matrix(u)
+    G = (np.outer(v, v) + (R.T - np.eye(3)) @ _skew_matrix(v)) / th2
+    return -np.einsum("ij,njk,kl->nil", R, _skew_matrix(u), G)
+
+
+class _Model:
+    """Pinhole projection with parameters [fx, fy, ox, oy, (skew), v (3), T (3)], ``R = R(v) R0``.
+
+    The rotation is a left perturbation (about the camera axes) of a fixed start rotation R0, so v stays
+    small and its standard error reads as radians about the camera's x, y, z axes.
+    """
+
+    def __init__(self, world: np.ndarray, image: np.ndarray, R0: np.ndarray, free_skew: bool):
+        self.world, self.image, self.R0, self.free_skew = world, image, R0, free_skew
+        self.u0 = world @ R0.T  # R0 X, (N, 3)
+        self.names = ["fx", "fy", "ox", "oy"] + (["skew"] if free_skew else []) + \
+            ["rot_x", "rot_y", "rot_z", "tx", "ty", "tz"]
+
+    def split(self, p):
+        k = 5 if self.free_skew else 4
+        fx, fy, ox, oy = p[:4]
+        s = p[4] if self.free_skew else 0.0
+        return fx, fy, ox, oy, s, p[k:k + 3], p[k + 3:k + 6]
+
+    def pack(self, K, v, T):
+        intr = [K[0, 0], K[1, 1], K[0, 2], K[1, 2]] + ([K[0, 1]] if self.free_skew else [])
+        return np.concatenate([intr, v, T])
+
+    def camera(self, p):
+        fx, fy, ox, oy, s, v, T = self.split(p)
+        K = np.array([[fx, s, ox], [0.0, fy, oy], [0.0, 0.0, 1.0]])
+        R = rotation_from_rotvec(v) @ self.R0
+        return K, R, T
+
+    def residuals(self, p):
+        fx, fy, ox, oy, s, v, T = self.split(p)
+        Xc = self.u0 @ rotation_from_rotvec(v).T + T
+        x, y = Xc[:, 0] / Xc[:, 2], Xc[:, 1] / Xc[:, 2]
+        return np.concatenate([fx * x + s * y + ox - self.image[:, 0], fy * y + oy - self.image[:, 1]])
+
+    def jacobian(self, p):
+        fx, fy, ox, oy, s, v, T = self.split(p)
+        Rv = rotation_from_rotvec(v)
+        Xc = self.u0 @ Rv.T + T
+        iz = 1.0 / Xc[:, 2]
+        x, y = Xc[:, 0] * iz, Xc[:, 1] * iz
+        n = x.size
+        one, zero = np.ones(n), np.zeros(n)
+        # d(x, y)/dXc, (N, 2, 3)
+        dxy = np.zeros((n, 2, 3))
+        dxy[:, 0, 0] = iz
+        dxy[:, 0, 2] = -x * iz
+        dxy[:, 1, 1] = iz
+        dxy[:, 1, 2] = -y * iz
+        A = np.array([[fx, s], [0.0, fy]])
+        duv = np.einsum("ij,njk->nik", A, dxy)  # d(u, v)/dXc, (N, 2, 3)
+        dv = np.einsum("nik,nkl->nil", duv, _rotvec_jacobian(v, Rv, self.u0))
+        cols_u = [x, zero, one, zero] + ([y] if self.free_skew else [])
+        cols_v = [zero, y, zero, one] + ([zero] if self.free_skew else [])
+        Ju = np.column_stack(cols_u + [dv[:, 0, :], duv[:, 0, :]])
+        Jv = np.column_stack(cols_v + [dv[:, 1, :], duv[:, 1, :]])
+        return np.vstack([Ju, Jv])
+
+
+def projection_jacobian(K, R, T, world, free_skew: bool = False) -> tuple[np.ndarray, list[str]]:
+    """Jacobian (2N x p) of the pixel coordinates (all u, then all v) with respect to
+    [fx, fy, ox, oy, (skew), rot_x, rot_y, rot_z, tx, ty, tz] at the camera (K, R, T), rotations as
+    small rotations about the camera axes. ``sigma^2 (J^T J)^-1`` is the Cramer-Rao bound for
+    Gaussian pixel noise of standard deviation sigma. Returns (J, names)."""
+    world = np.asarray(world, dtype=np.float64)
+    m = _Model(world, np.zeros((world.shape[0], 2)), np.asarray(R, dtype=np.float64), free_skew)
+    return m.jacobian(m.pack(np.asarray(K, dtype=np.float64), np.zeros(3), np.asarray(T, dtype=np.float64))), \
+        m.names
+
+
+# --------------------------------------------------------------------------------------------------
+# RANSAC
+# --------------------------------------------------------------------------------------------------
+
+def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: float = 0.999,
+                   max_samples: int = 20000, batch: int = 256) -> np.ndarray:
+    """RANSAC over 6-point minimal samples; returns the boolean inlier mask (N,) of the best model,
+    re-estimated once on its inliers by the normalized DLT.
+
+    Each batch of minimal problems is solved at once: the 12 x 12 systems of all samples are stacked
+    (on globally normalized points) and their null vectors found by one batched SVD; each sample's
+    errors on all points come from one batched product. The number of samples adapts to the best inlier
+    ratio w: ``log(1 - confidence) / log(1 - w^6)``.
+    """
+    if not threshold_px > 0:
+        raise InputError(f"RANSAC threshold must be a positive number of pixels, got {threshold_px}")
+    rng = np.random.default_rng(rng)
+    n = world.shape[0]
+    Tn = normalization_2d(image)
+    U = normalization_3d(world)
+    Xn = homogeneous(world) @ U.T
+    xn = image * Tn[0, 0] + Tn[:2, 2]
+    Xw = homogeneous(world)
+    best_count, best_mask = -1, None
+    needed, done = max_samples, 0
+    while done < min(needed, max_samples):
+        idx = np.argsort(rng.random((batch, n)), axis=1)[:, :MIN_POINTS] if n <= 64 else \
+            _sample_indices(rng, batch, n)
+        Xs, us, vs = Xn[idx], xn[idx, 0], xn[idx, 1]  # (S, 6, 4), (S, 6)
+        A = np.zeros((batch, 12, 12))
+        A[:, 0::2, 0:4] = Xs
+        A[:, 1::2, 4:8] = Xs
+        A[:, 0::2, 8:12] = -us[..., None] * Xs
+        A[:, 1::2, 8:12] = -vs[..., None] * Xs
+        _, _, Vt = np.linalg.svd(A)
+        Pn = Vt[:, -1, :].reshape(batch, 3, 4)
+        P = np.linalg.solve(Tn, Pn) @ U  # (S, 3, 4)
+        proj = np.einsum("sij,nj->sni", P, Xw)  # (S, N, 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = proj[..., :2] / proj[..., 2:]
+            err2 = ((uv - image) ** 2).sum(-1)
+        # an inlier must also be in front of the camera (consistently signed depth)
+        depth_sign = np.sign(np.median(proj[..., 2], axis=1))[:, None]
+        ok = (err2 <= threshold_px ** 2) & (proj[..., 2] * depth_sign > 0)
+        counts = ok.sum(axis=1)
+        k = int(np.argmax(counts))
+        if counts[k] > best_count:
+            best_count, best_mask = int(counts[k]), ok[k]
+            w = best_count / n
+            needed = int(np.ceil(np.log(1 - confidence) / np.log(max(1 - w ** MIN_POINTS, 1e-12)))) \
+                if w < 1 else 1
+        done += batch
+    if best_count < MIN_POINTS + 1:
+        raise EstimationError(f"RANSAC found no camera matrix with more than {best_count} inliers within "
+                              f"{threshold_px} px: too many outliers, or the threshold is too small")
+    # re-estimate on the inliers and take the consensus of that model (one local optimization step)
+    try:
+        P = dlt_normalized(world[best_mask], image[best_mask], check=False)
+        mask = reprojection_errors(P, world, image) <= threshold_px
+        if mask.sum() >= best_count:
+            best_mask = mask
+    except DegenerateDataError:
+        pass
+    return best_mask
+
+
+def _sample_indices(rng, batch: int, n: int) -> np.ndarray:
+    """``batch`` samples of 6 distinct indices out of n (rejection of the rare repeats, vectorized)."""
+    idx = rng.integers(0, n, size=(batch, MIN_POINTS))
+    s = np.sort(idx, axis=1)
+    bad = np.any(s[:, 1:] == s[:, :-1], axis=1)
+    while bad.any():
+        idx[bad] = rng.integers(0, n, size=(int(bad.sum()), MIN_POINTS))
+        s = np.sort(idx, axis=1)
+        bad = np.any(s[:, 1:] == s[:, :-1], axis=1)
+    return idx
+
+
+# --------------------------------------------------------------------------------------------------
+# the estimator
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class CameraEstimate:
+    """Result of :func:`estimate`.
+
+    ``camera_matrix`` (3, 4) is scaled so ``||row3[:3]|| = 1`` with positive point depths; residuals
+    in pixels for every input point (inliers and outliers); ``rms_px`` / ``max_px`` over the inliers.
+    When refined: ``intrinsics``, ``rotation`` (world to camera), ``translation`` (world units),
+    ``covariance`` (p x p over ``covariance_names``) and ``standard_errors`` (fx, fy, ox, oy[, skew] in px,
+    rot_x/rot_y/rot_z_deg about the camera axes, tx, ty, tz in world units).
+    """
+
+    camera_matrix: np.ndarray
+    method: str
+    refined: bool
+    points: int
+    inliers: np.ndarray
+    residuals_px: np.ndarray
+    rms_px: float
+    max_px: float
+    points_centroid: np.ndarray
+    standard_errors: dict | None = None
+    intrinsics: Intrinsics | None = None
+    rotation: np.ndarray | None = None
+    translation: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+    covariance_names: list[str] | None = None
+    ransac_px: float | None = None
+    free_skew: bool = False
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def inlier_indices(self) -> np.ndarray:
+        return np.flatnonzero(self.inliers)
+
+    @property
+    def outlier_indices(self) -> np.ndarray:
+        return np.flatnonzero(~self.inliers)
+
+    def as_dict(self, world=None, image=None) -> dict:
+        """The CLI output mapping (see docs/estimate.md); ``world``/``image`` embed the points if given."""
+        out = {
+            "camera_matrix": self.camera_matrix,
+            "method": self.method,
+            "refined": self.refined,
+            "points": self.points,
+            "inliers": int(self.inliers.sum()),
+        }
+        if self.ransac_px is not None:
+            out["ransac_px"] = self.ransac_px
+            out["inlier_indices"] = self.inlier_indices
+        out["rms_px"] = self.rms_px
+        out["max_px"] = self.max_px
+        out["points_centroid"] = self.points_centroid
+        if self.refined:
+            out["intrinsics"] = self.intrinsics.as_dict()
+            out["standard_errors"] = self.standard_errors
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
+        if world is not None and image is not None:
+            out["world"] = np.asarray(world)
+            out["image"] = np.asarray(image)
+        return out
+
+
+def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: bool = False,
+             ransac_px: float | None = None, *, rng=None, max_iterations: int = 200) -> CameraEstimate:
+    """Estimate the 3 x 4 camera matrix from N >= 6 non-coplanar correspondences.
+
+    ``world`` (N, 3) world points, ``image`` (N, 2) pixels (u right, v down). ``method``: ``"dlt"``
+    (normalized homogeneous DLT, the default) or ``"pinv"`` (a34 = 1; a PtzcalWarning is issued when
+    the world origin is near the camera's principal plane, where it fails). ``refine``: Levenberg-
+    Marquardt on the reprojection error (zero skew unless ``free_skew``), the maximum-likelihood
+    estimate under Gaussian pixel noise, with standard errors. ``ransac_px``: RANSAC inlier threshold
+    (px) over 6-point samples; the estimate is then computed on the inliers (``rng`` seeds it).
+
+    >>> from ptzcal.synth.rig import make_rig
+    >>> rig = make_rig(7, n_points=60, noise_px=0.3)
+    >>> est = estimate(rig.world, rig.image)
+    >>> bool(abs(est.intrinsics.fx - rig.K[0, 0]) < 5 * est.standard_errors["fx"])
+    True
+    """
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    world, image = check_correspondences(world, image)
+    n = world.shape[0]
+    notes: list[str] = []
+    if ransac_px is not None:
+        mask = ransac_inliers(world, image, float(ransac_px), rng=rng)
+    else:
+        mask = np.ones(n, dtype=bool)
+    W, I = world[mask], image[mask]
+    if ransac_px is not None:
+        W, I = check_correspondences(W, I)  # the inliers alone must still determine the camera
+
+    P_dlt = dlt_normalized(W, I, check=False)
+    if method == "pinv":
+        P = dlt_pinv(W, I, check=False)
+        depth = homogeneous(W) @ P_dlt[2]
+        rel = abs(P_dlt[2, 3]) / np.sqrt(np.mean(depth ** 2))
+        if rel < A34_WARN:
+            msg = (f"pinv fixes a34 = 1, but the world origin lies near the camera's principal plane "
+                   f"(its depth is {rel:.2g} of the points' RMS depth, so the true a34 is near 0): the pinv "
+                   "estimate is unreliable; use --method dlt")
+            notes.append(msg)
+            warnings.warn(msg, PtzcalWarning, stacklevel=2)
+    else:
+        P = P_dlt
+
+    result = dict(method=method, points=n, inliers=mask, ransac_px=None if ransac_px is None else float(ransac_px),
+                  points_centroid=W.mean(axis=0), free_skew=free_skew, warnings=notes)
+    if not refine:
+        return _finish(P, world, image, mask, refined=False, **result)
+
+    K0, R0, T0 = krt_from_camera_matrix(P)
+    model = _Model(W, I, R0, free_skew)
+    if not free_skew:
+        K0 = K0.copy()
+        K0[0, 1] = 0.0
+    p0 = model.pack(K0, np.zeros(3), T0)
+    from scipy.optimize import least_squares
+
+    sol = least_squares(model.residuals, p0, jac=model.jacobian, method="lm", x_scale="jac",
+                        max_nfev=max_iterations * (len(p0) + 1))
+    p = sol.x
+    if not np.all(np.isfinite(p)) or sol.status <= 0:
+        raise EstimationError(f"the refinement did not converge ({sol.message})")
+    K, R, T = model.camera(p)
+    # re-linearize at the optimum (v = 0) so the rotation errors are about the final camera axes
+    m_opt = _Model(W, I, R, free_skew)
+    p_opt = m_opt.pack(K, np.zeros(3), T)
+    r = m_opt.residuals(p_opt)
+    J = m_opt.jacobian(p_opt)
+    dof = 2 * W.shape[0] - len(p_opt)
+    sigma2 = float(r @ r) / dof if dof > 0 else float("nan")
+    try:
+        cov = sigma2 * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        raise EstimationError("the refined camera's Jacobian is singular: parameters not determined") from None
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    names = m_opt.names
+    std = {}
+    for name, val in zip(names, se, strict=True):
+        if name.startswith("rot_"):
+            std[name + "_deg"] = float(np.degrees(val))
+        else:
+            std[name] = float(val)
+    std["sigma_px"] = float(np.sqrt(sigma2))
+    Pr = K @ np.hstack([R, T[:, None]])
+    intr = Intrinsics(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1])
+    return _finish(Pr, world, image, mask, refined=True, standard_errors=std, intrinsics=intr, rotation=R,
+                   translation=T, covariance=cov, covariance_names=names, **result)
+
+
+def _finish(P, world, image, mask, **kw) -> CameraEstimate:
+    P = normalize_camera_matrix(P, world[mask])
+    res = reprojection_errors(P, world, image)
+    r_in = res[mask]
+    if not np.all(np.isfinite(P)) or not np.all(np.isfinite(r_in)):
+        raise EstimationError("the estimated camera puts some points on or behind its principal plane "
+                              "(non-finite reprojection): the data do not fit a pinhole camera")
+    return CameraEstimate(camera_matrix=P, refined=kw.pop("refined"), residuals_px=res,
+                          rms_px=float(np.sqrt(np.mean(r_in ** 2))), max_px=float(r_in.max()),
+                          **kw)
+
