@@ -1,0 +1,25 @@
+# Tolerances of the regression suite: |got - golden| <= max(abs, rel * |golden|).
+# Lookup for a flattened key such as "intrinsics.fx" or "camera_matrix[0][2]" ("*" is the only wildcard):
+# the global `ignore` patterns, then the global `default`, then the case's `default`, then the case's
+# `keys` patterns (the last match wins). Keys ending in "[#]" are list lengths and must match exactly.
+#
+# Why these numbers: every command is deterministic given its seed, so on one machine results repeat
+# bit for bit. Across machines only the floating-point summation order differs (BLAS/LAPACK builds,
+# SIMD), which moves a well-conditioned closed-form result by ~1e-13 relative and an iterative
+# (Levenberg-Marquardt) result by up to ~1e-9 relative. The defaults leave room for that and nothing
+# more: a real change of an algorithm moves results by far more than 1e-7 relative.
+default: {abs: 1.0e-9, rel: 1.0e-7}
+
+# never compared: wall-clock times, creation stamps and the package version
+ignore:
+  - "*time_s*"
+  - "*seconds*"
+  - "*.created"
+  - "*provenance.ptzcal_version"
+  - "*provenance.version"
+
+cases:
+  synth_sweep:
+    # the pixels are printed rounded to 1e-6 px in the point files
+    keys:
+      "*table*": {abs: 2.0e-6, rel: 1.0e-9}
