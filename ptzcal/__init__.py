@@ -20,6 +20,8 @@ __version__ = "0.1.0"
 _LAZY = {
     "Intrinsics": "geometry.camera:Intrinsics",
     "load_intrinsics": "io.camera_files:load_intrinsics",
+    "load_model": "io.camera_files:load_model",
+    "PTZModel": "model:PTZModel",
     "PtzcalError": "errors:PtzcalError",
     "InputError": "errors:InputError",
     "DegenerateDataError": "errors:DegenerateDataError",

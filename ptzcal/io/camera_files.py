@@ -7,6 +7,12 @@ Accepted (detected from content, not from the file name):
   ``distortion_coefficients`` (or OpenCV sample names ``M1`` / ``D1``, ``K`` / ``D``, ``cameraMatrix``);
 - ROS camera_info YAML (camera_calibration_parsers): matrices as {rows, cols, data}.
 
+Everything is read into a :class:`ptzcal.model.PTZModel` by :func:`load_model` (a plain camera file
+becomes a model without zoom table or device units); :func:`load_intrinsics` evaluates it at a zoom
+value. Writers: :func:`dumps_ptzcal` (the schema of ``docs/model-file.md``), :func:`dumps_opencv`,
+:func:`dumps_ros`. Every value is validated on read, and errors name the file and the key, e.g.
+``model.yaml: key 'ptz.zoom[2].fx': must be a number, got 'abc'``.
+
 PyYAML cannot read OpenCV's header and tag by itself: :func:`parse_opencv_yaml` drops the
 ``%YAML:1.0`` directive and maps ``!!opencv-matrix`` to a numpy array, still with a safe loader.
 """
@@ -18,8 +24,11 @@ import re
 import numpy as np
 import yaml
 
+from .. import __version__
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
+from ..model import DISTORTION_MODELS, SCHEMA_VERSION, PTZModel, UnitMapping, ZoomStep, distortion_model_for
+from .output import dumps, to_builtin
 from .text import parse_mapping, read_text, source_name
 
 
@@ -88,7 +97,7 @@ def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:
         return int(data["image_size"][0]), int(data["image_size"][1])
     w, h = data.get("image_width"), data.get("image_height")
     for key, v in (("image_width", w), ("image_height", h)):
-        if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool)):
+        if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool) or int(v) != v or v <= 0):
             raise InputError(f"must be a positive integer, got {v!r}", source=source, key=key)
     return (int(w) if w is not None else None, int(h) if h is not None else None)
 
@@ -97,28 +106,9 @@ _DIST_MODELS = {5: "plumb_bob", 4: "plumb_bob", 8: "rational_polynomial", 12: "r
                 14: "rational_polynomial"}
 
 
-def intrinsics_from_mapping(data: dict, source: str) -> Intrinsics:
-    """Intrinsics from a parsed mapping of any supported camera format."""
+def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
+    """Intrinsics from OpenCV / ROS style keys (``camera_matrix`` and friends), or None when absent."""
     w, h = _image_size(data, source)
-    if isinstance(data.get("intrinsics"), dict):
-        intr = data["intrinsics"]
-        missing = [k for k in ("fx", "fy", "ox", "oy") if k not in intr]
-        if missing:
-            raise InputError(f"missing {', '.join(missing)}", source=source, key="intrinsics")
-        for k in ("fx", "fy", "ox", "oy", "skew"):
-            v = intr.get(k, 0.0)
-            if not isinstance(v, (int, float)) or isinstance(v, bool):
-                raise InputError(f"must be a number, got {v!r}", source=source, key=f"intrinsics.{k}")
-        dist = data.get("distortion") or {}
-        coeffs = tuple(_matrix(dist.get("coefficients", []), "distortion.coefficients", source).ravel()) \
-            if isinstance(dist, dict) else ()
-        model = dist.get("model", "none") if isinstance(dist, dict) else "none"
-        try:
-            return Intrinsics(fx=intr["fx"], fy=intr["fy"], ox=intr["ox"], oy=intr["oy"],
-                              skew=intr.get("skew", 0.0), image_width=w, image_height=h,
-                              distortion_model=model if coeffs else "none", distortion=coeffs)
-        except InputError as exc:
-            raise exc.with_source(source) from None
     for kkey, dkey in (("camera_matrix", "distortion_coefficients"), ("M1", "D1"), ("K", "D"),
                        ("cameraMatrix", "distCoeffs"), ("camera_matrix", "dist_coeffs")):
         if kkey in data:
@@ -135,11 +125,346 @@ def intrinsics_from_mapping(data: dict, source: str) -> Intrinsics:
                                          distortion=coeffs)
             except InputError as exc:
                 raise InputError(exc.reason, source=source, key=kkey) from None
-    raise InputError("no intrinsics found (expected an 'intrinsics' mapping, or 'camera_matrix' as in "
-                     "OpenCV and ROS camera files)", source=source)
+    return None
 
 
-def load_intrinsics(path) -> Intrinsics:
-    """Read intrinsics from any supported camera file (or ``-``)."""
+# ---------------------------------------------------------------------------------------------------
+# the ptzcal model schema (docs/model-file.md)
+
+_STEP_KEYS = ("zoom", "fx", "fy", "ox", "oy", "skew", "distortion")
+
+
+def _number(value, key: str, source: str, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"must be a number, got {value!r}", source=source, key=key)
+    v = float(value)
+    if not np.isfinite(v):
+        raise InputError(f"must be finite, got {value!r}", source=source, key=key)
+    if positive and v <= 0:
+        raise InputError(f"must be > 0, got {value!r}", source=source, key=key)
+    if nonneg and v < 0:
+        raise InputError(f"must be >= 0, got {value!r}", source=source, key=key)
+    return v
+
+
+def _mapping(value, key: str, source: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(f"must be a mapping, got {type(value).__name__}", source=source, key=key)
+    return value
+
+
+def _require(d: dict, names, key: str, source: str) -> None:
+    missing = [n for n in names if n not in d]
+    if missing:
+        raise InputError(f"missing key{'s' if len(missing) > 1 else ''} {', '.join(missing)}",
+                         source=source, key=key)
+
+
+def _distortion(value, key: str, source: str) -> tuple[str, tuple[float, ...]]:
+    """``{model, coefficients}`` -> (model, coefficients), validated."""
+    if value is None:
+        return "none", ()
+    d = _mapping(value, key, source)
+    model = d.get("model", "none" if not d.get("coefficients") else None)
+    coeffs = d.get("coefficients", []) or []
+    if model is None:
+        model = distortion_model_for(len(coeffs)) if isinstance(coeffs, list) else "none"
+    if model not in DISTORTION_MODELS:
+        raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
+                         source=source, key=f"{key}.model")
+    arr = _matrix(coeffs, f"{key}.coefficients", source).ravel()
+    if arr.size not in DISTORTION_MODELS[model]:
+        want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
+        raise InputError(f"distortion model {model} needs {want} coefficients, got {arr.size}",
+                         source=source, key=f"{key}.coefficients")
+    return str(model), tuple(float(c) for c in arr)
+
+
+def _errors_block(value, key: str, source: str) -> dict | None:
+    """A ``standard_errors`` mapping: name -> non-negative number (or null)."""
+    if value is None:
+        return None
+    d = _mapping(value, key, source)
+    out = {}
+    for name, v in d.items():
+        out[str(name)] = None if v is None else _number(v, f"{key}.{name}", source, nonneg=True)
+    return out
+
+
+def _units(value, key: str, source: str) -> UnitMapping | None:
+    if value is None:
+        return None
+    d = _mapping(value, key, source)
+    _require(d, ["scale_deg_per_unit"], key, source)
+    scale = _number(d["scale_deg_per_unit"], f"{key}.scale_deg_per_unit", source)
+    if scale <= 0:
+        raise InputError(f"must be > 0 (the sign goes in 'direction: -1'), got {d['scale_deg_per_unit']!r}",
+                         source=source, key=f"{key}.scale_deg_per_unit")
+    offset = _number(d.get("offset_deg", 0.0), f"{key}.offset_deg", source)
+    direction = d.get("direction", 1)
+    if direction not in (1, -1) or isinstance(direction, bool):
+        raise InputError(f"must be 1 or -1, got {direction!r}", source=source, key=f"{key}.direction")
+    rng = d.get("range")
+    if rng is not None:
+        if not isinstance(rng, list) or len(rng) != 2:
+            raise InputError(f"must be [min, max], got {rng!r}", source=source, key=f"{key}.range")
+        lo, hi = (_number(v, f"{key}.range[{i}]", source) for i, v in enumerate(rng))
+        if not lo < hi:
+            raise InputError(f"must be [min, max] with min < max, got {rng!r}", source=source, key=f"{key}.range")
+        rng = (lo, hi)
+    rms = d.get("rms_deg")
+    return UnitMapping(scale_deg_per_unit=scale, offset_deg=offset, direction=int(direction), range=rng,
+                       standard_errors=_errors_block(d.get("standard_errors"), f"{key}.standard_errors", source),
+                       rms_deg=None if rms is None else _number(rms, f"{key}.rms_deg", source, nonneg=True))
+
+
+def _zoom_step(value, key: str, source: str) -> ZoomStep:
+    d = _mapping(value, key, source)
+    _require(d, ["zoom", "fx", "fy", "ox", "oy"], key, source)
+    nums = {n: _number(d[n], f"{key}.{n}", source) for n in ("zoom", "fx", "fy", "ox", "oy") }
+    nums["skew"] = _number(d.get("skew", 0.0), f"{key}.skew", source)
+    for n in ("fx", "fy"):
+        if nums[n] == 0:
+            raise InputError("must be non-zero", source=source, key=f"{key}.{n}")
+    model, coeffs = (None, None)
+    if d.get("distortion") is not None:
+        model, coeffs = _distortion(d["distortion"], f"{key}.distortion", source)
+    extra = {k: v for k, v in d.items() if k not in _STEP_KEYS}
+    if "standard_errors" in extra:
+        extra["standard_errors"] = _errors_block(extra["standard_errors"], f"{key}.standard_errors", source)
+    if extra.get("reprojection_rms_px") is not None:
+        _number(extra["reprojection_rms_px"], f"{key}.reprojection_rms_px", source, nonneg=True)
+    return ZoomStep(distortion_model=model, distortion=coeffs, extra=extra, **nums)
+
+
+_MODEL_KEYS = ("ptzcal_model", "camera_name", "image_width", "image_height", "image_size", "intrinsics",
+               "distortion", "ptz", "standard_errors", "reprojection_rms_px", "provenance")
+
+
+def _ptzcal_model(data: dict, source: str) -> PTZModel:
+    """A ptzcal model (or any mapping with an ``intrinsics`` block, e.g. ``decompose`` output), validated."""
+    version = data.get("ptzcal_model", SCHEMA_VERSION)
+    if version != SCHEMA_VERSION or isinstance(version, bool):
+        raise InputError(f"unsupported schema version {version!r} (this ptzcal reads version {SCHEMA_VERSION})",
+                         source=source, key="ptzcal_model")
+    w, h = _image_size(data, source)
+    name = data.get("camera_name", "camera")
+    if not isinstance(name, str):
+        raise InputError(f"must be a string, got {name!r}", source=source, key="camera_name")
+    intr = None
+    model, coeffs = _distortion(data.get("distortion"), "distortion", source)
+    if data.get("intrinsics") is not None:
+        block = _mapping(data["intrinsics"], "intrinsics", source)
+        _require(block, ["fx", "fy", "ox", "oy"], "intrinsics", source)
+        vals = {k: _number(block.get(k, 0.0), f"intrinsics.{k}", source) for k in ("fx", "fy", "ox", "oy", "skew")}
+        for k in ("fx", "fy"):
+            if vals[k] == 0:
+                raise InputError("must be non-zero", source=source, key=f"intrinsics.{k}")
+        intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
+    ptz = _mapping(data["ptz"], "ptz", source) if data.get("ptz") is not None else {}
+    table = ptz.get("zoom") or []
+    if not isinstance(table, list):
+        raise InputError(f"must be a list of zoom steps, got {type(table).__name__}", source=source, key="ptz.zoom")
+    steps = tuple(_zoom_step(v, f"ptz.zoom[{i}]", source) for i, v in enumerate(table))
+    if intr is None and not steps:
+        raise InputError("missing key (a model needs 'intrinsics' or a 'ptz.zoom' table)", source=source,
+                         key="intrinsics")
+    rms = data.get("reprojection_rms_px")
+    prov = data.get("provenance")
+    if prov is not None:
+        _mapping(prov, "provenance", source)
+    extra = {k: v for k, v in data.items() if k not in _MODEL_KEYS}
+    try:
+        return PTZModel(camera_name=name, image_width=w, image_height=h, intrinsics=intr,
+                        pan_units=_units(ptz.get("pan"), "ptz.pan", source),
+                        tilt_units=_units(ptz.get("tilt"), "ptz.tilt", source), zoom_table=steps,
+                        standard_errors=_errors_block(data.get("standard_errors"), "standard_errors", source),
+                        reprojection_rms_px=None if rms is None else _number(rms, "reprojection_rms_px", source,
+                                                                              nonneg=True),
+                        provenance=prov, extra=extra, source=source)
+    except InputError as exc:
+        raise exc.with_source(source) from None
+
+
+def model_from_mapping(data: dict, source: str) -> PTZModel:
+    """A :class:`PTZModel` from a parsed mapping of any supported camera format (see the module doc)."""
+    if any(k in data for k in ("ptzcal_model", "intrinsics", "ptz")):
+        return _ptzcal_model(data, source)
+    intr = _intrinsics_from_matrices(data, source)
+    if intr is None:
+        raise InputError("no intrinsics found (expected a ptzcal model, an 'intrinsics' mapping, or "
+                         "'camera_matrix' as in OpenCV and ROS camera files)", source=source)
+    key = "distortion_model" if "distortion_model" in data else "distortion_coefficients"
+    if intr.distortion_model not in DISTORTION_MODELS or len(intr.distortion) not in \
+            DISTORTION_MODELS[intr.distortion_model]:
+        raise InputError(f"unsupported distortion: model {intr.distortion_model!r} with {len(intr.distortion)} "
+                         f"coefficients (ptzcal reads {', '.join(DISTORTION_MODELS)})", source=source, key=key)
+    name = data.get("camera_name", "camera")
+    rms = data.get("avg_reprojection_error", data.get("reprojection_rms_px"))
+    return PTZModel(camera_name=str(name), image_width=intr.image_width, image_height=intr.image_height,
+                    intrinsics=intr, source=source,
+                    reprojection_rms_px=None if rms is None else _number(rms, "avg_reprojection_error", source))
+
+
+def intrinsics_from_mapping(data: dict, source: str, zoom=None, extrapolate: bool = False) -> Intrinsics:
+    """Intrinsics from a parsed mapping of any supported camera format, at ``zoom`` for a model file."""
+    return model_from_mapping(data, source).intrinsics_at(zoom, extrapolate=extrapolate)
+
+
+def load_model(path) -> PTZModel:
+    """Read a :class:`PTZModel` from any supported camera file (or ``-``).
+
+    >>> load_model("samples/ptz_model.yaml").pan_units.deg_from_device(0.5)  # doctest: +SKIP
+    """
     source = source_name(path)
-    return intrinsics_from_mapping(parse_mapping(read_text(path), source), source)
+    return model_from_mapping(parse_mapping(read_text(path), source), source)
+
+
+def load_intrinsics(path, zoom=None, extrapolate: bool = False) -> Intrinsics:
+    """Read intrinsics from any supported camera file (or ``-``), at ``zoom`` for a PTZ model file.
+
+    A zoom value outside the model's zoom table raises InputError unless ``extrapolate``.
+    """
+    return load_model(path).intrinsics_at(zoom, extrapolate=extrapolate)
+
+
+# ---------------------------------------------------------------------------------------------------
+# writers
+
+def _as_model(model_or_intrinsics) -> PTZModel:
+    if isinstance(model_or_intrinsics, PTZModel):
+        return model_or_intrinsics
+    if isinstance(model_or_intrinsics, Intrinsics):
+        i = model_or_intrinsics
+        return PTZModel(image_width=i.image_width, image_height=i.image_height, intrinsics=i)
+    raise TypeError(f"expected a PTZModel or Intrinsics, got {type(model_or_intrinsics).__name__}")
+
+
+def _dist_block(model: str | None, coeffs) -> dict:
+    coeffs = list(coeffs or ())
+    return {"model": (model or "none") if coeffs else "none", "coefficients": coeffs}
+
+
+def mapping_from_model(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> dict:
+    """The ptzcal schema mapping (docs/model-file.md) of a model; with ``zoom``, the camera at that zoom.
+
+    With ``zoom`` the result holds the interpolated intrinsics, no zoom table, and ``zoom: Z``.
+    """
+    m = _as_model(model_or_intrinsics)
+    intr = m.intrinsics_at(zoom, extrapolate=extrapolate) if zoom is not None else m.intrinsics
+    out: dict = {"ptzcal_model": SCHEMA_VERSION, "camera_name": m.camera_name}
+    if m.image_width is not None:
+        out["image_width"] = m.image_width
+    if m.image_height is not None:
+        out["image_height"] = m.image_height
+    if zoom is not None:
+        out["zoom"] = float(zoom)
+    if intr is not None:
+        out["intrinsics"] = intr.as_dict()
+        out["distortion"] = _dist_block(intr.distortion_model, intr.distortion)
+    ptz: dict = {}
+    if m.pan_units is not None:
+        ptz["pan"] = m.pan_units.as_dict()
+    if m.tilt_units is not None:
+        ptz["tilt"] = m.tilt_units.as_dict()
+    if m.zoom_table and zoom is None:
+        steps = []
+        for s in m.zoom_table:
+            step = {"zoom": s.zoom, "fx": s.fx, "fy": s.fy, "ox": s.ox, "oy": s.oy, "skew": s.skew}
+            if s.distortion is not None:
+                step["distortion"] = _dist_block(s.distortion_model, s.distortion)
+            step.update(s.extra)
+            steps.append(step)
+        ptz["zoom"] = steps
+    if ptz:
+        out["ptz"] = ptz
+    if m.standard_errors and zoom is None:
+        out["standard_errors"] = dict(m.standard_errors)
+    if m.reprojection_rms_px is not None and zoom is None:
+        out["reprojection_rms_px"] = m.reprojection_rms_px
+    if m.provenance:
+        out["provenance"] = dict(m.provenance)
+    out.update({k: v for k, v in m.extra.items() if k not in out and k != "zoom"})
+    return to_builtin(out)
+
+
+def dumps_ptzcal(model_or_intrinsics, zoom=None, extrapolate: bool = False, fmt: str = "yaml") -> str:
+    """The ptzcal model file text (YAML, or JSON with ``fmt='json'``)."""
+    return dumps(mapping_from_model(model_or_intrinsics, zoom, extrapolate), fmt)
+
+
+def _camera_at(model_or_intrinsics, zoom, extrapolate) -> tuple[PTZModel, Intrinsics]:
+    m = _as_model(model_or_intrinsics)
+    if zoom is None and m.intrinsics is None and len(m.zoom_table) > 1:
+        raise InputError("this format holds one camera and the model has a zoom table: give --zoom",
+                         source=m.source)
+    return m, m.intrinsics_at(zoom, extrapolate=extrapolate)
+
+
+def _cv_float(v: float) -> str:
+    # %.16e round-trips a double and is a float for both OpenCV and YAML 1.1 (PyYAML needs the dot)
+    return f"{float(v):.16e}"
+
+
+def _cv_matrix(name: str, arr: np.ndarray) -> str:
+    arr = np.atleast_2d(np.asarray(arr, dtype=np.float64))
+    data = ", ".join(_cv_float(v) for v in arr.ravel())
+    return (f"{name}: !!opencv-matrix\n   rows: {arr.shape[0]}\n   cols: {arr.shape[1]}\n   dt: d\n"
+            f"   data: [ {data} ]\n")
+
+
+def dumps_opencv(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> str:
+    """OpenCV FileStorage YAML: ``%YAML:1.0``, ``camera_matrix`` and ``distortion_coefficients``
+    (``!!opencv-matrix``, row-major, N x 1 as OpenCV's calibration sample writes it), image size,
+    ``camera_name``, ``avg_reprojection_error`` when known and ``zoom`` when evaluated at a zoom value.
+    No distortion is written as five zeros (the same camera for OpenCV)."""
+    m, intr = _camera_at(model_or_intrinsics, zoom, extrapolate)
+    coeffs = np.asarray(intr.distortion if intr.distortion else (0.0,) * 5, dtype=np.float64).reshape(-1, 1)
+    text = "%YAML:1.0\n---\n"
+    if intr.image_width is not None:
+        text += f"image_width: {intr.image_width}\nimage_height: {intr.image_height}\n"
+    text += f"camera_name: \"{m.camera_name}\"\n"
+    if zoom is not None:
+        text += f"zoom: {_cv_float(zoom)}\n"
+    text += _cv_matrix("camera_matrix", intr.K) + _cv_matrix("distortion_coefficients", coeffs)
+    if m.reprojection_rms_px is not None and zoom is None:
+        text += f"avg_reprojection_error: {_cv_float(m.reprojection_rms_px)}\n"
+    return text
+
+
+def dumps_ros(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> str:
+    """ROS camera_info YAML (camera_calibration_parsers key set) for one zoom step.
+
+    ``rectification_matrix`` is the identity and ``projection_matrix`` is ``[K | 0]`` (a monocular
+    camera). No distortion is written as ``plumb_bob`` with five zeros, as ROS drivers do.
+    """
+    m, intr = _camera_at(model_or_intrinsics, zoom, extrapolate)
+    if intr.image_width is None:
+        raise InputError("ROS camera_info needs the image size (image_width, image_height)", source=m.source,
+                         key="image_width")
+    coeffs = list(intr.distortion) if intr.distortion else [0.0] * 5
+    model = intr.distortion_model if intr.distortion else "plumb_bob"
+    P = np.hstack([intr.K, np.zeros((3, 1))])
+    out = {"image_width": intr.image_width, "image_height": intr.image_height, "camera_name": m.camera_name,
+           "camera_matrix": {"rows": 3, "cols": 3, "data": intr.K.ravel().tolist()},
+           "distortion_model": model,
+           "distortion_coefficients": {"rows": 1, "cols": len(coeffs), "data": coeffs},
+           "rectification_matrix": {"rows": 3, "cols": 3, "data": np.eye(3).ravel().tolist()},
+           "projection_matrix": {"rows": 3, "cols": 4, "data": P.ravel().tolist()}}
+    return dumps(out, "yaml")
+
+
+def write_model(path, model: PTZModel) -> None:
+    """Write ``model`` as a ptzcal model file, atomically."""
+    from .atomic import write_text
+
+    write_text(path, dumps_ptzcal(model))
+
+
+def provenance(command: str, inputs) -> dict:
+    """A ``provenance`` block: command line, input files, UTC creation time, ptzcal version."""
+    from datetime import datetime, timezone
+
+    return {"command": command, "inputs": [str(i) for i in inputs],
+            "created": datetime.now(timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
+            "ptzcal_version": __version__}

@@ -1,0 +1,338 @@
+"""The PTZ camera model: intrinsics per zoom step, device pan/tilt units, evaluation at a zoom value.
+
+A PTZ camera is not one pinhole camera: its focal length (and a little its principal point and
+distortion) changes with zoom, and pan/tilt are commanded in device units that map to degrees.
+This module holds that model in memory; reading and writing files is :mod:`ptzcal.io.camera_files`
+(the schema is in ``docs/model-file.md``).
+
+Device units (docs/conventions.md, "Device units"): ``angle_deg = offset_deg + direction *
+scale_deg_per_unit * device``, with ``scale_deg_per_unit > 0`` and ``direction`` +1 or -1, so the
+sign lives only in ``direction``. Angles follow ptzcal's pan/tilt signs (pan positive to the
+right, tilt positive up).
+
+Zoom: each intrinsic quantity (fx, fy, ox, oy, skew, and each distortion coefficient) is
+interpolated over the zoom table with a monotone piecewise-cubic Hermite interpolant
+(``scipy.interpolate.PchipInterpolator``, Fritsch-Carlson): between two steps the value stays
+between their values, so a monotone focal-vs-zoom table gives a monotone curve. A zoom value
+outside the table is refused unless ``extrapolate=True``.
+
+Example
+-------
+>>> from ptzcal.geometry.camera import Intrinsics
+>>> m = PTZModel(image_width=1920, image_height=1080,
+...              zoom_table=(ZoomStep(0, 1400, 1400, 960, 540), ZoomStep(1, 4200, 4200, 960, 540)))
+>>> round(m.intrinsics_at(0.5).fx) > 1400
+True
+>>> UnitMapping(scale_deg_per_unit=180.0, offset_deg=0.0, direction=-1).deg_from_device(0.5)
+-90.0
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import InputError
+from .geometry.camera import Intrinsics
+
+#: distortion model name -> allowed coefficient counts (OpenCV order k1, k2, p1, p2, k3, k4, k5, k6, ...)
+DISTORTION_MODELS = {"none": (0,), "plumb_bob": (4, 5), "rational_polynomial": (8, 12, 14)}
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class UnitMapping:
+    """Device units <-> degrees for one axis: ``deg = offset_deg + direction * scale_deg_per_unit * device``.
+
+    ``scale_deg_per_unit`` > 0 (degrees per device unit), ``direction`` +1 when increasing the
+    device value increases the ptzcal angle (pan right / tilt up), -1 otherwise. ``range`` is the
+    (min, max) of the device values the head accepts, or None. ``standard_errors`` (optional) holds
+    ``scale_deg_per_unit`` and ``offset_deg`` standard errors in degrees from ``model fit-units``.
+
+    >>> m = UnitMapping(scale_deg_per_unit=170.0, offset_deg=5.0, range=(-1.0, 1.0))
+    >>> float(m.deg_from_device(1.0)), float(m.device_from_deg(5.0))
+    (175.0, 0.0)
+    """
+
+    scale_deg_per_unit: float = 1.0
+    offset_deg: float = 0.0
+    direction: int = 1
+    range: tuple[float, float] | None = None
+    standard_errors: dict | None = None
+    rms_deg: float | None = None
+
+    def __post_init__(self):
+        for name in ("scale_deg_per_unit", "offset_deg"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(v):
+                raise InputError(f"{name} must be a finite number, got {v!r}", key=name)
+            object.__setattr__(self, name, float(v))
+        if self.scale_deg_per_unit <= 0:
+            raise InputError(f"must be > 0 (put the sign in 'direction: -1'), got {self.scale_deg_per_unit}",
+                             key="scale_deg_per_unit")
+        if self.direction not in (1, -1) or isinstance(self.direction, bool):
+            raise InputError(f"must be 1 or -1, got {self.direction!r}", key="direction")
+        object.__setattr__(self, "direction", int(self.direction))
+        if self.range is not None:
+            r = np.asarray(self.range, dtype=np.float64) if _numeric_list(self.range) else None
+            if r is None or r.shape != (2,) or not np.all(np.isfinite(r)) or not r[0] < r[1]:
+                raise InputError(f"must be [min, max] with min < max, got {self.range!r}", key="range")
+            object.__setattr__(self, "range", (float(r[0]), float(r[1])))
+
+    @property
+    def slope_deg_per_unit(self) -> float:
+        """Signed degrees per device unit: ``direction * scale_deg_per_unit``."""
+        return self.direction * self.scale_deg_per_unit
+
+    def deg_from_device(self, x):
+        """Angle(s) in degrees for device value(s) ``x`` (any shape, vectorized)."""
+        return self.offset_deg + self.slope_deg_per_unit * np.asarray(x, dtype=np.float64)
+
+    def device_from_deg(self, a):
+        """Device value(s) for angle(s) ``a`` in degrees (any shape); see :meth:`in_range` for limits."""
+        return (np.asarray(a, dtype=np.float64) - self.offset_deg) / self.slope_deg_per_unit
+
+    def device_delta_from_deg(self, d):
+        """Change of device value for a change of angle ``d`` degrees (no offset)."""
+        return np.asarray(d, dtype=np.float64) / self.slope_deg_per_unit
+
+    def deg_delta_from_device(self, dx):
+        """Change of angle in degrees for a change of device value ``dx`` (no offset)."""
+        return self.slope_deg_per_unit * np.asarray(dx, dtype=np.float64)
+
+    def in_range(self, x):
+        """Boolean array: device value(s) within ``range`` (all True when no range is known)."""
+        x = np.asarray(x, dtype=np.float64)
+        if self.range is None:
+            return np.ones(x.shape, dtype=bool)
+        return (x >= self.range[0]) & (x <= self.range[1])
+
+    @property
+    def range_deg(self) -> tuple[float, float] | None:
+        """The device range expressed in degrees, as (min, max), or None."""
+        if self.range is None:
+            return None
+        a = self.deg_from_device(np.asarray(self.range))
+        return (float(a.min()), float(a.max()))
+
+    def as_dict(self) -> dict:
+        d = {"scale_deg_per_unit": self.scale_deg_per_unit, "offset_deg": self.offset_deg,
+             "direction": self.direction}
+        if self.range is not None:
+            d["range"] = list(self.range)
+        if self.standard_errors:
+            d["standard_errors"] = dict(self.standard_errors)
+        if self.rms_deg is not None:
+            d["rms_deg"] = float(self.rms_deg)
+        return d
+
+
+def _numeric_list(v) -> bool:
+    return isinstance(v, (list, tuple, np.ndarray)) and all(
+        isinstance(c, (int, float, np.floating, np.integer)) and not isinstance(c, bool) for c in v)
+
+
+#: the quantities interpolated over zoom, besides distortion
+ZOOM_QUANTITIES = ("fx", "fy", "ox", "oy", "skew")
+
+
+@dataclass(frozen=True)
+class ZoomStep:
+    """The intrinsics at one zoom value (pixels). ``distortion`` None means "the model's distortion".
+
+    ``extra`` keeps per-step information that is not interpolated (standard_errors,
+    reprojection_rms_px, provenance of this step) so that it survives a read/write round trip.
+    """
+
+    zoom: float
+    fx: float
+    fy: float
+    ox: float
+    oy: float
+    skew: float = 0.0
+    distortion_model: str | None = None
+    distortion: tuple[float, ...] | None = None
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("zoom", *ZOOM_QUANTITIES):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(v):
+                raise InputError(f"must be a finite number, got {v!r}", key=name)
+            object.__setattr__(self, name, float(v))
+        if self.fx == 0 or self.fy == 0:
+            raise InputError(f"focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}", key="fx")
+        if self.distortion is not None:
+            object.__setattr__(self, "distortion", tuple(float(c) for c in self.distortion))
+            _check_distortion(self.distortion_model or "none", self.distortion)
+
+    @classmethod
+    def from_intrinsics(cls, zoom: float, intr: Intrinsics, extra: dict | None = None) -> ZoomStep:
+        """A step holding ``intr`` (its distortion too) at ``zoom``."""
+        return cls(zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
+                   distortion_model=intr.distortion_model, distortion=tuple(intr.distortion),
+                   extra=dict(extra or {}))
+
+
+def distortion_model_for(n: int) -> str:
+    """The distortion model name for ``n`` OpenCV coefficients: none (0), plumb_bob (<= 5), else rational."""
+    return "none" if n == 0 else "plumb_bob" if n <= 5 else "rational_polynomial"
+
+
+def _check_distortion(model: str, coeffs) -> None:
+    if model not in DISTORTION_MODELS:
+        raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
+                         key="distortion.model")
+    if len(coeffs) not in DISTORTION_MODELS[model]:
+        want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
+        raise InputError(f"distortion model {model} needs {want} coefficients, got {len(coeffs)}",
+                         key="distortion.coefficients")
+
+
+@dataclass(frozen=True)
+class PTZModel:
+    """One PTZ camera: image size, reference intrinsics, device units and a zoom table.
+
+    ``intrinsics`` is the camera at its reference (or only) zoom; it may be None when a zoom table
+    is given. ``zoom_table`` is sorted by zoom, with distinct zoom values; a step without its own
+    distortion uses the model's. ``source`` names the file it came from (for messages).
+    """
+
+    camera_name: str = "camera"
+    image_width: int | None = None
+    image_height: int | None = None
+    intrinsics: Intrinsics | None = None
+    pan_units: UnitMapping | None = None
+    tilt_units: UnitMapping | None = None
+    zoom_table: tuple[ZoomStep, ...] = ()
+    standard_errors: dict | None = None
+    reprojection_rms_px: float | None = None
+    provenance: dict | None = None
+    extra: dict = field(default_factory=dict)
+    source: str | None = None
+
+    def __post_init__(self):
+        steps = tuple(sorted(self.zoom_table, key=lambda s: s.zoom))
+        zooms = [s.zoom for s in steps]
+        if len(set(zooms)) != len(zooms):
+            dup = next(z for z in zooms if zooms.count(z) > 1)
+            raise InputError(f"zoom value {dup:g} appears twice in the zoom table", source=self.source,
+                             key="ptz.zoom")
+        object.__setattr__(self, "zoom_table", steps)
+        if self.intrinsics is None and not steps:
+            raise InputError("a model needs intrinsics or a zoom table", source=self.source, key="intrinsics")
+        for name in ("image_width", "image_height"):
+            v = getattr(self, name)
+            if v is None and self.intrinsics is not None:
+                object.__setattr__(self, name, getattr(self.intrinsics, name))
+
+    @property
+    def zoom_range(self) -> tuple[float, float] | None:
+        """(min, max) zoom value of the table, or None without a table."""
+        if not self.zoom_table:
+            return None
+        return (self.zoom_table[0].zoom, self.zoom_table[-1].zoom)
+
+    def _distortion_of_table(self) -> tuple[str, np.ndarray]:
+        """Each step's distortion (its own, else the model's), padded with zeros to one length.
+
+        Padding is exact: OpenCV's rational model with k4 = k5 = k6 = 0 is plumb_bob, and plumb_bob
+        with zero coefficients is no distortion.
+        """
+        base = tuple(self.intrinsics.distortion) if self.intrinsics is not None else ()
+        rows = [s.distortion if s.distortion is not None else base for s in self.zoom_table]
+        n = max(len(r) for r in rows)
+        dist = np.zeros((len(rows), n))
+        for i, r in enumerate(rows):  # one short row per zoom step (a handful), not per point
+            dist[i, :len(r)] = r
+        return distortion_model_for(n), dist
+
+    def evaluate(self, zoom, extrapolate: bool = False) -> dict:
+        """Interpolated zoom-table quantities at zoom value(s) ``zoom`` (vectorized).
+
+        Returns a dict of arrays shaped like ``zoom``: fx, fy, ox, oy, skew, and ``distortion``
+        (..., n_coefficients). PCHIP per quantity; a 1-step table is constant. Raises InputError for
+        a zoom outside the table unless ``extrapolate``.
+        """
+        if not self.zoom_table:
+            raise InputError("a zoom value was given but this model has no zoom table (ptz.zoom)",
+                             source=self.source, key="ptz.zoom")
+        z = np.asarray(zoom, dtype=np.float64)
+        if not np.all(np.isfinite(z)):
+            raise InputError(f"zoom must be finite, got {zoom!r}", source=self.source)
+        lo, hi = self.zoom_range
+        tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+        outside = (z < lo - tol) | (z > hi + tol)
+        if outside.any() and not extrapolate:
+            bad = float(z[outside].flat[0])
+            raise InputError(f"zoom {bad:g} is outside the zoom table {lo:g}..{hi:g} "
+                             "(use --extrapolate / extrapolate=True to allow it)", source=self.source, key="ptz.zoom")
+        zt = np.array([s.zoom for s in self.zoom_table])
+        table = np.array([[getattr(s, q) for q in ZOOM_QUANTITIES] for s in self.zoom_table])
+        model, dist = self._distortion_of_table()
+        values = np.concatenate([table, dist], axis=1)  # (steps, 5 + n_dist)
+        if len(zt) == 1:
+            out = np.broadcast_to(values[0], z.shape + values.shape[1:]).copy()
+        else:
+            from scipy.interpolate import PchipInterpolator
+
+            out = PchipInterpolator(zt, values, axis=0, extrapolate=True)(np.clip(z, lo, hi) if not extrapolate
+                                                                           else z)
+        res = {q: out[..., i] for i, q in enumerate(ZOOM_QUANTITIES)}
+        res["distortion"] = out[..., len(ZOOM_QUANTITIES):]
+        res["distortion_model"] = model
+        return res
+
+    def intrinsics_at(self, zoom=None, extrapolate: bool = False) -> Intrinsics:
+        """The pinhole intrinsics at ``zoom`` (None: the reference intrinsics).
+
+        With ``zoom=None`` and no reference intrinsics, a 1-step table gives its step; a longer
+        table needs a zoom value (InputError).
+        """
+        if zoom is None:
+            if self.intrinsics is not None:
+                return self.intrinsics
+            if len(self.zoom_table) == 1:
+                zoom = self.zoom_table[0].zoom
+            else:
+                lo, hi = self.zoom_range
+                raise InputError(f"this model has a zoom table ({lo:g}..{hi:g}) and no reference intrinsics: "
+                                 "give a zoom value (--zoom)", source=self.source, key="ptz.zoom")
+        if np.ndim(zoom) != 0:
+            raise InputError(f"zoom must be one number, got shape {np.shape(zoom)}", source=self.source)
+        v = self.evaluate(float(zoom), extrapolate=extrapolate)
+        coeffs = tuple(float(c) for c in v["distortion"])
+        model = v["distortion_model"] if coeffs else "none"
+        try:
+            return Intrinsics(fx=float(v["fx"]), fy=float(v["fy"]), ox=float(v["ox"]), oy=float(v["oy"]),
+                              skew=float(v["skew"]), image_width=self.image_width, image_height=self.image_height,
+                              distortion_model=model, distortion=coeffs)
+        except InputError as exc:  # e.g. extrapolated focal length through zero
+            raise InputError(f"at zoom {float(zoom):g}: {exc.reason}", source=self.source) from None
+
+    def with_zoom_step(self, step: ZoomStep, replace_existing: bool = False) -> PTZModel:
+        """A copy with ``step`` added (or replacing the step at the same zoom if ``replace_existing``)."""
+        others = [s for s in self.zoom_table if s.zoom != step.zoom]
+        if len(others) != len(self.zoom_table) and not replace_existing:
+            raise InputError(f"the model already has a zoom step at {step.zoom:g} (use --replace)",
+                             source=self.source, key="ptz.zoom")
+        return replace(self, zoom_table=tuple(others) + (step,))
+
+    def with_units(self, axis: str, mapping: UnitMapping) -> PTZModel:
+        """A copy with the pan or tilt unit mapping replaced (``axis`` 'pan' or 'tilt')."""
+        if axis not in ("pan", "tilt"):
+            raise InputError(f"axis must be 'pan' or 'tilt', got {axis!r}")
+        return replace(self, **{f"{axis}_units": mapping})
+
+    def replace(self, **kw) -> PTZModel:
+        return replace(self, **kw)
+
+
+def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -> PTZModel:
+    """A model holding only ``intr`` (no zoom table, no device units)."""
+    return PTZModel(camera_name=camera_name, image_width=intr.image_width, image_height=intr.image_height,
+                    intrinsics=intr, **kw)
