@@ -1,0 +1,230 @@
+"""Aiming, prediction and head kinematics (ptzcal.geometry.aim) against known truths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptzcal.errors import InputError
+from ptzcal.geometry.aim import (
+    aim,
+    aim_shortcut,
+    axis_move_time,
+    head_state_space,
+    in_image,
+    plan_move,
+    predict,
+    rays_from_pixels,
+    simulate_head,
+    slew_time,
+)
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.rotations import relative_rotation, wrap_angle
+from tests.strategies import intrinsics, pan_tilt
+
+K0 = np.array([[1000.0, 0, 640], [0, 1000, 360], [0, 0, 1]])
+CAM0 = Intrinsics(fx=1000, fy=1000, ox=640, oy=360, image_width=1281, image_height=721)
+
+
+def pixels_in(cam, fracs):
+    """Pixels at fractions of the image (may lie up to half an image outside it)."""
+    f = np.asarray(fracs, dtype=np.float64).reshape(-1, 2)
+    return f * [cam.image_width - 1, cam.image_height - 1]
+
+
+fractions = st.lists(st.tuples(st.floats(-0.5, 1.5), st.floats(-0.5, 1.5)), min_size=1, max_size=8)
+
+
+@settings(max_examples=150, deadline=None)
+@given(cam=intrinsics(skew=True), pose=pan_tilt(80.0), fracs=fractions)
+def test_target_lands_on_principal_point(cam, pose, fracs):
+    px = pixels_in(cam, fracs)
+    r = aim(cam, px, *pose)
+    # independent check: rotate the rays with R12 and project with K (no predict)
+    R12 = relative_rotation(pose[0], pose[1], r.pan, r.tilt)  # (N, 3, 3)
+    d2 = np.einsum("nij,nj->ni", R12, rays_from_pixels(cam.K, px)) @ cam.K.T
+    uv = d2[:, :2] / d2[:, 2:]
+    assert np.all(d2[:, 2] > 0)
+    np.testing.assert_allclose(uv, np.broadcast_to([cam.ox, cam.oy], uv.shape), rtol=0, atol=1e-6)
+    # the commanded change is consistent with the targets, pan wrapped to (-pi, pi]
+    np.testing.assert_allclose(wrap_angle(pose[0] + r.delta_pan - r.pan), 0, atol=1e-12)
+    np.testing.assert_allclose(pose[1] + r.delta_tilt, r.tilt, atol=1e-12)
+    assert np.all(r.delta_pan > -np.pi) and np.all(r.delta_pan <= np.pi)
+
+
+@settings(max_examples=150, deadline=None)
+@given(cam=intrinsics(skew=True), pose=pan_tilt(80.0), fracs=fractions)
+def test_predict_and_center_invert_each_other(cam, pose, fracs):
+    px = pixels_in(cam, fracs)
+    r = aim(cam, px, *pose)
+    centre = np.tile([cam.ox, cam.oy], (len(px), 1))
+    fwd = predict(cam, px, pose, (r.pan, r.tilt))  # pixel -> principal point
+    np.testing.assert_allclose(fwd.pixels, centre, rtol=0, atol=1e-6)
+    back = predict(cam, centre, (r.pan, r.tilt), pose)  # principal point -> the original pixel
+    assert np.all(back.in_front)
+    np.testing.assert_allclose(back.pixels, px, rtol=0, atol=1e-6)
+
+
+def test_sign_pixel_right_of_centre_needs_positive_pan():
+    r = aim(K0, [[740.0, 360.0], [540.0, 360.0]])
+    assert r.delta_pan[0] > 0 and r.delta_pan[1] < 0
+    np.testing.assert_allclose(r.delta_pan_deg, [np.degrees(np.arctan(0.1)), -np.degrees(np.arctan(0.1))])
+    np.testing.assert_allclose(r.delta_tilt, 0, atol=1e-15)
+
+
+def test_sign_pixel_above_centre_needs_positive_tilt():
+    r = aim(K0, [[640.0, 260.0], [640.0, 460.0]])  # v down: 260 is above the centre
+    assert r.delta_tilt[0] > 0 and r.delta_tilt[1] < 0
+    np.testing.assert_allclose(r.delta_tilt_deg, [np.degrees(np.arctan(0.1)), -np.degrees(np.arctan(0.1))])
+    np.testing.assert_allclose(r.delta_pan, 0, atol=1e-15)
+
+
+def test_aim_at_tilt_differs_from_shortcut_by_about_half_a_degree():
+    # design section 5: the shortcut atan((u - ox) / fx) is wrong by about half a degree at 15 deg of tilt
+    # near the image corner. That holds for a narrow lens: 1920x1080, f = 6000 px (18 deg wide).
+    cam = Intrinsics.from_focal(6000.0, 1920, 1080)
+    corner = [[1919.0, 0.0]]
+    exact = aim(cam, corner, 0.0, np.radians(15))
+    short = aim_shortcut(cam, corner, 0.0, np.radians(15))
+    err = float(np.degrees(exact.pan - short.pan)[0])
+    assert 0.45 < err < 0.65, err
+    # ... and the shortcut's pose leaves the target visibly off the principal point
+    off = predict(cam, corner, (0.0, np.radians(15)), (short.pan[0], short.tilt[0])).pixels[0]
+    assert np.hypot(off[0] - cam.ox, off[1] - cam.oy) > 30
+
+
+def test_shortcut_is_exact_on_the_horizon_line_at_zero_tilt():
+    px = np.column_stack([np.linspace(0, 1280, 9), np.full(9, 360.0)])
+    np.testing.assert_allclose(aim(K0, px).pan, aim_shortcut(K0, px).pan, atol=1e-14)
+
+
+def test_wrap_around_across_180_takes_the_short_way():
+    # at pan 175 deg, a pixel 10 deg to the right: target -175 deg, change +10 (not -350)
+    u = 640 + 1000 * np.tan(np.radians(10))
+    r = aim(K0, [[u, 360.0]], pan=np.radians(175))
+    np.testing.assert_allclose(r.pan_deg, [-175.0], atol=1e-9)
+    np.testing.assert_allclose(r.delta_pan_deg, [10.0], atol=1e-9)
+    r = aim(K0, [[640 - (u - 640), 360.0]], pan=np.radians(-175))
+    np.testing.assert_allclose(r.pan_deg, [175.0], atol=1e-9)
+    np.testing.assert_allclose(r.delta_pan_deg, [-10.0], atol=1e-9)
+
+
+def test_pose_arrays_broadcast_like_a_loop(rng):
+    px = rng.uniform(0, 1280, (20, 2))
+    pans, tilts = rng.uniform(-3, 3, 20), rng.uniform(-1.3, 1.3, 20)
+    r = aim(CAM0, px, pans, tilts)
+    one = [aim(CAM0, px[i], pans[i], tilts[i]) for i in range(3)]
+    np.testing.assert_allclose(r.pan[:3], [o.pan[0] for o in one], atol=1e-15)
+    np.testing.assert_allclose(r.tilt[:3], [o.tilt[0] for o in one], atol=1e-15)
+
+
+def test_tilt_range_reachable_and_clamp():
+    lo, hi = np.radians(-10), np.radians(20)
+    px = [[640.0, 0.0], [640.0, 360.0], [640.0, 720.0]]  # 19.8 up, 0, 19.8 down
+    r = aim(K0, px, tilt_range=(lo, hi))
+    assert r.reachable.tolist() == [True, True, False] and not r.clamped
+    c = aim(K0, px, tilt_range=(lo, hi), clamp=True)
+    assert c.clamped and c.reachable.tolist() == [True, True, False]
+    np.testing.assert_allclose(c.tilt, [r.tilt[0], 0.0, lo], atol=1e-15)
+    np.testing.assert_allclose(c.pan, r.pan, atol=1e-15)  # the nearest reachable axis keeps the pan
+    with pytest.raises(InputError, match="tilt range"):
+        aim(K0, px, tilt_range=(hi, lo))
+
+
+def test_bad_input_is_named():
+    with pytest.raises(InputError, match=r"pixels contain a non-finite value \(nan\) at row 1"):
+        aim(K0, [[1.0, 2.0], [np.nan, 3.0]])
+    with pytest.raises(InputError, match=r"pixels must have shape \(N, 2\)"):
+        aim(K0, [[1.0, 2.0, 3.0]])
+    with pytest.raises(InputError, match="focal lengths must be non-zero"):
+        aim(np.diag([0.0, 1000.0, 1.0]), [[1.0, 2.0]])
+    with pytest.raises(InputError, match="pan must be finite"):
+        aim(K0, [[1.0, 2.0]], pan=np.inf)
+    with pytest.raises(InputError, match="from pose"):
+        predict(K0, [[1.0, 2.0]], (0.0,), (0.0, 0.0))
+
+
+def test_predict_sign_and_in_view():
+    # pan +10 deg: the old centre moves to u = ox - 176.3 (design section 1), still in view
+    r = predict(CAM0, [[640.0, 360.0]], (0, 0), (np.radians(10), 0))
+    np.testing.assert_allclose(r.pixels, [[640 - 176.327, 360.0]], atol=1e-3)
+    assert r.in_view.tolist() == [True] and r.in_front.tolist() == [True]
+    # pan 60 deg: out of the 65-degree-wide image but in front; pan 180: behind, no pixel
+    r = predict(CAM0, [[640.0, 360.0], [640.0, 360.0]], (0, 0), (np.radians([60, 180]), 0))
+    assert r.in_front.tolist() == [True, False] and r.in_view.tolist() == [False, False]
+    assert r.pixels[0, 0] < 0 and np.all(np.isnan(r.pixels[1]))
+    # no image size: in_view is unknown, not guessed
+    assert predict(K0, [[640.0, 360.0]], (0, 0), (0, 0)).in_view is None
+
+
+def test_in_image_edges_are_half_a_pixel_out():
+    inside = in_image(np.array([[-0.5, -0.5], [99.5, 49.5], [-0.51, 0], [0, 49.51], [np.nan, 0]]), (100, 50))
+    assert inside.tolist() == [True, True, False, False, False]
+
+
+def test_axis_move_time_closed_form():
+    # v = 100 deg/s, a = 100 deg/s^2: bang-bang below d = v^2 / a = 100 deg, trapezoid above
+    np.testing.assert_allclose(axis_move_time([0.0, 25.0, 100.0, 300.0, -300.0], 100.0, 100.0),
+                               [0.0, 1.0, 2.0, 4.0, 4.0], rtol=1e-15)
+    # continuous at the switch
+    d = 100.0
+    np.testing.assert_allclose(axis_move_time(d * (1 + 1e-12), 100.0, 100.0), 2.0, rtol=1e-9)
+
+
+def test_slew_time_per_axis_limits_and_wrap():
+    t = slew_time(np.radians(350), np.radians(40), np.radians([100, 50]), np.radians([100, 100]))
+    # pan goes -10 deg the short way: 2 sqrt(10 / 100); tilt 40 deg > 50^2 / 100, so 40/50 + 50/100 = 1.3
+    np.testing.assert_allclose([t.pan_s, t.tilt_s, t.total_s], [2 * np.sqrt(0.1), 1.3, 1.3], rtol=1e-12)
+    with pytest.raises(InputError, match="max rate"):
+        slew_time(1.0, 1.0, -1.0, 1.0)
+    with pytest.raises(InputError, match="max acceleration"):
+        slew_time(1.0, 1.0, 1.0, [1.0, 2.0, 3.0])
+
+
+def test_simulate_head_is_the_state_space_recurrence(rng):
+    dt, b = 0.02, np.array([0.7, 1.3])
+    A, B = head_state_space(dt, b)
+    u = rng.uniform(-1, 1, (50, 2))
+    s0 = np.array([0.3, -0.2, 0.5, -0.1])
+    s = [s0]
+    for uk in u:  # the model exactly as written, step by step
+        s.append(A @ s[-1] + B @ uk)
+    np.testing.assert_allclose(simulate_head(s0, u, dt, b), np.array(s), rtol=0, atol=1e-12)
+
+
+@settings(max_examples=80, deadline=None)
+@given(start=pan_tilt(80.0), target=pan_tilt(80.0),
+       rate=st.tuples(st.floats(0.2, 3.0), st.floats(0.2, 3.0)),
+       accel=st.tuples(st.floats(0.2, 6.0), st.floats(0.2, 6.0)),
+       dt=st.sampled_from([0.005, 0.02, 0.1]))
+def test_trajectory_lands_on_target_within_limits(start, target, rate, accel, dt):
+    tr = plan_move(start, target, rate, accel, dt)
+    A, B = head_state_space(dt, np.asarray(accel) * dt)
+    # every step obeys s(k+1) = A s(k) + B u(k) with |u| <= 1 and the rate limits
+    S = np.column_stack([tr.pan, tr.tilt, tr.pan_rate, tr.tilt_rate])
+    np.testing.assert_allclose(S[1:], S[:-1] @ A.T + tr.inputs[:-1] @ B.T, rtol=0, atol=1e-12)
+    assert np.all(np.abs(tr.inputs) <= 1.0)
+    assert np.all(np.abs(tr.pan_rate) <= rate[0] * (1 + 1e-9))
+    assert np.all(np.abs(tr.tilt_rate) <= rate[1] * (1 + 1e-9))
+    # ends on the target, at rest
+    assert abs(wrap_angle(tr.pan[-1] - target[0])) < 1e-9 and abs(tr.tilt[-1] - target[1]) < 1e-9
+    assert abs(tr.pan_rate[-1]) < 1e-9 and abs(tr.tilt_rate[-1]) < 1e-9
+    # never faster than the continuous optimum, and at most 2 steps slower (whole steps; any move takes >= 2)
+    T = float(slew_time(target[0] - start[0], target[1] - start[1], rate, accel).total_s)
+    assert T - 1e-9 <= tr.duration_s <= T + 2 * dt + 1e-12
+
+
+def test_trajectory_wraps_across_180():
+    tr = plan_move((np.radians(170), 0.0), (np.radians(-170), 0.0), 1.0, 1.0, 0.01)
+    assert np.all(tr.pan_rate >= 0)  # +20 deg through 180, not -340
+    np.testing.assert_allclose(np.degrees(tr.pan[-1]), 190.0, atol=1e-9)
+    np.testing.assert_allclose(tr.duration_s, 2 * np.sqrt(np.radians(20)), atol=0.02)
+
+
+def test_plan_move_rejects_bad_dt():
+    with pytest.raises(InputError, match="dt"):
+        plan_move((0, 0), (1, 0), 1.0, 1.0, 0.0)
+    with pytest.raises(InputError, match="larger --dt"):
+        plan_move((0, 0), (1, 0), 1.0, 1.0, 1e-9)
