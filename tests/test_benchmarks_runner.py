@@ -1,0 +1,29 @@
+"""The benchmark runner (benchmarks/__main__.py): discovery and the BENCHMARKS.md page, without running benchmarks."""
+
+from __future__ import annotations
+
+from benchmarks import __main__ as runner
+
+
+def test_discover_finds_only_bench_modules():
+    mods = runner.discover()
+    assert all(m.startswith("bench_") for m in mods)
+    assert "common" not in mods and "plots" not in mods
+
+
+def test_page_shows_tables_targets_misses_and_failures():
+    results = [
+        {"name": "alpha", "module": "bench_alpha", "wall_s": 1.5, "time": "2026-01-01 00:00:00",
+         "tables": [{"title": "Speed", "columns": ["n", "ratio"], "rows": [[100, 7.25]]}],
+         "targets": [{"what": "ratio at 1e6", "target": ">= 6", "measured": 7.25, "met": True},
+                     {"what": "rmse/crlb", "target": "<= 1.18", "measured": 1.4, "met": False}],
+         "plots": []},
+        {"name": "beta", "module": "bench_beta", "wall_s": 0.1, "error": "RuntimeError: boom", "tables": [],
+         "targets": [], "plots": []},
+    ]
+    page = runner.render_page(results)
+    assert "| n | ratio |" in page and "7.25" in page
+    assert "1 of 3 targets met." in page
+    assert "| alpha | rmse/crlb | <= 1.18 | 1.4 | NO |" in page
+    assert "RuntimeError: boom" in page
+    assert runner.COMMAND in page and "## Machine" in page
