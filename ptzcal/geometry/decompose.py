@@ -1,0 +1,438 @@
+"""Decompose a 3x4 camera matrix into intrinsics, rotation, translation, camera centre and orientation.
+
+The model (design.md section 3, OpenCV frame, ``X_cam = R X_world + T``)::
+
+    M = gamma * K [R | T],   K = [[fx, skew, ox], [0, fy, oy], [0, 0, 1]]
+
+so that, with zero skew and rows r1, r2, r3 of R,
+``M / gamma = [[fx r1 + ox r3, fx Tx + ox Tz], [fy r2 + oy r3, fy Ty + oy Tz], [r3, Tz]]``.
+
+``method="trucco"`` (default) follows Trucco & Verri (1998, section 6.3) / Strat (1984):
+
+1. ``|gamma| = ||(m31, m32, m33)||``; divide M by it.
+2. Sign ``sigma = +-1`` with ``r3 = sigma m3``, ``Tz = sigma m34``: chosen so the given points have
+   positive depth (``sign_rule = "points"``), else so the world origin is in front of the camera, Tz > 0
+   (``"origin"``); when neither decides (the origin on the principal plane, no points) so that the image
+   axes are right-handed (``"right-handed"``, with a warning).
+3. With q1, q2, q3 the first three entries of the rows: ``ox = q1.q3``, ``oy = q2.q3``,
+   ``fx = sqrt(q1.q1 - ox^2)``, ``fy = sqrt(q2.q2 - oy^2)``, ``r1 = (q1 - ox q3) / fx``,
+   ``r2 = (q2 - oy q3) / fy`` (skew is taken as zero: a skewed matrix shows up as ``orthogonality_error``).
+4. R is replaced by its nearest rotation (the orthogonal polar factor, equal to SVD's ``U V^T``; here in
+   closed form, because r1 and r2 are unit vectors orthogonal to r3); ``orthogonality_error`` is
+   ``||R0 R0^T - I||_F`` of the unorthonormalized R0.
+5. The camera centre C is the right null vector of M (its four signed 3x3 minors), exact whatever the
+   skew; ``T = -R C`` with the orthonormalized R, so R, T and C agree.
+6. ``det R0 = -1`` means the image axes are mirrored relative to the world (``handedness = "left"``):
+   the returned rotation is the proper one (row r2 negated) and fy is negative to match.
+
+``method="rq"``: RQ decomposition of ``M[:, :3]`` (Gram-Schmidt from the third row), which recovers the skew;
+fx, fy > 0 before the same handedness rule.
+
+A stack (N, 3, 4) is decomposed without a Python loop over the matrices: every step is an elementwise
+operation on arrays of length N (component-first layout).
+
+World orientation (docs/conventions.md, "World orientation"): with the world up axis ``world_up``,
+``tilt_deg`` is the elevation of the optical axis above the horizontal plane (positive looking up),
+``pan_deg`` its azimuth, zero along the "forward" axis (+Y for up = +-Z, +Z for up = +-X or +-Y) and positive
+turning right (clockwise seen from above, like a compass and like the head's pan), and ``roll_deg`` the
+rotation about the optical axis (0 when the camera x axis is horizontal and its y axis points down;
+positive turns the camera x axis towards its y axis).
+
+Example
+-------
+>>> import numpy as np
+>>> K = np.array([[1000.0, 0, 320], [0, 1000, 240], [0, 0, 1]])
+>>> M = -3.0 * K @ np.hstack([np.eye(3), [[0.1], [0.2], [5.0]]])   # any non-zero scale
+>>> d = decompose(M)
+>>> round(d.fx, 9), round(d.oy, 9), d.sign_rule, d.handedness
+(1000.0, 240.0, 'origin', 'right')
+>>> np.round(d.camera_center, 12).tolist()
+[-0.1, -0.2, -5.0]
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ..errors import DegenerateDataError, InputError, PtzcalWarning
+from .camera import Intrinsics
+from .rotations import rotvec_from_rotation
+from .validate import as_matrix, check_finite
+
+METHODS = ("trucco", "rq")
+FRAMES = ("opencv", "trucco")
+
+# world up axis -> (up, forward) unit vectors; right = forward x up, so (right, forward, up) is right-handed
+# and a positive pan turns the optical axis from forward towards right (clockwise seen from above).
+_UP_FORWARD = {
+    "z": ((0, 0, 1), (0, 1, 0)),
+    "-z": ((0, 0, -1), (0, 1, 0)),
+    "y": ((0, 1, 0), (0, 0, 1)),
+    "-y": ((0, -1, 0), (0, 0, 1)),
+    "x": ((1, 0, 0), (0, 0, 1)),
+    "-x": ((-1, 0, 0), (0, 0, 1)),
+}
+WORLD_UP = tuple(_UP_FORWARD)
+
+#: relative size below which a quantity counts as zero (rank, principal-plane and orthogonality tests)
+_TINY = 1e-12
+#: orthogonality error above which the Trucco steps warn (about 0.6 degrees of non-orthogonality)
+_ORTHO_WARN = 1e-2
+
+
+def world_axes(world_up: str) -> np.ndarray:
+    """Rows (right, forward, up) of the world horizontal frame for ``world_up`` (one of WORLD_UP, '+z' ok).
+
+    ``forward`` is where pan is zero, ``right = forward x up`` where pan is +90 degrees.
+
+    >>> world_axes("z").tolist()
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    key = str(world_up).strip().lower().lstrip("+")
+    if key not in _UP_FORWARD:
+        raise InputError(f"world up axis must be one of {', '.join(WORLD_UP)}, got {world_up!r}")
+    up, fwd = (np.asarray(v, dtype=np.float64) for v in _UP_FORWARD[key])
+    return np.stack([np.cross(fwd, up), fwd, up])
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """The parts of a camera matrix ``M ~ K [R | T]``; arrays of length N for a stack of N matrices.
+
+    Lengths in world units, pixels for the intrinsics, degrees for ``*_deg``. ``rotation`` (3, 3) or
+    (N, 3, 3) is world-to-camera in the OpenCV frame (``frame="trucco"`` rotates the camera axes by 180
+    degrees about the optical axis); ``camera_center`` is in world coordinates, ``translation = -R C``.
+    """
+
+    fx: float | np.ndarray
+    fy: float | np.ndarray
+    ox: float | np.ndarray
+    oy: float | np.ndarray
+    skew: float | np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    camera_center: np.ndarray
+    pan_deg: float | np.ndarray
+    tilt_deg: float | np.ndarray
+    roll_deg: float | np.ndarray
+    orthogonality_error: float | np.ndarray
+    handedness: str | np.ndarray
+    sign_rule: str | np.ndarray
+    method: str = "trucco"
+    world_up: str = "z"
+    frame: str = "opencv"
+    image_width: int | None = None
+    image_height: int | None = None
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def is_stack(self) -> bool:
+        return np.ndim(self.fx) == 1
+
+    @cached_property
+    def rotation_vector(self) -> np.ndarray:
+        """Rodrigues vector(s) of ``rotation``, (3,) or (N, 3), radians (computed on first use)."""
+        return rotvec_from_rotation(self.rotation)
+
+    @property
+    def K(self) -> np.ndarray:
+        """Intrinsic matrix/matrices (3, 3) or (N, 3, 3)."""
+        fx, fy, ox, oy, s = (np.asarray(v, dtype=np.float64) for v in (self.fx, self.fy, self.ox, self.oy, self.skew))
+        K = np.zeros(fx.shape + (3, 3))
+        K[..., 0, 0], K[..., 0, 1], K[..., 0, 2] = fx, s, ox
+        K[..., 1, 1], K[..., 1, 2], K[..., 2, 2] = fy, oy, 1.0
+        return K
+
+    @property
+    def camera_matrix(self) -> np.ndarray:
+        """``K [R | T]`` rebuilt from the parts, normalized so ``||row3[:3]|| = 1``."""
+        RT = np.concatenate([self.rotation, self.translation[..., None]], axis=-1)
+        if self.frame == "trucco":  # the Trucco-frame model u = -fx x/z + ox, v = -fy y/z + oy
+            RT = np.diag([-1.0, -1.0, 1.0]) @ RT
+        return self.K @ RT
+
+    @property
+    def intrinsics(self) -> Intrinsics | list[Intrinsics]:
+        """:class:`Intrinsics` (a list of them for a stack), with the image size when given."""
+        kw = {"image_width": self.image_width, "image_height": self.image_height}
+        if not self.is_stack:
+            return Intrinsics(fx=self.fx, fy=self.fy, ox=self.ox, oy=self.oy, skew=self.skew, **kw)
+        return [Intrinsics(fx=a, fy=b, ox=c, oy=d, skew=e, **kw)
+                for a, b, c, d, e in zip(self.fx, self.fy, self.ox, self.oy, self.skew, strict=True)]
+
+    def as_dict(self) -> dict:
+        """The mapping ``ptzcal decompose`` writes (numpy values; lists for a stack)."""
+        out = {
+            "intrinsics": {"fx": self.fx, "fy": self.fy, "ox": self.ox, "oy": self.oy, "skew": self.skew},
+            "rotation": self.rotation,
+            "translation": self.translation,
+            "camera_center": self.camera_center,
+            "rotation_vector": self.rotation_vector,
+            "orientation": {"pan_deg": self.pan_deg, "tilt_deg": self.tilt_deg, "roll_deg": self.roll_deg,
+                            "world_up": self.world_up},
+            "orthogonality_error": self.orthogonality_error,
+            "handedness": self.handedness,
+            "sign_rule": self.sign_rule,
+            "method": self.method,
+        }
+        if self.frame != "opencv":
+            out["frame"] = self.frame
+        if self.image_width is not None:
+            out["image_width"] = self.image_width
+            out["image_height"] = self.image_height
+        return out
+
+
+# --- small helpers on component-first vectors of shape (3, N) -------------------------------------------------
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _where_name(i: int, n: int, single: bool) -> str:
+    return "camera matrix" if single else f"camera matrix {i} (of {n}, 0-based)"
+
+
+def _fail(cls, bad: np.ndarray, reason: str, single: bool):
+    i = int(np.flatnonzero(bad)[0])
+    raise cls(f"{_where_name(i, bad.size, single)}: {reason}")
+
+
+def _choose_sign(m, C, points, single):
+    """sigma (N,) and the rule used (N,) of str; see the module docstring, step 2."""
+    n = m.shape[-1]
+    a3, b3 = m[2, :3], m[2, 3]
+    sigma = np.zeros(n)
+    rule = np.full(n, "right-handed", dtype=object)
+    if points is not None:
+        # depth of X = r3.X + Tz = a3.(X - C) (before the sign); a point on the principal plane does not count
+        if points.ndim == 2:
+            depth = np.einsum("in,ki->kn", a3, points) + b3  # (K, N)
+        else:
+            depth = np.einsum("in,nki->kn", a3, points) + b3
+        X = points[:, :, None] if points.ndim == 2 else np.moveaxis(points, 0, -1)  # (K, 3, N)
+        dist = np.sqrt(((X - C[None]) ** 2).sum(axis=1))
+        clear = np.abs(depth) > _TINY * dist
+        npos = (clear & (depth > 0)).sum(axis=0)
+        nneg = (clear & (depth < 0)).sum(axis=0)
+        decided = (npos + nneg) > 0
+        sigma = np.where(decided, np.where(npos >= nneg, 1.0, -1.0), 0.0)
+        rule = np.where(decided, "points", rule)
+        split = decided & (np.minimum(npos, nneg) > 0)
+        if split.any():
+            i = int(np.flatnonzero(split)[0])
+            warnings.warn(f"{_where_name(i, n, single)}: {int(min(npos[i], nneg[i]))} of {int(npos[i] + nneg[i])} "
+                          "points are behind the camera whichever sign is chosen; kept the majority in front",
+                          PtzcalWarning, stacklevel=3)
+    # the world origin: depth Tz = m34, its distance ||C||
+    todo = sigma == 0
+    origin_ok = todo & (np.abs(b3) > _TINY * np.sqrt(_dot(C, C)))
+    sigma = np.where(origin_ok, np.sign(b3), sigma)
+    rule = np.where(origin_ok, "origin", rule)
+    # neither decides: make the image axes right-handed, det(M[:, :3]) > 0
+    left = sigma == 0
+    if left.any():
+        det = _dot(m[0, :3], _cross(m[1, :3], m[2, :3]))
+        sigma = np.where(left, np.sign(det), sigma)
+        i = int(np.flatnonzero(left)[0])
+        warnings.warn(f"{_where_name(i, n, single)}: the world origin lies on the camera's principal plane and no "
+                      "points were given, so the sign of the matrix was chosen to make the image axes right-handed "
+                      "(sign_rule: right-handed); pass the calibration points to be sure", PtzcalWarning, stacklevel=3)
+    return sigma, rule
+
+
+def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image_size=None,
+              frame: str = "opencv") -> Decomposition:
+    """Decompose camera matrix ``M`` (3, 4), or a stack (N, 3, 4), into K, R, T, C and orientation.
+
+    Parameters
+    ----------
+    M : array (3, 4) or (N, 3, 4)
+        Camera matrix/matrices ``~ K [R | T]``, any non-zero scale and sign.
+    method : "trucco" (zero skew, design.md section 3) or "rq" (RQ of M[:, :3], recovers skew).
+    world_up : "z" (default), "-z", "y", "-y", "x" or "-x": the world axis pointing up, for pan/tilt/roll.
+    points : array (K, 3) (shared by a stack) or (N, K, 3), optional
+        World points known to be in front of the camera (the calibration points, or their centroid): they
+        choose the sign of M. Without them the world origin is assumed to be in front.
+    image_size : (width, height) in pixels, optional; recorded for later commands.
+    frame : "opencv" (default: x right, y down) or "trucco" (x, y negated; the model
+        ``u = -fx x/z + ox``). The intrinsics, centre and orientation do not depend on it.
+
+    Returns
+    -------
+    Decomposition
+        Floats for one matrix, arrays of length N for a stack.
+
+    Raises
+    ------
+    InputError
+        Wrong shape, non-finite entries, bad method/world_up/points/image_size.
+    DegenerateDataError
+        The third row's first three entries are zero, M has rank < 3, or M[:, :3] is singular (a camera
+        centre at infinity).
+    """
+    if method not in METHODS:
+        raise InputError(f"decomposition method must be one of {', '.join(METHODS)}, got {method!r}")
+    if frame not in FRAMES:
+        raise InputError(f"camera frame must be one of {', '.join(FRAMES)}, got {frame!r}")
+    axes = world_axes(world_up)
+    up_name = str(world_up).strip().lower().lstrip("+")
+    M = as_matrix(M, (3, 4), "camera matrix", allow_stack=True)
+    single = M.ndim == 2
+    stack = M[None] if single else M
+    n = stack.shape[0]
+    if n == 0:
+        raise InputError("camera matrix stack is empty, got shape (0, 3, 4)")
+    width = height = None
+    if image_size is not None:
+        try:
+            width, height = (int(v) for v in image_size)
+        except (TypeError, ValueError):
+            raise InputError(f"image size must be (width, height), got {image_size!r}") from None
+        if width <= 0 or height <= 0 or (width, height) != tuple(image_size):
+            raise InputError(f"image size must be two positive integers, got {image_size!r}")
+    if points is not None:
+        points = np.asarray(points, dtype=np.float64)
+        ok = (points.ndim == 2 and points.shape[1] == 3 and points.shape[0] >= 1) or \
+             (points.ndim == 3 and points.shape[0] == n and points.shape[2] == 3 and points.shape[1] >= 1)
+        if not ok:
+            raise InputError(f"points must have shape (K, 3) or (N, K, 3) with N = {n} matrices, "
+                             f"got {tuple(points.shape)}")
+        check_finite(points.reshape(-1, 3), "points")
+
+    # component-first layout: m[i, j] is the (N,) array of entry (i, j)
+    m = np.ascontiguousarray(stack.transpose(1, 2, 0))
+    row_norm = np.sqrt((m * m).sum(axis=1))  # (3, N)
+    gamma = np.sqrt(_dot(m[2, :3], m[2, :3]))
+    bad = gamma <= _TINY * np.sqrt((row_norm ** 2).sum(axis=0))
+    if bad.any():
+        _fail(DegenerateDataError, bad, "the third row's first three entries are zero (m31 = m32 = m33 = 0): "
+              "not a finite projective camera", single)
+    m = m / gamma
+    row_norm = row_norm / gamma
+
+    # right null vector of M: its signed 3x3 minors h_j = (-1)^j det(M without column j)
+    c0, c1, c2, c3 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
+    x23 = _cross(c2, c3)
+    h = np.stack([_dot(c1, x23), -_dot(c0, x23), _dot(c0, _cross(c1, c3)), -_dot(c0, _cross(c1, c2))])
+    scale = row_norm.prod(axis=0)  # Hadamard: every minor is at most this
+    bad = np.sqrt((h * h).sum(axis=0)) <= _TINY * scale
+    if bad.any():
+        _fail(DegenerateDataError, bad, "the matrix has rank < 3, so it is not a camera matrix", single)
+    a_norm = np.sqrt((m[:, :3] ** 2).sum(axis=1)).prod(axis=0)
+    bad = np.abs(h[3]) <= _TINY * a_norm
+    if bad.any():
+        _fail(DegenerateDataError, bad, "M[:, :3] is singular: the camera centre is at infinity (an affine camera), "
+              "which this decomposition does not handle", single)
+    C = h[:3] / h[3]
+
+    sigma, rule = _choose_sign(m, C, points, single)
+    q1, q2, q3 = m[0, :3] * sigma, m[1, :3] * sigma, m[2, :3] * sigma
+
+    ox = _dot(q1, q3)
+    oy = _dot(q2, q3)
+    if method == "trucco":
+        fx = np.sqrt(np.maximum(_dot(q1, q1) - ox * ox, 0.0))
+        fy = np.sqrt(np.maximum(_dot(q2, q2) - oy * oy, 0.0))
+        r1 = (q1 - ox * q3) / fx
+        r2 = (q2 - oy * q3) / fy
+        skew = np.zeros(n)
+    else:  # RQ by Gram-Schmidt from the bottom row: q2 = fy r2 + oy r3, q1 = fx r1 + skew r2 + ox r3
+        w2 = q2 - oy * q3
+        fy = np.sqrt(_dot(w2, w2))
+        r2 = w2 / fy
+        skew = _dot(q1, r2)
+        w1 = q1 - skew * r2 - ox * q3
+        fx = np.sqrt(_dot(w1, w1))
+        r1 = w1 / fx
+    r3 = q3
+
+    # R0 R0^T - I from the six dot products
+    d11, d22, d33 = _dot(r1, r1) - 1, _dot(r2, r2) - 1, _dot(r3, r3) - 1
+    d12, d13, d23 = _dot(r1, r2), _dot(r1, r3), _dot(r2, r3)
+    ortho = np.sqrt(d11 ** 2 + d22 ** 2 + d33 ** 2 + 2 * (d12 ** 2 + d13 ** 2 + d23 ** 2))
+
+    left = _dot(r1, _cross(r2, r3)) < 0
+    flip = np.where(left, -1.0, 1.0)
+    r2 = r2 * flip
+    fy = fy * flip
+    skew = skew * flip
+
+    if method == "trucco":
+        # nearest rotation (orthogonal polar factor (R0 R0^T)^(-1/2) R0) in closed form: r3 is a unit vector
+        # orthogonal to the unit vectors r1, r2, so only the 2x2 block [[1, c], [c, 1]] of R0 R0^T differs
+        # from I; its inverse square root is [[alpha, beta], [beta, alpha]]
+        c = _dot(r1, r2)
+        ip, im = 1.0 / np.sqrt(1.0 + c), 1.0 / np.sqrt(1.0 - c)
+        alpha, beta = 0.5 * (ip + im), 0.5 * (ip - im)
+        r1, r2 = alpha * r1 + beta * r2, beta * r1 + alpha * r2
+    # (rq: Gram-Schmidt rows are orthonormal to rounding already)
+
+    R = np.stack([r1, r2, r3])  # (3 rows, 3 components, N)
+    T = -np.einsum("ijn,jn->in", R, C)
+
+    pan, tilt, roll = _orientation(r1, r2, r3, axes)
+
+    if frame == "trucco":
+        R = R * np.array([-1.0, -1.0, 1.0])[:, None, None]
+        T = T * np.array([-1.0, -1.0, 1.0])[:, None]
+
+    notes = []
+    if method == "trucco":
+        big = ortho > _ORTHO_WARN
+        if big.any():
+            i = int(np.flatnonzero(big)[0])
+            msg = (f"{_where_name(i, n, single)}: the Trucco steps give a rotation {ortho[i]:.3g} from orthonormal "
+                   f"({int(big.sum())} of {n} matrices above {_ORTHO_WARN}): the matrix has skew or noise; the nearest "
+                   "rotation is returned and skew is reported as 0 (use method 'rq' to estimate the skew)")
+            notes.append(msg)
+            warnings.warn(msg, PtzcalWarning, stacklevel=2)
+
+    hand = np.where(left, "left", "right")
+    rot = np.ascontiguousarray(R.transpose(2, 0, 1))
+    if single:
+        def f(a):
+            return float(a[0])
+        return Decomposition(
+            fx=f(fx), fy=f(fy), ox=f(ox), oy=f(oy), skew=f(skew), rotation=rot[0], translation=T[:, 0].copy(),
+            camera_center=C[:, 0].copy(), pan_deg=f(pan), tilt_deg=f(tilt), roll_deg=f(roll),
+            orthogonality_error=f(ortho), handedness=str(hand[0]), sign_rule=str(rule[0]), method=method,
+            world_up=up_name, frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
+    return Decomposition(
+        fx=fx, fy=fy, ox=ox, oy=oy, skew=skew, rotation=rot, translation=np.ascontiguousarray(T.T),
+        camera_center=np.ascontiguousarray(C.T), pan_deg=pan, tilt_deg=tilt, roll_deg=roll,
+        orthogonality_error=ortho, handedness=hand, sign_rule=rule.astype(str), method=method, world_up=up_name,
+        frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
+
+
+def _orientation(r1, r2, r3, axes):
+    """pan, tilt, roll (degrees, (N,)) of a camera with world-to-camera rows r1, r2, r3 (component-first).
+
+    In the world horizontal frame (right, forward, up) = ``axes``: the optical axis is d = r3,
+    ``pan = atan2(d.right, d.forward)``, ``tilt = atan2(d.up, hypot(d.right, d.forward))``. The level camera
+    x axis is ``x0 = d x up``, with ``y0 = d x x0`` pointing down; ``roll = atan2(r1.y0, r1.x0)``. Looking
+    straight up or down, pan is read from the camera's y axis (which points forward-horizontal of the head
+    there: along the heading looking up, against it looking down) and roll is 0.
+    """
+    d = axes @ r3
+    x = axes @ r1
+    y = axes @ r2
+    horiz = np.hypot(d[0], d[1])
+    tilt = np.arctan2(d[2], horiz)
+    pole = horiz <= _TINY
+    s = np.where(d[2] >= 0, 1.0, -1.0)
+    pan = np.where(pole, np.arctan2(s * y[0], s * y[1]), np.arctan2(d[0], d[1]))
+    # x0 = d x e_up = (d_f, -d_r, 0); y0 = d x x0
+    x0 = np.stack([d[1], -d[0], np.zeros_like(d[0])])
+    y0 = _cross(d, x0)
+    roll = np.where(pole, 0.0, np.arctan2(_dot(x, y0), _dot(x, x0)))
+    return np.degrees(pan), np.degrees(tilt), np.degrees(roll)
