@@ -549,8 +549,13 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     sol = least_squares(model.residuals, p0, jac=model.jacobian, method="lm", x_scale="jac",
                         max_nfev=max_iterations * (len(p0) + 1))
     p = sol.x
-    if not np.all(np.isfinite(p)) or sol.status <= 0:
-        raise EstimationError(f"the refinement did not converge ({sol.message})")
+    if not np.all(np.isfinite(p)) or sol.status < 0:
+        raise EstimationError(f"the refinement failed ({sol.message})")
+    if sol.status == 0:
+        msg = (f"the refinement stopped at its evaluation limit ({sol.nfev} evaluations) before converging: "
+               f"the {method} start may be poor" + ("; use --method dlt" if method == "pinv" else ""))
+        notes.append(msg)
+        warnings.warn(msg, PtzcalWarning, stacklevel=2)
     K, R, T = model.camera(p)
     # re-linearize at the optimum (v = 0) so the rotation errors are about the final camera axes
     m_opt = _Model(W, I, R, free_skew)
