@@ -21,12 +21,22 @@ COMMANDS = {
     "estimate": "estimate:estimate",
     "decompose": "decompose:decompose",
     "synth": "synth:synth",
+    "center": "center:center",
+    "predict": "predict:predict",
+    "export": "export:export",
+    "calibrate": "calibrate:calibrate",
+    "model": "model:model",
 }
 
 HELP = {
     "estimate": "Estimate the 3x4 camera matrix from 3D points and their pixels (DLT).",
     "decompose": "Split a 3x4 camera matrix into intrinsics, rotation, translation and centre.",
     "synth": "Make reproducible synthetic data sets (rigs, rendered pairs, sweeps).",
+    "center": "Pan/tilt that bring a pixel to the image centre, exact at any tilt; slew time and trajectory.",
+    "predict": "Where pixels appear after a pan/tilt move, and whether they are still in view.",
+    "export": "Write a camera file as OpenCV, ROS camera_info, ptzcal YAML or JSON (--zoom for PTZ models).",
+    "calibrate": "Intrinsics and distortion from chessboard images or corner files; writes a model file.",
+    "model": "Build and inspect PTZ model files: init, add-zoom, fit-units, show.",
 }
 
 

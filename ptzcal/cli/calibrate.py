@@ -1,0 +1,170 @@
+"""``ptzcal calibrate``: intrinsics and distortion from chessboard images or corner files (Zhang's method)."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from ..chessboard import DIST_MODELS
+from . import options
+
+
+def _size(text):
+    import re
+
+    from ..errors import InputError
+
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m or int(m.group(1)) <= 0 or int(m.group(2)) <= 0:
+        raise InputError(f"image size must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+@click.command(name="calibrate")
+@click.argument("images", nargs=-1, type=click.Path(dir_okay=False))
+@click.option("--chessboard", "board", default=None, help="Inner corners COLSxROWS, e.g. 9x6 (with IMAGES).")
+@click.option("--square", default="1", show_default=True,
+              help="Square size: 25mm, 2.5cm, 0.025m or a plain number (metres). Does not change the intrinsics.")
+@click.option("--detector", type=click.Choice(["classic", "sb"]), default="classic", show_default=True,
+              help="classic: findChessboardCorners + cornerSubPix; sb: findChessboardCornersSB.")
+@click.option("--dist-model", type=click.Choice(list(DIST_MODELS)), default="k1k2p1p2k3", show_default=True,
+              help="Distortion terms to estimate (k1k2 = two radial terms, as Zhang).")
+@click.option("--fix-aspect", is_flag=True, help="Keep fx/fy fixed at 1 (square pixels), as OpenCV's sample.")
+@click.option("--corners", "corner_files", multiple=True, type=click.Path(dir_okay=False),
+              help="Corner file per view (rows of x y pairs, e.g. Zhang's data1.txt) instead of IMAGES; repeat.")
+@click.option("--model-points", type=click.Path(dir_okay=False), default=None,
+              help="Target points for --corners: rows of x y pairs (Z = 0) or x y z.")
+@click.option("--image-size", default=None, help="WIDTHxHEIGHT of the images the corner files come from.")
+@click.option("--draw", "draw_dir", type=click.Path(file_okay=False), default=None,
+              help="Write each image with its detected corners to this folder (PNG).")
+@click.option("--progress/--no-progress", default=None, help="Progress bar on stderr (default: when a terminal).")
+@click.option("--zoom", type=float, default=None, help="Zoom value of these images: adds a zoom step.")
+@click.option("--model", "model_file", type=click.Path(dir_okay=False), default=None,
+              help="Add the result as zoom step --zoom to this model file (in place unless -o).")
+@click.option("--replace", is_flag=True, help="Replace an existing zoom step at the same zoom value.")
+@click.option("--name", "camera_name", default="camera", show_default=True, help="camera_name of a new model.")
+@options.output
+@options.fmt()
+def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_files, model_points, image_size,
+              draw_dir, progress, zoom, model_file, replace, camera_name, output, fmt):
+    """Calibrate intrinsics and distortion from chessboard IMAGES (or --corners files).
+
+    Writes a ptzcal model file (stdout or -o) with the intrinsics, distortion, their standard errors,
+    the RMS reprojection error, and a `calibration` block: per-image RMS, images whose board was not
+    found. With --zoom Z --model FILE the result becomes zoom step Z of FILE instead (written in
+    place atomically, or to -o) and the step is printed.
+
+    \b
+    Examples:
+      ptzcal calibrate left*.jpg --chessboard 9x6 --square 25mm -o cam.yaml
+      ptzcal calibrate --corners data1.txt --corners data2.txt ... --model-points Model.txt \\
+          --image-size 640x480 --dist-model k1k2
+    """
+    import numpy as np
+
+    from ..chessboard import board_points, corners_from_rows, detect_corners, draw_corners, parse_board, parse_length
+    from ..chessboard import calibrate as run
+    from ..errors import InputError
+    from ..io.atomic import write_png, write_text
+    from ..io.camera_files import dumps_ptzcal, load_model, provenance
+    from ..io.output import dumps, to_builtin
+    from ..model import PTZModel, ZoomStep
+
+    if model_file and zoom is None:
+        raise click.UsageError("--model needs --zoom (the zoom value of the new step)")
+    if bool(images) == bool(corner_files):
+        raise click.UsageError("give chessboard IMAGES or --corners files (one of them)")
+    info: dict = {"dist_model": dist_model}
+    names: list[str] = []
+    not_found: list[str] = []
+    obj_list, img_list = [], []
+    if corner_files:
+        if not model_points or not image_size:
+            raise click.UsageError("--corners needs --model-points and --image-size")
+        from ..io.text import read_table
+
+        size = _size(image_size)
+        table = read_table(model_points)
+        model = corners_from_rows(table, 3) if table.shape[1] == 3 else corners_from_rows(table, 2)
+        if model.shape[1] == 2:
+            model = np.hstack([model, np.zeros((model.shape[0], 1))])
+        for f in corner_files:
+            pts = corners_from_rows(read_table(f), 2)
+            if pts.shape[0] != model.shape[0]:
+                raise InputError(f"holds {pts.shape[0]} corners but {model_points} holds {model.shape[0]} "
+                                 "target points (same order expected)", source=f)
+            obj_list.append(model)
+            img_list.append(pts)
+            names.append(str(f))
+        info.update(model_points=str(model_points), corner_files=len(corner_files))
+    else:
+        if not board:
+            raise click.UsageError("IMAGES need --chessboard COLSxROWS (inner corners)")
+        from ..io.images import read_image
+
+        cols, rows = parse_board(board)
+        square_m = parse_length(square)
+        model = board_points(cols, rows, square_m)
+        info.update(chessboard=f"{cols}x{rows}", square_size_m=square_m, detector=detector)
+        if draw_dir and not os.path.isdir(draw_dir):
+            raise InputError(f"--draw folder does not exist: {draw_dir}")
+        size = None
+        show = progress if progress is not None else sys.stderr.isatty()
+        with click.progressbar(images, label="detecting corners", file=sys.stderr, hidden=not show) as bar:
+            for f in bar:  # one image at a time: detection is per image
+                gray = read_image(f)
+                hw = (gray.shape[1], gray.shape[0])
+                if size is None:
+                    size = hw
+                elif hw != size:
+                    raise InputError(f"image is {hw[0]}x{hw[1]}, the first image is {size[0]}x{size[1]}", source=f)
+                corners = detect_corners(gray, (cols, rows), detector)
+                if draw_dir:
+                    out = os.path.join(draw_dir, os.path.splitext(os.path.basename(f))[0] + "_corners.png")
+                    write_png(out, draw_corners(gray, (cols, rows), corners))
+                if corners is None:
+                    not_found.append(str(f))
+                    continue
+                obj_list.append(model)
+                img_list.append(corners)
+                names.append(str(f))
+        info["not_found"] = not_found
+        if len(img_list) < 2:
+            from ..errors import DegenerateDataError
+
+            raise DegenerateDataError(f"the {cols}x{rows} board was found in {len(img_list)} of {len(images)} "
+                                      "images; calibration needs at least 2 views")
+    result = run(obj_list, img_list, size, dist_model=dist_model, fix_aspect=fix_aspect)
+    info.update(views=result.views, points=result.points, rms_px=result.rms_px,
+                per_image=[{"file": n, "rms_px": float(r)} for n, r in zip(names, result.per_view_rms_px,
+                                                                              strict=True)])
+    inputs = list(corner_files) + ([model_points] if model_points else []) or list(images)
+    prov = provenance("ptzcal calibrate", inputs)
+    if zoom is not None:
+        step = ZoomStep.from_intrinsics(zoom, result.intrinsics, extra={
+            "standard_errors": result.standard_errors, "reprojection_rms_px": result.rms_px,
+            "calibration": info, "provenance": prov})
+        if model_file:
+            base = load_model(model_file)
+            if base.image_width is not None and (base.image_width, base.image_height) != tuple(size):
+                raise InputError(f"the model is for {base.image_width}x{base.image_height} images, these are "
+                                 f"{size[0]}x{size[1]}", source=model_file, key="image_width")
+            updated = base.with_zoom_step(step, replace_existing=replace)
+            write_text(output if output not in (None, "-") else model_file, dumps_ptzcal(updated))
+            text = dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.intrinsics.as_dict(),
+                                                   **step.extra}}), fmt)
+            click.echo(text, nl=False)
+            return
+        new = PTZModel(camera_name=camera_name, intrinsics=result.intrinsics, zoom_table=(step,),
+                       standard_errors=result.standard_errors, reprojection_rms_px=result.rms_px, provenance=prov,
+                       extra={"calibration": info})
+    else:
+        new = PTZModel(camera_name=camera_name, intrinsics=result.intrinsics, standard_errors=result.standard_errors,
+                       reprojection_rms_px=result.rms_px, provenance=prov, extra={"calibration": info})
+    text = dumps_ptzcal(new, fmt=fmt)
+    if output in (None, "-"):
+        click.echo(text, nl=False)
+    else:
+        write_text(output, text)
