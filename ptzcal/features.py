@@ -1,0 +1,296 @@
+"""Feature detection and matching with OpenCV, the picture of the matches, and ``estimate_rotation``.
+
+This is the only module of ``ptzcal pan`` that touches images; the geometry is in
+:mod:`ptzcal.geometry.rotation_fit` and works on matched points alone.
+
+Matching: SIFT (default, ``cv2.SIFT_create``), ORB or AKAZE descriptors; all-pairs descriptor
+distances as one matrix product (float L2 for SIFT, Hamming through unpacked bits for the binary
+ones), Lowe's ratio test on the two nearest neighbours, and a cross-check (mutual nearest neighbours).
+
+Example
+-------
+>>> import numpy as np
+>>> from ptzcal.features import estimate_rotation
+>>> rng = np.random.default_rng(1)
+>>> x1 = rng.uniform([0, 0], [640, 480], (100, 2))
+>>> fit = estimate_rotation(pts1=x1, pts2=x1, focal_px=600.0, image_size=(640, 480))
+>>> fit.pan_deg, fit.tilt_deg
+(0.0, 0.0)
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import DegenerateDataError, EstimationError, InputError
+from .geometry.camera import Intrinsics
+from .geometry.rotation_fit import (
+    MIN_MATCHES,
+    RotationFit,
+    fit_rotation,
+    fit_rotations,
+    pairwise_consistency,
+    transfer,
+)
+
+FEATURES = ("sift", "orb", "akaze")
+#: default caps on the number of keypoints per image (the matching is quadratic in it)
+MAX_FEATURES = {"sift": 5000, "orb": 5000, "akaze": 5000}
+FAST_MAX_SIDE = 800          # --fast: detect on images downscaled so that the longer side is at most this
+FAST_MAX_FEATURES = 2000
+
+
+@dataclass
+class Features:
+    """Keypoint positions (N, 2) in full-resolution pixels and their descriptors (N, D)."""
+
+    points: np.ndarray
+    descriptors: np.ndarray | None
+    binary: bool
+
+
+def _detector(method: str, max_features: int):
+    import cv2
+
+    if method == "sift":
+        return cv2.SIFT_create(nfeatures=max_features)
+    if method == "orb":
+        return cv2.ORB_create(nfeatures=max_features)
+    if method == "akaze":
+        # OpenCV 5 moved AKAZE to the contrib module xfeatures2d
+        make = getattr(cv2, "AKAZE_create", None) or cv2.xfeatures2d.AKAZE_create
+        return make()
+    raise InputError(f"features must be one of {', '.join(FEATURES)}, got {method!r}")
+
+
+def detect(image: np.ndarray, method: str = "sift", max_features: int | None = None, fast: bool = False,
+           name: str = "image") -> Features:
+    """Detect and describe keypoints of a grayscale uint8 image (H, W).
+
+    ``fast``: detect on a copy downscaled so its longer side is at most 800 px, with at most 2000
+    keypoints, and scale the positions back to full-resolution pixels (``x_full = (x + 0.5) s - 0.5``).
+    """
+    import cv2
+
+    if method not in FEATURES:
+        raise InputError(f"features must be one of {', '.join(FEATURES)}, got {method!r}")
+    cap = max_features or (FAST_MAX_FEATURES if fast else MAX_FEATURES[method])
+    img, s = image, 1.0
+    if fast and max(image.shape[:2]) > FAST_MAX_SIDE:
+        s = max(image.shape[:2]) / FAST_MAX_SIDE
+        img = cv2.resize(image, (round(image.shape[1] / s), round(image.shape[0] / s)), interpolation=cv2.INTER_AREA)
+        s = image.shape[1] / img.shape[1]
+    kps, desc = _detector(method, cap).detectAndCompute(img, None)
+    if len(kps) > cap:  # AKAZE has no cap of its own: keep the strongest responses
+        order = np.argsort([-k.response for k in kps])[:cap]
+        kps, desc = [kps[i] for i in order], desc[order]
+    if not kps or desc is None:
+        raise DegenerateDataError("no features found: the image is blank or featureless", source=name)
+    pts = cv2.KeyPoint_convert(kps).astype(np.float64)
+    pts = (pts + 0.5) * s - 0.5
+    return Features(pts, desc, binary=desc.dtype == np.uint8)
+
+
+def match(f1: Features, f2: Features, ratio: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
+    """Ratio-test + cross-checked matches; returns matched pixels ``(pts1, pts2)``, each (M, 2).
+
+    Distances of all descriptor pairs come from one matrix product: ``|a - b|^2 = |a|^2 + |b|^2 - 2 a.b``
+    for float descriptors, ``hamming = |a| + |b| - 2 a.b`` on unpacked bits for binary ones.
+    """
+    a, b = f1.descriptors, f2.descriptors
+    if len(a) < 2 or len(b) < 2:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    if f1.binary:
+        a = np.unpackbits(a, axis=1).astype(np.float32)
+        b = np.unpackbits(b, axis=1).astype(np.float32)
+        d = (a @ b.T) * -2.0
+        d += a.sum(1)[:, None]
+        d += b.sum(1)[None, :]
+        r2 = ratio                                                    # Hamming distances: compare directly
+    else:
+        a = a.astype(np.float32)
+        b = b.astype(np.float32)
+        d = (a @ b.T) * -2.0                                          # squared L2 distances, in place
+        d += (a * a).sum(1)[:, None]
+        d += (b * b).sum(1)[None, :]
+        r2 = ratio * ratio                                            # ratio test on squared distances
+    rows = np.arange(len(d))
+    back = np.argmin(d, axis=0)                                       # best match of each feature of image 2
+    best = np.argmin(d, axis=1)
+    d1 = d[rows, best].copy()
+    d[rows, best] = np.inf
+    d2 = d.min(axis=1)                                                # second-nearest distance
+    ok = (np.maximum(d1, 0) < r2 * np.maximum(d2, 0)) & (back[best] == rows)
+    return f1.points[ok], f2.points[best[ok]]
+
+
+def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, magnify: float = 20.0,
+                 max_width: int = 2400) -> np.ndarray:
+    """A BGR picture: the two images side by side, inlier matches as green lines, and in image 2 the
+    residual vectors (model prediction minus measurement) magnified ``magnify`` times, in red.
+    """
+    import cv2
+
+    def bgr(im):
+        return cv2.cvtColor(im, cv2.COLOR_GRAY2BGR) if im.ndim == 2 else im.copy()
+
+    a, b = bgr(image1), bgr(image2)
+    h = max(a.shape[0], b.shape[0])
+    canvas = np.zeros((h, a.shape[1] + b.shape[1], 3), np.uint8)
+    canvas[:a.shape[0], :a.shape[1]] = a
+    canvas[:b.shape[0], a.shape[1]:] = b
+    s = min(1.0, max_width / canvas.shape[1])
+    if s < 1.0:
+        canvas = cv2.resize(canvas, (round(canvas.shape[1] * s), round(canvas.shape[0] * s)),
+                            interpolation=cv2.INTER_AREA)
+    off = np.array([a.shape[1], 0.0])
+    p1 = np.asarray(pts1) * s
+    p2 = (np.asarray(pts2) + off) * s
+    tip = p2 + np.asarray(residuals) * magnify * s
+    lw = max(1, round(2 * s))
+    lines = np.stack([p1, p2], axis=1).round().astype(np.int32)
+    cv2.polylines(canvas, list(lines), False, (0, 200, 0), 1, cv2.LINE_AA)
+    vecs = np.stack([p2, tip], axis=1).round().astype(np.int32)
+    cv2.polylines(canvas, list(vecs), False, (0, 0, 255), lw, cv2.LINE_AA)
+    cv2.putText(canvas, f"{len(p1)} inliers, residuals x{magnify:g} (red)", (10, 30), cv2.FONT_HERSHEY_SIMPLEX,
+                0.9, (0, 255, 255), 2, cv2.LINE_AA)
+    return canvas
+
+
+def _as_image(img, k: int):
+    from .io.images import read_image
+
+    if isinstance(img, (str, os.PathLike)):
+        return read_image(img), os.fspath(img)
+    arr = np.asarray(img)
+    if arr.ndim == 3:
+        import cv2
+
+        arr = cv2.cvtColor(arr, cv2.COLOR_BGR2GRAY)
+    if arr.ndim != 2 or arr.size == 0:
+        raise InputError(f"image {k + 1} must be a (H, W) or (H, W, 3) array, got shape {arr.shape}")
+    if arr.dtype != np.uint8:
+        arr = np.clip(arr, 0, 255).astype(np.uint8)
+    return arr, f"image {k + 1}"
+
+
+def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None,
+                      focal_px: float | None = None, model: str = "pan-tilt", tilt1: float = 0.0,
+                      estimate_center: bool = False, features: str = "sift", fast: bool = False,
+                      max_features: int | None = None, ratio: float = 0.8, image_size=None,
+                      consistency: bool = True) -> RotationFit:
+    """Rotation of a camera turning about its centre between two or more images (radians inside).
+
+    ``images``: arrays (gray or BGR) or paths; or give matched pixels ``pts1``, ``pts2`` (N, 2) instead.
+    Intrinsics: ``intrinsics`` (known K), or ``focal_px`` (square pixels, principal point at the image
+    centre), or neither (the focal length is estimated). ``model``: ``pan`` / ``pan-tilt`` / ``full``;
+    ``tilt1``: absolute tilt (radians) of the first image. With 3+ images every image is fitted
+    relative to the first in one least-squares problem, and ``consistency`` compares the
+    independent 1-3 fit with the composition of 1-2 and 2-3 (consecutive triples).
+
+    Returns a :class:`ptzcal.geometry.rotation_fit.RotationFit`; ``fit.pan_deg`` is positive when the
+    camera turned right, ``fit.tilt_deg`` when it turned up.
+
+    >>> import numpy as np
+    >>> x = np.random.default_rng(0).uniform(0, 500, (50, 2))
+    >>> round(estimate_rotation(pts1=x, pts2=x + [0.0, 0.0], focal_px=800, image_size=(501, 501)).pan_deg, 9)
+    0.0
+    """
+    if intrinsics is not None and focal_px is not None:
+        raise InputError("give either intrinsics or focal_px, not both")
+    grays, names = [], []
+    for k, img in enumerate(images):
+        g, name = _as_image(img, k)
+        grays.append(g)
+        names.append(name)
+    if grays:
+        sizes = {g.shape for g in grays}
+        if len(sizes) > 1:
+            desc = ", ".join(f"{n} is {g.shape[1]}x{g.shape[0]}" for n, g in zip(names, grays, strict=True))
+            raise InputError(f"images must all have the same size: {desc}")
+        image_size = (grays[0].shape[1], grays[0].shape[0])
+    if pts1 is not None or pts2 is not None:
+        if pts1 is None or pts2 is None:
+            raise InputError("give both pts1 and pts2")
+        if len(grays) > 2:
+            raise InputError("matched points describe one pair: give at most two images with pts1, pts2")
+        pairs = [(0, 1, pts1, pts2)]
+        n_images = 2
+    else:
+        if len(grays) < 2:
+            raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
+        if ratio <= 0 or ratio > 1:
+            raise InputError(f"ratio must be in (0, 1], got {ratio}")
+        feats = [detect(g, features, max_features, fast, name) for g, name in zip(grays, names, strict=True)]
+        n_images = len(grays)
+        pairs = []
+        for i in range(n_images):
+            for j in range(i + 1, n_images):
+                p1, p2 = match(feats[i], feats[j], ratio)
+                # non-consecutive pairs may not overlap: use them only when they match well
+                if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
+                    pairs.append((i, j, p1, p2))
+                if j == i + 1 and len(p1) < MIN_MATCHES:
+                    where = names[0] if n_images == 2 else f"{names[i]} and {names[j]}"
+                    raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
+                                          "not overlap, or are featureless", source=where)
+    if image_size is None:
+        if intrinsics is None or intrinsics.image_size is None:
+            raise InputError("image_size (width, height) is needed for matched points without images")
+        image_size = intrinsics.image_size
+    w, h = int(image_size[0]), int(image_size[1])
+    if focal_px is not None:
+        if not np.isfinite(focal_px) or focal_px <= 0:
+            raise InputError(f"focal_px must be a positive number, got {focal_px}")
+        intrinsics = Intrinsics.from_focal(float(focal_px), w, h)
+    elif intrinsics is not None and intrinsics.image_size is None:
+        intrinsics = intrinsics.replace(image_width=w, image_height=h)
+    source = names[0] if n_images == 2 and names else None
+    if n_images == 2:
+        i, j, p1, p2 = pairs[0]
+        return fit_rotation(p1, p2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1, source=source)
+    fit = fit_rotations(pairs, n_images, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
+                        estimate_center=estimate_center)
+    if consistency:
+        _add_consistency(fit, pairs, intrinsics, (w, h), model, tilt1)
+    return fit
+
+
+def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, tilt1) -> None:
+    """Worst consecutive-triple residual of independent pair fits: R_ac vs R_bc R_ab."""
+    by = {(i, j): (p1, p2) for i, j, p1, p2 in pairs}
+    worst = None
+    for a in range(len(fit.images) - 2):
+        b, c = a + 1, a + 2
+        if (a, c) not in by:
+            continue
+        # each pair fit starts from the jointly estimated absolute tilt of its first image
+        t = [tilt1 + fit.images[k].tilt for k in (a, b, a)]
+        fits = [fit_rotation(*by[key], intrinsics, image_size=image_size, model=model, tilt1=tk)
+                for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
+        res = pairwise_consistency(*fits)
+        if worst is None or res[0] > worst[0]:
+            worst = res
+    if worst is not None:
+        fit.consistency_residual, fit.consistency_se = worst
+    else:
+        import warnings
+
+        from .errors import PtzcalWarning
+
+        warnings.warn("no consistency check: images 1 and 3 (two apart) share too few matches", PtzcalWarning,
+                      stacklevel=3)
+
+
+def residual_vectors(fit: RotationFit, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inlier points of pair ``k`` and their residuals (prediction minus measurement), for drawing."""
+    p = fit.pairs[k]
+    m = p["mask"]
+    return p["pts1"][m], p["pts2"][m], fit.residuals[k]
+
+
+__all__ = ["FEATURES", "Features", "detect", "draw_matches", "estimate_rotation", "match", "residual_vectors",
+           "transfer"]

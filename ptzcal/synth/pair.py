@@ -1,0 +1,62 @@
+"""Rendered rotation pairs: a real photograph as view 1, and view 2 of the same camera turned by a known
+pan and tilt, rendered with ``cv2.warpPerspective`` and the exact homography ``H = K R12 K^-1``.
+
+``R12 = relative_rotation(0, τ1, ψ, τ1 + τ)`` (design section 1) with ``K`` from the focal length,
+square pixels and the principal point at the image centre. Pixels of view 2 with no source are black.
+
+>>> import numpy as np
+>>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
+>>> view2, truth = render_pair(img, np.radians(2.0), 0.0, 150.0)
+>>> view2.shape, truth["pan_deg"]
+((120, 160), 2.0)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry.camera import Intrinsics
+from ..geometry.rotation_fit import rotation_homography
+from ..geometry.rotations import relative_rotation
+
+
+def crop_resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Centre-crop ``image`` to the aspect ratio ``width / height``, then resize to (width, height) (INTER_AREA)."""
+    import cv2
+
+    h, w = image.shape[:2]
+    if width <= 0 or height <= 0:
+        raise InputError(f"size must be positive, got {width}x{height}")
+    if w * height > h * width:  # too wide: crop columns
+        cw = round(h * width / height)
+        x0 = (w - cw) // 2
+        image = image[:, x0:x0 + cw]
+    else:
+        ch = round(w * height / width)
+        y0 = (h - ch) // 2
+        image = image[y0:y0 + ch]
+    interp = cv2.INTER_AREA if image.shape[1] >= width else cv2.INTER_CUBIC
+    return cv2.resize(image, (width, height), interpolation=interp)
+
+
+def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, first_tilt: float = 0.0):
+    """View 2 of ``image`` after the head turns by ``pan``, ``tilt`` (radians) from absolute tilt ``first_tilt``.
+
+    Returns ``(view2, truth)``: the rendered image (same size and type) and a mapping with pan_deg,
+    tilt_deg, first_tilt_deg, focal_px, the intrinsics, R12 and the homography H (pixels 1 -> 2).
+    """
+    import cv2
+
+    if not np.isfinite(focal_px) or focal_px <= 0:
+        raise InputError(f"focal length must be a positive number of pixels, got {focal_px}")
+    h, w = image.shape[:2]
+    cam = Intrinsics.from_focal(float(focal_px), w, h)
+    R12 = relative_rotation(0.0, first_tilt, pan, first_tilt + tilt)
+    H = rotation_homography(cam.K, R12)
+    # warpPerspective maps dst(x) = src(H^-1 x): passing H renders view 2 from view 1
+    view2 = cv2.warpPerspective(image, H, (w, h), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT)
+    truth = {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
+             "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": float(focal_px),
+             "image_width": w, "image_height": h, "intrinsics": cam.as_dict(), "R12": R12, "homography": H}
+    return view2, truth
