@@ -28,6 +28,9 @@ _LAZY = {
     "EstimationError": "errors:EstimationError",
     "estimate": "geometry.dlt:estimate",
     "decompose": "geometry.decompose:decompose",
+    "aim": "geometry.aim:aim",
+    "predict": "geometry.aim:predict",
+    "slew_time": "geometry.aim:slew_time",
 }
 
 __all__ = ["__version__", *_LAZY]

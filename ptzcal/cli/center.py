@@ -1,0 +1,181 @@
+"""``ptzcal center``: the pan/tilt that brings a pixel to the image centre (the principal point).
+
+Thin layer over :mod:`ptzcal.geometry.aim`; usage in docs/aiming.md. The pixel helpers here
+(``U V`` or ``--pixels``, the camera, one output row per pixel) are shared with ``ptzcal predict``.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+
+import click
+import numpy as np
+
+from ..errors import InputError, PtzcalError, PtzcalWarning
+from ..io.text import source_name
+from . import options
+
+#: negative pixel coordinates (``ptzcal center -20 35``) are values, not options
+CONTEXT = {"ignore_unknown_options": True}
+
+
+class AxisPair(click.ParamType):
+    """``100`` (both axes) or ``100,60`` (pan, tilt): a positive number per axis."""
+
+    name = "VALUE[,TILT]"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        parts = [p for p in str(value).replace(" ", "").split(",") if p]
+        try:
+            vals = tuple(float(p) for p in parts)
+        except ValueError:
+            vals = ()
+        if len(vals) not in (1, 2) or not all(np.isfinite(vals)) or min(vals) <= 0:
+            self.fail(f"expected one positive number or two as PAN,TILT, got {value!r}", param, ctx)
+        return vals * 2 if len(vals) == 1 else vals
+
+
+def pixel_arguments(f):
+    """``U V`` (optional) and ``--pixels FILE|-``: one pixel or a table of them."""
+    f = click.option("--pixels", "pixels_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+                     help="Table of pixels, rows 'u v' ('-' reads standard input); one output row each.")(f)
+    f = click.argument("v", type=float, required=False)(f)
+    return click.argument("u", type=float, required=False)(f)
+
+
+def read_pixels(u, v, pixels_file) -> tuple[np.ndarray, bool, str]:
+    """(pixels (N, 2), single, source) from ``U V`` or ``--pixels``; exactly one of the two."""
+    from ..geometry.validate import as_points
+    from ..io.text import read_table
+
+    if pixels_file is not None:
+        if u is not None:
+            raise click.UsageError("give either U V or --pixels, not both")
+        source = source_name(pixels_file)
+        try:
+            return as_points(read_table(pixels_file, 2), 2, "pixels"), False, source
+        except PtzcalError as exc:
+            raise exc.with_source(source) from None
+    if u is None or v is None:
+        raise click.UsageError("give the pixel as U V, or a table with --pixels FILE")
+    try:
+        return as_points([[u, v]], 2, "pixels"), True, "U V"
+    except PtzcalError as exc:
+        raise exc.with_source("U V") from None
+
+
+def load_camera(intrinsics_file, zoom=None):
+    """The intrinsics from ``--intrinsics`` (required), at ``--zoom`` when given."""
+    from ..io.camera_files import load_intrinsics
+
+    if intrinsics_file is None:
+        raise click.UsageError("--intrinsics FILE is required")
+    if zoom is not None:
+        raise InputError("--zoom needs a PTZ model file with a zoom table, which this version cannot read yet",
+                         source=source_name(intrinsics_file))
+    return load_intrinsics(intrinsics_file)
+
+
+def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None = None) -> None:
+    """Emit named columns (arrays (N,)) as one mapping (single pixel) or a list of N rows; ``extra``
+    (scalars) is added to every row."""
+    from ..io.output import to_builtin
+
+    keys = list(columns)
+    # + 0.0 turns -0.0 into 0.0 (no "tilt_deg: -0.0" for a pixel on the horizon line)
+    values = [to_builtin(np.asarray(c) + 0.0 if np.asarray(c).dtype.kind == "f" else np.asarray(c))
+              for c in columns.values()]
+    rows = [dict(zip(keys, vals, strict=True), **(extra or {})) for vals in zip(*values, strict=True)]
+    options.emit(rows[0] if single else rows, output, fmt)
+
+
+def write_trajectory(path, cam, pixel, start, traj) -> None:
+    """The sampled move as CSV (atomically), with the target pixel's track in the image."""
+    from ..geometry.aim import predict
+    from ..geometry.rotations import wrap_deg
+    from ..io.atomic import write_text
+
+    track = predict(cam, pixel, start, (traj.pan, traj.tilt)).pixels
+    table = np.column_stack([traj.t, wrap_deg(np.degrees(traj.pan)), np.degrees(traj.tilt),
+                             np.degrees(traj.pan_rate), np.degrees(traj.tilt_rate), track, traj.inputs])
+    buf = io.StringIO()
+    np.savetxt(buf, table, delimiter=",", fmt="%.10g", comments="",
+               header="t,pan_deg,tilt_deg,pan_rate,tilt_rate,u,v,input_pan,input_tilt")
+    write_text(path, buf.getvalue())
+
+
+@click.command(context_settings=CONTEXT)
+@pixel_arguments
+@options.intrinsics
+@click.option("--pan", "pan_deg", type=float, default=0.0, show_default=True, help="Current pan (degrees).")
+@click.option("--tilt", "tilt_deg", type=float, default=0.0, show_default=True, help="Current tilt (degrees).")
+@click.option("--max-rate", type=AxisPair(), default=None,
+              help="Rate limit in deg/s: one value for both axes or PAN,TILT (e.g. 100 or 100,60).")
+@click.option("--max-accel", type=AxisPair(), default=None,
+              help="Acceleration limit in deg/s^2 (b1, b2 of the head model): one value or PAN,TILT.")
+@click.option("--tilt-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+              help="The head's tilt range (degrees): out-of-range targets are 'reachable: false' and exit 1.")
+@click.option("--clamp", is_flag=True, help="With --tilt-range: return the nearest reachable pose instead.")
+@click.option("--trajectory", "trajectory_file", type=click.Path(dir_okay=False), default=None,
+              help="Write the move sampled every --dt s (CSV; needs --max-rate, --max-accel and one pixel).")
+@click.option("--dt", type=float, default=0.02, show_default=True, help="Trajectory time step (seconds).")
+@options.zoom
+@options.output
+@options.fmt(("yaml", "json", "csv"))
+def center(u, v, pixels_file, intrinsics_file, pan_deg, tilt_deg, max_rate, max_accel, tilt_range, clamp,
+           trajectory_file, dt, zoom, output, fmt):
+    """Pan/tilt that bring pixel U V to the image centre, exact at any tilt.
+
+    "Centre" is the principal point (ox, oy) of the intrinsics. Output (degrees): pan_deg, tilt_deg
+    (the target pose), delta_pan_deg (wrapped to (-180, 180]: the shorter way round), delta_tilt_deg;
+    with --max-rate and --max-accel also slew_time_s, pan_time_s, tilt_time_s. Positive pan turns
+    right, positive tilt up (docs/conventions.md). Put '--' before U V if an option follows them.
+    """
+    from ..geometry.aim import aim, plan_move, slew_time
+
+    px, single, source = read_pixels(u, v, pixels_file)
+    if (max_rate is None) != (max_accel is None):
+        raise click.UsageError("--max-rate and --max-accel go together (the slew time needs both)")
+    if trajectory_file is not None and (max_rate is None or not single):
+        raise click.UsageError("--trajectory needs --max-rate, --max-accel and a single pixel U V")
+    if clamp and tilt_range is None:
+        raise click.UsageError("--clamp needs --tilt-range MIN MAX")
+    cam = load_camera(intrinsics_file, zoom)
+    pan, tilt = np.radians(pan_deg), np.radians(tilt_deg)
+    rng = None if tilt_range is None else np.radians(tilt_range)
+    try:
+        r = aim(cam, px, pan, tilt, tilt_range=rng)
+        exact_tilt_deg = r.tilt_deg
+        if clamp:
+            r = aim(cam, px, pan, tilt, tilt_range=rng, clamp=True)
+    except PtzcalError as exc:
+        raise exc.with_source(source) from None
+    cols = {"u": px[:, 0], "v": px[:, 1], "pan_deg": r.pan_deg, "tilt_deg": r.tilt_deg,
+            "delta_pan_deg": r.delta_pan_deg, "delta_tilt_deg": r.delta_tilt_deg}
+    if rng is not None:
+        cols["reachable"] = r.reachable
+        cols["clamped"] = r.clamped & ~r.reachable
+    if max_rate is not None:
+        t = slew_time(r.delta_pan, r.delta_tilt, np.radians(max_rate), np.radians(max_accel))
+        cols.update(slew_time_s=t.total_s, pan_time_s=t.pan_s, tilt_time_s=t.tilt_s)
+    extra = None
+    if trajectory_file is not None:
+        traj = plan_move((pan, tilt), (r.pan[0], r.tilt[0]), np.radians(max_rate), np.radians(max_accel), dt)
+        write_trajectory(trajectory_file, cam, px, (pan, tilt), traj)
+        extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(traj.t) - 1}
+    emit_rows(cols, single, output, fmt, extra)
+    bad = np.flatnonzero(~r.reachable)
+    if bad.size:
+        lo, hi = tilt_range
+        what = (f"target tilt {exact_tilt_deg[0]:.3f} deg is" if single
+                else f"{bad.size} of {len(px)} target tilts (first: row {bad[0] + 1}, "
+                     f"{exact_tilt_deg[bad[0]]:.3f} deg) are")
+        msg = f"{what} outside the tilt range [{lo:g}, {hi:g}] deg"
+        if clamp:
+            warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
+        else:
+            raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",
+                             source=source)
