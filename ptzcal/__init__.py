@@ -28,6 +28,7 @@ _LAZY = {
     "EstimationError": "errors:EstimationError",
     "estimate": "geometry.dlt:estimate",
     "decompose": "geometry.decompose:decompose",
+    "estimate_rotation": "features:estimate_rotation",
     "aim": "geometry.aim:aim",
     "predict": "geometry.aim:predict",
     "slew_time": "geometry.aim:slew_time",

@@ -1,0 +1,93 @@
+"""``ptzcal pan``: pan, tilt (roll) and focal length from images of a camera turning about its centre."""
+
+from __future__ import annotations
+
+import click
+import numpy as np
+
+from . import options
+
+
+@click.command()
+@click.argument("images", nargs=-1, type=click.Path(dir_okay=False))
+@options.intrinsics
+@options.zoom
+@options.extrapolate
+@click.option("--focal", "focal_px", type=float, default=None,
+              help="Focal length in pixels (square pixels, principal point at the image centre).")
+@click.option("--model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt", show_default=True,
+              help="pan: 1 dof; pan-tilt: 2 dof; full: pan, tilt and roll.")
+@click.option("--tilt", "tilt_deg", type=float, default=0.0, show_default=True,
+              help="Absolute tilt of the first image in degrees (the relative rotation depends on it).")
+@click.option("--estimate-center", is_flag=True,
+              help="Also estimate the principal point (3+ images turning about two axes).")
+@click.option("--features", type=click.Choice(["sift", "orb", "akaze"]), default="sift", show_default=True)
+@click.option("--max-features", type=click.IntRange(min=10), default=None,
+              help="Keypoints per image (default 5000; 2000 with --fast).")
+@click.option("--ratio", type=click.FloatRange(0.1, 1.0), default=0.8, show_default=True,
+              help="Lowe's ratio test threshold.")
+@click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (at most 2000 keypoints).")
+@click.option("--matches", "matches_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+              help="Skip detection: matched pixels, rows 'u1 v1 u2 v2'.")
+@click.option("--image-size", nargs=2, type=click.IntRange(min=1), default=None, metavar="W H",
+              help="Image size for --matches without images (for the principal point).")
+@click.option("--draw", "draw_file", type=click.Path(dir_okay=False), default=None,
+              help="Write a PNG of the two images, inlier matches and magnified residuals.")
+@options.output
+@options.fmt()
+def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, estimate_center, features,
+        max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
+    """How far the camera turned between IMAGE1 and IMAGE2 [IMAGE3 ...].
+
+    pan_deg > 0: the camera turned right; tilt_deg > 0: it turned up; roll_deg (--model full) > 0:
+    the image x axis turned towards the image y axis (clockwise seen from behind the camera). All
+    relative to the first image, whose absolute tilt is --tilt. With neither --intrinsics nor
+    --focal the focal length is estimated with the rotation (square pixels, principal point at the
+    image centre). Exit 1 when the rotation model does not explain the matches (the camera moved).
+    """
+    from ..features import estimate_rotation
+
+    if intrinsics_file and focal_px is not None:
+        raise click.UsageError("give --intrinsics or --focal, not both")
+    if matches_file is None and len(images) < 2:
+        raise click.UsageError(f"need at least two images (or --matches FILE), got {len(images)}")
+    if matches_file is not None and len(images) > 2:
+        raise click.UsageError("--matches describes one pair: give at most two images with it")
+    if draw_file and (len(images) < 2 and matches_file is None or not images):
+        raise click.UsageError("--draw needs the two images")
+    intr = None
+    if intrinsics_file:
+        from ..io.camera_files import load_intrinsics
+
+        intr = load_intrinsics(intrinsics_file, zoom=zoom, extrapolate=extrapolate)
+    pts1 = pts2 = None
+    if matches_file:
+        from ..io.images import read_matches
+
+        pts1, pts2 = read_matches(matches_file)
+    source = matches_file or (images[0] if len(images) == 2 else None)
+    try:
+        fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px, model=model,
+                                tilt1=np.radians(tilt_deg), estimate_center=estimate_center, features=features,
+                                fast=fast, max_features=max_features, ratio=ratio, image_size=image_size)
+    except Exception as exc:
+        from ..errors import PtzcalError
+
+        if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
+            exc.with_source(source)
+        raise
+    result = fit.as_dict()
+    if draw_file:
+        _draw(fit, images, draw_file)
+    options.emit(result, output, fmt)
+
+
+def _draw(fit, images, draw_file):
+    from ..features import draw_matches, residual_vectors
+    from ..io.atomic import write_png
+    from ..io.images import read_image
+
+    p1, p2, res = residual_vectors(fit, 0)
+    # residual = prediction - measurement, drawn from the measured point in image 2
+    picture = draw_matches(read_image(images[0], gray=False), read_image(images[1], gray=False), p1, p2, res)
+    write_png(draw_file, picture)
