@@ -19,7 +19,8 @@ def nice_ticks(lo: float, hi: float, count: int = 6) -> np.ndarray:
     mag = 10.0 ** np.floor(np.log10(raw))
     step = mag * min((m for m in (1, 2, 5, 10) if m * mag >= raw), default=10)
     start = np.ceil(lo / step - 1e-9) * step
-    return np.arange(start, hi + step * 1e-9, step)
+    ticks = np.arange(start, hi + step * 1e-9, step)
+    return np.round(ticks / step) * step + 0.0  # + 0.0: no '-0' label
 
 
 def _fmt(v: float) -> str:
