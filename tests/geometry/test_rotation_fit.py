@@ -1,0 +1,195 @@
+"""The pure-rotation model and its fits on synthetic matches from a known K and rotation (fast)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptzcal.errors import DegenerateDataError, EstimationError, InputError
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.rotation_fit import (
+    fit_rotation,
+    fit_rotations,
+    head_angles_from_rotation,
+    head_bases,
+    pairwise_consistency,
+    rotation_homography,
+    transfer,
+)
+from ptzcal.geometry.rotations import relative_rotation
+
+W, H = 1280, 960
+CAM = Intrinsics.from_focal(1100.0, W, H)
+NOISE = 0.3
+
+
+def pose_rotation(pan_deg, tilt_deg, roll_deg, tilt1_deg):
+    B = head_bases(np.radians([0.0, pan_deg]), np.radians([tilt1_deg, tilt1_deg + tilt_deg]), np.radians([0, roll_deg]))
+    return B[1].T @ B[0]
+
+
+def matches(rng, R, cam=CAM, n=300, noise=NOISE, outliers=0.05):
+    """Pixels of image 1 whose image-2 position stays inside the frame, with noise and gross outliers."""
+    x1 = rng.uniform([0, 0], [W, H], (4 * n, 2))
+    x2 = transfer(rotation_homography(cam.K, R), x1)
+    ray = (R @ np.linalg.solve(cam.K, np.c_[x1, np.ones(len(x1))].T)).T
+    inside = (x2[:, 0] > 0) & (x2[:, 0] < W) & (x2[:, 1] > 0) & (x2[:, 1] < H) & (ray[:, 2] > 0)
+    x1, x2 = x1[inside][:n], x2[inside][:n]
+    x2 = x2 + rng.normal(0, noise, x2.shape)
+    k = int(outliers * len(x1))
+    x2[:k] += rng.uniform(-80, 80, (k, 2))
+    return x1, x2
+
+
+MODELS = {"pan": (1, 0, 0), "pan-tilt": (1, 0.6, 0), "full": (1, 0.6, 0.3)}
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+@pytest.mark.parametrize("size_deg", [0.1, -0.1, 30.0, -30.0])
+@pytest.mark.parametrize("tilt1_deg", [0.0, 20.0])
+def test_known_K_recovers_angles(rng, model, size_deg, tilt1_deg):
+    a, b, c = MODELS[model]
+    cam = CAM if abs(size_deg) < 1 else Intrinsics.from_focal(600.0, W, H)  # wide lens keeps 30 deg overlapping
+    truth = np.array([a, b, c]) * size_deg
+    R = pose_rotation(*truth, tilt1_deg)
+    x1, x2 = matches(rng, R, cam)
+    fit = fit_rotation(x1, x2, cam, model=model, tilt1=np.radians(tilt1_deg))
+    got = np.degrees([fit.pan, fit.tilt, fit.roll])
+    se = np.degrees([fit.images[1].pan_se, fit.images[1].tilt_se or 0, fit.images[1].roll_se or 0])
+    k = {"pan": 1, "pan-tilt": 2, "full": 3}[model]
+    # within 5 standard errors and within the benchmark's 0.01 deg target
+    assert np.all(np.abs(got[:k] - truth[:k]) <= 5 * se[:k] + 1e-9), (got, truth, se)
+    assert np.all(np.abs(got - truth) < 0.01)
+    assert fit.pure_rotation and abs(fit.rms_px - NOISE * np.sqrt(2)) < 0.1
+
+
+@pytest.mark.parametrize("model", ["pan-tilt", "full"])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_focal_self_calibration(rng, model, sign):
+    truth = np.array([20.0, 8.0, 3.0 if model == "full" else 0.0]) * sign
+    R = pose_rotation(*truth, 10.0)
+    x1, x2 = matches(rng, R)
+    fit = fit_rotation(x1, x2, None, image_size=(W, H), model=model, tilt1=np.radians(10))
+    f_se = fit.standard_errors["focal_px"]
+    assert fit.focal_estimated
+    assert abs(fit.focal_px - 1100.0) <= 5 * f_se and f_se < 5.0
+    assert abs(fit.pan_deg - truth[0]) < 0.02 and abs(fit.tilt_deg - truth[1]) < 0.02
+
+
+def test_sign_pan_right_is_positive(rng):
+    # scene moves left in the image when the camera turns right
+    # (near the centre a small pan is a shift: the scene moves left when the camera turns right)
+    x1 = rng.uniform([560, 400], [720, 560], (50, 2))
+    x2 = x1 - [20.0, 0.0]
+    fit = fit_rotation(x1, x2, CAM, model="pan")
+    assert fit.pan_deg > 0 and abs(fit.pan_deg - np.degrees(np.arctan(20 / 1100))) < 0.02
+
+
+def test_sign_tilt_up_is_positive(rng):
+    x1 = rng.uniform([560, 400], [720, 560], (50, 2))
+    x2 = x1 + [0.0, 20.0]  # scene moves down when the camera turns up
+    fit = fit_rotation(x1, x2, CAM, model="pan-tilt")
+    assert fit.tilt_deg > 0 and abs(fit.tilt_deg - np.degrees(np.arctan(20 / 1100))) < 0.02
+    assert abs(fit.pan_deg) < 0.01
+
+
+def test_sign_roll_clockwise_is_positive(rng):
+    # camera x axis turns towards y (clockwise from behind): the scene turns counterclockwise in the image
+    R = pose_rotation(0, 0, 2.0, 0)
+    x1, x2 = matches(rng, R, outliers=0)
+    c = np.array([CAM.ox, CAM.oy])
+    d1, d2 = x1 - c, x2 - c
+    turn = np.median(np.arctan2(d2[:, 1], d2[:, 0]) - np.arctan2(d1[:, 1], d1[:, 0]))
+    assert turn < 0  # v points down, so a negative angle is counterclockwise on screen
+    assert abs(fit_rotation(x1, x2, CAM, model="full").roll_deg - 2.0) < 0.01
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-170, 170), st.floats(-60, 60), st.floats(-60, 60), st.floats(-45, 45))
+def test_head_angles_invert_head_bases(pan, tilt, roll, tilt1):
+    R = pose_rotation(pan, tilt, roll, tilt1)
+    got = np.degrees(head_angles_from_rotation(R, np.radians(tilt1)))
+    assert np.allclose(got, [pan, tilt, roll], atol=1e-7)
+
+
+def test_pan_model_equals_relative_rotation():
+    # the model composes relative_rotation numerically: no transcribed closed form
+    R = pose_rotation(7.0, 0.0, 0.0, 15.0)
+    ref = relative_rotation(0, np.radians(15), np.radians(7), np.radians(15))
+    assert np.allclose(R, ref, atol=1e-14)
+
+
+def test_identical_points_give_zero(rng):
+    x = rng.uniform([0, 0], [W, H], (100, 2))
+    fit = fit_rotation(x, x.copy(), CAM)
+    assert fit.pan_deg == pytest.approx(0, abs=1e-9) and fit.tilt_deg == pytest.approx(0, abs=1e-9)
+
+
+def test_identical_points_cannot_self_calibrate(rng):
+    x = rng.uniform([0, 0], [W, H], (100, 2))
+    with pytest.raises(DegenerateDataError, match="focal length"):
+        fit_rotation(x, x.copy(), None, image_size=(W, H))
+
+
+def test_translating_camera_is_refused(rng):
+    # a scene 3..6 m away, camera moves 0.5 m sideways and pans 5 deg: no rotation explains it
+    X = np.c_[rng.uniform(-3, 3, (300, 2)), rng.uniform(3, 6, 300)]
+    R = relative_rotation(0, 0, np.radians(5), 0)
+    p1 = (CAM.K @ X.T).T
+    X2 = (R @ (X - [0.5, 0, 0]).T).T
+    p2 = (CAM.K @ X2.T).T
+    x1, x2 = p1[:, :2] / p1[:, 2:], p2[:, :2] / p2[:, 2:]
+    with pytest.raises(EstimationError, match=r"rotation model leaves .* px RMS.*camera moved"):
+        fit_rotation(x1, x2, CAM)
+
+
+def test_bad_input():
+    x = np.zeros((5, 2))
+    with pytest.raises(EstimationError, match="too few matches: 5"):
+        fit_rotation(x, x, CAM)
+    with pytest.raises(InputError, match=r"shape \(N, 2\)"):
+        fit_rotation(np.zeros((10, 3)), np.zeros((10, 3)), CAM)
+    with pytest.raises(InputError, match="model must be one of"):
+        fit_rotation(np.zeros((10, 2)), np.zeros((10, 2)), CAM, model="tilt")
+    with pytest.raises(InputError, match="image_size"):
+        fit_rotation(np.zeros((10, 2)), np.zeros((10, 2)), None)
+
+
+def three_views(rng, cam, poses, tilt1=0.0):
+    """Matches between every pair of three images with absolute head poses (deg) ``poses``."""
+    B = head_bases(*np.radians(np.array(poses).T))
+    pairs = []
+    for i, j in [(0, 1), (1, 2), (0, 2)]:
+        x1, x2 = matches(rng, B[j].T @ B[i], cam, n=250)
+        pairs.append((i, j, x1, x2))
+    return pairs, B
+
+
+def test_three_images_joint_with_principal_point(rng):
+    cam = Intrinsics(fx=900, fy=900, ox=660, oy=455, image_width=W, image_height=H)
+    pairs, B = three_views(rng, cam, [(0, 0, 0), (15, 5, 1), (8, 15, -1)])
+    fit = fit_rotations(pairs, 3, None, image_size=(W, H), model="full", estimate_center=True)
+    se = fit.standard_errors
+    assert abs(fit.focal_px - 900) <= 5 * se["focal_px"]
+    assert abs(fit.intrinsics.ox - 660) <= 5 * se["ox"] and abs(fit.intrinsics.oy - 455) <= 5 * se["oy"]
+    assert abs(fit.images[2].pan - np.radians(8)) < np.radians(0.02)
+    d = fit.as_dict()
+    assert d["principal_point"] == [fit.intrinsics.ox, fit.intrinsics.oy] and len(d["images"]) == 2
+
+
+def test_single_axis_principal_point_is_degenerate(rng):
+    pairs, _ = three_views(rng, CAM, [(0, 0, 0), (10, 0, 0), (20, 0, 0)])
+    with pytest.raises(DegenerateDataError, match="one axis"):
+        fit_rotations(pairs, 3, None, image_size=(W, H), model="pan-tilt", estimate_center=True)
+    with pytest.raises(DegenerateDataError, match="principal point"):
+        fit_rotations(pairs[:1], 2, None, image_size=(W, H), estimate_center=True)
+
+
+def test_pairwise_consistency_within_standard_error(rng):
+    pairs, _ = three_views(rng, CAM, [(0, 0, 0), (12, 3, 0), (22, 6, 0)])
+    fits = [fit_rotation(p1, p2, CAM, tilt1=np.radians(t)) for (_, _, p1, p2), t in zip(pairs, [0, 3, 0], strict=True)]
+    angle, se = pairwise_consistency(*fits)
+    assert 0 < se < np.radians(0.01)
+    assert angle <= 3 * se
