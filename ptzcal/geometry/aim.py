@@ -85,9 +85,11 @@ def _rotate(R, d) -> np.ndarray:
 class AimResult:
     """Where to point the head so each pixel lands on the principal point (radians, arrays (N,)).
 
-    ``pan``, ``tilt``: the target (absolute) pose; ``delta_pan`` (wrapped to (-pi, pi]) and
-    ``delta_tilt``: the commanded change from the current pose. ``reachable``: the exact target tilt
-    is inside the tilt range (all True without a range); ``clamped``: the pose was clipped to it.
+    ``pan``, ``tilt``: the target (absolute) pose, pan in (-pi, pi]; ``delta_pan``, ``delta_tilt``: the
+    commanded change from the current pose. ``delta_pan`` is wrapped to (-pi, pi] (the shorter way
+    round) unless a pan range forbids crossing its gap, when it is the other way round (|delta| > pi).
+    ``reachable``: the exact target is inside the ranges (all True without ranges); ``clamped``: the
+    pose of an unreachable target was clipped to the ranges.
     """
 
     pan: np.ndarray
@@ -114,22 +116,46 @@ class AimResult:
         return np.degrees(self.delta_tilt)
 
 
-def _tilt_range(tilt_range) -> tuple[float, float] | None:
-    if tilt_range is None:
+def _range(value, name: str) -> tuple[float, float] | None:
+    if value is None:
         return None
-    arr = _angle(tilt_range, "tilt range").reshape(-1)
+    arr = _angle(value, name).reshape(-1)
     if arr.size != 2 or not arr[0] <= arr[1]:
-        raise InputError(f"tilt range must be (min, max) with min <= max, got {tilt_range!r}")
+        raise InputError(f"{name} must be (min, max) with min <= max, got {value!r}")
     return float(arr[0]), float(arr[1])
 
 
-def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False) -> AimResult:
+def _pan_move(pan, delta_short, pan_range, clamp: bool):
+    """(delta, reachable) for a pan range ``(lo, hi)``, an interval of unwrapped head angles.
+
+    The head moves along the interval, so the target ``pan + delta`` must lie in it: the shorter way
+    round when it does, else the other way (delta -+ 2 pi), else unreachable (the target is in the gap);
+    with ``clamp`` the nearer end of the range.
+    """
+    lo, hi = pan_range
+    delta_long = delta_short - np.copysign(2 * np.pi, delta_short)
+    ok_short = (pan + delta_short >= lo) & (pan + delta_short <= hi)
+    ok_long = (pan + delta_long >= lo) & (pan + delta_long <= hi)
+    delta = np.where(ok_short | ~ok_long, delta_short, delta_long)
+    reachable = ok_short | ok_long
+    if clamp:
+        # nearest reachable axis: the range end closer (in angle) to the target
+        ends = np.stack([np.broadcast_to(lo - pan, delta.shape), np.broadcast_to(hi - pan, delta.shape)])
+        gap = np.abs(wrap_angle(ends - delta_short))
+        delta = np.where(reachable, delta, np.where(gap[0] <= gap[1], ends[0], ends[1]))
+    return delta, reachable
+
+
+def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False,
+        pan_range=None) -> AimResult:
     """Absolute pan/tilt (radians) that bring each pixel to the principal point, exact at any tilt.
 
     ``intrinsics_or_K``: :class:`Intrinsics` or 3x3 K (skew allowed); ``pixels``: (N, 2) or (2,);
     ``pan``, ``tilt``: the current pose, scalars or (N,) arrays. Formula in the module docstring.
     ``tilt_range=(min, max)`` marks targets outside it ``reachable = False``; with ``clamp`` their tilt
     is clipped to the range (the nearest reachable optical axis: same pan, tilt at the limit).
+    ``pan_range=(min, max)``: the head's pan travel in unwrapped angles containing the current pan
+    (e.g. (-170, 170) deg): the move may not cross the gap outside it (see :func:`_pan_move`).
 
     >>> import numpy as np
     >>> K = np.array([[1000.0, 0, 500], [0, 1000, 500], [0, 0, 1]])
@@ -143,15 +169,19 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     tilt = _angle(tilt, "tilt")
     d_base = _rotate(R_base_cam(pan, tilt), rays_from_pixels(cam.K, px))
     pan_t, tilt_t = pan_tilt_from_direction(d_base)
-    rng = _tilt_range(tilt_range)
-    if rng is None:
-        reachable = np.ones(tilt_t.shape, dtype=bool)
-    else:
-        reachable = (tilt_t >= rng[0]) & (tilt_t <= rng[1])
+    reachable = np.ones(tilt_t.shape, dtype=bool)
+    delta_pan = wrap_angle(pan_t - pan)
+    t_rng, p_rng = _range(tilt_range, "tilt range"), _range(pan_range, "pan range")
+    if t_rng is not None:
+        reachable &= (tilt_t >= t_rng[0]) & (tilt_t <= t_rng[1])
         if clamp:
-            tilt_t = np.clip(tilt_t, rng[0], rng[1])
-    return AimResult(pan=pan_t, tilt=tilt_t, delta_pan=wrap_angle(pan_t - pan), delta_tilt=tilt_t - tilt,
-                     reachable=reachable, clamped=bool(clamp and rng is not None))
+            tilt_t = np.clip(tilt_t, t_rng[0], t_rng[1])
+    if p_rng is not None:
+        delta_pan, pan_ok = _pan_move(pan, delta_pan, p_rng, clamp)
+        reachable &= pan_ok
+        pan_t = wrap_angle(pan + delta_pan)
+    return AimResult(pan=pan_t, tilt=tilt_t, delta_pan=delta_pan, delta_tilt=tilt_t - tilt,
+                     reachable=reachable, clamped=bool(clamp and (t_rng or p_rng) is not None))
 
 
 def aim_shortcut(intrinsics_or_K, pixels, pan=0.0, tilt=0.0) -> AimResult:
@@ -263,11 +293,12 @@ class SlewTime:
         return np.maximum(self.pan_s, self.tilt_s)
 
 
-def slew_time(delta_pan, delta_tilt, max_rate, max_accel) -> SlewTime:
+def slew_time(delta_pan, delta_tilt, max_rate, max_accel, wrap_pan: bool = True) -> SlewTime:
     """Time-optimal slew for a change of pose (radians), under rate (rad/s) and acceleration (rad/s^2) limits.
 
     ``max_rate`` / ``max_accel``: one value for both axes or a (pan, tilt) pair. Pan distances are taken
-    the shorter way round (wrapped to (-pi, pi]).
+    the shorter way round (wrapped to (-pi, pi]) unless ``wrap_pan=False`` (pass an :class:`AimResult`'s
+    ``delta_pan`` as is: it already says which way the head goes).
 
     >>> import numpy as np
     >>> t = slew_time(np.radians(180), np.radians(10), np.radians(100), np.radians(100))
@@ -276,7 +307,8 @@ def slew_time(delta_pan, delta_tilt, max_rate, max_accel) -> SlewTime:
     """
     v = _limit(max_rate, "max rate")
     a = _limit(max_accel, "max acceleration")
-    dp = wrap_angle(_angle(delta_pan, "delta pan"))
+    dp = _angle(delta_pan, "delta pan")
+    dp = wrap_angle(dp) if wrap_pan else dp
     dt = _angle(delta_tilt, "delta tilt")
     return SlewTime(pan_s=axis_move_time(dp, v[0], a[0]), tilt_s=axis_move_time(dt, v[1], a[1]))
 
@@ -359,11 +391,12 @@ class Trajectory:
         return float(self.t[-1])
 
 
-def plan_move(start, target, max_rate, max_accel, dt: float) -> Trajectory:
+def plan_move(start, target, max_rate, max_accel, dt: float, wrap_pan: bool = True) -> Trajectory:
     """Simulate the time-optimal move from ``start = (pan, tilt)`` to ``target`` in the state-space model.
 
     Each axis follows its own time-optimal (bang-bang or trapezoidal) profile under its limits and then
-    holds; pan goes the shorter way round. ``b_i = max_accel_i dt``. The final state is the target with
+    holds; pan goes the shorter way round (``wrap_pan=False``: straight from start to target, for a head
+    whose pan range forbids the short way). ``b_i = max_accel_i dt``. The final state is the target with
     zero rate up to floating-point rounding (tested to 1e-9 rad).
 
     >>> import numpy as np
@@ -378,7 +411,7 @@ def plan_move(start, target, max_rate, max_accel, dt: float) -> Trajectory:
     a = _limit(max_accel, "max acceleration")
     p0, t0 = (float(x) for x in _pose(start, "start pose"))
     p1, t1 = (float(x) for x in _pose(target, "target pose"))
-    d = (float(wrap_angle(p1 - p0)), t1 - t0)
+    d = (float(wrap_angle(p1 - p0)) if wrap_pan else p1 - p0, t1 - t0)
     per_axis = [_axis_inputs(d[i], v[i], a[i], dt) for i in range(2)]
     n = max(len(x) for x in per_axis)
     u = np.zeros((n + 1, 2))

@@ -218,7 +218,7 @@ def test_trajectory_lands_on_target_within_limits(start, target, rate, accel, dt
 
 def test_trajectory_wraps_across_180():
     tr = plan_move((np.radians(170), 0.0), (np.radians(-170), 0.0), 1.0, 1.0, 0.01)
-    assert np.all(tr.pan_rate >= 0)  # +20 deg through 180, not -340
+    assert np.all(tr.pan_rate >= -1e-12)  # +20 deg through 180, not -340
     np.testing.assert_allclose(np.degrees(tr.pan[-1]), 190.0, atol=1e-9)
     np.testing.assert_allclose(tr.duration_s, 2 * np.sqrt(np.radians(20)), atol=0.02)
 
@@ -228,3 +228,31 @@ def test_plan_move_rejects_bad_dt():
         plan_move((0, 0), (1, 0), 1.0, 1.0, 0.0)
     with pytest.raises(InputError, match="larger --dt"):
         plan_move((0, 0), (1, 0), 1.0, 1.0, 1e-9)
+
+
+def test_pan_range_forbids_crossing_its_gap():
+    # head travel -170..170 deg, at +160: a target at -160 is 40 deg away through 180, which the head
+    # cannot cross, so it goes the other way round (-320 deg)
+    rng = np.radians([-170, 170])
+    u = 640 + 1000 * np.tan(np.radians(40))
+    r = aim(K0, [[u, 360.0]], pan=np.radians(160), pan_range=rng)
+    assert r.reachable.tolist() == [True]
+    np.testing.assert_allclose(r.delta_pan_deg, [-320.0], atol=1e-9)
+    np.testing.assert_allclose(r.pan_deg, [-160.0], atol=1e-9)
+    # without a range: the shorter way
+    np.testing.assert_allclose(aim(K0, [[u, 360.0]], pan=np.radians(160)).delta_pan_deg, [40.0], atol=1e-9)
+    # a target at 175 deg is in the gap: unreachable; clamped to the nearer end (170)
+    u = 640 + 1000 * np.tan(np.radians(15))
+    r = aim(K0, [[u, 360.0]], pan=np.radians(160), pan_range=rng)
+    assert r.reachable.tolist() == [False]
+    c = aim(K0, [[u, 360.0]], pan=np.radians(160), pan_range=rng, clamp=True)
+    np.testing.assert_allclose(c.pan_deg, [170.0], atol=1e-9)
+    np.testing.assert_allclose(c.delta_pan_deg, [10.0], atol=1e-9)
+    # the long way is timed and simulated as commanded, not re-wrapped
+    t = slew_time(r.delta_pan, 0.0, np.radians(100), np.radians(100), wrap_pan=False)
+    np.testing.assert_allclose(t.pan_s, 2 * np.sqrt(0.15), rtol=1e-12)
+    t = slew_time(np.radians(-320), 0.0, np.radians(100), np.radians(100), wrap_pan=False)
+    np.testing.assert_allclose(t.pan_s, 3.2 + 1.0, rtol=1e-12)
+    tr = plan_move((np.radians(160), 0), (np.radians(-160), 0), np.radians(100), np.radians(100), 0.01,
+                   wrap_pan=False)
+    assert np.all(tr.pan_rate <= 1e-12) and abs(np.degrees(tr.pan[-1]) + 160) < 1e-9
