@@ -1,0 +1,52 @@
+"""Reading recorded PTZ trajectories: rows ``[name] pan_deg tilt_deg focal_px``.
+
+The format of the UBC basketball PTZ data (``../shared/data/ptz-basketball/seq*.txt``): free-text header
+lines, then one row per frame with an image name and the camera's pan (deg), tilt (deg) and focal length (px).
+A first column that is not a number is taken as the frame's name; ``#`` starts a comment.
+
+>>> import tempfile, os
+>>> p = os.path.join(tempfile.mkdtemp(), "seq.txt")
+>>> _ = open(p, "w").write("header\\nimages/1.jpg 0.5 -11.4 1919.1\\nimages/2.jpg -2.6 -12.4 1908.5\\n")
+>>> read_trajectory(p)[2].tolist()
+[1919.1, 1908.5]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from .text import read_text, source_name
+
+
+def _floats(cells):
+    try:
+        return [float(c) for c in cells]
+    except ValueError:
+        return None
+
+
+def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pan_deg, tilt_deg, focal_px) arrays (N,) from ``path`` (or ``-``); header lines before the data are skipped.
+
+    InputError naming the file and line for a malformed data row, a non-positive focal length, or < 2 frames.
+    """
+    source = source_name(path)
+    rows, seen = [], False
+    for lineno, raw in enumerate(read_text(path).splitlines(), start=1):
+        cells = raw.split("#", 1)[0].replace(",", " ").split()
+        if not cells:
+            continue
+        vals = _floats(cells) if len(cells) == 3 else _floats(cells[1:]) if len(cells) == 4 else None
+        if vals is None:
+            if seen:
+                raise InputError("expected a row `[name] pan_deg tilt_deg focal_px`", source=source, line=lineno)
+            continue  # header text
+        if not all(np.isfinite(vals)) or vals[2] <= 0:
+            raise InputError(f"pan, tilt must be finite and focal > 0, got {vals}", source=source, line=lineno)
+        seen = True
+        rows.append(vals)
+    if len(rows) < 2:
+        raise InputError(f"a trajectory needs at least 2 frames, got {len(rows)}", source=source)
+    a = np.asarray(rows, dtype=np.float64)
+    return a[:, 0], a[:, 1], a[:, 2]
