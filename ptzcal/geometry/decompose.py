@@ -260,7 +260,7 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
         Camera matrix/matrices ``~ K [R | T]``, any non-zero scale and sign.
     method : "trucco" (zero skew, design.md section 3) or "rq" (RQ of M[:, :3], recovers skew).
     world_up : "z" (default), "-z", "y", "-y", "x" or "-x": the world axis pointing up, for pan/tilt/roll.
-    points : array (K, 3) (shared by a stack) or (N, K, 3), optional
+    points : array (K, 3) or (3,) (shared by a stack) or (N, K, 3), optional
         World points known to be in front of the camera (the calibration points, or their centroid): they
         choose the sign of M. Without them the world origin is assumed to be in front.
     image_size : (width, height) in pixels, optional; recorded for later commands.
@@ -302,6 +302,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
             raise InputError(f"image size must be two positive integers, got {image_size!r}")
     if points is not None:
         points = np.asarray(points, dtype=np.float64)
+        if points.shape == (3,):  # one point
+            points = points[None]
         ok = (points.ndim == 2 and points.shape[1] == 3 and points.shape[0] >= 1) or \
              (points.ndim == 3 and points.shape[0] == n and points.shape[2] == 3 and points.shape[1] >= 1)
         if not ok:
