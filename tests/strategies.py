@@ -46,3 +46,12 @@ def rotations(draw):
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ])
+
+
+@st.composite
+def unit_mappings(draw):
+    """A device-unit mapping: scale 0.01..1000 deg per unit, offset +-180 deg, either direction."""
+    from ptzcal.model import UnitMapping
+
+    return UnitMapping(scale_deg_per_unit=draw(st.floats(0.01, 1000)), offset_deg=draw(st.floats(-180, 180)),
+                       direction=draw(st.sampled_from([1, -1])))

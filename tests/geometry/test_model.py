@@ -1,0 +1,154 @@
+"""PTZModel: unit mappings (signs, round trips), zoom-table interpolation (PCHIP), refusal to extrapolate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptzcal.errors import InputError
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.model import PTZModel, UnitMapping, ZoomStep
+from tests.strategies import unit_mappings
+
+
+def _table(zooms, focal):
+    return tuple(ZoomStep(float(z), float(f), float(f), 639.5, 359.5) for z, f in zip(zooms, focal, strict=True))
+
+
+def basketball_range(shared_data):
+    """Focal range (px) of the real PTZ broadcast camera in ../shared/data/ptz-basketball (about 1436..4137)."""
+    f = np.concatenate([np.loadtxt(shared_data("ptz-basketball", f"seq{i}.txt"), skiprows=2, usecols=3)
+                        for i in range(1, 5)])
+    return float(f.min()), float(f.max())
+
+
+# --- device units -----------------------------------------------------------------------------------
+
+def test_sign_direction_minus_one_turns_left():
+    # direction -1: increasing the device value turns the camera left (negative ptzcal pan)
+    m = UnitMapping(scale_deg_per_unit=170.0, offset_deg=0.0, direction=-1)
+    assert m.deg_from_device(0.5) == pytest.approx(-85.0)
+    assert m.device_from_deg(-85.0) == pytest.approx(0.5)
+    assert m.slope_deg_per_unit == -170.0
+
+
+def test_sign_direction_plus_one_turns_right_with_offset():
+    m = UnitMapping(scale_deg_per_unit=2.0, offset_deg=10.0)
+    assert m.deg_from_device(1.0) == pytest.approx(12.0)  # pan +12 deg = turned right
+    assert m.deg_delta_from_device(1.0) == pytest.approx(2.0)
+    assert m.device_delta_from_deg(4.0) == pytest.approx(2.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(unit_mappings(), st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=20))
+def test_unit_mapping_round_trip_vectorized(mapping, values):
+    x = np.array(values)
+    a = mapping.deg_from_device(x)
+    assert a.shape == x.shape
+    np.testing.assert_allclose(mapping.device_from_deg(a), x, rtol=1e-9, atol=1e-9 * (1 + np.abs(x).max()))
+
+
+def test_unit_range_in_degrees_and_in_range():
+    m = UnitMapping(scale_deg_per_unit=45.0, offset_deg=-45.0, direction=-1, range=(-1.0, 1.0))
+    assert m.range_deg == (-90.0, 0.0)
+    np.testing.assert_array_equal(m.in_range([-1.5, -1.0, 0.3, 1.0, 1.01]), [False, True, True, True, False])
+
+
+@pytest.mark.parametrize("kw, key", [({"scale_deg_per_unit": -1.0}, "scale_deg_per_unit"),
+                                     ({"scale_deg_per_unit": 0.0}, "scale_deg_per_unit"),
+                                     ({"direction": 2}, "direction"),
+                                     ({"range": (1.0, -1.0)}, "range"),
+                                     ({"offset_deg": float("nan")}, "offset_deg")])
+def test_unit_mapping_rejects_bad_values(kw, key):
+    with pytest.raises(InputError) as exc:
+        UnitMapping(**kw)
+    assert exc.value.key == key
+
+
+# --- zoom table ---------------------------------------------------------------------------------------
+
+def test_pchip_against_smooth_focal_curve_of_real_ptz_range(shared_data):
+    lo, hi = basketball_range(shared_data)
+    assert 1400 < lo < 1450 and 4100 < hi < 4150  # the README's 1436..4137 px
+
+    def truth(z):  # a smooth, monotone focal curve over zoom 0..1 spanning the real range
+        return lo * (hi / lo) ** z
+
+    zz = np.linspace(0, 1, 2001)
+    errors = []
+    for n in (5, 9, 17):
+        z = np.linspace(0, 1, n)
+        m = PTZModel(image_width=1280, image_height=720, zoom_table=_table(z, truth(z)))
+        v = m.evaluate(zz)["fx"]
+        np.testing.assert_allclose(m.evaluate(z)["fx"], truth(z), rtol=1e-12)  # through the steps
+        assert np.all(np.diff(v) > 0)  # monotone
+        errors.append(np.abs(v - truth(zz)).max())
+    # 9 steps (zoom step 0.125): PCHIP within 0.5 px of the curve (0.02 % of f); third order: halving the
+    # step shrinks the error about 8x (at least 6x asserted)
+    assert errors[1] < 0.5
+    assert errors[0] / errors[1] > 6 and errors[1] / errors[2] > 6
+
+
+def test_pchip_stays_monotone_where_a_spline_overshoots():
+    # a plateau: a cubic spline overshoots here; PCHIP must stay within neighbouring values
+    z = np.array([0, 1, 2, 3, 4.0])
+    f = np.array([1000, 1000, 1000, 3000, 3000.0])
+    m = PTZModel(image_width=640, image_height=480, zoom_table=_table(z, f))
+    v = m.evaluate(np.linspace(0, 4, 801))["fx"]
+    assert np.all(np.diff(v) >= -1e-9)
+    assert v.min() >= 1000 - 1e-9 and v.max() <= 3000 + 1e-9
+
+
+def test_refuses_extrapolation_unless_asked():
+    m = PTZModel(image_width=640, image_height=480, zoom_table=_table([1, 2, 3], [1000, 2000, 2500]), source="m.yaml")
+    with pytest.raises(InputError, match=r"zoom 3.5 is outside the zoom table 1..3.*extrapolate") as exc:
+        m.intrinsics_at(3.5)
+    assert "m.yaml" in str(exc.value)
+    with pytest.raises(InputError):
+        m.evaluate([1.5, 0.5])
+    assert m.intrinsics_at(3.5, extrapolate=True).fx > 2500
+    assert m.intrinsics_at(3.0).fx == pytest.approx(2500)  # the end points are inside
+
+
+def test_one_step_is_constant_and_needs_zoom_for_longer_tables():
+    one = PTZModel(image_width=640, image_height=480, zoom_table=_table([2.0], [1500.0]))
+    assert one.intrinsics_at().fx == 1500.0
+    assert one.intrinsics_at(2.0).fx == 1500.0
+    assert one.intrinsics_at(5.0, extrapolate=True).fx == 1500.0
+    with pytest.raises(InputError, match="outside"):
+        one.intrinsics_at(5.0)
+    two = PTZModel(image_width=640, image_height=480, zoom_table=_table([1, 2], [1000, 2000]))
+    with pytest.raises(InputError, match="give a zoom value"):
+        two.intrinsics_at()
+
+
+def test_distortion_is_interpolated_and_padded():
+    steps = (ZoomStep(0, 1000, 1000, 320, 240, distortion_model="plumb_bob", distortion=(-0.2, 0.1, 0, 0, 0)),
+             ZoomStep(1, 2000, 2000, 320, 240, distortion_model="none", distortion=()))
+    m = PTZModel(image_width=640, image_height=480, zoom_table=steps)
+    i = m.intrinsics_at(0.5)
+    assert i.distortion_model == "plumb_bob" and len(i.distortion) == 5
+    assert -0.2 < i.distortion[0] < 0  # between the steps (no distortion = zeros)
+    assert i.image_size == (640, 480)
+
+
+def test_reference_intrinsics_without_zoom_and_zoom_without_table():
+    intr = Intrinsics(fx=800, fy=801, ox=320, oy=240, image_width=640, image_height=480)
+    m = PTZModel(intrinsics=intr, source="cam.yml")
+    assert m.intrinsics_at() is intr and m.image_width == 640
+    with pytest.raises(InputError, match="no zoom table") as exc:
+        m.intrinsics_at(2.0)
+    assert exc.value.key == "ptz.zoom"
+
+
+def test_duplicate_zoom_and_add_step():
+    m = PTZModel(image_width=640, image_height=480, zoom_table=_table([1, 2], [1000, 2000]))
+    with pytest.raises(InputError, match="already has a zoom step at 2"):
+        m.with_zoom_step(ZoomStep(2, 2100, 2100, 320, 240))
+    m2 = m.with_zoom_step(ZoomStep(1.5, 1400, 1400, 320, 240))
+    assert [s.zoom for s in m2.zoom_table] == [1, 1.5, 2]  # kept sorted
+    assert m.with_zoom_step(ZoomStep(2, 2100, 2100, 320, 240), replace_existing=True).zoom_table[-1].fx == 2100
+    with pytest.raises(InputError, match="twice"):
+        PTZModel(zoom_table=_table([1, 1], [1000, 2000]))
