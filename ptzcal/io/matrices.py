@@ -54,23 +54,35 @@ def parse_camera_matrix(text: str, source: str) -> CameraMatrixFile:
             raise InputError("the camera matrix holds a non-finite value", source=source)
         return CameraMatrixFile(matrix=table, source=source)
     data = parse_mapping(text, source)
-    key = next((k for k in MATRIX_KEYS if k in data), None)
-    if key is None:
+    present = [k for k in MATRIX_KEYS if k in data]
+    if not present:
         raise InputError(f"missing key (expected {' or '.join(MATRIX_KEYS)}: a 3x4 camera matrix)",
                          source=source, key=MATRIX_KEYS[0])
-    value = data[key]
-    if isinstance(value, dict) or isinstance(value, np.ndarray):
-        matrix = _matrix(value, key, source)
-        if matrix.shape != (3, 4):
-            raise InputError(f"must have shape (3, 4), got {matrix.shape}", source=source, key=key)
+    first_error = None
+    for key in present:  # a ROS file's camera_matrix is K (3x3); its projection_matrix is the 3x4 one
+        try:
+            matrix = _matrix_value(data, key, source)
+            break
+        except InputError as exc:
+            first_error = first_error or exc
     else:
-        matrix = get_array(data, key, (3, 4), source)
+        raise first_error
     points, points_from = None, None
     if data.get("points_centroid") is not None:
         points, points_from = get_array(data, "points_centroid", (3,), source).reshape(1, 3), "points_centroid"
     elif data.get("world") is not None:
         points, points_from = get_array(data, "world", (-1, 3), source), "world"
     return CameraMatrixFile(matrix=matrix, source=source, points=points, points_from=points_from)
+
+
+def _matrix_value(data: dict, key: str, source: str) -> np.ndarray:
+    value = data[key]
+    if isinstance(value, (dict, np.ndarray)):  # {rows, cols, data} or an OpenCV matrix
+        matrix = _matrix(value, key, source)
+        if matrix.shape != (3, 4):
+            raise InputError(f"must have shape (3, 4), got {matrix.shape}", source=source, key=key)
+        return matrix
+    return get_array(data, key, (3, 4), source)
 
 
 def read_camera_matrix(path) -> CameraMatrixFile:
