@@ -109,7 +109,7 @@ def read_table(path, ncols: int | tuple[int, ...] | None = None) -> np.ndarray:
 
 def parse_mapping(text: str, source: str) -> dict:
     """Parse YAML or JSON text into a mapping with ``yaml.safe_load``; InputError otherwise."""
-    if text.lstrip().startswith("%YAML:1.0"):
+    if text.lstrip().startswith("%YAML") or "!!opencv-matrix" in text:  # OpenCV 4 writes %YAML:1.0, 5 %YAML 1.2
         from .camera_files import parse_opencv_yaml
 
         return parse_opencv_yaml(text, source)
