@@ -67,16 +67,10 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
     if world.shape[0] != image.shape[0]:
         raise InputError(f"world points ({world.shape[0]}) and image points ({image.shape[0]}) "
                          "must have the same count")
-    _, first, inverse, counts = np.unique(world, axis=0, return_index=True, return_inverse=True,
-                                          return_counts=True)
-    if np.any(counts > 1):
-        inverse = inverse.ravel()
-        dup_rows = np.flatnonzero(counts[inverse] > 1)
-        row = int(dup_rows[dup_rows != first[inverse[dup_rows]]][0])
-        raise DegenerateDataError(f"world point at row {row} duplicates row {int(first[inverse[row]])} "
-                                  f"({np.count_nonzero(counts > 1)} duplicated point(s)); remove duplicates")
-    centred = world - world.mean(axis=0)
-    s = np.linalg.svd(centred, compute_uv=False)
+    _check_duplicates(world)
+    centred = world - _mean_rows(world)
+    # singular values of the centred points from the 3 x 3 scatter matrix (cheap for large N)
+    s = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
     if s[1] <= PLANAR_TOL * s[0]:
         raise DegenerateDataError("world points are collinear: a camera matrix needs points spread in 3D "
                                   f"(singular values of the centred points {_fmt(s)})")
@@ -85,6 +79,31 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
                                   f"(singular values of the centred points {_fmt(s)}); "
                                   "use a planar calibration (ptzcal calibrate) for planar targets")
     return world, image
+
+
+def _check_duplicates(world: np.ndarray) -> None:
+    """DegenerateDataError naming the first duplicated world point. Sorting by X alone finds the rows
+    that share an X value; only those (usually none) go through the full row-wise comparison."""
+    x = world[:, 0]
+    xs = np.sort(x)
+    tied = xs[1:] == xs[:-1]
+    if not tied.any():
+        return
+    cand = np.flatnonzero(np.isin(x, xs[1:][tied]))
+    _, first, inverse, counts = np.unique(world[cand], axis=0, return_index=True, return_inverse=True,
+                                          return_counts=True)
+    inverse = inverse.ravel()
+    dup = np.flatnonzero((counts[inverse] > 1) & (np.arange(cand.size) != first[inverse]))
+    if dup.size:
+        row, orig = int(cand[dup[0]]), int(cand[first[inverse[dup[0]]]])
+        raise DegenerateDataError(f"world point at row {row} duplicates row {orig} "
+                                  f"({np.count_nonzero(counts > 1)} duplicated point(s)); remove duplicates")
+
+
+def _mean_rows(a: np.ndarray) -> np.ndarray:
+    """Column means of a thin (N, k) array as one BLAS matrix-vector product (``a.mean(axis=0)`` is a
+    slow strided reduction for small k)."""
+    return np.full(a.shape[0], 1.0 / a.shape[0]) @ a
 
 
 def _fmt(s) -> str:
@@ -103,7 +122,7 @@ def homogeneous(world: np.ndarray) -> np.ndarray:
 def normalization_2d(image: np.ndarray) -> np.ndarray:
     """Hartley's similarity (3 x 3) moving the centroid to 0 and the mean distance to sqrt(2)."""
     c = image.mean(axis=0)
-    d = np.sqrt(((image - c) ** 2).sum(axis=1)).mean()
+    d = np.hypot(image[:, 0] - c[0], image[:, 1] - c[1]).mean()
     s = np.sqrt(2.0) / d if d > 0 else 1.0
     return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
 
@@ -111,7 +130,7 @@ def normalization_2d(image: np.ndarray) -> np.ndarray:
 def normalization_3d(world: np.ndarray) -> np.ndarray:
     """Hartley's similarity (4 x 4) moving the centroid to 0 and the mean distance to sqrt(3)."""
     c = world.mean(axis=0)
-    d = np.sqrt(((world - c) ** 2).sum(axis=1)).mean()
+    d = np.sqrt((world[:, 0] - c[0]) ** 2 + (world[:, 1] - c[1]) ** 2 + (world[:, 2] - c[2]) ** 2).mean()
     s = np.sqrt(3.0) / d if d > 0 else 1.0
     U = np.eye(4) * s
     U[3, 3] = 1.0
@@ -119,7 +138,18 @@ def normalization_3d(world: np.ndarray) -> np.ndarray:
     return U
 
 
-def normal_matrix(Xn: np.ndarray, un: np.ndarray, vn: np.ndarray) -> np.ndarray:
+def _normalized_columns(world: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """``(U [X Y Z 1]^T)`` for every point as a contiguous (4, N) array (no (N x 4)(4 x 4) product,
+    which numpy runs slowly for such thin matrices)."""
+    Xt = np.empty((4, world.shape[0]))
+    for k in range(3):  # three coordinate columns
+        np.multiply(world[:, k], U[k, k], out=Xt[k])
+        Xt[k] += U[k, 3]
+    Xt[3] = 1.0
+    return Xt
+
+
+def normal_matrix(Xt: np.ndarray, un: np.ndarray, vn: np.ndarray) -> np.ndarray:
     """``A^T A`` (12 x 12) of the homogeneous DLT system, without building the 2n x 12 matrix A.
 
     With rows ``[Xh, 0, -u Xh]`` and ``[0, Xh, -v Xh]`` of A, and ``S_w = sum_i w_i Xh_i Xh_i^T``::
@@ -128,15 +158,52 @@ def normal_matrix(Xn: np.ndarray, un: np.ndarray, vn: np.ndarray) -> np.ndarray:
                  [0,     S_1,  -S_v      ],
                  [-S_u, -S_v,  S_(u2+v2) ]]
 
-    ``Xn`` (N, 4) homogeneous (normalized) world points, ``un``, ``vn`` (N,) normalized pixels.
-    Four (4 x N)(N x 4) products: O(16 N) flops.
+    ``Xt`` (4, N) homogeneous (normalized) world points as columns, ``un``, ``vn`` (N,) normalized
+    pixels. One (16 x N)(N x 4) product: O(64 N) flops, memory-bound.
     """
-    S1 = Xn.T @ Xn
-    Su = (Xn * un[:, None]).T @ Xn
-    Sv = (Xn * vn[:, None]).T @ Xn
-    Sr = (Xn * (un * un + vn * vn)[:, None]).T @ Xn
+    B = np.concatenate([Xt, Xt * un, Xt * vn, Xt * (un * un + vn * vn)])
+    S = B @ Xt.T  # rows 0-3: S_1, 4-7: S_u, 8-11: S_v, 12-15: S_(u2+v2)
+    S1, Su, Sv, Sr = S[0:4], S[4:8], S[8:12], S[12:16]
     Z = np.zeros((4, 4))
     return np.block([[S1, Z, -Su], [Z, S1, -Sv], [-Su, -Sv, Sr]])
+
+
+BLOCK = 1 << 15  # points per block: the block's temporaries stay in cache
+
+
+def _normalized_normal_matrix(world: np.ndarray, image: np.ndarray):
+    """``A_n^T A_n`` of the Hartley-normalized system and the normalizations (T, U), in two passes.
+
+    Pass 1: centroids. Pass 2 (blocks of :data:`BLOCK` points): mean distances and the moment sums of
+    the *centred* points. Hartley's scale factors are applied afterwards, exactly, to the 12 x 12 result
+    (``S_n = D S D`` with ``D = diag(s, s, s, 1)``; the pixel weights scale by s_i and s_i^2): centring is
+    what matters for conditioning, and it happens before any summation.
+    """
+    n = world.shape[0]
+    cw, ci = _mean_rows(world), _mean_rows(image)
+    S = np.zeros((16, 4))
+    dw = di = 0.0
+    for a in range(0, n, BLOCK):  # a loop over blocks, each fully vectorized
+        Xt = np.empty((4, min(BLOCK, n - a)))
+        np.subtract(world[a:a + BLOCK].T, cw[:, None], out=Xt[:3])
+        Xt[3] = 1.0
+        uc = image[a:a + BLOCK, 0] - ci[0]
+        vc = image[a:a + BLOCK, 1] - ci[1]
+        r2 = uc * uc + vc * vc
+        dw += np.sqrt(np.einsum("ij,ij->j", Xt[:3], Xt[:3])).sum()
+        di += np.sqrt(r2).sum()
+        S += np.concatenate([Xt, Xt * uc, Xt * vc, Xt * r2]) @ Xt.T
+    sw = np.sqrt(3.0) / (dw / n) if dw > 0 else 1.0
+    si = np.sqrt(2.0) / (di / n) if di > 0 else 1.0
+    D = np.array([sw, sw, sw, 1.0])
+    DD = np.outer(D, D)
+    S1, Su, Sv, Sr = DD * S[0:4], si * DD * S[4:8], si * DD * S[8:12], si * si * DD * S[12:16]
+    Z = np.zeros((4, 4))
+    AtA = np.block([[S1, Z, -Su], [Z, S1, -Sv], [-Su, -Sv, Sr]])
+    T = np.array([[si, 0.0, -si * ci[0]], [0.0, si, -si * ci[1]], [0.0, 0.0, 1.0]])
+    U = np.diag(D)
+    U[:3, 3] = -sw * cw
+    return AtA, T, U
 
 
 def dlt_normalized(world, image, *, check: bool = True) -> np.ndarray:
@@ -154,12 +221,7 @@ def dlt_normalized(world, image, *, check: bool = True) -> np.ndarray:
     """
     if check:
         world, image = check_correspondences(world, image)
-    T = normalization_2d(image)
-    U = normalization_3d(world)
-    Xn = homogeneous(world) @ U.T
-    un = T[0, 0] * image[:, 0] + T[0, 2]
-    vn = T[1, 1] * image[:, 1] + T[1, 2]
-    AtA = normal_matrix(Xn, un, vn)
+    AtA, T, U = _normalized_normal_matrix(world, image)
     w, V = np.linalg.eigh(AtA)
     if w[1] <= 1e-12 * max(w[-1], 1e-300):
         raise DegenerateDataError("the DLT system is rank deficient (more than one camera matrix fits the "
@@ -207,7 +269,7 @@ def normalize_camera_matrix(P, world=None) -> np.ndarray:
         raise EstimationError("the estimated camera matrix has a zero third row (no finite solution)")
     P = P / n
     if world is not None:
-        depth = homogeneous(np.asarray(world, dtype=np.float64)) @ P[2]
+        depth = np.asarray(world, dtype=np.float64) @ P[2, :3] + P[2, 3]
         sign = np.sign(np.sum(np.sign(depth)))
     else:
         sign = np.sign(np.linalg.det(P[:, :3]))
@@ -222,11 +284,10 @@ def reprojection_errors(P, world, image) -> np.ndarray:
     P = np.asarray(P, dtype=np.float64)
     world = np.asarray(world, dtype=np.float64)
     image = np.asarray(image, dtype=np.float64)
-    proj = world @ P[:, :3].T + P[:, 3]
-    z = proj[:, 2]
+    # one matrix-vector product per row of P (thin (N x 3)(3 x 3) products are slow in numpy)
+    x, y, z = (world @ P[k, :3] + P[k, 3] for k in range(3))
     with np.errstate(divide="ignore", invalid="ignore"):
-        uv = proj[:, :2] / z[:, None]
-        err = np.sqrt(((uv - image) ** 2).sum(axis=1))
+        err = np.hypot(x / z - image[:, 0], y / z - image[:, 1])
     return np.where(np.isfinite(err) & (z != 0), err, np.inf)
 
 
@@ -363,7 +424,7 @@ def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: f
     n = world.shape[0]
     Tn = normalization_2d(image)
     U = normalization_3d(world)
-    Xn = homogeneous(world) @ U.T
+    Xn = _normalized_columns(world, U).T
     xn = image * Tn[0, 0] + Tn[:2, 2]
     Xw = homogeneous(world)
     best_count, best_mask = -1, None
@@ -515,14 +576,14 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
         mask = ransac_inliers(world, image, float(ransac_px), rng=rng)
     else:
         mask = np.ones(n, dtype=bool)
-    W, I = world[mask], image[mask]
+    W, I = world, image
     if ransac_px is not None:
-        W, I = check_correspondences(W, I)  # the inliers alone must still determine the camera
+        W, I = check_correspondences(world[mask], image[mask])  # the inliers alone must still determine the camera
 
     P_dlt = dlt_normalized(W, I, check=False)
     if method == "pinv":
         P = dlt_pinv(W, I, check=False)
-        depth = homogeneous(W) @ P_dlt[2]
+        depth = W @ P_dlt[2, :3] + P_dlt[2, 3]
         rel = abs(P_dlt[2, 3]) / np.sqrt(np.mean(depth ** 2))
         if rel < A34_WARN:
             msg = (f"pinv fixes a34 = 1, but the world origin lies near the camera's principal plane "
@@ -584,9 +645,10 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
 
 
 def _finish(P, world, image, mask, **kw) -> CameraEstimate:
-    P = normalize_camera_matrix(P, world[mask])
+    everything = bool(mask.all())
+    P = normalize_camera_matrix(P, world if everything else world[mask])
     res = reprojection_errors(P, world, image)
-    r_in = res[mask]
+    r_in = res if everything else res[mask]
     if not np.all(np.isfinite(P)) or not np.all(np.isfinite(r_in)):
         raise EstimationError("the estimated camera puts some points on or behind its principal plane "
                               "(non-finite reprojection): the data do not fit a pinhole camera")
