@@ -1,0 +1,133 @@
+"""Detection, matching and ``estimate_rotation`` on rendered pairs of real photographs and on the real pairs."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from ptzcal.errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
+from ptzcal.features import estimate_rotation
+from tests.conftest import data_path
+
+W, H = 640, 480
+
+
+@pytest.fixture(scope="module")
+def photos():
+    """640x480 grayscale crops of three real photographs (cached for the module)."""
+    from ptzcal.io.images import read_image
+    from ptzcal.synth.pair import crop_resize
+
+    files = [("sf-pair", "San_Francisco_2315.jpg"), ("panorama-outdoor1", "img2.jpg"),
+             ("templering", "templeR0001.png")]
+    return {f[0]: crop_resize(read_image(data_path(*f)), W, H) for f in files}
+
+
+def render(img, pan_deg, tilt_deg, f, first_tilt_deg=0.0):
+    from ptzcal.synth.pair import render_pair
+
+    view2, truth = render_pair(img, np.radians(pan_deg), np.radians(tilt_deg), f, np.radians(first_tilt_deg))
+    return view2, truth
+
+
+@pytest.mark.parametrize("photo,pan,tilt,first", [("sf-pair", 3.0, -1.5, 0.0), ("sf-pair", -0.1, 0.1, 10.0),
+                                                  ("panorama-outdoor1", -4.0, 2.0, -15.0),
+                                                  ("templering", 2.0, 1.0, 5.0)])
+def test_rendered_pair_known_focal(photos, pan, tilt, first, photo):
+    view2, _ = render(photos[photo], pan, tilt, 800.0, first)
+    fit = estimate_rotation(photos[photo], view2, focal_px=800.0, tilt1=np.radians(first))
+    assert abs(fit.pan_deg - pan) < 0.01 and abs(fit.tilt_deg - tilt) < 0.01, (fit.pan_deg, fit.tilt_deg)
+    assert fit.pure_rotation and fit.rms_px < 0.5
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_rendered_pair_large_rotation_full_and_focal(photos, sign):
+    # 30 deg with a wide lens (f 400 px: 77 deg field of view) keeps enough overlap
+    view2, _ = render(photos["sf-pair"], 30.0 * sign, 0.0, 400.0)
+    fit = estimate_rotation(photos["sf-pair"], view2, model="full")
+    assert abs(fit.pan_deg - 30.0 * sign) < 0.05 and abs(fit.tilt_deg) < 0.05 and abs(fit.roll_deg) < 0.05
+    assert abs(fit.focal_px - 400.0) / 400.0 < 0.005
+
+
+def test_rendered_pair_pan_model_sign(photos):
+    # camera turns right -> positive pan_deg (the rendering uses the convention, the fit must agree)
+    view2, _ = render(photos["templering"], 2.0, 0.0, 900.0)
+    fit = estimate_rotation(photos["templering"], view2, focal_px=900.0, model="pan")
+    assert fit.pan_deg > 0 and abs(fit.pan_deg - 2.0) < 0.01
+
+
+@pytest.mark.parametrize("features", ["orb", "akaze"])
+def test_other_detectors(photos, features):
+    view2, _ = render(photos["sf-pair"], 2.5, 1.0, 800.0)
+    fit = estimate_rotation(photos["sf-pair"], view2, focal_px=800.0, features=features)
+    assert abs(fit.pan_deg - 2.5) < 0.03 and abs(fit.tilt_deg - 1.0) < 0.03
+
+
+def test_identical_images_give_zero(photos):
+    img = photos["sf-pair"]
+    fit = estimate_rotation(img, img.copy(), focal_px=800.0)
+    assert fit.pan_deg == pytest.approx(0.0, abs=1e-9) and fit.tilt_deg == pytest.approx(0.0, abs=1e-9)
+
+
+def test_featureless_image_is_refused(photos):
+    blank = np.full((H, W), 128, np.uint8)
+    with pytest.raises(DegenerateDataError, match="featureless"):
+        estimate_rotation(photos["sf-pair"], blank, focal_px=800.0)
+
+
+def test_different_sizes_and_unreadable(photos, tmp_path):
+    with pytest.raises(InputError, match="same size"):
+        estimate_rotation(photos["sf-pair"], photos["sf-pair"][:400], focal_px=800.0)
+    bad = tmp_path / "bad.png"
+    bad.write_text("not an image")
+    with pytest.raises(InputError, match="cannot read as an image") as e:
+        estimate_rotation(str(bad), str(bad))
+    assert str(bad) in str(e.value)
+    with pytest.raises(InputError, match="not found"):
+        estimate_rotation(str(tmp_path / "missing.jpg"), str(bad))
+
+
+def test_sf_pair_real(shared_data):
+    # data README: focal near 2500 px, rotation near 8.7 deg mostly about the vertical axis, ~1.3 px RMS
+    d = shared_data("sf-pair")
+    fit = estimate_rotation(d / "San_Francisco_2315.jpg", d / "San_Francisco_2316.jpg", model="full")
+    angle = np.degrees(np.linalg.norm([fit.pan, fit.tilt, fit.roll]))
+    assert 2400 < fit.focal_px < 2600
+    assert 8.3 < angle < 8.9 and abs(fit.pan_deg) > 8.0
+    assert fit.pure_rotation and fit.rms_px < 2.0 and fit.inliers > 1000
+
+
+def test_alcatraz_pair_refused(shared_data):
+    d = shared_data("alcatraz-pair")
+    with pytest.raises(EstimationError, match=r"rotation model leaves \d+\.\d px RMS.*camera moved"):
+        estimate_rotation(d / "alcatraz1.jpg", d / "alcatraz2.jpg", model="full", fast=True)
+
+
+def test_panorama_three_images(shared_data):
+    # data README: f about 1280..1320 px, rotations about 29 and 33 deg; 1 and 3 barely overlap
+    d = shared_data("panorama-outdoor1")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = estimate_rotation(*[d / f"img{k}.jpg" for k in (1, 2, 3)], model="full", fast=True)
+    assert 1250 < fit.focal_px < 1350 and fit.pure_rotation and fit.rms_px < 3.0
+    a12 = np.degrees(np.linalg.norm(_rotvec(fit.images[1].R_1k)))
+    a23 = np.degrees(np.linalg.norm(_rotvec(fit.images[2].R_1k @ fit.images[1].R_1k.T)))
+    assert 30 < a12 < 34 and 27 < a23 < 31
+    # the joint 1-2 and 2-3 agree with the independent pair fits within their standard errors
+    f23 = estimate_rotation(d / "img2.jpg", d / "img3.jpg", model="full", fast=True,
+                            tilt1=fit.images[1].tilt)
+    R23_joint = fit.images[2].R_1k @ fit.images[1].R_1k.T
+    diff = np.degrees(np.linalg.norm(_rotvec(R23_joint.T @ f23.R12)))
+    assert diff < 3 * np.degrees(np.hypot(f23.images[1].pan_se, f23.images[1].tilt_se)) + 0.05
+    if fit.consistency_residual is None:
+        assert any(issubclass(w.category, PtzcalWarning) for w in caught)
+    else:
+        assert fit.consistency_residual <= 3 * fit.consistency_se
+
+
+def _rotvec(R):
+    from ptzcal.geometry.rotations import rotvec_from_rotation
+
+    return rotvec_from_rotation(R)
