@@ -1,0 +1,107 @@
+"""``ptzcal pan`` and ``ptzcal synth pair`` through click's CliRunner."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.conftest import data_path
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """A 640x480 crop of a real photograph and its rendered view after pan 4, tilt -2 (f 800, first tilt 10)."""
+    from click.testing import CliRunner
+
+    from ptzcal.cli.main import cli
+
+    src = data_path("sf-pair", "San_Francisco_2315.jpg")
+    d = tmp_path_factory.mktemp("pair")
+    out = d / "view2.png"
+    res = CliRunner().invoke(cli, ["synth", "pair", str(src), "--pan", "4", "--tilt", "-2", "--focal", "800",
+                                   "--first-tilt", "10", "--size", "640", "480", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    return d
+
+
+def test_synth_pair_writes_views_and_truth(rendered):
+    import cv2
+
+    truth = yaml.safe_load((rendered / "view2.truth.yaml").read_text())
+    assert truth["pan_deg"] == 4.0 and truth["tilt_deg"] == -2.0 and truth["first_tilt_deg"] == 10.0
+    assert cv2.imread(str(rendered / "view2_view1.png")).shape == (480, 640, 3)
+    assert cv2.imread(str(rendered / "view2.png")).shape == (480, 640, 3)
+
+
+def test_pan_json_to_file(runner, cli, rendered, tmp_path):
+    out = tmp_path / "pan.json"
+    res = runner.invoke(cli, ["pan", str(rendered / "view2_view1.png"), str(rendered / "view2.png"), "--focal", "800",
+                              "--tilt", "10", "--format", "json", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    r = json.loads(out.read_text())
+    assert abs(r["pan_deg"] - 4.0) < 0.01 and abs(r["tilt_deg"] + 2.0) < 0.01
+    assert r["focal_estimated"] is False and r["pure_rotation"] is True and r["inliers"] <= r["matches"]
+    assert set(r["standard_errors"]) == {"pan_deg", "tilt_deg"}
+
+
+def test_pan_self_calibrated_full_yaml_and_draw(runner, cli, rendered, tmp_path):
+    import cv2
+
+    png = tmp_path / "m.png"
+    res = runner.invoke(cli, ["pan", str(rendered / "view2_view1.png"), str(rendered / "view2.png"), "--model", "full",
+                              "--tilt", "10", "--draw", str(png)])
+    assert res.exit_code == 0, res.output
+    r = yaml.safe_load(res.stdout)
+    assert r["focal_estimated"] is True and abs(r["focal_px"] - 800) / 800 < 0.01
+    assert abs(r["pan_deg"] - 4.0) < 0.02 and abs(r["roll_deg"]) < 0.02 and "focal_px" in r["standard_errors"]
+    assert cv2.imread(str(png)).shape[1] == 1280
+
+
+def test_pan_intrinsics_file_and_matches(runner, cli, tmp_path, rng):
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.rotation_fit import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    cam = Intrinsics(fx=1000, fy=1010, ox=630, oy=470)
+    x1 = rng.uniform([100, 100], [1180, 860], (80, 2))
+    x2 = transfer(rotation_homography(cam.K, relative_rotation(0, 0, np.radians(-3), np.radians(1))), x1)
+    m = tmp_path / "m.txt"
+    np.savetxt(m, np.c_[x1, x2 + rng.normal(0, 0.2, x2.shape)], header="u1 v1 u2 v2")
+    intr = tmp_path / "cam.yaml"
+    intr.write_text(yaml.safe_dump({"intrinsics": cam.as_dict(), "image_width": 1280, "image_height": 960}))
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--intrinsics", str(intr)])
+    assert res.exit_code == 0, res.output
+    r = yaml.safe_load(res.stdout)
+    assert abs(r["pan_deg"] + 3) < 0.01 and abs(r["tilt_deg"] - 1) < 0.01 and r["intrinsics"]["fy"] == 1010
+
+
+def test_pan_matches_file_errors(runner, cli, tmp_path):
+    m = tmp_path / "m.txt"
+    m.write_text("1 2 3\n")
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--image-size", "640", "480"])
+    assert res.exit_code == 1 and f"{m}:1: expected 4 columns" in res.stderr
+    m.write_text("1 2 3 4\n" * 10)
+    res = runner.invoke(cli, ["pan", "--matches", str(m)])
+    assert res.exit_code == 1 and "image_size" in res.stderr
+
+
+def test_pan_usage_and_bad_images(runner, cli, tmp_path, rendered):
+    res = runner.invoke(cli, ["pan", str(rendered / "view2.png")])
+    assert res.exit_code == 2 and "at least two images" in res.stderr
+    bad = tmp_path / "bad.jpg"
+    bad.write_bytes(b"\x00garbage")
+    out = tmp_path / "never.yaml"
+    res = runner.invoke(cli, ["pan", str(bad), str(rendered / "view2.png"), "-o", str(out)])
+    assert res.exit_code == 1 and f"ptzcal: error: {bad}: cannot read as an image" in res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()
+
+
+def test_alcatraz_refused_cli(runner, cli, shared_data):
+    d = shared_data("alcatraz-pair")
+    res = runner.invoke(cli, ["pan", str(d / "alcatraz1.jpg"), str(d / "alcatraz2.jpg"), "--fast"])
+    assert res.exit_code == 1
+    assert "rotation model leaves" in res.stderr and "the camera moved, or the scene is too close" in res.stderr
+    assert str(d / "alcatraz1.jpg") in res.stderr
