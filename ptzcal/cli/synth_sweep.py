@@ -61,6 +61,10 @@ def _floats(n=None):
               help="Write the true PTZ model (ptzcal model file) here.")
 @click.option("--matches", "matches_prefix", default=None, metavar="PREFIX",
               help="Write the matched pixels of frames i, i+1 to PREFIX_<i>_<i+1>.txt (rows u1 v1 u2 v2).")
+@click.option("--unit-pairs", "units_prefix", default=None, metavar="PREFIX",
+              help="Write PREFIX_pan.txt and PREFIX_tilt.txt: rows `device deg` (for `ptzcal model fit-units`).")
+@click.option("--angle-noise", type=click.FloatRange(min=0), default=0.0, show_default=True, metavar="DEG",
+              help="Gaussian noise on the measured angles of --unit-pairs.")
 @click.option("--photo", "photo_file", type=click.Path(dir_okay=False, exists=False), default=None,
               help="Render every frame from this photograph (taken at pan = tilt = 0) into --render DIR.")
 @click.option("--photo-focal", type=click.FloatRange(min=0, min_open=True), default=None, metavar="PX",
@@ -69,7 +73,8 @@ def _floats(n=None):
               help="Folder for the rendered frames frame_<i>.png (needs --photo).")
 @options.output
 def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pan_range, tilt_range, commands_file,
-          trajectory_file, model_file, model_out, matches_prefix, photo_file, photo_focal, render_dir, output):
+          trajectory_file, model_file, model_out, matches_prefix, units_prefix, angle_noise,
+          photo_file, photo_focal, render_dir, output):
     """A PTZ sweep: commanded (device pan, device tilt, zoom) per frame with the true angles and intrinsics.
 
     Writes the truth (YAML, -o FILE or stdout): the true PTZ model (unit mappings, zoom table), one entry per
@@ -131,7 +136,13 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
         pairs.append(entry)
     if model_out:
         write_model(model_out, model)
+    units = {}
+    if units_prefix:
+        for axis, rows in sw.unit_pairs(s, angle_noise, np.random.default_rng([seed, 1])).items():
+            name = f"{units_prefix}_{axis}.txt"
+            write_text(name, "device deg\n" + "".join(f"{d:.10g} {a:.10g}\n" for d, a in rows))
+            units[f"{axis}_pairs_file"] = name
     truth = {"seed": seed, "noise_px": noise_px, "points_per_pair": n_points, "frames_count": s.n_frames,
              "image_width": model.image_width, "image_height": model.image_height,
-             "model": mapping_from_model(model), "frames": frames, "pairs": pairs}
+             "model": mapping_from_model(model), "frames": frames, "pairs": pairs, **units}
     options.emit(truth, output, "yaml")

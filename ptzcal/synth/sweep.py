@@ -193,6 +193,19 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
                  float(noise_px))
 
 
+def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str, np.ndarray]:
+    """Rows ``(device, measured deg)`` (N, 2) for the pan and the tilt axis: the commanded device values and
+    the true angles plus Gaussian ``noise_deg`` (what ``ptzcal model fit-units --pairs`` reads)."""
+    rng = rng_or_seed if isinstance(rng_or_seed, np.random.Generator) else np.random.default_rng(rng_or_seed)
+    if not noise_deg >= 0:
+        raise InputError(f"angle noise must be >= 0 deg, got {noise_deg}")
+    out = {}
+    for axis, dev, deg in (("pan", sweep.device_pan, sweep.pan_deg), ("tilt", sweep.device_tilt, sweep.tilt_deg)):
+        noisy = deg + rng.normal(0.0, noise_deg, deg.shape) if noise_deg > 0 else deg.copy()
+        out[axis] = np.column_stack([dev, noisy])
+    return out
+
+
 def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float) -> list[np.ndarray]:
     """Render every frame of ``sweep`` from ``photo`` (an image taken at pan = tilt = 0 with square pixels,
     focal ``photo_focal_px`` and its principal point at its centre): ``H_i = K_i B(ψ_i, τ_i)^T K_photo^-1``

@@ -12,7 +12,68 @@ from __future__ import annotations
 
 from .harness import Case
 
+SWEEP_MATCHES = ("sweep_00_01.txt", "sweep_01_02.txt", "sweep_02_03.txt")
+ZHANG = tuple(a for i in range(1, 6) for a in ("--corners", f"{{data}}/zhang/data{i}.txt"))
+
 CASES: list[Case] = [
+    # ---- synthetic inputs (their products are the committed inputs of the cases below)
+    Case("synth_rig", ("synth", "rig", "--seed", "11", "--points", "40", "--noise", "0.5", "-o", "rig.txt",
+                       "--truth", "rig_truth.yaml"), produces=("rig.txt", "rig_truth.yaml")),
+    Case("synth_rig_a34_zero", ("synth", "rig", "--seed", "12", "--points", "30", "--noise", "0.3", "--a34-zero",
+                                "-o", "rig_a34.txt", "--truth", "rig_a34_truth.yaml"),
+         produces=("rig_a34.txt", "rig_a34_truth.yaml")),
+    Case("synth_rig_outliers", ("synth", "rig", "--seed", "13", "--points", "60", "--noise", "0.5", "--outliers",
+                                "0.2", "-o", "rig_outliers.txt"), produces=("rig_outliers.txt",)),
+    Case("synth_sweep", ("synth", "sweep", "--seed", "6", "--frames", "4", "--points", "60", "--noise", "0.3",
+                         "--size", "640x480", "--focal-range", "500,1500", "--zoom", "0,1", "--pan-range", "-12,6",
+                         "--tilt-range", "-8,-2", "--matches", "sweep", "--model-out", "sweep_model.yaml",
+                         "--unit-pairs", "units", "--angle-noise", "0.01", "-o", "sweep.yaml"),
+         produces=("sweep.yaml", "sweep_model.yaml", "units_pan.txt", "units_tilt.txt") + SWEEP_MATCHES),
+    Case("synth_pair", ("synth", "pair", "{data}/sf-pair/San_Francisco_2315.jpg", "--pan", "4", "--tilt", "1.5",
+                        "--focal", "260", "--size", "240", "180", "-o", "pair.png", "--first", "pair_view1.png",
+                        "--truth", "pair_truth.yaml"), produces=("pair.png", "pair_view1.png", "pair_truth.yaml"),
+         needs_data=True),
+    # ---- estimate (rig.txt: 40 points, 0.5 px noise)
+    Case("estimate", ("estimate", "rig.txt", "-o", "estimate.yaml"), produces=("estimate.yaml",)),
+    Case("estimate_no_refine", ("estimate", "rig.txt", "--no-refine")),
+    Case("estimate_pinv", ("estimate", "rig.txt", "--method", "pinv", "--no-refine")),
+    Case("estimate_free_skew", ("estimate", "rig.txt", "--free-skew", "--format", "json")),
+    Case("estimate_a34_zero_dlt", ("estimate", "rig_a34.txt")),
+    Case("estimate_a34_zero_pinv", ("estimate", "rig_a34.txt", "--method", "pinv", "--no-refine")),
+    Case("estimate_ransac", ("estimate", "rig_outliers.txt", "--ransac", "2", "--seed", "1")),
+    Case("estimate_bad_input", ("estimate", "sweep_00_01.txt")),
+    # ---- decompose
+    Case("decompose", ("decompose", "estimate.yaml", "--image-size", "1280x960", "-o", "camera.yaml"),
+         produces=("camera.yaml",)),
+    Case("decompose_rq", ("decompose", "estimate.yaml", "--method", "rq")),
+    Case("decompose_truth", ("decompose", "rig_truth.yaml", "--world-up", "z")),
+    Case("decompose_bad_input", ("decompose", "rig.txt")),
+    # ---- pan from matched pixels of the sweep (frames 0-1 at zoom 0, frames 2-3 at zoom 1)
+    Case("pan_matches_known_k", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml",
+                                 "--zoom", "0", "--tilt", "-8")),
+    Case("pan_matches_focal", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640", "480", "--tilt", "-4")),
+    Case("pan_matches_full", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml", "--zoom",
+                              "0", "--model", "full", "--tilt", "-8")),
+    # ---- aiming
+    Case("center", ("center", "1100", "150", "--intrinsics", "camera.yaml", "--pan", "10", "--tilt", "15")),
+    Case("center_model_zoom", ("center", "600", "50", "--intrinsics", "sweep_model.yaml", "--zoom", "0.5",
+                               "--max-rate", "100,60", "--max-accel", "100")),
+    Case("predict", ("predict", "600", "400", "--intrinsics", "camera.yaml", "--from", "0", "0", "--to", "10", "-5")),
+    # ---- model file, export
+    Case("model_show", ("model", "show", "sweep_model.yaml")),
+    Case("model_show_yaml", ("model", "show", "sweep_model.yaml", "--format", "yaml")),
+    Case("model_init", ("model", "init", "camera.yaml", "--name", "regression", "--zoom", "0", "-o",
+                        "model_init.yaml"), produces=("model_init.yaml",)),
+    Case("model_fit_units_pan", ("model", "fit-units", "sweep_model.yaml", "--axis", "pan", "--pairs",
+                                 "units_pan.txt", "--dry-run")),
+    Case("model_fit_units_tilt", ("model", "fit-units", "sweep_model.yaml", "--axis", "tilt", "--pairs",
+                                  "units_tilt.txt", "--dry-run")),
+    Case("export_opencv", ("export", "sweep_model.yaml", "--format", "opencv", "--zoom", "0.5")),
+    Case("export_ros", ("export", "camera.yaml", "--format", "ros")),
+    Case("export_json", ("export", "sweep_model.yaml", "--format", "json")),
+    # ---- calibrate from Zhang's published corner files (real data, small)
+    Case("calibrate_zhang", ("calibrate", *ZHANG, "--model-points", "{data}/zhang/Model.txt", "--image-size",
+                             "640x480", "--dist-model", "k1k2"), needs_data=True),
 ]
 
 

@@ -23,3 +23,21 @@ cases:
     # the pixels are printed rounded to 1e-6 px in the point files
     keys:
       "*table*": {abs: 2.0e-6, rel: 1.0e-9}
+
+  # Iterative estimators (Levenberg-Marquardt in scipy or OpenCV) stop within their own step tolerance
+  # (~1e-8 relative), so two machines can agree to ~1e-8 only. rel 1e-6 is still below 1/1000 of every
+  # reported standard error in these cases (e.g. pan_deg 6 deg: 6e-6 deg against a standard error of 0.006).
+  estimate: &iterative
+    default: {abs: 1.0e-7, rel: 1.0e-6}
+  estimate_free_skew: *iterative
+  estimate_a34_zero_dlt: *iterative
+  estimate_ransac: *iterative
+  pan_matches_known_k: *iterative
+  pan_matches_focal: *iterative
+  pan_matches_full: *iterative
+  calibrate_zhang: *iterative
+  synth_pair:
+    # rendered PNGs: the mean absolute difference of the 8-bit pixel values (bilinear warps may round
+    # differently on another OpenCV build; a wrong homography moves it by tens of levels)
+    keys:
+      "*.mean_abs_diff": {abs: 0.5}

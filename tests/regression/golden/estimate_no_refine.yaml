@@ -1,0 +1,15 @@
+# golden output of: ptzcal estimate rig.txt --no-refine
+# regenerate with: python -m tests.regression.regenerate --only estimate_no_refine
+exit_code: 0
+stdout:
+  camera_matrix:
+  - [-1080.7172136278327, 268.14250367157183, -378.6405668000265, 1977.85570106056]
+  - [94.82035807888374, -81.1935661363924, -1102.3140888729502, 1612.1785710638524]
+  - [-0.587879203621203, -0.6834457621109148, -0.43278162183985003, 3.079881347596813]
+  method: dlt
+  refined: false
+  points: 40
+  inliers: 40
+  rms_px: 0.6024378293307867
+  max_px: 1.0267800559533946
+  points_centroid: [0.28769482727875006, 0.331849772091, 0.2841490166335]

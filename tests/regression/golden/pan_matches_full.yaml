@@ -1,0 +1,18 @@
+# golden output of: ptzcal pan --matches sweep_00_01.txt --intrinsics sweep_model.yaml --zoom 0 --model full --tilt -8
+# regenerate with: python -m tests.regression.regenerate --only pan_matches_full
+exit_code: 0
+stdout:
+  pan_deg: 5.990529049816852
+  tilt_deg: 1.99358250464536
+  roll_deg: 0.001751297297852569
+  focal_px: 500.0
+  focal_estimated: false
+  model: full
+  first_tilt_deg: -8.0
+  matches: 60
+  inliers: 60
+  rms_px: 0.6116081656664681
+  homography_rms_px: 0.6010369953996634
+  pure_rotation: true
+  standard_errors: {pan_deg: 0.005772854412252876, tilt_deg: 0.006081164091196968, roll_deg: 0.015015421439565807}
+  intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}

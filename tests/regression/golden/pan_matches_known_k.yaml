@@ -1,0 +1,17 @@
+# golden output of: ptzcal pan --matches sweep_00_01.txt --intrinsics sweep_model.yaml --zoom 0 --tilt -8
+# regenerate with: python -m tests.regression.regenerate --only pan_matches_known_k
+exit_code: 0
+stdout:
+  pan_deg: 5.990493563413496
+  tilt_deg: 1.9935646920498722
+  focal_px: 500.0
+  focal_estimated: false
+  model: pan-tilt
+  first_tilt_deg: -8.0
+  matches: 60
+  inliers: 60
+  rms_px: 0.6116437346933871
+  homography_rms_px: 0.6010369953996634
+  pure_rotation: true
+  standard_errors: {pan_deg: 0.005740680243189694, tilt_deg: 0.006053780304572394}
+  intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}
