@@ -1,0 +1,130 @@
+"""``ptzcal calibrate``: OpenCV's left*.jpg chessboards and Zhang's corner files against published values."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from ptzcal.io.camera_files import load_model
+
+
+def _zhang_args(shared_data):
+    z = shared_data("zhang")
+    args = ["calibrate", "--model-points", str(z / "Model.txt"), "--image-size", "640x480"]
+    for i in range(1, 6):
+        args += ["--corners", str(z / f"data{i}.txt")]
+    return args
+
+
+def test_opencv_left_chessboards(runner, cli, shared_data, tmp_path):
+    folder = shared_data("opencv-left")
+    images = sorted(str(p) for p in folder.glob("left*.jpg"))
+    out, draw = tmp_path / "cam.yaml", tmp_path / "draw"
+    draw.mkdir()
+    r = runner.invoke(cli, ["calibrate", *images, "--chessboard", "9x6", "--square", "25mm", "--fix-aspect",
+                            "--draw", str(draw), "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    m = load_model(out)
+    i = m.intrinsics
+    # reference: left_intrinsics.yml (OpenCV's sample, aspect ratio fixed): fx = fy = 535.916, (342.283, 235.571),
+    # average reprojection error 0.393 px. Tolerance 1 px on f and c: the corner refinement may differ slightly.
+    assert i.fx == pytest.approx(535.916, abs=1.0) and i.fy == pytest.approx(535.916, abs=1.0)
+    assert i.ox == pytest.approx(342.283, abs=1.0) and i.oy == pytest.approx(235.571, abs=1.0)
+    assert m.reprojection_rms_px == pytest.approx(0.393, abs=0.05)
+    assert i.distortion_model == "plumb_bob" and i.distortion[0] == pytest.approx(-0.266, abs=0.01)
+    # standard errors present and plausible (about 1 px on f and c for 13 views)
+    assert 0.1 < m.standard_errors["fx"] < 3 and 0.1 < m.standard_errors["ox"] < 3
+    cal = yaml.safe_load(out.read_text())["calibration"]
+    assert cal["views"] == 13 and cal["not_found"] == [] and len(cal["per_image"]) == 13
+    worst = max(cal["per_image"], key=lambda p: p["rms_px"])
+    assert worst["file"].endswith("left02.jpg")  # as in the reference file (1.18 px)
+    assert len(list(draw.glob("*_corners.png"))) == 13
+
+
+def test_board_not_found_is_listed(runner, cli, shared_data, tmp_path):
+    folder = shared_data("opencv-left")
+    imgs = [str(folder / f"left0{i}.jpg") for i in (1, 3, 4)]
+    blank = tmp_path / "blank.png"
+    import cv2
+
+    cv2.imwrite(str(blank), np.full((480, 640), 128, np.uint8))
+    r = runner.invoke(cli, ["calibrate", *imgs, str(blank), "--chessboard", "9x6", "--square", "2.5cm",
+                            "--dist-model", "k1k2", "--progress"])
+    assert r.exit_code == 0, r.stderr
+    data = yaml.safe_load(r.stdout)
+    assert data["calibration"]["not_found"] == [str(blank)] and data["calibration"]["views"] == 3
+    assert data["calibration"]["square_size_m"] == pytest.approx(0.025)
+
+
+def test_zhang_corner_files_two_radial_terms(runner, cli, shared_data):
+    r = runner.invoke(cli, [*_zhang_args(shared_data), "--dist-model", "k1k2"])
+    assert r.exit_code == 0, r.stderr
+    d = yaml.safe_load(r.stdout)
+    i, se = d["intrinsics"], d["standard_errors"]
+    # Zhang (MSR-TR-98-71): alpha 832.5, beta 832.53, u0 303.96, v0 206.59, k1 -0.2286, k2 0.1904, RMS 0.336 px.
+    # OpenCV has zero skew (Zhang 0.2 px): within 1 px on f and c, 0.002 on k1, 0.005 on k2 -- and within 1 sigma.
+    for key, ref in (("fx", 832.5), ("fy", 832.53), ("ox", 303.959), ("oy", 206.585)):
+        assert i[key] == pytest.approx(ref, abs=1.0) and abs(i[key] - ref) < se[key]
+    k1, k2 = d["distortion"]["coefficients"][:2]
+    assert k1 == pytest.approx(-0.228601, abs=0.002) and k2 == pytest.approx(0.190353, abs=0.005)
+    assert d["distortion"]["coefficients"][2:] == [0.0, 0.0, 0.0]
+    assert d["reprojection_rms_px"] == pytest.approx(0.336, abs=0.01)
+    assert set(se) == {"fx", "fy", "ox", "oy", "k1", "k2"}
+
+
+def test_zhang_without_distortion(runner, cli, shared_data):
+    r = runner.invoke(cli, [*_zhang_args(shared_data), "--dist-model", "none"])
+    d = yaml.safe_load(r.stdout)
+    # Zhang without distortion: 867.307, 867.194, 299.159, 218.676 (his skew 0.054): within 0.2 px
+    assert [d["intrinsics"][k] for k in ("fx", "fy", "ox", "oy")] == pytest.approx(
+        [867.307, 867.194, 299.159, 218.676], abs=0.2)
+    assert d["distortion"] == {"model": "none", "coefficients": []}
+
+
+def test_adds_zoom_step_to_model_in_place(runner, cli, shared_data, tmp_path):
+    model = tmp_path / "model.yaml"
+    r = runner.invoke(cli, ["model", "init", "--fx", "800", "--size", "640x480", "-o", str(model)])
+    assert r.exit_code == 0, r.stderr
+    r = runner.invoke(cli, [*_zhang_args(shared_data), "--dist-model", "k1k2", "--zoom", "3", "--model", str(model)])
+    assert r.exit_code == 0, r.stderr
+    m = load_model(model)
+    assert [s.zoom for s in m.zoom_table] == [3.0]
+    step = m.zoom_table[0]
+    assert step.fx == pytest.approx(832.5, abs=1.0) and step.extra["reprojection_rms_px"] == pytest.approx(0.336,
+                                                                                                           abs=0.01)
+    assert m.intrinsics.fx == 800.0  # the reference camera is untouched
+    r = runner.invoke(cli, [*_zhang_args(shared_data), "--zoom", "3", "--model", str(model)])
+    assert r.exit_code == 1 and "already has a zoom step at 3" in r.stderr and str(model) in r.stderr
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (["--chessboard", "9by6"], 1, "COLSxROWS"),
+    (["--chessboard", "9x6", "--square", "25 inch"], 1, "mm, cm or m"),
+    ([], 2, "--chessboard"),
+])
+def test_bad_options(runner, cli, shared_data, args, code, message):
+    img = str(shared_data("opencv-left", "left01.jpg"))
+    r = runner.invoke(cli, ["calibrate", img, img, *args])
+    assert r.exit_code == code and message in r.stderr
+
+
+def test_bad_corner_file_and_unreadable_image(runner, cli, shared_data, tmp_path):
+    z = shared_data("zhang")
+    short = tmp_path / "short.txt"
+    short.write_text("\n".join((z / "data1.txt").read_text().splitlines()[:10]))
+    r = runner.invoke(cli, ["calibrate", "--model-points", str(z / "Model.txt"), "--image-size", "640x480",
+                            "--corners", str(short), "--corners", str(z / "data2.txt")])
+    assert r.exit_code == 1 and str(short) in r.stderr and "40 corners" in r.stderr
+    notimg = tmp_path / "x.jpg"
+    notimg.write_text("hello")
+    out = tmp_path / "never.yaml"
+    r = runner.invoke(cli, ["calibrate", str(notimg), "--chessboard", "9x6", "-o", str(out)])
+    assert r.exit_code == 1 and str(notimg) in r.stderr and not out.exists()
+    one = tmp_path / "one"
+    one.mkdir()
+    shutil.copy(shared_data("opencv-left", "left01.jpg"), one / "a.jpg")
+    r = runner.invoke(cli, ["calibrate", str(one / "a.jpg"), "--chessboard", "9x6"])
+    assert r.exit_code == 1 and "at least 2 views" in r.stderr

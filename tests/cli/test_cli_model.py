@@ -1,0 +1,132 @@
+"""``ptzcal model``: init, add-zoom (calibrate / decompose / pan results), fit-units, show --plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from ptzcal.io.camera_files import load_model
+
+SAMPLE = str(Path(__file__).resolve().parents[2] / "samples" / "ptz_model.yaml")
+
+
+@pytest.fixture
+def model_file(runner, cli, tmp_path):
+    p = tmp_path / "model.yaml"
+    r = runner.invoke(cli, ["model", "init", "--fx", "1436", "--size", "1280x720", "--name", "dome", "-o", str(p)])
+    assert r.exit_code == 0, r.stderr
+    return p
+
+
+def test_init_from_values_and_from_camera_file(runner, cli, model_file, tmp_path, shared_data):
+    m = load_model(model_file)
+    i = m.intrinsics
+    assert (i.fx, i.fy, i.ox, i.oy, m.camera_name) == (1436.0, 1436.0, 639.5, 359.5, "dome")
+    assert m.provenance["command"] == "ptzcal model init" and m.provenance["created"].endswith("Z")
+    out = tmp_path / "left.yaml"
+    r = runner.invoke(cli, ["model", "init", str(shared_data("opencv-left", "left_intrinsics.yml")), "--zoom", "0",
+                            "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    m2 = load_model(out)
+    assert m2.intrinsics.fx == pytest.approx(535.9157, abs=1e-4) and m2.zoom_table[0].fx == m2.intrinsics.fx
+    r = runner.invoke(cli, ["model", "init", "--fx", "800"])
+    assert r.exit_code == 1 and "--ox" in r.stderr
+
+
+def test_add_zoom_from_pan_and_decompose_results(runner, cli, model_file, tmp_path):
+    pan = tmp_path / "pan.yaml"
+    pan.write_text("pan_deg: 4.2\ntilt_deg: 0.1\nfocal_px: 2500.0\nprincipal_point: [641.0, 358.0]\n"
+                   "standard_errors: {pan_deg: 0.01, focal_px: 3.5}\nrms_px: 1.1\n")
+    dec = tmp_path / "dec.yaml"
+    dec.write_text("intrinsics: {fx: 4100, fy: 4090, ox: 642, oy: 357, skew: 0.3}\nimage_width: 1280\n"
+                   "image_height: 720\nsign_rule: points\n")
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan), "--zoom", "0.5"]).exit_code == 0
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(dec), "--zoom", "1"]).exit_code == 0
+    pan2 = tmp_path / "pan2.yaml"
+    pan2.write_text("focal_px: 1436.0\n")  # no principal point: the model's
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan2), "--zoom", "0"]).exit_code == 0
+    m = load_model(model_file)
+    assert [s.zoom for s in m.zoom_table] == [0.0, 0.5, 1.0]
+    s0, s1, s2 = m.zoom_table
+    assert (s0.ox, s0.oy) == (639.5, 359.5)
+    assert (s1.fx, s1.fy, s1.ox, s1.oy) == (2500.0, 2500.0, 641.0, 358.0)
+    assert s1.extra["standard_errors"] == {"fx": 3.5, "fy": 3.5}
+    assert (s2.fx, s2.fy, s2.skew) == (4100.0, 4090.0, 0.3)
+    assert 1436 < m.intrinsics_at(0.25).fx < 2500
+    r = runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan), "--zoom", "0.5"])
+    assert r.exit_code == 1 and "already has a zoom step" in r.stderr
+    other = tmp_path / "vga.yaml"
+    other.write_text("intrinsics: {fx: 500, fy: 500, ox: 320, oy: 240}\nimage_width: 640\nimage_height: 480\n")
+    r = runner.invoke(cli, ["model", "add-zoom", str(model_file), str(other), "--zoom", "2"])
+    assert r.exit_code == 1 and "640x480" in r.stderr and str(other) in r.stderr
+
+
+def test_fit_units_from_pairs_recovers_known_mapping(runner, cli, model_file, tmp_path, rng):
+    scale, offset, noise = 170.0, 1.5, 0.1  # direction -1: increasing the device value turns left
+    x = np.linspace(-1, 1, 21)
+    a = offset - scale * x + rng.normal(0, noise, x.size)
+    pairs = tmp_path / "pairs.txt"
+    pairs.write_text("device deg\n" + "\n".join(f"{u:.6f} {v:.6f}" for u, v in zip(x, a, strict=True)) + "\n")
+    r = runner.invoke(cli, ["model", "fit-units", str(model_file), "--axis", "pan", "--pairs", str(pairs),
+                            "--range", "-1", "1"])
+    assert r.exit_code == 0, r.stderr
+    fit = yaml.safe_load(r.stdout)
+    se = fit["standard_errors"]
+    assert fit["direction"] == -1
+    assert abs(fit["scale_deg_per_unit"] - scale) < 3 * se["scale_deg_per_unit"]
+    assert abs(fit["offset_deg"] - offset) < 3 * se["offset_deg"]
+    assert len(fit["residuals_deg"]) == 21 and fit["rms_deg"] == pytest.approx(noise, rel=0.4)
+    u = load_model(model_file).pan_units
+    assert u.direction == -1 and u.range == (-1.0, 1.0)
+    assert u.scale_deg_per_unit == pytest.approx(fit["scale_deg_per_unit"])
+    assert float(u.deg_from_device(0.5)) == pytest.approx(offset - scale * 0.5, abs=0.2)
+
+
+def test_fit_units_from_pan_results(runner, cli, model_file, tmp_path):
+    files, devices = [], [0.1, 0.2, 0.3, 0.4]
+    for k, d in enumerate(devices):
+        p = tmp_path / f"pan{k}.yaml"
+        p.write_text(f"pan_deg: 0.0\ntilt_deg: {90.0 * d + 0.01 * (-1) ** k:.4f}\nfocal_px: 1500\n")
+        files += ["--result", str(p), "--device", str(d)]
+    out = tmp_path / "fitted.yaml"
+    r = runner.invoke(cli, ["model", "fit-units", str(model_file), "--axis", "tilt", *files,
+                            "--reference-device", "0", "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    u = load_model(out).tilt_units
+    assert u.scale_deg_per_unit == pytest.approx(90.0, abs=0.2) and u.offset_deg == pytest.approx(0.0, abs=0.05)
+    assert load_model(model_file).tilt_units is None  # -o: the input is untouched
+    r = runner.invoke(cli, ["model", "fit-units", str(model_file), "--axis", "tilt", "--result", str(tmp_path /
+                                                                                                    "pan0.yaml")])
+    assert r.exit_code == 2 and "one --device per --result" in r.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("focal_px: 1500\n")
+    r = runner.invoke(cli, ["model", "fit-units", str(model_file), "--axis", "pan", "--result", str(bad),
+                            "--device", "1", "--result", str(bad), "--device", "2", "--result", str(bad),
+                            "--device", "3"])
+    assert r.exit_code == 1 and str(bad) in r.stderr and "pan_deg" in r.stderr
+
+
+def test_show_summary_and_plot(runner, cli, tmp_path):
+    png = tmp_path / "focal.png"
+    r = runner.invoke(cli, ["model", "show", SAMPLE, "--plot", str(png)])
+    assert r.exit_code == 0, r.stderr
+    assert "sample-ptz" in r.stdout and "zoom table: 5 steps" in r.stdout and "pan: deg =" in r.stdout
+    img = cv2.imread(str(png))
+    assert img is not None and img.shape == (500, 800, 3)
+    assert (img < 250).any(axis=2).mean() > 0.01  # something is drawn
+    r = runner.invoke(cli, ["model", "show", SAMPLE, "--format", "json"])
+    assert r.exit_code == 0 and '"ptzcal_model": 1' in r.stdout
+
+
+def test_show_plot_without_zoom_table_and_broken_file(runner, cli, model_file, tmp_path):
+    png = tmp_path / "never.png"
+    r = runner.invoke(cli, ["model", "show", str(model_file), "--plot", str(png)])
+    assert r.exit_code == 1 and "ptz.zoom" in r.stderr and not png.exists()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(Path(SAMPLE).read_text().replace("direction: 1", "direction: sideways", 1))
+    r = runner.invoke(cli, ["model", "show", str(bad)])
+    assert r.exit_code == 1 and str(bad) in r.stderr and "ptz.pan.direction" in r.stderr
