@@ -430,3 +430,12 @@ def test_merton_authors_matrices_give_the_published_intrinsics(shared_data, view
     assert_close(rq.camera_center, Cc, rel=1e-9)
     assert abs(rq.fx - d.fx) < 0.01 and abs(rq.ox - d.ox) < 1e-9  # the authors' P has (almost) no skew
     assert d.handedness == "right"
+
+
+def test_benchmark_quick_smoke():
+    from benchmarks.bench_decompose import run
+
+    result = run(quick=True)
+    assert result["name"] == "decompose" and len(result["tables"]) == 3
+    accuracy, rotations_ok = result["targets"][2], result["targets"][3]
+    assert accuracy["met"] and rotations_ok["met"]
