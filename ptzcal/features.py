@@ -38,7 +38,7 @@ from .geometry.rotation_fit import (
 
 FEATURES = ("sift", "orb", "akaze")
 #: default caps on the number of keypoints per image (the matching is quadratic in it)
-MAX_FEATURES = {"sift": 5000, "orb": 5000, "akaze": 5000}
+MAX_FEATURES = {"sift": 4000, "orb": 5000, "akaze": 5000}
 FAST_MAX_SIDE = 800          # --fast: detect on images downscaled so that the longer side is at most this
 FAST_MAX_FEATURES = 2000
 
