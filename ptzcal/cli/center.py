@@ -1,7 +1,8 @@
 """``ptzcal center``: the pan/tilt that brings a pixel to the image centre (the principal point).
 
-Thin layer over :mod:`ptzcal.geometry.aim`; usage in docs/aiming.md. The pixel helpers here
-(``U V`` or ``--pixels``, the camera, one output row per pixel) are shared with ``ptzcal predict``.
+Thin layer over :mod:`ptzcal.geometry.aim`; usage in docs/aiming.md. The helpers here (``U V`` or
+``--pixels``, the camera file with ``--zoom`` / ``--units``, one output row per pixel) are shared with
+``ptzcal predict``.
 """
 
 from __future__ import annotations
@@ -38,8 +39,14 @@ class AxisPair(click.ParamType):
         return vals * 2 if len(vals) == 1 else vals
 
 
-def pixel_arguments(f):
-    """``U V`` (optional) and ``--pixels FILE|-``: one pixel or a table of them."""
+def camera_options(f):
+    """``U V``, ``--pixels``, ``--intrinsics``, ``--zoom``, ``--extrapolate``, ``--units``."""
+    f = click.option("--units", type=click.Choice(["deg", "device"]), default="deg", show_default=True,
+                     help="Units of the pose options and extra *_device outputs: degrees, or the camera's own "
+                          "units from the model file's ptz.pan / ptz.tilt mappings.")(f)
+    f = options.extrapolate(f)
+    f = options.zoom(f)
+    f = options.intrinsics(f)
     f = click.option("--pixels", "pixels_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
                      help="Table of pixels, rows 'u v' ('-' reads standard input); one output row each.")(f)
     f = click.argument("v", type=float, required=False)(f)
@@ -67,16 +74,32 @@ def read_pixels(u, v, pixels_file) -> tuple[np.ndarray, bool, str]:
         raise exc.with_source("U V") from None
 
 
-def load_camera(intrinsics_file, zoom=None):
-    """The intrinsics from ``--intrinsics`` (required), at ``--zoom`` when given."""
-    from ..io.camera_files import load_intrinsics
+class Head:
+    """The camera file as the aiming commands need it: intrinsics at a zoom, unit mappings, ranges."""
 
-    if intrinsics_file is None:
-        raise click.UsageError("--intrinsics FILE is required")
-    if zoom is not None:
-        raise InputError("--zoom needs a PTZ model file with a zoom table, which this version cannot read yet",
-                         source=source_name(intrinsics_file))
-    return load_intrinsics(intrinsics_file)
+    def __init__(self, intrinsics_file, zoom=None, extrapolate=False, units="deg"):
+        from ..io.camera_files import load_model
+
+        if intrinsics_file is None:
+            raise click.UsageError("--intrinsics FILE is required")
+        self.source = source_name(intrinsics_file)
+        self.model = load_model(intrinsics_file)
+        self.cam = self.model.intrinsics_at(zoom, extrapolate=extrapolate)
+        self.device = units == "device"
+        if self.device and (self.model.pan_units is None or self.model.tilt_units is None):
+            raise InputError("--units device needs the pan and tilt unit mappings (ptz.pan, ptz.tilt) of a "
+                             "PTZ model file", source=self.source)
+
+    def deg_from_units(self, pan, tilt) -> tuple[float, float]:
+        """A pose given in the --units, in degrees."""
+        if not self.device:
+            return float(pan), float(tilt)
+        return (float(self.model.pan_units.deg_from_device(pan)), float(self.model.tilt_units.deg_from_device(tilt)))
+
+    def range_deg(self, axis: str):
+        """The head's range on ``axis`` in degrees from the model file's device range, or None."""
+        units = getattr(self.model, f"{axis}_units")
+        return None if units is None else units.range_deg
 
 
 def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None = None) -> None:
@@ -107,32 +130,41 @@ def write_trajectory(path, cam, pixel, start, traj) -> None:
     write_text(path, buf.getvalue())
 
 
+def _range_text(name, rng):
+    return f"{name} [{rng[0]:g}, {rng[1]:g}] deg"
+
+
 @click.command(context_settings=CONTEXT)
-@pixel_arguments
-@options.intrinsics
-@click.option("--pan", "pan_deg", type=float, default=0.0, show_default=True, help="Current pan (degrees).")
-@click.option("--tilt", "tilt_deg", type=float, default=0.0, show_default=True, help="Current tilt (degrees).")
+@camera_options
+@click.option("--pan", "pan_value", type=float, default=0.0, show_default=True,
+              help="Current pan (degrees, or device units with --units device).")
+@click.option("--tilt", "tilt_value", type=float, default=0.0, show_default=True,
+              help="Current tilt (degrees, or device units with --units device).")
 @click.option("--max-rate", type=AxisPair(), default=None,
               help="Rate limit in deg/s: one value for both axes or PAN,TILT (e.g. 100 or 100,60).")
 @click.option("--max-accel", type=AxisPair(), default=None,
               help="Acceleration limit in deg/s^2 (b1, b2 of the head model): one value or PAN,TILT.")
 @click.option("--tilt-range", nargs=2, type=float, default=None, metavar="MIN MAX",
-              help="The head's tilt range (degrees): out-of-range targets are 'reachable: false' and exit 1.")
-@click.option("--clamp", is_flag=True, help="With --tilt-range: return the nearest reachable pose instead.")
+              help="The head's tilt range (degrees; default: the model file's tilt range, if any). "
+                   "Out-of-range targets are 'reachable: false' and exit 1.")
+@click.option("--pan-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+              help="The head's pan travel (degrees, e.g. -170 170; default: the model file's, if any): "
+                   "the move never crosses the gap outside it.")
+@click.option("--clamp", is_flag=True, help="Return the nearest reachable pose for out-of-range targets.")
 @click.option("--trajectory", "trajectory_file", type=click.Path(dir_okay=False), default=None,
               help="Write the move sampled every --dt s (CSV; needs --max-rate, --max-accel and one pixel).")
 @click.option("--dt", type=float, default=0.02, show_default=True, help="Trajectory time step (seconds).")
-@options.zoom
 @options.output
 @options.fmt(("yaml", "json", "csv"))
-def center(u, v, pixels_file, intrinsics_file, pan_deg, tilt_deg, max_rate, max_accel, tilt_range, clamp,
-           trajectory_file, dt, zoom, output, fmt):
+def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_value, tilt_value, max_rate,
+           max_accel, tilt_range, pan_range, clamp, trajectory_file, dt, output, fmt):
     """Pan/tilt that bring pixel U V to the image centre, exact at any tilt.
 
     "Centre" is the principal point (ox, oy) of the intrinsics. Output (degrees): pan_deg, tilt_deg
-    (the target pose), delta_pan_deg (wrapped to (-180, 180]: the shorter way round), delta_tilt_deg;
-    with --max-rate and --max-accel also slew_time_s, pan_time_s, tilt_time_s. Positive pan turns
-    right, positive tilt up (docs/conventions.md). Put '--' before U V if an option follows them.
+    (the target pose), delta_pan_deg (wrapped to (-180, 180]: the shorter way round, unless the pan
+    range forbids it), delta_tilt_deg; with --max-rate and --max-accel also slew_time_s, pan_time_s,
+    tilt_time_s; with --units device also pan_device, tilt_device, delta_pan_device, delta_tilt_device.
+    Positive pan turns right, positive tilt up (docs/conventions.md).
     """
     from ..geometry.aim import aim, plan_move, slew_time
 
@@ -141,41 +173,50 @@ def center(u, v, pixels_file, intrinsics_file, pan_deg, tilt_deg, max_rate, max_
         raise click.UsageError("--max-rate and --max-accel go together (the slew time needs both)")
     if trajectory_file is not None and (max_rate is None or not single):
         raise click.UsageError("--trajectory needs --max-rate, --max-accel and a single pixel U V")
-    if clamp and tilt_range is None:
-        raise click.UsageError("--clamp needs --tilt-range MIN MAX")
-    cam = load_camera(intrinsics_file, zoom)
+    head = Head(intrinsics_file, zoom, extrapolate, units)
+    pan_deg, tilt_deg = head.deg_from_units(pan_value, tilt_value)
+    tilt_range = tilt_range or head.range_deg("tilt")
+    pan_range = pan_range or head.range_deg("pan")
+    if clamp and tilt_range is None and pan_range is None:
+        raise click.UsageError("--clamp needs --tilt-range or --pan-range (or a model file with ranges)")
     pan, tilt = np.radians(pan_deg), np.radians(tilt_deg)
-    rng = None if tilt_range is None else np.radians(tilt_range)
+    t_rng = None if tilt_range is None else np.radians(tilt_range)
+    p_rng = None if pan_range is None else np.radians(pan_range)
     try:
-        r = aim(cam, px, pan, tilt, tilt_range=rng)
-        exact_tilt_deg = r.tilt_deg
-        if clamp:
-            r = aim(cam, px, pan, tilt, tilt_range=rng, clamp=True)
+        exact = aim(head.cam, px, pan, tilt, tilt_range=t_rng, pan_range=p_rng)
+        r = aim(head.cam, px, pan, tilt, tilt_range=t_rng, pan_range=p_rng, clamp=True) if clamp else exact
     except PtzcalError as exc:
         raise exc.with_source(source) from None
     cols = {"u": px[:, 0], "v": px[:, 1], "pan_deg": r.pan_deg, "tilt_deg": r.tilt_deg,
             "delta_pan_deg": r.delta_pan_deg, "delta_tilt_deg": r.delta_tilt_deg}
-    if rng is not None:
+    if head.device:
+        pu, tu = head.model.pan_units, head.model.tilt_units
+        cols.update(pan_device=pu.device_from_deg(pan_deg + r.delta_pan_deg),
+                    tilt_device=tu.device_from_deg(r.tilt_deg),
+                    delta_pan_device=pu.device_delta_from_deg(r.delta_pan_deg),
+                    delta_tilt_device=tu.device_delta_from_deg(r.delta_tilt_deg))
+    if t_rng is not None or p_rng is not None:
         cols["reachable"] = r.reachable
         cols["clamped"] = r.clamped & ~r.reachable
     if max_rate is not None:
-        t = slew_time(r.delta_pan, r.delta_tilt, np.radians(max_rate), np.radians(max_accel))
+        t = slew_time(r.delta_pan, r.delta_tilt, np.radians(max_rate), np.radians(max_accel), wrap_pan=False)
         cols.update(slew_time_s=t.total_s, pan_time_s=t.pan_s, tilt_time_s=t.tilt_s)
     extra = None
     if trajectory_file is not None:
-        traj = plan_move((pan, tilt), (r.pan[0], r.tilt[0]), np.radians(max_rate), np.radians(max_accel), dt)
-        write_trajectory(trajectory_file, cam, px, (pan, tilt), traj)
+        traj = plan_move((pan, tilt), (pan + r.delta_pan[0], r.tilt[0]), np.radians(max_rate),
+                         np.radians(max_accel), dt, wrap_pan=False)
+        write_trajectory(trajectory_file, head.cam, px, (pan, tilt), traj)
         extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(traj.t) - 1}
     emit_rows(cols, single, output, fmt, extra)
     bad = np.flatnonzero(~r.reachable)
     if bad.size:
-        lo, hi = tilt_range
-        what = (f"target tilt {exact_tilt_deg[0]:.3f} deg is" if single
-                else f"{bad.size} of {len(px)} target tilts (first: row {bad[0] + 1}, "
-                     f"{exact_tilt_deg[bad[0]]:.3f} deg) are")
-        msg = f"{what} outside the tilt range [{lo:g}, {hi:g}] deg"
+        i = bad[0]
+        where = "target" if single else f"{bad.size} of {len(px)} targets (first: row {i + 1})"
+        ranges = " and ".join(_range_text(n, g) for n, g in (("pan", pan_range), ("tilt", tilt_range)) if g)
+        msg = (f"{where} at pan {exact.pan_deg[i]:.3f}, tilt {exact.tilt_deg[i]:.3f} deg "
+               f"{'is' if single else 'are'} outside the head's range ({ranges})")
         if clamp:
             warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
         else:
             raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",
-                             source=source)
+                             source=None if single else source)

@@ -65,13 +65,69 @@ def _angle(a, name: str) -> np.ndarray:
     return arr
 
 
-def rays_from_pixels(K, pixels) -> np.ndarray:
-    """Camera-frame rays ``d_cam = K^-1 [u, v, 1]^T`` of pixels (N, 2); returns (N, 3) with z = 1."""
-    K = np.asarray(K, dtype=np.float64)
+def _normalized_from_pixels(K, pixels) -> np.ndarray:
+    """``(x, y)`` with ``[x, y, 1] = K^-1 [u, v, 1]``: back-substitution through the upper-triangular K."""
     fx, s, ox, fy, oy = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
-    y = (pixels[:, 1] - oy) / fy
-    x = (pixels[:, 0] - ox - s * y) / fx  # back-substitution through the upper-triangular K
-    return np.column_stack([x, y, np.ones_like(x)])
+    y = (pixels[..., 1] - oy) / fy
+    x = (pixels[..., 0] - ox - s * y) / fx
+    return np.stack([x, y], axis=-1)
+
+
+def _distortion(cam: Intrinsics) -> np.ndarray | None:
+    """The OpenCV distortion coefficients, or None when there are none (or all are zero)."""
+    d = np.asarray(cam.distortion, dtype=np.float64)
+    return d if d.size and np.any(d != 0) else None
+
+
+#: undistortPoints runs 5 iterations by default (about 1e-7 in normalized units); iterate to convergence
+_UNDISTORT_CRITERIA = (3, 50, 1e-15)  # cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS
+
+
+def rays_from_pixels(intrinsics_or_K, pixels) -> np.ndarray:
+    """Camera-frame rays ``d_cam = K^-1 [u, v, 1]^T`` of pixels (N, 2); returns (N, 3) with z = 1.
+
+    For :class:`Intrinsics` with distortion, the normalized coordinates are undistorted first
+    (``cv2.undistortPoints`` with identity K, iterated to convergence; OpenCV's model acts on the
+    normalized coordinates, so skew stays in K).
+    """
+    cam = _camera(intrinsics_or_K)
+    px = np.asarray(pixels, dtype=np.float64)
+    xy = _normalized_from_pixels(cam.K, px)
+    dist = _distortion(cam)
+    if dist is not None and len(xy):
+        import cv2
+
+        xy = cv2.undistortPoints(xy.reshape(-1, 1, 2), np.eye(3), dist,
+                                 criteria=_UNDISTORT_CRITERIA).reshape(-1, 2)
+    return np.column_stack([xy, np.ones(len(xy))])
+
+
+def pixels_from_rays(intrinsics_or_K, rays) -> np.ndarray:
+    """Pixels (..., 2) of camera-frame rays (..., 3) with z > 0: ``K [x/z, y/z, 1]``, distorted if the
+    intrinsics carry distortion (``cv2.projectPoints`` with identity K, then K with skew)."""
+    cam = _camera(intrinsics_or_K)
+    d = np.asarray(rays, dtype=np.float64)
+    xy = d[..., :2] / d[..., 2:3]
+    dist = _distortion(cam)
+    if dist is not None and xy.size:
+        import cv2
+
+        flat = np.column_stack([xy.reshape(-1, 2), np.ones(xy.size // 2)])
+        xy = cv2.projectPoints(flat, np.zeros(3), np.zeros(3), np.eye(3), dist)[0].reshape(xy.shape)
+    K = cam.K
+    u = K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2]
+    v = K[1, 1] * xy[..., 1] + K[1, 2]
+    return np.stack([u, v], axis=-1)
+
+
+def _image_radius(cam: Intrinsics, size) -> float:
+    """Largest undistorted normalized radius of the image corners: nothing farther out is in view.
+
+    Guards against the distortion polynomial folding far-away points back into the image.
+    """
+    w, h = size
+    corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [-0.5, h - 0.5], [w - 0.5, h - 0.5]])
+    return float(np.max(np.hypot(*rays_from_pixels(cam, corners)[:, :2].T)))
 
 
 def _rotate(R, d) -> np.ndarray:
@@ -167,7 +223,7 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     px = as_points(pixels, 2, "pixels")
     pan = _angle(pan, "pan")
     tilt = _angle(tilt, "tilt")
-    d_base = _rotate(R_base_cam(pan, tilt), rays_from_pixels(cam.K, px))
+    d_base = _rotate(R_base_cam(pan, tilt), rays_from_pixels(cam, px))
     pan_t, tilt_t = pan_tilt_from_direction(d_base)
     reachable = np.ones(tilt_t.shape, dtype=bool)
     delta_pan = wrap_angle(pan_t - pan)
@@ -177,6 +233,14 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
         if clamp:
             tilt_t = np.clip(tilt_t, t_rng[0], t_rng[1])
     if p_rng is not None:
+        # the current pan as an angle inside the travel (e.g. 200 deg is -160 deg on a -170..170 head)
+        k = np.ceil((p_rng[0] - pan) / (2 * np.pi))
+        inside = pan + 2 * np.pi * k
+        if np.any(inside > p_rng[1]):
+            bad = np.degrees(np.broadcast_to(pan, inside.shape)[inside > p_rng[1]].flat[0])
+            raise InputError(f"the current pan {bad:.6g} deg is outside the pan range "
+                             f"[{np.degrees(p_rng[0]):.6g}, {np.degrees(p_rng[1]):.6g}] deg")
+        pan = inside
         delta_pan, pan_ok = _pan_move(pan, delta_pan, p_rng, clamp)
         reachable &= pan_ok
         pan_t = wrap_angle(pan + delta_pan)
@@ -228,7 +292,8 @@ def in_image(pixels, image_size) -> np.ndarray:
 def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> PredictResult:
     """Where pixels seen from head pose ``from_pose = (pan, tilt)`` appear at ``to_pose`` (radians).
 
-    ``x2 ~ K R12 K^-1 x1``, ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)``: the pure-rotation homography. Poses may be
+    ``x2 ~ K R12 K^-1 x1``, ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)``: the pure-rotation homography (with the
+    intrinsics' distortion removed before and applied after, when they carry any). Poses may be
     scalars or arrays (M,) (e.g. the samples of a trajectory), broadcast against the N pixels.
     ``image_size`` (width, height) defaults to the intrinsics' own; without one ``in_view`` is None.
 
@@ -242,13 +307,19 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     px = as_points(pixels, 2, "pixels")
     (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
     R12 = relative_rotation(p1, t1, p2, t2)
-    x2 = _rotate(cam.K @ R12, rays_from_pixels(cam.K, px))
-    depth = x2[..., 2]
+    d2 = _rotate(R12, rays_from_pixels(cam, px))  # camera-2 rays
+    depth = d2[..., 2]
     in_front = depth > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.where(in_front[..., None], x2[..., :2] / depth[..., None], np.nan)
+    uv = np.full(d2.shape[:-1] + (2,), np.nan)
+    uv[in_front] = pixels_from_rays(cam, d2[in_front])
     size = image_size if image_size is not None else cam.image_size
-    in_view = None if size is None else in_image(uv, size) & in_front
+    in_view = None
+    if size is not None:
+        in_view = in_image(uv, size) & in_front
+        if _distortion(cam) is not None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                radius = np.hypot(d2[..., 0], d2[..., 1]) / depth
+            in_view &= radius <= _image_radius(cam, size) * (1 + 1e-9)
     return PredictResult(pixels=uv, depth=depth, in_front=in_front, in_view=in_view)
 
 

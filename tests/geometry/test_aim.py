@@ -256,3 +256,41 @@ def test_pan_range_forbids_crossing_its_gap():
     tr = plan_move((np.radians(160), 0), (np.radians(-160), 0), np.radians(100), np.radians(100), 0.01,
                    wrap_pan=False)
     assert np.all(tr.pan_rate <= 1e-12) and abs(np.degrees(tr.pan[-1]) + 160) < 1e-9
+
+
+DIST = (-0.12, 0.05, 0.001, -0.0005, 0.01)  # OpenCV order k1, k2, p1, p2, k3
+CAM_D = Intrinsics(fx=1436.0, fy=1430.0, ox=639.5, oy=359.5, image_width=1280, image_height=720,
+                   distortion_model="plumb_bob", distortion=DIST)
+
+
+def test_distorted_camera_predict_matches_opencv(rng):
+    import cv2
+
+    # truth from OpenCV: directions seen from pose 1, projected with cv2.projectPoints before and after
+    X1 = np.column_stack([rng.uniform(-0.4, 0.4, (50, 2)), np.ones(50)])
+    p1, p2 = (0.3, 0.1), (0.35, 0.07)
+    X2 = X1 @ relative_rotation(*p1, *p2).T
+    K, dist = CAM_D.K, np.array(DIST)
+    px1 = cv2.projectPoints(X1, np.zeros(3), np.zeros(3), K, dist)[0].reshape(-1, 2)
+    px2 = cv2.projectPoints(X2, np.zeros(3), np.zeros(3), K, dist)[0].reshape(-1, 2)
+    r = predict(CAM_D, px1, p1, p2)
+    np.testing.assert_allclose(r.pixels, px2, rtol=0, atol=1e-6)
+    # and aiming still lands on the principal point (no distortion there), and inverts
+    a = aim(CAM_D, px1, *p1)
+    np.testing.assert_allclose(predict(CAM_D, px1, p1, (a.pan, a.tilt)).pixels,
+                               np.tile([CAM_D.ox, CAM_D.oy], (50, 1)), rtol=0, atol=1e-6)
+    # ignoring the distortion would miss by pixels near the corner
+    plain = aim(CAM_D.K, px1, *p1)
+    assert np.max(np.abs(np.degrees(plain.pan - a.pan))) > 0.05
+
+
+def test_distortion_fold_is_not_in_view():
+    # k1 = -0.3 folds back beyond r = 1.054: a ray at r = 1.6 (58 deg off-axis) would project to
+    # r_d = 0.371, inside the image, if nothing checked
+    cam = Intrinsics(fx=1200, fy=1200, ox=640, oy=360, image_width=1281, image_height=721,
+                     distortion_model="plumb_bob", distortion=(-0.3, 0, 0, 0, 0))
+    ang = np.arctan([0.3, 1.6])  # off-axis angles of two points straight right of the centre
+    r = predict(cam, [[640.0, 360.0], [640.0, 360.0]], (0, 0), (-ang, 0.0))  # pan left: they move right
+    assert r.in_front.tolist() == [True, True]
+    assert r.pixels[1, 0] < 1281  # the fold brings it back inside ...
+    assert r.in_view.tolist() == [True, False]  # ... but it is not in view
