@@ -60,7 +60,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError, PtzcalWarning
 from .camera import Intrinsics
-from .rotations import rotvec_from_rotation
+from .rotations import rotvec_from_rotation, wrap_deg
 from .validate import as_matrix, check_finite
 
 METHODS = ("trucco", "rq")
@@ -420,7 +420,7 @@ def _orientation(r1, r2, r3, axes):
     """pan, tilt, roll (degrees, (N,)) of a camera with world-to-camera rows r1, r2, r3 (component-first).
 
     In the world horizontal frame (right, forward, up) = ``axes``: the optical axis is d = r3,
-    ``pan = atan2(d.right, d.forward)``, ``tilt = atan2(d.up, hypot(d.right, d.forward))``. The level camera
+    ``pan = atan2(d.right, d.forward)`` in (-180, 180], ``tilt = atan2(d.up, hypot(d.right, d.forward))``. The level camera
     x axis is ``x0 = d x up``, with ``y0 = d x x0`` pointing down; ``roll = atan2(r1.y0, r1.x0)``. Looking
     straight up or down, pan is read from the camera's y axis (which points forward-horizontal of the head
     there: along the heading looking up, against it looking down) and roll is 0.
@@ -437,4 +437,4 @@ def _orientation(r1, r2, r3, axes):
     x0 = np.stack([d[1], -d[0], np.zeros_like(d[0])])
     y0 = _cross(d, x0)
     roll = np.where(pole, 0.0, np.arctan2(_dot(x, y0), _dot(x, x0)))
-    return np.degrees(pan), np.degrees(tilt), np.degrees(roll)
+    return wrap_deg(np.degrees(pan)), np.degrees(tilt), wrap_deg(np.degrees(roll))
