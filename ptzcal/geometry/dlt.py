@@ -192,7 +192,11 @@ def _normalized_normal_matrix(world: np.ndarray, image: np.ndarray):
         r2 = uc * uc + vc * vc
         dw += np.sqrt(np.einsum("ij,ij->j", Xt[:3], Xt[:3])).sum()
         di += np.sqrt(r2).sum()
-        S += np.concatenate([Xt, Xt * uc, Xt * vc, Xt * r2]) @ Xt.T
+        XtT = Xt.T
+        S[0:4] += Xt @ XtT
+        S[4:8] += (Xt * uc) @ XtT
+        S[8:12] += (Xt * vc) @ XtT
+        S[12:16] += (Xt * r2) @ XtT
     sw = np.sqrt(3.0) / (dw / n) if dw > 0 else 1.0
     si = np.sqrt(2.0) / (di / n) if di > 0 else 1.0
     D = np.array([sw, sw, sw, 1.0])
@@ -269,8 +273,8 @@ def normalize_camera_matrix(P, world=None) -> np.ndarray:
         raise EstimationError("the estimated camera matrix has a zero third row (no finite solution)")
     P = P / n
     if world is not None:
-        depth = np.asarray(world, dtype=np.float64) @ P[2, :3] + P[2, 3]
-        sign = np.sign(np.sum(np.sign(depth)))
+        # the depth is linear in X: the centroid's depth is the mean depth of the points
+        sign = np.sign(_mean_rows(np.asarray(world, dtype=np.float64)) @ P[2, :3] + P[2, 3])
     else:
         sign = np.sign(np.linalg.det(P[:, :3]))
     return P * (sign if sign != 0 else 1.0)
@@ -279,7 +283,7 @@ def normalize_camera_matrix(P, world=None) -> np.ndarray:
 def reprojection_errors(P, world, image) -> np.ndarray:
     """Euclidean reprojection error (px) of each point, shape (N,): ``|| pi(P Xh_i) - x_i ||``.
 
-    Points behind or on the camera's principal plane get ``inf`` (never NaN).
+    Points on the camera's principal plane (zero depth) get ``inf``, never NaN.
     """
     P = np.asarray(P, dtype=np.float64)
     world = np.asarray(world, dtype=np.float64)
@@ -287,8 +291,17 @@ def reprojection_errors(P, world, image) -> np.ndarray:
     # one matrix-vector product per row of P (thin (N x 3)(3 x 3) products are slow in numpy)
     x, y, z = (world @ P[k, :3] + P[k, 3] for k in range(3))
     with np.errstate(divide="ignore", invalid="ignore"):
-        err = np.hypot(x / z - image[:, 0], y / z - image[:, 1])
-    return np.where(np.isfinite(err) & (z != 0), err, np.inf)
+        np.divide(1.0, z, out=z)  # z now holds 1 / depth
+        x *= z
+        x -= image[:, 0]
+        y *= z
+        y -= image[:, 1]
+        x *= x
+        y *= y
+        x += y
+        err = np.sqrt(x, out=x)
+    err[~np.isfinite(err) | ~np.isfinite(z)] = np.inf
+    return err
 
 
 # --------------------------------------------------------------------------------------------------
