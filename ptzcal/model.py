@@ -23,7 +23,7 @@ Example
 ...              zoom_table=(ZoomStep(0, 1400, 1400, 960, 540), ZoomStep(1, 4200, 4200, 960, 540)))
 >>> round(m.intrinsics_at(0.5).fx) > 1400
 True
->>> UnitMapping(scale_deg_per_unit=180.0, offset_deg=0.0, direction=-1).deg_from_device(0.5)
+>>> float(UnitMapping(scale_deg_per_unit=180.0, offset_deg=0.0, direction=-1).deg_from_device(0.5))
 -90.0
 """
 

@@ -60,7 +60,8 @@ def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
     from ..io.camera_files import load_model, provenance
     from ..model import PTZModel, ZoomStep
 
-    base = load_model(source).intrinsics_at(None) if source else None
+    src = load_model(source) if source else None
+    base = src.intrinsics_at(None) if src is not None else None
     w, h = _parse_size(size) if size else (base.image_width, base.image_height) if base else (None, None)
     if base is None and fx is None:
         raise click.UsageError("give a SOURCE file or at least --fx")
@@ -79,7 +80,6 @@ def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
     intr = Intrinsics(image_width=w, image_height=h,
                       distortion_model=base.distortion_model if base else "none",
                       distortion=base.distortion if base else (), **vals)
-    src = load_model(source) if source else None
     name = camera_name or (src.camera_name if src else "camera")
     steps = (ZoomStep.from_intrinsics(zoom, intr),) if zoom is not None else ()
     new = PTZModel(camera_name=name, image_width=w, image_height=h, intrinsics=intr, zoom_table=steps,
