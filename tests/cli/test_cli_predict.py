@@ -1,0 +1,98 @@
+"""``ptzcal predict``: where pixels go after a move, checked against the sign convention and ``center``."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.cli.test_cli_center import OX, OY, write_camera, write_model
+
+
+def run(runner, cli, args, **kw):
+    return runner.invoke(cli, ["predict", *args], catch_exceptions=False, **kw)
+
+
+def test_sign_pan_right_moves_scene_left(runner, cli, tmp_path):
+    # design section 1: after panning +10 deg with f = 1000, the old centre is at u = ox - 176.3
+    cam = write_camera(tmp_path)
+    out = tmp_path / "p.yaml"
+    res = run(runner, cli, [str(OX), str(OY), "--intrinsics", cam, "--from", "0", "0", "--to", "10", "0",
+                            "-o", str(out)])
+    assert res.exit_code == 0, res.stderr
+    d = yaml.safe_load(out.read_text())
+    assert list(d) == ["u_from", "v_from", "u_to", "v_to", "in_front", "in_view"]
+    assert d["u_to"] == pytest.approx(OX - 176.327, abs=1e-3) and d["v_to"] == pytest.approx(OY, abs=1e-9)
+    assert d["in_front"] is True and d["in_view"] is True
+
+
+def test_sign_tilt_up_moves_scene_down(runner, cli, tmp_path):
+    cam = write_camera(tmp_path)
+    d = yaml.safe_load(run(runner, cli, [str(OX), str(OY), "--intrinsics", cam, "--from", "0", "-5",
+                                         "--to", "0", "5"]).stdout)
+    assert d["v_to"] == pytest.approx(OY + 1000 * np.tan(np.radians(10)), abs=1e-9)
+
+
+def test_center_then_predict_lands_on_principal_point(runner, cli, tmp_path, rng):
+    cam = write_camera(tmp_path)
+    px = rng.uniform([0, 0], [1280, 720], (10, 2))
+    table = tmp_path / "px.txt"
+    table.write_text("\n".join(f"{u} {v}" for u, v in px))
+    aims = json.loads(runner.invoke(cli, ["center", "--pixels", str(table), "--intrinsics", cam, "--pan", "-170",
+                                          "--tilt", "35", "--format", "json"]).stdout)
+    for a, (u, v) in zip(aims[:3], px[:3], strict=False):  # a few separate runs, one per pose
+        res = run(runner, cli, [str(u), str(v), "--intrinsics", cam, "--from", "-170", "35",
+                                "--to", repr(a["pan_deg"]), repr(a["tilt_deg"]), "--format", "json"])
+        d = json.loads(res.stdout)
+        assert d["u_to"] == pytest.approx(OX, abs=1e-6) and d["v_to"] == pytest.approx(OY, abs=1e-6)
+
+
+def test_pixels_csv_in_view_and_behind(runner, cli, tmp_path):
+    cam = write_camera(tmp_path)
+    res = run(runner, cli, ["--pixels", "-", "--intrinsics", cam, "--from", "0", "0", "--to", "40", "0",
+                            "--format", "csv"], input="640 360\n1280 360\n0 360\n")
+    assert res.exit_code == 0, res.stderr
+    rows = list(csv.DictReader(res.stdout.splitlines()))
+    # pan 40 deg: the centre goes to ox - f tan 40 (off the image); the right edge (32.6 deg) stays in view;
+    # the left edge (-32.6 deg, now 72.6 deg to the left) is in front but far outside
+    assert [r["in_view"] for r in rows] == ["False", "True", "False"]
+    assert float(rows[0]["u_to"]) == pytest.approx(OX - 1000 * np.tan(np.radians(40)), abs=1e-9)
+    res = run(runner, cli, ["640", "360", "--intrinsics", cam, "--from", "0", "0", "--to", "180", "0"])
+    d = yaml.safe_load(res.stdout)
+    assert d["in_front"] is False and d["in_view"] is False and d["u_to"] is None and d["v_to"] is None
+
+
+def test_in_view_null_without_image_size(runner, cli, tmp_path):
+    cam = write_camera(tmp_path, image_size=False)
+    res = run(runner, cli, ["640", "360", "--intrinsics", cam, "--from", "0", "0", "--to", "1", "0"])
+    assert res.exit_code == 0
+    assert yaml.safe_load(res.stdout)["in_view"] is None
+    assert "warning" in res.stderr and "no image size" in res.stderr
+
+
+def test_device_units(runner, cli, tmp_path):
+    model = write_model(tmp_path)
+    # pan device 0 -> 0.1 is +17 deg; at zoom 0 (f = 1400) the principal point moves to ox - 1400 tan 17
+    res = run(runner, cli, ["639.5", "359.5", "--intrinsics", model, "--zoom", "0", "--units", "device",
+                            "--from", "0", "1", "--to", "0.1", "1"])
+    assert res.exit_code == 0, res.stderr
+    d = yaml.safe_load(res.stdout)
+    assert d["u_to"] == pytest.approx(639.5 - 1400 * np.tan(np.radians(17)), abs=1e-9)
+
+
+def test_bad_input(runner, cli, tmp_path):
+    cam = write_camera(tmp_path)
+    res = run(runner, cli, ["640", "360", "--intrinsics", cam, "--to", "1", "0"])
+    assert res.exit_code == 2 and "--from" in res.stderr
+    (tmp_path / "px.txt").write_text("1 2 3\n")
+    res = run(runner, cli, ["--pixels", str(tmp_path / "px.txt"), "--intrinsics", cam, "--from", "0", "0",
+                            "--to", "1", "0"])
+    assert res.exit_code == 1 and "px.txt:1: expected 2 columns, got 3" in res.stderr
+    res = run(runner, cli, ["640", "nan", "--intrinsics", cam, "--from", "0", "0", "--to", "1", "0"])
+    assert res.exit_code == 1 and "non-finite" in res.stderr
+    res = run(runner, cli, ["640", "360", "--intrinsics", str(tmp_path / "nope.yaml"), "--from", "0", "0",
+                            "--to", "1", "0"])
+    assert res.exit_code == 1 and "nope.yaml: file not found" in res.stderr
