@@ -27,3 +27,13 @@ def test_page_shows_tables_targets_misses_and_failures():
     assert "| alpha | rmse/crlb | <= 1.18 | 1.4 | NO |" in page
     assert "RuntimeError: boom" in page
     assert runner.COMMAND in page and "## Machine" in page
+
+
+def test_crlb_sweep_quick_smoke():
+    """The accuracy sweep runs (quick: 12 trials, ~4 s) and finds what it must: pinv breaks at a34 = 0, refined does not."""
+    from benchmarks import bench_crlb_sweep
+
+    res = bench_crlb_sweep.run(quick=True)
+    assert res["name"] == "crlb_sweep" and len(res["tables"]) == 3
+    a34 = next(t for t in res["targets"] if t["what"].startswith("a34 = 0"))
+    assert a34["met"], a34
