@@ -60,7 +60,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError, PtzcalWarning
 from .camera import Intrinsics
-from .rotations import rotvec_from_rotation, wrap_deg
+from .rotations import rotvec_from_rotation
 from .validate import as_matrix, check_finite
 
 METHODS = ("trucco", "rq")
@@ -77,6 +77,9 @@ _UP_FORWARD = {
     "-x": ((-1, 0, 0), (0, 0, 1)),
 }
 WORLD_UP = tuple(_UP_FORWARD)
+#: values of ``sign_rule`` and ``handedness``
+SIGN_RULES = np.array(["points", "origin", "right-handed"])
+HANDEDNESS = np.array(["right", "left"])
 
 #: relative size below which a quantity counts as zero (rank, principal-plane and orthogonality tests)
 _TINY = 1e-12
@@ -208,11 +211,11 @@ def _fail(cls, bad: np.ndarray, reason: str, single: bool):
 
 
 def _choose_sign(m, C, points, single):
-    """sigma (N,) and the rule used (N,) of str; see the module docstring, step 2."""
+    """sigma (N,) and the rule used (N,) as codes into SIGN_RULES; see the module docstring, step 2."""
     n = m.shape[-1]
     a3, b3 = m[2, :3], m[2, 3]
     sigma = np.zeros(n)
-    rule = np.full(n, "right-handed", dtype=object)
+    rule = np.full(n, 2, dtype=np.int8)  # SIGN_RULES[2] = "right-handed"
     if points is not None:
         # depth of X = r3.X + Tz = a3.(X - C) (before the sign); a point on the principal plane does not count
         if points.ndim == 2:
@@ -226,7 +229,7 @@ def _choose_sign(m, C, points, single):
         nneg = (clear & (depth < 0)).sum(axis=0)
         decided = (npos + nneg) > 0
         sigma = np.where(decided, np.where(npos >= nneg, 1.0, -1.0), 0.0)
-        rule = np.where(decided, "points", rule)
+        rule[decided] = 0
         split = decided & (np.minimum(npos, nneg) > 0)
         if split.any():
             i = int(np.flatnonzero(split)[0])
@@ -237,7 +240,7 @@ def _choose_sign(m, C, points, single):
     todo = sigma == 0
     origin_ok = todo & (np.abs(b3) > _TINY * np.sqrt(_dot(C, C)))
     sigma = np.where(origin_ok, np.sign(b3), sigma)
-    rule = np.where(origin_ok, "origin", rule)
+    rule[origin_ok] = 1
     # neither decides: make the image axes right-handed, det(M[:, :3]) > 0
     left = sigma == 0
     if left.any():
@@ -399,7 +402,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
             notes.append(msg)
             warnings.warn(msg, PtzcalWarning, stacklevel=2)
 
-    hand = np.where(left, "left", "right")
+    hand = HANDEDNESS[left.astype(np.intp)]
+    rule = SIGN_RULES[rule]
     rot = np.ascontiguousarray(R.transpose(2, 0, 1))
     if single:
         def f(a):
@@ -412,7 +416,7 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     return Decomposition(
         fx=fx, fy=fy, ox=ox, oy=oy, skew=skew, rotation=rot, translation=np.ascontiguousarray(T.T),
         camera_center=np.ascontiguousarray(C.T), pan_deg=pan, tilt_deg=tilt, roll_deg=roll,
-        orthogonality_error=ortho, handedness=hand, sign_rule=rule.astype(str), method=method, world_up=up_name,
+        orthogonality_error=ortho, handedness=hand, sign_rule=rule, method=method, world_up=up_name,
         frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
 
 
@@ -420,10 +424,10 @@ def _orientation(r1, r2, r3, axes):
     """pan, tilt, roll (degrees, (N,)) of a camera with world-to-camera rows r1, r2, r3 (component-first).
 
     In the world horizontal frame (right, forward, up) = ``axes``: the optical axis is d = r3,
-    ``pan = atan2(d.right, d.forward)`` in (-180, 180], ``tilt = atan2(d.up, hypot(d.right, d.forward))``. The level camera
-    x axis is ``x0 = d x up``, with ``y0 = d x x0`` pointing down; ``roll = atan2(r1.y0, r1.x0)``. Looking
-    straight up or down, pan is read from the camera's y axis (which points forward-horizontal of the head
-    there: along the heading looking up, against it looking down) and roll is 0.
+    ``pan = atan2(d.right, d.forward)`` in (-180, 180], ``tilt = atan2(d.up, hypot(d.right, d.forward))``.
+    The level camera x axis is ``x0 = d x up``, with ``y0 = d x x0`` pointing down;
+    ``roll = atan2(r1.y0, r1.x0)``. Looking straight up or down, pan is read from the camera's y axis (which
+    points along the heading looking up, against it looking down) and roll is 0.
     """
     d = axes @ r3
     x = axes @ r1
@@ -432,9 +436,10 @@ def _orientation(r1, r2, r3, axes):
     tilt = np.arctan2(d[2], horiz)
     pole = horiz <= _TINY
     s = np.where(d[2] >= 0, 1.0, -1.0)
-    pan = np.where(pole, np.arctan2(s * y[0], s * y[1]), np.arctan2(d[0], d[1]))
+    # "+ 0.0" turns -0.0 into +0.0, so atan2 stays in (-pi, pi] (it returns -pi only for y = -0.0)
+    pan = np.where(pole, np.arctan2(s * y[0] + 0.0, s * y[1]), np.arctan2(d[0] + 0.0, d[1]))
     # x0 = d x e_up = (d_f, -d_r, 0); y0 = d x x0
     x0 = np.stack([d[1], -d[0], np.zeros_like(d[0])])
     y0 = _cross(d, x0)
-    roll = np.where(pole, 0.0, np.arctan2(_dot(x, y0), _dot(x, x0)))
-    return wrap_deg(np.degrees(pan)), np.degrees(tilt), wrap_deg(np.degrees(roll))
+    roll = np.where(pole, 0.0, np.arctan2(_dot(x, y0) + 0.0, _dot(x, x0)))
+    return np.degrees(pan), np.degrees(tilt), np.degrees(roll)
