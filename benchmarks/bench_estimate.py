@@ -69,8 +69,8 @@ def speed(quick: bool):
     return rows
 
 
-def intrinsics_of(P):
-    K, _, _ = dlt.krt_from_camera_matrix(P)
+def intrinsics_of(P, world):
+    K, _, _ = dlt.krt_from_camera_matrix(P, world.mean(axis=0))
     return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
 
 
@@ -98,8 +98,8 @@ def accuracy(quick: bool):
         p_pinv = dlt.estimate(rig.world, image, method="pinv", refine=False).camera_matrix
         p_dlt = dlt.estimate(rig.world, image, refine=False).camera_matrix
         ref = dlt.estimate(rig.world, image).intrinsics
-        errs["pinv"].append(intrinsics_of(p_pinv) - truth)
-        k_dlt = intrinsics_of(p_dlt)
+        errs["pinv"].append(intrinsics_of(p_pinv, rig.world) - truth)
+        k_dlt = intrinsics_of(p_dlt, rig.world)
         errs["dlt"].append(k_dlt - truth)
         errs["refined"].append(np.array([ref.fx, ref.fy, ref.ox, ref.oy]) - truth)
         K0 = np.array([[k_dlt[0], 0, k_dlt[2]], [0, k_dlt[1], k_dlt[3]], [0, 0, 1.0]])

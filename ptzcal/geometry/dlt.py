@@ -308,25 +308,14 @@ def reprojection_errors(P, world, image) -> np.ndarray:
 # K, R, T from P (start of the refinement) and the projection model with its Jacobian
 # --------------------------------------------------------------------------------------------------
 
-def krt_from_camera_matrix(P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RQ split ``P = lambda K [R | T]`` with K upper triangular, ``K[2, 2] = 1``, fx > 0 and R proper.
+def krt_from_camera_matrix(P, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``P ~ K [R | T]`` with ``K[2, 2] = 1``, fx > 0 and a proper R, via the RQ decomposition of
+    :func:`ptzcal.geometry.decompose.decompose` (``method="rq"``), the sign chosen so ``points`` (N, 3)
+    or their centroid (3,) are in front. Mirrored image axes come out as fy < 0 with a proper R."""
+    from .decompose import decompose
 
-    P must be scaled so the points have positive depth (:func:`normalize_camera_matrix`). Mirrored
-    image axes (``det P[:, :3] < 0``) come out as a negative fy with a proper R.
-    """
-    from scipy.linalg import rq
-
-    P = np.asarray(P, dtype=np.float64)
-    Kq, Rq = rq(P[:, :3])
-    D = np.diag(np.sign(np.diag(Kq)) + (np.diag(Kq) == 0))
-    K, R = Kq @ D, D @ Rq
-    if np.linalg.det(R) < 0:  # left-handed image axes: flip the camera's y axis into fy
-        F = np.diag([1.0, -1.0, 1.0])
-        K, R = K @ F, F @ R
-    lam = K[2, 2]
-    K = K / lam
-    T = np.linalg.solve(K, P[:, 3]) / lam
-    return K, R, T
+    d = decompose(P, method="rq", points=points)
+    return d.K, d.rotation, d.translation
 
 
 def _skew_matrix(x: np.ndarray) -> np.ndarray:
@@ -612,7 +601,7 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     if not refine:
         return _finish(P, world, image, mask, refined=False, **result)
 
-    K0, R0, T0 = krt_from_camera_matrix(P)
+    K0, R0, T0 = krt_from_camera_matrix(P, result["points_centroid"])
     model = _Model(W, I, R0, free_skew)
     if not free_skew:
         K0 = K0.copy()
