@@ -6,10 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ptzcal.errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from ptzcal.geometry import dlt
 from ptzcal.synth.rig import make_rig
+from tests.strategies import intrinsics, rotations
 
 
 def same_up_to_scale(P, Q) -> float:
@@ -260,3 +263,26 @@ def test_benchmark_quick_smoke():
     assert same_rms["met"], same_rms
     accuracy = np.array([row[1:] for row in result["tables"][1]["rows"]], dtype=float)
     assert accuracy.shape == (5, 8) and np.isfinite(accuracy).all() and (accuracy > 0).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(cam=intrinsics(skew=True), R=rotations(), seed=st.integers(0, 2 ** 31))
+def test_round_trip_arbitrary_cameras(cam, R, seed):
+    """Any camera (skewed, any orientation): points spread in a frustum in front of it, no noise.
+    The DLT recovers P up to scale to 1e-7, the free-skew refinement K, R, T to 1e-6 relative."""
+    rng = np.random.default_rng(seed)
+    w, h = cam.image_size
+    pix = rng.random((40, 2)) * [w - 1, h - 1]
+    depth = rng.uniform(2.0, 10.0, 40)
+    rays = np.column_stack([pix, np.ones(40)]) @ np.linalg.inv(cam.K).T
+    C = rng.normal(0.0, 5.0, 3)
+    world = (rays * depth[:, None]) @ R + C  # X = R^T (d K^-1 x) + C
+    T = -R @ C
+    P_true = cam.K @ np.hstack([R, T[:, None]])
+    est = dlt.estimate(world, pix, free_skew=True)
+    assert same_up_to_scale(dlt.dlt_normalized(world, pix), P_true) < 1e-7
+    K = est.intrinsics.K
+    np.testing.assert_allclose(K, cam.K, rtol=1e-6, atol=1e-6 * cam.fx)
+    np.testing.assert_allclose(est.rotation, R, atol=1e-6)
+    np.testing.assert_allclose(est.translation, T, atol=1e-6 * max(1.0, np.abs(T).max()))
+    assert est.rms_px < 1e-5
