@@ -25,24 +25,11 @@ def compose(K, R, C):
 
 
 def random_cameras(rng, n, skew=False):
-    """n random cameras: K (n,3,3), R (n,3,3) proper, C (n,3), with the world origin in front of each."""
-    from scipy.spatial.transform import Rotation
+    """n random cameras with the world origin in front: K, R (proper), C, T and P = s K [R | T], s random +-."""
+    from benchmarks.bench_decompose import make_stack
 
-    R = Rotation.random(n, random_state=int(rng.integers(1 << 31))).as_matrix()
-    K = np.zeros((n, 3, 3))
-    K[:, 0, 0] = rng.uniform(300, 5000, n)
-    K[:, 1, 1] = K[:, 0, 0] * rng.uniform(0.9, 1.1, n)
-    K[:, 0, 2] = rng.uniform(200, 2000, n)
-    K[:, 1, 2] = rng.uniform(150, 1500, n)
-    K[:, 2, 2] = 1.0
-    if skew:
-        K[:, 0, 1] = rng.uniform(-0.05, 0.05, n) * K[:, 0, 0]
-    # centre at distance 2..50 from the origin, on the side that puts the origin in front (R C . r3 < 0)
-    dist = rng.uniform(2, 50, n)
-    ahead = R[:, 2, :]  # optical axis in world coordinates
-    side = rng.normal(size=(n, 3)) * 0.3
-    C = -(ahead + side) * dist[:, None]
-    P, T = compose(K, R, C)
+    P, K, R, C = make_stack(n, seed=int(rng.integers(1 << 31)), skew=skew)
+    T = -np.einsum("nij,nj->ni", R, C)
     assert np.all(T[:, 2] > 0)
     return K, R, C, T, P
 
@@ -96,8 +83,8 @@ def test_batched_stack_matches_single_and_truth(rng):
         assert abs(one.fx - d.fx[i]) <= 1e-12 * one.fx
         assert_close(one.rotation, d.rotation[i], rel=1e-12, scale=1.0)
         assert one.sign_rule == d.sign_rule[i]
-    # the rebuilt matrix reproduces the input up to scale
-    Pn = P / np.linalg.norm(P[:, 2, :3], axis=1)[:, None, None]
+    # the rebuilt matrix reproduces the input up to scale (the sign of m34 is the sign of the scale: Tz > 0)
+    Pn = P / (np.linalg.norm(P[:, 2, :3], axis=1) * np.sign(P[:, 2, 3]))[:, None, None]
     assert_close(d.camera_matrix, Pn, scale=np.abs(Pn).max())
 
 
@@ -297,9 +284,7 @@ def test_sign_level_camera_up_z_looks_along_plus_y_with_zero_angles():
 
 
 def test_sign_camera_looking_up_has_positive_tilt():
-    R = camera_rotation(0, 0)
-    up_tilted = (Rx_cam := R_base_cam(0.0, np.radians(20)).T) @ R  # head tilts up by 20 deg
-    assert Rx_cam.shape == (3, 3)
+    up_tilted = R_base_cam(0.0, np.radians(20)).T @ camera_rotation(0, 0)  # the head tilts up by 20 deg
     pan, tilt, roll = orientation_of(up_tilted)
     assert abs(tilt - 20) < 1e-9 and abs(pan) < 1e-9 and abs(roll) < 1e-9
     assert up_tilted[2, 2] > 0  # the optical axis has a positive z (up) component
