@@ -107,8 +107,9 @@ def test_sign_roll_clockwise_is_positive(rng):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.floats(-170, 170), st.floats(-60, 60), st.floats(-60, 60), st.floats(-45, 45))
+@given(st.floats(-170, 170), st.floats(-55, 55), st.floats(-60, 60), st.floats(-30, 30))
 def test_head_angles_invert_head_bases(pan, tilt, roll, tilt1):
+    # defined for an absolute tilt inside (-90, 90) deg: |tilt1 + tilt| <= 85 here
     R = pose_rotation(pan, tilt, roll, tilt1)
     got = np.degrees(head_angles_from_rotation(R, np.radians(tilt1)))
     assert np.allclose(got, [pan, tilt, roll], atol=1e-7)
