@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import InputError
 from .camera import Intrinsics
-from .rotations import R_base_cam, pan_tilt_from_direction, relative_rotation, wrap_angle
+from .rotations import relative_rotation, wrap_angle
 from .validate import as_points
 
 #: at most this many trajectory samples (a guard against --dt 1e-9)
@@ -131,10 +131,11 @@ def _image_radius(cam: Intrinsics, size) -> float:
 
 
 def _rotate(R, d) -> np.ndarray:
-    """``R @ d`` for R (3, 3) or (M, 3, 3) and d (N, 3), broadcasting M against N."""
-    if R.ndim == 2:
-        return d @ R.T
-    return np.matmul(R, d[..., None])[..., 0]
+    """``R @ d`` for R (3, 3) or (M, 3, 3) and d (N, 3), broadcasting M against N.
+
+    einsum, not ``d @ R.T``: a (N, 3) x (3, 3) matmul goes through BLAS and was 20x slower here.
+    """
+    return np.einsum("...ij,...j->...i", R, d)
 
 
 @dataclass(frozen=True)
@@ -202,6 +203,36 @@ def _pan_move(pan, delta_short, pan_range, clamp: bool):
     return delta, reachable
 
 
+def _aim_angles(cam: Intrinsics, px: np.ndarray, pan, tilt) -> tuple[np.ndarray, np.ndarray]:
+    """(wrapped pan change, target tilt) for pixels, one pass over the N pixels.
+
+    ``d_base = Ry(ψ) Rx(τ) d_cam``; the pan rotation Ry(ψ) only adds ψ to the azimuth and keeps
+    ``hypot(x, z)`` and y, so with ``d1 = Rx(τ) d_cam`` (= [x, c y - s z, s y + c z]):
+    ``ψ' - ψ = atan2(d1_x, d1_z)`` (already in [-pi, pi]) and ``τ' = atan2(-d1_y, hypot(d1_x, d1_z))``,
+    i.e. ``pan_tilt_from_direction(d1)`` computed without forming (N, 3) arrays.
+    """
+    if _distortion(cam) is None:
+        x, y = _normalized_from_pixels(cam.K, px).T
+        z = 1.0
+    else:
+        x, y, z = rays_from_pixels(cam, px).T
+    c, s = np.cos(tilt), np.sin(tilt)
+    y1 = c * y - s * z
+    z1 = s * y + c * z
+    delta_pan = np.arctan2(x, z1)
+    tilt_t = np.arctan2(-y1, np.hypot(x, z1))
+    np.add(delta_pan, 2 * np.pi, out=delta_pan, where=delta_pan == -np.pi)  # (-pi, pi]
+    return delta_pan, tilt_t
+
+
+def _wrap_sum(pan, delta) -> np.ndarray:
+    """``wrap(pan + delta)`` to (-pi, pi] for delta in (-pi, pi]: one correction each way after wrapping pan."""
+    out = np.asarray(wrap_angle(pan) + delta, dtype=np.float64)
+    np.subtract(out, 2 * np.pi, out=out, where=out > np.pi)
+    np.add(out, 2 * np.pi, out=out, where=out <= -np.pi)
+    return out
+
+
 def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False,
         pan_range=None) -> AimResult:
     """Absolute pan/tilt (radians) that bring each pixel to the principal point, exact at any tilt.
@@ -223,10 +254,9 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     px = as_points(pixels, 2, "pixels")
     pan = _angle(pan, "pan")
     tilt = _angle(tilt, "tilt")
-    d_base = _rotate(R_base_cam(pan, tilt), rays_from_pixels(cam, px))
-    pan_t, tilt_t = pan_tilt_from_direction(d_base)
+    delta_pan, tilt_t = _aim_angles(cam, px, pan, tilt)
+    pan_t = _wrap_sum(pan, delta_pan)
     reachable = np.ones(tilt_t.shape, dtype=bool)
-    delta_pan = wrap_angle(pan_t - pan)
     t_rng, p_rng = _range(tilt_range, "tilt range"), _range(pan_range, "pan range")
     if t_rng is not None:
         reachable &= (tilt_t >= t_rng[0]) & (tilt_t <= t_rng[1])
@@ -307,11 +337,15 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     px = as_points(pixels, 2, "pixels")
     (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
     R12 = relative_rotation(p1, t1, p2, t2)
-    d2 = _rotate(R12, rays_from_pixels(cam, px))  # camera-2 rays
-    depth = d2[..., 2]
-    in_front = depth > 0
-    uv = np.full(d2.shape[:-1] + (2,), np.nan)
-    uv[in_front] = pixels_from_rays(cam, d2[in_front])
+    if R12.ndim == 2 and _distortion(cam) is None:
+        uv, depth = _homography(cam.K @ R12 @ cam.K_inv, px)
+        in_front = depth > 0
+    else:
+        d2 = _rotate(R12, rays_from_pixels(cam, px))  # camera-2 rays
+        depth = d2[..., 2]
+        in_front = depth > 0
+        uv = np.full(d2.shape[:-1] + (2,), np.nan)
+        uv[in_front] = pixels_from_rays(cam, d2[in_front])
     size = image_size if image_size is not None else cam.image_size
     in_view = None
     if size is not None:
@@ -321,6 +355,21 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
                 radius = np.hypot(d2[..., 0], d2[..., 1]) / depth
             in_view &= radius <= _image_radius(cam, size) * (1 + 1e-9)
     return PredictResult(pixels=uv, depth=depth, in_front=in_front, in_view=in_view)
+
+
+def _homography(H, px) -> tuple[np.ndarray, np.ndarray]:
+    """``x2 ~ H [u, v, 1]`` for pixels (N, 2), one pass per component: (pixels (N, 2), w (N,)).
+
+    ``w`` is the camera-2 depth of the ray with camera-1 depth 1 (K's last row is [0, 0, 1]); pixels
+    with ``w <= 0`` are behind the camera and get NaN.
+    """
+    u, v = px[:, 0], px[:, 1]
+    w = H[2, 0] * u + H[2, 1] * v + H[2, 2]
+    out = np.full(px.shape, np.nan)
+    front = w > 0
+    np.divide(H[0, 0] * u + H[0, 1] * v + H[0, 2], w, out=out[:, 0], where=front)
+    np.divide(H[1, 0] * u + H[1, 1] * v + H[1, 2], w, out=out[:, 1], where=front)
+    return out, w
 
 
 def _pose(pose, name: str) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ from ptzcal.geometry.aim import (
     slew_time,
 )
 from ptzcal.geometry.camera import Intrinsics
-from ptzcal.geometry.rotations import relative_rotation, wrap_angle
+from ptzcal.geometry.rotations import R_base_cam, pan_tilt_from_direction, relative_rotation, wrap_angle
 from tests.strategies import intrinsics, pan_tilt
 
 K0 = np.array([[1000.0, 0, 640], [0, 1000, 360], [0, 0, 1]])
@@ -52,6 +52,10 @@ def test_target_lands_on_principal_point(cam, pose, fracs):
     np.testing.assert_allclose(wrap_angle(pose[0] + r.delta_pan - r.pan), 0, atol=1e-12)
     np.testing.assert_allclose(pose[1] + r.delta_tilt, r.tilt, atol=1e-12)
     assert np.all(r.delta_pan > -np.pi) and np.all(r.delta_pan <= np.pi)
+    # and the fast path equals design section 5 written out: pan_tilt_from_direction(B(pan, tilt) d_cam)
+    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ R_base_cam(*pose).T)
+    np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
+    np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
 
 
 @settings(max_examples=150, deadline=None)
@@ -294,3 +298,13 @@ def test_distortion_fold_is_not_in_view():
     assert r.in_front.tolist() == [True, True]
     assert r.pixels[1, 0] < 1281  # the fold brings it back inside ...
     assert r.in_view.tolist() == [True, False]  # ... but it is not in view
+
+
+def test_benchmark_quick_smoke():
+    # runs benchmarks/bench_aim.py at its quick size (~2 s); checks its accuracy targets, never its timings
+    from benchmarks.bench_aim import run
+
+    result = run(quick=True)
+    assert [t["title"].split(":")[0] for t in result["tables"]][:1] == ["Speed"]
+    accuracy = [t for t in result["targets"] if "faster" not in t["target"] and not t["target"].startswith(">=")]
+    assert len(accuracy) == 5 and all(t["met"] for t in accuracy), accuracy
