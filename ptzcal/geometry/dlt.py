@@ -308,12 +308,22 @@ def reprojection_errors(P, world, image) -> np.ndarray:
 # K, R, T from P (start of the refinement) and the projection model with its Jacobian
 # --------------------------------------------------------------------------------------------------
 
-def krt_from_camera_matrix(P, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def krt_from_camera_matrix(P, points=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``P ~ K [R | T]`` with ``K[2, 2] = 1``, fx > 0 and a proper R, via the RQ decomposition of
     :func:`ptzcal.geometry.decompose.decompose` (``method="rq"``), the sign chosen so ``points`` (N, 3)
-    or their centroid (3,) are in front. Mirrored image axes come out as fy < 0 with a proper R."""
+    or their centroid (3,) are in front. Without points the sign of P is taken as given (as
+    :func:`normalize_camera_matrix` leaves it): the point ``C + P[2, :3]`` on the optical axis, whose depth
+    is ``||P[2, :3]||^2 > 0``, is declared in front. Mirrored image axes come out as fy < 0 with a proper R.
+    """
     from .decompose import decompose
 
+    P = np.asarray(P, dtype=np.float64)
+    if points is None:
+        try:
+            C = -np.linalg.solve(P[:, :3], P[:, 3])
+        except np.linalg.LinAlgError:
+            raise DegenerateDataError("camera matrix has a singular left 3x3 block (centre at infinity)") from None
+        points = C + P[2, :3]
     d = decompose(P, method="rq", points=points)
     return d.K, d.rotation, d.translation
 

@@ -286,3 +286,17 @@ def test_round_trip_arbitrary_cameras(cam, R, seed):
     np.testing.assert_allclose(est.rotation, R, atol=1e-6)
     np.testing.assert_allclose(est.translation, T, atol=1e-6 * max(1.0, np.abs(T).max()))
     assert est.rms_px < 1e-5
+
+
+def test_krt_split_with_and_without_points():
+    """The refinement start: K, R, T from P; without points P's sign is taken as given (depth > 0)."""
+    rig = make_rig(6, n_points=30, noise_px=0.0)
+    for points in (None, rig.world, rig.world.mean(axis=0)):
+        K, R, T = dlt.krt_from_camera_matrix(rig.P, points)
+        np.testing.assert_allclose(K, rig.K, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(R, rig.R, atol=1e-9)
+        np.testing.assert_allclose(T, rig.T, atol=1e-9)
+    # a34 = 0 (the world origin on the principal plane) does not confuse the sign
+    rig0 = make_rig(6, n_points=30, noise_px=0.0, a34_zero=True)
+    K, R, T = dlt.krt_from_camera_matrix(rig0.P)
+    np.testing.assert_allclose(R, rig0.R, atol=1e-9)
