@@ -308,3 +308,14 @@ def test_benchmark_quick_smoke():
     assert [t["title"].split(":")[0] for t in result["tables"]][:1] == ["Speed"]
     accuracy = [t for t in result["targets"] if "faster" not in t["target"] and not t["target"].startswith(">=")]
     assert len(accuracy) == 5 and all(t["met"] for t in accuracy), accuracy
+
+
+def test_many_pixels_in_blocks_match_the_formula(rng):
+    # more pixels than one block of aim's blocked path (8192), with skew
+    cam = Intrinsics(fx=1500.0, fy=1480.0, ox=955.0, oy=545.0, skew=3.0)
+    px = rng.uniform([-100, -100], [2000, 1200], (20000, 2))
+    r = aim(cam, px, 2.5, -0.7)
+    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ R_base_cam(2.5, -0.7).T)
+    np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
+    np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
+    np.testing.assert_allclose(wrap_angle(r.delta_pan - (ref_pan - 2.5)), 0, atol=1e-12)
