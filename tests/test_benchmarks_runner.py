@@ -30,7 +30,7 @@ def test_page_shows_tables_targets_misses_and_failures():
 
 
 def test_crlb_sweep_quick_smoke():
-    """The accuracy sweep runs (quick: 12 trials, ~4 s) and finds what it must: pinv breaks at a34 = 0, refined does not."""
+    """The accuracy sweep runs (quick: 12 trials, ~4 s): pinv breaks at a34 = 0, the refined estimate does not."""
     from benchmarks import bench_crlb_sweep
 
     res = bench_crlb_sweep.run(quick=True)
