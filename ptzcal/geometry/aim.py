@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import InputError
 from .camera import Intrinsics
+from .rotation_fit import rotation_homography
 from .rotations import relative_rotation, wrap_angle
 from .validate import as_points
 
@@ -361,7 +362,7 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
     R12 = relative_rotation(p1, t1, p2, t2)
     if R12.ndim == 2 and _distortion(cam) is None:
-        uv, depth = _homography(cam.K @ R12 @ cam.K_inv, px)
+        uv, depth = _homography(rotation_homography(cam.K, R12), px)
         in_front = depth > 0
     else:
         d2 = _rotate(R12, rays_from_pixels(cam, px))  # camera-2 rays
