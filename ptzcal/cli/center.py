@@ -202,7 +202,7 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
         t = slew_time(r.delta_pan, r.delta_tilt, np.radians(max_rate), np.radians(max_accel), wrap_pan=False)
         cols.update(slew_time_s=t.total_s, pan_time_s=t.pan_s, tilt_time_s=t.tilt_s)
     extra = None
-    if trajectory_file is not None:
+    if trajectory_file is not None and r.reachable[0] | r.clamped:  # no trajectory to an unreachable pose
         traj = plan_move((pan, tilt), (pan + r.delta_pan[0], r.tilt[0]), np.radians(max_rate),
                          np.radians(max_accel), dt, wrap_pan=False)
         write_trajectory(trajectory_file, head.cam, px, (pan, tilt), traj)

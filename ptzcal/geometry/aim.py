@@ -12,7 +12,9 @@ Aim (design section 5). For a pixel ``(u, v)`` seen from head pose ``(ψ, τ)``:
 
 After the move ``B(ψ', τ')^T d_base`` is parallel to the optical axis, so the target lands exactly on
 the principal point ``(ox, oy)`` (the "image centre" of ``ptzcal center``). The commanded change is
-``(wrap(ψ' - ψ), τ' - τ)`` with pan wrapped to (-pi, pi] (the shorter way round).
+``(wrap(ψ' - ψ), τ' - τ)`` with pan wrapped to (-pi, pi] (the shorter way round), unless a pan range
+forbids crossing its gap. Intrinsics with distortion: pixels are undistorted (OpenCV's model) before
+``K^-1`` and predictions distorted after.
 
 Predict: ``x2 ~ K R12 K^-1 x1`` with ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)`` (rotations.relative_rotation).
 
@@ -64,8 +66,10 @@ def _camera(intrinsics_or_K) -> Intrinsics:
 
 def _angle(a, name: str) -> np.ndarray:
     arr = np.asarray(a, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} must be finite, got {a!r}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise InputError(f"{name} must be finite, got {arr[bad].flat[0]}" if arr.ndim else
+                         f"{name} must be finite, got {a!r}")
     return arr
 
 

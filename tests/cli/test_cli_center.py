@@ -255,3 +255,16 @@ def test_usage_errors_exit_2(runner, cli, tmp_path):
     assert res.exit_code == 2 and "positive" in res.stderr
     res = run(runner, cli, ["640", "360", "--intrinsics", cam, "--trajectory", str(tmp_path / "t.csv")])
     assert res.exit_code == 2 and not (tmp_path / "t.csv").exists()
+
+
+def test_no_trajectory_to_an_unreachable_pose(runner, cli, tmp_path):
+    cam = write_camera(tmp_path)
+    traj = tmp_path / "move.csv"
+    args = ["640", "0", "--intrinsics", cam, "--tilt-range", "-30", "10", "--max-rate", "100", "--max-accel", "100",
+            "--trajectory", str(traj)]
+    res = run(runner, cli, args)
+    assert res.exit_code == 1 and not traj.exists()
+    res = run(runner, cli, [*args, "--clamp"])
+    assert res.exit_code == 0 and traj.exists()
+    last = traj.read_text().strip().splitlines()[-1].split(",")
+    assert float(last[2]) == pytest.approx(10.0, abs=1e-9)  # ends at the tilt limit
