@@ -319,3 +319,19 @@ def test_many_pixels_in_blocks_match_the_formula(rng):
     np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
     np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
     np.testing.assert_allclose(wrap_angle(r.delta_pan - (ref_pan - 2.5)), 0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seq", ["seq1.txt", "seq3.txt"])
+def test_real_ptz_trajectory_aim_tracks_the_next_frame(shared_data, seq):
+    # the UBC basketball PTZ camera's per-frame pan/tilt (deg): the next frame's optical axis, seen in this
+    # frame, is the pixel to aim at; aim must return the next frame's pose (all frames at once)
+    pan_tilt_f = np.loadtxt(shared_data("ptz-basketball", seq), skiprows=3, usecols=(1, 2, 3))
+    pan, tilt = np.radians(pan_tilt_f[:, 0]), np.radians(pan_tilt_f[:, 1])
+    cam = Intrinsics(fx=pan_tilt_f[0, 2], fy=pan_tilt_f[0, 2], ox=639.5, oy=359.5, image_width=1280,
+                     image_height=720)
+    centre = np.tile([cam.ox, cam.oy], (len(pan) - 1, 1))
+    seen = predict(cam, centre, (pan[1:], tilt[1:]), (pan[:-1], tilt[:-1]))
+    assert np.all(seen.in_front)
+    r = aim(cam, seen.pixels, pan[:-1], tilt[:-1])
+    np.testing.assert_allclose(np.degrees(wrap_angle(r.pan - pan[1:])), 0, atol=1e-9)
+    np.testing.assert_allclose(np.degrees(r.tilt - tilt[1:]), 0, atol=1e-9)
