@@ -23,19 +23,8 @@ from ptzcal.synth.rig import make_rig
 
 
 def textbook_dlt(world, image):
-    """The obvious implementation: Hartley normalization, build A (2n x 12), SVD, undo normalization."""
-    T = dlt.normalization_2d(image)
-    U = dlt.normalization_3d(world)
-    Xn = dlt.homogeneous(world) @ U.T
-    xn = image * T[0, 0] + T[:2, 2]
-    n = world.shape[0]
-    A = np.zeros((2 * n, 12))
-    A[0::2, 0:4] = Xn
-    A[1::2, 4:8] = Xn
-    A[0::2, 8:] = -xn[:, :1] * Xn
-    A[1::2, 8:] = -xn[:, 1:] * Xn
-    p = np.linalg.svd(A, full_matrices=False)[2][-1]
-    return np.linalg.solve(T, p.reshape(3, 4)) @ U
+    """The baseline: the obvious normalized DLT (build A, 2n x 12, and SVD it), without input checks."""
+    return dlt.dlt_svd(world, image, check=False)
 
 
 def volume_points(n: int, seed: int = 0, noise_px: float = 0.5):

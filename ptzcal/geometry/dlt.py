@@ -235,6 +235,28 @@ def dlt_normalized(world, image, *, check: bool = True) -> np.ndarray:
     return normalize_camera_matrix(P, world)
 
 
+def dlt_svd(world, image, *, check: bool = True) -> np.ndarray:
+    """The textbook normalized DLT: build the 2n x 12 matrix ``A_n`` and take its SVD.
+
+    The same estimate as :func:`dlt_normalized` (which never builds ``A_n``), kept as the reference
+    that tests compare against and the baseline that the benchmarks time. O(n) memory of 24 n floats.
+    """
+    if check:
+        world, image = check_correspondences(world, image)
+    T = normalization_2d(image)
+    U = normalization_3d(world)
+    Xn = homogeneous(world) @ U.T
+    xn = image * T[0, 0] + T[:2, 2]
+    n = world.shape[0]
+    A = np.zeros((2 * n, 12))
+    A[0::2, 0:4] = Xn
+    A[1::2, 4:8] = Xn
+    A[0::2, 8:] = -xn[:, :1] * Xn
+    A[1::2, 8:] = -xn[:, 1:] * Xn
+    p = np.linalg.svd(A, full_matrices=False)[2][-1]
+    return normalize_camera_matrix(np.linalg.solve(T, p.reshape(3, 4)) @ U, world)
+
+
 def dlt_pinv(world, image, *, check: bool = True) -> np.ndarray:
     """Textbook pseudo-inverse DLT with ``a34 = 1``: least squares of the 2n x 11 system ``D q = r``.
 

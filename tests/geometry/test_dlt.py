@@ -22,21 +22,6 @@ def same_up_to_scale(P, Q) -> float:
     return float(min(np.abs(P - Q).max(), np.abs(P + Q).max()))
 
 
-def textbook_dlt(world, image):
-    """The reference: Hartley-normalized DLT by building A (2n x 12) and taking its SVD."""
-    T = dlt.normalization_2d(image)
-    U = dlt.normalization_3d(world)
-    Xn = dlt.homogeneous(world) @ U.T
-    xn = image * T[0, 0] + T[:2, 2]
-    n = world.shape[0]
-    A = np.zeros((2 * n, 12))
-    A[0::2, 0:4] = Xn
-    A[1::2, 4:8] = Xn
-    A[0::2, 8:] = -xn[:, :1] * Xn
-    A[1::2, 8:] = -xn[:, 1:] * Xn
-    P = np.linalg.solve(T, np.linalg.svd(A)[2][-1].reshape(3, 4)) @ U
-    return dlt.normalize_camera_matrix(P, world)
-
 
 @pytest.mark.parametrize("seed", range(12))
 def test_round_trip_noise_free(seed):
@@ -68,7 +53,7 @@ def test_camera_matrix_scale_and_sign():
 def test_normal_matrix_equals_svd_of_A(rng, n):
     rig = make_rig(int(rng.integers(1000)), n_points=n, noise_px=1.0, image_size=(4000, 3000), focal_px=1500)
     P_fast = dlt.dlt_normalized(rig.world, rig.image)
-    P_svd = textbook_dlt(rig.world, rig.image)
+    P_svd = dlt.dlt_svd(rig.world, rig.image)
     assert same_up_to_scale(P_fast, P_svd) < 1e-9
     rms_fast = np.sqrt(np.mean(dlt.reprojection_errors(P_fast, rig.world, rig.image) ** 2))
     rms_svd = np.sqrt(np.mean(dlt.reprojection_errors(P_svd, rig.world, rig.image) ** 2))
