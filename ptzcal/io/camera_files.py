@@ -444,6 +444,15 @@ def dumps_ros(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> str:
                          key="image_width")
     coeffs = list(intr.distortion) if intr.distortion else [0.0] * 5
     model = intr.distortion_model if intr.distortion else "plumb_bob"
+    # ROS: plumb_bob holds (k1, k2, p1, p2, k3), rational_polynomial (k1, k2, p1, p2, k3, k4, k5, k6).
+    # OpenCV's 12/14-term models add thin-prism and tilt terms that camera_info cannot hold.
+    if len(coeffs) == 4:
+        coeffs.append(0.0)
+    if len(coeffs) > 8:
+        if any(coeffs[8:]):
+            raise InputError(f"ROS camera_info cannot hold OpenCV's {len(coeffs)}-term distortion (thin-prism/tilt "
+                             "terms beyond k6 are non-zero)", source=m.source, key="distortion.coefficients")
+        coeffs = coeffs[:8]
     P = np.hstack([intr.K, np.zeros((3, 1))])
     out = {"image_width": intr.image_width, "image_height": intr.image_height, "camera_name": m.camera_name,
            "camera_matrix": {"rows": 3, "cols": 3, "data": intr.K.ravel().tolist()},

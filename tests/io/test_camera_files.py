@@ -215,3 +215,19 @@ def test_broken_foreign_files(tmp_path, text, reason):
     with pytest.raises(InputError, match=reason) as exc:
         load_model(p)
     assert str(p) in str(exc.value)
+
+
+def test_ros_export_fits_opencv_distortion_to_ros_models():
+    """camera_info's rational_polynomial holds 8 terms and plumb_bob 5: OpenCV's 12-term model with zero
+    thin-prism terms is cut to 8, a 4-term model padded to 5, and non-zero extra terms are refused."""
+    base = dict(fx=1000, fy=1000, ox=640, oy=480, image_width=1280, image_height=960)
+    twelve = (0.1, 0.01, 0.001, -0.002, 0.003, 0.1, 0.02, 0.003, 0, 0, 0, 0)
+    ros = yaml.safe_load(dumps_ros(Intrinsics(**base, distortion_model="rational_polynomial", distortion=twelve)))
+    assert ros["distortion_model"] == "rational_polynomial"
+    assert ros["distortion_coefficients"]["data"] == list(twelve[:8])
+    four = (0.1, 0.01, 0.001, -0.002)
+    ros = yaml.safe_load(dumps_ros(Intrinsics(**base, distortion_model="plumb_bob", distortion=four)))
+    assert ros["distortion_coefficients"]["data"] == [*four, 0.0]
+    prism = twelve[:8] + (0.01, 0, 0, 0)
+    with pytest.raises(InputError, match="cannot hold"):
+        dumps_ros(Intrinsics(**base, distortion_model="rational_polynomial", distortion=prism))
