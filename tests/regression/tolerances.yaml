@@ -35,6 +35,8 @@ cases:
   pan_matches_known_k: *iterative
   pan_matches_focal: *iterative
   pan_matches_full: *iterative
+  pan_images_focal: *iterative
+  pan_images_known_focal: *iterative
   calibrate_zhang: *iterative
   synth_pair:
     # rendered PNGs: the mean absolute difference of the 8-bit pixel values (bilinear warps may round
