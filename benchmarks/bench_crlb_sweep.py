@@ -140,7 +140,13 @@ def run(quick: bool = False) -> dict:
     count_res = {n: evaluate({"n": n}, 0.5, trials, rng) for n in counts}
     geo_res = {label: evaluate(cfg, 0.5, trials, rng) for label, cfg in geometries.items()}
 
+    base = noise_res[0.5]
     tables = [
+        {"title": f"Each intrinsic, base configuration (near rig, 100 points, 0.5 px, {trials} trials): "
+                  "RMSE / sqrt(CRLB), and sqrt(CRLB) in px",
+         "columns": ["estimator", *NAMES],
+         "rows": [[k, *[float(v) for v in base[k]]] for k in ESTIMATORS]
+         + [["sqrt(CRLB) px", *[float(v) for v in np.sqrt(base["crlb"])]]]},
         {"title": f"RMSE / sqrt(CRLB) against pixel noise (100 points, near rig, {trials} trials)",
          "columns": COLUMNS, "rows": [_row(f"noise {s} px", r, trials) for s, r in noise_res.items()]},
         {"title": f"RMSE / sqrt(CRLB) against the number of points (0.5 px, {trials} trials)",

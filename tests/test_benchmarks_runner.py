@@ -34,6 +34,6 @@ def test_crlb_sweep_quick_smoke():
     from benchmarks import bench_crlb_sweep
 
     res = bench_crlb_sweep.run(quick=True)
-    assert res["name"] == "crlb_sweep" and len(res["tables"]) == 3
+    assert res["name"] == "crlb_sweep" and len(res["tables"]) == 4
     a34 = next(t for t in res["targets"] if t["what"].startswith("a34 = 0"))
     assert a34["met"], a34
