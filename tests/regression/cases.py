@@ -55,6 +55,8 @@ CASES: list[Case] = [
     # ---- pan on the rendered 240x180 pair (committed PNGs: SIFT, MAGSAC, rotation fit)
     Case("pan_images_focal", ("pan", "pair_view1.png", "pair.png")),
     Case("pan_images_known_focal", ("pan", "pair_view1.png", "pair.png", "--focal", "260", "--format", "json")),
+    Case("pan_matches_result", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640", "480", "--tilt", "-4",
+                                "-o", "pan_matches_result.yaml"), produces=("pan_matches_result.yaml",)),
     Case("pan_matches_full", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml", "--zoom",
                               "0", "--model", "full", "--tilt", "-8")),
     # ---- aiming
@@ -67,6 +69,8 @@ CASES: list[Case] = [
     Case("model_show_yaml", ("model", "show", "sweep_model.yaml", "--format", "yaml")),
     Case("model_init", ("model", "init", "camera.yaml", "--name", "regression", "--zoom", "0", "-o",
                         "model_init.yaml"), produces=("model_init.yaml",)),
+    Case("model_add_zoom", ("model", "add-zoom", "model_init.yaml", "pan_matches_result.yaml", "--zoom", "1", "-o",
+                            "model_zoomed.yaml"), produces=("model_zoomed.yaml",)),
     Case("model_fit_units_pan", ("model", "fit-units", "sweep_model.yaml", "--axis", "pan", "--pairs",
                                  "units_pan.txt", "--dry-run")),
     Case("model_fit_units_tilt", ("model", "fit-units", "sweep_model.yaml", "--axis", "tilt", "--pairs",

@@ -45,3 +45,24 @@ def test_text_output_is_compared_token_by_token():
     n = parse_stdout("focal 1000.5 px\nzoom 2\n")
     bad = compare("other", g, n, tolerances=TOL)
     assert [m.key for m in bad] == ["text[0][1]"]
+
+
+def test_every_command_has_a_regression_case():
+    """A command added to the CLI without a golden is caught here (add a Case, then regenerate)."""
+    import click
+
+    from ptzcal.cli.main import COMMANDS, cli
+
+    from .cases import CASES
+
+    ctx = click.Context(cli)
+    covered = {tuple(c.argv[:2]) for c in CASES} | {(c.argv[0],) for c in CASES}
+    missing = []
+    for name in COMMANDS:
+        cmd = cli.get_command(ctx, name)
+        if isinstance(cmd, click.Group):
+            sub = cmd.list_commands(click.Context(cmd))
+            missing += [f"{name} {s}" for s in sub if (name, s) not in covered]
+        elif (name,) not in covered:
+            missing.append(name)
+    assert not missing, f"commands without a regression case in tests/regression/cases.py: {missing}"

@@ -36,6 +36,8 @@ cases:
   pan_matches_focal: *iterative
   pan_matches_full: *iterative
   pan_images_focal: *iterative
+  pan_matches_result: *iterative
+  model_add_zoom: *iterative  # its zoom step comes from the iterative pan_matches_result
   pan_images_known_focal: *iterative
   calibrate_zhang: *iterative
   synth_pair:

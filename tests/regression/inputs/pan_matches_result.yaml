@@ -1,0 +1,21 @@
+pan_deg: 6.005365380033656
+tilt_deg: 2.0045311095501015
+focal_px: 1499.4233171561607
+focal_estimated: true
+model: pan-tilt
+first_tilt_deg: -4.0
+matches: 60
+inliers: 60
+rms_px: 0.5588338990069456
+homography_rms_px: 0.5505254697673818
+pure_rotation: true
+standard_errors:
+  pan_deg: 0.09272193908147164
+  tilt_deg: 0.03102172225874734
+  focal_px: 23.51479975923024
+intrinsics:
+  fx: 1499.4233171561607
+  fy: 1499.4233171561607
+  ox: 319.5
+  oy: 239.5
+  skew: 0.0
