@@ -123,7 +123,9 @@ def render_page(results: list[dict]) -> str:
         "The real photographs come from `../shared/data` (see its README); benchmarks that need them "
         "report themselves as failed or skipped without it. Speeds are ratios against a baseline timed in the "
         "same run on the same data (best of several repeats: the machine is shared); accuracy is against the "
-        "Cramer-Rao bound or a known synthetic truth.",
+        "Cramer-Rao bound or a known synthetic truth. A new benchmark is a file `benchmarks/bench_<name>.py` with "
+        "`run(quick) -> dict` (the protocol is in `benchmarks/common.py`); the runner finds it. The paragraphs under "
+        "*Reading* are written by hand in `benchmarks/reading.md` after a run; everything else is generated.",
         "",
     ]
     if quick:
