@@ -210,32 +210,30 @@ def _fail(cls, bad: np.ndarray, reason: str, single: bool):
     raise cls(f"{_where_name(i, bad.size, single)}: {reason}")
 
 
-def _choose_sign(m, C, points, single):
-    """sigma (N,) and the rule used (N,) as codes into SIGN_RULES; see the module docstring, step 2."""
+def _choose_sign(m, C, points):
+    """sigma (n,), rule codes (n,) into SIGN_RULES, and the point counts for the warning (see the module
+    docstring, step 2): (sigma, rule, split, minority, total) for one block (component-first ``m``, ``C``)."""
     n = m.shape[-1]
     a3, b3 = m[2, :3], m[2, 3]
     sigma = np.zeros(n)
     rule = np.full(n, 2, dtype=np.int8)  # SIGN_RULES[2] = "right-handed"
+    minority = total = np.zeros(n, dtype=np.intp)
     if points is not None:
         # depth of X = r3.X + Tz = a3.(X - C) (before the sign); a point on the principal plane does not count
         if points.ndim == 2:
-            depth = np.einsum("in,ki->kn", a3, points) + b3  # (K, N)
+            depth = np.einsum("in,ki->kn", a3, points) + b3  # (K, n)
         else:
             depth = np.einsum("in,nki->kn", a3, points) + b3
-        X = points[:, :, None] if points.ndim == 2 else np.moveaxis(points, 0, -1)  # (K, 3, N)
+        X = points[:, :, None] if points.ndim == 2 else np.moveaxis(points, 0, -1)  # (K, 3, n)
         dist = np.sqrt(((X - C[None]) ** 2).sum(axis=1))
         clear = np.abs(depth) > _TINY * dist
         npos = (clear & (depth > 0)).sum(axis=0)
         nneg = (clear & (depth < 0)).sum(axis=0)
-        decided = (npos + nneg) > 0
+        total = npos + nneg
+        minority = np.minimum(npos, nneg)
+        decided = total > 0
         sigma = np.where(decided, np.where(npos >= nneg, 1.0, -1.0), 0.0)
         rule[decided] = 0
-        split = decided & (np.minimum(npos, nneg) > 0)
-        if split.any():
-            i = int(np.flatnonzero(split)[0])
-            warnings.warn(f"{_where_name(i, n, single)}: {int(min(npos[i], nneg[i]))} of {int(npos[i] + nneg[i])} "
-                          "points are behind the camera whichever sign is chosen; kept the majority in front",
-                          PtzcalWarning, stacklevel=3)
     # the world origin: depth Tz = m34, its distance ||C||
     todo = sigma == 0
     origin_ok = todo & (np.abs(b3) > _TINY * np.sqrt(_dot(C, C)))
@@ -246,11 +244,108 @@ def _choose_sign(m, C, points, single):
     if left.any():
         det = _dot(m[0, :3], _cross(m[1, :3], m[2, :3]))
         sigma = np.where(left, np.sign(det), sigma)
-        i = int(np.flatnonzero(left)[0])
-        warnings.warn(f"{_where_name(i, n, single)}: the world origin lies on the camera's principal plane and no "
-                      "points were given, so the sign of the matrix was chosen to make the image axes right-handed "
-                      "(sign_rule: right-handed); pass the calibration points to be sure", PtzcalWarning, stacklevel=3)
-    return sigma, rule
+    return sigma, rule, minority > 0, minority, total
+
+
+#: matrices per block. Every step is an elementwise pass over (n,) arrays; on whole stacks of 10^6 matrices each
+#: of the ~150 temporaries is 8 MB and streams through main memory (0.9 us per matrix against 0.25 us at 10^4),
+#: while a block's temporaries (32 KB each) stay in the L2 cache.
+_BLOCK = 4096
+
+#: per-matrix failure codes of :func:`_decompose_block`, checked in this order after all blocks
+_FAILURES = (
+    (DegenerateDataError, "the third row's first three entries are zero (m31 = m32 = m33 = 0): "
+                          "not a finite projective camera"),
+    (DegenerateDataError, "the matrix has rank < 3, so it is not a camera matrix"),
+    (DegenerateDataError, "M[:, :3] is singular: the camera centre is at infinity (an affine camera), "
+                          "which this decomposition does not handle"),
+)
+
+
+def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dict, lo: int) -> None:
+    """Decompose the block ``S`` (n, 3, 4) into ``out[key][lo:lo + n]`` (steps 1-6 of the module docstring).
+
+    Never raises: a matrix that fails a check gets ``out["fail"] = 1, 2 or 3`` (the rows of ``_FAILURES``) and
+    garbage elsewhere; :func:`decompose` raises for the first one after all blocks.
+    """
+    n = S.shape[0]
+    sl = slice(lo, lo + n)
+    fail = out["fail"][sl]
+    # component-first layout: m[i, j] is the (n,) array of entry (i, j)
+    m = np.ascontiguousarray(S.transpose(1, 2, 0))
+    sq = m * m
+    sq3 = sq[:, :3].sum(axis=1)  # (3, n) squared norms of the rows of M[:, :3]
+    row2 = sq3 + sq[:, 3]  # (3, n) squared row norms of M
+    g2 = sq3[2]
+    gamma = np.sqrt(g2)
+    fail[gamma <= _TINY * np.sqrt(row2.sum(axis=0))] = 1
+    m /= gamma
+    row_norm = np.sqrt(row2)
+    row_norm /= gamma
+
+    # right null vector of M: its signed 3x3 minors h_j = (-1)^j det(M without column j)
+    c0, c1, c2, c3 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
+    x23 = _cross(c2, c3)
+    h = np.stack([_dot(c1, x23), -_dot(c0, x23), _dot(c0, _cross(c1, c3)), -_dot(c0, _cross(c1, c2))])
+    scale = row_norm.prod(axis=0)  # Hadamard: every minor is at most this
+    fail[(fail == 0) & (np.sqrt((h * h).sum(axis=0)) <= _TINY * scale)] = 2
+    a_norm = np.sqrt((sq3[0] / g2) * (sq3[1] / g2))  # product of the row norms of M[:, :3] / gamma (row 3: 1)
+    fail[(fail == 0) & (np.abs(h[3]) <= _TINY * a_norm)] = 3
+    C = h[:3] / h[3]
+
+    sigma, rule, split, minority, total = _choose_sign(m, C, None if points is None else
+                                                       points if points.ndim == 2 else points[sl])
+    m[:, :3] *= sigma
+    q1, q2, q3 = m[0, :3], m[1, :3], m[2, :3]
+
+    ox = _dot(q1, q3)
+    oy = _dot(q2, q3)
+    if trucco:
+        fx = np.sqrt(np.maximum(_dot(q1, q1) - ox * ox, 0.0))
+        fy = np.sqrt(np.maximum(_dot(q2, q2) - oy * oy, 0.0))
+        r1 = (q1 - ox * q3) / fx
+        r2 = (q2 - oy * q3) / fy
+        skew = 0.0
+    else:  # RQ by Gram-Schmidt from the bottom row: q2 = fy r2 + oy r3, q1 = fx r1 + skew r2 + ox r3
+        w2 = q2 - oy * q3
+        fy = np.sqrt(_dot(w2, w2))
+        r2 = w2 / fy
+        skew = _dot(q1, r2)
+        w1 = q1 - skew * r2 - ox * q3
+        fx = np.sqrt(_dot(w1, w1))
+        r1 = w1 / fx
+    r3 = q3
+
+    # R0 R0^T - I from the six dot products
+    d11, d22, d33 = _dot(r1, r1) - 1, _dot(r2, r2) - 1, _dot(r3, r3) - 1
+    d12, d13, d23 = _dot(r1, r2), _dot(r1, r3), _dot(r2, r3)
+    ortho = np.sqrt(d11 ** 2 + d22 ** 2 + d33 ** 2 + 2 * (d12 ** 2 + d13 ** 2 + d23 ** 2))
+
+    left = _dot(r1, _cross(r2, r3)) < 0
+    flip = np.where(left, -1.0, 1.0)
+    r2 = r2 * flip
+
+    if trucco:
+        # nearest rotation (orthogonal polar factor (R0 R0^T)^(-1/2) R0) in closed form: r3 is a unit vector
+        # orthogonal to the unit vectors r1, r2, so only the 2x2 block [[1, c], [c, 1]] of R0 R0^T differs
+        # from I; its inverse square root is [[alpha, beta], [beta, alpha]]
+        c = d12 * flip  # r1.r2 after the flip
+        ip, im = 1.0 / np.sqrt(1.0 + c), 1.0 / np.sqrt(1.0 - c)
+        alpha, beta = 0.5 * (ip + im), 0.5 * (ip - im)
+        r1, r2 = alpha * r1 + beta * r2, beta * r1 + alpha * r2
+    # (rq: Gram-Schmidt rows are orthonormal to rounding already)
+
+    out["fx"][sl], out["fy"][sl], out["ox"][sl], out["oy"][sl] = fx, fy * flip, ox, oy
+    out["skew"][sl] = skew * flip
+    out["ortho"][sl], out["left"][sl], out["rule"][sl] = ortho, left, rule
+    out["split"][sl], out["minority"][sl], out["total"][sl] = split, minority, total
+    out["pan"][sl], out["tilt"][sl], out["roll"][sl] = _orientation(r1, r2, r3, axes)
+    rot, T = out["rotation"][sl], out["translation"][sl]
+    s = -1.0 if trucco_frame else 1.0  # the Trucco frame negates the camera x and y axes
+    for i, (r, si) in enumerate(((r1, s), (r2, s), (r3, 1.0))):  # three rows, not a loop over matrices
+        rot[:, i] = r.T if si == 1.0 else -r.T
+        T[:, i] = -si * _dot(r, C)
+        out["camera_center"][sl, i] = C[i]  # column by column: 3x faster than writing C.T
 
 
 def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image_size=None,
@@ -314,83 +409,30 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
                              f"got {tuple(points.shape)}")
         check_finite(points.reshape(-1, 3), "points")
 
-    # component-first layout: m[i, j] is the (N,) array of entry (i, j)
-    m = np.ascontiguousarray(stack.transpose(1, 2, 0))
-    row_norm = np.sqrt((m * m).sum(axis=1))  # (3, N)
-    gamma = np.sqrt(_dot(m[2, :3], m[2, :3]))
-    bad = gamma <= _TINY * np.sqrt((row_norm ** 2).sum(axis=0))
-    if bad.any():
-        _fail(DegenerateDataError, bad, "the third row's first three entries are zero (m31 = m32 = m33 = 0): "
-              "not a finite projective camera", single)
-    m = m / gamma
-    row_norm = row_norm / gamma
+    out = {k: np.empty(n) for k in ("fx", "fy", "ox", "oy", "skew", "ortho", "pan", "tilt", "roll")}
+    out.update(rotation=np.empty((n, 3, 3)), translation=np.empty((n, 3)), camera_center=np.empty((n, 3)),
+               left=np.empty(n, dtype=bool), rule=np.empty(n, dtype=np.int8), fail=np.zeros(n, dtype=np.int8),
+               split=np.empty(n, dtype=bool), minority=np.empty(n, dtype=np.intp), total=np.empty(n, dtype=np.intp))
+    with np.errstate(divide="ignore", invalid="ignore"):  # only matrices that fail a check divide by zero
+        for lo in range(0, n, _BLOCK):  # cache-sized blocks of matrices, not a loop over matrices
+            _decompose_block(stack[lo:lo + _BLOCK], points, method == "trucco", frame == "trucco", axes, out, lo)
+    for code, (cls, reason) in enumerate(_FAILURES, start=1):
+        bad = out["fail"] == code
+        if bad.any():
+            _fail(cls, bad, reason, single)
 
-    # right null vector of M: its signed 3x3 minors h_j = (-1)^j det(M without column j)
-    c0, c1, c2, c3 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
-    x23 = _cross(c2, c3)
-    h = np.stack([_dot(c1, x23), -_dot(c0, x23), _dot(c0, _cross(c1, c3)), -_dot(c0, _cross(c1, c2))])
-    scale = row_norm.prod(axis=0)  # Hadamard: every minor is at most this
-    bad = np.sqrt((h * h).sum(axis=0)) <= _TINY * scale
-    if bad.any():
-        _fail(DegenerateDataError, bad, "the matrix has rank < 3, so it is not a camera matrix", single)
-    a_norm = np.sqrt((m[:, :3] ** 2).sum(axis=1)).prod(axis=0)
-    bad = np.abs(h[3]) <= _TINY * a_norm
-    if bad.any():
-        _fail(DegenerateDataError, bad, "M[:, :3] is singular: the camera centre is at infinity (an affine camera), "
-              "which this decomposition does not handle", single)
-    C = h[:3] / h[3]
-
-    sigma, rule = _choose_sign(m, C, points, single)
-    q1, q2, q3 = m[0, :3] * sigma, m[1, :3] * sigma, m[2, :3] * sigma
-
-    ox = _dot(q1, q3)
-    oy = _dot(q2, q3)
-    if method == "trucco":
-        fx = np.sqrt(np.maximum(_dot(q1, q1) - ox * ox, 0.0))
-        fy = np.sqrt(np.maximum(_dot(q2, q2) - oy * oy, 0.0))
-        r1 = (q1 - ox * q3) / fx
-        r2 = (q2 - oy * q3) / fy
-        skew = np.zeros(n)
-    else:  # RQ by Gram-Schmidt from the bottom row: q2 = fy r2 + oy r3, q1 = fx r1 + skew r2 + ox r3
-        w2 = q2 - oy * q3
-        fy = np.sqrt(_dot(w2, w2))
-        r2 = w2 / fy
-        skew = _dot(q1, r2)
-        w1 = q1 - skew * r2 - ox * q3
-        fx = np.sqrt(_dot(w1, w1))
-        r1 = w1 / fx
-    r3 = q3
-
-    # R0 R0^T - I from the six dot products
-    d11, d22, d33 = _dot(r1, r1) - 1, _dot(r2, r2) - 1, _dot(r3, r3) - 1
-    d12, d13, d23 = _dot(r1, r2), _dot(r1, r3), _dot(r2, r3)
-    ortho = np.sqrt(d11 ** 2 + d22 ** 2 + d33 ** 2 + 2 * (d12 ** 2 + d13 ** 2 + d23 ** 2))
-
-    left = _dot(r1, _cross(r2, r3)) < 0
-    flip = np.where(left, -1.0, 1.0)
-    r2 = r2 * flip
-    fy = fy * flip
-    skew = skew * flip
-
-    if method == "trucco":
-        # nearest rotation (orthogonal polar factor (R0 R0^T)^(-1/2) R0) in closed form: r3 is a unit vector
-        # orthogonal to the unit vectors r1, r2, so only the 2x2 block [[1, c], [c, 1]] of R0 R0^T differs
-        # from I; its inverse square root is [[alpha, beta], [beta, alpha]]
-        c = _dot(r1, r2)
-        ip, im = 1.0 / np.sqrt(1.0 + c), 1.0 / np.sqrt(1.0 - c)
-        alpha, beta = 0.5 * (ip + im), 0.5 * (ip - im)
-        r1, r2 = alpha * r1 + beta * r2, beta * r1 + alpha * r2
-    # (rq: Gram-Schmidt rows are orthonormal to rounding already)
-
-    R = np.stack([r1, r2, r3])  # (3 rows, 3 components, N)
-    T = -np.einsum("ijn,jn->in", R, C)
-
-    pan, tilt, roll = _orientation(r1, r2, r3, axes)
-
-    if frame == "trucco":
-        R = R * np.array([-1.0, -1.0, 1.0])[:, None, None]
-        T = T * np.array([-1.0, -1.0, 1.0])[:, None]
-
+    if out["split"].any():
+        i = int(np.flatnonzero(out["split"])[0])
+        warnings.warn(f"{_where_name(i, n, single)}: {int(out['minority'][i])} of {int(out['total'][i])} "
+                      "points are behind the camera whichever sign is chosen; kept the majority in front",
+                      PtzcalWarning, stacklevel=2)
+    plane = out["rule"] == 2
+    if plane.any():
+        i = int(np.flatnonzero(plane)[0])
+        warnings.warn(f"{_where_name(i, n, single)}: the world origin lies on the camera's principal plane and no "
+                      "points were given, so the sign of the matrix was chosen to make the image axes right-handed "
+                      "(sign_rule: right-handed); pass the calibration points to be sure", PtzcalWarning, stacklevel=2)
+    ortho = out["ortho"]
     notes = []
     if method == "trucco":
         big = ortho > _ORTHO_WARN
@@ -402,22 +444,37 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
             notes.append(msg)
             warnings.warn(msg, PtzcalWarning, stacklevel=2)
 
-    hand = HANDEDNESS[left.astype(np.intp)]
-    rule = SIGN_RULES[rule]
-    rot = np.ascontiguousarray(R.transpose(2, 0, 1))
+    hand = HANDEDNESS[out["left"].view(np.uint8)]
+    rule = SIGN_RULES[out["rule"]]
+    fx, fy, ox, oy, skew = out["fx"], out["fy"], out["ox"], out["oy"], out["skew"]
+    pan, tilt, roll = out["pan"], out["tilt"], out["roll"]
+    rot, T, C = out["rotation"], out["translation"], out["camera_center"]
     if single:
         def f(a):
             return float(a[0])
         return Decomposition(
-            fx=f(fx), fy=f(fy), ox=f(ox), oy=f(oy), skew=f(skew), rotation=rot[0], translation=T[:, 0].copy(),
-            camera_center=C[:, 0].copy(), pan_deg=f(pan), tilt_deg=f(tilt), roll_deg=f(roll),
+            fx=f(fx), fy=f(fy), ox=f(ox), oy=f(oy), skew=f(skew), rotation=rot[0], translation=T[0],
+            camera_center=C[0], pan_deg=f(pan), tilt_deg=f(tilt), roll_deg=f(roll),
             orthogonality_error=f(ortho), handedness=str(hand[0]), sign_rule=str(rule[0]), method=method,
             world_up=up_name, frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
     return Decomposition(
-        fx=fx, fy=fy, ox=ox, oy=oy, skew=skew, rotation=rot, translation=np.ascontiguousarray(T.T),
-        camera_center=np.ascontiguousarray(C.T), pan_deg=pan, tilt_deg=tilt, roll_deg=roll,
+        fx=fx, fy=fy, ox=ox, oy=oy, skew=skew, rotation=rot, translation=T,
+        camera_center=C, pan_deg=pan, tilt_deg=tilt, roll_deg=roll,
         orthogonality_error=ortho, handedness=hand, sign_rule=rule, method=method, world_up=up_name,
         frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
+
+
+def _in_axes(axes, r):
+    """``axes @ r`` for component-first vectors r (3, n): rows of world components, as a list of three (n,) arrays.
+
+    ``world_axes`` rows are signed unit vectors along the world axes, so the product is a signed selection of
+    the rows of r (no arithmetic); any other ``axes`` falls back to the matrix product.
+    """
+    j = np.abs(axes).argmax(axis=1)
+    sgn = axes[np.arange(3), j]
+    if np.array_equal(np.abs(sgn), np.ones(3)):
+        return [r[k] if s > 0 else -r[k] for k, s in zip(j, sgn, strict=True)]
+    return list(axes @ r)
 
 
 def _orientation(r1, r2, r3, axes):
@@ -429,17 +486,21 @@ def _orientation(r1, r2, r3, axes):
     ``roll = atan2(r1.y0, r1.x0)``. Looking straight up or down, pan is read from the camera's y axis (which
     points along the heading looking up, against it looking down) and roll is 0.
     """
-    d = axes @ r3
-    x = axes @ r1
-    y = axes @ r2
-    horiz = np.hypot(d[0], d[1])
-    tilt = np.arctan2(d[2], horiz)
-    pole = horiz <= _TINY
-    s = np.where(d[2] >= 0, 1.0, -1.0)
+    d0, d1, d2 = _in_axes(axes, r3)
+    x0, x1, x2 = _in_axes(axes, r1)
+    h2 = d0 * d0 + d1 * d1
+    horiz = np.sqrt(h2)  # unit vectors: no overflow, and 10x faster than np.hypot
+    tilt = np.arctan2(d2, horiz)
     # "+ 0.0" turns -0.0 into +0.0, so atan2 stays in (-pi, pi] (it returns -pi only for y = -0.0)
-    pan = np.where(pole, np.arctan2(s * y[0] + 0.0, s * y[1]), np.arctan2(d[0] + 0.0, d[1]))
-    # x0 = d x e_up = (d_f, -d_r, 0); y0 = d x x0
-    x0 = np.stack([d[1], -d[0], np.zeros_like(d[0])])
-    y0 = _cross(d, x0)
-    roll = np.where(pole, 0.0, np.arctan2(_dot(x, y0) + 0.0, _dot(x, x0)))
-    return np.degrees(pan), np.degrees(tilt), np.degrees(roll)
+    pan = np.arctan2(d0 + 0.0, d1)
+    # level x axis d x e_up = (d1, -d0, 0) and y axis d x (d1, -d0, 0) = (d0 d2, d1 d2, -h2), multiplied out
+    roll = np.arctan2(d2 * (x0 * d0 + x1 * d1) - x2 * h2 + 0.0, x0 * d1 - x1 * d0)
+    pole = horiz <= _TINY
+    if pole.any():  # rare: only the cameras looking straight up or down
+        y0, y1, _ = (c[pole] for c in _in_axes(axes, r2))
+        s = np.where(d2[pole] >= 0, 1.0, -1.0)
+        pan[pole] = np.arctan2(s * y0 + 0.0, s * y1)
+        roll[pole] = 0.0
+    for a in (pan, tilt, roll):
+        np.degrees(a, out=a)
+    return pan, tilt, roll
