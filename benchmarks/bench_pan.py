@@ -1,7 +1,9 @@
 """Benchmark of ``ptzcal pan`` on rendered pairs of real photographs, against OpenCV's Stitcher.
 
-Pairs: 1280x960 centre crops of real photographs (view 1) and their rendering after a known pan and
-tilt with f = 1100 px and the exact ``K R12 K^-1`` (view 2, ``ptzcal.synth.pair``). Accuracy against
+Pairs: 1280x960 centre crops of real photographs, seen by a virtual camera with f = 1100 px half-way
+between two poses a known pan and tilt apart; both views rendered from the crop with the exact
+``K R K^-1`` and the same Lanczos-4 interpolation (``ptzcal.synth.pair.render_views``; rendering only
+view 2 and comparing it with the original pixels biases every estimator: docs/pan.md). Accuracy against
 that truth: pan/tilt errors (degrees), the angle of ``R_est^T R_true``, and the focal error (%).
 OpenCV: ``cv2.Stitcher_create(cv2.Stitcher_PANORAMA)``, ``estimateTransform([img1, img2])``,
 ``cameras()``; its focal is in work-scale pixels, rescaled by ``workScale()``; its camera R is
@@ -31,16 +33,16 @@ W, H = 1280, 960
 def _pairs(quick: bool):
     import cv2
 
-    from ptzcal.synth.pair import crop_resize, render_pair
+    from ptzcal.synth.pair import crop_resize, render_views
 
     out = []
     photos = [p for p in PHOTOS if DATA.joinpath(*p).exists()]
     for k, parts in enumerate(photos[:2] if quick else photos):
         color = crop_resize(cv2.imread(str(DATA.joinpath(*parts))), W, H)
         for pan, tilt, t1 in (MOVES[k % 2::2] if quick else MOVES):
-            v2, truth = render_pair(color, np.radians(pan), np.radians(tilt), F, np.radians(t1))
-            out.append(dict(name=f"{parts[0]} pan {pan:+g} tilt {tilt:+g} from {t1:+g}", img1=color, img2=v2,
-                            gray1=cv2.cvtColor(color, cv2.COLOR_BGR2GRAY), gray2=cv2.cvtColor(v2, cv2.COLOR_BGR2GRAY),
+            v1, v2, truth = render_views(color, np.radians(pan), np.radians(tilt), F, np.radians(t1))
+            out.append(dict(name=f"{parts[0]} pan {pan:+g} tilt {tilt:+g} from {t1:+g}", img1=v1, img2=v2,
+                            gray1=cv2.cvtColor(v1, cv2.COLOR_BGR2GRAY), gray2=cv2.cvtColor(v2, cv2.COLOR_BGR2GRAY),
                             pan=pan, tilt=tilt, tilt1=np.radians(t1), R=truth["R12"]))
     return out
 

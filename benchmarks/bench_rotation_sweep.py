@@ -2,8 +2,9 @@
 
 Issue 6, item 3 (the per-command ``bench_pan`` covers four moves at f = 1100 px; this sweep covers the ranges
 of the issue). View 1 is a 1280x960 centre crop of a real photograph from ``../shared/data`` (alternating
-between sf-pair and panorama-outdoor1), view 2 its rendering after a known pan/tilt with the exact
-``K R12 K^-1`` (``ptzcal.synth.pair.render_pair``). One parameter varies at a time around pan 5, tilt 2 deg,
+between sf-pair and panorama-outdoor1) seen by a virtual camera half-way between two poses a known pan/tilt
+apart; both views are rendered from it with the exact ``K R K^-1`` and the same Lanczos-4 interpolation
+(``ptzcal.synth.pair.render_views``). One parameter varies at a time around pan 5, tilt 2 deg,
 f 1100 px:
 
 - pan 0.1, 1, 5, 15, 30 degrees (tilt 0);
@@ -66,7 +67,7 @@ def run(quick: bool = False) -> dict:
 
     from ptzcal.errors import PtzcalError
     from ptzcal.features import estimate_rotation
-    from ptzcal.synth.pair import crop_resize, render_pair
+    from ptzcal.synth.pair import crop_resize, render_views
 
     cv2.setNumThreads(2)
     photos = [p for p in PHOTOS if DATA.joinpath(*p).exists()]
@@ -80,9 +81,8 @@ def run(quick: bool = False) -> dict:
     better = 0
     zs = []  # (|focal error| / its standard error, rotation >= 1 deg, focal error %) per ptzcal estimate
     for k, (label, c) in enumerate(conditions(quick)):
-        img1 = crops[k % len(crops)]
-        v2, truth = render_pair(img1, np.radians(c["pan"]), np.radians(c["tilt"]), c["focal"], 0.0)
-        a, b = _degrade(img1, c["jpeg"], c["noise"], rng), _degrade(v2, c["jpeg"], c["noise"], rng)
+        v1, v2, truth = render_views(crops[k % len(crops)], np.radians(c["pan"]), np.radians(c["tilt"]), c["focal"])
+        a, b = _degrade(v1, c["jpeg"], c["noise"], rng), _degrade(v2, c["jpeg"], c["noise"], rng)
         g1, g2 = cv2.cvtColor(a, cv2.COLOR_BGR2GRAY), cv2.cvtColor(b, cv2.COLOR_BGR2GRAY)
         res, tms = {}, {}
         for name, fn in (("ptzcal", lambda g1=g1, g2=g2: estimate_rotation(g1, g2)),
@@ -103,14 +103,17 @@ def run(quick: bool = False) -> dict:
                 if name == "ptzcal":
                     se = (out.standard_errors or {}).get("focal_px")
                     res["focal_z"] = abs(f - c["focal"]) / se if se else float("nan")
+                    im = out.images[1]  # pan and tilt errors in units of their reported standard errors
+                    res["angle_z"] = max(abs(out.pan_deg - c["pan"]) / np.degrees(im.pan_se),
+                                         abs(out.tilt_deg - c["tilt"]) / np.degrees(im.tilt_se))
                     res["big_motion"] = np.hypot(c["pan"], c["tilt"]) >= 1.0
                 summary[name].append(res[name])
             tms[name] = t
         cell = lambda r, i: "failed" if r is None else r[i]  # noqa: E731
         if res["ptzcal"] is not None:
-            zs.append((res["focal_z"], res["big_motion"], res["ptzcal"][1]))
+            zs.append((res["focal_z"], res["big_motion"], res["ptzcal"][1], res["angle_z"]))
         rows.append([label, photos[k % len(photos)][0], cell(res["ptzcal"], 0), cell(res["ptzcal"], 1),
-                     res.get("focal_z", "failed"),
+                     res.get("focal_z", "failed"), res.get("angle_z", "failed"),
                      cell(res["fast"], 0), cell(res["fast"], 1), cell(res["stitcher"], 0), cell(res["stitcher"], 1)])
         times.append([label, tms["ptzcal"], tms["fast"], tms["stitcher"],
                       tms["stitcher"] / tms["ptzcal"] if np.isfinite(tms["stitcher"]) else "failed"])
@@ -132,6 +135,7 @@ def run(quick: bool = False) -> dict:
              for j, name in ((1, "ptzcal"), (2, "fast"), (3, "stitcher"))]
     big_f = max([z[2] for z in zs if z[1]], default=float("nan"))
     worst_z = float(np.nanmax([z[0] for z in zs])) if zs else float("nan")
+    worst_az = float(np.nanmax([z[3] for z in zs])) if zs else float("nan")
     targets = [
         {"what": "ptzcal default at least as accurate as cv2.Stitcher (angle and focal) or Stitcher failed",
          "target": f"{n} of {n} pairs", "measured": f"{better} of {n}", "met": better == n},
@@ -142,6 +146,8 @@ def run(quick: bool = False) -> dict:
         {"what": "ptzcal default: focal error within 3 of its reported standard errors (every pair; below 1 deg "
                  "of rotation the focal length is barely observable)", "target": "<= 3",
          "measured": worst_z, "met": bool(worst_z <= 3)},
+        {"what": "ptzcal default: pan and tilt errors within 3 of their reported standard errors (every pair)",
+         "target": "<= 3", "measured": worst_az, "met": bool(worst_az <= 3)},
         {"what": "ptzcal never fails silently: every pair estimated or refused with an error", "target": "reported",
          "measured": f"{n - fails['ptzcal']} estimated, {fails['ptzcal']} refused", "met": True},
     ]
@@ -153,8 +159,8 @@ def run(quick: bool = False) -> dict:
     if len(pans) >= 3:
         x = [float(lbl.split()[1]) for lbl, _ in pans]
         series = [{"x": x, "y": [r[i] if isinstance(r[i], float) else np.nan for _, r in pans], "label": lab,
-                   "style": st} for i, lab, st in ((2, "ptzcal default", "-o"), (5, "ptzcal --fast", "-s"),
-                                                   (7, "cv2.Stitcher", "--^"))]
+                   "style": st} for i, lab, st in ((2, "ptzcal default", "-o"), (6, "ptzcal --fast", "-s"),
+                                                   (8, "cv2.Stitcher", "--^"))]
         png = plots.line_plot("rotation_sweep_error_vs_pan", series, xlabel="pan between the views (deg)",
                               ylabel="rotation error (deg)", title="Rendered real photographs, f 1100 px",
                               logx=True, logy=True)
@@ -162,9 +168,10 @@ def run(quick: bool = False) -> dict:
         "name": "rotation_sweep",
         "tables": [
             {"title": "Rotation error (deg, angle of R_est^T R_true) and self-calibrated focal error (%) per pair; "
-                      "f err / se: the focal error in units of ptzcal's reported standard error",
-             "columns": ["condition", "photo", "ptzcal deg", "ptzcal f %", "f err / se", "--fast deg", "--fast f %",
-                         "Stitcher deg", "Stitcher f %"], "rows": rows},
+                      "f err / se: the focal error in units of ptzcal's reported standard error; angle err / se: "
+                      "the larger of the pan and tilt errors in units of theirs",
+             "columns": ["condition", "photo", "ptzcal deg", "ptzcal f %", "f err / se", "angle err / se",
+                         "--fast deg", "--fast f %", "Stitcher deg", "Stitcher f %"], "rows": rows},
             {"title": "Summary over the sweep",
              "columns": ["estimator", "pairs estimated", "median deg", "worst deg", "median f %", "worst f %",
                          "median time s"], "rows": stats},

@@ -14,8 +14,8 @@ Example
 >>> rng = np.random.default_rng(1)
 >>> x1 = rng.uniform([0, 0], [640, 480], (100, 2))
 >>> fit = estimate_rotation(pts1=x1, pts2=x1, focal_px=600.0, image_size=(640, 480))
->>> fit.pan_deg, fit.tilt_deg
-(0.0, 0.0)
+>>> abs(fit.pan_deg) < 1e-12, abs(fit.tilt_deg) < 1e-12
+(True, True)
 """
 
 from __future__ import annotations
@@ -41,6 +41,12 @@ FEATURES = ("sift", "orb", "akaze")
 MAX_FEATURES = {"sift": 4000, "orb": 5000, "akaze": 5000}
 FAST_MAX_SIDE = 800          # --fast: detect on images downscaled so that the longer side is at most this
 FAST_MAX_FEATURES = 2000
+#: OpenCV's SIFT (firstOctave = -1) detects on the image upsampled 2x and halves the positions, but the
+#: upsampling puts source pixel u at 2u + 0.5, so every keypoint comes out at u + 0.25 (and v + 0.25).
+#: Measured: keypoints of a mirrored image, mapped back, differ by 0.50 px from the direct ones
+#: (tests/test_features.py). A common offset in both images acts as a principal point 0.25 px off and
+#: biases the self-calibrated focal length, so ptzcal removes it.
+SIFT_OFFSET_PX = 0.25
 
 
 @dataclass
@@ -90,6 +96,8 @@ def detect(image: np.ndarray, method: str = "sift", max_features: int | None = N
     if not kps or desc is None:
         raise DegenerateDataError("no features found: the image is blank or featureless", source=name)
     pts = cv2.KeyPoint_convert(kps).astype(np.float64)
+    if method == "sift":
+        pts -= SIFT_OFFSET_PX  # OpenCV's SIFT reports positions 0.25 px too far right and down (see SIFT_OFFSET_PX)
     pts = (pts + 0.5) * s - 0.5
     return Features(pts, desc, binary=desc.dtype == np.uint8)
 
@@ -113,18 +121,23 @@ def match(f1: Features, f2: Features, ratio: float = 0.8) -> tuple[np.ndarray, n
     else:
         a = a.astype(np.float32)
         b = b.astype(np.float32)
-        d = (a @ b.T) * -2.0                                          # squared L2 distances, in place
+        d = a @ b.T
+        d *= -2.0                                                     # squared L2 distances, in place
         d += (a * a).sum(1)[:, None]
         d += (b * b).sum(1)[None, :]
         r2 = ratio * ratio                                            # ratio test on squared distances
     rows = np.arange(len(d))
-    back = np.argmin(d, axis=0)                                       # best match of each feature of image 2
     best = np.argmin(d, axis=1)
     d1 = d[rows, best].copy()
+    col_min = d.min(axis=0)                                           # best distance of each feature of image 2
     d[rows, best] = np.inf
     d2 = d.min(axis=1)                                                # second-nearest distance
-    ok = (np.maximum(d1, 0) < r2 * np.maximum(d2, 0)) & (back[best] == rows)
-    return f1.points[ok], f2.points[best[ok]]
+    # cross-check without a column argmin (5x slower than the row one): row i is the best of its column
+    mutual = d1 <= col_min[best]
+    idx = np.flatnonzero((np.maximum(d1, 0) < r2 * np.maximum(d2, 0)) & mutual)
+    _, first = np.unique(best[idx], return_index=True)                # an exact tie: one match per feature
+    idx = np.sort(idx[first])
+    return f1.points[idx], f2.points[best[idx]]
 
 
 def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, magnify: float = 20.0,
@@ -224,7 +237,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
             raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
         if ratio <= 0 or ratio > 1:
             raise InputError(f"ratio must be in (0, 1], got {ratio}")
-        feats = [detect(g, features, max_features, fast, name) for g, name in zip(grays, names, strict=True)]
+        feats = _detect_all(grays, names, features, max_features, fast)
         n_images = len(grays)
         pairs = []
         for i in range(n_images):
@@ -257,6 +270,15 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     if consistency:
         _add_consistency(fit, pairs, intrinsics, (w, h), model, tilt1)
     return fit
+
+
+def _detect_all(grays, names, features, max_features, fast) -> list[Features]:
+    """:func:`detect` on every image, two at a time: OpenCV releases the GIL, and SIFT's own threading
+    keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(2, len(grays))) as pool:
+        return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
 
 
 def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, tilt1) -> None:

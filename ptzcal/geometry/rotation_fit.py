@@ -30,8 +30,8 @@ Example
 >>> x1 = rng.uniform([0, 0], [1280, 960], (200, 2))
 >>> x2 = transfer(rotation_homography(cam.K, relative_rotation(0, 0, np.radians(5), 0)), x1)
 >>> fit = fit_rotation(x1, x2, cam)
->>> round(fit.pan_deg, 6), round(fit.tilt_deg, 6)
-(5.0, 0.0)
+>>> (np.round([fit.pan_deg, fit.tilt_deg], 6) + 0.0).tolist()
+[5.0, 0.0]
 """
 
 from __future__ import annotations

@@ -4,6 +4,13 @@ pan and tilt, rendered with ``cv2.warpPerspective`` and the exact homography ``H
 ``R12 = relative_rotation(0, τ1, ψ, τ1 + τ)`` (design section 1) with ``K`` from the focal length,
 square pixels and the principal point at the image centre. Pixels of view 2 with no source are black.
 
+:func:`render_views` is the fairer test for an estimator: BOTH views are rendered from the photograph by
+a warp (the photograph is a virtual camera half-way between the two poses), with the same interpolation
+(Lanczos-4 by default), so neither view is sharper than the other. With ``render_pair``'s original pixels
+against a bicubic-interpolated view 2, the interpolation moves SIFT positions by a few hundredths of a
+pixel coherently over the image, which biased self-calibrated focal lengths by up to 4 % at a 0.1 degree
+pan (docs/pan.md, "What was measured").
+
 >>> import numpy as np
 >>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
 >>> view2, truth = render_pair(img, np.radians(2.0), 0.0, 150.0)
@@ -40,11 +47,13 @@ def crop_resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
     return cv2.resize(image, (width, height), interpolation=interp)
 
 
-def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, first_tilt: float = 0.0):
+def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, first_tilt: float = 0.0,
+                interpolation: int | None = None):
     """View 2 of ``image`` after the head turns by ``pan``, ``tilt`` (radians) from absolute tilt ``first_tilt``.
 
     Returns ``(view2, truth)``: the rendered image (same size and type) and a mapping with pan_deg,
     tilt_deg, first_tilt_deg, focal_px, the intrinsics, R12 and the homography H (pixels 1 -> 2).
+    ``interpolation``: an OpenCV flag (default ``cv2.INTER_CUBIC``).
     """
     import cv2
 
@@ -55,8 +64,45 @@ def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, fir
     R12 = relative_rotation(0.0, first_tilt, pan, first_tilt + tilt)
     H = rotation_homography(cam.K, R12)
     # warpPerspective maps dst(x) = src(H^-1 x): passing H renders view 2 from view 1
-    view2 = cv2.warpPerspective(image, H, (w, h), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT)
+    flags = cv2.INTER_CUBIC if interpolation is None else interpolation
+    view2 = cv2.warpPerspective(image, H, (w, h), flags=flags, borderMode=cv2.BORDER_CONSTANT)
     truth = {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
              "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": float(focal_px),
              "image_width": w, "image_height": h, "intrinsics": cam.as_dict(), "R12": R12, "homography": H}
     return view2, truth
+
+
+def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, first_tilt: float = 0.0,
+                 interpolation: int | None = None):
+    """Both views of a head turning by ``pan``, ``tilt`` (radians) from absolute tilt ``first_tilt``, each a warp.
+
+    The photograph is taken as the view of a virtual camera at the half-way pose
+    ``(pan / 2, first_tilt + tilt / 2)``; view k is rendered from it by ``H_k = K B_k^T B_s K^-1``
+    (``B = R_base_cam``), with the same ``interpolation`` (default ``cv2.INTER_LANCZOS4``) for both.
+    Returns ``(view1, view2, truth)``; ``truth`` as in :func:`render_pair` (R12 and H map view 1 to view 2).
+
+    >>> import numpy as np
+    >>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
+    >>> v1, v2, truth = render_views(img, np.radians(2.0), 0.0, 150.0)
+    >>> v1.shape, v2.shape, truth["pan_deg"]
+    ((120, 160), (120, 160), 2.0)
+    """
+    import cv2
+
+    from ..geometry.rotations import R_base_cam
+
+    if not np.isfinite(focal_px) or focal_px <= 0:
+        raise InputError(f"focal length must be a positive number of pixels, got {focal_px}")
+    h, w = image.shape[:2]
+    cam = Intrinsics.from_focal(float(focal_px), w, h)
+    B1, B2 = R_base_cam(0.0, first_tilt), R_base_cam(pan, first_tilt + tilt)
+    Bs = R_base_cam(pan / 2.0, first_tilt + tilt / 2.0)
+    flags = cv2.INTER_LANCZOS4 if interpolation is None else interpolation
+    views = [cv2.warpPerspective(image, rotation_homography(cam.K, B.T @ Bs), (w, h), flags=flags,
+                                 borderMode=cv2.BORDER_CONSTANT) for B in (B1, B2)]
+    R12 = B2.T @ B1
+    truth = {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
+             "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": float(focal_px),
+             "image_width": w, "image_height": h, "intrinsics": cam.as_dict(), "R12": R12,
+             "homography": rotation_homography(cam.K, R12)}
+    return views[0], views[1], truth
