@@ -2,16 +2,16 @@
 # regenerate with: python -m tests.regression.regenerate --only pan_images_focal
 exit_code: 0
 stdout:
-  pan_deg: 3.977062267699324
-  tilt_deg: 1.4911765487111903
-  focal_px: 261.7436614590798
+  pan_deg: 3.9759925257426794
+  tilt_deg: 1.4907000671057191
+  focal_px: 261.8249852203881
   focal_estimated: true
   model: pan-tilt
   first_tilt_deg: 0.0
   matches: 231
   inliers: 229
-  rms_px: 0.10487986271907522
-  homography_rms_px: 0.10657370001776179
+  rms_px: 0.10438488715233668
+  homography_rms_px: 0.10657368296684687
   pure_rotation: true
-  standard_errors: {pan_deg: 0.010165339579959697, tilt_deg: 0.00417049027246984, focal_px: 0.7300513904516951}
-  intrinsics: {fx: 261.7436614590798, fy: 261.7436614590798, ox: 119.5, oy: 89.5, skew: 0.0}
+  standard_errors: {pan_deg: 0.010113398024370546, tilt_deg: 0.004148740371373188, focal_px: 0.7266869422047405}
+  intrinsics: {fx: 261.8249852203881, fy: 261.8249852203881, ox: 119.5, oy: 89.5, skew: 0.0}
