@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
+
 
 def Rx(a) -> np.ndarray:
     """Rotation about x by ``a`` radians: ``[[1,0,0],[0,c,-s],[0,s,c]]``; shape (..., 3, 3)."""
@@ -82,38 +84,97 @@ def nearest_rotation(M) -> np.ndarray:
 
 
 def rotation_from_rotvec(rvec) -> np.ndarray:
-    """Rodrigues: rotation matrix (..., 3, 3) from rotation vector(s) (..., 3), angle = norm (radians)."""
+    """Rodrigues: rotation matrix (..., 3, 3) from rotation vector(s) r (..., 3), angle θ = |r| (radians).
+
+    ``R = cos θ I + A [r]x + B r r^T`` with ``A = sin θ / θ`` and ``B = (1 - cos θ) / θ^2 = (sin(θ/2) / (θ/2))^2 / 2``
+    (both through ``np.sinc``: no cancellation near 0, exact at θ = 0), written out entry by entry so a stack
+    needs no (..., 3, 3) matrix products.
+
+    >>> import numpy as np
+    >>> np.round(rotation_from_rotvec([0, 0, np.pi / 2]), 12)   # +90 deg about z: x -> y
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
     r = np.asarray(rvec, dtype=np.float64)
-    theta = np.linalg.norm(r, axis=-1)
-    small = theta < 1e-12
-    safe = np.where(small, 1.0, theta)
-    k = r / safe[..., None]
-    K = np.zeros(r.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2] = -k[..., 2], k[..., 1]
-    K[..., 1, 0], K[..., 1, 2] = k[..., 2], -k[..., 0]
-    K[..., 2, 0], K[..., 2, 1] = -k[..., 1], k[..., 0]
-    s = np.sin(theta)[..., None, None]
-    c = (1 - np.cos(theta))[..., None, None]
-    R = np.eye(3) + s * K + c * (K @ K)
-    # first order for tiny angles: I + [r]x
-    Kr = np.zeros_like(K)
-    Kr[..., 0, 1], Kr[..., 0, 2] = -r[..., 2], r[..., 1]
-    Kr[..., 1, 0], Kr[..., 1, 2] = r[..., 2], -r[..., 0]
-    Kr[..., 2, 0], Kr[..., 2, 1] = -r[..., 1], r[..., 0]
-    return np.where(small[..., None, None], np.eye(3) + Kr, R)
+    if r.ndim == 0 or r.shape[-1] != 3:
+        raise InputError(f"rotation vectors must have shape (..., 3), got {tuple(r.shape)}")
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    theta = np.sqrt(x * x + y * y + z * z)
+    c = np.cos(theta)
+    a = np.sinc(theta / np.pi)
+    b = np.sinc(theta / (2 * np.pi))
+    b = 0.5 * b * b
+    ax, ay, az = a * x, a * y, a * z
+    bx, by, bz = b * x, b * y, b * z
+    bxy, bxz, byz = bx * y, bx * z, by * z
+    R = np.empty(r.shape[:-1] + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = c + bx * x, bxy - az, bxz + ay
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = bxy + az, c + by * y, byz - ax
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = bxz - ay, byz + ax, c + bz * z
+    return R
+
+
+#: rotations per block in :func:`rotvec_from_rotation` (its temporaries stay in the CPU cache)
+_BLOCK = 4096
 
 
 def rotvec_from_rotation(R) -> np.ndarray:
-    """Inverse Rodrigues: rotation vector(s) (..., 3) of proper rotation(s) (..., 3, 3).
+    """Inverse Rodrigues: rotation vector(s) (..., 3) of proper rotation(s) (..., 3, 3), angle in [0, pi].
 
-    Uses scipy's quaternion-based conversion, accurate near 0 and near 180 degrees.
+    Through the unit quaternion (w, v) = (cos θ/2, sin θ/2 axis), by Shepperd's method (J. Guidance Control
+    1978): of ``4 w^2 = 1 + tr R`` and ``4 x^2 = 1 + 2 R00 - tr R`` (likewise y, z), the largest is used, and
+    the other three components come from the skew part (``4 w x = R21 - R12``, ...) or the symmetric part
+    (``4 x y = R01 + R10``, ...) divided by it, never by a small number: accurate near 0 (where the skew part
+    carries the angle) and near pi (where the symmetric part carries the axis). Then ``θ = 2 atan2(|v|, |w|)``
+    and ``r = θ sign(w) v / |v|``. The quaternion is never normalized (atan2 and v / |v| do not need it).
+    At exactly pi, r and -r are the same rotation; which one is returned is unspecified.
+
+    Raises InputError for a wrong shape, non-finite entries or a determinant <= 0 (a mirror is not a rotation).
+
+    >>> import numpy as np
+    >>> np.round(rotvec_from_rotation(rotation_from_rotvec([0.1, -0.2, 0.3])), 12)
+    array([ 0.1, -0.2,  0.3])
     """
-    from scipy.spatial.transform import Rotation
-
     R = np.asarray(R, dtype=np.float64)
-    flat = R.reshape(-1, 3, 3)
-    out = Rotation.from_matrix(flat).as_rotvec()
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise InputError(f"rotation matrices must have shape (..., 3, 3), got {tuple(R.shape)}")
+    flat = R.reshape(-1, 9)
+    if not np.isfinite(flat).all():
+        raise InputError("rotation matrices must be finite (got NaN or inf)")
+    out = np.empty((len(flat), 3))
+    for lo in range(0, len(flat), _BLOCK):  # cache-sized blocks of rotations, not a loop over rotations
+        _rotvec_block(flat[lo:lo + _BLOCK], out[lo:lo + _BLOCK], lo)
     return out.reshape(R.shape[:-2] + (3,))
+
+
+def _rotvec_block(flat, out, lo: int) -> None:
+    """Shepperd's method (see :func:`rotvec_from_rotation`) on a block ``flat`` (n, 9) into ``out`` (n, 3)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = np.ascontiguousarray(flat.T)
+    det = r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20)
+    bad = ~(det > 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"rotation matrix {lo + i} has determinant {det[i]:.6g}: not a proper rotation "
+                         "(a mirrored matrix, or not a rotation at all)")
+    tr = r00 + r11 + r22
+    skew = (r21 - r12, r02 - r20, r10 - r01)  # 4 w (x, y, z)
+    sym = (r01 + r10, r02 + r20, r12 + r21)  # 4 (xy, xz, yz)
+    diag = (1.0 + tr, 1.0 + 2.0 * r00 - tr, 1.0 + 2.0 * r11 - tr, 1.0 + 2.0 * r22 - tr)  # 4 (w^2, x^2, y^2, z^2)
+    k = np.argmax(np.stack(diag), axis=0)  # the largest component: 0 = w, 1 = x, 2 = y, 3 = z
+    # (x, y, z, w) times 4 q_k, q_k the largest component
+    x = np.choose(k, (skew[0], diag[1], sym[0], sym[1]))
+    y = np.choose(k, (skew[1], sym[0], diag[2], sym[2]))
+    z = np.choose(k, (skew[2], sym[1], sym[2], diag[3]))
+    w = np.choose(k, (diag[0], skew[0], skew[1], skew[2]))
+    nv = np.sqrt(x * x + y * y + z * z)
+    aw = np.abs(w)
+    # f = 2 atan2(|v|, |w|) / |v|, which is 2 / |w| to rounding when |v| < 1e-8 |w| (also where |v|^2 underflows)
+    large = nv > 1e-8 * aw
+    f = np.divide(2.0, aw, out=np.empty_like(aw), where=~large)
+    np.divide(2.0 * np.arctan2(nv, aw), nv, out=f, where=large)
+    f *= np.where(w < 0, -1.0, 1.0)
+    out[:, 0], out[:, 1], out[:, 2] = x * f, y * f, z * f
 
 
 def wrap_angle(a):
