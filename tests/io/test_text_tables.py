@@ -1,0 +1,52 @@
+"""ptzcal.io.text.parse_table: numpy's fast reader and the validating loop give the same tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.errors import InputError
+from ptzcal.io import text as text_mod
+from ptzcal.io.text import parse_table
+
+
+def _slow(text, ncols):
+    """The validating loop alone (the fast path switched off)."""
+    saved = text_mod._fast_table
+    text_mod._fast_table = lambda *_: None
+    try:
+        return parse_table(text, ncols, "t.txt")
+    finally:
+        text_mod._fast_table = saved
+
+
+@pytest.mark.parametrize("text", [
+    "1 2\n3 4\n",
+    "u v\n1 2\n3 4\n",
+    "# comment\n\nu, v\n1,2\n3;4  # trailing\n\n5\t6\n",
+    "1 2 3\r\n4 5 6\r\n",
+    "7 8\n",
+])
+def test_fast_reader_matches_validating_loop(text):
+    fast = parse_table(text, None, "t.txt")
+    np.testing.assert_array_equal(fast, _slow(text, None))
+    assert text_mod._fast_table(text, None) is not None  # the fast path was taken
+
+
+def test_fast_reader_on_a_large_random_table(rng):
+    table = rng.normal(0, 1e3, (5000, 5))
+    text = "X Y Z u v\n" + "\n".join(" ".join(f"{v:.17g}" for v in row) for row in table) + "\n"
+    np.testing.assert_array_equal(parse_table(text, 5, "t.txt"), table)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("1 2\n3\n", "t.txt:2: expected 2 columns like the first row, got 1"),
+    ("1 2\n3 x\n", "t.txt:2: not a number: 'x'"),
+    ("1 2 3\n", "t.txt:1: expected 2 columns, got 3"),
+    ("# only a comment\n", "t.txt: no numeric rows found"),
+    ("u v\nw z\n", "t.txt:2: not a number: 'w'"),
+])
+def test_bad_tables_still_name_the_line(text, message):
+    with pytest.raises(InputError) as exc:
+        parse_table(text, 2, "t.txt")
+    assert str(exc.value) == message
