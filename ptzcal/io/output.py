@@ -38,7 +38,8 @@ def to_builtin(obj):
     return obj
 
 
-class _Dumper(yaml.SafeDumper):
+# libyaml's emitter when PyYAML was built with it (the same text, about 2.5x faster on long tables)
+class _Dumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
     pass
 
 
