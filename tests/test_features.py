@@ -132,3 +132,67 @@ def _rotvec(R):
     from ptzcal.geometry.rotations import rotvec_from_rotation
 
     return rotvec_from_rotation(R)
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_sift_positions_have_no_offset_under_mirroring(photos, fast):
+    # OpenCV's SIFT reports u + 0.25, v + 0.25 (2x upsampled first octave); detect() removes it. A keypoint of the
+    # mirrored image, mapped back (u -> w - 1 - u), must land where the direct one is: 0.50 px apart without the fix.
+    from ptzcal.features import detect, match
+
+    g = photos["sf-pair"]
+    f = detect(g, fast=fast)
+    a, b = match(f, detect(g[:, ::-1].copy(), fast=fast))
+    c, d = match(f, detect(g[::-1].copy(), fast=fast))
+    assert len(a) > 50 and len(c) > 50
+    assert abs(np.median(a[:, 0] - (W - 1 - b[:, 0]))) < 0.05
+    assert abs(np.median(c[:, 1] - (H - 1 - d[:, 1]))) < 0.05
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_match_is_mutual_ratio_tested_nearest_neighbour(rng, binary):
+    # reference: explicit distances, Lowe's ratio on distances, mutual nearest neighbours
+    from ptzcal.features import Features, match
+
+    if binary:
+        da, db = rng.integers(0, 256, (300, 32), dtype=np.uint8), rng.integers(0, 256, (250, 32), dtype=np.uint8)
+        db[:120] = da[:120] ^ (rng.random((120, 32)) < 0.02).astype(np.uint8)   # 120 near-copies
+        dist = np.unpackbits(da[:, None] ^ db[None], axis=2).sum(2).astype(float)
+    else:
+        da, db = rng.random((300, 64)).astype(np.float32), rng.random((250, 64)).astype(np.float32)
+        db[:120] = da[:120] + rng.normal(0, 0.02, (120, 64)).astype(np.float32)
+        dist = np.linalg.norm(da[:, None].astype(float) - db[None], axis=2)
+    pa, pb = rng.uniform(0, 100, (300, 2)), rng.uniform(0, 100, (250, 2))
+    x1, x2 = match(Features(pa, da, binary), Features(pb, db, binary), ratio=0.8)
+    srt = np.sort(dist, axis=1)
+    best = dist.argmin(1)
+    ok = (srt[:, 0] < 0.8 * srt[:, 1]) & (dist.argmin(0)[best] == np.arange(300))
+    assert len(x1) == ok.sum() >= 100
+    assert np.array_equal(x1, pa[ok]) and np.array_equal(x2, pb[best[ok]])
+
+
+def test_render_views_both_warped_with_the_stated_rotation(photos):
+    from ptzcal.geometry.rotations import relative_rotation
+    from ptzcal.synth.pair import render_views
+
+    v1, v2, truth = render_views(photos["sf-pair"], np.radians(3.0), np.radians(-1.0), 800.0, np.radians(10.0))
+    assert np.allclose(truth["R12"], relative_rotation(0.0, np.radians(10.0), np.radians(3.0), np.radians(9.0)))
+    assert not np.array_equal(v1, photos["sf-pair"])  # view 1 is a warp too (same interpolation as view 2)
+    fit = estimate_rotation(v1, v2, focal_px=800.0, tilt1=np.radians(10.0))
+    assert abs(fit.pan_deg - 3.0) < 0.005 and abs(fit.tilt_deg + 1.0) < 0.005, (fit.pan_deg, fit.tilt_deg)
+
+
+@pytest.mark.parametrize("photo,pan,tilt", [("sf-pair", 0.3, 0.0), ("panorama-outdoor1", 4.0, 1.5),
+                                            ("sf-pair", -2.0, -3.0)])
+def test_self_calibrated_errors_within_three_standard_errors(photos, photo, pan, tilt):
+    # the reported standard errors are honest on rendered real photographs (both views warped, Lanczos-4):
+    # focal, pan and tilt errors all within 3 SE (before the SIFT offset fix and with a one-sided bicubic
+    # rendering, the 0.1 deg pan of the benchmark sweep was off by 15 SE)
+    from ptzcal.synth.pair import render_views
+
+    v1, v2, _ = render_views(photos[photo], np.radians(pan), np.radians(tilt), 700.0)
+    fit = estimate_rotation(v1, v2)
+    se, im = fit.standard_errors, fit.images[1]
+    assert abs(fit.focal_px - 700.0) <= 3 * se["focal_px"], (fit.focal_px, se["focal_px"])
+    assert abs(fit.pan_deg - pan) <= 3 * np.degrees(im.pan_se), (fit.pan_deg, np.degrees(im.pan_se))
+    assert abs(fit.tilt_deg - tilt) <= 3 * np.degrees(im.tilt_se), (fit.tilt_deg, np.degrees(im.tilt_se))

@@ -194,3 +194,25 @@ def test_pairwise_consistency_within_standard_error(rng):
     angle, se = pairwise_consistency(*fits)
     assert 0 < se < np.radians(0.01)
     assert angle <= 3 * se
+
+
+@pytest.mark.parametrize("pan_deg", [0.1, 5.0])
+def test_standard_errors_match_the_monte_carlo_scatter(rng, pan_deg):
+    # with independent Gaussian pixel noise in BOTH images, (estimate - truth) / reported SE must have unit scatter:
+    # sigma^2 (J^T J)^-1 from the trimmed linear polish is the right covariance (60 trials: std within +-30 %)
+    R = relative_rotation(0.0, 0.0, np.radians(pan_deg), np.radians(0.5 * pan_deg))
+    z, f_se = [], []
+    for _ in range(60):
+        x1, x2 = matches(rng, R, n=200, noise=0.0, outliers=0.0)
+        x1 = x1 + rng.normal(0, 0.2, x1.shape)
+        x2 = x2 + rng.normal(0, 0.2, x2.shape)
+        fit = fit_rotation(x1, x2, None, image_size=(W, H))
+        im = fit.images[1]
+        f_se.append(fit.standard_errors["focal_px"])
+        z.append([(fit.focal_px - 1100.0) / f_se[-1], (fit.pan_deg - pan_deg) / np.degrees(im.pan_se),
+                  (fit.tilt_deg - 0.5 * pan_deg) / np.degrees(im.tilt_se)])
+    scatter = np.std(z, axis=0)
+    assert np.all((scatter > 0.7) & (scatter < 1.3)), scatter
+    # a 0.1 deg turn barely observes the focal length: its standard error must be large there
+    # (about 1/50 of the turn: the SE scales as 1 / angle)
+    assert (np.median(f_se) > 30.0) if pan_deg < 1 else (np.median(f_se) < 2.0), np.median(f_se)
