@@ -170,13 +170,39 @@ def corners_from_rows(table: np.ndarray, dims: int = 2) -> np.ndarray:
     return table.reshape(-1, dims)
 
 
-def draw_corners(image: np.ndarray, board: tuple[int, int], corners: np.ndarray | None) -> np.ndarray:
-    """A BGR copy of ``image`` with the detected corners drawn (cv2.drawChessboardCorners)."""
+def draw_corners(image: np.ndarray, board: tuple[int, int], corners: np.ndarray | None,
+                 reprojected: np.ndarray | None = None, caption: str | None = None,
+                 error_scale: float = 20.0) -> np.ndarray:
+    """A BGR copy of ``image`` with the detected corners drawn for a person to check.
+
+    ``corners`` (N, 2) px are drawn with ``cv2.drawChessboardCorners`` (coloured rows joined in detection
+    order, so a flipped or shifted board shows), or "board not found" when None. With ``reprojected``
+    (N, 2) px (the calibrated camera's projection of the model points), each reprojection error is drawn
+    as a magenta line from the corner, ``error_scale`` times longer than it is (errors are sub-pixel). A
+    ``caption`` is written on a dark band at the top. Marks scale with the image (about 1 px per 800 px).
+
+    Example: ``draw_corners(gray, (9, 6), corners, projected, "left01.jpg: RMS 0.19 px")`` -> (H, W, 3) uint8.
+    """
     import cv2
 
     out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
+    h, w = out.shape[:2]
+    s = max(1, round(max(h, w) / 800))  # line thickness / font scale for big images
     if corners is not None:
-        cv2.drawChessboardCorners(out, board, corners.reshape(-1, 1, 2).astype(np.float32), True)
+        pts = corners.reshape(-1, 1, 2).astype(np.float32)
+        cv2.drawChessboardCorners(out, board, pts, True)
+        if reprojected is not None:
+            c = corners.reshape(-1, 2)
+            tips = c + error_scale * (np.asarray(reprojected, dtype=np.float64).reshape(-1, 2) - c)
+            segs = np.stack([c, tips], axis=1).round().astype(np.int32)  # (N, 2, 2): one segment per corner
+            cv2.polylines(out, list(segs), False, (255, 0, 255), s + 1, cv2.LINE_AA)
     else:
-        cv2.putText(out, "board not found", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (0, 0, 255), 2, cv2.LINE_AA)
+        caption = (caption + ": " if caption else "") + f"{board[0]}x{board[1]} board not found"
+    if caption:
+        scale = 0.6 * s
+        (tw, th), base = cv2.getTextSize(caption, cv2.FONT_HERSHEY_SIMPLEX, scale, s)
+        band = th + base + 12 * s
+        out[:band] = (out[:band] * 0.35).astype(np.uint8)  # darken the band under the text
+        colour = (255, 255, 255) if corners is not None else (80, 80, 255)
+        cv2.putText(out, caption, (8 * s, 6 * s + th), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, s, cv2.LINE_AA)
     return out

@@ -22,6 +22,31 @@ def _size(text):
     return int(m.group(1)), int(m.group(2))
 
 
+def _drawn_name(draw_dir, image_file) -> str:
+    return os.path.join(draw_dir, os.path.splitext(os.path.basename(image_file))[0] + "_corners.png")
+
+
+def _draw_found(draw_dir, names, corners, model_points, result, board) -> None:
+    """Each image whose board was found, with its corners, the calibrated camera's reprojection errors
+    (x20) and its RMS, as ``<name>_corners.png`` in ``draw_dir`` (read again: no image kept in memory)."""
+    import cv2
+    import numpy as np
+
+    from ..chessboard import draw_corners
+    from ..io.atomic import write_png
+    from ..io.images import read_image
+
+    intr = result.intrinsics
+    dist = np.asarray(intr.distortion, dtype=np.float64)
+    for f, c, rvec, tvec, rms in zip(names, corners, result.rotation_vectors, result.translations,
+                                     result.per_view_rms_px, strict=True):  # per image, not per point
+        proj, _ = cv2.projectPoints(model_points, rvec, tvec, intr.K, dist if dist.size else None)
+        err = np.linalg.norm(proj.reshape(-1, 2) - c, axis=1)
+        caption = (f"{os.path.basename(f)}: {len(c)} corners, RMS {rms:.2f} px, worst {err.max():.2f} px "
+                   f"(magenta: error x20)")
+        write_png(_drawn_name(draw_dir, f), draw_corners(read_image(f), board, c, proj.reshape(-1, 2), caption))
+
+
 @click.command(name="calibrate")
 @click.argument("images", nargs=-1, type=click.Path(dir_okay=False))
 @click.option("--chessboard", "board", default=None, help="Inner corners COLSxROWS, e.g. 9x6 (with IMAGES).")
@@ -111,9 +136,11 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
         if draw_dir and not os.path.isdir(draw_dir):
             raise InputError(f"--draw folder does not exist: {draw_dir}")
         size = None
-        show = progress if progress is not None else sys.stderr.isatty()
-        with click.progressbar(images, label="detecting corners", file=sys.stderr, hidden=not show) as bar:
-            for f in bar:  # one image at a time: detection is per image
+        tty = sys.stderr.isatty()
+        show = progress if progress is not None else tty
+        with click.progressbar(images, label="detecting corners", file=sys.stderr, hidden=not (show and tty),
+                               item_show_func=lambda f: os.path.basename(f) if f else None) as bar:
+            for k, f in enumerate(bar, start=1):  # one image at a time: detection is per image
                 gray = read_image(f)
                 hw = (gray.shape[1], gray.shape[0])
                 if size is None:
@@ -121,11 +148,14 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
                 elif hw != size:
                     raise InputError(f"image is {hw[0]}x{hw[1]}, the first image is {size[0]}x{size[1]}", source=f)
                 corners = detect_corners(gray, (cols, rows), detector)
-                if draw_dir:
-                    out = os.path.join(draw_dir, os.path.splitext(os.path.basename(f))[0] + "_corners.png")
-                    write_png(out, draw_corners(gray, (cols, rows), corners))
+                if show and not tty:  # --progress into a log: one line per image
+                    click.echo(f"detecting corners {k}/{len(images)}: {f}: "
+                               f"{'found' if corners is not None else 'not found'}", err=True)
                 if corners is None:
                     not_found.append(str(f))
+                    if draw_dir:
+                        write_png(_drawn_name(draw_dir, f), draw_corners(gray, (cols, rows), None,
+                                                                          caption=os.path.basename(f)))
                     continue
                 obj_list.append(model)
                 img_list.append(corners)
@@ -137,6 +167,8 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
             raise DegenerateDataError(f"the {cols}x{rows} board was found in {len(img_list)} of {len(images)} "
                                       "images; calibration needs at least 2 views")
     result = run(obj_list, img_list, size, dist_model=dist_model, fix_aspect=fix_aspect)
+    if draw_dir and images:
+        _draw_found(draw_dir, names, img_list, model, result, (cols, rows))
     info.update(views=result.views, points=result.points, rms_px=result.rms_px,
                 per_image=[{"file": n, "rms_px": float(r)} for n, r in zip(names, result.per_view_rms_px,
                                                                               strict=True)])

@@ -128,3 +128,34 @@ def test_bad_corner_file_and_unreadable_image(runner, cli, shared_data, tmp_path
     shutil.copy(shared_data("opencv-left", "left01.jpg"), one / "a.jpg")
     r = runner.invoke(cli, ["calibrate", str(one / "a.jpg"), "--chessboard", "9x6"])
     assert r.exit_code == 1 and "at least 2 views" in r.stderr
+
+
+def test_draw_shows_corners_errors_and_captions(runner, cli, shared_data, tmp_path):
+    import cv2
+
+    folder = shared_data("opencv-left")
+    imgs = [str(folder / f"left0{i}.jpg") for i in (1, 2, 3)]
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((480, 640), 128, np.uint8))
+    draw = tmp_path / "draw"
+    draw.mkdir()
+    r = runner.invoke(cli, ["calibrate", *imgs, str(blank), "--chessboard", "9x6", "--draw", str(draw),
+                            "--progress", "-o", str(tmp_path / "cam.yaml")])
+    assert r.exit_code == 0, r.stderr
+    # --progress into a non-terminal: one line per image, found or not
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("detecting corners")]
+    assert len(lines) == 4 and lines[1].endswith("left02.jpg: found") and lines[3].endswith("blank.png: not found")
+    assert sorted(p.name for p in draw.iterdir()) == ["blank_corners.png", "left01_corners.png",
+                                                      "left02_corners.png", "left03_corners.png"]
+    drawn = cv2.imread(str(draw / "left02_corners.png"))
+    src = cv2.imread(imgs[1])
+    assert drawn.shape == src.shape
+    # magenta reprojection-error lines (B and R high, G low) only on the found boards
+    magenta = (drawn[..., 0] > 200) & (drawn[..., 2] > 200) & (drawn[..., 1] < 80)
+    assert magenta.sum() > 100
+    # the caption band at the top is darkened and carries text
+    band, under = drawn[:20].astype(int), src[:20].astype(int)
+    assert np.median(band - 0.35 * under) == pytest.approx(0, abs=1) and band.max() > 200
+    empty = cv2.imread(str(draw / "blank_corners.png"))
+    assert not ((empty[..., 0] > 200) & (empty[..., 2] > 200) & (empty[..., 1] < 80)).any()
+    assert (empty[:20, :, 2] > 200).any()  # the red "board not found" caption
