@@ -37,11 +37,12 @@ def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = ""
     left, right, top, bottom = 90, 25, 45, 60
     xs = np.concatenate([np.ravel(x_curve), np.ravel(x_points if x_points is not None else [])])
     ys = np.concatenate([np.ravel(y_curve), np.ravel(y_points if y_points is not None else [])])
-    xt, yt = nice_ticks(xs.min(), xs.max()), nice_ticks(ys.min(), ys.max())
-    x0, x1 = min(xs.min(), xt[0]), max(xs.max(), xt[-1])
-    y0, y1 = min(ys.min(), yt[0]), max(ys.max(), yt[-1])
-    x1 = x1 if x1 > x0 else x0 + 1.0
-    y1 = y1 if y1 > y0 else y0 + 1.0
+    # 4% margins so the end points (dots) sit inside the frame, not on it
+    xpad = 0.04 * (np.ptp(xs) or abs(xs[0]) or 1.0)
+    ypad = 0.04 * (np.ptp(ys) or abs(ys[0]) or 1.0)
+    x0, x1 = xs.min() - xpad, xs.max() + xpad
+    y0, y1 = ys.min() - ypad, ys.max() + ypad
+    xt, yt = nice_ticks(x0, x1), nice_ticks(y0, y1)
 
     def to_px(x, y):
         u = left + (np.asarray(x, float) - x0) / (x1 - x0) * (w - left - right)
@@ -53,12 +54,14 @@ def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = ""
         (u, v0), (_, v1) = to_px(t, y0), to_px(t, y1)
         cv2.line(img, (int(u), int(v0)), (int(u), int(v1)), grey, 1)
         cv2.line(img, (int(u), int(v0)), (int(u), int(v0) + 6), black, 1)
-        cv2.putText(img, _fmt(t), (int(u) - 18, int(v0) + 22), font, 0.45, black, 1, cv2.LINE_AA)
+        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
+        cv2.putText(img, _fmt(t), (int(u) - tw // 2, int(v0) + 22), font, 0.45, black, 1, cv2.LINE_AA)
     for t in yt:
         (u0, v), (u1, _) = to_px(x0, t), to_px(x1, t)
         cv2.line(img, (int(u0), int(v)), (int(u1), int(v)), grey, 1)
         cv2.line(img, (int(u0) - 6, int(v)), (int(u0), int(v)), black, 1)
-        cv2.putText(img, _fmt(t), (5, int(v) + 5), font, 0.45, black, 1, cv2.LINE_AA)
+        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
+        cv2.putText(img, _fmt(t), (int(u0) - 10 - tw, int(v) + 5), font, 0.45, black, 1, cv2.LINE_AA)
     cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
     curve = to_px(x_curve, y_curve).round().astype(np.int32).reshape(-1, 1, 2)
     cv2.polylines(img, [curve], False, (200, 80, 0), 2, cv2.LINE_AA)
@@ -66,7 +69,8 @@ def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = ""
         for u, v in to_px(x_points, y_points).round().astype(int):  # a few table steps
             cv2.circle(img, (int(u), int(v)), 5, (0, 0, 220), -1, cv2.LINE_AA)
     cv2.putText(img, title, (left, 28), font, 0.65, black, 1, cv2.LINE_AA)
-    cv2.putText(img, xlabel, ((w - left) // 2, h - 15), font, 0.55, black, 1, cv2.LINE_AA)
+    (tw, _), _ = cv2.getTextSize(xlabel, font, 0.55, 1)
+    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - 15), font, 0.55, black, 1, cv2.LINE_AA)
     cv2.putText(img, ylabel, (5, top - 12), font, 0.5, black, 1, cv2.LINE_AA)
     return img
 

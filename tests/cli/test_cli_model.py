@@ -118,6 +118,17 @@ def test_show_summary_and_plot(runner, cli, tmp_path):
     img = cv2.imread(str(png))
     assert img is not None and img.shape == (500, 800, 3)
     assert (img < 250).any(axis=2).mean() > 0.01  # something is drawn
+    # the 5 table steps are 5 whole red dots (none clipped by the frame), left to right with fx rising
+    red = ((img[..., 2] > 180) & (img[..., 1] < 80) & (img[..., 0] < 80)).astype(np.uint8)
+    n, _, stats, centres = cv2.connectedComponentsWithStats(red)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    assert n - 1 == 5 and areas.min() > 0.8 * areas.max()
+    order = np.argsort(centres[1:, 0])
+    assert np.all(np.diff(centres[1:, 1][order]) < 0)  # image v decreases: fx grows with zoom
+    # the first and last dot at the same fraction of the plot's width from the frame (symmetric margins)
+    frame = np.flatnonzero((img[250] < 30).all(axis=1))
+    u = np.sort(centres[1:, 0])
+    assert (u[0] - frame[0]) == pytest.approx(frame[-1] - u[-1], abs=2) and u[0] - frame[0] > 10
     r = runner.invoke(cli, ["model", "show", SAMPLE, "--format", "json"])
     assert r.exit_code == 0 and '"ptzcal_model": 1' in r.stdout
 
