@@ -255,6 +255,68 @@ def _wrap_sum(pan, delta) -> np.ndarray:
     return out
 
 
+def _aim_fast(cam: Intrinsics, px: np.ndarray, pan: float, tilt: float):
+    """The hot path of :func:`aim` (one pose, no distortion): (delta_pan, tilt target, pan target, delta_tilt).
+
+    ``K^-1`` and ``Rx(τ)`` folded into affine functions of the centred pixel ``(du, dv) = (u - ox, v - oy)``::
+
+        x   = du / fx - skew dv / (fx fy)
+        -y1 = -(cos τ dv / fy - sin τ) = -cos τ / fy dv + sin τ
+        z1  = sin τ dv / fy + cos τ
+
+    then ``ψ' - ψ = atan2(x, z1)`` and ``τ' = atan(-y1 / hypot(x, z1))`` (the hypot is 0 only for a ray
+    straight up or down, where the quotient is +-inf and atan gives +-pi/2, as atan2 would). Where z1 > 0
+    (the target is ahead of the base's x-y plane: almost always) ``atan2(x, z1) = atan(x / z1)``, at half
+    the cost; the few pixels with z1 <= 0 get atan2. All passes run on blocks of ``_BLOCK`` pixels that stay
+    in the CPU cache, writing into the output arrays (no (N, 3) rays, no full-size temporaries).
+    """
+    n = len(px)
+    ct, st = math.cos(tilt), math.sin(tilt)
+    a_u, a_v = 1.0 / cam.fx, -cam.skew / (cam.fx * cam.fy)
+    b_v, c_v = -ct / cam.fy, st / cam.fy
+    p0 = float(wrap_angle(pan))
+    # one allocation for the four outputs (rows): four separate 8 MB arrays took 2 ms each of first-touch page
+    # faults here at 10^6 pixels, one (4, N) block 0.4 ms per row
+    delta_pan, tilt_t, pan_t, delta_tilt = np.empty((4, n))
+    m = min(n, _BLOCK)
+    x, ny, z = np.empty(m), np.empty(m), np.empty(m)
+    with np.errstate(divide="ignore", invalid="ignore"):  # x / z1 at z1 = 0 is replaced by atan2 below
+        for lo in range(0, n, _BLOCK):  # a loop over blocks of pixels, not over pixels
+            sl = slice(lo, lo + _BLOCK)
+            k = min(_BLOCK, n - lo)
+            xb, nyb, zb = x[:k], ny[:k], z[:k]
+            np.subtract(px[sl, 1], cam.oy, out=zb)  # dv
+            np.multiply(zb, b_v, out=nyb)
+            nyb += st  # -y1
+            np.subtract(px[sl, 0], cam.ox, out=xb)  # du
+            xb *= a_u
+            if a_v:
+                xb += a_v * zb
+            zb *= c_v
+            zb += ct  # z1
+            d = delta_pan[sl]
+            np.divide(xb, zb, out=d)
+            np.arctan(d, out=d)
+            back = zb <= 0.0
+            if back.any():
+                # "+ 0.0" turns -0.0 into +0.0: atan2(-0.0, z < 0) would be -pi, outside (-pi, pi]
+                d[back] = np.arctan2(xb[back] + 0.0, zb[back])
+            np.multiply(xb, xb, out=xb)
+            np.multiply(zb, zb, out=zb)
+            xb += zb
+            np.sqrt(xb, out=xb)  # hypot(x, z1); np.hypot is 10x slower and nothing here overflows
+            t = tilt_t[sl]
+            np.divide(nyb, xb, out=t)
+            np.arctan(t, out=t)
+            np.subtract(t, tilt, out=delta_tilt[sl])
+            p = pan_t[sl]
+            np.add(d, p0, out=p)  # wrap(pan + delta): one correction, only on the side p0 pushes towards
+            over = p > np.pi if p0 > 0 else p <= -np.pi if p0 < 0 else None
+            if over is not None and over.any():
+                p[over] -= math.copysign(2 * np.pi, p0)
+    return delta_pan, tilt_t, pan_t, delta_tilt
+
+
 def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False,
         pan_range=None) -> AimResult:
     """Absolute pan/tilt (radians) that bring each pixel to the principal point, exact at any tilt.
@@ -276,20 +338,25 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     px = as_points(pixels, 2, "pixels")
     pan = _angle(pan, "pan")
     tilt = _angle(tilt, "tilt")
-    if np.ndim(tilt) == 0 and len(px) > _BLOCK:
+    delta_tilt = None
+    if np.ndim(pan) == 0 and np.ndim(tilt) == 0 and _distortion(cam) is None:
+        delta_pan, tilt_t, pan_t, delta_tilt = _aim_fast(cam, px, float(pan), float(tilt))
+    elif np.ndim(tilt) == 0 and len(px) > _BLOCK:
         # blocks of pixels stay in the CPU cache: about 2x faster at 10^6 pixels than whole arrays
         delta_pan, tilt_t = np.empty(len(px)), np.empty(len(px))
         for i in range(0, len(px), _BLOCK):  # a loop over blocks of 8192 pixels, not over pixels
             delta_pan[i:i + _BLOCK], tilt_t[i:i + _BLOCK] = _aim_angles(cam, px[i:i + _BLOCK], pan, tilt)
+        pan_t = _wrap_sum(pan, delta_pan)
     else:
         delta_pan, tilt_t = _aim_angles(cam, px, pan, tilt)
-    pan_t = _wrap_sum(pan, delta_pan)
+        pan_t = _wrap_sum(pan, delta_pan)
     reachable = np.ones(tilt_t.shape, dtype=bool)
     t_rng, p_rng = _range(tilt_range, "tilt range"), _range(pan_range, "pan range")
     if t_rng is not None:
         reachable &= (tilt_t >= t_rng[0]) & (tilt_t <= t_rng[1])
         if clamp:
             tilt_t = np.clip(tilt_t, t_rng[0], t_rng[1])
+            delta_tilt = None
     if p_rng is not None:
         # the current pan as an angle inside the travel (e.g. 200 deg is -160 deg on a -170..170 head)
         k = np.ceil((p_rng[0] - pan) / (2 * np.pi))
@@ -302,7 +369,9 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
         delta_pan, pan_ok = _pan_move(pan, delta_pan, p_rng, clamp)
         reachable &= pan_ok
         pan_t = wrap_angle(pan + delta_pan)
-    return AimResult(pan=pan_t, tilt=tilt_t, delta_pan=delta_pan, delta_tilt=tilt_t - tilt,
+    if delta_tilt is None:
+        delta_tilt = tilt_t - tilt
+    return AimResult(pan=pan_t, tilt=tilt_t, delta_pan=delta_pan, delta_tilt=delta_tilt,
                      reachable=reachable, clamped=bool(clamp and (t_rng or p_rng) is not None))
 
 
