@@ -113,7 +113,7 @@ def run(quick: bool = False) -> dict:
              "columns": ["pair", "K known", "self-cal (default)", "--fast", "Stitcher", "Stitcher / default",
                          "inliers"], "rows": spd},
             {"title": "Where the default path spends its time (one pair, s)",
-             "columns": ["detect SIFT (per image)", "match (4000 x 4000)", "MAGSAC + fit + errors"],
+             "columns": ["detect SIFT (per image)", "match (8000 x 8000)", "MAGSAC + fit + errors"],
              "rows": [[t_det, t_match, t_fit]]},
         ],
         "targets": [

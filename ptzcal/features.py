@@ -38,7 +38,7 @@ from .geometry.rotation_fit import (
 
 FEATURES = ("sift", "orb", "akaze")
 #: default caps on the number of keypoints per image (the matching is quadratic in it)
-MAX_FEATURES = {"sift": 4000, "orb": 5000, "akaze": 5000}
+MAX_FEATURES = {"sift": 8000, "orb": 5000, "akaze": 5000}
 FAST_MAX_SIDE = 800          # --fast: detect on images downscaled so that the longer side is at most this
 FAST_MAX_FEATURES = 2000
 #: OpenCV's SIFT (firstOctave = -1) detects on the image upsampled 2x and halves the positions, but the
@@ -102,11 +102,13 @@ def detect(image: np.ndarray, method: str = "sift", max_features: int | None = N
     return Features(pts, desc, binary=desc.dtype == np.uint8)
 
 
-def match(f1: Features, f2: Features, ratio: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
+def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> tuple[np.ndarray, np.ndarray]:
     """Ratio-test + cross-checked matches; returns matched pixels ``(pts1, pts2)``, each (M, 2).
 
     Distances of all descriptor pairs come from one matrix product: ``|a - b|^2 = |a|^2 + |b|^2 - 2 a.b``
-    for float descriptors, ``hamming = |a| + |b| - 2 a.b`` on unpacked bits for binary ones.
+    for float descriptors, ``hamming = |a| + |b| - 2 a.b`` on unpacked bits for binary ones, computed
+    ``block`` rows of image 1 at a time (64 MB for 8000 keypoints in image 2). A match (i, j) needs
+    ``d(i, j) < ratio * d(i, second best)`` (Lowe) and i to be the nearest feature of j (cross-check).
     """
     a, b = f1.descriptors, f2.descriptors
     if len(a) < 2 or len(b) < 2:
@@ -114,24 +116,30 @@ def match(f1: Features, f2: Features, ratio: float = 0.8) -> tuple[np.ndarray, n
     if f1.binary:
         a = np.unpackbits(a, axis=1).astype(np.float32)
         b = np.unpackbits(b, axis=1).astype(np.float32)
-        d = (a @ b.T) * -2.0
-        d += a.sum(1)[:, None]
-        d += b.sum(1)[None, :]
+        na, nb = a.sum(1), b.sum(1)
         r2 = ratio                                                    # Hamming distances: compare directly
     else:
         a = a.astype(np.float32)
         b = b.astype(np.float32)
-        d = a @ b.T
-        d *= -2.0                                                     # squared L2 distances, in place
-        d += (a * a).sum(1)[:, None]
-        d += (b * b).sum(1)[None, :]
+        na, nb = (a * a).sum(1), (b * b).sum(1)
         r2 = ratio * ratio                                            # ratio test on squared distances
-    rows = np.arange(len(d))
-    best = np.argmin(d, axis=1)
-    d1 = d[rows, best].copy()
-    col_min = d.min(axis=0)                                           # best distance of each feature of image 2
-    d[rows, best] = np.inf
-    d2 = d.min(axis=1)                                                # second-nearest distance
+    n = len(a)
+    best = np.empty(n, np.intp)
+    d1 = np.empty(n, np.float32)
+    d2 = np.empty(n, np.float32)
+    col_min = np.full(len(b), np.inf, np.float32)                     # best distance of each feature of image 2
+    for s in range(0, n, block):
+        d = a[s:s + block] @ b.T
+        d *= -2.0
+        d += na[s:s + block, None]
+        d += nb[None, :]                                              # distances, in place
+        rows = np.arange(len(d))
+        k = np.argmin(d, axis=1)
+        best[s:s + len(d)] = k
+        d1[s:s + len(d)] = d[rows, k]
+        np.minimum(col_min, d.min(axis=0), out=col_min)
+        d[rows, k] = np.inf
+        d2[s:s + len(d)] = d.min(axis=1)                              # second-nearest distance
     # cross-check without a column argmin (5x slower than the row one): row i is the best of its column
     mutual = d1 <= col_min[best]
     idx = np.flatnonzero((np.maximum(d1, 0) < r2 * np.maximum(d2, 0)) & mutual)

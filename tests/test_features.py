@@ -96,7 +96,7 @@ def test_sf_pair_real(shared_data):
     angle = np.degrees(np.linalg.norm([fit.pan, fit.tilt, fit.roll]))
     assert 2400 < fit.focal_px < 2600
     assert 8.3 < angle < 8.9 and abs(fit.pan_deg) > 8.0
-    # README's ~2600 homography inliers are for uncapped features; ptzcal caps SIFT at 4000 keypoints per image
+    # README's ~2600 homography inliers are for uncapped features; ptzcal caps SIFT at 8000 keypoints per image
     assert fit.pure_rotation and fit.rms_px < 2.0 and fit.inliers > 900
 
 

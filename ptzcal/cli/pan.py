@@ -23,7 +23,7 @@ from . import options
               help="Also estimate the principal point (3+ images turning about two axes).")
 @click.option("--features", type=click.Choice(["sift", "orb", "akaze"]), default="sift", show_default=True)
 @click.option("--max-features", type=click.IntRange(min=10), default=None,
-              help="Keypoints per image (default 4000 SIFT, 5000 ORB/AKAZE; 2000 with --fast).")
+              help="Keypoints per image (default 8000 SIFT, 5000 ORB/AKAZE; 2000 with --fast).")
 @click.option("--ratio", type=click.FloatRange(0.1, 1.0), default=0.8, show_default=True,
               help="Lowe's ratio test threshold.")
 @click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (at most 2000 keypoints).")
