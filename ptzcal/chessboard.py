@@ -26,6 +26,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError
 from .geometry.camera import Intrinsics
+from .model import distortion_model_for
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
 
@@ -144,14 +145,13 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
     std = np.asarray(std_in, dtype=np.float64).ravel()
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist)) and np.isfinite(rms)):
         raise EstimationError("OpenCV calibration returned non-finite values (too few or degenerate views?)")
-    ses = {n: float(std[i]) for i, n in enumerate(_STD_NAMES[: 4 + max(ncoef, 0)]) if i < std.size}
+    # OpenCV's order: fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6, ...; only the estimated terms are kept
+    ses = {n: float(std[i]) for i, n in enumerate(_STD_NAMES[: 4 + ncoef]) if i < std.size}
     if fix_aspect:  # fx = a * fy with a fixed: fx's error follows fy's
         ses["fx"] = ses["fy"] * K[0, 0] / K[1, 1]
     # the coefficients the model estimates; k1 / k1k2 are written as plumb_bob with zeros (the same camera)
-    keep = {0: 0, 1: 1, 2: 2, 4: 4, 5: 5, 8: 8}[ncoef]
-    coeffs = () if keep == 0 else tuple(dist[:keep]) + (0.0,) * (5 - keep if keep < 4 else 0)
-    ses = {n: v for n, v in ses.items() if n in _STD_NAMES[:4 + keep]}
-    model = "none" if not coeffs else "plumb_bob" if len(coeffs) <= 5 else "rational_polynomial"
+    coeffs = () if ncoef == 0 else tuple(dist[:ncoef]) + (0.0,) * (5 - ncoef if ncoef < 4 else 0)
+    model = distortion_model_for(len(coeffs))
     intr = Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=model, distortion=coeffs)
     return Calibration(intrinsics=intr, standard_errors=ses, rms_px=float(rms),
                        per_view_rms_px=np.asarray(per_view, dtype=np.float64).ravel(), views=len(img),
