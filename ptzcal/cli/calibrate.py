@@ -111,12 +111,18 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
         from ..io.text import read_table
 
         size = _size(image_size)
+        def points_in(table, path, dims):
+            try:
+                return corners_from_rows(table, dims)
+            except InputError as exc:
+                raise exc.with_source(str(path)) from None
+
         table = read_table(model_points)
-        model = corners_from_rows(table, 3) if table.shape[1] == 3 else corners_from_rows(table, 2)
+        model = points_in(table, model_points, 3 if table.shape[1] == 3 else 2)
         if model.shape[1] == 2:
             model = np.hstack([model, np.zeros((model.shape[0], 1))])
         for f in corner_files:
-            pts = corners_from_rows(read_table(f), 2)
+            pts = points_in(read_table(f), f, 2)
             if pts.shape[0] != model.shape[0]:
                 raise InputError(f"holds {pts.shape[0]} corners but {model_points} holds {model.shape[0]} "
                                  "target points (same order expected)", source=f)

@@ -159,3 +159,12 @@ def test_draw_shows_corners_errors_and_captions(runner, cli, shared_data, tmp_pa
     empty = cv2.imread(str(draw / "blank_corners.png"))
     assert not ((empty[..., 0] > 200) & (empty[..., 2] > 200) & (empty[..., 1] < 80)).any()
     assert (empty[:20, :, 2] > 200).any()  # the red "board not found" caption
+
+
+def test_corner_file_with_odd_columns_is_named(runner, cli, shared_data, tmp_path):
+    z = shared_data("zhang")
+    odd = tmp_path / "odd.txt"
+    odd.write_text("1 2 3\n4 5 6\n")
+    r = runner.invoke(cli, ["calibrate", "--model-points", str(z / "Model.txt"), "--image-size", "640x480",
+                            "--corners", str(odd), "--corners", str(z / "data2.txt")])
+    assert r.exit_code == 1 and r.stderr.startswith(f"ptzcal: error: {odd}: rows must hold a multiple of 2")
