@@ -7,7 +7,7 @@ coefficient order ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])`` under the model name 
 Example
 -------
 >>> cam = Intrinsics(fx=1000, fy=1000, ox=640, oy=480)
->>> cam.K[0, 2]
+>>> float(cam.K[0, 2])
 640.0
 """
 

@@ -28,7 +28,13 @@ def as_points(a, dim: int, name: str, min_count: int = 1) -> np.ndarray:
 
 
 def check_finite(arr: np.ndarray, name: str) -> None:
-    """Raise InputError naming the first non-finite entry of ``arr``."""
+    """Raise InputError naming the first non-finite entry of ``arr``.
+
+    >>> check_finite(np.array([[1.0, 2.0], [np.nan, 0.0]]), "pixels")
+    Traceback (most recent call last):
+    ...
+    ptzcal.errors.InputError: pixels contain a non-finite value (nan) at row 1
+    """
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = np.argwhere(bad)[0]
@@ -37,7 +43,11 @@ def check_finite(arr: np.ndarray, name: str) -> None:
 
 
 def as_matrix(a, shape: tuple[int, ...], name: str, allow_stack: bool = False) -> np.ndarray:
-    """Return ``a`` as a finite float64 array of ``shape`` (or a stack (N, *shape) if allowed)."""
+    """Return ``a`` as a finite float64 array of ``shape`` (or a stack (N, *shape) if allowed).
+
+    >>> as_matrix(np.zeros((5, 3, 4)), (3, 4), "camera matrix", allow_stack=True).shape
+    (5, 3, 4)
+    """
     arr = np.asarray(a, dtype=np.float64)
     ok = arr.shape == shape or (allow_stack and arr.ndim == len(shape) + 1 and arr.shape[1:] == shape)
     if not ok:

@@ -53,7 +53,17 @@ _Dumper.add_representer(list, _repr_list)
 
 
 def dumps(result, fmt: str = "yaml") -> str:
-    """Serialize ``result`` (a mapping, or for CSV a list of flat mappings) as text."""
+    """Serialize ``result`` (a mapping, or for CSV a list of flat mappings) as text.
+
+    ``fmt`` is ``yaml`` (short numeric lists in flow style), ``json`` or ``csv``; NaN/inf become null.
+
+    >>> print(dumps({"pan_deg": np.float64(1.5), "row": np.array([1.0, 2.0])}), end="")
+    pan_deg: 1.5
+    row: [1.0, 2.0]
+    >>> print(dumps([{"u": 1.0, "v": None}], "csv"), end="")
+    u,v
+    1.0,
+    """
     data = to_builtin(result)
     if fmt == "json":
         return json.dumps(data, indent=2) + "\n"

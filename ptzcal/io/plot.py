@@ -12,7 +12,11 @@ from .atomic import write_png
 
 
 def nice_ticks(lo: float, hi: float, count: int = 6) -> np.ndarray:
-    """Round tick values covering [lo, hi] with about ``count`` steps of 1, 2 or 5 x 10^k."""
+    """Round tick values covering [lo, hi] with about ``count`` steps of 1, 2 or 5 x 10^k.
+
+    >>> nice_ticks(1436.0, 4137.0).tolist()
+    [1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0]
+    """
     if hi <= lo:
         hi = lo + (abs(lo) or 1.0)
     raw = (hi - lo) / max(count, 1)

@@ -62,6 +62,10 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> 
     """Parse a numeric table; every row must have ``ncols`` columns (one of them if a tuple).
 
     Returns float64 (N, ncols). A single non-numeric line before the data is taken as a header.
+
+    >>> parse_table("u v\\n1, 2\\n3 4  # a comment\\n", 2, "pixels.txt").tolist()
+    [[1.0, 2.0], [3.0, 4.0]]
+
     Raises InputError naming the file and line for ragged rows or non-numeric cells.
     """
     allowed = (ncols,) if isinstance(ncols, int) else ncols
