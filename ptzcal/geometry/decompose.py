@@ -249,8 +249,8 @@ def _choose_sign(m, C, points):
 
 #: matrices per block. Every step is an elementwise pass over (n,) arrays; on whole stacks of 10^6 matrices each
 #: of the ~150 temporaries is 8 MB and streams through main memory (0.9 us per matrix against 0.25 us at 10^4),
-#: while a block's temporaries (32 KB each) stay in the L2 cache.
-_BLOCK = 4096
+#: while a block's temporaries (64 KB each) stay in the CPU caches (4096 to 16384 measured about the same).
+_BLOCK = 8192
 
 #: per-matrix failure codes of :func:`_decompose_block`, checked in this order after all blocks
 _FAILURES = (
@@ -321,7 +321,9 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
     d12, d13, d23 = _dot(r1, r2), _dot(r1, r3), _dot(r2, r3)
     ortho = np.sqrt(d11 ** 2 + d22 ** 2 + d33 ** 2 + 2 * (d12 ** 2 + d13 ** 2 + d23 ** 2))
 
-    left = _dot(r1, _cross(r2, r3)) < 0
+    # det R0 = det(sigma M[:, :3]) / (fx fy) (R0's rows are row operations on those of sigma M[:, :3], fx, fy > 0)
+    # and det M[:, :3] = -h[3], so the sign of det R0 is that of -sigma h[3]
+    left = sigma * h[3] > 0
     flip = np.where(left, -1.0, 1.0)
     r2 = r2 * flip
 
@@ -413,9 +415,10 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     out.update(rotation=np.empty((n, 3, 3)), translation=np.empty((n, 3)), camera_center=np.empty((n, 3)),
                left=np.empty(n, dtype=bool), rule=np.empty(n, dtype=np.int8), fail=np.zeros(n, dtype=np.int8),
                split=np.empty(n, dtype=bool), minority=np.empty(n, dtype=np.intp), total=np.empty(n, dtype=np.intp))
+    sel = _axis_selection(axes)
     with np.errstate(divide="ignore", invalid="ignore"):  # only matrices that fail a check divide by zero
         for lo in range(0, n, _BLOCK):  # cache-sized blocks of matrices, not a loop over matrices
-            _decompose_block(stack[lo:lo + _BLOCK], points, method == "trucco", frame == "trucco", axes, out, lo)
+            _decompose_block(stack[lo:lo + _BLOCK], points, method == "trucco", frame == "trucco", sel, out, lo)
     for code, (cls, reason) in enumerate(_FAILURES, start=1):
         bad = out["fail"] == code
         if bad.any():
@@ -464,17 +467,22 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
         frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
 
 
-def _in_axes(axes, r):
-    """``axes @ r`` for component-first vectors r (3, n): rows of world components, as a list of three (n,) arrays.
-
-    ``world_axes`` rows are signed unit vectors along the world axes, so the product is a signed selection of
-    the rows of r (no arithmetic); any other ``axes`` falls back to the matrix product.
-    """
+def _axis_selection(axes):
+    """``world_axes`` rows are signed unit vectors along the world axes: ((index, sign), ...) per row, or the
+    matrix itself when it is not such a signed permutation (then :func:`_in_axes` multiplies)."""
     j = np.abs(axes).argmax(axis=1)
     sgn = axes[np.arange(3), j]
     if np.array_equal(np.abs(sgn), np.ones(3)):
-        return [r[k] if s > 0 else -r[k] for k, s in zip(j, sgn, strict=True)]
-    return list(axes @ r)
+        return tuple((int(k), float(v)) for k, v in zip(j, sgn, strict=True))
+    return axes
+
+
+def _in_axes(sel, r):
+    """``axes @ r`` for component-first vectors r (3, n) as three (n,) arrays, ``sel = _axis_selection(axes)``:
+    a signed selection of the rows of r (no arithmetic) for the world axes."""
+    if isinstance(sel, np.ndarray):
+        return list(sel @ r)
+    return [r[k] if v > 0 else -r[k] for k, v in sel]
 
 
 def _orientation(r1, r2, r3, axes):
@@ -487,7 +495,7 @@ def _orientation(r1, r2, r3, axes):
     points along the heading looking up, against it looking down) and roll is 0.
     """
     d0, d1, d2 = _in_axes(axes, r3)
-    x0, x1, x2 = _in_axes(axes, r1)
+    x0, x1, x2 = _in_axes(axes, r1)  # axes: from _axis_selection
     h2 = d0 * d0 + d1 * d1
     horiz = np.sqrt(h2)  # unit vectors: no overflow, and 10x faster than np.hypot
     tilt = np.arctan2(d2, horiz)
