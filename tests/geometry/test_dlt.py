@@ -94,8 +94,9 @@ def test_refined_intrinsics_within_standard_errors():
                   (i.ox - rig.K[0, 2]) / se["ox"], (i.oy - rig.K[1, 2]) / se["oy"]])
         assert est.refined and est.rms_px < 1.0
     z = np.array(z)
-    assert np.abs(z).max() < 4.5
-    assert 0.7 < z.std() < 1.4  # standard errors neither too small nor too large
+    assert np.abs(z).max() < 4.0  # P(|z| > 4) ~ 6e-5 per value, ~1% over these 160
+    # 160 values: the spread of honest z-scores is 1 +- 0.056; 0.8..1.2 allows 3.5 sigma
+    assert 0.8 < z.std() < 1.2  # standard errors neither too small nor too large
     assert est.covariance.shape == (10, 10) and len(est.covariance_names) == 10
 
 
