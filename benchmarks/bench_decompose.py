@@ -4,6 +4,9 @@
   ``cv2.decomposeProjectionMatrix`` called in a Python loop, on the same matrices in the same run; reported as a
   ratio. Target: >= 20x at N = 10^5 (issue 2). ``decompose`` computes K, R, T, C, pan/tilt/roll and the
   orthogonality error eagerly; the Rodrigues vector is computed on first access, so its time is reported apart.
+  Round-2 columns, same matrices, same run: the same kernel on the whole stack in one block (the round-1 memory
+  layout, whole-(N,) temporaries: ``unblocked``), and the closed-form rotation vector against scipy's
+  ``Rotation.from_matrix(R).as_rotvec()`` (what ``rotation_vector`` called in round 1).
 - Accuracy on exact matrices (known truth, arbitrary scale and sign): worst relative error of K, R, C, for
   ptzcal and for OpenCV (signs normalized) on the same stack.
 - Noisy matrices (each entry perturbed by a relative Gaussian noise): the returned rotations must be proper
@@ -79,6 +82,32 @@ def ours_with_rotvec(P, method):
     return d
 
 
+def ours_unblocked(P, method):
+    """The same kernel with the whole stack as one block: the round-1 layout (every temporary (N,) long)."""
+    from ptzcal.geometry import decompose as dec
+
+    saved = dec._BLOCK
+    dec._BLOCK = max(len(P), 1)
+    try:
+        return ours(P, method)
+    finally:
+        dec._BLOCK = saved
+
+
+def scipy_rotvec(R):
+    """Round 1's rotation_vector: scipy's quaternion-based conversion."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def rotvec_diff(a, b):
+    """max |a - b| of rotation vectors, r and -r counted equal at an angle of pi."""
+    d = np.abs(a - b).max(axis=-1)
+    at_pi = np.abs(np.linalg.norm(b, axis=-1) - np.pi) < 1e-6
+    return float(np.where(at_pi, np.minimum(d, np.abs(a + b).max(axis=-1)), d).max())
+
+
 def rel_err(a, b):
     return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
 
@@ -102,9 +131,15 @@ def run(quick: bool = False) -> dict:
             t, _ = best_time(ours, P, method, repeat=repeat)
             row += [t * 1e3, t_cv / t]
             ratio_at_max[method] = t_cv / t
-        t_rv, _ = best_time(ours_with_rotvec, P, "trucco", repeat=repeat)
+        t_rv, d = best_time(ours_with_rotvec, P, "trucco", repeat=repeat)
         row += [t_rv * 1e3, t_cv / t_rv]
         ratio_at_max["trucco+rotvec"] = t_cv / t_rv
+        t_flat, _ = best_time(ours_unblocked, P, "trucco", repeat=repeat)
+        from ptzcal.geometry.rotations import rotvec_from_rotation
+
+        t_rvo, _ = best_time(rotvec_from_rotation, d.rotation, repeat=repeat)
+        t_rvs, _ = best_time(scipy_rotvec, d.rotation, repeat=repeat)
+        row += [t_flat * 1e3, t_flat * 1e3 / row[2], t_rvo * 1e3, t_rvs * 1e3, t_rvs / t_rvo]
         speed_rows.append(row)
     n_max = sizes[-1]
 
@@ -122,6 +157,30 @@ def run(quick: bool = False) -> dict:
             worst = max(worst, *errs)
             acc_rows.append([f"ptzcal {method}", "yes" if skew else "no", *errs])
         acc_rows.append(["OpenCV", "yes" if skew else "no", rel_err(Kc, K), rel_err(Rc, R), rel_err(Cc, C)])
+
+    # the closed-form rotation vector against scipy on random rotations and on the edge cases
+    from scipy.spatial.transform import Rotation
+
+    from ptzcal.geometry.rotations import rotvec_from_rotation
+
+    rv_rows = []
+    rng_rv = np.random.default_rng(5)
+    axes = rng_rv.normal(size=(n_acc, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    worst_rv = 0.0
+    for label, angle in (("random (truth: scipy)", None), ("1e-12 rad", 1e-12), ("1e-6 rad", 1e-6),
+                         ("pi - 1e-9", np.pi - 1e-9), ("pi", np.pi)):
+        Rs = (Rotation.random(n_acc, random_state=6) if angle is None else
+              Rotation.from_rotvec(axes * angle))
+        truth = Rs.as_rotvec() if angle is None else axes * angle  # the generating vector where there is one
+        mine, theirs = rotvec_from_rotation(Rs.as_matrix()), scipy_rotvec(Rs.as_matrix())
+        scale = angle if angle is not None and angle < 1 else 1.0  # relative error for the small angles
+
+        def err(r, truth=truth, scale=scale):
+            return rotvec_diff(r, truth) / scale
+
+        worst_rv = max(worst_rv, rotvec_diff(mine, theirs))
+        rv_rows.append([label, n_acc, err(mine), err(theirs), rotvec_diff(mine, theirs)])
 
     # noisy matrices: proper, orthonormal rotations
     noisy_rows = []
@@ -153,9 +212,14 @@ def run(quick: bool = False) -> dict:
          "measured": f"{worst:.2g}", "met": worst <= 1e-9},
         {"what": "noisy matrices: worst |det R - 1| and |R R^T - I|", "target": "<= 1e-12",
          "measured": f"{worst_det:.2g} / {worst_orth:.2g}", "met": max(worst_det, worst_orth) <= 1e-12},
+        {"what": f"decompose + rotation_vector of {n_max} matrices vs the same loop (round-2 goal)",
+         "target": f">= {TARGET_SPEEDUP:g}x", "measured": f"{ratio_at_max['trucco+rotvec']:.1f}x",
+         "met": ratio_at_max["trucco+rotvec"] >= TARGET_SPEEDUP},
+        {"what": "closed-form rotation_vector vs scipy (random, near 0, near and at pi; max |diff| rad)",
+         "target": "<= 1e-12", "measured": f"{worst_rv:.2g}", "met": worst_rv <= 1e-12},
     ]
     if quick:
-        for t in targets[:2]:
+        for t in targets[:2] + targets[4:5]:
             t["what"] += " (quick: small N, not the target size)"
     plots = []
     try:
@@ -179,8 +243,12 @@ def run(quick: bool = False) -> dict:
         "tables": [
             {"title": "Speed (best wall time, ms; ratio = OpenCV loop time / ptzcal time)",
              "columns": ["N", "cv2 loop ms", "trucco ms", "trucco x", "rq ms", "rq x", "trucco+rotvec ms",
-                         "trucco+rotvec x"],
+                         "trucco+rotvec x", "trucco unblocked ms", "blocked gain", "rotvec ms", "scipy rotvec ms",
+                         "rotvec vs scipy x"],
              "rows": speed_rows},
+            {"title": "rotation_vector: closed form (ptzcal) vs scipy, error against the generating rotation vector "
+                      "(relative for small angles, absolute rad otherwise; r = -r at pi)",
+             "columns": ["rotations", "N", "ptzcal error", "scipy error", "max |ptzcal - scipy|"], "rows": rv_rows},
             {"title": f"Exact matrices ({n_acc} cameras, random scale and sign): worst relative error vs truth",
              "columns": ["decomposition", "skew", "K", "R", "C"], "rows": acc_rows},
             {"title": f"Noisy matrices ({n_noisy} cameras, relative noise per entry): rotation quality",
