@@ -421,6 +421,6 @@ def test_benchmark_quick_smoke():
     from benchmarks.bench_decompose import run
 
     result = run(quick=True)
-    assert result["name"] == "decompose" and len(result["tables"]) == 3
+    assert result["name"] == "decompose" and len(result["tables"]) == 4  # speed, rotvec, exact, noisy
     accuracy, rotations_ok = result["targets"][2], result["targets"][3]
     assert accuracy["met"] and rotations_ok["met"]
