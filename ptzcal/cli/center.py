@@ -90,10 +90,17 @@ class Head:
             raise InputError("--units device needs the pan and tilt unit mappings (ptz.pan, ptz.tilt) of a "
                              "PTZ model file", source=self.source)
 
-    def deg_from_units(self, pan, tilt) -> tuple[float, float]:
-        """A pose given in the --units, in degrees."""
+    def deg_from_units(self, pan, tilt, options=("--pan", "--tilt")) -> tuple[float, float]:
+        """A pose given in the --units, in degrees; a device value outside the mapping's device range
+        (a command the head would refuse) is an InputError naming the option and the key."""
         if not self.device:
             return float(pan), float(tilt)
+        for axis, value, option in (("pan", pan, options[0]), ("tilt", tilt, options[1])):
+            units = getattr(self.model, f"{axis}_units")
+            if not units.in_range(value):
+                lo, hi = units.range
+                raise InputError(f"{option}: device {axis} {value:g} is outside the head's device range "
+                                 f"{lo:g}..{hi:g}", source=self.source, key=f"ptz.{axis}.range")
         return (float(self.model.pan_units.deg_from_device(pan)), float(self.model.tilt_units.deg_from_device(tilt)))
 
     def range_deg(self, axis: str):

@@ -34,7 +34,8 @@ def predict(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, from_p
 
     px, single, source = read_pixels(u, v, pixels_file)
     head = Head(intrinsics_file, zoom, extrapolate, units)
-    p1, p2 = (np.radians(head.deg_from_units(*pose)) for pose in (from_pose, to_pose))
+    p1, p2 = (np.radians(head.deg_from_units(*pose, options=(name, name)))
+              for pose, name in ((from_pose, "--from"), (to_pose, "--to")))
     try:
         r = predict_pixels(head.cam, px, tuple(p1), tuple(p2))
     except PtzcalError as exc:

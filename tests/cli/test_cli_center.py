@@ -11,6 +11,7 @@ import yaml
 
 from ptzcal.geometry.aim import axis_move_time, predict
 from ptzcal.geometry.camera import Intrinsics
+from tests.conftest import ROOT
 
 F, OX, OY, W, H = 1000.0, 640.0, 360.0, 1281, 721
 CAM = Intrinsics(fx=F, fy=F, ox=OX, oy=OY, image_width=W, image_height=H)
@@ -268,3 +269,12 @@ def test_no_trajectory_to_an_unreachable_pose(runner, cli, tmp_path):
     assert res.exit_code == 0 and traj.exists()
     last = traj.read_text().strip().splitlines()[-1].split(",")
     assert float(last[2]) == pytest.approx(10.0, abs=1e-9)  # ends at the tilt limit
+
+
+def test_units_device_outside_the_device_range_is_refused(runner, cli):
+    # samples/ptz_model.yaml: tilt device range -1..1 (-90..0 deg); -20 device would be -945 deg
+    res = run(runner, cli, ["700", "300", "--intrinsics", str(ROOT / "samples" / "ptz_model.yaml"), "--tilt", "-20",
+                            "--units", "device"])
+    assert res.exit_code == 1 and not res.stdout
+    assert ("ptz_model.yaml: key 'ptz.tilt.range': --tilt: device tilt -20 is outside the head's device range "
+            "-1..1") in res.stderr

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from tests.cli.test_cli_center import OX, OY, write_camera, write_model
+from tests.conftest import ROOT
 
 
 def run(runner, cli, args, **kw):
@@ -96,3 +97,10 @@ def test_bad_input(runner, cli, tmp_path):
     res = run(runner, cli, ["640", "360", "--intrinsics", str(tmp_path / "nope.yaml"), "--from", "0", "0",
                             "--to", "1", "0"])
     assert res.exit_code == 1 and "nope.yaml: file not found" in res.stderr
+
+
+def test_device_pose_outside_the_device_range_is_refused(runner, cli):
+    res = run(runner, cli, ["700", "300", "--intrinsics", str(ROOT / "samples" / "ptz_model.yaml"), "--units", "device",
+                            "--from", "0", "-0.5", "--to", "3", "-0.5"])
+    assert res.exit_code == 1 and not res.stdout
+    assert "key 'ptz.pan.range': --to: device pan 3 is outside the head's device range -1..1" in res.stderr
