@@ -422,5 +422,5 @@ def test_benchmark_quick_smoke():
 
     result = run(quick=True)
     assert result["name"] == "decompose" and len(result["tables"]) == 4  # speed, rotvec, exact, noisy
-    accuracy, rotations_ok = result["targets"][2], result["targets"][3]
-    assert accuracy["met"] and rotations_ok["met"]
+    accuracy, rotations_ok, rotvec_ok = result["targets"][2], result["targets"][3], result["targets"][5]
+    assert accuracy["met"] and rotations_ok["met"] and rotvec_ok["met"]
