@@ -31,6 +31,15 @@ def export(camera_file, fmt, zoom, extrapolate, output):
     from ..io.camera_files import dumps_opencv, dumps_ptzcal, dumps_ros, load_model, provenance
 
     model = load_model(camera_file)
+    if fmt in ("opencv", "ros") and zoom is None and model.zoom_table:
+        import warnings
+
+        from ..errors import PtzcalWarning
+
+        lo, hi = model.zoom_range
+        warnings.warn(f"{model.source}: the {fmt} file holds one camera: the model's reference intrinsics are "
+                      f"written, not its zoom table ({len(model.zoom_table)} steps, zoom {lo:g}..{hi:g}); give "
+                      "--zoom Z for the camera at Z", PtzcalWarning, stacklevel=1)
     if fmt == "opencv":
         text = dumps_opencv(model, zoom, extrapolate)
     elif fmt == "ros":

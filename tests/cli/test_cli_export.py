@@ -75,3 +75,15 @@ def test_export_broken_file_names_file_and_key(runner, cli, tmp_path):
     r = runner.invoke(cli, ["export", str(bad), "--format", "ros"])
     assert r.exit_code == 1
     assert str(bad) in r.stderr and "ptz.zoom[1].fx" in r.stderr and "must be a number" in r.stderr
+
+
+@pytest.mark.parametrize("fmt", ["opencv", "ros"])
+def test_single_camera_formats_warn_that_the_zoom_table_is_dropped(runner, cli, tmp_path, fmt):
+    out = tmp_path / "cam.yaml"
+    r = runner.invoke(cli, ["export", SAMPLE, "--format", fmt, "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("ptzcal: warning:")
+    assert "zoom table (5 steps, zoom 0..1)" in r.stderr
+    assert load_model(out).intrinsics.fx == load_model(SAMPLE).intrinsics.fx  # the reference camera is written
+    r = runner.invoke(cli, ["export", SAMPLE, "--format", fmt, "--zoom", "0.25", "-o", str(out)])
+    assert r.exit_code == 0 and r.stderr == ""
