@@ -51,6 +51,11 @@ MIN_MATCHES = 8
 #: robust homography threshold (px) and robust-loss scale (px)
 HOMOGRAPHY_THRESHOLD_PX = 3.0
 LOSS_SCALE_PX = 1.5
+#: RMS (px) of the spatially smooth systematic error assumed in matched positions (a displacement field of
+#: degree <= 2 over the image, independent per pair; docs/pan.md "Standard errors"). It does not average down
+#: with more matches: it is what bounds the focal length's accuracy at small rotations. Calibrated on the
+#: rendered real photographs of benchmarks/bench_rotation_sweep.py (SIFT, 1280x960).
+SYSTEMATIC_PX = 0.01
 
 
 # ----------------------------------------------------------------------------------------- the model
@@ -282,7 +287,8 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
 
 # -------------------------------------------------------------------------------- the joint fit
 def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size=None, model: str = "pan-tilt",
-                 tilt1: float = 0.0, estimate_focal: bool | None = None, source: str | None = None) -> RotationFit:
+                 tilt1: float = 0.0, estimate_focal: bool | None = None, systematic_px: float = SYSTEMATIC_PX,
+                 source: str | None = None) -> RotationFit:
     """Fit the rotation (and focal length when K is unknown) between two images from matches.
 
     ``pts1``, ``pts2``: matched pixels (N, 2), N >= 8. ``intrinsics``: known K; with None, the focal
@@ -291,7 +297,7 @@ def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size
     See :func:`fit_rotations` for the N-image version and the errors raised.
     """
     return fit_rotations([(0, 1, pts1, pts2)], 2, intrinsics, image_size=image_size, model=model, tilt1=tilt1,
-                         estimate_focal=estimate_focal, source=source)
+                         estimate_focal=estimate_focal, systematic_px=systematic_px, source=source)
 
 
 def _check_model(model: str) -> None:
@@ -301,13 +307,18 @@ def _check_model(model: str) -> None:
 
 def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *, image_size=None,
                   model: str = "pan-tilt", tilt1: float = 0.0, estimate_focal: bool | None = None,
-                  estimate_center: bool = False, source: str | None = None) -> RotationFit:
+                  estimate_center: bool = False, systematic_px: float = SYSTEMATIC_PX,
+                  source: str | None = None) -> RotationFit:
     """Jointly fit every image's rotation relative to image 0 and the shared intrinsics.
 
     ``pairs``: list of ``(i, j, pts_i, pts_j)`` matched pixels between images i < j (each (N, 2));
     every image must be connected to image 0 through pairs. All rotations and the shared focal length
     (and principal point with ``estimate_center``) are one ``least_squares`` problem on the one-sided
     reprojection error ``x_j - π(K R_ij K^-1 x_i)`` with ``R_ij = B_j^T B_i``.
+
+    Standard errors: ``sigma^2 (J^T J)^-1`` (independent errors, sigma from the residuals with 2n - p
+    degrees of freedom) plus the propagated effect of a smooth systematic error field of RMS
+    ``systematic_px`` in each pair's matches (:func:`systematic_covariance`; 0 turns it off).
 
     Raises InputError (bad shapes, unknown model), EstimationError (too few matches, the rotation model
     does not fit: "rotation model leaves 27.3 px RMS ..."), DegenerateDataError (focal or principal
@@ -414,7 +425,11 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
     sigma2 = float(np.sum(polish.fun ** 2) / dof)
     names = [f"theta{k}" for k in range(n_rot)] + (["focal_px"] if estimate_focal else []) + \
         (["ox", "oy"] if estimate_center else [])
-    cov = _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source)
+    if systematic_px < 0 or not np.isfinite(systematic_px):
+        raise InputError(f"systematic_px must be a non-negative number, got {systematic_px}")
+    def floor():  # evaluated once the fit is known to determine every parameter
+        return systematic_covariance(J, X2[keep], I[keep], systematic_px) if systematic_px > 0 else 0.0
+    cov = _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source, floor)
     se = np.sqrt(np.diag(cov))
 
     psi, tau, rho, K = unpack(x)
@@ -474,8 +489,46 @@ def _chain_rotations(prepared, n_images: int, K, source) -> np.ndarray:
     return np.asarray(R)
 
 
-def _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source) -> np.ndarray:
-    """sigma^2 (J^T J)^-1, refusing parameters the data do not determine (with a message that says which)."""
+def systematic_covariance(J, pts, pair_index, rms_px: float, degree: int = 2) -> np.ndarray:
+    """Parameter covariance caused by a smooth systematic error in the matched positions.
+
+    Model: the measured positions of pair k carry, besides independent noise, a displacement field
+    ``e_k = Q_k c_k`` spanned by the 2D polynomials of degree <= ``degree`` in each coordinate (m = 12 fields
+    for degree 2), ``Q_k`` orthonormal over that pair's points, ``c_k ~ N(0, s_k^2 I)`` with
+    ``s_k^2 = rms_px^2 n_k / m`` so that the field's RMS over the n_k points is ``rms_px``. Such a field
+    (interpolation or lens-distortion residue, rolling shutter, ...) does not average down with more
+    matches. The linearised least-squares estimate moves by ``-(J^T J)^-1 J^T e``, hence
+    ``cov = (J^T J)^-1 [sum_k s_k^2 (J^T Q_k)(J^T Q_k)^T] (J^T J)^-1``.
+
+    ``J``: (2n, p) Jacobian of the residuals (u, v per point); ``pts`` (n, 2) pixels where the residuals are
+    measured; ``pair_index`` (n,) the pair of each point. Returns (p, p).
+    """
+    pts = np.asarray(pts, dtype=np.float64)
+    scale = np.linalg.norm(J, axis=0)
+    scale = np.where(scale == 0, 1.0, scale)
+    Js = J / scale
+    JtJ_inv = np.linalg.inv(Js.T @ Js)
+    ex = [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i)]
+    m = 2 * len(ex)
+    middle = np.zeros((J.shape[1], J.shape[1]))
+    for k in np.unique(pair_index):  # one independent field per pair (a handful of pairs)
+        sel = np.flatnonzero(pair_index == k)
+        p = pts[sel]
+        c = (p - p.mean(0)) / np.maximum(p.std(0), 1e-9)                  # conditioned coordinates
+        mono = np.stack([c[:, 0] ** i * c[:, 1] ** j for i, j in ex], axis=1)  # (n_k, m / 2)
+        A = np.zeros((2 * len(sel), m))
+        A[0::2, :m // 2] = mono                                           # u component fields
+        A[1::2, m // 2:] = mono                                           # v component fields
+        Q = np.linalg.qr(A)[0]
+        rows = (2 * sel[:, None] + np.arange(2)).ravel()
+        G = Js[rows].T @ Q                                                # (p, m)
+        middle += rms_px ** 2 * len(sel) / m * (G @ G.T)
+    return (JtJ_inv @ middle @ JtJ_inv) / np.outer(scale, scale)
+
+
+def _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source, floor=0.0) -> np.ndarray:
+    """sigma^2 (J^T J)^-1 (+ ``floor``), refusing parameters the data do not determine (with a message that says
+    which)."""
     # scale columns so the condition number reflects the geometry, not the units
     scale = np.linalg.norm(J, axis=0)
     scale = np.where(scale == 0, 1.0, scale)
@@ -488,7 +541,7 @@ def _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source) ->
                 f"{'focal length' if estimate_focal else 'principal point'}: give --focal or --intrinsics",
                 source=source)
         raise DegenerateDataError("the matches do not determine the rotation", source=source)
-    cov = np.linalg.inv(Js.T @ Js) / np.outer(scale, scale) * sigma2
+    cov = np.linalg.inv(Js.T @ Js) / np.outer(scale, scale) * sigma2 + (floor() if callable(floor) else floor)
     if estimate_focal:
         kf = names.index("focal_px")
         f_se = float(np.sqrt(cov[kf, kf]))

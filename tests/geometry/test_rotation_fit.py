@@ -206,7 +206,7 @@ def test_standard_errors_match_the_monte_carlo_scatter(rng, pan_deg):
         x1, x2 = matches(rng, R, n=200, noise=0.0, outliers=0.0)
         x1 = x1 + rng.normal(0, 0.2, x1.shape)
         x2 = x2 + rng.normal(0, 0.2, x2.shape)
-        fit = fit_rotation(x1, x2, None, image_size=(W, H))
+        fit = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.0)
         im = fit.images[1]
         f_se.append(fit.standard_errors["focal_px"])
         z.append([(fit.focal_px - 1100.0) / f_se[-1], (fit.pan_deg - pan_deg) / np.degrees(im.pan_se),
@@ -216,3 +216,24 @@ def test_standard_errors_match_the_monte_carlo_scatter(rng, pan_deg):
     # a 0.1 deg turn barely observes the focal length: its standard error must be large there
     # (about 1/50 of the turn: the SE scales as 1 / angle)
     assert (np.median(f_se) > 30.0) if pan_deg < 1 else (np.median(f_se) < 2.0), np.median(f_se)
+
+
+def test_systematic_floor_matches_the_scatter_of_smooth_error_fields(rng):
+    # matches displaced by random smooth (degree-2) fields of RMS 0.05 px, almost no independent noise: the
+    # reported standard errors with systematic_px=0.05 must match the scatter, and without it be far too small
+    R = relative_rotation(0.0, 0.0, np.radians(2.0), np.radians(1.0))
+    z, z_iid = [], []
+    for _ in range(60):
+        x1, x2 = matches(rng, R, n=200, noise=0.002, outliers=0.0)
+        c = (x2 - x2.mean(0)) / x2.std(0)
+        mono = np.stack([c[:, 0] ** i * c[:, 1] ** j for i in range(3) for j in range(3 - i)], axis=1)
+        field = mono @ rng.normal(size=(6, 2))
+        x2 = x2 + field * 0.05 / np.sqrt(np.mean(np.sum(field ** 2, axis=1)))
+        fit = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.05)
+        iid = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.0)
+        z.append((fit.focal_px - 1100.0) / fit.standard_errors["focal_px"])
+        z_iid.append((iid.focal_px - 1100.0) / iid.standard_errors["focal_px"])
+    assert 0.6 < np.std(z) < 1.4, np.std(z)
+    assert np.std(z_iid) > 5.0, np.std(z_iid)
+    with pytest.raises(InputError, match="systematic_px"):
+        fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=-1.0)
