@@ -13,5 +13,5 @@ stdout:
   rms_px: 0.10438488715233668
   homography_rms_px: 0.10657368296684687
   pure_rotation: true
-  standard_errors: {pan_deg: 0.010113398024370546, tilt_deg: 0.004148740371373188, focal_px: 0.7266869422047405}
+  standard_errors: {pan_deg: 0.011741903419273864, tilt_deg: 0.004816789692888779, focal_px: 0.8437013813523846}
   intrinsics: {fx: 261.8249852203881, fy: 261.8249852203881, ox: 119.5, oy: 89.5, skew: 0.0}

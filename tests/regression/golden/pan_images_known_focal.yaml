@@ -13,5 +13,5 @@ stdout:
   rms_px: 0.10512023102269479
   homography_rms_px: 0.10657368296684687
   pure_rotation: true
-  standard_errors: {pan_deg: 0.0010361613990839745, tilt_deg: 0.001063140014208294}
+  standard_errors: {pan_deg: 0.0012011802246656347, tilt_deg: 0.0012324554486767417}
   intrinsics: {fx: 260.0, fy: 260.0, ox: 119.5, oy: 89.5, skew: 0.0}

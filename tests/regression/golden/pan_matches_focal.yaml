@@ -13,5 +13,5 @@ stdout:
   rms_px: 0.5588338990069456
   homography_rms_px: 0.5505254697673818
   pure_rotation: true
-  standard_errors: {pan_deg: 0.09272193908147164, tilt_deg: 0.03102172225874734, focal_px: 23.51479975923024}
+  standard_errors: {pan_deg: 0.09286656400815749, tilt_deg: 0.03107010902365333, focal_px: 23.551477445459078}
   intrinsics: {fx: 1499.4233171561607, fy: 1499.4233171561607, ox: 319.5, oy: 239.5, skew: 0.0}

@@ -14,5 +14,5 @@ stdout:
   rms_px: 0.6116081656664681
   homography_rms_px: 0.6010369953996634
   pure_rotation: true
-  standard_errors: {pan_deg: 0.005772854412252876, tilt_deg: 0.006081164091196968, roll_deg: 0.015015421439565807}
+  standard_errors: {pan_deg: 0.005780372991126339, tilt_deg: 0.006089084214602195, roll_deg: 0.015034977421544587}
   intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}

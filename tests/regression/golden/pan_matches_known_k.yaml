@@ -13,5 +13,5 @@ stdout:
   rms_px: 0.6116437346933871
   homography_rms_px: 0.6010369953996634
   pure_rotation: true
-  standard_errors: {pan_deg: 0.005740680243189694, tilt_deg: 0.006053780304572394}
+  standard_errors: {pan_deg: 0.005748219903710299, tilt_deg: 0.006061731183487718}
   intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}

@@ -31,9 +31,9 @@ ptz:
     provenance:
       from: pan_matches_result.yaml
     standard_errors:
-      pan_deg: 0.09272193908147164
-      tilt_deg: 0.03102172225874734
-      focal_px: 23.51479975923024
+      pan_deg: 0.09286656400815749
+      tilt_deg: 0.03107010902365333
+      focal_px: 23.551477445459078
 provenance:
   command: ptzcal model init
   inputs:
