@@ -175,7 +175,7 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
     result = run(obj_list, img_list, size, dist_model=dist_model, fix_aspect=fix_aspect)
     if draw_dir and images:
         _draw_found(draw_dir, names, img_list, model, result, (cols, rows))
-    info.update(views=result.views, points=result.points, rms_px=result.rms_px,
+    info.update(views=result.views, points=result.points,  # the overall RMS is reprojection_rms_px
                 per_image=[{"file": n, "rms_px": float(r)} for n, r in zip(names, result.per_view_rms_px,
                                                                               strict=True)])
     inputs = list(corner_files) + ([model_points] if model_points else []) or list(images)

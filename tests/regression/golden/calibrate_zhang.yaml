@@ -17,7 +17,7 @@ stdout:
     command: ptzcal calibrate
     inputs: ['{data}/zhang/data1.txt', '{data}/zhang/data2.txt', '{data}/zhang/data3.txt', '{data}/zhang/data4.txt', '{data}/zhang/data5.txt',
       '{data}/zhang/Model.txt']
-    created: '2026-12-13T19:00:07Z'
+    created: '2026-12-13T19:42:26Z'
     ptzcal_version: 0.1.0
   calibration:
     dist_model: k1k2
@@ -25,7 +25,6 @@ stdout:
     corner_files: 5
     views: 5
     points: 1280
-    rms_px: 0.33688908285710684
     per_image:
     - {file: '{data}/zhang/data1.txt', rms_px: 0.3478364008074199}
     - {file: '{data}/zhang/data2.txt', rms_px: 0.23301392458352774}
