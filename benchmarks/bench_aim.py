@@ -15,6 +15,10 @@ the principal point).
 
 Kinematics: slew time from the closed form against the duration of the simulated state-space trajectory.
 
+Round 2, same run: ``aim`` against its general kernel (pose arrays, distortion), which was round 1's hot path
+(``general s``), and against a floor: the passes no numpy kernel of this maths avoids (two arctan and one sqrt
+per pixel, in cache-sized blocks, and writing the four output rows), timed on the same pixels.
+
 Run: ``python -m benchmarks.bench_aim [--quick]``.
 """
 
@@ -59,6 +63,30 @@ def loop_aim(K, pixels, pan, tilt):
     return out
 
 
+def aim_general(K, pixels, pan, tilt):
+    """Round 1's hot path, kept for pose arrays and distortion: blocks of ``_aim_angles``, then wrap on whole arrays."""
+    from ptzcal.geometry import aim as A
+
+    cam, n, b = A._camera(K), len(pixels), A._BLOCK
+    delta_pan, tilt_t = np.empty(n), np.empty(n)
+    for i in range(0, n, b):  # blocks, as aim did
+        delta_pan[i:i + b], tilt_t[i:i + b] = A._aim_angles(cam, pixels[i:i + b], pan, tilt)
+    return A._wrap_sum(pan, delta_pan), tilt_t, delta_pan, tilt_t - tilt
+
+
+def floor_passes(ratios, squares, block: int = 8192):
+    """The unavoidable numpy passes of aim: arctan of the two ratios, sqrt of x^2 + z^2, four output rows."""
+    n = ratios.shape[1]
+    out = np.empty((4, n))
+    for lo in range(0, n, block):
+        sl = slice(lo, lo + block)
+        np.arctan(ratios[0, sl], out=out[0, sl])
+        np.arctan(ratios[1, sl], out=out[1, sl])
+        np.sqrt(squares[sl], out=out[2, sl])
+        out[3, sl] = 0.0
+    return out
+
+
 def speed(quick: bool) -> tuple[dict, list]:
     import cv2
 
@@ -79,14 +107,19 @@ def speed(quick: bool) -> tuple[dict, list]:
     H = K @ relative_rotation(pan, tilt, pan + 0.1, tilt + 0.05) @ np.linalg.inv(K)
     for n in sizes:
         px = big[:n]
-        t_aim, r = best_time(ptzcal.aim, K, px, pan, tilt, repeat=3)
+        t_aim, r = best_time(ptzcal.aim, K, px, pan, tilt, repeat=5)
+        t_gen, _ = best_time(aim_general, K, px, pan, tilt, repeat=5)
+        # the floor's inputs: the same ratios (tan of the angles) and squared norms the kernel meets
+        ratios = np.tan(np.stack([r.delta_pan, r.tilt]))
+        t_floor, _ = best_time(floor_passes, ratios, 1.0 + ratios[0] ** 2, repeat=5)
         t_pred, p = best_time(ptzcal.predict, K, px, (pan, tilt), (pan + 0.1, tilt + 0.05), repeat=3)
         t_cv, q = best_time(cv2.perspectiveTransform, px.reshape(-1, 1, 2), H, repeat=3)
         agree = float(np.max(np.abs(p.pixels - q.reshape(-1, 2))))
         loop_est, fast_est = per_px_loop * n, per_px_fast * n
         rows.append([n, t_aim, loop_est, loop_est / t_aim, fast_est, fast_est / t_aim, t_pred, t_cv, t_cv / t_pred,
-                     agree])
+                     agree, t_gen, t_gen / t_aim, t_floor, t_aim / t_floor, fast_est / t_floor])
     n, t_aim, ratio, ratio_fast = rows[-1][0], rows[-1][1], rows[-1][3], rows[-1][5]
+    agree = max(row[9] for row in rows)
     # the loops' answers are the same numbers
     r = ptzcal.aim(K, big[:200], pan, tilt)
     mine = np.column_stack([r.pan, r.tilt, r.delta_pan, r.delta_tilt])
@@ -99,13 +132,13 @@ def speed(quick: bool) -> tuple[dict, list]:
                     "target": ">= 50x", "measured": f"{ratio_fast:.0f}x", "met": ratio_fast >= 50})
     targets.append({"what": "aim vs loop: same angles (max |diff| rad, 200 px)", "target": "<= 1e-12",
                     "measured": same, "met": same <= 1e-12})
-    agree = max(row[-1] for row in rows)
     targets.append({"what": "predict vs cv2.perspectiveTransform, same H (max |diff| px)", "target": "<= 1e-6",
                     "measured": agree, "met": agree <= 1e-6})
     table = {"title": "Speed: seconds (best of 3); loop time is per-pixel time x N",
              "columns": ["pixels", "aim s", "design loop s (scaled)", "speed-up", "inlined loop s (scaled)",
                          "speed-up", "predict s",
-                         "cv2.perspectiveTransform s", "predict / cv2 speed", "predict vs cv2 max px"],
+                         "cv2.perspectiveTransform s", "predict / cv2 speed", "predict vs cv2 max px",
+                         "general (round 1) s", "aim gain", "floor s", "aim x floor", "inlined loop / floor"],
              "rows": rows}
     return table, targets
 

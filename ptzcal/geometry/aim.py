@@ -297,8 +297,8 @@ def _aim_fast(cam: Intrinsics, px: np.ndarray, pan: float, tilt: float):
             d = delta_pan[sl]
             np.divide(xb, zb, out=d)
             np.arctan(d, out=d)
-            back = zb <= 0.0
-            if back.any():
+            if zb.min() <= 0.0:  # a reduction, no mask, in the common case
+                back = zb <= 0.0
                 # "+ 0.0" turns -0.0 into +0.0: atan2(-0.0, z < 0) would be -pi, outside (-pi, pi]
                 d[back] = np.arctan2(xb[back] + 0.0, zb[back])
             np.multiply(xb, xb, out=xb)
@@ -311,9 +311,8 @@ def _aim_fast(cam: Intrinsics, px: np.ndarray, pan: float, tilt: float):
             np.subtract(t, tilt, out=delta_tilt[sl])
             p = pan_t[sl]
             np.add(d, p0, out=p)  # wrap(pan + delta): one correction, only on the side p0 pushes towards
-            over = p > np.pi if p0 > 0 else p <= -np.pi if p0 < 0 else None
-            if over is not None and over.any():
-                p[over] -= math.copysign(2 * np.pi, p0)
+            if (p0 > 0 and p.max() > np.pi) or (p0 < 0 and p.min() <= -np.pi):
+                p[p > np.pi if p0 > 0 else p <= -np.pi] -= math.copysign(2 * np.pi, p0)
     return delta_pan, tilt_t, pan_t, delta_tilt
 
 
