@@ -11,6 +11,8 @@ Issue 6, item 2. All times are the best of several repeats in this run on this m
 - ``decompose`` on a stack of N camera matrices (one batched call) against ``cv2.decomposeProjectionMatrix`` in a
   Python loop, N = 10^2..10^6. Above 10^4 matrices the loop is timed on 10^4 of them and scaled linearly
   (it is a loop: its time per matrix does not depend on N; the table says which rows are scaled).
+- Round 2: the same decompose kernel with the whole stack as one block (``unblocked``: the round-1 layout, every
+  temporary N long), same matrices, same run, and the time per matrix, which should not grow with N.
 - The memory-bandwidth floor: the time of ``np.sum`` over the same input array (points: N x 5 float64;
   matrices: N x 12 float64) — no method that reads its input can be faster. ``x floor`` is time / floor.
 
@@ -24,7 +26,7 @@ import warnings
 import numpy as np
 
 from benchmarks import plots
-from benchmarks.bench_decompose import cv2_loop, make_stack
+from benchmarks.bench_decompose import cv2_loop, make_stack, ours_unblocked
 from benchmarks.bench_estimate import textbook_dlt, volume_points
 from benchmarks.common import best_time, main
 from ptzcal.geometry import dlt
@@ -81,8 +83,11 @@ def decompose_rows(sizes):
         m = min(n, LOOP_CAP)
         t_loop, _ = best_time(cv2_loop, P[:m], repeat=3 if m < LOOP_CAP else 2)
         t_loop *= n / m
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t_flat, _ = best_time(ours_unblocked, P, "trucco", repeat=_repeat(n))
         rows.append([n, t_ours, t_loop, "timed" if m == n else f"scaled from {m}", t_loop / t_ours, floor,
-                     t_ours / floor])
+                     t_ours / floor, t_ours / n * 1e6, t_flat, t_flat / t_ours])
     return rows
 
 
@@ -99,8 +104,8 @@ def run(quick: bool = False) -> dict:
          "target": ">= 6x", "measured": f"{d[3]:.1f}x", "met": bool(d[3] >= 6)},
         {"what": f"decompose (batched) vs cv2.decomposeProjectionMatrix loop at {m5[0]:.0e} matrices (issue 2)",
          "target": ">= 20x", "measured": f"{m5[4]:.1f}x", "met": bool(m5[4] >= 20)},
-        {"what": f"decompose (batched) vs the loop at {big:.0e} matrices", "target": "reported",
-         "measured": f"{m[4]:.1f}x", "met": True},
+        {"what": f"decompose (batched) vs the loop at {big:.0e} matrices (round-2 goal: no drop with N)",
+         "target": ">= 20x", "measured": f"{m[4]:.1f}x", "met": bool(m[4] >= 20)},
         {"what": f"estimate (refined, ML) vs cv2.calibrateCamera on the same points at {r[0]:.0e} points",
          "target": ">= 1x (not slower than OpenCV)", "measured": f"{r[3]:.2f}x", "met": bool(r[3] >= 1)},
     ]
@@ -132,7 +137,7 @@ def run(quick: bool = False) -> dict:
              "rows": ref_rows},
             {"title": "decompose: one batched call vs cv2.decomposeProjectionMatrix in a Python loop",
              "columns": ["matrices", "ptzcal s", "opencv loop s", "loop timing", "speed-up", "floor s (np.sum)",
-                         "ptzcal x floor"],
+                         "ptzcal x floor", "ptzcal us/matrix", "unblocked s (round-1 layout)", "blocked gain"],
              "rows": dec_rows},
         ],
         "targets": targets,
