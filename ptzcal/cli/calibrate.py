@@ -11,17 +11,6 @@ from ..chessboard import DIST_MODELS
 from . import options
 
 
-def _size(text):
-    import re
-
-    from ..errors import InputError
-
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
-    if not m or int(m.group(1)) <= 0 or int(m.group(2)) <= 0:
-        raise InputError(f"image size must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}")
-    return int(m.group(1)), int(m.group(2))
-
-
 def _drawn_name(draw_dir, image_file) -> str:
     return os.path.join(draw_dir, os.path.splitext(os.path.basename(image_file))[0] + "_corners.png")
 
@@ -61,7 +50,7 @@ def _draw_found(draw_dir, names, corners, model_points, result, board) -> None:
               help="Corner file per view (rows of x y pairs, e.g. Zhang's data1.txt) instead of IMAGES; repeat.")
 @click.option("--model-points", type=click.Path(dir_okay=False), default=None,
               help="Target points for --corners: rows of x y pairs (Z = 0) or x y z.")
-@click.option("--image-size", default=None, help="WIDTHxHEIGHT of the images the corner files come from.")
+@options.image_size("WIDTHxHEIGHT of the images the corner files come from.")
 @click.option("--draw", "draw_dir", type=click.Path(file_okay=False), default=None,
               help="Write each image with its detected corners to this folder (PNG).")
 @click.option("--progress/--no-progress", default=None, help="Progress bar on stderr (default: when a terminal).")
@@ -110,7 +99,7 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
             raise click.UsageError("--corners needs --model-points and --image-size")
         from ..io.text import read_table
 
-        size = _size(image_size)
+        size = image_size
         def points_in(table, path, dims):
             try:
                 return corners_from_rows(table, dims)

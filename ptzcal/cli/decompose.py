@@ -5,23 +5,10 @@ Thin layer: read (:mod:`ptzcal.io.matrices`), decompose (:func:`ptzcal.geometry.
 
 from __future__ import annotations
 
-import re
-
 import click
 
 from ..errors import PtzcalError
 from . import options
-
-_SIZE = re.compile(r"^\s*(\d+)\s*[xX,]\s*(\d+)\s*$")
-
-
-def _image_size(ctx, param, value):
-    if value is None:
-        return None
-    m = _SIZE.match(value)
-    if not m or int(m.group(1)) <= 0 or int(m.group(2)) <= 0:
-        raise click.BadParameter(f"expected WxH with positive integers, e.g. 1920x1080, got {value!r}")
-    return int(m.group(1)), int(m.group(2))
 
 
 @click.command()
@@ -37,8 +24,7 @@ def _image_size(ctx, param, value):
                    "camera x axis level and y axis down, positive turning x towards y.")
 @click.option("--points", "points_file", type=click.Path(dir_okay=False), default=None,
               help="World points in front of the camera (rows X Y Z [u v]) to choose the sign of the matrix.")
-@click.option("--image-size", callback=_image_size, default=None, metavar="WxH",
-              help="Record image_width/image_height, so the output serves as an --intrinsics file.")
+@options.image_size("Record image_width/image_height, so the output serves as an --intrinsics file.")
 @click.option("--frame", type=click.Choice(["opencv", "trucco"]), default="opencv", show_default=True,
               help="Camera frame of rotation/translation: opencv (x right, y down) or trucco (x, y negated).")
 @options.output

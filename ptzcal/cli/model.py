@@ -23,12 +23,6 @@ def _write_model(model, path) -> None:
         write_text(path, text)
 
 
-def _parse_size(text):
-    from .calibrate import _size
-
-    return _size(text)
-
-
 @click.group(name="model")
 def model():
     """Build and inspect PTZ model files (docs/model-file.md)."""
@@ -41,11 +35,11 @@ def model():
 @click.option("--ox", type=float, default=None, help="Principal point u (px); default the image centre.")
 @click.option("--oy", type=float, default=None, help="Principal point v (px); default the image centre.")
 @click.option("--skew", type=float, default=None, help="Skew (px); default 0.")
-@click.option("--size", "size", default=None, help="Image size WIDTHxHEIGHT in pixels.")
+@options.image_size("Image size WIDTHxHEIGHT in pixels.")
 @click.option("--name", "camera_name", default=None, help="camera_name (default: the source's, or 'camera').")
 @click.option("--zoom", type=float, default=None, help="Also store these intrinsics as zoom step Z.")
 @options.output
-def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
+def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output):
     """Start a model from SOURCE (decompose/calibrate output or any camera file) or from given values.
 
     Values given as options override the source's.
@@ -53,7 +47,7 @@ def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
     \b
     Examples:
       ptzcal model init cam.yaml --name dome-1 -o model.yaml
-      ptzcal model init --fx 1436 --size 1280x720 -o model.yaml
+      ptzcal model init --fx 1436 --image-size 1280x720 -o model.yaml
     """
     from ..errors import InputError
     from ..geometry.camera import Intrinsics
@@ -62,7 +56,7 @@ def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
 
     src = load_model(source) if source else None
     base = src.intrinsics_at(None) if src is not None else None
-    w, h = _parse_size(size) if size else (base.image_width, base.image_height) if base else (None, None)
+    w, h = image_size or ((base.image_width, base.image_height) if base else (None, None))
     if base is None and fx is None:
         raise click.UsageError("give a SOURCE file or at least --fx")
     vals = base.as_dict() if base is not None else {"fx": fx, "fy": fy if fy is not None else fx, "ox": ox,
@@ -75,7 +69,7 @@ def init(source, fx, fy, ox, oy, skew, size, camera_name, zoom, output):
     for k, c in (("ox", w), ("oy", h)):
         if vals[k] is None:
             if c is None:
-                raise InputError(f"--{k} not given and the image size is unknown: give --{k} or --size WxH")
+                raise InputError(f"--{k} not given and the image size is unknown: give --{k} or --image-size WxH")
             vals[k] = (c - 1) / 2.0
     intr = Intrinsics(image_width=w, image_height=h,
                       distortion_model=base.distortion_model if base else "none",

@@ -11,6 +11,8 @@ Usage in a command module::
 
 from __future__ import annotations
 
+import re
+
 import click
 
 from ..io.output import emit as _emit
@@ -43,6 +45,31 @@ def input_file(name="input", required=True):
 def emit(result, output, fmt_name):
     """Write ``result`` in ``fmt_name`` to ``output`` (or stdout); atomic for files."""
     _emit(result, output, fmt_name)
+
+
+class ImageSize(click.ParamType):
+    """``WxH`` (also ``W,H``): the image size in pixels as (width, height), both positive integers
+    (at least ``minimum``)."""
+
+    name = "WxH"
+
+    def __init__(self, minimum: int = 1):
+        self.minimum = minimum
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        m = re.fullmatch(r"\s*(\d+)\s*[xX,]\s*(\d+)\s*", str(value))
+        if not m or min(int(m.group(1)), int(m.group(2))) < self.minimum:
+            least = f" of at least {self.minimum}x{self.minimum}" if self.minimum > 1 else ""
+            self.fail(f"expected WIDTHxHEIGHT in pixels{least}, e.g. 1280x960, got {value!r}", param, ctx)
+        return int(m.group(1)), int(m.group(2))
+
+
+def image_size(help: str, default: str | None = None, minimum: int = 1):  # noqa: A002 - click's name
+    """``--image-size WxH`` (alias ``--size``), parsed to (width, height); one spelling for every command."""
+    return click.option("--image-size", "--size", "image_size", type=ImageSize(minimum), default=default,
+                        show_default=default is not None, help=help)
 
 
 #: ``--zoom Z``: pick the intrinsics at this zoom value from a PTZ model file's zoom table.

@@ -7,14 +7,6 @@ import click
 from . import options
 
 
-def _size(ctx, param, value):
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WxH, e.g. 1280x960, got {value!r}") from None
-    return w, h
-
-
 @click.command()
 @options.seed
 @click.option("--points", "n_points", type=click.IntRange(min=6), default=60, show_default=True,
@@ -28,8 +20,7 @@ def _size(ctx, param, value):
 @click.option("--aspect", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
               help="fy / fx.")
 @click.option("--skew", type=float, default=0.0, show_default=True, metavar="PX", help="Skew K[0, 1] in pixels.")
-@click.option("--size", "image_size", default="1280x960", show_default=True, callback=_size, metavar="WxH",
-              help="Image size.")
+@options.image_size("Image size.", default="1280x960", minimum=16)
 @click.option("--a34-zero", is_flag=True, help="Put the world origin on the camera's principal plane (a34 = 0).")
 @click.option("--truth", "truth_file", type=click.Path(dir_okay=False), default=None,
               help="Write the true camera (K, R, T, camera_matrix, camera_center, noise) to this YAML file.")

@@ -7,16 +7,6 @@ import click
 from . import options
 
 
-def _size(ctx, param, value):
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WxH, e.g. 1920x1080, got {value!r}") from None
-    if w < 16 or h < 16:
-        raise click.BadParameter(f"image size must be at least 16x16, got {value}")
-    return w, h
-
-
 def _floats(n=None):
     def parse(ctx, param, value):
         if value is None:
@@ -39,8 +29,7 @@ def _floats(n=None):
               help="Matched pixels per pair of consecutive frames (fewer when they overlap less).")
 @click.option("--noise", "noise_px", type=click.FloatRange(min=0), default=0.5, show_default=True, metavar="PX",
               help="Standard deviation of the Gaussian noise on every matched pixel.")
-@click.option("--size", "image_size", default="1920x1080", show_default=True, callback=_size, metavar="WxH",
-              help="Image size of the default camera.")
+@options.image_size("Image size of the default camera.", default="1920x1080", minimum=16)
 @click.option("--focal-range", default="1400,4200", show_default=True, callback=_floats(2), metavar="MIN,MAX",
               help="Focal length (px) at zoom 0 and zoom 1 of the default camera (geometric in between).")
 @click.option("--zoom", "zooms", default="0", show_default=True, callback=_floats(), metavar="Z1,Z2,...",
