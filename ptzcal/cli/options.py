@@ -68,7 +68,7 @@ class ImageSize(click.ParamType):
 
 def image_size(help: str, default: str | None = None, minimum: int = 1):  # noqa: A002 - click's name
     """``--image-size WxH`` (alias ``--size``), parsed to (width, height); one spelling for every command."""
-    return click.option("--image-size", "--size", "image_size", type=ImageSize(minimum), default=default,
+    return click.option("--image-size", "--size", "image_size", type=ImageSize(minimum), default=default, metavar="WxH",
                         show_default=default is not None, help=help)
 
 
