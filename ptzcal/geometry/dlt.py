@@ -603,6 +603,8 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     """
     if method not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
+        raise InputError(f"max_iterations must be a positive integer, got {max_iterations!r}")
     world, image = check_correspondences(world, image)
     n = world.shape[0]
     notes: list[str] = []

@@ -193,6 +193,9 @@ def test_bad_method():
     rig = make_rig(0, n_points=20)
     with pytest.raises(InputError, match="method must be one of"):
         dlt.estimate(rig.world, rig.image, method="svd")
+    for bad in (0, -3, 2.5, True):  # scipy's own ValueError must not leak
+        with pytest.raises(InputError, match="max_iterations must be a positive integer"):
+            dlt.estimate(rig.world, rig.image, max_iterations=bad)
 
 
 def test_zhang_planar_data_refused_as_coplanar(shared_data):
