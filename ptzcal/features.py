@@ -148,10 +148,18 @@ def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> 
     return f1.points[idx], f2.points[best[idx]]
 
 
+#: --draw: residual magnitude bins (px) and their BGR colours (green, yellow, orange, red)
+DRAW_BINS_PX = (0.5, 1.0, 2.0)
+DRAW_COLOURS = ((80, 210, 60), (40, 220, 240), (0, 140, 255), (40, 40, 235))
+
+
 def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, magnify: float = 20.0,
-                 max_width: int = 2400) -> np.ndarray:
-    """A BGR picture: the two images side by side, inlier matches as green lines, and in image 2 the
-    residual vectors (model prediction minus measurement) magnified ``magnify`` times, in red.
+                 max_width: int = 2400, max_lines: int = 150, title: str | None = None) -> np.ndarray:
+    """A BGR picture of a fit for a person: the two images side by side (slightly dimmed), every inlier
+    marked in both, a spatially spread subset of at most ``max_lines`` matches as thin translucent
+    lines, and in image 2 every residual vector (model prediction minus measurement) magnified
+    ``magnify`` times, coloured by its length (green < 0.5 px, yellow < 1, orange < 2, red >= 2 px).
+    A banner holds ``title`` and a legend; the picture is at most ``max_width`` pixels wide.
     """
     import cv2
 
@@ -159,26 +167,63 @@ def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, 
         return cv2.cvtColor(im, cv2.COLOR_GRAY2BGR) if im.ndim == 2 else im.copy()
 
     a, b = bgr(image1), bgr(image2)
+    gap = max(4, a.shape[1] // 200)
     h = max(a.shape[0], b.shape[0])
-    canvas = np.zeros((h, a.shape[1] + b.shape[1], 3), np.uint8)
+    canvas = np.full((h, a.shape[1] + gap + b.shape[1], 3), 255, np.uint8)
     canvas[:a.shape[0], :a.shape[1]] = a
-    canvas[:b.shape[0], a.shape[1]:] = b
+    canvas[:b.shape[0], a.shape[1] + gap:] = b
     s = min(1.0, max_width / canvas.shape[1])
     if s < 1.0:
         canvas = cv2.resize(canvas, (round(canvas.shape[1] * s), round(canvas.shape[0] * s)),
                             interpolation=cv2.INTER_AREA)
-    off = np.array([a.shape[1], 0.0])
-    p1 = np.asarray(pts1) * s
-    p2 = (np.asarray(pts2) + off) * s
-    tip = p2 + np.asarray(residuals) * magnify * s
+    canvas = cv2.addWeighted(canvas, 0.7, np.zeros_like(canvas), 0.0, 20.0)  # dim: the overlay stands out
+    pts1, pts2, res = (np.asarray(x, dtype=np.float64).reshape(-1, 2) for x in (pts1, pts2, residuals))
+    off = np.array([a.shape[1] + gap, 0.0])
+    p1, p2 = pts1 * s, (pts2 + off) * s
+    # match lines: one per cell of a 16 x 12 grid over image 1 (spread over the picture), at most max_lines
+    cell = np.floor(pts1 / np.maximum([a.shape[1] / 16, a.shape[0] / 12], 1)).astype(int)
+    _, pick = np.unique(cell[:, 0] * 1000 + cell[:, 1], return_index=True)
+    pick = pick[np.linspace(0, len(pick) - 1, min(max_lines, len(pick))).astype(int)] if len(pick) else pick
+    overlay = canvas.copy()
+    cv2.polylines(overlay, list(np.stack([p1[pick], p2[pick]], 1).round().astype(np.int32)), False,
+                  (255, 200, 80), 1, cv2.LINE_AA)
+    canvas = cv2.addWeighted(overlay, 0.55, canvas, 0.45, 0.0)
+    # every inlier: a small cross in both images
+    r = 2
+    for p in (p1, p2):
+        q = p.round().astype(np.int32)
+        ticks = np.concatenate([np.stack([q - [r, 0], q + [r, 0]], 1), np.stack([q - [0, r], q + [0, r]], 1)])
+        cv2.polylines(canvas, list(ticks), False, (255, 255, 255), 1, cv2.LINE_AA)
+    # residual vectors by length bin
+    length = np.hypot(res[:, 0], res[:, 1])
+    bins = np.digitize(length, DRAW_BINS_PX)
+    tips = p2 + res * magnify * s
     lw = max(1, round(2 * s))
-    lines = np.stack([p1, p2], axis=1).round().astype(np.int32)
-    cv2.polylines(canvas, list(lines), False, (0, 200, 0), 1, cv2.LINE_AA)
-    vecs = np.stack([p2, tip], axis=1).round().astype(np.int32)
-    cv2.polylines(canvas, list(vecs), False, (0, 0, 255), lw, cv2.LINE_AA)
-    cv2.putText(canvas, f"{len(p1)} inliers, residuals x{magnify:g} (red)", (10, 30), cv2.FONT_HERSHEY_SIMPLEX,
-                0.9, (0, 255, 255), 2, cv2.LINE_AA)
-    return canvas
+    for k, colour in enumerate(DRAW_COLOURS):
+        sel = bins == k
+        if sel.any():
+            cv2.polylines(canvas, list(np.stack([p2[sel], tips[sel]], 1).round().astype(np.int32)), False, colour,
+                          lw, cv2.LINE_AA)
+    # banner: title, then the legend with the count in each bin
+    font, fs = cv2.FONT_HERSHEY_SIMPLEX, 0.6
+    banner = np.full((64, canvas.shape[1], 3), 30, np.uint8)
+    cv2.putText(banner, title or f"{len(p1)} inliers", (10, 24), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+    x = 10
+    labels = [f"< {DRAW_BINS_PX[0]:g} px", *(f"{lo:g}-{hi:g} px" for lo, hi in zip(DRAW_BINS_PX, DRAW_BINS_PX[1:],
+                                                                                 strict=False)),
+              f">= {DRAW_BINS_PX[-1]:g} px"]
+    head = f"residuals x{magnify:g} in image 2 (median {np.median(length) if len(length) else 0:.2f} px):"
+    cv2.putText(banner, head, (x, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+    x += cv2.getTextSize(head, font, fs, 1)[0][0] + 14
+    for colour, label, count in zip(DRAW_COLOURS, labels, np.bincount(bins, minlength=4), strict=True):
+        cv2.line(banner, (x, 47), (x + 24, 47), colour, 3, cv2.LINE_AA)
+        text = f"{label} ({count})"
+        cv2.putText(banner, text, (x + 30, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+        x += 30 + cv2.getTextSize(text, font, fs, 1)[0][0] + 18
+    note = f"{len(pick)} of {len(p1)} matches drawn as lines"
+    cv2.putText(banner, note, (canvas.shape[1] - cv2.getTextSize(note, font, fs, 1)[0][0] - 10, 24), font, fs,
+                (200, 200, 200), 1, cv2.LINE_AA)
+    return np.concatenate([banner, canvas], axis=0)
 
 
 def _as_image(img, k: int):
@@ -272,6 +317,9 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     source = names[0] if n_images == 2 and names else None
     if n_images == 2:
         i, j, p1, p2 = pairs[0]
+        if estimate_center:  # refused there with the reason (one pair has one rotation axis)
+            return fit_rotations(pairs, 2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
+                                 estimate_center=True, source=source)
         return fit_rotation(p1, p2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1, source=source)
     fit = fit_rotations(pairs, n_images, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
                         estimate_center=estimate_center)

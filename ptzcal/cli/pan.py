@@ -89,5 +89,13 @@ def _draw(fit, images, draw_file):
 
     p1, p2, res = residual_vectors(fit, 0)
     # residual = prediction - measurement, drawn from the measured point in image 2
-    picture = draw_matches(read_image(images[0], gray=False), read_image(images[1], gray=False), p1, p2, res)
+    d = fit.as_dict()
+    title = f"pan {d['pan_deg']:+.4f} deg, tilt {d['tilt_deg']:+.4f} deg"
+    title += f", roll {d['roll_deg']:+.4f} deg" if "roll_deg" in d else ""
+    title += f", f {d['focal_px']:.1f} px{' (estimated)' if d['focal_estimated'] else ''}"
+    title += f", {d['inliers']} of {d['matches']} matches inliers, RMS {d['rms_px']:.2f} px"
+    if len(images) > 2:
+        title += f" (images 1-2 of {len(images)})"
+    picture = draw_matches(read_image(images[0], gray=False), read_image(images[1], gray=False), p1, p2, res,
+                           title=title)
     write_png(draw_file, picture)

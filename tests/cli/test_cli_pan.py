@@ -57,7 +57,9 @@ def test_pan_self_calibrated_full_yaml_and_draw(runner, cli, rendered, tmp_path)
     r = yaml.safe_load(res.stdout)
     assert r["focal_estimated"] is True and abs(r["focal_px"] - 800) / 800 < 0.01
     assert abs(r["pan_deg"] - 4.0) < 0.02 and abs(r["roll_deg"]) < 0.02 and "focal_px" in r["standard_errors"]
-    assert cv2.imread(str(png)).shape[1] == 1280
+    picture = cv2.imread(str(png))
+    assert picture.shape == (64 + 480, 640 + 4 + 640, 3)  # banner, then the two views with a 4 px gap
+    assert (picture[:64] == 30).mean() > 0.8 and picture[64:].std() > 20  # a dark banner with text, then content
 
 
 def test_pan_intrinsics_file_and_matches(runner, cli, tmp_path, rng):
@@ -105,3 +107,40 @@ def test_alcatraz_refused_cli(runner, cli, shared_data):
     assert res.exit_code == 1
     assert "rotation model leaves" in res.stderr and "the camera moved, or the scene is too close" in res.stderr
     assert str(d / "alcatraz1.jpg") in res.stderr
+
+
+def test_estimate_center_refuses_a_pair_and_a_single_axis(runner, cli, rendered, tmp_path):
+    v1, v2 = str(rendered / "view2_view1.png"), str(rendered / "view2.png")
+    out = tmp_path / "never.yaml"
+    res = runner.invoke(cli, ["pan", v1, v2, "--estimate-center", "-o", str(out)])
+    assert res.exit_code == 1 and "principal point cannot be estimated: a pair has only one rotation axis" in res.stderr
+    assert not out.exists()
+    # three views turning about the vertical axis only (pan 0, 2, 4 deg): the principal point is not determined
+    import cv2
+
+    from ptzcal.synth.pair import render_pair
+
+    img = cv2.imread(v1)
+    paths = [v1]
+    for k, pan in enumerate((2.0, 4.0)):
+        view, _ = render_pair(img, np.radians(pan), 0.0, 800.0, np.radians(10.0))
+        paths.append(str(tmp_path / f"p{k}.png"))
+        cv2.imwrite(paths[-1], view)
+    res = runner.invoke(cli, ["pan", *paths, "--estimate-center", "--tilt", "10"])
+    assert res.exit_code == 1 and "all rotations are about one axis" in res.stderr, res.stderr
+
+
+def test_identical_and_differently_sized_images(runner, cli, rendered, tmp_path):
+    import cv2
+
+    v1 = str(rendered / "view2_view1.png")
+    res = runner.invoke(cli, ["pan", v1, v1, "--focal", "800", "--format", "json"])
+    assert res.exit_code == 0, res.output
+    r = json.loads(res.stdout)
+    assert abs(r["pan_deg"]) < 1e-9 and abs(r["tilt_deg"]) < 1e-9 and r["rms_px"] < 1e-9
+    res = runner.invoke(cli, ["pan", v1, v1])  # no rotation: the focal length is not observable
+    assert res.exit_code == 1 and "too small" in res.stderr and "--focal" in res.stderr
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), cv2.imread(v1)[:400, :600])
+    res = runner.invoke(cli, ["pan", v1, str(small), "--focal", "800"])
+    assert res.exit_code == 1 and "images must all have the same size" in res.stderr and "600x400" in res.stderr
