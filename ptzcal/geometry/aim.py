@@ -407,9 +407,15 @@ def in_image(pixels, image_size) -> np.ndarray:
     """True where ``(u, v)`` lies on the image ``(width, height)``: ``-0.5 <= u <= W - 0.5`` (same for v).
 
     Pixel centres are at integer coordinates (OpenCV), so the image covers half a pixel beyond them.
-    NaN pixels are outside.
+    NaN pixels are outside. ``pixels`` (..., 2); returns a boolean array (...).
+
+    >>> in_image([[-0.5, 0.0], [639.6, 10.0]], (640, 480)).tolist()
+    [True, False]
     """
-    w, h = image_size
+    w, h = _size(image_size)
+    pixels = np.asarray(pixels, dtype=np.float64)
+    if pixels.shape[-1:] != (2,):
+        raise InputError(f"pixels must have shape (..., 2), got {pixels.shape}")
     u, v = pixels[..., 0], pixels[..., 1]
     with np.errstate(invalid="ignore"):
         return (u >= -0.5) & (u <= w - 0.5) & (v >= -0.5) & (v <= h - 0.5)
@@ -468,6 +474,29 @@ def _homography(H, px) -> tuple[np.ndarray, np.ndarray]:
     return out, w
 
 
+def _size(image_size) -> tuple[int, int]:
+    """(width, height) as two positive integers, else InputError."""
+    try:
+        w, h = image_size
+        ok = int(w) == w and int(h) == h and w > 0 and h > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"image size must be (width, height) in pixels, two positive integers, got {image_size!r}")
+    return int(w), int(h)
+
+
+def _positive(x, name: str) -> float:
+    """A positive finite scalar, else InputError."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not (np.isfinite(v) and v > 0):
+        raise InputError(f"{name} must be a positive number, got {x!r}")
+    return v
+
+
 def _pose(pose, name: str) -> tuple[np.ndarray, np.ndarray]:
     if len(pose) != 2:
         raise InputError(f"{name} must be (pan, tilt), got {pose!r}")
@@ -493,7 +522,7 @@ def axis_move_time(distance, max_rate, max_accel):
     (1.4142135623730951, 4.0)
     """
     d = np.abs(np.asarray(distance, dtype=np.float64))
-    v, a = float(max_rate), float(max_accel)
+    v, a = _positive(max_rate, "max rate"), _positive(max_accel, "max acceleration")
     return np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
 
 
@@ -535,6 +564,7 @@ def head_state_space(dt: float, b) -> tuple[np.ndarray, np.ndarray]:
     ``b = (b1, b2)``: rate change per step at full input (``a_i dt``). Returns A (4, 4), B (4, 2).
     """
     b1, b2 = _limit(b, "b")
+    dt = _positive(dt, "time step dt")
     A = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=np.float64)
     B = np.array([[0, 0], [0, 0], [b1, 0], [0, b2]], dtype=np.float64)
     return A, B
@@ -547,7 +577,10 @@ def simulate_head(s0, inputs, dt: float, b) -> np.ndarray:
     ``rate(k) = rate(0) + b cumsum(u)(k - 1)``, ``angle(k) = angle(0) + dt sum_{j<k} rate(j)``.
     """
     s0 = np.asarray(s0, dtype=np.float64)
-    u = np.asarray(inputs, dtype=np.float64).reshape(-1, 2)
+    if s0.shape != (4,) or not np.all(np.isfinite(s0)):
+        raise InputError(f"initial state must be 4 finite numbers [pan, tilt, pan_rate, tilt_rate], got {s0.shape}")
+    u = as_points(inputs, 2, "inputs", min_count=0)
+    dt = _positive(dt, "time step dt")
     bb = _limit(b, "b")
     rates = s0[2:] + np.vstack([np.zeros((1, 2)), np.cumsum(u * bb, axis=0)])
     angles = s0[:2] + dt * np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1], axis=0)])

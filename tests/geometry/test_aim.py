@@ -335,3 +335,19 @@ def test_real_ptz_trajectory_aim_tracks_the_next_frame(shared_data, seq):
     r = aim(cam, seen.pixels, pan[:-1], tilt[:-1])
     np.testing.assert_allclose(np.degrees(wrap_angle(r.pan - pan[1:])), 0, atol=1e-9)
     np.testing.assert_allclose(np.degrees(r.tilt - tilt[1:]), 0, atol=1e-9)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: predict(np.eye(3), [[1.0, 2.0]], (0, 0), (0, 0), image_size=(0, 5)), "image size must be"),
+    (lambda: in_image([[1.0, 2.0]], (640.5, 480)), "image size must be"),
+    (lambda: in_image([[1.0, 2.0, 3.0]], (640, 480)), r"shape \(\.\.\., 2\)"),
+    (lambda: axis_move_time(1.0, 1.0, 0.0), "max acceleration must be a positive number"),
+    (lambda: axis_move_time(1.0, np.nan, 1.0), "max rate must be a positive number"),
+    (lambda: head_state_space(-0.1, (1.0, 1.0)), "time step dt must be a positive number"),
+    (lambda: simulate_head([0.0, 0.0, 0.0], np.zeros((3, 2)), 0.1, (1.0, 1.0)), "initial state must be 4"),
+    (lambda: simulate_head(np.zeros(4), np.zeros((3, 2)), 0.0, (1.0, 1.0)), "time step dt"),
+    (lambda: simulate_head(np.zeros(4), [[np.nan, 0.0]], 0.1, (1.0, 1.0)), "non-finite"),
+])
+def test_kinematics_and_view_checks_say_what_they_got(call, message):
+    with pytest.raises(InputError, match=message):
+        call()
