@@ -417,8 +417,10 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
                split=np.empty(n, dtype=bool), minority=np.empty(n, dtype=np.intp), total=np.empty(n, dtype=np.intp))
     sel = _axis_selection(axes)
     with np.errstate(divide="ignore", invalid="ignore"):  # only matrices that fail a check divide by zero
-        for lo in range(0, n, _BLOCK):  # cache-sized blocks of matrices, not a loop over matrices
-            _decompose_block(stack[lo:lo + _BLOCK], points, method == "trucco", frame == "trucco", sel, out, lo)
+        # n // _BLOCK equal blocks of _BLOCK to 2 _BLOCK matrices (no small remainder block: each costs ~250 calls)
+        edges = np.linspace(0, n, max(1, n // _BLOCK) + 1).astype(np.intp)
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):  # cache-sized blocks, not a loop over matrices
+            _decompose_block(stack[lo:hi], points, method == "trucco", frame == "trucco", sel, out, int(lo))
     for code, (cls, reason) in enumerate(_FAILURES, start=1):
         bad = out["fail"] == code
         if bad.any():

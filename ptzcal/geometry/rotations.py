@@ -143,8 +143,9 @@ def rotvec_from_rotation(R) -> np.ndarray:
     if not np.isfinite(flat).all():
         raise InputError("rotation matrices must be finite (got NaN or inf)")
     out = np.empty((len(flat), 3))
-    for lo in range(0, len(flat), _BLOCK):  # cache-sized blocks of rotations, not a loop over rotations
-        _rotvec_block(flat[lo:lo + _BLOCK], out[lo:lo + _BLOCK], lo)
+    edges = np.linspace(0, len(flat), max(1, len(flat) // _BLOCK) + 1).astype(np.intp)  # blocks of 1 to 2 _BLOCK
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):  # cache-sized blocks, not a loop over rotations
+        _rotvec_block(flat[lo:hi], out[lo:hi], int(lo))
     return out.reshape(R.shape[:-2] + (3,))
 
 

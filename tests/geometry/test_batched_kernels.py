@@ -85,10 +85,11 @@ def test_rotvec_of_tiny_rotations_has_a_small_relative_error(rng, angle):
 
 
 def test_rotvec_refuses_mirrors_bad_shapes_and_nan():
-    good = Rotation.random(5000, random_state=3).as_matrix()
+    good = Rotation.random(3 * rot_mod._BLOCK, random_state=3).as_matrix()
+    k = 2 * rot_mod._BLOCK + 100  # in the third block
     mirrored = good.copy()
-    mirrored[4500] = np.diag([1.0, 1.0, -1.0]) @ mirrored[4500]  # past the first block
-    with pytest.raises(InputError, match=r"rotation matrix 4500 has determinant -1"):
+    mirrored[k] = np.diag([1.0, 1.0, -1.0]) @ mirrored[k]
+    with pytest.raises(InputError, match=rf"rotation matrix {k} has determinant -1"):
         rotvec_from_rotation(mirrored)
     with pytest.raises(InputError, match=r"shape \(\.\.\., 3, 3\), got \(3, 4\)"):
         rotvec_from_rotation(np.zeros((3, 4)))
@@ -137,12 +138,12 @@ def _stack(n, seed):
 
 
 def test_decompose_blocks_match_single_matrices_and_truth():
-    n = dec_mod._BLOCK + 300
+    n = 2 * dec_mod._BLOCK + 300  # two blocks, split at n // 2
     P, K, R, C = _stack(n, seed=21)
     P[-5:, 1] *= -1  # mirrored v axis at the end of the second block: left-handed, fy < 0
     d = dec_mod.decompose(P)
     assert list(d.handedness[-5:]) == ["left"] * 5 and np.all(d.fy[-5:] < 0) and np.all(d.fy[:-5] > 0)
-    for i in (0, dec_mod._BLOCK - 1, dec_mod._BLOCK, n - 1):  # both sides of the block edge
+    for i in (0, n // 2 - 1, n // 2, n - 1):  # both sides of the block edge
         one = dec_mod.decompose(P[i])
         for key in ("fx", "fy", "ox", "oy", "pan_deg", "tilt_deg", "roll_deg"):
             assert getattr(d, key)[i] == getattr(one, key)
