@@ -29,7 +29,8 @@ so that, with zero skew and rows r1, r2, r3 of R,
 fx, fy > 0 before the same handedness rule.
 
 A stack (N, 3, 4) is decomposed without a Python loop over the matrices: every step is an elementwise
-operation on arrays of length N (component-first layout).
+operation on arrays of matrices (component-first layout), run on cache-sized blocks of 8192 to 16384 matrices
+so the time per matrix does not grow with N (docs/performance.md).
 
 World orientation (docs/conventions.md, "World orientation"): with the world up axis ``world_up``,
 ``tilt_deg`` is the elevation of the optical axis above the horizontal plane (positive looking up),
