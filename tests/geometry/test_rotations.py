@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 
 from ptzcal.geometry.rotations import (
@@ -86,8 +87,12 @@ def test_rotvec_round_trip_and_nearest(R):
 
 
 def test_nearest_rotation_of_reflection_is_proper():
-    Rn = nearest_rotation(np.diag([1.0, 1.0, -1.0]))
-    assert np.linalg.det(Rn) > 0
+    M = np.diag([1.0, 1.0, -1.0])
+    Rn = nearest_rotation(M)
+    np.testing.assert_allclose(Rn @ Rn.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(Rn) == pytest.approx(1.0, abs=1e-12)
+    # the nearest proper rotation: ||R - M||_F^2 = 6 - 2 tr(R^T M) >= 6 - 2 (1 + 1 - 1) = 4
+    assert np.linalg.norm(Rn - M) == pytest.approx(2.0, abs=1e-12)
 
 
 def test_wrap_deg_half_open():
