@@ -154,7 +154,8 @@ def test_usage_errors_exit_2(runner, cli, tmp_path, args):
     f = tmp_path / "cam.txt"
     f.write_text(rows(P))
     res = run(runner, cli, [str(f), *args])
-    assert res.exit_code == 2
+    assert res.exit_code == 2 and not res.stdout
+    assert f"Invalid value for '{args[0]}'" in res.stderr and repr(args[1]) in res.stderr
 
 
 def test_warning_is_one_line(runner, cli, tmp_path):
