@@ -112,14 +112,9 @@ class Head:
 def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None = None) -> None:
     """Emit named columns (arrays (N,)) as one mapping (single pixel) or a list of N rows; ``extra``
     (scalars) is added to every row."""
-    from ..io.output import to_builtin
+    from ..io.output import dumps_columns, emit_text
 
-    keys = list(columns)
-    # + 0.0 turns -0.0 into 0.0 (no "tilt_deg: -0.0" for a pixel on the horizon line)
-    values = [to_builtin(np.asarray(c) + 0.0 if np.asarray(c).dtype.kind == "f" else np.asarray(c))
-              for c in columns.values()]
-    rows = [dict(zip(keys, vals, strict=True), **(extra or {})) for vals in zip(*values, strict=True)]
-    options.emit(rows[0] if single else rows, output, fmt)
+    emit_text(dumps_columns(columns, fmt, extra, single), output)
 
 
 def write_trajectory(path, cam, pixel, start, traj) -> None:

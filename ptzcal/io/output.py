@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 import sys
@@ -52,7 +53,7 @@ def _repr_list(dumper, data):
 _Dumper.add_representer(list, _repr_list)
 
 
-def dumps(result, fmt: str = "yaml") -> str:
+def dumps(result, fmt: str = "yaml", *, plain: bool = False) -> str:
     """Serialize ``result`` (a mapping, or for CSV a list of flat mappings) as text.
 
     ``fmt`` is ``yaml`` (short numeric lists in flow style), ``json`` or ``csv``; NaN/inf become null.
@@ -64,7 +65,7 @@ def dumps(result, fmt: str = "yaml") -> str:
     u,v
     1.0,
     """
-    data = to_builtin(result)
+    data = result if plain else to_builtin(result)  # plain: already Python values (see dumps_columns)
     if fmt == "json":
         return json.dumps(data, indent=2) + "\n"
     if fmt == "csv":
@@ -77,6 +78,59 @@ def dumps(result, fmt: str = "yaml") -> str:
                 writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
         return buf.getvalue()
     return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=120)
+
+
+def builtin_columns(columns: dict) -> dict[str, list]:
+    """Named columns (arrays (N,)) as lists of Python values, converted a whole column at a time:
+    floats (-0.0 as 0.0, NaN/inf as None), ints, bools.
+
+    >>> builtin_columns({"u": np.array([1.5, np.nan, -0.0]), "ok": np.array([True, False, True])})
+    {'u': [1.5, None, 0.0], 'ok': [True, False, True]}
+    """
+    out = {}
+    for name, col in columns.items():  # a few columns, each converted by numpy
+        a = np.asarray(col)
+        if a.dtype.kind == "f":
+            a = a + 0.0  # -0.0 -> 0.0 (no "tilt_deg: -0.0" for a pixel on the horizon line)
+            bad = ~np.isfinite(a)
+            if bad.any():
+                a = a.astype(object)
+                a[bad] = None
+        out[str(name)] = a.tolist() if a.dtype != object else [to_builtin(v) for v in a.tolist()]
+    return out
+
+
+def dumps_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, single: bool = False) -> str:
+    """Serialize named columns (arrays (N,)) as N rows (one mapping when ``single``), each with the scalars
+    ``extra``; the same text as :func:`dumps` of the list of row mappings, without a conversion per value.
+
+    >>> print(dumps_columns({"u": np.array([1.0, 2.0]), "in_view": np.array([True, False])}, "csv"), end="")
+    u,in_view
+    1.0,True
+    2.0,False
+    """
+    cols = builtin_columns(columns)
+    extra = to_builtin(dict(extra or {}))
+    n = len(next(iter(cols.values()))) if cols else 0
+    if fmt == "csv":
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")  # None is written as an empty cell
+        writer.writerow([*cols, *extra])
+        rows = zip(*cols.values(), *(itertools.repeat(v, n) for v in extra.values()), strict=True)
+        writer.writerows(itertools.islice(rows, 1) if single else rows)
+        return buf.getvalue()
+    keys = list(cols)
+    rows = [dict(zip(keys, vals, strict=True), **extra) for vals in zip(*cols.values(), strict=True)]
+    return dumps(rows[0] if single else rows, fmt, plain=True)
+
+
+def emit_text(text: str, output: str | None = None) -> None:
+    """Write ``text`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
+    if output in (None, "-"):
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        write_text(output, text)
 
 
 def emit(result, output: str | None = None, fmt: str = "yaml") -> None:
