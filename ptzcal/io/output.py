@@ -135,9 +135,4 @@ def emit_text(text: str, output: str | None = None) -> None:
 
 def emit(result, output: str | None = None, fmt: str = "yaml") -> None:
     """Write ``result`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
-    text = dumps(result, fmt)
-    if output in (None, "-"):
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    else:
-        write_text(output, text)
+    emit_text(dumps(result, fmt), output)
