@@ -123,6 +123,10 @@ def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> 
         b = b.astype(np.float32)
         na, nb = (a * a).sum(1), (b * b).sum(1)
         r2 = ratio * ratio                                            # ratio test on squared distances
+    # distances straight out of one product: [a, |a|^2, 1] . [-2 b, 1, |b|^2] = |a|^2 + |b|^2 - 2 a.b
+    one_a, one_b = np.ones((len(a), 1), np.float32), np.ones((len(b), 1), np.float32)
+    a = np.hstack([a, na[:, None], one_a])
+    b = np.hstack([-2.0 * b, one_b, nb[:, None]])
     n = len(a)
     best = np.empty(n, np.intp)
     d1 = np.empty(n, np.float32)
@@ -130,9 +134,6 @@ def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> 
     col_min = np.full(len(b), np.inf, np.float32)                     # best distance of each feature of image 2
     for s in range(0, n, block):
         d = a[s:s + block] @ b.T
-        d *= -2.0
-        d += na[s:s + block, None]
-        d += nb[None, :]                                              # distances, in place
         rows = np.arange(len(d))
         k = np.argmin(d, axis=1)
         best[s:s + len(d)] = k
