@@ -71,7 +71,7 @@ def _errors(p, R12, focal=None):
 def run(quick: bool = False) -> dict:
     import cv2
 
-    from ptzcal.features import detect, estimate_rotation, match
+    from ptzcal.features import _detect_all, detect, estimate_rotation, match
     from ptzcal.geometry.rotation_fit import fit_rotation
 
     cv2.setNumThreads(2)
@@ -96,7 +96,7 @@ def run(quick: bool = False) -> dict:
     # what dominates the default path (one pair)
     p = pairs[0]
     t_det, f1 = best_time(detect, p["gray1"], repeat=rep)
-    f2 = detect(p["gray2"])
+    t_both, (f1, f2) = best_time(_detect_all, [p["gray1"], p["gray2"]], ["1", "2"], "sift", None, False, repeat=rep)
     t_match, (x1, x2) = best_time(match, f1, f2, repeat=rep)
     t0 = time.perf_counter()
     fit_rotation(x1, x2, None, image_size=(W, H), tilt1=p["tilt1"])
@@ -113,8 +113,9 @@ def run(quick: bool = False) -> dict:
              "columns": ["pair", "K known", "self-cal (default)", "--fast", "Stitcher", "Stitcher / default",
                          "inliers"], "rows": spd},
             {"title": "Where the default path spends its time (one pair, s)",
-             "columns": ["detect SIFT (per image)", "match (8000 x 8000)", "MAGSAC + fit + errors"],
-             "rows": [[t_det, t_match, t_fit]]},
+             "columns": ["detect SIFT (one image)", "detect both (2 threads)", "match (8000 x 8000)",
+                         "MAGSAC + fit + errors"],
+             "rows": [[t_det, t_both, t_match, t_fit]]},
         ],
         "targets": [
             {"what": "K known: max pan/tilt error (deg)", "target": "<= 0.01", "measured": worst["known"],
