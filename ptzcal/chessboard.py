@@ -62,14 +62,32 @@ def parse_board(text: str) -> tuple[int, int]:
 
 
 def board_points(cols: int, rows: int, square: float) -> np.ndarray:
-    """Model corners (cols*rows, 3) on Z = 0, row by row, in the order OpenCV's detectors return them."""
+    """Model corners (cols*rows, 3) on Z = 0, row by row, in the order OpenCV's detectors return them.
+
+    ``square`` is the side of one square (any length unit; the intrinsics do not depend on it).
+
+    >>> board_points(3, 2, 0.025)[[0, 1, 3]].tolist()
+    [[0.0, 0.0, 0.0], [0.025, 0.0, 0.0], [0.0, 0.025, 0.0]]
+    """
+    if int(cols) != cols or int(rows) != rows or cols < 2 or rows < 2:
+        raise InputError(f"a chessboard needs at least 2x2 inner corners, got {cols}x{rows}")
+    if not (np.isfinite(square) and square > 0):
+        raise InputError(f"square size must be a positive number, got {square!r}")
     grid = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * float(square)
     return np.hstack([grid, np.zeros((grid.shape[0], 1))])
 
 
 def detect_corners(gray: np.ndarray, board: tuple[int, int], detector: str = "classic") -> np.ndarray | None:
-    """Chessboard inner corners (N, 2) in pixels of a gray uint8 image, or None when not found."""
+    """Chessboard inner corners (N, 2) in pixels of a gray uint8 image (H, W), or None when not found.
+
+    ``board`` is (cols, rows) of inner corners, as :func:`parse_board` returns it. The corners come in
+    OpenCV's order (row by row), matching :func:`board_points`.
+    """
     import cv2
+
+    gray = np.asarray(gray)
+    if gray.ndim != 2 or gray.dtype != np.uint8:
+        raise InputError(f"corner detection needs a gray uint8 image (H, W), got {gray.dtype} {gray.shape}")
 
     if detector == "sb":
         ok, corners = cv2.findChessboardCornersSB(gray, board, cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
@@ -107,8 +125,18 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
 
     ``image_size`` is (width, height). Standard errors come from OpenCV's ``stdDeviationsIntrinsics``
     (the LM covariance scaled by the residual variance).
+
+    Example: ``calibrate([board_points(9, 6, 0.025)] * n, corners_per_view, (640, 480), "k1k2")``.
     """
     import cv2
+
+    try:
+        w, h = image_size
+        ok = int(w) == w and int(h) == h and w > 0 and h > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"image size must be (width, height), two positive integers, got {image_size!r}")
 
     if dist_model not in DIST_MODELS:
         raise InputError(f"distortion model must be one of {', '.join(DIST_MODELS)}, got {dist_model!r}")
@@ -134,7 +162,7 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
         flags |= cv2.CALIB_FIX_ASPECT_RATIO
     if fix_principal_point:
         flags |= cv2.CALIB_FIX_PRINCIPAL_POINT
-    w, h = int(image_size[0]), int(image_size[1])
+    w, h = int(w), int(h)
     K0 = np.array([[1.0, 0, (w - 1) / 2], [0, 1.0, (h - 1) / 2], [0, 0, 1]])
     try:
         rms, K, dist, rvecs, tvecs, std_in, _std_ex, per_view = cv2.calibrateCameraExtended(
