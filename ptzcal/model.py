@@ -223,6 +223,16 @@ class PTZModel:
             raise InputError(f"zoom value {dup:g} appears twice in the zoom table", source=self.source,
                              key="ptz.zoom")
         object.__setattr__(self, "zoom_table", steps)
+        fx_steps = np.diff([s.fx for s in steps])
+        if (fx_steps > 0).any() and (fx_steps < 0).any():  # real zoom lenses: fx monotone in zoom
+            import warnings
+
+            from .errors import PtzcalWarning
+
+            where = f"{self.source}: " if self.source else ""
+            warnings.warn(f"{where}ptz.zoom: fx rises and falls with zoom ({', '.join(f'{s.fx:g}' for s in steps)} "
+                          f"px at zoom {', '.join(f'{s.zoom:g}' for s in steps)}); interpolation follows the steps, "
+                          "but check their zoom values", PtzcalWarning, stacklevel=3)
         if self.intrinsics is None and not steps:
             raise InputError("a model needs intrinsics or a zoom table", source=self.source, key="intrinsics")
         for name in ("image_width", "image_height"):

@@ -79,9 +79,12 @@ class LazyGroup(click.Group):
                 click.echo(f"ptzcal: error: {exc}", err=True)
                 ctx.exit(1)
             finally:
+                said = set()
                 for w in caught:
                     if issubclass(w.category, PtzcalWarning):
-                        click.echo(f"ptzcal: warning: {w.message}", err=True)
+                        if str(w.message) not in said:  # once, however often a copy of the data repeats it
+                            said.add(str(w.message))
+                            click.echo(f"ptzcal: warning: {w.message}", err=True)
                     else:
                         warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 

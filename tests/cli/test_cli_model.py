@@ -141,3 +141,14 @@ def test_show_plot_without_zoom_table_and_broken_file(runner, cli, model_file, t
     bad.write_text(Path(SAMPLE).read_text().replace("direction: 1", "direction: sideways", 1))
     r = runner.invoke(cli, ["model", "show", str(bad)])
     assert r.exit_code == 1 and str(bad) in r.stderr and "ptz.pan.direction" in r.stderr
+
+
+def test_a_repeated_warning_is_printed_once(runner, cli, tmp_path):
+    bad = tmp_path / "bumpy.yaml"
+    bad.write_text(Path(SAMPLE).read_text().replace("fx: 2437.36\n    fy: 2437.36", "fx: 1500.0\n    fy: 1500.0", 1))
+    out = tmp_path / "out.yaml"
+    r = runner.invoke(cli, ["model", "add-zoom", str(bad), SAMPLE, "--zoom", "0.6", "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == len(set(lines)) >= 1 and all(ln.startswith("ptzcal: warning: ") for ln in lines)
+    assert f"{bad}: ptz.zoom: fx rises and falls" in lines[0]

@@ -152,3 +152,17 @@ def test_duplicate_zoom_and_add_step():
     assert m.with_zoom_step(ZoomStep(2, 2100, 2100, 320, 240), replace_existing=True).zoom_table[-1].fx == 2100
     with pytest.raises(InputError, match="twice"):
         PTZModel(zoom_table=_table([1, 1], [1000, 2000]))
+
+
+def test_warns_when_fx_rises_and_falls_with_zoom():
+    import warnings
+
+    from ptzcal.errors import PtzcalWarning
+
+    with pytest.warns(PtzcalWarning, match=r"fx rises and falls with zoom \(1000, 2000, 1500 px at zoom 0, 1, 2\)"):
+        PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1, 2], [1000, 2000, 1500]),
+                 source="m.yaml")
+    with warnings.catch_warnings():  # monotone either way, or flat steps: silent
+        warnings.simplefilter("error", PtzcalWarning)
+        for f in ([1000, 2000, 3000], [3000, 2000, 1000], [1000, 1000, 3000]):
+            PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1, 2], f))
