@@ -39,6 +39,12 @@ def estimate(points, world_file, image_file, method, refine, free_skew, ransac_p
     from ..geometry.dlt import estimate as run_estimate
     from ..io.points import read_correspondences
 
+    # usage errors (exit 2), as click's own: which inputs were given
+    if points is not None and (world_file is not None or image_file is not None):
+        raise click.UsageError("give either POINTS or --world and --image, not both")
+    if points is None and (world_file is None or image_file is None):
+        raise click.UsageError("no input: give a POINTS file (rows X Y Z u v, or - for stdin) or both --world "
+                               "and --image")
     world, image, source = read_correspondences(points, world_file, image_file)
     try:
         result = run_estimate(world, image, method=method, refine=refine, free_skew=free_skew,

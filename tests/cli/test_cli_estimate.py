@@ -117,7 +117,11 @@ def test_missing_file_and_usage_errors(runner, cli, tmp_path):
     res = runner.invoke(cli, ["estimate", str(tmp_path / "nope.txt")])
     assert res.exit_code == 1 and "nope.txt: file not found" in res.stderr
     res = runner.invoke(cli, ["estimate"])
-    assert res.exit_code == 1 and "no input" in res.stderr
+    assert res.exit_code == 2 and "no input" in res.stderr
+    res = runner.invoke(cli, ["estimate", "x.txt", "--world", "w.txt"])
+    assert res.exit_code == 2 and "not both" in res.stderr
+    res = runner.invoke(cli, ["estimate", "--world", "w.txt"])
+    assert res.exit_code == 2 and "both --world and --image" in res.stderr
     assert runner.invoke(cli, ["estimate", "x.txt", "--method", "svd"]).exit_code == 2
     assert runner.invoke(cli, ["estimate", "x.txt", "--ransac", "-1"]).exit_code == 2
 
