@@ -164,7 +164,7 @@ def add_zoom(model_file, result, zoom, replace, output):
 @click.option("--device", "devices", multiple=True, type=float, help="Device value of each --result.")
 @click.option("--reference-device", type=float, default=None,
               help="Device value of the results' first image (angle 0); adds that pair.")
-@click.option("--range", "device_range", type=float, nargs=2, default=None,
+@click.option("--range", "device_range", type=float, nargs=2, default=None, metavar="MIN MAX",
               help="Device range MIN MAX the head accepts (default: keep the model's).")
 @click.option("--dry-run", is_flag=True, help="Print the fit, do not write the model.")
 @options.output
