@@ -8,7 +8,7 @@ that truth: pan/tilt errors (degrees), the angle of ``R_est^T R_true``, and the 
 OpenCV: ``cv2.Stitcher_create(cv2.Stitcher_PANORAMA)``, ``estimateTransform([img1, img2])``,
 ``cameras()``; its focal is in work-scale pixels, rescaled by ``workScale()``; its camera R is
 camera-to-panorama, so the relative rotation is ``R12 = R_2^T R_1``. Times are best of repeats,
-in the same run, on the same machine.
+in the same run, on the same machine (best of 3).
 
 Run: ``python -m benchmarks.bench_pan [--quick]``.
 """
@@ -76,7 +76,7 @@ def run(quick: bool = False) -> dict:
 
     cv2.setNumThreads(2)
     pairs = _pairs(quick)
-    rep = 1 if quick else 2
+    rep = 1 if quick else 3  # best of 3 (benchmarks/common.py): the machine is shared with other jobs
     acc, spd = [], []
     worst = {"known": 0.0, "focal": 0.0, "time": 0.0, "better": True}
     for p in pairs:
