@@ -30,11 +30,21 @@ def source_name(path) -> str:
 
 
 def read_text(path) -> str:
-    """Return the text of ``path`` (``-`` reads standard input); InputError when it cannot be read."""
+    """Return the text of ``path`` (``-`` reads standard input); InputError when it cannot be read.
+
+    UTF-8, with a leading byte-order mark (as Windows tools write) dropped, so that it is not taken for
+    a header cell; bytes that are not UTF-8 (an image, a binary file) are refused, also on stdin.
+    """
     if str(path) == STDIN:
-        return sys.stdin.read()
+        raw = getattr(sys.stdin, "buffer", None)
+        if raw is None:  # a text stream without bytes underneath (tests, embedding)
+            return sys.stdin.read().removeprefix("\ufeff")
+        try:
+            return raw.read().decode("utf-8-sig")
+        except UnicodeDecodeError:
+            raise InputError("not a text file (cannot decode as UTF-8)", source=source_name(path)) from None
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:
             return fh.read()
     except FileNotFoundError:
         raise InputError("file not found", source=str(path)) from None

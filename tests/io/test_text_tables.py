@@ -8,6 +8,7 @@ import pytest
 from ptzcal.errors import InputError
 from ptzcal.io import text as text_mod
 from ptzcal.io.text import parse_table
+from tests.conftest import ROOT
 
 
 def _slow(text, ncols):
@@ -50,3 +51,22 @@ def test_bad_tables_still_name_the_line(text, message):
     with pytest.raises(InputError) as exc:
         parse_table(text, 2, "t.txt")
     assert str(exc.value) == message
+
+
+def test_byte_order_mark_is_not_taken_for_a_header(tmp_path):
+    # a BOM (Windows tools) before "1 2" made the first row look non-numeric: it was dropped as a header
+    p = tmp_path / "pixels.csv"
+    p.write_bytes(b"\xef\xbb\xbf1,2\n3,4\n")
+    from ptzcal.io.text import read_table
+
+    np.testing.assert_array_equal(read_table(p, 2), [[1.0, 2.0], [3.0, 4.0]])
+
+
+def test_binary_standard_input_is_refused(runner, cli):
+    res = runner.invoke(cli, ["decompose", "-"], input=b"\x89PNG\r\n\x1a\n\xff\xfe\x00\x01" * 8)
+    assert res.exit_code == 1 and res.stderr == "ptzcal: error: <stdin>: not a text file (cannot decode as UTF-8)\n"
+    model = str(ROOT / "samples" / "ptz_model.yaml")
+    res = runner.invoke(cli, ["center", "--pixels", "-", "--intrinsics", model, "--clamp"],
+                        input=b"\xef\xbb\xbf639.5 359.5\n")
+    assert res.exit_code == 0, res.stderr
+    assert res.stdout.startswith("- u: 639.5\n  v: 359.5\n")
