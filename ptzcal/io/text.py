@@ -71,7 +71,7 @@ def looks_structured(text: str) -> bool:
 def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> np.ndarray:
     """Parse a numeric table; every row must have ``ncols`` columns (one of them if a tuple).
 
-    Returns float64 (N, ncols). A single non-numeric line before the data is taken as a header.
+    Returns float64 (N, ncols). A single line of words before the data (no cell a number) is a header.
 
     >>> parse_table("u v\\n1, 2\\n3 4  # a comment\\n", 2, "pixels.txt").tolist()
     [[1.0, 2.0], [3.0, 4.0]]
@@ -95,7 +95,8 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> 
         try:
             vals = [float(c) for c in cells]
         except ValueError:
-            if not seen_data and not header_skipped:
+            # a header has no number in it: "1 2a" is a broken first row, not a header to drop silently
+            if not seen_data and not header_skipped and not any(_is_float(c) for c in cells):
                 header_skipped = True
                 continue
             bad = next(c for c in cells if not _is_float(c))
@@ -126,7 +127,8 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
     for raw in text.splitlines(keepends=True):  # up to the first data line (a header is skipped)
         line = raw.split("#", 1)[0].strip()
         if line:
-            if not all(_is_float(c) for c in _SPLIT.split(line) if c):
+            cells = [c for c in _SPLIT.split(line) if c]
+            if not any(_is_float(c) for c in cells):  # a header (no number in it): skipped
                 start += len(raw)
             break
         start += len(raw)

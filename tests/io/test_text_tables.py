@@ -70,3 +70,10 @@ def test_binary_standard_input_is_refused(runner, cli):
                         input=b"\xef\xbb\xbf639.5 359.5\n")
     assert res.exit_code == 0, res.stderr
     assert res.stdout.startswith("- u: 639.5\n  v: 359.5\n")
+
+
+def test_a_broken_first_row_is_an_error_not_a_dropped_header():
+    with pytest.raises(InputError) as exc:
+        parse_table("1 2a\n3 4\n", 2, "t.txt")
+    assert str(exc.value) == "t.txt:1: not a number: '2a'"
+    np.testing.assert_array_equal(parse_table("x1 y1\n1 2\n", 2, "t.txt"), [[1.0, 2.0]])  # words: a header
