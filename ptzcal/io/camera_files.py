@@ -27,7 +27,15 @@ import yaml
 from .. import __version__
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
-from ..model import DISTORTION_MODELS, SCHEMA_VERSION, PTZModel, UnitMapping, ZoomStep, distortion_model_for
+from ..model import (
+    DISTORTION_MODELS,
+    SCHEMA_VERSION,
+    PTZModel,
+    UnitMapping,
+    ZoomStep,
+    distortion_model_for,
+    model_from_intrinsics,
+)
 from .output import dumps, to_builtin
 from .text import parse_mapping, read_text, source_name
 
@@ -306,11 +314,6 @@ def model_from_mapping(data: dict, source: str) -> PTZModel:
                     reprojection_rms_px=None if rms is None else _number(rms, "avg_reprojection_error", source))
 
 
-def intrinsics_from_mapping(data: dict, source: str, zoom=None, extrapolate: bool = False) -> Intrinsics:
-    """Intrinsics from a parsed mapping of any supported camera format, at ``zoom`` for a model file."""
-    return model_from_mapping(data, source).intrinsics_at(zoom, extrapolate=extrapolate)
-
-
 def load_model(path) -> PTZModel:
     """Read a :class:`PTZModel` from any supported camera file (or ``-``).
 
@@ -335,8 +338,7 @@ def _as_model(model_or_intrinsics) -> PTZModel:
     if isinstance(model_or_intrinsics, PTZModel):
         return model_or_intrinsics
     if isinstance(model_or_intrinsics, Intrinsics):
-        i = model_or_intrinsics
-        return PTZModel(image_width=i.image_width, image_height=i.image_height, intrinsics=i)
+        return model_from_intrinsics(model_or_intrinsics)
     raise TypeError(f"expected a PTZModel or Intrinsics, got {type(model_or_intrinsics).__name__}")
 
 
