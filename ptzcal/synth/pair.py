@@ -66,10 +66,15 @@ def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, fir
     # warpPerspective maps dst(x) = src(H^-1 x): passing H renders view 2 from view 1
     flags = cv2.INTER_CUBIC if interpolation is None else interpolation
     view2 = cv2.warpPerspective(image, H, (w, h), flags=flags, borderMode=cv2.BORDER_CONSTANT)
-    truth = {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
-             "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": float(focal_px),
-             "image_width": w, "image_height": h, "intrinsics": cam.as_dict(), "R12": R12, "homography": H}
-    return view2, truth
+    return view2, _truth(pan, tilt, first_tilt, cam, R12)
+
+
+def _truth(pan, tilt, first_tilt, cam: Intrinsics, R12) -> dict:
+    """The truth mapping of a rendered pair (degrees at the edge; R12 and H map view 1 to view 2)."""
+    return {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
+            "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": cam.fx,
+            "image_width": cam.image_width, "image_height": cam.image_height, "intrinsics": cam.as_dict(),
+            "R12": R12, "homography": rotation_homography(cam.K, R12)}
 
 
 def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, first_tilt: float = 0.0,
@@ -100,9 +105,4 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
     flags = cv2.INTER_LANCZOS4 if interpolation is None else interpolation
     views = [cv2.warpPerspective(image, rotation_homography(cam.K, B.T @ Bs), (w, h), flags=flags,
                                  borderMode=cv2.BORDER_CONSTANT) for B in (B1, B2)]
-    R12 = B2.T @ B1
-    truth = {"pan_deg": float(np.degrees(pan)), "tilt_deg": float(np.degrees(tilt)),
-             "first_tilt_deg": float(np.degrees(first_tilt)), "focal_px": float(focal_px),
-             "image_width": w, "image_height": h, "intrinsics": cam.as_dict(), "R12": R12,
-             "homography": rotation_homography(cam.K, R12)}
-    return views[0], views[1], truth
+    return views[0], views[1], _truth(pan, tilt, first_tilt, cam, B2.T @ B1)
