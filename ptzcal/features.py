@@ -30,6 +30,7 @@ from .geometry.camera import Intrinsics
 from .geometry.rotation_fit import (
     MIN_MATCHES,
     RotationFit,
+    check_center_estimable,
     fit_rotation,
     fit_rotations,
     pairwise_consistency,
@@ -279,6 +280,9 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
             desc = ", ".join(f"{n} is {g.shape[1]}x{g.shape[0]}" for n, g in zip(names, grays, strict=True))
             raise InputError(f"images must all have the same size: {desc}")
         image_size = (grays[0].shape[1], grays[0].shape[0])
+    if estimate_center:  # refuse before detecting anything
+        check_center_estimable(2 if pts1 is not None else len(grays), model,
+                               names[0] if len(grays) == 2 or pts1 is not None and names else None)
     if pts1 is not None or pts2 is not None:
         if pts1 is None or pts2 is None:
             raise InputError("give both pts1 and pts2")
@@ -318,9 +322,6 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     source = names[0] if n_images == 2 and names else None
     if n_images == 2:
         i, j, p1, p2 = pairs[0]
-        if estimate_center:  # refused there with the reason (one pair has one rotation axis)
-            return fit_rotations(pairs, 2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
-                                 estimate_center=True, source=source)
         return fit_rotation(p1, p2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1, source=source)
     fit = fit_rotations(pairs, n_images, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
                         estimate_center=estimate_center)

@@ -333,10 +333,8 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
         estimate_focal = True if estimate_focal is None else estimate_focal
     estimate_focal = bool(estimate_focal)
     width = intrinsics.image_width or (image_size[0] if image_size is not None else 2 * intrinsics.ox + 1)
-    if estimate_center and (n_images < 3 or model == "pan"):
-        why = "a pair has only one rotation axis" if n_images < 3 else "the pan model turns about one axis"
-        raise DegenerateDataError(f"the principal point cannot be estimated: {why} "
-                                  "(use 3+ images turning about two axes, or drop --estimate-center)", source=source)
+    if estimate_center:
+        check_center_estimable(n_images, model, source)
     # ---- validate, robust homography per pair, initial pairwise rotations
     center = np.array([intrinsics.ox, intrinsics.oy])
     prepared = []
@@ -455,6 +453,14 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
                        matches=int(sum(len(p["pts1"]) for p in prepared)), inliers=int(counts.sum()),
                        rms_px=rms, homography_rms_px=rms_h, pure_rotation=pure, standard_errors=sh,
                        residuals=res_split, pairs=prepared, covariance=cov[:n_rot, :n_rot])
+
+
+def check_center_estimable(n_images: int, model: str, source=None) -> None:
+    """DegenerateDataError unless 3+ images in a model that can turn about two axes (before any work is done)."""
+    if n_images < 3 or model == "pan":
+        why = "a pair has only one rotation axis" if n_images < 3 else "the pan model turns about one axis"
+        raise DegenerateDataError(f"the principal point cannot be estimated: {why} "
+                                  "(use 3+ images turning about two axes, or drop --estimate-center)", source=source)
 
 
 def _K(intrinsics: Intrinsics, f, c) -> np.ndarray:
