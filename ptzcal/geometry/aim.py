@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import EstimationError, InputError
 from .camera import Intrinsics
 from .rotation_fit import rotation_homography
 from .rotations import relative_rotation, wrap_angle
@@ -71,6 +71,20 @@ def _angle(a, name: str) -> np.ndarray:
         raise InputError(f"{name} must be finite, got {arr[bad].flat[0]}" if arr.ndim else
                          f"{name} must be finite, got {a!r}")
     return arr
+
+
+#: pixels farther than this from the origin are refused: squares of their rays would overflow float64
+_MAX_PIXEL = 1e9
+
+
+def _pixels(pixels) -> np.ndarray:
+    """Finite pixels (N, 2), N >= 1, within ``_MAX_PIXEL`` of the image origin; InputError otherwise."""
+    px = as_points(pixels, 2, "pixels")
+    if max(px.max(), -px.min()) > _MAX_PIXEL:  # two reductions, no temporary: this is on the hot path
+        i = int(np.flatnonzero(np.abs(px).max(axis=1) > _MAX_PIXEL)[0])
+        raise InputError(f"pixels must lie within {_MAX_PIXEL:g} px of the image, got ({px[i, 0]:g}, {px[i, 1]:g}) "
+                         f"at row {i}")
+    return px
 
 
 def _normalized_from_pixels(K, pixels) -> np.ndarray:
@@ -334,7 +348,7 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     (False, 10.0)
     """
     cam = _camera(intrinsics_or_K)
-    px = as_points(pixels, 2, "pixels")
+    px = _pixels(pixels)
     pan = _angle(pan, "pan")
     tilt = _angle(tilt, "tilt")
     delta_tilt = None
@@ -349,6 +363,11 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     else:
         delta_pan, tilt_t = _aim_angles(cam, px, pan, tilt)
         pan_t = _wrap_sum(pan, delta_pan)
+    lost = ~(np.isfinite(delta_pan) & np.isfinite(tilt_t))
+    if lost.any():  # e.g. a pixel far outside the image, where the distortion model cannot be inverted
+        i = int(np.flatnonzero(lost)[0])
+        raise EstimationError(f"pixel ({px[i, 0]:g}, {px[i, 1]:g}) at row {i} gives no direction ({int(lost.sum())} "
+                              f"of {len(lost)} pixels): undistortion failed, is it far outside the image?")
     reachable = np.ones(tilt_t.shape, dtype=bool)
     t_rng, p_rng = _range(tilt_range, "tilt range"), _range(pan_range, "pan range")
     if t_rng is not None:
@@ -380,7 +399,7 @@ def aim_shortcut(intrinsics_or_K, pixels, pan=0.0, tilt=0.0) -> AimResult:
     Exact only at zero tilt along the image axes; kept to measure its error (docs/aiming.md).
     """
     cam = _camera(intrinsics_or_K)
-    px = as_points(pixels, 2, "pixels")
+    px = _pixels(pixels)
     pan, tilt = _angle(pan, "pan"), _angle(tilt, "tilt")
     dpan = np.arctan((px[:, 0] - cam.ox) / cam.fx)
     dtilt = np.arctan((cam.oy - px[:, 1]) / cam.fy)
@@ -436,7 +455,7 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     array([[463.7, 480. ]])
     """
     cam = _camera(intrinsics_or_K)
-    px = as_points(pixels, 2, "pixels")
+    px = _pixels(pixels)
     (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
     R12 = relative_rotation(p1, t1, p2, t2)
     if R12.ndim == 2 and _distortion(cam) is None:

@@ -351,3 +351,24 @@ def test_real_ptz_trajectory_aim_tracks_the_next_frame(shared_data, seq):
 def test_kinematics_and_view_checks_say_what_they_got(call, message):
     with pytest.raises(InputError, match=message):
         call()
+
+
+def test_far_pixels_are_refused_not_overflowed():
+    # |u| ~ 1e308 overflowed the squares of the ray (tilt 0 instead of -45 deg, or NaN with distortion)
+    for call in (lambda px: aim(K0, px), lambda px: predict(K0, px, (0, 0), (0.1, 0))):
+        with pytest.raises(InputError, match=r"within 1e\+09 px of the image, got \(1e\+308, 5\) at row 1"):
+            call([[640.0, 360.0], [1e308, 5.0]])
+    r = aim(K0, [[640.0 + 1e8, 360.0 + 1e8]])  # far but representable: the exact answer
+    assert np.degrees(r.tilt[0]) == pytest.approx(-45.0, abs=1e-4)
+
+
+def test_a_pixel_without_direction_is_an_error_not_nan(monkeypatch):
+    from ptzcal.errors import EstimationError
+    from ptzcal.geometry import aim as aim_mod
+
+    cam = Intrinsics(fx=1000.0, fy=1000.0, ox=640.0, oy=360.0, distortion_model="plumb_bob",
+                     distortion=(-0.1, 0.0, 0.0, 0.0, 0.0))
+    monkeypatch.setattr(aim_mod, "_aim_angles", lambda cam, px, pan, tilt: (np.array([0.1, np.nan]),
+                                                                            np.array([0.0, np.nan])))
+    with pytest.raises(EstimationError, match=r"pixel \(3000, 5\) at row 1 gives no direction \(1 of 2"):
+        aim(cam, [[640.0, 360.0], [3000.0, 5.0]])
