@@ -276,20 +276,23 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
     m = np.ascontiguousarray(S.transpose(1, 2, 0))
     sq = m * m
     sq3 = sq[:, :3].sum(axis=1)  # (3, n) squared norms of the rows of M[:, :3]
-    row2 = sq3 + sq[:, 3]  # (3, n) squared row norms of M
     g2 = sq3[2]
     gamma = np.sqrt(g2)
-    fail[gamma <= _TINY * np.sqrt(row2.sum(axis=0))] = 1
+    # the checks are relative to the columns they involve: world coordinates far from their origin (e.g. UTM,
+    # a large fourth column) or in small units are still a camera
+    fail[gamma <= _TINY * np.sqrt(sq3.sum(axis=0))] = 1
     m /= gamma
-    row_norm = np.sqrt(row2)
-    row_norm /= gamma
+    col = np.sqrt(sq.sum(axis=0))  # (4, n) column norms of M
+    col /= gamma
 
     # right null vector of M: its signed 3x3 minors h_j = (-1)^j det(M without column j)
     c0, c1, c2, c3 = m[:, 0], m[:, 1], m[:, 2], m[:, 3]
     x23 = _cross(c2, c3)
     h = np.stack([_dot(c1, x23), -_dot(c0, x23), _dot(c0, _cross(c1, c3)), -_dot(c0, _cross(c1, c2))])
-    scale = row_norm.prod(axis=0)  # Hadamard: every minor is at most this
-    fail[(fail == 0) & (np.sqrt((h * h).sum(axis=0)) <= _TINY * scale)] = 2
+    # rank < 3: every minor negligible against the product of its three columns' norms (its Hadamard bound)
+    c01, c23 = col[0] * col[1], col[2] * col[3]
+    bound = np.stack([col[1] * c23, col[0] * c23, c01 * col[3], c01 * col[2]])
+    fail[(fail == 0) & (np.abs(h) <= _TINY * bound).all(axis=0)] = 2
     a_norm = np.sqrt((sq3[0] / g2) * (sq3[1] / g2))  # product of the row norms of M[:, :3] / gamma (row 3: 1)
     fail[(fail == 0) & (np.abs(h[3]) <= _TINY * a_norm)] = 3
     C = h[:3] / h[3]
