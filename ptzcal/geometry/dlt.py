@@ -69,6 +69,9 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
                          "must have the same count")
     _check_duplicates(world)
     centred = world - _mean_rows(world)
+    span = float(np.abs(centred).max())
+    if not 1e-100 <= span <= 1e100:  # squares of the coordinates would under- or overflow float64
+        raise InputError(f"world points span {span:.3g} units: give them in a unit where they span 1e-100 to 1e100")
     # singular values of the centred points from the 3 x 3 scatter matrix (cheap for large N)
     s = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
     if s[1] <= PLANAR_TOL * s[0]:

@@ -35,3 +35,12 @@ def test_estimate_in_any_world_unit(unit):
         assert getattr(est.intrinsics, key) == pytest.approx(getattr(ref.intrinsics, key), rel=1e-9)
     np.testing.assert_allclose(decompose(est.camera_matrix, points=rig.world * unit).camera_center,
                                unit * decompose(ref.camera_matrix, points=rig.world).camera_center, rtol=1e-8)
+
+
+@pytest.mark.parametrize("unit", [1e-300, 1e300])
+def test_absurd_units_are_refused_with_a_message_not_a_linalg_error(unit):
+    from ptzcal.errors import InputError
+
+    rig = make_rig(1)
+    with pytest.raises(InputError, match="world points span .* units: give them in a unit where they span"):
+        estimate(rig.world * unit, rig.image)
