@@ -8,6 +8,7 @@ are click's: exit 2); ``--debug`` shows the traceback instead.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import warnings
 
@@ -77,6 +78,17 @@ class LazyGroup(click.Group):
                 if debug:
                     raise
                 click.echo(f"ptzcal: error: {exc}", err=True)
+                ctx.exit(1)
+            except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+                raise  # usage errors (exit 2), --help, ^C: click's own handling
+            except BrokenPipeError:  # the reader went away (`... | head`): nothing more to say
+                sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - so that the exit flush does not fail again
+                ctx.exit(1)
+            except Exception as exc:  # a bug: one line, not a traceback (the traceback with --debug)
+                if debug:
+                    raise
+                click.echo(f"ptzcal: internal error: {type(exc).__name__}: {exc} (this is a bug in ptzcal; "
+                           "--debug shows the traceback)", err=True)
                 ctx.exit(1)
             finally:
                 said = set()

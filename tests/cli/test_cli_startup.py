@@ -29,3 +29,19 @@ def test_help_of_every_command_imports_neither_cv2_nor_scipy():
     assert out.returncode == 0, out.stderr
     count, heavy = out.stdout.split(maxsplit=1)
     assert int(count) >= 14 and heavy.strip() == "none"
+
+
+def test_an_unexpected_exception_is_one_line_and_debug_shows_it(runner, cli, monkeypatch):
+    def broken(*args, **kw):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr("ptzcal.io.matrices.read_camera_matrix", broken)
+    res = runner.invoke(cli, ["decompose", "x.txt"])
+    assert res.exit_code == 1 and "Traceback" not in res.stderr
+    assert res.stderr == ("ptzcal: internal error: ZeroDivisionError: float division by zero (this is a bug in "
+                          "ptzcal; --debug shows the traceback)\n")
+    res = runner.invoke(cli, ["--debug", "decompose", "x.txt"])
+    assert isinstance(res.exception, ZeroDivisionError)
+    # click's own exits still pass through: usage errors exit 2, --help exits 0
+    assert runner.invoke(cli, ["decompose"]).exit_code == 2
+    assert runner.invoke(cli, ["decompose", "--help"]).exit_code == 0
