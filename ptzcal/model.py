@@ -239,6 +239,10 @@ class PTZModel:
             v = getattr(self, name)
             if v is None and self.intrinsics is not None:
                 object.__setattr__(self, name, getattr(self.intrinsics, name))
+            elif v is not None:
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or int(v) != v or v <= 0:
+                    raise InputError(f"must be a positive integer, got {v!r}", source=self.source, key=name)
+                object.__setattr__(self, name, int(v))
 
     @property
     def zoom_range(self) -> tuple[float, float] | None:

@@ -65,12 +65,24 @@ class Rig:
 
 def look_at(center, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     """World-to-camera rotation (OpenCV frame) of a camera at ``center`` looking at ``target`` with
-    its x axis horizontal: rows ``x = z ^ up`` (right), ``y = z ^ x`` (down), ``z`` (forward)."""
+    its x axis horizontal: rows ``x = z ^ up`` (right), ``y = z ^ x`` (down), ``z`` (forward).
+
+    InputError when the target is the centre or the view is along ``up`` (no horizontal x axis).
+
+    >>> look_at([0, -5, 0], [0, 0, 0]).tolist()  # looking along +Y with up +Z: x = +X, y = -Z
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    """
     z = np.asarray(target, float) - np.asarray(center, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, up)
-    x /= np.linalg.norm(x)
-    return np.vstack([x, np.cross(z, x), z])
+    dist = np.linalg.norm(z)
+    if not (np.isfinite(dist) and dist > 0):
+        raise InputError(f"look_at needs a target away from the camera centre, got {center} -> {target}")
+    z /= dist
+    x = np.cross(z, np.asarray(up, float))
+    norm = np.linalg.norm(x)
+    if not norm > 1e-12 * np.linalg.norm(up):
+        raise InputError(f"look_at: the view direction {z.tolist()} is along up {list(up)}: no horizontal x axis")
+    x /= norm
+    return np.vstack([x, np.cross(z, x), z]) + 0.0
 
 
 def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_fraction: float = 0.0, *,

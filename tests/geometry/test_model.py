@@ -166,3 +166,9 @@ def test_warns_when_fx_rises_and_falls_with_zoom():
         warnings.simplefilter("error", PtzcalWarning)
         for f in ([1000, 2000, 3000], [3000, 2000, 1000], [1000, 1000, 3000]):
             PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1, 2], f))
+
+
+@pytest.mark.parametrize("size", [(0, 480), (640, -1), (640.5, 480), (True, 480)])
+def test_model_image_size_must_be_positive_integers(size):
+    with pytest.raises(InputError, match="must be a positive integer"):
+        PTZModel(image_width=size[0], image_height=size[1], zoom_table=_table([0.0], [1000.0]))

@@ -80,3 +80,12 @@ def test_skew_and_aspect_in_K():
 def test_bad_arguments(kw, match):
     with pytest.raises(InputError, match=match):
         make_rig(0, **kw)
+
+
+@pytest.mark.parametrize("center, target, match", [
+    ([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], "target away from the camera centre"),
+    ([0.0, 0.0, 0.0], [0.0, 0.0, -4.0], "is along up"),
+])
+def test_look_at_refuses_undefined_views_instead_of_nan(center, target, match):
+    with pytest.raises(InputError, match=match):
+        look_at(center, target)
