@@ -90,6 +90,11 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
         raise click.UsageError("--model needs --zoom (the zoom value of the new step)")
     if bool(images) == bool(corner_files):
         raise click.UsageError("give chessboard IMAGES or --corners files (one of them)")
+    if draw_dir:
+        stems = [os.path.splitext(os.path.basename(f))[0] for f in images]
+        if len(set(stems)) != len(stems):  # cam1/a.jpg and cam2/a.jpg would draw over each other
+            dup = next(s for s in stems if stems.count(s) > 1)
+            raise click.UsageError(f"--draw needs distinct image names: {dup!r} appears {stems.count(dup)} times")
     info: dict = {"dist_model": dist_model}
     names: list[str] = []
     not_found: list[str] = []

@@ -168,3 +168,14 @@ def test_corner_file_with_odd_columns_is_named(runner, cli, shared_data, tmp_pat
     r = runner.invoke(cli, ["calibrate", "--model-points", str(z / "Model.txt"), "--image-size", "640x480",
                             "--corners", str(odd), "--corners", str(z / "data2.txt")])
     assert r.exit_code == 1 and r.stderr.startswith(f"ptzcal: error: {odd}: rows must hold a multiple of 2")
+
+
+def test_draw_refuses_images_that_would_draw_over_each_other(runner, cli, shared_data, tmp_path):
+    for k, name in ((1, "left01.jpg"), (2, "left02.jpg")):
+        (tmp_path / f"cam{k}").mkdir()
+        shutil.copy(shared_data("opencv-left", name), tmp_path / f"cam{k}" / "a.jpg")
+    (tmp_path / "draw").mkdir()
+    r = runner.invoke(cli, ["calibrate", str(tmp_path / "cam1" / "a.jpg"), str(tmp_path / "cam2" / "a.jpg"),
+                            "--chessboard", "9x6", "--draw", str(tmp_path / "draw")])
+    assert r.exit_code == 2 and "--draw needs distinct image names: 'a' appears 2 times" in r.stderr
+    assert list((tmp_path / "draw").iterdir()) == []
