@@ -3,8 +3,9 @@
 Numeric tables: rows of numbers separated by whitespace and/or commas, ``#`` comments, blank
 lines ignored, and an optional (non-numeric) header line before the first data row.
 
-YAML is read with ``yaml.safe_load`` only (JSON is a subset). OpenCV's FileStorage YAML
-(``%YAML:1.0`` header, ``!!opencv-matrix`` tags) is handled in :mod:`ptzcal.io.camera_files`.
+YAML is read with safe loading only (a ``yaml.SafeLoader`` that also refuses a key given twice; JSON is
+a subset). OpenCV's FileStorage YAML (``%YAML:1.0`` header, ``!!opencv-matrix`` tags) is handled in
+:mod:`ptzcal.io.camera_files`.
 """
 
 from __future__ import annotations
@@ -22,6 +23,27 @@ from ..errors import InputError
 STDIN = "-"
 _SPLIT = re.compile(r"[\s,;]+")
 _TO_SPACE = str.maketrans(",;", "  ")
+
+
+class _SafeUniqueLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a key given twice in one mapping (PyYAML keeps the last silently:
+    a hand-edited file with two ``fx:`` would use the second without a word)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                    seen.add(key)
+                except TypeError:  # an unhashable key: SafeLoader reports it
+                    continue
+                if duplicate:
+                    raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
 
 
 def source_name(path) -> str:
@@ -158,13 +180,13 @@ def read_table(path, ncols: int | tuple[int, ...] | None = None) -> np.ndarray:
 
 
 def parse_mapping(text: str, source: str) -> dict:
-    """Parse YAML or JSON text into a mapping with ``yaml.safe_load``; InputError otherwise."""
+    """Parse YAML or JSON text into a mapping (safe loading, duplicate keys refused); InputError otherwise."""
     if text.lstrip().startswith("%YAML") or "!!opencv-matrix" in text:  # OpenCV 4 writes %YAML:1.0, 5 %YAML 1.2
         from .camera_files import parse_opencv_yaml
 
         return parse_opencv_yaml(text, source)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_SafeUniqueLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else None

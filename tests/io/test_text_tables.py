@@ -77,3 +77,16 @@ def test_a_broken_first_row_is_an_error_not_a_dropped_header():
         parse_table("1 2a\n3 4\n", 2, "t.txt")
     assert str(exc.value) == "t.txt:1: not a number: '2a'"
     np.testing.assert_array_equal(parse_table("x1 y1\n1 2\n", 2, "t.txt"), [[1.0, 2.0]])  # words: a header
+
+
+def test_a_key_given_twice_is_an_error_naming_the_line():
+    from ptzcal.io.text import parse_mapping
+
+    with pytest.raises(InputError) as exc:
+        parse_mapping("intrinsics:\n  fx: 1000\n  fy: 1000\n  fx: 1200\n", "cam.yaml")
+    assert str(exc.value) == "cam.yaml:4: cannot parse YAML/JSON: duplicate key 'fx'"
+    with pytest.raises(InputError, match="duplicate key 'a'"):
+        parse_mapping('{"a": 1, "a": 2}', "x.json")
+    # the same key in different mappings, and YAML merge keys, are fine
+    assert parse_mapping("a: {x: 1}\nb: {x: 2}\n", "ok.yaml") == {"a": {"x": 1}, "b": {"x": 2}}
+    assert parse_mapping("base: &b {x: 1}\nc:\n  <<: *b\n  y: 2\n", "ok.yaml")["c"] == {"x": 1, "y": 2}
