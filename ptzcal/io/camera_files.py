@@ -37,11 +37,11 @@ from ..model import (
     model_from_intrinsics,
 )
 from .output import dumps, to_builtin
-from .text import parse_mapping, read_text, source_name
+from .text import _SafeUniqueLoader, parse_mapping, read_text, source_name
 
 
-class _OpenCVLoader(yaml.SafeLoader):
-    """SafeLoader that also understands OpenCV's ``!!opencv-matrix`` (and ``!!opencv-nd-matrix``)."""
+class _OpenCVLoader(_SafeUniqueLoader):
+    """SafeLoader (duplicate keys refused) that understands ``!!opencv-matrix`` and ``!!opencv-nd-matrix``."""
 
 
 def _construct_opencv_matrix(loader, node):
