@@ -638,8 +638,13 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     if not refine:
         return _finish(P, world, image, mask, refined=False, **result)
 
-    K0, R0, T0 = krt_from_camera_matrix(P, result["points_centroid"])
-    model = _Model(W, I, R0, free_skew)
+    # iterate in world coordinates centred on the points: with a world origin far away (UTM: 1e6 m) the
+    # translation and the rotation are otherwise nearly collinear and LM loses digits (0.03 px of fx at 5e6)
+    c = result["points_centroid"]
+    P_c = P.copy()
+    P_c[:, 3] += P[:, :3] @ c
+    K0, R0, T0 = krt_from_camera_matrix(P_c, np.zeros(3))
+    model = _Model(W - c, I, R0, free_skew)
     if not free_skew:
         K0 = K0.copy()
         K0[0, 1] = 0.0
@@ -656,10 +661,11 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
                f"the {method} start may be poor" + ("; use --method dlt" if method == "pinv" else ""))
         notes.append(msg)
         warnings.warn(msg, PtzcalWarning, stacklevel=2)
-    K, R, T = model.camera(p)
-    # re-linearize at the optimum (v = 0) so the rotation errors are about the final camera axes
-    m_opt = _Model(W, I, R, free_skew)
-    p_opt = m_opt.pack(K, np.zeros(3), T)
+    K, R, T_c = model.camera(p)
+    # re-linearize at the optimum (v = 0) so the rotation errors are about the final camera axes, still in
+    # the centred frame (well conditioned)
+    m_opt = _Model(W - c, I, R, free_skew)
+    p_opt = m_opt.pack(K, np.zeros(3), T_c)
     r = m_opt.residuals(p_opt)
     J = m_opt.jacobian(p_opt)
     dof = 2 * W.shape[0] - len(p_opt)
@@ -668,6 +674,12 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
         cov = sigma2 * np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         raise EstimationError("the refined camera's Jacobian is singular: parameters not determined") from None
+    # back to the given world coordinates: T = T_c - R(v) R c, so dT/dT_c = I and dT/dv = [R c]_x (R(v) = I + [v]_x)
+    T = T_c - R @ c
+    A = np.eye(len(p_opt))
+    k = len(p_opt) - 6
+    A[k + 3:, k:k + 3] = _skew_matrix(R @ c)
+    cov = A @ cov @ A.T
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
     names = m_opt.names
     std = {}
