@@ -11,10 +11,10 @@ import click
 from . import options
 
 
-def _write_model(model, path) -> None:
+def _write_model(model, path, fmt: str = "yaml") -> None:
     from ..io.camera_files import dumps_ptzcal
 
-    text = dumps_ptzcal(model)
+    text = dumps_ptzcal(model, fmt=fmt)
     if path in (None, "-"):
         click.echo(text, nl=False)
     else:
@@ -39,7 +39,8 @@ def model():
 @click.option("--name", "camera_name", default=None, help="camera_name (default: the source's, or 'camera').")
 @click.option("--zoom", type=float, default=None, help="Also store these intrinsics as zoom step Z.")
 @options.output
-def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output):
+@options.fmt()
+def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output, fmt):
     """Start a model from SOURCE (decompose/calibrate output or any camera file) or from given values.
 
     Values given as options override the source's.
@@ -81,7 +82,7 @@ def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output):
                    reprojection_rms_px=src.reprojection_rms_px if src else None,
                    pan_units=src.pan_units if src else None, tilt_units=src.tilt_units if src else None,
                    provenance=provenance("ptzcal model init", [source] if source else []))
-    _write_model(new, output)
+    _write_model(new, output, fmt)
 
 
 def _step_from_result(data: dict, source: str, zoom: float, base):
@@ -136,7 +137,8 @@ def _step_from_result(data: dict, source: str, zoom: float, base):
 @click.option("--zoom", type=float, required=True, help="The zoom value RESULT was measured at.")
 @click.option("--replace", is_flag=True, help="Replace an existing step at the same zoom value.")
 @options.output
-def add_zoom(model_file, result, zoom, replace, output):
+@options.fmt()
+def add_zoom(model_file, result, zoom, replace, output, fmt):
     """Add a zoom step to MODEL_FILE from RESULT: calibrate, decompose or pan output (or a camera file).
 
     A pan result gives fx = fy = focal_px and its principal_point (else the model's). The model is
@@ -151,7 +153,7 @@ def add_zoom(model_file, result, zoom, replace, output):
 
     base = load_model(model_file)
     step = _step_from_result(read_mapping(result), source_name(result), zoom, base)
-    _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file)
+    _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file, fmt)
 
 
 @model.command(name="fit-units")

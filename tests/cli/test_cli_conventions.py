@@ -54,3 +54,22 @@ def test_image_size_parses(text, size):
 def test_image_size_refuses(text):
     with pytest.raises(click.BadParameter, match="expected WIDTHxHEIGHT"):
         ImageSize(16).convert(text, None, None)
+
+
+def test_every_command_with_a_choice_of_format_spells_it_format():
+    # synth rig writes a points table and synth sweep a truth file with matches/tables next to it: one format each
+    no_format = sorted(n for n, c in COMMANDS if "fmt" not in {p.name for p in c.params})
+    assert no_format == ["synth rig", "synth sweep"]
+
+
+def test_model_init_and_add_zoom_write_json_on_request(runner, cli, tmp_path):
+    import json
+
+    out = tmp_path / "m.json"
+    r = runner.invoke(cli, ["model", "init", "--fx", "1000", "--image-size", "640x480", "--format", "json",
+                            "-o", str(out)])
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(out.read_text())["intrinsics"]["ox"] == 319.5
+    r = runner.invoke(cli, ["model", "add-zoom", str(out), str(out), "--zoom", "2", "--format", "json"])
+    assert r.exit_code == 0, r.stderr
+    assert [s["zoom"] for s in json.loads(out.read_text())["ptz"]["zoom"]] == [2.0]
