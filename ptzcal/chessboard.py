@@ -198,6 +198,27 @@ def corners_from_rows(table: np.ndarray, dims: int = 2) -> np.ndarray:
     return table.reshape(-1, dims)
 
 
+def _draw_rows(out: np.ndarray, board: tuple[int, int], corners: np.ndarray, s: int) -> None:
+    """drawChessboardCorners' picture with lines and marks ``s`` times thicker: each row of corners in its own
+    colour (red to blue), joined in detection order, a cross on every corner."""
+    import cv2
+
+    cols, rows = board
+    hues = np.linspace(0, 120, rows, endpoint=True).astype(np.uint8)  # OpenCV hue: red .. blue
+    colours = cv2.cvtColor(np.stack([hues, np.full(rows, 255, np.uint8), np.full(rows, 230, np.uint8)], 1)
+                           .reshape(-1, 1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
+    r = 5 * s
+    for k in range(rows):  # one polyline call per row of the board (a handful), not per corner
+        row = corners[k * cols:(k + 1) * cols]
+        colour = tuple(int(c) for c in colours[k])
+        cv2.polylines(out, [row.round().astype(np.int32)], False, colour, s, cv2.LINE_AA)
+        arms = np.concatenate([np.stack([row - (r, 0), row + (r, 0)], 1), np.stack([row - (0, r), row + (0, r)], 1)])
+        cv2.polylines(out, list(arms.round().astype(np.int32)), False, colour, s, cv2.LINE_AA)
+    if rows > 1:  # the jump from the end of one row to the start of the next, as OpenCV draws it
+        jumps = np.stack([corners[cols - 1:-1:cols], corners[cols::cols]], 1).round().astype(np.int32)
+        cv2.polylines(out, list(jumps), False, (200, 200, 200), s, cv2.LINE_AA)
+
+
 def draw_corners(image: np.ndarray, board: tuple[int, int], corners: np.ndarray | None,
                  reprojected: np.ndarray | None = None, caption: str | None = None,
                  error_scale: float = 20.0) -> np.ndarray:
@@ -217,8 +238,10 @@ def draw_corners(image: np.ndarray, board: tuple[int, int], corners: np.ndarray 
     h, w = out.shape[:2]
     s = max(1, round(max(h, w) / 800))  # line thickness / font scale for big images
     if corners is not None:
-        pts = corners.reshape(-1, 1, 2).astype(np.float32)
-        cv2.drawChessboardCorners(out, board, pts, True)
+        if s == 1:
+            cv2.drawChessboardCorners(out, board, corners.reshape(-1, 1, 2).astype(np.float32), True)
+        else:  # OpenCV's marks are a few pixels whatever the image: draw the same picture scaled by s
+            _draw_rows(out, board, corners.reshape(-1, 2), s)
         if reprojected is not None:
             c = corners.reshape(-1, 2)
             tips = c + error_scale * (np.asarray(reprojected, dtype=np.float64).reshape(-1, 2) - c)

@@ -73,3 +73,24 @@ def test_calibrate_recovers_a_known_camera(rng):
 def test_bad_arguments_say_what_they_got(call, message):
     with pytest.raises(PtzcalError, match=message):
         call()
+
+
+def test_drawn_marks_scale_with_the_image():
+    from ptzcal.chessboard import draw_corners
+
+    small = cv2.GaussianBlur(drawn_board(), (5, 5), 1.0)
+    corners = detect_corners(small, (9, 6))
+    big = cv2.resize(small, None, fx=4, fy=4, interpolation=cv2.INTER_CUBIC)  # 2320 x 1520 px
+
+    def coloured_fraction(img):
+        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        return float(((hsv[..., 1] > 100) & (hsv[..., 2] > 100)).mean())
+
+    opencv_big = cv2.cvtColor(big, cv2.COLOR_GRAY2BGR)
+    cv2.drawChessboardCorners(opencv_big, (9, 6), (4 * corners + 1.5).astype(np.float32).reshape(-1, 1, 2), True)
+    ours_big = draw_corners(big, (9, 6), 4 * corners + 1.5)
+    ours_small = draw_corners(small, (9, 6), corners)
+    # on the small image the picture is OpenCV's; on the 4x image the lines are 3 px (2320 / 800) instead of 1:
+    # measured 1.9x the area OpenCV's own marks cover there, and 0.35x the small image's fraction
+    assert coloured_fraction(ours_big) > 1.5 * coloured_fraction(opencv_big)
+    assert coloured_fraction(ours_big) > 0.25 * coloured_fraction(ours_small)
