@@ -26,6 +26,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError
 from .geometry.camera import Intrinsics
+from .geometry.validate import as_image_size
 from .model import distortion_model_for
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
@@ -130,13 +131,7 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
     """
     import cv2
 
-    try:
-        w, h = image_size
-        ok = int(w) == w and int(h) == h and w > 0 and h > 0
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise InputError(f"image size must be (width, height), two positive integers, got {image_size!r}")
+    w, h = as_image_size(image_size)
 
     if dist_model not in DIST_MODELS:
         raise InputError(f"distortion model must be one of {', '.join(DIST_MODELS)}, got {dist_model!r}")
@@ -162,7 +157,6 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
         flags |= cv2.CALIB_FIX_ASPECT_RATIO
     if fix_principal_point:
         flags |= cv2.CALIB_FIX_PRINCIPAL_POINT
-    w, h = int(w), int(h)
     K0 = np.array([[1.0, 0, (w - 1) / 2], [0, 1.0, (h - 1) / 2], [0, 0, 1]])
     try:
         rms, K, dist, rvecs, tvecs, std_in, _std_ex, per_view = cv2.calibrateCameraExtended(

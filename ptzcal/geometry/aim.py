@@ -48,7 +48,7 @@ from ..errors import EstimationError, InputError
 from .camera import Intrinsics
 from .rotation_fit import rotation_homography
 from .rotations import relative_rotation, wrap_angle
-from .validate import as_points
+from .validate import as_image_size, as_points
 
 #: pixels per block in :func:`aim` (cache-sized)
 _BLOCK = 8192
@@ -431,7 +431,7 @@ def in_image(pixels, image_size) -> np.ndarray:
     >>> in_image([[-0.5, 0.0], [639.6, 10.0]], (640, 480)).tolist()
     [True, False]
     """
-    w, h = _size(image_size)
+    w, h = as_image_size(image_size)
     pixels = np.asarray(pixels, dtype=np.float64)
     if pixels.shape[-1:] != (2,):
         raise InputError(f"pixels must have shape (..., 2), got {pixels.shape}")
@@ -491,18 +491,6 @@ def _homography(H, px) -> tuple[np.ndarray, np.ndarray]:
     np.divide(H[0, 0] * u + H[0, 1] * v + H[0, 2], w, out=out[:, 0], where=front)
     np.divide(H[1, 0] * u + H[1, 1] * v + H[1, 2], w, out=out[:, 1], where=front)
     return out, w
-
-
-def _size(image_size) -> tuple[int, int]:
-    """(width, height) as two positive integers, else InputError."""
-    try:
-        w, h = image_size
-        ok = int(w) == w and int(h) == h and w > 0 and h > 0
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise InputError(f"image size must be (width, height) in pixels, two positive integers, got {image_size!r}")
-    return int(w), int(h)
 
 
 def _positive(x, name: str) -> float:

@@ -42,6 +42,22 @@ def check_finite(arr: np.ndarray, name: str) -> None:
         raise InputError(f"{name} contain a non-finite value ({arr[tuple(idx)]}) at row {row}")
 
 
+def as_image_size(size, name: str = "image size") -> tuple[int, int]:
+    """``(width, height)`` in pixels as two positive integers, else InputError.
+
+    >>> as_image_size((640.0, 480))
+    (640, 480)
+    """
+    try:
+        w, h = size
+        ok = not isinstance(w, bool) and not isinstance(h, bool) and int(w) == w and int(h) == h and w > 0 and h > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"{name} must be (width, height) in pixels, two positive integers, got {size!r}")
+    return int(w), int(h)
+
+
 def as_matrix(a, shape: tuple[int, ...], name: str, allow_stack: bool = False) -> np.ndarray:
     """Return ``a`` as a finite float64 array of ``shape`` (or a stack (N, *shape) if allowed).
 
