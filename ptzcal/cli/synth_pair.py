@@ -18,17 +18,16 @@ from . import options
 @click.option("--focal", "focal_px", type=float, required=True, help="Focal length of view 1 in pixels.")
 @click.option("--first-tilt", "first_tilt_deg", type=float, default=0.0, show_default=True,
               help="Absolute tilt of view 1 in degrees.")
-@click.option("--size", nargs=2, type=int, default=None, metavar="W H",
-              help="Centre-crop and resize the photograph to W x H first (view 1 is then written too).")
+@options.image_size("Centre-crop and resize the photograph to WxH first (view 1 is then written too).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="View 2 (PNG).")
 @click.option("--first", "first_out", type=click.Path(dir_okay=False), default=None,
-              help="Where to write view 1 (default with --size: OUT with suffix _view1.png).")
+              help="Where to write view 1 (default with --image-size: OUT with suffix _view1.png).")
 @click.option("--truth", "truth_out", type=click.Path(dir_okay=False), default=None,
               help="Truth file (YAML; default: OUT with suffix .truth.yaml).")
-def pair(image, pan_deg, tilt_deg, focal_px, first_tilt_deg, size, output, first_out, truth_out):
+def pair(image, pan_deg, tilt_deg, focal_px, first_tilt_deg, image_size, output, first_out, truth_out):
     """Render the second view of IMAGE for a camera turned by --pan/--tilt (exact K R12 K^-1).
 
-    View 1 is IMAGE itself (or its --size crop), with square pixels and the principal point at the
+    View 1 is IMAGE itself (or its --image-size crop), with square pixels and the principal point at the
     image centre. Pixels with no source are black. The truth file holds pan_deg, tilt_deg,
     first_tilt_deg, focal_px, the intrinsics, R12 and the homography.
     """
@@ -38,8 +37,8 @@ def pair(image, pan_deg, tilt_deg, focal_px, first_tilt_deg, size, output, first
 
     img = read_image(image, gray=False)
     stem = os.path.splitext(output)[0]
-    if size is not None:
-        img = crop_resize(img, size[0], size[1])
+    if image_size is not None:
+        img = crop_resize(img, image_size[0], image_size[1])
         first_out = first_out or f"{stem}_view1.png"
     view2, truth = render_pair(img, np.radians(pan_deg), np.radians(tilt_deg), focal_px, np.radians(first_tilt_deg))
     truth["view1"] = first_out or image

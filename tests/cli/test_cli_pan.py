@@ -22,7 +22,7 @@ def rendered(tmp_path_factory):
     d = tmp_path_factory.mktemp("pair")
     out = d / "view2.png"
     res = CliRunner().invoke(cli, ["synth", "pair", str(src), "--pan", "4", "--tilt", "-2", "--focal", "800",
-                                   "--first-tilt", "10", "--size", "640", "480", "-o", str(out)])
+                                   "--first-tilt", "10", "--image-size", "640x480", "-o", str(out)])
     assert res.exit_code == 0, res.output
     return d
 

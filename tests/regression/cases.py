@@ -30,7 +30,7 @@ CASES: list[Case] = [
                          "--unit-pairs", "units", "--angle-noise", "0.01", "-o", "sweep.yaml"),
          produces=("sweep.yaml", "sweep_model.yaml", "units_pan.txt", "units_tilt.txt") + SWEEP_MATCHES),
     Case("synth_pair", ("synth", "pair", "{data}/sf-pair/San_Francisco_2315.jpg", "--pan", "4", "--tilt", "1.5",
-                        "--focal", "260", "--size", "240", "180", "-o", "pair.png", "--first", "pair_view1.png",
+                        "--focal", "260", "--image-size", "240x180", "-o", "pair.png", "--first", "pair_view1.png",
                         "--truth", "pair_truth.yaml"), produces=("pair.png", "pair_view1.png", "pair_truth.yaml"),
          needs_data=True),
     # ---- estimate (rig.txt: 40 points, 0.5 px noise)
