@@ -151,7 +151,9 @@ def test_trucco_warns_for_large_skew():
     assert d.orthogonality_error > 0.1 and d.warnings
 
 
+@pytest.mark.filterwarnings("ignore:camera matrix .* from orthonormal:ptzcal.errors.PtzcalWarning")
 def test_nearest_rotation_matches_svd_on_noisy_stacks(rng):
+    # 1e-3 relative noise puts a few of the 500 Trucco rotations past the 0.01 orthogonality warning: expected here
     K, R, C, T, P = random_cameras(rng, 500)
     noisy = P * (1 + rng.normal(scale=1e-3, size=P.shape))
     for method in ("trucco", "rq"):
