@@ -85,52 +85,6 @@ def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output, fm
     _write_model(new, output, fmt)
 
 
-def _step_from_result(data: dict, source: str, zoom: float, base):
-    """A ZoomStep from a calibrate/decompose/camera file mapping, or a pan result (focal_px[, principal_point])."""
-    import numpy as np
-
-    from ..errors import InputError
-    from ..io.camera_files import _errors_block, _number, model_from_mapping
-    from ..model import ZoomStep
-
-    if "focal_px" in data and "intrinsics" not in data and "camera_matrix" not in data:
-        f = _number(data["focal_px"], "focal_px", source, positive=True)
-        pp = data.get("principal_point")
-        if pp is not None:
-            if not isinstance(pp, list) or len(pp) != 2:
-                raise InputError(f"must be [u, v], got {pp!r}", source=source, key="principal_point")
-            ox, oy = (_number(v, f"principal_point[{i}]", source) for i, v in enumerate(pp))
-        elif base.intrinsics is not None:
-            ox, oy = base.intrinsics.ox, base.intrinsics.oy
-        elif base.image_width is not None:
-            ox, oy = (base.image_width - 1) / 2.0, (base.image_height - 1) / 2.0
-        else:
-            raise InputError("the pan result has no principal_point and the model no image size", source=source)
-        ses = data.get("standard_errors") or {}
-        extra = {}
-        if isinstance(ses, dict) and ses.get("focal_px") is not None:
-            se = _number(ses["focal_px"], "standard_errors.focal_px", source, nonneg=True)
-            extra["standard_errors"] = {"fx": se, "fy": se}
-        if data.get("rms_px") is not None:
-            extra["reprojection_rms_px"] = _number(data["rms_px"], "rms_px", source, nonneg=True)
-        extra["provenance"] = {"from": source, "kind": "pan result"}
-        return ZoomStep(zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra)
-    other = model_from_mapping(data, source)
-    intr = other.intrinsics_at(None)
-    if base.image_width is not None and intr.image_width is not None and \
-            (intr.image_width, intr.image_height) != (base.image_width, base.image_height):
-        raise InputError(f"is for {intr.image_width}x{intr.image_height} images, the model for "
-                         f"{base.image_width}x{base.image_height}", source=source, key="image_width")
-    extra = {"provenance": {"from": source}}
-    if other.standard_errors:
-        extra["standard_errors"] = _errors_block(other.standard_errors, "standard_errors", source)
-    if other.reprojection_rms_px is not None:
-        extra["reprojection_rms_px"] = float(np.float64(other.reprojection_rms_px))
-    dist = intr.distortion if intr.distortion else None
-    return ZoomStep(zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
-                    distortion_model=intr.distortion_model if dist else None, distortion=dist, extra=extra)
-
-
 @model.command(name="add-zoom")
 @click.argument("model_file", type=click.Path(dir_okay=False))
 @click.argument("result", type=click.Path(dir_okay=False, allow_dash=True))
@@ -148,11 +102,11 @@ def add_zoom(model_file, result, zoom, replace, output, fmt):
     Example:
       ptzcal model add-zoom model.yaml pan_z3.yaml --zoom 3
     """
-    from ..io.camera_files import load_model
+    from ..io.camera_files import load_model, zoom_step_from_result
     from ..io.text import read_mapping, source_name
 
     base = load_model(model_file)
-    step = _step_from_result(read_mapping(result), source_name(result), zoom, base)
+    step = zoom_step_from_result(read_mapping(result), source_name(result), zoom, base)
     _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file, fmt)
 
 
@@ -189,7 +143,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
 
     from ..errors import InputError
     from ..geometry.fit_units import fit_units as run
-    from ..io.camera_files import _number, load_model
+    from ..io.camera_files import angle_from_result, load_model
     from ..io.output import dumps
     from ..io.text import read_mapping, read_table, source_name
 
@@ -206,10 +160,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
         key = f"{axis}_deg"
         angles = []
         for f in result_files:
-            data = read_mapping(f)
-            if key not in data:
-                raise InputError("missing key", source=source_name(f), key=key)
-            angles.append(_number(data[key], key, source_name(f)))
+            angles.append(angle_from_result(read_mapping(f), key, source_name(f)))
         x, a = np.asarray(devices, dtype=np.float64), np.asarray(angles)
     if reference_device is not None:
         x, a = np.append(x, reference_device), np.append(a, 0.0)

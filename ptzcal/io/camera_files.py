@@ -479,3 +479,52 @@ def provenance(command: str, inputs) -> dict:
     return {"command": command, "inputs": [str(i) for i in inputs],
             "created": datetime.now(timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
             "ptzcal_version": __version__}
+
+
+def zoom_step_from_result(data: dict, source: str, zoom: float, base: PTZModel) -> ZoomStep:
+    """The zoom step at ``zoom`` from a parsed result: a calibrate/decompose output or any camera file mapping, or a
+    pan result (fx = fy = focal_px; its principal_point, else the model ``base``'s, else its image centre).
+    Standard errors, reprojection RMS and the source are kept in the step's ``extra``. InputError names the key."""
+    if "focal_px" in data and "intrinsics" not in data and "camera_matrix" not in data:
+        f = _number(data["focal_px"], "focal_px", source, positive=True)
+        pp = data.get("principal_point")
+        if pp is not None:
+            if not isinstance(pp, list) or len(pp) != 2:
+                raise InputError(f"must be [u, v], got {pp!r}", source=source, key="principal_point")
+            ox, oy = (_number(v, f"principal_point[{i}]", source) for i, v in enumerate(pp))
+        elif base.intrinsics is not None:
+            ox, oy = base.intrinsics.ox, base.intrinsics.oy
+        elif base.image_width is not None:
+            ox, oy = (base.image_width - 1) / 2.0, (base.image_height - 1) / 2.0
+        else:
+            raise InputError("the pan result has no principal_point and the model no image size", source=source)
+        ses = data.get("standard_errors") or {}
+        extra = {}
+        if isinstance(ses, dict) and ses.get("focal_px") is not None:
+            se = _number(ses["focal_px"], "standard_errors.focal_px", source, nonneg=True)
+            extra["standard_errors"] = {"fx": se, "fy": se}
+        if data.get("rms_px") is not None:
+            extra["reprojection_rms_px"] = _number(data["rms_px"], "rms_px", source, nonneg=True)
+        extra["provenance"] = {"from": source, "kind": "pan result"}
+        return ZoomStep(zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra)
+    other = model_from_mapping(data, source)
+    intr = other.intrinsics_at(None)
+    if base.image_width is not None and intr.image_width is not None and \
+            (intr.image_width, intr.image_height) != (base.image_width, base.image_height):
+        raise InputError(f"is for {intr.image_width}x{intr.image_height} images, the model for "
+                         f"{base.image_width}x{base.image_height}", source=source, key="image_width")
+    extra = {"provenance": {"from": source}}
+    if other.standard_errors:
+        extra["standard_errors"] = _errors_block(other.standard_errors, "standard_errors", source)
+    if other.reprojection_rms_px is not None:
+        extra["reprojection_rms_px"] = float(np.float64(other.reprojection_rms_px))
+    dist = intr.distortion if intr.distortion else None
+    return ZoomStep(zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
+                    distortion_model=intr.distortion_model if dist else None, distortion=dist, extra=extra)
+
+
+def angle_from_result(data: dict, key: str, source: str) -> float:
+    """The angle ``data[key]`` (e.g. ``pan_deg`` of a pan result) as a finite float; InputError naming the key."""
+    if key not in data:
+        raise InputError("missing key", source=source, key=key)
+    return _number(data[key], key, source)
