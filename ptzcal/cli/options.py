@@ -15,7 +15,7 @@ import re
 
 import click
 
-from ..io.output import emit as _emit
+from ..io.output import emit  # noqa: F401 - commands write results with options.emit(result, output, fmt)
 
 #: ``-o FILE``: write the result there (atomically) instead of standard output.
 output = click.option("-o", "--output", type=click.Path(dir_okay=False, allow_dash=True), default=None,
@@ -40,11 +40,6 @@ seed = click.option("--seed", type=int, default=0, show_default=True, help="Rand
 def input_file(name="input", required=True):
     """A positional input path; ``-`` reads standard input."""
     return click.argument(name, type=click.Path(dir_okay=False, allow_dash=True), required=required)
-
-
-def emit(result, output, fmt_name):
-    """Write ``result`` in ``fmt_name`` to ``output`` (or stdout); atomic for files."""
-    _emit(result, output, fmt_name)
 
 
 class ImageSize(click.ParamType):
