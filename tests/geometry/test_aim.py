@@ -37,7 +37,7 @@ def pixels_in(cam, fracs):
 fractions = st.lists(st.tuples(st.floats(-0.5, 1.5), st.floats(-0.5, 1.5)), min_size=1, max_size=8)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(deadline=None)
 @given(cam=intrinsics(skew=True), pose=pan_tilt(80.0), fracs=fractions)
 def test_target_lands_on_principal_point(cam, pose, fracs):
     px = pixels_in(cam, fracs)
@@ -58,7 +58,7 @@ def test_target_lands_on_principal_point(cam, pose, fracs):
     np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(deadline=None)
 @given(cam=intrinsics(skew=True), pose=pan_tilt(80.0), fracs=fractions)
 def test_predict_and_center_invert_each_other(cam, pose, fracs):
     px = pixels_in(cam, fracs)
@@ -198,7 +198,7 @@ def test_simulate_head_is_the_state_space_recurrence(rng):
     np.testing.assert_allclose(simulate_head(s0, u, dt, b), np.array(s), rtol=0, atol=1e-12)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(deadline=None)
 @given(start=pan_tilt(80.0), target=pan_tilt(80.0),
        rate=st.tuples(st.floats(0.2, 3.0), st.floats(0.2, 3.0)),
        accel=st.tuples(st.floats(0.2, 6.0), st.floats(0.2, 6.0)),

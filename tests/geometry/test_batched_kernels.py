@@ -44,7 +44,7 @@ def test_rotvec_matches_scipy_on_random_rotations(rng):
     assert same_rotvec(rotvec_from_rotation(R.as_matrix()), R.as_rotvec()) <= ATOL
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(rotations())
 def test_rotvec_matches_scipy_and_round_trips(R):
     r = rotvec_from_rotation(R)

@@ -43,7 +43,7 @@ def assert_close(a, b, rel=REL, scale=None):
 # --- round trips -------------------------------------------------------------------------------------------------
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(cam=intrinsics(), R=rotations(), c=st.tuples(*[st.floats(-100, 100)] * 3),
        depth=st.floats(0.5, 1000), log_scale=st.floats(-6, 6), negative=st.booleans(),
        method=st.sampled_from(["trucco", "rq"]))
@@ -307,7 +307,7 @@ def test_sign_positive_roll_turns_camera_x_towards_camera_y():
     assert abs(roll - 15) < 1e-9 and abs(pan) < 1e-9 and abs(tilt) < 1e-9
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(pt=pan_tilt(max_tilt_deg=85))
 def test_world_up_minus_y_reads_back_the_head_pan_and_tilt(pt):
     # a world aligned with the head's base frame (x right, y down, z forward): R = B(pan, tilt)^T
@@ -317,7 +317,7 @@ def test_world_up_minus_y_reads_back_the_head_pan_and_tilt(pt):
     assert abs(t - np.degrees(tilt)) < 1e-8 and abs(r) < 1e-8
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(up=st.sampled_from(WORLD_UP), pan=st.floats(-179, 179), tilt=st.floats(-85, 85), roll=st.floats(-179, 179))
 def test_orientation_round_trip_for_every_up_axis(up, pan, tilt, roll):
     R = camera_rotation(pan, tilt, roll, up)

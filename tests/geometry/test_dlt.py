@@ -254,7 +254,7 @@ def test_benchmark_quick_smoke():
     assert accuracy.shape == (5, 8) and np.isfinite(accuracy).all() and (accuracy > 0).all()
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(cam=intrinsics(skew=True), R=rotations(), seed=st.integers(0, 2 ** 31))
 def test_round_trip_arbitrary_cameras(cam, R, seed):
     """Any camera (skewed, any orientation): points spread in a frustum in front of it, no noise.

@@ -41,7 +41,7 @@ def test_sign_direction_plus_one_turns_right_with_offset():
     assert m.device_delta_from_deg(4.0) == pytest.approx(2.0)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(unit_mappings(), st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=20))
 def test_unit_mapping_round_trip_vectorized(mapping, values):
     x = np.array(values)

@@ -106,7 +106,7 @@ def test_sign_roll_clockwise_is_positive(rng):
     assert abs(fit_rotation(x1, x2, CAM, model="full").roll_deg - 2.0) < 0.01
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(st.floats(-170, 170), st.floats(-55, 55), st.floats(-60, 60), st.floats(-30, 30))
 def test_head_angles_invert_head_bases(pan, tilt, roll, tilt1):
     # defined for an absolute tilt inside (-90, 90) deg: |tilt1 + tilt| <= 85 here

@@ -58,7 +58,7 @@ def test_elementary_rotations_match_design_matrices():
     np.testing.assert_allclose(Rz(a), [[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
-@settings(max_examples=50, deadline=None)
+@settings(deadline=None)
 @given(pan_tilt(), pan_tilt())
 def test_relative_rotation_closed_form(p1, p2):
     (a1, t1), (a2, t2) = p1, p2
@@ -66,7 +66,7 @@ def test_relative_rotation_closed_form(p1, p2):
     np.testing.assert_allclose(relative_rotation(a1, t1, a2, t2), expected, atol=1e-12)
 
 
-@settings(max_examples=50, deadline=None)
+@settings(deadline=None)
 @given(pan_tilt(max_tilt_deg=89))
 def test_pan_tilt_from_direction_inverts_head(pose):
     pan, tilt = pose
@@ -76,7 +76,7 @@ def test_pan_tilt_from_direction_inverts_head(pose):
     assert abs(t - tilt) < 1e-9
 
 
-@settings(max_examples=50, deadline=None)
+@settings(deadline=None)
 @given(rotations())
 def test_rotvec_round_trip_and_nearest(R):
     np.testing.assert_allclose(rotation_from_rotvec(rotvec_from_rotation(R)), R, atol=1e-10)
