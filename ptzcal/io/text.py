@@ -4,13 +4,21 @@ Numeric tables: rows of numbers separated by whitespace and/or commas, ``#`` com
 lines ignored, and an optional (non-numeric) header line before the first data row.
 
 YAML is read with safe loading only (a ``yaml.SafeLoader`` that also refuses a key given twice; JSON is
-a subset). OpenCV's FileStorage YAML (``%YAML:1.0`` header, ``!!opencv-matrix`` tags) is handled in
-:mod:`ptzcal.io.camera_files`.
+a subset, read by the json module when the text is JSON). OpenCV's FileStorage YAML (``%YAML:1.0`` header,
+``!!opencv-matrix`` tags) is handled in :mod:`ptzcal.io.camera_files`.
+
+Limits (so that a hostile or broken file is an error, not an exhausted machine): a YAML/JSON document
+of more than :data:`MAX_YAML_BYTES` is refused before parsing; aliases may not expand the document to
+more than twice its own node count plus :data:`MAX_ALIAS_NODES` nodes (the "billion laughs" file is
+refused, a few ``<<: *defaults`` merges are fine); recursive aliases and nesting deeper than Python's
+recursion limit are refused; a text input file larger than :data:`MAX_TEXT_BYTES` is refused unread.
 """
 
 from __future__ import annotations
 
 import io
+import json
+import os
 import re
 import sys
 import warnings
@@ -21,8 +29,16 @@ import yaml
 from ..errors import InputError
 
 STDIN = "-"
+
+#: a YAML/JSON document larger than this (in bytes) is refused before parsing
+MAX_YAML_BYTES = 64 * 1024 * 1024
+#: aliases may add at most this many nodes beyond twice the document's own node count
+MAX_ALIAS_NODES = 100_000
+#: a text input (points, matrices, YAML) larger than this is refused before it is read
+MAX_TEXT_BYTES = 2 * 1024**3
 _SPLIT = re.compile(r"[\s,;]+")
 _TO_SPACE = str.maketrans(",;", "  ")
+_ODD_BREAKS = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
 
 
 class _SafeUniqueLoader(yaml.SafeLoader):
@@ -61,11 +77,22 @@ def read_text(path) -> str:
         raw = getattr(sys.stdin, "buffer", None)
         if raw is None:  # a text stream without bytes underneath (tests, embedding)
             return sys.stdin.read().removeprefix("\ufeff")
+        data = raw.read(MAX_TEXT_BYTES + 1)
+        if len(data) > MAX_TEXT_BYTES:
+            raise InputError(f"standard input is larger than the {_size(MAX_TEXT_BYTES)} limit for a text input",
+                             source=source_name(path))
         try:
-            return raw.read().decode("utf-8-sig")
+            return data.decode("utf-8-sig")
         except UnicodeDecodeError:
             raise InputError("not a text file (cannot decode as UTF-8)", source=source_name(path)) from None
+    from .atomic import register_input
+
     try:
+        register_input(path)
+        size = os.stat(path).st_size
+        if size > MAX_TEXT_BYTES:
+            raise InputError(f"file is {_size(size)}, larger than the {_size(MAX_TEXT_BYTES)} limit for a text input",
+                             source=str(path))
         with open(path, encoding="utf-8-sig") as fh:
             return fh.read()
     except FileNotFoundError:
@@ -76,6 +103,14 @@ def read_text(path) -> str:
         raise InputError("not a text file (cannot decode as UTF-8)", source=str(path)) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", source=str(path)) from None
+
+
+def _size(n: int) -> str:
+    """A byte count for messages: ``64 MiB``."""
+    for unit, scale in (("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n} bytes"
 
 
 def looks_structured(text: str) -> bool:
@@ -90,10 +125,13 @@ def looks_structured(text: str) -> bool:
     return False
 
 
-def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> np.ndarray:
+def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str, finite: bool = False) -> np.ndarray:
     """Parse a numeric table; every row must have ``ncols`` columns (one of them if a tuple).
 
     Returns float64 (N, ncols). A single line of words before the data (no cell a number) is a header.
+    Cells are what Python's ``float`` reads (``nan``, ``inf``, ``1e309`` = inf included); with ``finite=True`` a
+    cell that is not a finite float64 is an InputError naming its line (callers that check finiteness
+    themselves, with their own message, leave it False).
 
     >>> parse_table("u v\\n1, 2\\n3 4  # a comment\\n", 2, "pixels.txt").tolist()
     [[1.0, 2.0], [3.0, 4.0]]
@@ -102,7 +140,7 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> 
     """
     allowed = (ncols,) if isinstance(ncols, int) else ncols
     fast = _fast_table(text, allowed)
-    if fast is not None:
+    if fast is not None and (not finite or np.isfinite(fast).all()):
         return fast
     # the validating pass (also for the messages: which line, which cell)
     rows: list[list[float]] = []
@@ -124,6 +162,9 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str) -> 
             bad = next(c for c in cells if not _is_float(c))
             raise InputError(f"not a number: {bad!r}", source=source, line=lineno) from None
         seen_data = True
+        if finite and not np.isfinite(vals).all():
+            bad = cells[int(np.argmin(np.isfinite(vals)))]
+            raise InputError(f"expected finite numbers, got a non-finite value {bad!r}", source=source, line=lineno)
         if width is None:
             width = len(vals)
             if allowed is not None and width not in allowed:
@@ -145,6 +186,8 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
     not take as is (ragged rows, non-numeric cells, a wrong column count, no rows) goes through that
     loop, which gives the message with the line number.
     """
+    if _ODD_BREAKS.search(text):  # str.splitlines breaks lines there, np.loadtxt does not: the loop decides
+        return None
     start = 0
     for raw in text.splitlines(keepends=True):  # up to the first data line (a header is skipped)
         line = raw.split("#", 1)[0].strip()
@@ -174,27 +217,123 @@ def _is_float(c: str) -> bool:
     return True
 
 
-def read_table(path, ncols: int | tuple[int, ...] | None = None) -> np.ndarray:
+def read_table(path, ncols: int | tuple[int, ...] | None = None, finite: bool = False) -> np.ndarray:
     """Read a numeric table from ``path`` (or ``-``); see :func:`parse_table`."""
-    return parse_table(read_text(path), ncols, source_name(path))
+    return parse_table(read_text(path), ncols, source_name(path), finite=finite)
 
 
 def parse_mapping(text: str, source: str) -> dict:
     """Parse YAML or JSON text into a mapping (safe loading, duplicate keys refused); InputError otherwise."""
+    check_yaml_size(text, source)
     if text.lstrip().startswith("%YAML") or "!!opencv-matrix" in text:  # OpenCV 4 writes %YAML:1.0, 5 %YAML 1.2
         from .camera_files import parse_opencv_yaml
 
         return parse_opencv_yaml(text, source)
-    try:
-        data = yaml.load(text, Loader=_SafeUniqueLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise InputError(f"cannot parse YAML/JSON: {problem}", source=source, line=line) from None
+    data = _json(text, source)
+    if data is None:
+        try:
+            data = load_yaml(text, _SafeUniqueLoader, source)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            line = mark.line + 1 if mark is not None else None
+            problem = getattr(exc, "problem", None) or "invalid YAML"
+            raise InputError(f"cannot parse YAML/JSON: {problem}", source=source, line=line) from None
     if not isinstance(data, dict):
         raise InputError(f"expected a YAML/JSON mapping, got {type(data).__name__}", source=source)
     return data
+
+
+def check_yaml_size(text: str, source: str) -> None:
+    """InputError when ``text`` is more than :data:`MAX_YAML_BYTES` of UTF-8."""
+    n = len(text)
+    if n > MAX_YAML_BYTES // 4:  # only then is the exact byte count worth computing
+        n = len(text.encode("utf-8", "surrogatepass"))
+    if n > MAX_YAML_BYTES:
+        raise InputError(f"YAML/JSON document is {_size(n)}, larger than the {_size(MAX_YAML_BYTES)} limit "
+                         "(use a plain numeric table for large point sets)", source=source)
+
+
+def _json(text: str, source: str):
+    """The parsed JSON object when ``text`` is a JSON object (fast, no aliases), else None (then YAML reads it)."""
+    if not text.lstrip().startswith("{"):
+        return None
+
+    def unique(pairs):
+        keys = [k for k, _ in pairs]
+        if len(set(keys)) != len(keys):
+            dup = next(k for k in keys if keys.count(k) > 1)
+            raise InputError(f"cannot parse YAML/JSON: duplicate key {dup!r}", source=source)
+        return dict(pairs)
+
+    try:
+        return json.loads(text, object_pairs_hook=unique)
+    except (json.JSONDecodeError, RecursionError):  # e.g. YAML flow style {a: 1}: the YAML loader decides
+        return None
+
+
+def load_yaml(text: str, loader_cls, source: str):
+    """Compose ``text`` with ``loader_cls`` (a SafeLoader subclass), refuse alias bombs and recursive or
+    too deeply nested documents (InputError), then construct it. Other YAML errors propagate as YAMLError.
+    """
+    loader = loader_cls(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise InputError("cannot parse YAML: nested too deeply", source=source) from None
+        if node is None:
+            return None
+        _check_aliases(node, source)
+        try:
+            return loader.construct_document(node)
+        except RecursionError:
+            raise InputError("cannot parse YAML: nested too deeply", source=source) from None
+    finally:
+        loader.dispose()
+
+
+def _check_aliases(root, source: str) -> None:
+    """Refuse a node graph whose aliases expand it beyond ``2 * unique nodes + MAX_ALIAS_NODES`` nodes,
+    or that refers to itself (an anchor used inside its own value).
+
+    The expanded size is counted without expanding: each distinct node's size is computed once
+    (post-order over the graph, iteratively so that no recursion limit is hit).
+    """
+    size: dict[int, int] = {}
+    on_path: set[int] = set()
+    stack = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        nid = id(node)
+        if children_done:
+            on_path.discard(nid)
+            size[nid] = 1 + sum(size[id(c)] for c in _children(node))
+            continue
+        if nid in size:
+            continue
+        if nid in on_path:
+            raise InputError("cannot parse YAML: a recursive alias (an anchor used inside its own value)",
+                             source=source)
+        on_path.add(nid)
+        stack.append((node, True))
+        for child in _children(node):
+            if id(child) in on_path:
+                raise InputError("cannot parse YAML: a recursive alias (an anchor used inside its own value)",
+                                 source=source)
+            if id(child) not in size:
+                stack.append((child, False))
+    limit = 2 * len(size) + MAX_ALIAS_NODES
+    if size[id(root)] > limit:
+        raise InputError(f"cannot parse YAML: aliases expand the document to {size[id(root)]:.3g} nodes "
+                         f"from {len(size)} (limit {limit}): an alias bomb?", source=source)
+
+
+def _children(node):
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return ()
 
 
 def read_mapping(path) -> dict:
@@ -202,18 +341,41 @@ def read_mapping(path) -> dict:
     return parse_mapping(read_text(path), source_name(path))
 
 
-def get_array(mapping: dict, key: str, shape: tuple, source: str) -> np.ndarray:
-    """``mapping[key]`` as a finite float array of ``shape`` (-1 for any length); InputError naming the key."""
+def get_array(mapping: dict, key: str, shape: tuple | None, source: str) -> np.ndarray:
+    """``mapping[key]`` as a finite float array of ``shape`` (-1 for any length, None for any shape); InputError
+    naming the key.
+
+    Only numbers are taken: a string (``"1.5"``), a bool, null, bytes or a nested mapping anywhere in the value is
+    refused (numpy would turn ``"1.5"`` and ``true`` into numbers without a word), and so is an integer beyond the
+    float64 range (``10**400``).
+    """
     if key not in mapping:
         raise InputError("missing key", source=source, key=key)
-    try:
-        arr = np.asarray(mapping[key], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("must hold numbers only", source=source, key=key) from None
-    ok = arr.ndim == len(shape) and all(w in (-1, s) for w, s in zip(shape, arr.shape, strict=False))
-    if not ok:
-        want = "(" + ", ".join("N" if w == -1 else str(w) for w in shape) + ")"
-        raise InputError(f"must have shape {want}, got {tuple(arr.shape)}", source=source, key=key)
+    value = mapping[key]
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":  # an OpenCV matrix: numbers already
+        arr = value.astype(np.float64)
+    else:
+        try:
+            cells = np.array(value, dtype=object)
+        except (TypeError, ValueError):
+            raise InputError("must hold numbers only", source=source, key=key) from None
+        is_number = np.frompyfunc(lambda v: isinstance(v, (int, float, np.integer, np.floating))
+                                  and not isinstance(v, (bool, np.bool_)), 1, 1)
+        numeric = np.asarray(is_number(cells), dtype=bool)
+        if not numeric.all():
+            bad = cells[tuple(np.argwhere(~numeric)[0])] if cells.ndim else cells.item()
+            hint = " (a number in quotes, or an exponent without a dot, which YAML 1.1 reads as text: write 1.0e5)" \
+                if isinstance(bad, str) and _is_float(bad) else ""
+            raise InputError(f"must hold numbers only, got {bad!r:.40}{hint}", source=source, key=key)
+        try:
+            arr = cells.astype(np.float64)
+        except OverflowError:
+            raise InputError("holds a number beyond the float64 range", source=source, key=key) from None
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(w in (-1, s) for w, s in zip(shape, arr.shape, strict=False))
+        if not ok:
+            want = "(" + ", ".join("N" if w == -1 else str(w) for w in shape) + ")"
+            raise InputError(f"must have shape {want}, got {tuple(arr.shape)}", source=source, key=key)
     if not np.all(np.isfinite(arr)):
         raise InputError("holds a non-finite value", source=source, key=key)
     return arr
