@@ -184,7 +184,7 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
                 raise InputError(f"the model is for {base.image_width}x{base.image_height} images, these are "
                                  f"{size[0]}x{size[1]}", source=model_file, key="image_width")
             updated = base.with_zoom_step(step, replace_existing=replace)
-            write_text(output if output not in (None, "-") else model_file, dumps_ptzcal(updated))
+            write_text(output if output not in (None, "-") else model_file, dumps_ptzcal(updated), edits=model_file)
             text = dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.intrinsics.as_dict(),
                                                    **step.extra}}), fmt)
             click.echo(text, nl=False)

@@ -14,6 +14,7 @@ import click
 import numpy as np
 
 from ..errors import InputError, PtzcalError, PtzcalWarning
+from ..io.atomic import commit_staged
 from ..io.text import source_name
 from . import options
 
@@ -220,5 +221,6 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
         if clamp:
             warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
         else:
+            commit_staged()  # the table is complete (reachable: false rows): keep the output file, then exit 1
             raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",
                              source=None if single else source)

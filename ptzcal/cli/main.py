@@ -2,20 +2,25 @@
 
 Commands are imported only when run, so ``ptzcal --help`` does not import OpenCV or SciPy.
 A :class:`ptzcal.errors.PtzcalError` becomes one line on stderr and exit code 1 (usage errors
-are click's: exit 2); ``--debug`` shows the traceback instead.
+are click's: exit 2); ``--debug`` shows the traceback instead. Every command runs inside an
+:func:`ptzcal.io.atomic.output_session`: its output files appear only when it succeeds, and it never
+overwrites a file it read.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
+import threading
 import warnings
 
 import click
 
 from .. import __version__
 from ..errors import PtzcalError, PtzcalWarning
+from ..io.atomic import output_session
 
 # name -> "module:attribute", relative to ptzcal.cli. A new command is one line here.
 COMMANDS = {
@@ -73,7 +78,8 @@ class LazyGroup(click.Group):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
             try:
-                return super().invoke(ctx)
+                with output_session():  # outputs are renamed into place only when the command succeeds
+                    return super().invoke(ctx)
             except PtzcalError as exc:
                 if debug:
                     raise
@@ -112,8 +118,16 @@ def cli(debug):
     """
 
 
+def _terminate(signum, frame):
+    # SIGTERM (kill, a supervisor stopping the job): unwind like ^C, so that staged outputs are deleted
+    click.echo("ptzcal: terminated (SIGTERM); no output file written", err=True)
+    raise SystemExit(128 + signal.SIGTERM)
+
+
 def main(argv=None):
-    """Console-script entry point."""
+    """Console-script entry point (``ptzcal``, ``python -m ptzcal``); SIGTERM ends the run cleanly."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     return cli.main(args=argv, prog_name="ptzcal")
 
 

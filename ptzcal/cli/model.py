@@ -11,7 +11,8 @@ import click
 from . import options
 
 
-def _write_model(model, path, fmt: str = "yaml") -> None:
+def _write_model(model, path, fmt: str = "yaml", edits=None) -> None:
+    """Write ``model`` to ``path`` (stdout for None / ``-``); ``edits`` is the model file edited in place."""
     from ..io.camera_files import dumps_ptzcal
 
     text = dumps_ptzcal(model, fmt=fmt)
@@ -20,7 +21,7 @@ def _write_model(model, path, fmt: str = "yaml") -> None:
     else:
         from ..io.atomic import write_text
 
-        write_text(path, text)
+        write_text(path, text, edits=edits)
 
 
 @click.group(name="model")
@@ -107,7 +108,7 @@ def add_zoom(model_file, result, zoom, replace, output, fmt):
 
     base = load_model(model_file)
     step = zoom_step_from_result(read_mapping(result), source_name(result), zoom, base)
-    _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file, fmt)
+    _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file, fmt, edits=model_file)
 
 
 @model.command(name="fit-units")
@@ -173,7 +174,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
     mapping = fit.mapping(range=rng)
     click.echo(dumps({"axis": axis, **fit.as_dict(), "range": list(rng) if rng else None}, fmt), nl=False)
     if not dry_run:
-        _write_model(base.with_units(axis, mapping), output or model_file)
+        _write_model(base.with_units(axis, mapping), output or model_file, edits=model_file)
 
 
 def _summary(m) -> str:

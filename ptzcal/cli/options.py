@@ -17,8 +17,20 @@ import click
 
 from ..io.output import emit  # noqa: F401 - commands write results with options.emit(result, output, fmt)
 
+
+def check_output(ctx, param, value):
+    """Click callback for output-file options: a missing folder (or a folder given as the file) is an
+    error before the command computes anything (exit 1, naming the file)."""
+    if value not in (None, "-"):
+        from ..io.atomic import check_writable
+
+        check_writable(value, inputs=False)  # inputs are not read yet: the writer checks those
+    return value
+
+
 #: ``-o FILE``: write the result there (atomically) instead of standard output.
 output = click.option("-o", "--output", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+                      callback=check_output,
                       help="Write the result to FILE (atomically) instead of standard output.")
 
 

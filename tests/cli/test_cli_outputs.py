@@ -1,0 +1,102 @@
+"""The CLI's output contract: outputs appear only on success, inputs are never overwritten, a missing
+output folder is refused before any work, SIGTERM leaves nothing behind."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+RIG = ROOT / "samples" / "rig.txt"
+
+
+def test_missing_output_folder_is_refused_before_reading_the_input(runner, cli, tmp_path):
+    # the input does not exist either: the output folder is checked first, while the options are parsed
+    res = runner.invoke(cli, ["estimate", str(tmp_path / "absent.txt"), "-o", str(tmp_path / "nope" / "e.yaml")])
+    assert res.exit_code == 1
+    assert "folder" in res.stderr and "nope does not exist" in res.stderr
+    assert "absent.txt" not in res.stderr
+
+
+def test_output_naming_the_input_is_refused(runner, cli, tmp_path):
+    rig = tmp_path / "rig.txt"
+    rig.write_bytes(RIG.read_bytes())
+    res = runner.invoke(cli, ["estimate", str(rig), "-o", str(rig)])
+    assert res.exit_code == 1
+    assert res.stderr.strip() == f"ptzcal: error: refusing to overwrite {rig}: it is an input of this command " \
+                                 "(write the output to another file)"
+    assert rig.read_bytes() == RIG.read_bytes()
+    assert sorted(os.listdir(tmp_path)) == ["rig.txt"]
+
+
+def test_model_commands_edit_their_model_in_place_but_not_other_inputs(runner, cli, tmp_path):
+    model = tmp_path / "m.yaml"
+    assert runner.invoke(cli, ["model", "init", "--fx", "1000", "--image-size", "1280x960",
+                               "-o", str(model)]).exit_code == 0
+    step = tmp_path / "step.yaml"
+    step.write_text("intrinsics: {fx: 1200, fy: 1200, ox: 640, oy: 480, skew: 0}\n")
+    res = runner.invoke(cli, ["model", "add-zoom", str(model), str(step), "--zoom", "2"])
+    assert res.exit_code == 0, res.stderr
+    zooms = [s["zoom"] for s in yaml.safe_load(model.read_text())["ptz"]["zoom"]]
+    assert 2.0 in zooms
+    before = step.read_text()
+    res = runner.invoke(cli, ["model", "add-zoom", str(model), str(step), "--zoom", "3", "-o", str(step)])
+    assert res.exit_code == 1 and "refusing to overwrite" in res.stderr
+    assert step.read_text() == before
+
+
+def test_center_out_of_range_keeps_its_table_and_exits_1(runner, cli, tmp_path):
+    pixels = tmp_path / "px.txt"
+    pixels.write_text("640 480\n1270 10\n")
+    out = tmp_path / "aim.csv"
+    intr = tmp_path / "cam.yaml"
+    intr.write_text("intrinsics: {fx: 800, fy: 800, ox: 640, oy: 480, skew: 0}\n")
+    res = runner.invoke(cli, ["center", "--pixels", str(pixels), "--intrinsics", str(intr), "--tilt", "20",
+                              "--tilt-range", "-30", "30", "--format", "csv", "-o", str(out)])
+    assert res.exit_code == 1 and "outside the head's range" in res.stderr
+    rows = out.read_text().splitlines()
+    assert len(rows) == 3 and "reachable" in rows[0]
+
+
+SELF_KILL = textwrap.dedent("""
+    import os, signal, sys
+    from ptzcal.cli.main import _terminate
+    from ptzcal.io import atomic
+    signal.signal(signal.SIGTERM, _terminate)
+    with atomic.output_session():
+        atomic.write_text(sys.argv[1], "half a result\\n")
+        os.kill(os.getpid(), signal.SIGTERM)
+        signal.pause()
+""")
+
+
+def test_sigterm_inside_a_session_deletes_staged_outputs(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", SELF_KILL, str(tmp_path / "out.yaml")], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert proc.stderr.strip() == "ptzcal: terminated (SIGTERM); no output file written"
+    assert os.listdir(tmp_path) == []
+
+
+def test_sigterm_to_a_running_command_leaves_no_file(tmp_path):
+    subprocess.run([sys.executable, "-m", "ptzcal", "synth", "rig", "--points", "30000", "-o", "big.txt"],
+                   cwd=tmp_path, check=True, timeout=120)
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "estimate", "big.txt", "--ransac", "3",
+                             "-o", "out.yaml"], cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)  # inside the estimate (it takes about 3 s here)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    left = sorted(os.listdir(tmp_path))
+    if proc.returncode == 0:  # finished before the signal (a very fast machine): the output is whole
+        assert left == ["big.txt", "out.yaml"] and "camera_matrix" in (tmp_path / "out.yaml").read_text()
+    else:
+        assert proc.returncode == 128 + signal.SIGTERM, err
+        assert left == ["big.txt"], left
+        assert "Traceback" not in err
