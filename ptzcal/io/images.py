@@ -1,5 +1,13 @@
 """Reading images (OpenCV) and match files for ``ptzcal pan``.
 
+Images: any format OpenCV decodes; 8-bit, 16-bit and float images, gray, colour or with alpha, are
+returned as 8-bit gray (or BGR): 16-bit and float images are scaled by their own range (min..max of
+the finite values) to 0..255, alpha is dropped. An image with more than :data:`MAX_IMAGE_PIXELS`
+pixels (100 megapixels; the environment variable ``PTZCAL_MAX_IMAGE_PIXELS`` changes it) is refused with
+its size: for PNG, JPEG, BMP, TIFF, WebP and PNM the size is read from the file's header before
+anything is decoded, so an absurd file never reaches memory; other formats are checked after decoding
+(OpenCV's own limit, 2^30 pixels, applies first).
+
 >>> import numpy as np, tempfile, os
 >>> d = tempfile.mkdtemp(); p = os.path.join(d, "m.txt")
 >>> _ = open(p, "w").write("u1 v1 u2 v2\\n" + "\\n".join("1 2 3 4" for _ in range(8)))
@@ -10,18 +18,49 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import struct
+import sys
+import tempfile
 
 import numpy as np
 
 from ..errors import InputError
 from .text import read_table, source_name
 
+#: default largest image accepted, in pixels (width x height); PTZCAL_MAX_IMAGE_PIXELS overrides it
+MAX_IMAGE_PIXELS = 100_000_000
+
+
+def max_image_pixels() -> int:
+    """The pixel-count limit in force: ``PTZCAL_MAX_IMAGE_PIXELS`` when set (a positive integer), else the default."""
+    raw = os.environ.get("PTZCAL_MAX_IMAGE_PIXELS")
+    if raw is None:
+        return MAX_IMAGE_PIXELS
+    try:
+        value = int(raw)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise InputError(f"environment variable PTZCAL_MAX_IMAGE_PIXELS must be a positive integer, got {raw!r}")
+    return value
+
 
 def read_image(path, gray: bool = True) -> np.ndarray:
-    """Read an image file with OpenCV (grayscale uint8 by default, else BGR).
+    """Read an image file with OpenCV as 8-bit gray (H, W) by default, else 8-bit BGR (H, W, 3).
 
-    InputError naming the file when it is missing, a folder, or not an image OpenCV can decode.
+    16-bit and float images are scaled by their range to 0..255; alpha is dropped; a colour image is
+    converted to gray with OpenCV's weights (and a gray one to BGR when ``gray`` is False).
+    InputError naming the file when it is missing, a folder, empty, not an image OpenCV can decode, or
+    larger than :func:`max_image_pixels`.
+
+    >>> import cv2, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "deep.png")
+    >>> _ = cv2.imwrite(p, (np.arange(12, dtype=np.uint16).reshape(3, 4) * 1000))
+    >>> read_image(p).tolist()[0]
+    [0, 23, 46, 70]
     """
     import cv2
 
@@ -30,11 +69,190 @@ def read_image(path, gray: bool = True) -> np.ndarray:
         raise InputError("image file not found", source=p)
     if os.path.isdir(p):
         raise InputError("is a folder, not an image file", source=p)
+    from .atomic import register_input
+
+    register_input(p)
+    limit = max_image_pixels()
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(_HEADER_BYTES)
+            size = image_size_from_header(head, fh)
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", source=p) from None
+    if not head:
+        raise InputError("cannot read as an image: the file is empty", source=p)
+    if size is not None:
+        _check_pixels(size, limit, p)
     data = np.fromfile(p, dtype=np.uint8)  # also works for non-ASCII paths
-    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR) if data.size else None
-    if img is None:
-        raise InputError("cannot read as an image (not an image file, or a format OpenCV cannot decode)", source=p)
-    return img
+    with native_stderr() as said:  # libpng / libjpeg print to the process's stderr: keep it for the message
+        try:
+            # OpenCV's own gray conversion (as IMREAD_GRAYSCALE always gave), at the file's bit depth
+            img = cv2.imdecode(data, (cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR) | cv2.IMREAD_ANYDEPTH)
+        except cv2.error:  # e.g. beyond OpenCV's own size limit
+            img = None
+    if img is None or img.size == 0:
+        detail = f": {said[0]}" if said else ""
+        raise InputError(f"cannot read as an image (not an image file, a truncated one, or a format OpenCV cannot "
+                         f"decode){detail}", source=p)
+    _check_pixels((img.shape[1], img.shape[0]), limit, p)
+    return _as_8bit(img, gray)
+
+
+@contextlib.contextmanager
+def native_stderr():
+    """Capture what C libraries write to file descriptor 2 inside the block (OpenCV's codecs print e.g.
+    "libpng error: ..." there, which would break the one-line error contract); yields a list that holds
+    the first captured line afterwards. OpenCV's own log is silenced to errors only.
+    """
+    import cv2
+
+    log = getattr(getattr(cv2, "utils", None), "logging", None)
+    level = log.getLogLevel() if log is not None else None
+    if log is not None:
+        log.setLogLevel(log.LOG_LEVEL_SILENT)
+    said: list[str] = []
+    try:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):  # no real stderr (embedded): nothing to capture
+            yield said
+            return
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield said
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                lines = [ln.strip() for ln in tmp.read(4096).decode("utf-8", "replace").splitlines() if ln.strip()]
+                if lines:
+                    said.append(lines[0][:200])
+    finally:
+        if log is not None:
+            log.setLogLevel(level)
+
+
+def _check_pixels(size: tuple[int, int], limit: int, source: str) -> None:
+    w, h = size
+    if w * h > limit:
+        raise InputError(f"image is {w} x {h} = {w * h:,} pixels, above the limit of {limit:,} pixels "
+                         "(set PTZCAL_MAX_IMAGE_PIXELS to change it, or downscale the image)", source=source)
+
+
+def _as_8bit(img: np.ndarray, gray: bool) -> np.ndarray:
+    """8-bit gray or BGR from what ``cv2.imdecode`` returns (any depth; 1, 3 or 4 channels)."""
+    import cv2
+
+    if img.dtype != np.uint8:  # 16-bit, 32-bit or float: stretch the finite range to 0..255
+        f = img.astype(np.float64)
+        finite = np.isfinite(f)
+        if not finite.any():
+            f = np.zeros_like(f)
+        else:
+            lo, hi = float(f[finite].min()), float(f[finite].max())
+            f = np.where(finite, f, lo)
+            f = (f - lo) * (255.0 / (hi - lo)) if hi > lo else np.zeros_like(f)
+        img = np.clip(np.rint(f), 0, 255).astype(np.uint8)
+    if img.ndim == 3 and img.shape[2] == 1:
+        img = img[:, :, 0]
+    if img.ndim == 2:
+        return img if gray else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    code = {3: (cv2.COLOR_BGR2GRAY, None), 4: (cv2.COLOR_BGRA2GRAY, cv2.COLOR_BGRA2BGR)}.get(img.shape[2])
+    if code is None:
+        raise InputError(f"cannot read as an image: {img.shape[2]} channels")
+    if gray:
+        return cv2.cvtColor(img, code[0])
+    return img if code[1] is None else cv2.cvtColor(img, code[1])
+
+
+_HEADER_BYTES = 1 << 16  # JPEG's frame header may come after EXIF / ICC segments of up to 64 KiB
+
+
+def image_size_from_header(head: bytes, fh=None) -> tuple[int, int] | None:
+    """(width, height) read from the first bytes of a PNG, JPEG, BMP, TIFF, WebP or PNM file; None when
+    the format is another one or the header cannot be read (then OpenCV decides). ``fh``, the open file
+    (binary), lets a TIFF's directory be read where it is (often at the end of the file).
+
+    >>> import struct
+    >>> image_size_from_header(b"\\x89PNG\\r\\n\\x1a\\n" + struct.pack(">I4sII", 13, b"IHDR", 640, 480))
+    (640, 480)
+    """
+    try:
+        if head.startswith(b"\x89PNG\r\n\x1a\n") and head[12:16] == b"IHDR":
+            return struct.unpack(">II", head[16:24])
+        if head.startswith(b"\xff\xd8"):
+            return _jpeg_size(head)
+        if head.startswith(b"BM") and len(head) >= 26:
+            w, h = struct.unpack("<ii", head[18:26])
+            return abs(w), abs(h)
+        if head[:4] in (b"II*\x00", b"MM\x00*"):
+            return _tiff_size(head, fh)
+        if head.startswith(b"RIFF") and head[8:12] == b"WEBP":
+            return _webp_size(head)
+        if len(head) >= 2 and head[:1] == b"P" and head[1:2] in b"123456":
+            return _pnm_size(head)
+    except (struct.error, IndexError, ValueError):
+        return None
+    return None
+
+
+def _jpeg_size(head: bytes) -> tuple[int, int] | None:
+    i = 2
+    while i + 9 < len(head):
+        if head[i] != 0xFF:
+            return None
+        marker = head[i + 1]
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7 or marker == 0xFF:  # no length
+            i += 1 if marker == 0xFF else 2
+            continue
+        length = struct.unpack(">H", head[i + 2:i + 4])[0]
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start-of-frame
+            h, w = struct.unpack(">HH", head[i + 5:i + 9])
+            return w, h
+        i += 2 + length
+    return None
+
+
+def _tiff_size(head: bytes, fh=None) -> tuple[int, int] | None:
+    end = "<" if head[:2] == b"II" else ">"
+    offset = struct.unpack(end + "I", head[4:8])[0]
+    ifd = head[offset:]
+    if len(ifd) < 2 and fh is not None:
+        fh.seek(offset)
+        ifd = fh.read(2 + 12 * 512)
+    count = min(struct.unpack(end + "H", ifd[:2])[0], 512)
+    found = {}
+    for k in range(count):  # a few dozen directory entries at most
+        e = 2 + 12 * k
+        tag, typ = struct.unpack(end + "HH", ifd[e:e + 4])
+        if tag in (256, 257):
+            found[tag] = struct.unpack(end + ("H" if typ == 3 else "I"), ifd[e + 8:e + (10 if typ == 3 else 12)])[0]
+    return (found[256], found[257]) if len(found) == 2 else None
+
+
+def _webp_size(head: bytes) -> tuple[int, int] | None:
+    kind = head[12:16]
+    if kind == b"VP8X":
+        w = int.from_bytes(head[24:27], "little") + 1
+        h = int.from_bytes(head[27:30], "little") + 1
+        return w, h
+    if kind == b"VP8L":
+        bits = int.from_bytes(head[21:25], "little")
+        return (bits & 0x3FFF) + 1, ((bits >> 14) & 0x3FFF) + 1
+    if kind == b"VP8 ":
+        w, h = struct.unpack("<HH", head[26:30])
+        return w & 0x3FFF, h & 0x3FFF
+    return None
+
+
+def _pnm_size(head: bytes) -> tuple[int, int] | None:
+    text = re.sub(rb"#[^\n]*", b" ", head[2:4096])
+    fields = text.split()
+    if len(fields) < 2:
+        return None
+    return int(fields[0]), int(fields[1])
 
 
 def read_matches(path) -> tuple[np.ndarray, np.ndarray]:
