@@ -78,7 +78,8 @@ class LazyGroup(click.Group):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
             try:
-                with output_session():  # outputs are renamed into place only when the command succeeds
+                with output_session() as session:  # outputs are renamed into place only when the command succeeds
+                    session.warnings = caught  # so that results list the warnings given so far
                     return super().invoke(ctx)
             except PtzcalError as exc:
                 if debug:

@@ -32,6 +32,7 @@ from ..errors import InputError
 class _Session:
     inputs: set = field(default_factory=set)  # (st_dev, st_ino) of every file read
     staged: dict = field(default_factory=dict)  # target path -> temporary file holding its new content
+    warnings: list = field(default_factory=list)  # warnings.WarningMessage records (the CLI's catch_warnings list)
 
 
 _SESSION: contextvars.ContextVar[_Session | None] = contextvars.ContextVar("ptzcal_output_session", default=None)
@@ -94,6 +95,17 @@ def commit_staged() -> None:
         target, tmp = next(iter(session.staged.items()))
         del session.staged[target]
         _commit(tmp, Path(target))
+
+
+def session_warnings() -> list[str]:
+    """The PtzcalWarning messages recorded so far in the running command (each once), for the output's
+    ``warnings`` list; empty outside a session."""
+    from ..errors import PtzcalWarning
+
+    session = _SESSION.get()
+    if session is None:
+        return []
+    return list(dict.fromkeys(str(w.message) for w in session.warnings if issubclass(w.category, PtzcalWarning)))
 
 
 def check_writable(path, *, edits=None, inputs: bool = True) -> None:

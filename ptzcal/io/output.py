@@ -111,6 +111,8 @@ def dumps_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, s
     """
     cols = builtin_columns(columns)
     extra = to_builtin(dict(extra or {}))
+    if single and fmt != "csv":  # one mapping: it lists the command's warnings, as emit's results do
+        extra = with_warnings(extra)
     n = len(next(iter(cols.values()))) if cols else 0
     if fmt == "csv":
         buf = io.StringIO()
@@ -133,6 +135,19 @@ def emit_text(text: str, output: str | None = None) -> None:
         write_text(output, text)
 
 
+def with_warnings(result):
+    """``result`` (a mapping) with the warnings the running command gave so far appended to its ``warnings``
+    list (each once); other results, and a command without warnings, unchanged."""
+    from .atomic import session_warnings
+
+    said = session_warnings()
+    if not said or not isinstance(result, dict):
+        return result
+    have = list(result.get("warnings") or [])
+    return {**result, "warnings": have + [w for w in said if w not in have]}
+
+
 def emit(result, output: str | None = None, fmt: str = "yaml") -> None:
-    """Write ``result`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
-    emit_text(dumps(result, fmt), output)
+    """Write ``result`` to ``output`` atomically, or to standard output when ``output`` is None/``-``;
+    a mapping gets the command's warnings in its ``warnings`` list (:func:`with_warnings`)."""
+    emit_text(dumps(with_warnings(result), fmt), output)

@@ -100,3 +100,17 @@ def test_sigterm_to_a_running_command_leaves_no_file(tmp_path):
         assert proc.returncode == 128 + signal.SIGTERM, err
         assert left == ["big.txt"], left
         assert "Traceback" not in err
+
+
+def test_warnings_are_on_stderr_and_in_the_output(runner, cli, tmp_path):
+    # a camera with skew decomposed by the Trucco steps (no skew in that model): warned about, in both places
+    m = tmp_path / "skewed.P"
+    m.write_text("1000 80 640 100\n0 1000 480 200\n0 0 1 5\n")
+    out = tmp_path / "dec.yaml"
+    res = runner.invoke(cli, ["decompose", str(m), "-o", str(out)])
+    assert res.exit_code == 0, res.stderr
+    said = [ln for ln in res.stderr.splitlines() if ln]
+    assert said and all(ln.startswith("ptzcal: warning: ") for ln in said)
+    listed = yaml.safe_load(out.read_text())["warnings"]
+    assert [f"ptzcal: warning: {w}" for w in listed] == said
+    assert any("from orthonormal" in w for w in listed)
