@@ -40,6 +40,38 @@ class AxisPair(click.ParamType):
         return vals * 2 if len(vals) == 1 else vals
 
 
+class FiniteFloat(click.ParamType):
+    """A finite number (click's float takes ``nan`` and ``inf``), greater than ``minimum`` when given."""
+
+    name = "FLOAT"
+
+    def __init__(self, minimum: float | None = None):
+        self.minimum = minimum
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float) and np.isfinite(value) and (self.minimum is None or value > self.minimum):
+            return value
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            x = float("nan")
+        if not np.isfinite(x) or (self.minimum is not None and x <= self.minimum):
+            above = "" if self.minimum is None else f" above {self.minimum:g}"
+            self.fail(f"expected a finite number{above}, got {value!r}", param, ctx)
+        return x
+
+
+#: a finite number of degrees (or device units): poses and ranges
+FINITE = FiniteFloat()
+
+
+def ordered_range(ctx, param, value):
+    """Callback of ``--tilt-range MIN MAX`` / ``--pan-range``: MIN <= MAX, as given (degrees)."""
+    if value is not None and value[0] > value[1]:
+        raise click.BadParameter(f"expected MIN <= MAX, got {value[0]:g} {value[1]:g}", ctx, param)
+    return value
+
+
 def camera_options(f):
     """``U V``, ``--pixels``, ``--intrinsics``, ``--zoom``, ``--extrapolate``, ``--units``."""
     f = click.option("--units", type=click.Choice(["deg", "device"]), default="deg", show_default=True,
@@ -139,24 +171,25 @@ def _range_text(name, rng):
 
 @click.command(context_settings=CONTEXT)
 @camera_options
-@click.option("--pan", "pan_value", type=float, default=0.0, show_default=True,
+@click.option("--pan", "pan_value", type=FINITE, default=0.0, show_default=True,
               help="Current pan (degrees, or device units with --units device).")
-@click.option("--tilt", "tilt_value", type=float, default=0.0, show_default=True,
+@click.option("--tilt", "tilt_value", type=FINITE, default=0.0, show_default=True,
               help="Current tilt (degrees, or device units with --units device).")
 @click.option("--max-rate", type=AxisPair(), default=None,
               help="Rate limit in deg/s: one value for both axes or PAN,TILT (e.g. 100 or 100,60).")
 @click.option("--max-accel", type=AxisPair(), default=None,
               help="Acceleration limit in deg/s^2 (b1, b2 of the head model): one value or PAN,TILT.")
-@click.option("--tilt-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+@click.option("--tilt-range", nargs=2, type=FINITE, default=None, metavar="MIN MAX", callback=ordered_range,
               help="The head's tilt range (degrees; default: the model file's tilt range, if any). "
                    "Out-of-range targets are 'reachable: false' and exit 1.")
-@click.option("--pan-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+@click.option("--pan-range", nargs=2, type=FINITE, default=None, metavar="MIN MAX", callback=ordered_range,
               help="The head's pan travel (degrees, e.g. -170 170; default: the model file's, if any): "
                    "the move never crosses the gap outside it.")
 @click.option("--clamp", is_flag=True, help="Return the nearest reachable pose for out-of-range targets.")
 @click.option("--trajectory", "trajectory_file", type=click.Path(dir_okay=False), default=None,
               help="Write the move sampled every --dt s (CSV; needs --max-rate, --max-accel and one pixel).")
-@click.option("--dt", type=float, default=0.02, show_default=True, help="Trajectory time step (seconds).")
+@click.option("--dt", type=FiniteFloat(minimum=0.0), default=0.02, show_default=True,
+              help="Trajectory time step (seconds).")
 @options.output
 @options.fmt(("yaml", "json", "csv"))
 def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_value, tilt_value, max_rate,

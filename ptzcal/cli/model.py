@@ -142,7 +142,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
     """
     import numpy as np
 
-    from ..errors import InputError
+    from ..errors import PtzcalError
     from ..geometry.fit_units import fit_units as run
     from ..io.camera_files import angle_from_result, load_model
     from ..io.output import dumps
@@ -167,7 +167,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
         x, a = np.append(x, reference_device), np.append(a, 0.0)
     try:
         fit = run(x, a)
-    except InputError as exc:
+    except PtzcalError as exc:  # bad values or too few / all-equal device values: name the file
         raise exc.with_source(source_name(pairs_file) if pairs_file else str(result_files[0])) from None
     old = getattr(base, f"{axis}_units")
     rng = tuple(device_range) if device_range else (old.range if old is not None else None)

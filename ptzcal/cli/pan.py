@@ -6,6 +6,7 @@ import click
 import numpy as np
 
 from . import options
+from .center import FiniteFloat
 
 
 @click.command()
@@ -13,11 +14,11 @@ from . import options
 @options.intrinsics
 @options.zoom
 @options.extrapolate
-@click.option("--focal", "focal_px", type=float, default=None,
+@click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length in pixels (square pixels, principal point at the image centre).")
 @click.option("--model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt", show_default=True,
               help="pan: 1 dof; pan-tilt: 2 dof; full: pan, tilt and roll.")
-@click.option("--tilt", "tilt_deg", type=float, default=0.0, show_default=True,
+@click.option("--tilt", "tilt_deg", type=FiniteFloat(), default=0.0, show_default=True,
               help="Absolute tilt of the first image in degrees (the relative rotation depends on it).")
 @click.option("--estimate-center", is_flag=True,
               help="Also estimate the principal point (3+ images turning about two axes).")

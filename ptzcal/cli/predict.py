@@ -12,14 +12,14 @@ import numpy as np
 
 from ..errors import PtzcalError, PtzcalWarning
 from . import options
-from .center import CONTEXT, Head, camera_options, emit_rows, read_pixels
+from .center import CONTEXT, FINITE, Head, camera_options, emit_rows, read_pixels
 
 
 @click.command(context_settings=CONTEXT)
 @camera_options
-@click.option("--from", "from_pose", nargs=2, type=float, required=True, metavar="PAN TILT",
+@click.option("--from", "from_pose", nargs=2, type=FINITE, required=True, metavar="PAN TILT",
               help="Pose the pixels were seen from (degrees, or device units with --units device).")
-@click.option("--to", "to_pose", nargs=2, type=float, required=True, metavar="PAN TILT",
+@click.option("--to", "to_pose", nargs=2, type=FINITE, required=True, metavar="PAN TILT",
               help="Pose after the move (degrees, or device units with --units device).")
 @options.output
 @options.fmt(("yaml", "json", "csv"))

@@ -90,7 +90,15 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
     if model_file and (model.pan_units is None or model.tilt_units is None or not model.zoom_table):
         raise InputError("a sweep model needs ptz.pan, ptz.tilt and a zoom table (ptz.zoom)", source=model_file)
     if commands_file:
-        commanded = read_table(commands_file, 3)
+        from ..errors import PtzcalError
+        from ..geometry.validate import as_points
+        from ..io.text import source_name
+
+        try:  # rows `device_pan device_tilt zoom`, finite (the file and row named, not the sweep's own check)
+            commanded = as_points(read_table(commands_file, 3), 3, "commanded values (device_pan device_tilt zoom)",
+                                  min_count=2)
+        except PtzcalError as exc:
+            raise exc.with_source(source_name(commands_file)) from None
     elif trajectory_file:
         from ..io.trajectory import read_trajectory
 
