@@ -86,8 +86,13 @@ class LazyGroup(click.Group):
                     raise
                 click.echo(f"ptzcal: error: {exc}", err=True)
                 ctx.exit(1)
+            except KeyboardInterrupt:  # ^C: the staged outputs are already deleted
+                if debug:
+                    raise
+                click.echo("ptzcal: interrupted; no output file written", err=True)
+                ctx.exit(130)
             except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
-                raise  # usage errors (exit 2), --help, ^C: click's own handling
+                raise  # usage errors (exit 2), --help: click's own handling
             except BrokenPipeError:  # the reader went away (`... | head`): nothing more to say
                 sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - so that the exit flush does not fail again
                 ctx.exit(1)

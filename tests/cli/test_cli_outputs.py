@@ -114,3 +114,16 @@ def test_warnings_are_on_stderr_and_in_the_output(runner, cli, tmp_path):
     listed = yaml.safe_load(out.read_text())["warnings"]
     assert [f"ptzcal: warning: {w}" for w in listed] == said
     assert any("from orthonormal" in w for w in listed)
+
+
+def test_interrupt_leaves_no_file_and_exits_130(runner, cli, tmp_path, monkeypatch):
+    import ptzcal.geometry.dlt as dlt
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(dlt, "estimate", interrupted)
+    res = runner.invoke(cli, ["estimate", str(RIG), "-o", str(tmp_path / "e.yaml")])
+    assert res.exit_code == 130
+    assert res.stderr.strip() == "ptzcal: interrupted; no output file written"
+    assert os.listdir(tmp_path) == []
