@@ -147,10 +147,17 @@ def atomic_path(path: str | os.PathLike, *, edits=None):
     The new file gets the permissions of the file it replaces, else those of a newly created file
     (0666 less the umask), not the private 0600 of a temporary file. An unwritable folder or target
     is an InputError naming the file (:func:`check_writable`). Inside an :func:`output_session` the
-    rename waits until the session ends.
+    rename waits until the session ends. A symbolic link is followed (the file it names is replaced,
+    the link stays); a device or pipe (``/dev/null``, ``/dev/stdout``, a FIFO) is written directly,
+    never replaced by a regular file.
     """
     target = Path(path)
     check_writable(target, edits=edits)
+    if target.is_symlink():
+        target = Path(os.path.realpath(target))
+    if target.exists() and not target.is_file():  # a device or a pipe: no rename onto it
+        yield str(target)
+        return
     folder = target.parent if str(target.parent) else Path(".")
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=folder)

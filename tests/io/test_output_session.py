@@ -90,3 +90,19 @@ def test_missing_folder_and_folder_target(tmp_path):
         atomic.write_text(tmp_path / "nope" / "a.yaml", "x\n")
     with pytest.raises(InputError, match="it is a folder"):
         atomic.write_text(tmp_path, "x\n")
+
+
+def test_a_symlink_is_followed_and_kept(tmp_path):
+    real = tmp_path / "real.yaml"
+    real.write_text("old\n")
+    link = tmp_path / "link.yaml"
+    link.symlink_to(real)
+    with atomic.output_session():
+        atomic.write_text(link, "new\n")
+    assert link.is_symlink() and real.read_text() == "new\n"
+
+
+def test_a_device_is_written_not_replaced():
+    with atomic.output_session():
+        atomic.write_text("/dev/null", "discarded\n")
+    assert not os.path.isfile("/dev/null") and os.path.exists("/dev/null")
