@@ -1,0 +1,862 @@
+"""Every bad input named in issues 2..7, one record each: how to make it, the command line, what the user gets.
+
+:mod:`tests.cli.test_bad_inputs` runs each record through click's CliRunner and as a subprocess
+(``python -m ptzcal``) and checks the exit code, the one stderr line, that no output file is left
+behind and that the inputs are unchanged. ``python -m tests.cli.bad_inputs`` prints the table as
+Markdown: the README's ``## Errors`` section holds exactly that text between the ``bad-inputs``
+markers (a test checks it).
+
+Each record's ``make`` writes its input files into a folder (the command runs with that folder as
+its working directory, so ``argv`` names files relative to it). Inputs are small and synthetic
+(:mod:`ptzcal.synth`, 200x200 numpy textures) so that the whole table runs in seconds.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+Make = Callable[[Path], None]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: ``argv`` (without ``ptzcal``) run in a folder made by ``make``.
+
+    ``exit_code`` 1: stderr is exactly one line ``ptzcal: error: ...`` matching the regex ``stderr``;
+    2: click's usage message whose ``Error:`` line matches it; 0: the run succeeds and every stderr
+    line is a ``ptzcal: warning:`` line, one of them matching ``stderr`` (empty: no stderr at all).
+    ``outputs``: files a successful run writes; ``rewrites``: inputs it may rewrite (a model edited in
+    place). ``warnings_key``: the warning is also in the output file's ``warnings`` list.
+    ``patch`` sets ``module:attribute`` to a value in the ptzcal process before the command runs;
+    ``env`` adds environment variables; ``stdin`` is fed to standard input. ``xfail``: the reason the
+    case is known to fail (a bug reported, not fixed here).
+    """
+
+    name: str
+    issue: int
+    make: Make
+    argv: tuple[str, ...]
+    exit_code: int
+    stderr: str
+    gets: str
+    outputs: tuple[str, ...] = ()
+    rewrites: tuple[str, ...] = ()
+    warnings_key: bool = False
+    patch: dict = field(default_factory=dict)
+    env: dict = field(default_factory=dict)
+    stdin: bytes | None = None
+    xfail: str | None = None
+
+    @property
+    def command(self) -> str:
+        """The command line as a user types it (for the table)."""
+        env = [f"{k}={_quote(v)}" for k, v in self.env.items()]
+        return " ".join([*env, "ptzcal", *(_quote(a) for a in self.argv)])
+
+
+def _quote(arg: str) -> str:
+    return arg if re.fullmatch(r"[\w./:,=+-]+", arg) else f"'{arg}'"
+
+
+# --------------------------------------------------------------------------------------------------
+# input writers: each returns a function of the folder; files(...) runs several
+
+
+def files(*writers: Make) -> Make:
+    def make(folder: Path) -> None:
+        for w in writers:
+            w(folder)
+    return make
+
+
+def text(name: str, content: str) -> Make:
+    def make(folder: Path) -> None:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_text(content, encoding="utf-8")
+    return make
+
+
+def raw(name: str, content: bytes) -> Make:
+    def make(folder: Path) -> None:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(content)
+    return make
+
+
+def directory(name: str) -> Make:
+    def make(folder: Path) -> None:
+        (folder / name).mkdir(parents=True, exist_ok=True)
+    return make
+
+
+def random_bytes(name: str, n: int = 4096, seed: int = 7) -> Make:
+    """Bytes that are neither UTF-8 text nor an image (a deterministic draw)."""
+    return raw(name, np.random.default_rng(seed).bytes(n))
+
+
+def table(name: str, rows, header: str | None = None) -> Make:
+    rows = np.asarray(rows, dtype=np.float64)
+    lines = ([header] if header else []) + [" ".join(f"{v:.10g}" for v in r) for r in rows]
+    return text(name, "\n".join(lines) + "\n")
+
+
+@cache
+def _rig(n_points: int = 20, a34_zero: bool = False):
+    from ptzcal.synth.rig import make_rig
+
+    return make_rig(2024, n_points=n_points, noise_px=0.3, a34_zero=a34_zero)
+
+
+def _project(P, world):
+    x = np.c_[world, np.ones(len(world))] @ P.T
+    return x[:, :2] / x[:, 2:]
+
+
+def rig(name: str = "rig.txt", n_points: int = 20, edit: Callable | None = None, a34_zero: bool = False) -> Make:
+    """A synthetic rig (``X Y Z u v`` rows, header); ``edit(world, image)`` returns the rows to write instead."""
+    r = _rig(n_points, a34_zero)
+    world, image = r.world.copy(), r.image.copy()
+    if edit is not None:
+        world, image = edit(world, image)
+    return table(name, np.c_[world, image], header="X Y Z u v")
+
+
+def _coplanar(world, image):
+    w = world.copy()
+    w[:, 2] = 0.0
+    return w, _project(_rig().P, w)
+
+
+def _collinear(world, image):
+    t = np.linspace(0.0, 1.0, len(world))
+    w = np.c_[t, 0.5 * t, 0.25 * t]
+    return w, _project(_rig().P, w)
+
+
+def _with(row, col, value):
+    def edit(world, image):
+        m = np.c_[world, image]
+        m[row, col] = value
+        return m[:, :3], m[:, 3:]
+    return edit
+
+
+def _duplicates(world, image):
+    w, i = world.copy(), image.copy()
+    w[10:] = w[0]
+    i[10:] = i[0]
+    return w, i
+
+
+def matrix_text(name: str, M) -> Make:
+    return table(name, np.asarray(M, dtype=np.float64))
+
+
+CAM_YAML = "image_width: 200\nimage_height: 200\nintrinsics: {{fx: {fx}, fy: {fy}, ox: 99.5, oy: 99.5, skew: 0.0}}\n"
+
+
+def cam(name: str = "cam.yaml", fx="300.0", fy=None) -> Make:
+    """A camera file like decompose's output: a 200x200 camera with fx = fy = 300 unless given."""
+    return text(name, CAM_YAML.format(fx=fx, fy=fx if fy is None else fy))
+
+
+OPENCV_YAML = """%YAML:1.0
+---
+image_width: 200
+image_height: 200
+camera_matrix: !!opencv-matrix
+   rows: {rows}
+   cols: 3
+   dt: d
+   data: [ {data} ]
+distortion_coefficients: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ 0., 0., 0., 0., 0. ]
+"""
+
+
+def opencv(name: str = "cv.yaml", rows: int = 3, data: str = "300., 0., 99.5, 0., 300., 99.5, 0., 0., 1.",
+           tag: str | None = None) -> Make:
+    body = OPENCV_YAML.format(rows=rows, data=data)
+    if tag is not None:
+        body = body.replace("!!opencv-matrix", tag, 1)
+    return text(name, body)
+
+
+ROS_YAML = """image_width: 200
+image_height: 200
+camera_name: cam
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [{data}]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [0, 0, 0, 0, 0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [300, 0, 99.5, 0, 0, 300, 99.5, 0, 0, 0, 1, 0]
+"""
+
+
+def ros(name: str = "ros.yaml", data: str = "300, 0, 99.5, 0, 300, 99.5, 0, 0, 1") -> Make:
+    return text(name, ROS_YAML.format(data=data))
+
+
+MODEL_YAML = """ptzcal_model: 1
+camera_name: bad-inputs
+image_width: 200
+image_height: 200
+intrinsics: {{fx: {fx}, fy: 300.0, ox: 99.5, oy: 99.5, skew: 0.0}}
+ptz:
+  pan: {{scale_deg_per_unit: 170.0, offset_deg: 0.0, direction: 1, range: [-1.0, 1.0]}}
+  tilt: {{scale_deg_per_unit: 45.0, offset_deg: -45.0, direction: 1, range: [-1.0, 1.0]}}
+  zoom:
+  - {{zoom: 0.0, fx: {fx}, fy: 300.0, ox: 99.5, oy: 99.5, skew: 0.0}}
+  - {{zoom: 1.0, fx: 900.0, fy: 900.0, ox: 99.5, oy: 99.5, skew: 0.0}}
+"""
+
+
+def model(name: str = "model.yaml", fx="300.0", replace: tuple[str, str] | None = None) -> Make:
+    """A PTZ model file: 200x200, pan/tilt device mappings, a zoom table 0..1; ``replace`` edits its text."""
+    body = MODEL_YAML.format(fx=fx)
+    if replace is not None:
+        assert replace[0] in body, replace
+        body = body.replace(*replace)
+    return text(name, body)
+
+
+# ----- images
+
+
+@cache
+def texture(size: int = 200, seed: int = 1) -> np.ndarray:
+    """A blurred-noise gray texture, size x size uint8: plenty of SIFT features."""
+    import cv2
+
+    img = np.random.default_rng(seed).uniform(0, 255, (size, size)).astype(np.float32)
+    img = cv2.GaussianBlur(img, (0, 0), 2.0)
+    return cv2.normalize(img, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+
+
+def image(name: str, array_fn: Callable[[], np.ndarray]) -> Make:
+    def make(folder: Path) -> None:
+        import cv2
+
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        assert cv2.imwrite(str(folder / name), array_fn()), name
+    return make
+
+
+def _view2(pan_deg: float = 3.0, tilt_deg: float = 0.0):
+    from ptzcal.synth.pair import render_pair
+
+    def fn():
+        return render_pair(texture(), np.radians(pan_deg), np.radians(tilt_deg), 300.0)[0]
+    return fn
+
+
+def pair(a: str = "a.png", b: str = "b.png", pan_deg: float = 3.0, tilt_deg: float = 0.0) -> Make:
+    """View 1 (the texture) and view 2 after the head panned ``pan_deg`` (f = 300 px)."""
+    return files(image(a, texture), image(b, _view2(pan_deg, tilt_deg)))
+
+
+def _gray16():
+    return texture().astype(np.uint16) * 200 + 1000
+
+
+def _colour():
+    t = texture()
+    return np.dstack([t, 255 - t, t // 2])
+
+
+def _rgba():
+    return np.dstack([_colour(), np.full(texture().shape, 255, np.uint8)])
+
+
+def truncated_png(name: str) -> Make:
+    def make(folder: Path) -> None:
+        import cv2
+
+        ok, buf = cv2.imencode(".png", texture())
+        assert ok
+        (folder / name).write_bytes(buf.tobytes()[: len(buf) // 3])
+    return make
+
+
+def flat_png(name: str, value: int = 128) -> Make:
+    return image(name, lambda: np.full((200, 200), value, np.uint8))
+
+
+def _corner_views():
+    """A 7x5 planar target (unit squares) seen in 3 views by a 200x200, f = 300 camera: (model (35, 2), views)."""
+    import cv2
+
+    model = np.c_[np.arange(35) % 7, np.arange(35) // 7].astype(np.float64)
+    K = np.array([[300.0, 0, 99.5], [0, 300.0, 99.5], [0, 0, 1]])
+    views = []
+    for rvec in ([0.3, 0.1, 0.05], [-0.2, 0.35, -0.1], [0.1, -0.3, 0.2]):
+        x, _ = cv2.projectPoints(np.c_[model - [3, 2], np.zeros(35)], np.array(rvec), np.array([0.0, 0.0, 15.0]),
+                                 K, None)
+        views.append(x.reshape(-1, 2) + np.random.default_rng(len(views)).normal(0, 0.05, (35, 2)))
+    return model, views
+
+
+def corners() -> Make:
+    """``target.txt`` (rows x y) and ``v1.txt`` .. ``v3.txt`` (rows u v): a corner-file calibration set."""
+    model, views = _corner_views()
+    return files(table("target.txt", model), *(table(f"v{k}.txt", v) for k, v in enumerate(views, start=1)))
+
+
+CORNER_ARGS = ("calibrate", "--corners", "v1.txt", "--corners", "v2.txt", "--corners", "v3.txt", "--model-points",
+               "target.txt", "--image-size", "200x200", "--dist-model", "k1k2")
+
+
+# ----- matches (rows u1 v1 u2 v2)
+
+
+def _rotation_matches(pan_deg=3.0, n=60, seed=3, pts1=None):
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.rotation_fit import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    K = Intrinsics(fx=300.0, fy=300.0, ox=99.5, oy=99.5).K
+    rng = np.random.default_rng(seed)
+    x1 = rng.uniform(10, 190, (n, 2)) if pts1 is None else pts1
+    x2 = transfer(rotation_homography(K, relative_rotation(0, 0, np.radians(pan_deg), 0.0)), x1)
+    return x1, x2 + rng.normal(0, 0.1, x2.shape)
+
+
+def matches(name: str = "m.txt", kind: str = "rotation", n: int = 60) -> Make:
+    """Matched pixels of a 200x200, f = 300 camera: ``rotation`` (3 deg pan), ``translation`` (the camera moved
+    1 m sideways before a scene 2..6 m away), ``close`` (a head pivoting 0.3 m behind its optical centre with
+    the scene 0.2..2 m away), ``line`` (all matches on one image line), ``still`` (no rotation at all)."""
+    rng = np.random.default_rng(5)
+    if kind == "rotation":
+        x1, x2 = _rotation_matches(n=n)
+    elif kind == "line":
+        u = np.linspace(10, 190, n)
+        x1, x2 = _rotation_matches(pts1=np.c_[u, 0.3 * u + 40])
+    elif kind == "still":
+        x1 = rng.uniform(10, 190, (n, 2))
+        x2 = x1 + rng.normal(0, 0.1, x1.shape)
+    else:
+        far = kind == "translation"
+        depth = rng.uniform(2, 6, n) if far else rng.uniform(0.2, 2.0, n)
+        x1 = rng.uniform(10, 190, (n, 2))
+        X = np.c_[(x1 - 99.5) / 300.0 * depth[:, None], depth]
+        if far:
+            X2 = X - [1.0, 0.0, 0.0]
+        else:  # pan 10 deg about a pivot 0.3 m behind the optical centre
+            a = np.radians(10.0)
+            R = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])
+            pivot = np.array([0.0, 0.0, -0.3])
+            X2 = (X - pivot) @ R.T + pivot
+        x2 = 300.0 * X2[:, :2] / X2[:, 2:] + 99.5
+    return table(name, np.c_[x1, x2], header="u1 v1 u2 v2")
+
+
+# ----- YAML attacks
+
+
+PYTHON_TAG = "camera_matrix: !!python/object/apply:os.system ['echo pwned > pwned.txt']\n"
+
+
+def alias_bomb(levels: int = 9, fanout: int = 9) -> str:
+    """The billion-laughs document: ``levels`` levels of ``fanout`` aliases each (9^9 = 387 million leaves)."""
+    lines = ['a0: &a0 ["lol"]']
+    for k in range(1, levels + 1):
+        lines.append(f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * fanout) + "]")
+    lines.append(f"camera_matrix: *a{levels}")
+    return "\n".join(lines) + "\n"
+
+
+def big_yaml(n_rows: int = 400) -> str:
+    """A valid estimate input of a few tens of kB (bigger than the cap the test patches in)."""
+    r = _rig()
+    world = np.tile(r.world, (n_rows // len(r.world) + 1, 1))[:n_rows]
+    image = np.tile(r.image, (n_rows // len(r.image) + 1, 1))[:n_rows]
+    return "world:\n" + "".join(f"- [{a!r}, {b!r}, {c!r}]\n" for a, b, c in world) + "image:\n" + "".join(
+        f"- [{a!r}, {b!r}]\n" for a, b in image)
+
+
+# --------------------------------------------------------------------------------------------------
+# the table
+
+E = 1  # exit code: the data cannot give an answer
+U = 2  # exit code: usage error (click)
+OK = 0
+
+RIG = rig()
+CAM = cam()
+MODEL = model()
+MATCH = matches()
+PAIR = pair()
+
+
+def _cases() -> list[Case]:
+    c: list[Case] = []
+    add = c.append
+
+    # ---------------- estimate (issue 2)
+    add(Case("fewer than 6 points", 2, rig(n_points=20, edit=lambda w, i: (w[:5], i[:5])),
+             ("estimate", "rig.txt", "-o", "out.yaml"), E, r"rig\.txt: .*N >= 6, got \(5, ",
+             "names the file and says at least 6 points are needed, got 5"))
+    add(Case("coplanar points", 2, rig(edit=_coplanar), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt: .*coplanar", "refused as coplanar (a plane does not determine the 3x4 matrix)"))
+    add(Case("collinear points", 2, rig(edit=_collinear), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt: .*collinear", "refused as collinear"))
+    add(Case("NaN in a point file", 2, rig(edit=_with(3, 1, np.nan)), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt:5: .*non-finite value .nan.", "names the file and the point with the NaN"))
+    add(Case("inf in a point file", 2, rig(edit=_with(4, 3, np.inf)), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt:6: .*non-finite value .inf.", "names the file and the point with the inf"))
+    add(Case("stray NaN in a YAML point list", 7,
+             text("pts.yaml", "world: [[0,0,1],[1,0,0],[0,1,0],[1,1,0],[0,1,1],[1,0,1],[.5,.5,0]]\n"
+                              "image: [[1,2],[3,4],[5,6],[7,8],[9,.nan],[11,12],[13,14]]\n"),
+             ("estimate", "pts.yaml", "-o", "out.yaml"), E, r"pts\.yaml: .*(NaN|non-finite|not finite)",
+             "names the file and the key with the NaN"))
+    add(Case("mismatched point counts", 2,
+             files(table("world.txt", _rig().world), table("image.txt", _rig().image[:-1])),
+             ("estimate", "--world", "world.txt", "--image", "image.txt", "-o", "out.yaml"), E,
+             r"20.*19|19.*20", "says the two files hold 20 and 19 points"))
+    add(Case("duplicate points", 2, rig(edit=_duplicates), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt: .*duplicate", "refused: the same point given more than once"))
+    add(Case("non-numeric cell", 2, text("rig.txt", "X Y Z u v\n0 0 1 10 20\n0 1 abc 30 40\n"),
+             ("estimate", "rig.txt", "-o", "out.yaml"), E, r"rig\.txt:3: not a number: 'abc'",
+             "names the file, line 3 and the cell"))
+    add(Case("ragged rows", 2, text("rig.txt", "0 0 1 10 20\n0 1 1 30\n"), ("estimate", "rig.txt", "-o", "out.yaml"),
+             E, r"rig\.txt:2: expected 5 columns", "names the file and line 2: 5 columns expected"))
+    add(Case("empty point file", 2, text("rig.txt", ""), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt: no numeric rows", "says the file holds no numeric rows"))
+    add(Case("missing point file", 2, files(), ("estimate", "nothere.txt", "-o", "out.yaml"), E,
+             r"nothere\.txt: file not found", "says the file was not found"))
+    add(Case("a folder as point file", 2, directory("rig.txt"), ("estimate", "rig.txt", "-o", "out.yaml"), U,
+             r"'rig\.txt' is a directory", "usage error: the file is a directory"))
+    add(Case("random bytes as point file", 7, random_bytes("rig.txt"), ("estimate", "rig.txt", "-o", "out.yaml"), E,
+             r"rig\.txt: not a text file", "says the file is not text"))
+    add(Case("random bytes on stdin", 7, files(), ("estimate", "-", "-o", "out.yaml"), E,
+             r"<stdin>: not a text file", "says standard input is not text",
+             stdin=np.random.default_rng(1).bytes(2048)))
+    add(Case("YAML with a Python tag", 7, text("pts.yaml", PYTHON_TAG), ("estimate", "pts.yaml", "-o", "out.yaml"),
+             E, r"pts\.yaml:1: cannot parse YAML", "refused by the safe loader (nothing is executed)"))
+    add(Case("YAML alias bomb", 7, text("pts.yaml", alias_bomb()), ("estimate", "pts.yaml", "-o", "out.yaml"), E,
+             r"pts\.yaml: .*alias", "refused at once: too many aliases (no memory blow-up)"))
+    add(Case("YAML document above the size cap", 7, text("pts.yaml", big_yaml()),
+             ("estimate", "pts.yaml", "-o", "out.yaml"), E, r"pts\.yaml: .*larger than",
+             "refused before parsing: larger than the cap (ptzcal.io.text.MAX_YAML_BYTES, 64 MiB; patched to 4 kB "
+             "here)",
+             patch={"ptzcal.io.text:MAX_YAML_BYTES": 4096}))
+    add(Case("-o into a missing folder", 7, RIG, ("estimate", "rig.txt", "-o", "missing/out.yaml"), E,
+             r"cannot write missing/out\.yaml: folder missing does not exist", "says the output folder does not exist"))
+    add(Case("-o into a missing folder, bad input too", 7, rig(edit=_coplanar),
+             ("estimate", "rig.txt", "-o", "missing/out.yaml"), E, r"folder missing does not exist",
+             "the missing folder is reported first: it is checked before any input is read"))
+    add(Case("-o naming the input file", 7, RIG, ("estimate", "rig.txt", "-o", "rig.txt"), E,
+             r"overwrite.*rig\.txt|rig\.txt.*overwrite", "refuses to overwrite its input; the input is unchanged"))
+    add(Case("no input given", 2, files(), ("estimate",), U, r"no input",
+             "usage error: give POINTS or --world/--image"))
+    add(Case("pinv with the world origin on the principal plane", 2, rig(a34_zero=True),
+             ("estimate", "rig.txt", "--method", "pinv", "-o", "out.yaml"), OK, r"pinv fixes a34 = 1.*--method dlt",
+             "succeeds; a warning line on stderr and in the output's warnings list says pinv is unreliable here",
+             outputs=("out.yaml",), warnings_key=True))
+
+    # ---------------- decompose (issue 2)
+    good_M = _rig().P
+    add(Case("matrix of the wrong shape", 2, matrix_text("P.txt", good_M[:, :3]),
+             ("decompose", "P.txt", "-o", "out.yaml"), E, r"P\.txt:1: expected 4 columns, got 3",
+             "names the file and line: 4 columns expected, got 3"))
+    add(Case("matrix of rank 2", 2, matrix_text("P.txt", np.r_[good_M[:2], [good_M[0] + good_M[1]]]),
+             ("decompose", "P.txt", "-o", "out.yaml"), E, r"P\.txt: .*(rank|singular|degenerate)",
+             "refused: the left 3x3 block is singular (no camera)",
+             xfail="decompose of a rank-2 matrix read from text (smallest singular value 4e-11 of the largest) "
+                   "passes the rank check, then fails on NaN rotation entries without naming the file"))
+    add(Case("all-zero matrix", 2, matrix_text("P.txt", np.zeros((3, 4))), ("decompose", "P.txt", "-o", "out.yaml"),
+             E, r"P\.txt: .*(zero|rank|singular)", "refused: not a camera matrix"))
+    add(Case("NaN in a matrix", 2, matrix_text("P.txt", np.where(np.eye(3, 4) > 0, np.nan, good_M)),
+             ("decompose", "P.txt", "-o", "out.yaml"), E, r"P\.txt(:1)?: .*non-finite",
+             "names the file and the NaN"))
+    add(Case("YAML without camera_matrix", 2, text("est.yaml", "method: dlt\nrms_px: 0.3\n"),
+             ("decompose", "est.yaml", "-o", "out.yaml"), E, r"est\.yaml: .*camera_matrix",
+             "names the file and the missing key camera_matrix"))
+    add(Case("non-numeric camera_matrix", 5,
+             text("est.yaml", "camera_matrix: [[1, 0, 0, 0], [0, 1, 0, x], [0, 0, 1, 5]]\n"),
+             ("decompose", "est.yaml", "-o", "out.yaml"), E, r"est\.yaml: key 'camera_matrix': .*number",
+             "names the file and the key: numbers only"))
+    add(Case("random bytes as matrix file", 7, random_bytes("P.txt"), ("decompose", "P.txt", "-o", "out.yaml"), E,
+             r"P\.txt: not a text file", "says the file is not text"))
+    add(Case("decompose -o naming the input file", 7, matrix_text("P.txt", good_M),
+             ("decompose", "P.txt", "-o", "P.txt"), E, r"overwrite.*P\.txt|P\.txt.*overwrite",
+             "refuses to overwrite its input"))
+    add(Case("--points of the wrong width", 2, files(matrix_text("P.txt", good_M), text("pts.txt", "1 2\n3 4\n")),
+             ("decompose", "P.txt", "--points", "pts.txt", "-o", "out.yaml"), E, r"pts\.txt.*3",
+             "names the points file: rows X Y Z expected"))
+
+    # ---------------- pan (issue 3, 7)
+    add(Case("a translating camera", 3, matches(kind="translation"),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt: rotation model leaves .* px RMS .*: the camera moved, or the scene is too close",
+             "refused: the rotation model leaves N px RMS, the camera moved or the scene is too close"))
+    add(Case("a scene too close to the pivot", 3, matches(kind="close"),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt: .*rotation model leaves .*too close", "refused like a moving camera (no wrong angle)",
+             xfail="accepted as pure_rotation: true with pan 11.8 deg (true 10) from 25 of 60 matches: the robust "
+                   "fit keeps one depth layer as inliers"))
+    add(Case("too few matches in a file", 3, matches(n=5),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt: need at least 8 matches.*got 5", "says at least 8 matches are needed, got 5"))
+    add(Case("images with nothing in common", 3,
+             files(image("a.png", texture), image("b.png", lambda: texture(seed=9))),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: .*(match|inlier)",
+             "refused: too few matches / inliers between the images"))
+    add(Case("featureless images", 3, files(flat_png("a.png"), flat_png("b.png")),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E,
+             r"a\.png: .*(feature|keypoint|match)", "says no features were found"))
+    add(Case("identical images with a known focal", 3, image("a.png", texture),
+             ("pan", "a.png", "a.png", "--focal", "300", "-o", "out.yaml"), OK, r"^$",
+             "the right zero answer: pan 0, tilt 0", outputs=("out.yaml",)))
+    add(Case("zero rotation for self-calibration", 7, image("a.png", texture),
+             ("pan", "a.png", "a.png", "-o", "out.yaml"), E, r"too small.*--focal",
+             "refused: the focal length is not observable without rotation; give --focal"))
+    add(Case("zero rotation in a match file", 7, matches(kind="still"),
+             ("pan", "--matches", "m.txt", "--image-size", "200", "200", "-o", "out.yaml"), E, r"too small.*--focal",
+             "refused like identical images: give --focal"))
+    add(Case("all matches on a line", 7, matches(kind="line"),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt: .*(line|collinear|degenerate)", "refused: matches on one line do not determine the homography",
+             xfail="the matches are an exact rotation, but the message says the rotation model leaves 32 px RMS "
+                   "and the camera moved (the homography start is degenerate on a line)"))
+    add(Case("NaN in a match file", 7, text("m.txt", "1 2 3 4\n" * 7 + "1 2 nan 4\n" + "5 6 7 8\n" * 4),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt(:8)?: .*non-finite", "names the file and the bad match"))
+    add(Case("random bytes as match file", 7, random_bytes("m.txt"),
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             r"m\.txt: not a text file", "says the file is not text"))
+    add(Case("unreadable image (random bytes)", 3, files(random_bytes("a.png"), image("b.png", texture)),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: cannot read as an image",
+             "names the file: cannot read as an image"))
+    add(Case("empty image file", 7, files(raw("a.png", b""), image("b.png", texture)),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: cannot read as an image",
+             "names the file: cannot read as an image"))
+    add(Case("a text file named .png", 7, files(text("a.png", "not an image\n"), image("b.png", texture)),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: cannot read as an image",
+             "names the file: cannot read as an image"))
+    add(Case("truncated PNG", 7, files(truncated_png("a.png"), image("b.png", texture)),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: cannot read as an image",
+             "names the file: cannot read as an image"))
+    add(Case("missing image", 3, image("b.png", texture), ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"),
+             E, r"a\.png: .*not found", "names the file: not found"))
+    add(Case("differently sized images", 3, files(image("a.png", texture), image("b.png", lambda: texture()[:150])),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"same size.*200x150",
+             "says the images must all have the same size, names both sizes"))
+    add(Case("16-bit PNG", 7, files(image("a.png", _gray16), image("b.png", _view2())),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), OK, r"^$",
+             "accepted (scaled to 8 bits by its range)", outputs=("out.yaml",)))
+    add(Case("colour and RGBA PNGs", 7, files(image("a.png", _colour), image("b.png", _rgba)),
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), OK, r"^$",
+             "accepted (converted to gray; identical content gives pan 0)", outputs=("out.yaml",)))
+    add(Case("image above the pixel limit", 7, PAIR, ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"),
+             E, r"a\.png: .*pixels.*limit",
+             "refused before decoding: more pixels than the limit (ptzcal.io.images.MAX_IMAGE_PIXELS, 100 "
+             "megapixels; PTZCAL_MAX_IMAGE_PIXELS overrides it, 10000 here)", env={"PTZCAL_MAX_IMAGE_PIXELS": "10000"}))
+    add(Case("bad PTZCAL_MAX_IMAGE_PIXELS", 7, PAIR, ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"),
+             E, r"PTZCAL_MAX_IMAGE_PIXELS must be a positive integer", "names the environment variable",
+             env={"PTZCAL_MAX_IMAGE_PIXELS": "lots"}))
+    add(Case("NaN first tilt", 3, MATCH,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "--tilt", "nan"), U,
+             r"'--tilt': expected a finite number", "usage error naming --tilt"))
+    add(Case("negative focal length", 3, MATCH,
+             ("pan", "--matches", "m.txt", "--focal", "-300", "--image-size", "200", "200"), U,
+             r"'--focal': expected a finite number above 0", "usage error naming --focal"))
+    add(Case("principal point from a pair", 3, PAIR,
+             ("pan", "a.png", "b.png", "--estimate-center", "-o", "out.yaml"), E, r"one rotation axis",
+             "refused: a pair has only one rotation axis"))
+    add(Case("principal point from a single-axis pan", 3,
+             files(image("a.png", texture), image("b.png", _view2(2.0)), image("c.png", _view2(4.0))),
+             ("pan", "a.png", "b.png", "c.png", "--estimate-center", "-o", "out.yaml"), E, r"about one axis",
+             "refused: all rotations are about one axis, the principal point is not determined"))
+    add(Case("pan -o naming the match file", 7, MATCH,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "m.txt"), E,
+             r"overwrite.*m\.txt|m\.txt.*overwrite", "refuses to overwrite its input"))
+    add(Case("pan --draw into a missing folder", 7, PAIR,
+             ("pan", "a.png", "b.png", "--focal", "300", "--draw", "missing/m.png", "-o", "out.yaml"), E,
+             r"missing.*does not exist", "says the folder does not exist; out.yaml is not written either"))
+    add(Case("pan -o into a missing folder after --draw", 7, PAIR,
+             ("pan", "a.png", "b.png", "--focal", "300", "--draw", "m.png", "-o", "missing/out.yaml"), E,
+             r"missing.*does not exist", "says the folder does not exist; the --draw PNG is not left behind"))
+    add(Case("only one image", 3, PAIR, ("pan", "a.png"), U, r"at least two images",
+             "usage error: at least two images"))
+
+    # ---------------- center / predict (issue 4)
+    add(Case("NaN pixel", 4, CAM, ("center", "nan", "100", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E,
+             r"U V: .*(NaN|non-finite|not finite)", "says the pixel U V is not finite"))
+    add(Case("NaN in a pixel table", 4, files(CAM, text("px.txt", "u v\n10 20\nnan 30\n")),
+             ("center", "--pixels", "px.txt", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E,
+             r"px\.txt(:3)?: .*non-finite", "names the file and the pixel"))
+    add(Case("random bytes as pixel table", 7, files(CAM, random_bytes("px.txt")),
+             ("center", "--pixels", "px.txt", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E,
+             r"px\.txt: not a text file", "says the file is not text"))
+    add(Case("missing intrinsics file", 4, files(), ("center", "10", "20", "--intrinsics", "cam.yaml"), E,
+             r"cam\.yaml: .*not found", "names the file: not found"))
+    add(Case("no --intrinsics", 4, files(), ("center", "10", "20"), U, r"--intrinsics",
+             "usage error: --intrinsics FILE is required"))
+    add(Case("intrinsics without fx", 4, text("cam.yaml", "intrinsics: {fy: 300, ox: 99.5, oy: 99.5}\n"),
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*fx",
+             "names the file and the missing key fx"))
+    add(Case("non-numeric focal length", 5, cam(fx="abc"),
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*fx",
+             "names the file and the key fx"))
+    add(Case("zero focal length", 4, cam(fx="0.0"),
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "out.yaml"),
+             E, r"cam\.yaml: .*fx", "names the file and fx: it must be positive"))
+    add(Case("stray NaN focal length", 7, cam(fx=".nan"),
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*fx",
+             "names the file and fx: it must be finite"))
+    add(Case("random bytes as intrinsics", 7, random_bytes("cam.yaml"),
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: not a text file",
+             "says the file is not text"))
+    add(Case("target outside the tilt range", 4, CAM,
+             ("center", "100", "0", "--intrinsics", "cam.yaml", "--tilt", "10", "--tilt-range", "-5", "5",
+              "-o", "out.yaml"), E, r"outside the head's range.*--clamp",
+             "exit 1; the output (complete, reachable: false) is kept; says --clamp gives the nearest reachable pose",
+             outputs=("out.yaml",)))
+    add(Case("NaN current pan", 4, CAM, ("center", "10", "20", "--intrinsics", "cam.yaml", "--pan", "nan"), U,
+             r"'--pan': expected a finite number", "usage error naming --pan"))
+    add(Case("tilt range MIN > MAX", 4, CAM,
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "--tilt-range", "5", "-5"), U,
+             r"'--tilt-range': expected MIN <= MAX, got 5 -5", "usage error naming --tilt-range and the values"))
+    add(Case("zero trajectory time step", 4, CAM,
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "--max-rate", "50", "--max-accel", "100",
+              "--trajectory", "t.csv", "--dt", "0"), U, r"'--dt': expected a finite number above 0",
+             "usage error naming --dt"))
+    add(Case("target outside the tilt range with --clamp", 4, CAM,
+             ("center", "100", "0", "--intrinsics", "cam.yaml", "--tilt", "10", "--tilt-range", "-5", "5", "--clamp",
+              "-o", "out.yaml"), OK, r"outside the head's range.*clamped",
+             "succeeds with the nearest reachable pose and a warning", outputs=("out.yaml",)))
+    add(Case("--units device without unit mappings", 5, CAM,
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "--units", "device", "-o", "out.yaml"), E,
+             r"cam\.yaml: .*unit mappings", "says the file has no pan/tilt unit mappings"))
+    add(Case("device pose outside the device range", 5, MODEL,
+             ("center", "10", "20", "--intrinsics", "model.yaml", "--units", "device", "--pan", "3", "-o", "out.yaml"),
+             E, r"model\.yaml: key 'ptz\.pan\.range': --pan: device pan 3",
+             "names the option, the value and the range"))
+    add(Case("zoom outside the table", 5, MODEL,
+             ("center", "10", "20", "--intrinsics", "model.yaml", "--zoom", "2", "-o", "out.yaml"), E,
+             r"model\.yaml: .*zoom.*--extrapolate", "says the zoom is outside the table, --extrapolate allows it"))
+    add(Case("center -o naming the pixel table", 7, files(CAM, text("px.txt", "10 20\n30 40\n")),
+             ("center", "--pixels", "px.txt", "--intrinsics", "cam.yaml", "-o", "px.txt"), E,
+             r"overwrite.*px\.txt|px\.txt.*overwrite", "refuses to overwrite its input"))
+    add(Case("center -o naming the intrinsics", 7, CAM,
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "-o", "cam.yaml"), E,
+             r"overwrite.*cam\.yaml|cam\.yaml.*overwrite", "refuses to overwrite its input"))
+    add(Case("zero rate limit", 4, CAM,
+             ("center", "10", "20", "--intrinsics", "cam.yaml", "--max-rate", "0", "--max-accel", "100"), U,
+             r"positive number", "usage error: one positive number or PAN,TILT"))
+    add(Case("predict NaN pixel", 4, CAM,
+             ("predict", "10", "nan", "--intrinsics", "cam.yaml", "--from", "0", "0", "--to", "5", "0",
+              "-o", "out.yaml"), E, r"U V: .*(NaN|non-finite|not finite)", "says the pixel U V is not finite"))
+    add(Case("predict NaN pose", 4, CAM,
+             ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "nan", "0", "--to", "5", "0",
+              "-o", "out.yaml"), U, r"'--from': expected a finite number", "usage error naming --from"))
+    add(Case("predict with a zero focal length", 4, cam(fx="0"),
+             ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0", "0", "--to", "5", "0",
+              "-o", "out.yaml"), E, r"cam\.yaml: .*fx", "names the file and fx"))
+    add(Case("predict without an image size", 4,
+             text("cam.yaml", "intrinsics: {fx: 300, fy: 300, ox: 99.5, oy: 99.5}\n"),
+             ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0", "0", "--to", "5", "0",
+              "-o", "out.yaml"), OK, r"no image size.*in_view is null",
+             "succeeds; a warning says in_view is null without an image size", outputs=("out.yaml",)))
+
+    # ---------------- export / model files (issue 5)
+    add(Case("OpenCV matrix with too few numbers", 5, opencv(data="300., 0., 99.5, 0., 300., 99.5, 0., 0."),
+             ("export", "cv.yaml", "-o", "out.yaml"), E, r"cv\.yaml:5: .*8 values for 3x3",
+             "names the file and the matrix's line: 8 values for 3x3"))
+    add(Case("OpenCV matrix of the wrong shape", 5, opencv(rows=2, data="300., 0., 99.5, 0., 300., 99.5"),
+             ("export", "cv.yaml", "-o", "out.yaml"), E, r"cv\.yaml: key 'camera_matrix': must hold 9 numbers, got 6",
+             "names the file and camera_matrix: 9 numbers expected"))
+    add(Case("unknown tag in a camera file", 5, opencv(tag="!!opencv-matrx"), ("export", "cv.yaml", "-o", "out.yaml"),
+             E, r"cv\.yaml:5: .*tag.*opencv-matrx", "names the file, the line and the tag it cannot read"))
+    add(Case("non-numeric OpenCV data", 5, opencv(data="300., 0., 99.5, 0., x, 99.5, 0., 0., 1."),
+             ("export", "cv.yaml", "-o", "out.yaml"), E, r"cv\.yaml:5: .*numbers",
+             "names the file and the matrix's line: numbers expected"))
+    add(Case("ROS matrix of the wrong size", 5, ros(data="300, 0, 99.5, 0, 300, 99.5"),
+             ("export", "ros.yaml", "-o", "out.yaml"), E, r"ros\.yaml: .*camera_matrix", "names the file and key"))
+    add(Case("camera file without intrinsics", 5, text("cam.yaml", "image_width: 200\nimage_height: 200\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*intrinsics",
+             "names the file: no intrinsics / camera_matrix found"))
+    add(Case("intrinsics as a list", 5, text("cam.yaml", "intrinsics: [300, 300, 99.5, 99.5]\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*intrinsics", "names the file and the key"))
+    add(Case("negative image size", 5, text("cam.yaml", CAM_YAML.format(fx=300, fy=300).replace("200", "-200", 1)),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: .*image_width", "names the file and the key"))
+    add(Case("stray NaN in a zoom table", 7, model(replace=("fx: 900.0", "fx: .nan")),
+             ("export", "model.yaml", "--zoom", "0.5", "-o", "out.yaml"), E, r"model\.yaml: .*(fx|zoom)",
+             "names the file and the zoom step's key"))
+    add(Case("zoom outside the table (export)", 5, MODEL,
+             ("export", "model.yaml", "--format", "ros", "--zoom", "1.5", "-o", "out.yaml"), E,
+             r"model\.yaml: .*zoom.*--extrapolate", "says the zoom is outside 0..1; --extrapolate allows it"))
+    add(Case("zoom table export to OpenCV without --zoom", 5, MODEL,
+             ("export", "model.yaml", "--format", "opencv", "-o", "out.yaml"), OK, r"holds one camera.*--zoom",
+             "succeeds; a warning says the zoom table is not in the file and --zoom picks a step",
+             outputs=("out.yaml",)))
+    add(Case("random bytes as camera file", 7, random_bytes("cam.yaml"), ("export", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: not a text file", "says the file is not text"))
+    add(Case("camera file YAML with a Python tag", 7,
+             text("cam.yaml", PYTHON_TAG.replace("camera_matrix", "intrinsics")),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml:1: cannot parse YAML",
+             "refused by the safe loader"))
+    add(Case("camera file alias bomb", 7, text("cam.yaml", alias_bomb()), ("export", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: .*alias", "refused: too many aliases"))
+    add(Case("export -o naming the input", 7, MODEL, ("export", "model.yaml", "-o", "model.yaml"), E,
+             r"overwrite.*model\.yaml|model\.yaml.*overwrite", "refuses to overwrite its input"))
+    add(Case("export -o into a missing folder", 7, MODEL, ("export", "model.yaml", "-o", "missing/out.yaml"), E,
+             r"missing.*does not exist", "says the output folder does not exist"))
+
+    add(Case("model init with zero focal length", 5, files(),
+             ("model", "init", "--fx", "0", "--image-size", "200x200", "-o", "out.yaml"), E, r"fx",
+             "says fx must be positive"))
+    add(Case("model init with NaN focal length", 7, files(),
+             ("model", "init", "--fx", "nan", "--image-size", "200x200", "-o", "out.yaml"), E, r"fx",
+             "says fx must be finite"))
+    add(Case("model init without an image size", 5, files(), ("model", "init", "--fx", "300", "-o", "out.yaml"), E,
+             r"--ox.*--image-size", "says to give --ox or --image-size"))
+    add(Case("model init -o naming the source", 7, CAM, ("model", "init", "cam.yaml", "-o", "cam.yaml"), E,
+             r"overwrite.*cam\.yaml|cam\.yaml.*overwrite", "refuses to overwrite its input"))
+    add(Case("model add-zoom from a result without intrinsics", 5, files(MODEL, text("res.yaml", "rms_px: 0.3\n")),
+             ("model", "add-zoom", "model.yaml", "res.yaml", "--zoom", "0.5"), E, r"res\.yaml: ",
+             "names the result file and what it lacks; the model is unchanged"))
+    add(Case("model add-zoom from random bytes", 7, files(MODEL, random_bytes("res.yaml")),
+             ("model", "add-zoom", "model.yaml", "res.yaml", "--zoom", "0.5"), E, r"res\.yaml: not a text file",
+             "says the file is not text; the model is unchanged"))
+    add(Case("model add-zoom of an existing step", 5, files(MODEL, CAM),
+             ("model", "add-zoom", "model.yaml", "cam.yaml", "--zoom", "1"), E, r"zoom.*(exists|--replace)",
+             "says the step exists; --replace replaces it"))
+    add(Case("model add-zoom -o naming the result", 7, files(MODEL, CAM),
+             ("model", "add-zoom", "model.yaml", "cam.yaml", "--zoom", "0.5", "-o", "cam.yaml"), E,
+             r"overwrite.*cam\.yaml|cam\.yaml.*overwrite", "refuses to overwrite the result file"))
+    add(Case("model add-zoom in place", 5, files(MODEL, CAM), ("model", "add-zoom", "model.yaml", "cam.yaml", "--zoom",
+                                                               "0.5"), OK, r"^$",
+             "succeeds: the model file is rewritten in place with the new step", rewrites=("model.yaml",)))
+    add(Case("model fit-units from one pair", 5, files(MODEL, text("pairs.txt", "0.1 17\n")),
+             ("model", "fit-units", "model.yaml", "--axis", "pan", "--pairs", "pairs.txt"), E,
+             r"pairs\.txt: need at least 3 .* got 1", "names the file: at least 3 pairs needed"))
+    add(Case("model fit-units with one device value", 5,
+             files(MODEL, text("pairs.txt", "0.1 17\n0.1 17.2\n0.1 16.9\n")),
+             ("model", "fit-units", "model.yaml", "--axis", "pan", "--pairs", "pairs.txt"), E,
+             r"pairs\.txt: all device values are equal", "names the file: the device values do not determine a scale"))
+    add(Case("model fit-units with NaN", 7, files(MODEL, text("pairs.txt", "0.1 17\n0.2 nan\n0.3 51\n")),
+             ("model", "fit-units", "model.yaml", "--axis", "pan", "--pairs", "pairs.txt"), E,
+             r"pairs\.txt(:2)?: .*(must be finite|non-finite)", "names the file: values must be finite"))
+    add(Case("model fit-units into a missing folder", 7, files(MODEL, text("pairs.txt", "0.1 17\n0.2 34\n0.3 51\n")),
+             ("model", "fit-units", "model.yaml", "--axis", "pan", "--pairs", "pairs.txt", "-o", "missing/m.yaml"), E,
+             r"missing.*does not exist", "says the output folder does not exist"))
+    add(Case("model show of random bytes", 7, random_bytes("model.yaml"), ("model", "show", "model.yaml"), E,
+             r"model\.yaml: not a text file", "says the file is not text"))
+    add(Case("model show --plot without a zoom table", 5, CAM, ("model", "show", "cam.yaml", "--plot", "f.png"), E,
+             r"cam\.yaml: .*zoom", "says the file has no zoom table to plot"))
+    add(Case("model show --plot into a missing folder", 7, MODEL,
+             ("model", "show", "model.yaml", "--plot", "missing/f.png"), E, r"missing.*does not exist",
+             "says the folder does not exist"))
+
+    # ---------------- calibrate (issue 5)
+    add(Case("no board in the images", 5, files(flat_png("c1.png"), flat_png("c2.png")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "-o", "out.yaml"), E,
+             r"found in 0 of 2 images", "says the board was found in 0 of 2 images (2 views needed)"))
+    add(Case("calibrate --draw then no board", 7, files(flat_png("c1.png"), flat_png("c2.png"), directory("drawn")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--draw", "drawn", "-o", "out.yaml"), E,
+             r"found in 0 of 2 images", "fails as above and leaves no drawn PNG behind (outputs are staged)"))
+    add(Case("unreadable calibration image", 5, files(random_bytes("c1.png"), flat_png("c2.png")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "-o", "out.yaml"), E,
+             r"c1\.png: cannot read as an image", "names the file: cannot read as an image"))
+    add(Case("calibration images of different sizes", 5,
+             files(flat_png("c1.png"), image("c2.png", lambda: np.full((100, 120), 128, np.uint8))),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "-o", "out.yaml"), E,
+             r"c2\.png: image is 120x100, the first image is 200x200", "names the file and both sizes"))
+    add(Case("bad chessboard size", 5, flat_png("c1.png"), ("calibrate", "c1.png", "--chessboard", "9by6"), E,
+             r"9by6|COLSxROWS|chessboard", "says how to write the board size"))
+    add(Case("corner file with the wrong count", 5,
+             files(table("model.txt", np.c_[np.arange(12) % 4, np.arange(12) // 4]),
+                   table("v1.txt", np.c_[np.arange(10), np.arange(10)])),
+             ("calibrate", "--corners", "v1.txt", "--corners", "v1.txt", "--model-points", "model.txt",
+              "--image-size", "200x200", "-o", "out.yaml"), E, r"v1\.txt: holds 10 corners but model\.txt holds 12",
+             "names the corner file and both counts"))
+    add(Case("random bytes as corner file", 7,
+             files(table("model.txt", np.c_[np.arange(12) % 4, np.arange(12) // 4]), random_bytes("v1.txt")),
+             ("calibrate", "--corners", "v1.txt", "--corners", "v1.txt", "--model-points", "model.txt",
+              "--image-size", "200x200", "-o", "out.yaml"), E, r"v1\.txt: not a text file",
+             "says the file is not text"))
+    add(Case("calibrate -o naming a corner file", 7, corners(), (*CORNER_ARGS, "-o", "v1.txt"), E,
+             r"refusing to overwrite v1\.txt", "refuses to overwrite its input"))
+    add(Case("calibrate --model in place", 5, files(corners(), MODEL), (*CORNER_ARGS, "--zoom", "0", "--replace",
+                                                                          "--model", "model.yaml"), OK, r"^$",
+             "succeeds: the model file is rewritten in place with the new zoom step", rewrites=("model.yaml",)))
+    add(Case("calibrate --model -o naming a corner file", 7, files(corners(), MODEL),
+             (*CORNER_ARGS, "--zoom", "0", "--replace", "--model", "model.yaml", "-o", "v2.txt"), E,
+             r"refusing to overwrite v2\.txt", "refuses: only the model file may be rewritten"))
+    add(Case("calibrate --model without --zoom", 5, files(MODEL, flat_png("c1.png")),
+             ("calibrate", "c1.png", "--chessboard", "9x6", "--model", "model.yaml"), U, r"--model needs --zoom",
+             "usage error: --model needs --zoom"))
+
+    # ---------------- synth (issues 2, 6)
+    add(Case("synth rig with 5 points", 2, files(), ("synth", "rig", "--points", "5"), U, r"--points",
+             "usage error: at least 6 points"))
+    add(Case("synth pair from an unreadable photo", 6, random_bytes("photo.png"),
+             ("synth", "pair", "photo.png", "--pan", "3", "--focal", "300", "-o", "v2.png"), E,
+             r"photo\.png: cannot read as an image", "names the file: cannot read as an image"))
+    add(Case("synth pair with zero focal length", 6, image("photo.png", texture),
+             ("synth", "pair", "photo.png", "--pan", "3", "--focal", "0", "-o", "v2.png"), E, r"focal",
+             "says the focal length must be positive"))
+    add(Case("synth pair -o naming the photo", 7, image("photo.png", texture),
+             ("synth", "pair", "photo.png", "--pan", "3", "--focal", "300", "-o", "photo.png"), E,
+             r"overwrite.*photo\.png|photo\.png.*overwrite", "refuses to overwrite its input"))
+    add(Case("synth pair truth into a missing folder", 7, image("photo.png", texture),
+             ("synth", "pair", "photo.png", "--pan", "3", "--focal", "300", "-o", "v2.png", "--truth",
+              "missing/t.yaml"), E, r"missing.*does not exist", "says the folder does not exist; v2.png is not left"))
+    add(Case("synth sweep commands with NaN", 6, text("cmd.txt", "0 0 0\nnan 0.1 0\n0.2 0.1 0\n"),
+             ("synth", "sweep", "--commands", "cmd.txt", "-o", "out.yaml"), E,
+             r"cmd\.txt: .*non-finite value \(nan\) at row 1", "names the file and the row"))
+    add(Case("synth sweep model without ptz", 6, CAM, ("synth", "sweep", "--model", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: .*ptz", "says a sweep model needs ptz.pan, ptz.tilt and a zoom table"))
+    add(Case("synth sweep from an unreadable photo", 6, files(random_bytes("photo.png"), directory("frames")),
+             ("synth", "sweep", "--frames", "2", "--photo", "photo.png", "--render", "frames", "-o", "out.yaml"), E,
+             r"photo\.png: cannot read", "names the file: cannot read the photograph"))
+    return c
+
+
+CASES: list[Case] = _cases()
+
+
+# --------------------------------------------------------------------------------------------------
+# Markdown
+
+
+def _cell(s: str) -> str:
+    return s.replace("|", "\\|")
+
+
+def markdown(cases: list[Case] | None = None) -> str:
+    """The table for the README: one row per case, grouped by command."""
+    cases = CASES if cases is None else cases
+    lines = ["| bad input | issue | command | exit | what the user gets |",
+             "|---|---|---|---|---|"]
+    for c in cases:
+        gets = c.gets if not c.xfail else f"{c.gets}. **Not yet** (a known bug, the test is an xfail): {c.xfail}"
+        lines.append(f"| {_cell(c.name)} | {c.issue} | `{_cell(c.command)}` | {c.exit_code} | {_cell(gets)} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")

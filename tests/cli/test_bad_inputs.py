@@ -1,0 +1,229 @@
+"""Every bad input of :mod:`tests.cli.bad_inputs`, through click's CliRunner and as a subprocess.
+
+For each case: the exit code; stderr is one ``ptzcal: error:`` line (exit 1), click's usage message
+(exit 2) or only ``ptzcal: warning:`` lines (exit 0), never a traceback or an "internal error"; the
+folder holds exactly the inputs plus the case's outputs afterwards (no output file, no temporary file
+left by a failed run); the inputs are unchanged (except a model edited in place). The subprocess runs
+go concurrently (a module fixture) and are checked one test per case. Also: SIGTERM to a running
+command leaves no file behind, and the README holds the generated table.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import hashlib
+import importlib
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tests.cli.bad_inputs import CASES, Case, markdown
+
+ROOT = Path(__file__).resolve().parents[2]
+IDS = [c.name for c in CASES]
+assert len(set(IDS)) == len(IDS), "case names must be unique"
+TIMEOUT_S = 60
+
+
+def _params():
+    out = []
+    for c in CASES:
+        marks = [pytest.mark.xfail(strict=True, reason=c.xfail)] if c.xfail else []
+        out.append(pytest.param(c, id=c.name, marks=marks))
+    return out
+
+
+def snapshot(folder: Path) -> dict[str, str]:
+    """Every file and folder under ``folder`` (hidden ones too): path -> content hash ('dir' for a folder)."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        out[rel] = "dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def check(case: Case, code: int, stderr: str, folder: Path, before: dict[str, str]) -> None:
+    """The contract for one run of ``case`` (see the module docstring)."""
+    assert "Traceback" not in stderr and "internal error" not in stderr, stderr
+    assert code == case.exit_code, f"exit {code}, expected {case.exit_code}; stderr:\n{stderr}"
+    lines = stderr.splitlines()
+    if code == 1:
+        assert len(lines) == 1, f"expected one stderr line, got {len(lines)}:\n{stderr}"
+        assert lines[0].startswith("ptzcal: error: "), lines[0]
+        assert re.search(case.stderr, lines[0]), f"{case.stderr!r} not in {lines[0]!r}"
+    elif code == 2:
+        assert lines and lines[0].startswith("Usage: ptzcal "), stderr
+        errors = [ln for ln in lines if ln.startswith("Error: ")]
+        assert len(errors) == 1 and re.search(case.stderr, errors[0]), stderr
+    else:
+        assert all(ln.startswith("ptzcal: warning: ") for ln in lines), stderr
+        if case.stderr == "^$":
+            assert not lines, stderr
+        else:
+            assert any(re.search(case.stderr, ln) for ln in lines), f"{case.stderr!r} not in\n{stderr}"
+
+    after = snapshot(folder)
+    for path, digest in before.items():
+        assert path in after, f"input {path} was deleted"
+        if path in case.rewrites and code == 0:
+            assert after[path] != digest, f"{path} should have been rewritten in place"
+        else:
+            assert after[path] == digest, f"input {path} was changed"
+    new = sorted(set(after) - set(before))
+    assert new == sorted(case.outputs), f"files left: {new}, expected {sorted(case.outputs)}"
+    if case.warnings_key:
+        result = yaml.safe_load((folder / case.outputs[0]).read_text())
+        warnings = result.get("warnings") if isinstance(result, dict) else None
+        assert warnings and any(re.search(case.stderr, w) for w in warnings), warnings
+
+
+def _prepare(case: Case, folder: Path) -> dict[str, str]:
+    folder.mkdir(parents=True)
+    case.make(folder)
+    return snapshot(folder)
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    """Raise TimeoutError in the main thread after ``seconds`` (a case that hangs fails instead of stalling)."""
+    def fire(signum, frame):
+        raise TimeoutError(f"the command ran for more than {seconds} s")
+    old = signal.signal(signal.SIGALRM, fire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("case", _params())
+def test_cli_runner(case: Case, runner, cli, tmp_path, monkeypatch):
+    folder = tmp_path / "work"
+    before = _prepare(case, folder)
+    monkeypatch.chdir(folder)
+    for name, value in case.env.items():
+        monkeypatch.setenv(name, value)
+    for target, value in case.patch.items():
+        module, attr = target.split(":")
+        monkeypatch.setattr(importlib.import_module(module), attr, value)
+    with _time_limit(TIMEOUT_S):
+        res = runner.invoke(cli, list(case.argv), input=case.stdin, prog_name="ptzcal")
+    if res.exception is not None and not isinstance(res.exception, SystemExit):
+        raise AssertionError(f"exception escaped the CLI: {res.exception!r}") from res.exception
+    check(case, res.exit_code, res.stderr, folder, before)
+
+
+def _subprocess_argv(case: Case) -> list[str]:
+    if not case.patch:
+        return [sys.executable, "-m", "ptzcal", *case.argv]
+    # set the patched attributes in the child, then run the CLI's own entry point
+    lines = ["import importlib, sys"]
+    for target, value in case.patch.items():
+        module, attr = target.split(":")
+        lines.append(f"setattr(importlib.import_module({module!r}), {attr!r}, {value!r})")
+    lines += ["from ptzcal.cli.main import main", "sys.exit(main(sys.argv[1:]))"]
+    return [sys.executable, "-c", "\n".join(lines), *case.argv]
+
+
+def _env(extra: dict | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
+    env.pop("PTZCAL_MAX_IMAGE_PIXELS", None)
+    env.update(extra or {})
+    return env
+
+
+def _run_subprocess(case: Case, folder: Path):
+    try:
+        r = subprocess.run(_subprocess_argv(case), cwd=folder, env=_env(case.env), input=case.stdin or b"",
+                           capture_output=True, timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return None, f"timed out after {TIMEOUT_S} s"
+    return r.returncode, r.stderr.decode("utf-8", "replace")
+
+
+@pytest.fixture(scope="module")
+def subprocess_runs(tmp_path_factory):
+    """Every case run as ``python -m ptzcal ...`` in its own folder, a few at a time: name -> (folder,
+    snapshot before, exit code, stderr)."""
+    base = tmp_path_factory.mktemp("bad_inputs_subprocess")
+    prepared = {c.name: (base / f"case{k:03d}", c) for k, c in enumerate(CASES)}
+    before = {name: _prepare(c, folder) for name, (folder, c) in prepared.items()}
+    workers = max(4, (os.cpu_count() or 2) + 2)  # the children are mostly start-up (imports): overlap them
+    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+        futures = {name: pool.submit(_run_subprocess, c, folder) for name, (folder, c) in prepared.items()}
+        return {name: (prepared[name][0], before[name], *f.result()) for name, f in futures.items()}
+
+
+@pytest.mark.parametrize("case", _params())
+def test_subprocess(case: Case, subprocess_runs):
+    folder, before, code, stderr = subprocess_runs[case.name]
+    assert code is not None, stderr
+    check(case, code, stderr, folder, before)
+
+
+# --------------------------------------------------------------------------------------------------
+
+
+def test_sigterm_leaves_no_file(tmp_path):
+    """SIGTERM while ``calibrate --draw`` has staged PNGs: exit 143, the one 'terminated' line, no file left."""
+    import cv2
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    names = []
+    for k in range(12):  # noise images: the board search takes a while on each, and is never found
+        img = cv2.GaussianBlur(rng.uniform(0, 255, (600, 800)).astype(np.uint8), (0, 0), 1.5)
+        names.append(f"n{k:02d}.png")
+        cv2.imwrite(str(tmp_path / names[-1]), img)
+    (tmp_path / "drawn").mkdir()
+    before = snapshot(tmp_path)
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "calibrate", *names, "--chessboard", "9x6", "--draw",
+                             "drawn", "-o", "out.yaml"], cwd=tmp_path, env=_env(), stderr=subprocess.PIPE,
+                            stdout=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not any((tmp_path / "drawn").iterdir()):  # a staged (hidden, temporary) PNG exists
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "no staged file appeared"
+            time.sleep(0.02)
+        staged = [p.name for p in (tmp_path / "drawn").iterdir()]
+        assert all(n.startswith(".") for n in staged), staged  # staged, not yet renamed onto its name
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    err = err.decode()
+    assert proc.returncode == 128 + signal.SIGTERM, (proc.returncode, err)
+    assert err.splitlines() == ["ptzcal: terminated (SIGTERM); no output file written"], err
+    assert snapshot(tmp_path) == before
+
+
+def test_readme_holds_the_generated_table():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"<!-- bad-inputs:start -->\n(.*?)<!-- bad-inputs:end -->", text, re.S)
+    assert m, "README.md lacks the <!-- bad-inputs:start --> ... <!-- bad-inputs:end --> markers"
+    assert m.group(1) == markdown(), "README table is stale: paste `python -m tests.cli.bad_inputs` between the markers"
+    errors = text.index("## Errors")
+    assert errors < m.start() < text.index("## Development")
+
+
+def test_table_covers_every_command():
+    from tests.cli.test_cli_conventions import COMMANDS
+
+    covered = {" ".join(c.argv[:2]) if c.argv[0] in ("model", "synth") else c.argv[0] for c in CASES}
+    names = {name for name, _ in COMMANDS} | {"pan", "synth pair"}
+    assert names <= covered, sorted(names - covered)
+    assert {c.issue for c in CASES} == {2, 3, 4, 5, 6, 7}
+    assert all(c.gets and c.stderr for c in CASES)
