@@ -243,17 +243,18 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
                          np.radians(max_accel), dt, wrap_pan=False)
         write_trajectory(trajectory_file, head.cam, px, (pan, tilt), traj)
         extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(traj.t) - 1}
-    emit_rows(cols, single, output, fmt, extra)
     bad = np.flatnonzero(~r.reachable)
+    msg = None
     if bad.size:
         i = bad[0]
         where = "target" if single else f"{bad.size} of {len(px)} targets (first: row {i + 1})"
         ranges = " and ".join(_range_text(n, g) for n, g in (("pan", pan_range), ("tilt", tilt_range)) if g)
         msg = (f"{where} at pan {exact.pan_deg[i]:.3f}, tilt {exact.tilt_deg[i]:.3f} deg "
                f"{'is' if single else 'are'} outside the head's range ({ranges})")
-        if clamp:
+        if clamp:  # before the output is written, so that its warnings list holds it too
             warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
-        else:
-            commit_staged()  # the table is complete (reachable: false rows): keep the output file, then exit 1
-            raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",
-                             source=None if single else source)
+    emit_rows(cols, single, output, fmt, extra)
+    if msg is not None and not clamp:
+        commit_staged()  # the table is complete (reachable: false rows): keep the output file, then exit 1
+        raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",
+                         source=None if single else source)

@@ -646,7 +646,8 @@ def _cases() -> list[Case]:
     add(Case("target outside the tilt range with --clamp", 4, CAM,
              ("center", "100", "0", "--intrinsics", "cam.yaml", "--tilt", "10", "--tilt-range", "-5", "5", "--clamp",
               "-o", "out.yaml"), OK, r"outside the head's range.*clamped",
-             "succeeds with the nearest reachable pose and a warning", outputs=("out.yaml",)))
+             "succeeds with the nearest reachable pose; a warning on stderr and in the output's warnings list",
+             outputs=("out.yaml",), warnings_key=True))
     add(Case("--units device without unit mappings", 5, CAM,
              ("center", "10", "20", "--intrinsics", "cam.yaml", "--units", "device", "-o", "out.yaml"), E,
              r"cam\.yaml: .*unit mappings", "says the file has no pan/tilt unit mappings"))
@@ -679,7 +680,8 @@ def _cases() -> list[Case]:
              text("cam.yaml", "intrinsics: {fx: 300, fy: 300, ox: 99.5, oy: 99.5}\n"),
              ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0", "0", "--to", "5", "0",
               "-o", "out.yaml"), OK, r"no image size.*in_view is null",
-             "succeeds; a warning says in_view is null without an image size", outputs=("out.yaml",)))
+             "succeeds; a warning (stderr and the output's warnings list) says in_view is null without an image size",
+             outputs=("out.yaml",), warnings_key=True))
 
     # ---------------- export / model files (issue 5)
     add(Case("OpenCV matrix with too few numbers", 5, opencv(data="300., 0., 99.5, 0., 300., 99.5, 0., 0."),
@@ -710,7 +712,8 @@ def _cases() -> list[Case]:
              r"model\.yaml: .*zoom.*--extrapolate", "says the zoom is outside 0..1; --extrapolate allows it"))
     add(Case("zoom table export to OpenCV without --zoom", 5, MODEL,
              ("export", "model.yaml", "--format", "opencv", "-o", "out.yaml"), OK, r"holds one camera.*--zoom",
-             "succeeds; a warning says the zoom table is not in the file and --zoom picks a step",
+             "succeeds; a warning on stderr (an OpenCV file has no warnings list) says the zoom table is not in "
+             "the file and --zoom picks a step",
              outputs=("out.yaml",)))
     add(Case("random bytes as camera file", 7, random_bytes("cam.yaml"), ("export", "cam.yaml", "-o", "out.yaml"), E,
              r"cam\.yaml: not a text file", "says the file is not text"))
