@@ -51,9 +51,10 @@ def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output, fm
       ptzcal model init cam.yaml --name dome-1 -o model.yaml
       ptzcal model init --fx 1436 --image-size 1280x720 -o model.yaml
     """
-    from ..errors import InputError
+    from ..errors import InputError, PtzcalError
     from ..geometry.camera import Intrinsics
     from ..io.camera_files import load_model, provenance
+    from ..io.text import source_name
     from ..model import PTZModel, ZoomStep
 
     src = load_model(source) if source else None
@@ -73,9 +74,13 @@ def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output, fm
             if c is None:
                 raise InputError(f"--{k} not given and the image size is unknown: give --{k} or --image-size WxH")
             vals[k] = (c - 1) / 2.0
-    intr = Intrinsics(image_width=w, image_height=h,
-                      distortion_model=base.distortion_model if base else "none",
-                      distortion=base.distortion if base else (), **vals)
+    try:
+        intr = Intrinsics(image_width=w, image_height=h,
+                          distortion_model=base.distortion_model if base else "none",
+                          distortion=base.distortion if base else (), **vals)
+    except PtzcalError as exc:  # a bad --fx (0, nan) or image size: name where the values came from
+        given = [f"--{k}" for k, v in (("fx", fx), ("fy", fy), ("ox", ox), ("oy", oy), ("skew", skew)) if v is not None]
+        raise exc.with_source(" ".join(given) if given or source is None else source_name(source)) from None
     name = camera_name or (src.camera_name if src else "camera")
     steps = (ZoomStep.from_intrinsics(zoom, intr),) if zoom is not None else ()
     new = PTZModel(camera_name=name, image_width=w, image_height=h, intrinsics=intr, zoom_table=steps,

@@ -729,11 +729,11 @@ def _cases() -> list[Case]:
              r"missing.*does not exist", "says the output folder does not exist"))
 
     add(Case("model init with zero focal length", 5, files(),
-             ("model", "init", "--fx", "0", "--image-size", "200x200", "-o", "out.yaml"), E, r"fx",
-             "says fx must be positive"))
+             ("model", "init", "--fx", "0", "--image-size", "200x200", "-o", "out.yaml"), E, r"--fx: .*non-zero",
+             "names --fx: the focal length must be non-zero"))
     add(Case("model init with NaN focal length", 7, files(),
-             ("model", "init", "--fx", "nan", "--image-size", "200x200", "-o", "out.yaml"), E, r"fx",
-             "says fx must be finite"))
+             ("model", "init", "--fx", "nan", "--image-size", "200x200", "-o", "out.yaml"), E,
+             r"--fx: .*fx must be finite", "names --fx: it must be finite"))
     add(Case("model init without an image size", 5, files(), ("model", "init", "--fx", "300", "-o", "out.yaml"), E,
              r"--ox.*--image-size", "says to give --ox or --image-size"))
     add(Case("model init -o naming the source", 7, CAM, ("model", "init", "cam.yaml", "-o", "cam.yaml"), E,
