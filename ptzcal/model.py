@@ -41,6 +41,26 @@ DISTORTION_MODELS = {"none": (0,), "plumb_bob": (4, 5), "rational_polynomial": (
 
 SCHEMA_VERSION = 1
 
+#: limits on what a camera model may hold: beyond them the numbers are a broken file, and they overflow or lose
+#: all precision downstream (1 / 5e-324 is inf; a 1e308 principal point squares to inf)
+MAX_PIXEL_VALUE = 1e9  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels
+MIN_FOCAL_PX = 1e-6  # |fx|, |fy| in pixels
+MAX_DISTORTION = 1e6  # |each distortion coefficient|
+MAX_IMAGE_SIDE = 2**31 - 1  # image width / height in pixels (OpenCV's int)
+SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
+
+
+def check_camera_values(values: dict, prefix: str = "") -> None:
+    """InputError (naming ``prefix + name``) unless fx, fy, ox, oy, skew in ``values`` are within the limits above:
+    |value| <= MAX_PIXEL_VALUE px, and MIN_FOCAL_PX <= |fx|, |fy| (a negative focal length is allowed: the image axes
+    of a left-handed camera, as ``decompose`` reports)."""
+    for name, v in values.items():
+        if name in ("fx", "fy") and not MIN_FOCAL_PX <= abs(v) <= MAX_PIXEL_VALUE:
+            raise InputError(f"focal length must be between {MIN_FOCAL_PX:g} and {MAX_PIXEL_VALUE:g} px in magnitude, "
+                             f"got {v!r}", key=f"{prefix}{name}")
+        if name in ("ox", "oy", "skew") and not abs(v) <= MAX_PIXEL_VALUE:
+            raise InputError(f"must be at most {MAX_PIXEL_VALUE:g} px in magnitude, got {v!r}", key=f"{prefix}{name}")
+
 
 @dataclass(frozen=True)
 class UnitMapping:
@@ -73,6 +93,10 @@ class UnitMapping:
         if self.scale_deg_per_unit <= 0:
             raise InputError(f"must be > 0 (put the sign in 'direction: -1'), got {self.scale_deg_per_unit}",
                              key="scale_deg_per_unit")
+        lo, hi = SCALE_LIMITS_DEG_PER_UNIT
+        if not lo <= self.scale_deg_per_unit <= hi:
+            raise InputError(f"must be between {lo:g} and {hi:g} degrees per device unit, "
+                             f"got {self.scale_deg_per_unit!r}", key="scale_deg_per_unit")
         if self.direction not in (1, -1) or isinstance(self.direction, bool):
             raise InputError(f"must be 1 or -1, got {self.direction!r}", key="direction")
         object.__setattr__(self, "direction", int(self.direction))
@@ -166,6 +190,7 @@ class ZoomStep:
             object.__setattr__(self, name, float(v))
         if self.fx == 0 or self.fy == 0:
             raise InputError(f"focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}", key="fx")
+        check_camera_values({q: getattr(self, q) for q in ZOOM_QUANTITIES})
         if self.distortion is not None:
             object.__setattr__(self, "distortion", tuple(float(c) for c in self.distortion))
             _check_distortion(self.distortion_model or "none", self.distortion)
@@ -184,13 +209,17 @@ def distortion_model_for(n: int) -> str:
 
 
 def _check_distortion(model: str, coeffs) -> None:
-    if model not in DISTORTION_MODELS:
+    if not isinstance(model, str) or model not in DISTORTION_MODELS:
         raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
                          key="distortion.model")
     if len(coeffs) not in DISTORTION_MODELS[model]:
         want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
         raise InputError(f"distortion model {model} needs {want} coefficients, got {len(coeffs)}",
                          key="distortion.coefficients")
+    c = np.asarray(coeffs, dtype=np.float64)
+    if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= MAX_DISTORTION)):
+        raise InputError(f"distortion coefficients must be finite and at most {MAX_DISTORTION:g} in magnitude, "
+                         f"got {list(coeffs)}", key="distortion.coefficients")
 
 
 @dataclass(frozen=True)
@@ -235,13 +264,22 @@ class PTZModel:
                           "but check their zoom values", PtzcalWarning, stacklevel=3)
         if self.intrinsics is None and not steps:
             raise InputError("a model needs intrinsics or a zoom table", source=self.source, key="intrinsics")
+        if self.intrinsics is not None:
+            try:
+                check_camera_values({q: getattr(self.intrinsics, q) for q in ZOOM_QUANTITIES}, "intrinsics.")
+                if self.intrinsics.distortion:
+                    _check_distortion(self.intrinsics.distortion_model, self.intrinsics.distortion)
+            except InputError as exc:
+                raise exc.with_source(self.source) if self.source else exc from None
         for name in ("image_width", "image_height"):
             v = getattr(self, name)
             if v is None and self.intrinsics is not None:
                 object.__setattr__(self, name, getattr(self.intrinsics, name))
             elif v is not None:
-                if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or int(v) != v or v <= 0:
-                    raise InputError(f"must be a positive integer, got {v!r}", source=self.source, key=name)
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or not np.isfinite(v) \
+                        or int(v) != v or not 0 < v <= MAX_IMAGE_SIDE:
+                    raise InputError(f"must be a positive integer (at most {MAX_IMAGE_SIDE}), got {v!r}",
+                                     source=self.source, key=name)
                 object.__setattr__(self, name, int(v))
 
     @property
