@@ -29,6 +29,7 @@ from ..errors import InputError
 from ..geometry.camera import Intrinsics
 from ..model import (
     DISTORTION_MODELS,
+    MAX_IMAGE_SIDE,
     SCHEMA_VERSION,
     PTZModel,
     UnitMapping,
@@ -37,7 +38,7 @@ from ..model import (
     model_from_intrinsics,
 )
 from .output import dumps, to_builtin
-from .text import _SafeUniqueLoader, parse_mapping, read_text, source_name
+from .text import _SafeUniqueLoader, check_yaml_size, get_array, load_yaml, parse_mapping, read_text, source_name
 
 
 class _OpenCVLoader(_SafeUniqueLoader):
@@ -46,16 +47,31 @@ class _OpenCVLoader(_SafeUniqueLoader):
 
 def _construct_opencv_matrix(loader, node):
     m = loader.construct_mapping(node, deep=True)
+    rows, cols = _count(m.get("rows")), _count(m.get("cols"))
     try:
-        rows, cols = int(m["rows"]), int(m["cols"])
-        data = np.asarray(m["data"], dtype=np.float64)
-    except (KeyError, TypeError, ValueError):
+        data = get_array(m, "data", None, "")
+    except InputError:
+        data = None
+    if rows is None or cols is None or data is None:
         raise yaml.constructor.ConstructorError(
-            None, None, "opencv-matrix needs numeric rows, cols and data", node.start_mark) from None
+            None, None, "opencv-matrix needs rows and cols (integers >= 0) and data (finite numbers)", node.start_mark)
     if data.size != rows * cols:
         raise yaml.constructor.ConstructorError(
             None, None, f"opencv-matrix has {data.size} values for {rows}x{cols}", node.start_mark)
     return data.reshape(rows, cols)
+
+
+def _integer(v) -> int | None:
+    """``v`` as an int when it is an integer (3.0 is 3; not True, not 3.5, not inf), else None."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not v.is_integer()):
+        return None
+    return int(v)
+
+
+def _count(v) -> int | None:
+    """``v`` as a matrix dimension (an integer >= 0), or None."""
+    n = _integer(v)
+    return n if n is not None and n >= 0 else None
 
 
 _OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_opencv_matrix)
@@ -63,14 +79,19 @@ _OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_open
 
 def parse_opencv_yaml(text: str, source: str) -> dict:
     """Parse OpenCV FileStorage YAML text into a mapping (matrices as float arrays)."""
+    check_yaml_size(text, source)
     body = re.sub(r"^%YAML[:\s]1\.\d+[^\n]*\n", "", text.lstrip(), count=1)
     try:
-        data = yaml.load(body, Loader=_OpenCVLoader)  # noqa: S506 - a SafeLoader subclass
+        data = load_yaml(body, _OpenCVLoader, source)  # a SafeLoader subclass, alias bombs refused
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 2 if mark is not None else None  # +1 for 1-based, +1 for the header
         problem = getattr(exc, "problem", None) or "invalid OpenCV YAML"
         raise InputError(f"cannot parse OpenCV YAML: {problem}", source=source, line=line) from None
+    except InputError:
+        raise
+    except (ValueError, OverflowError, TypeError) as exc:  # SafeLoader's constructors: 2001-02-30, !!int abc, 10**5000
+        raise InputError(f"cannot parse OpenCV YAML: a value cannot be read ({exc})", source=source) from None
     if not isinstance(data, dict):
         raise InputError("expected an OpenCV FileStorage mapping", source=source)
     return data
@@ -80,33 +101,51 @@ def _matrix(value, key: str, source: str, size: int | None = None) -> np.ndarray
     """A matrix value: ndarray (OpenCV), {rows, cols, data} (ROS/OpenCV), or nested lists."""
     if isinstance(value, dict) and "data" in value:
         try:
-            data = np.asarray(value["data"], dtype=np.float64)
-            rows, cols = int(value.get("rows", 1)), int(value.get("cols", data.size))
-        except (TypeError, ValueError):
-            raise InputError("matrix must hold numeric rows, cols and data", source=source, key=key) from None
+            data = get_array({key: value["data"]}, key, None, source)
+        except InputError as exc:
+            if not exc.reason.startswith("must hold numbers"):
+                raise
+            raise InputError(f"matrix must hold numeric rows, cols and data: data {exc.reason}", source=source,
+                             key=key) from None
+        rows, cols = _count(value.get("rows", 1)), _count(value.get("cols", data.size))
+        if rows is None or cols is None:
+            raise InputError(f"matrix must hold numeric rows, cols and data: rows and cols must be integers >= 0, "
+                             f"got rows={value.get('rows')!r:.40}, cols={value.get('cols')!r:.40}", source=source,
+                             key=key)
         if data.size != rows * cols:
             raise InputError(f"matrix has {data.size} values for rows={rows}, cols={cols}",
                              source=source, key=key)
         arr = data.reshape(rows, cols)
     else:
-        try:
-            arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError("must hold numbers only", source=source, key=key) from None
+        arr = get_array({key: value}, key, None, source)
     if size is not None and arr.size != size:
         raise InputError(f"must hold {size} numbers, got {arr.size}", source=source, key=key)
-    if not np.all(np.isfinite(arr)):
-        raise InputError("holds a non-finite value", source=source, key=key)
     return arr
 
 
+def _side(v) -> bool:
+    """``v`` is an image side in pixels: a positive integer (640.0 is 640) up to MAX_IMAGE_SIDE."""
+    n = _integer(v)
+    return n is not None and 0 < n <= MAX_IMAGE_SIDE
+
+
 def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:
-    if "image_size" in data and isinstance(data["image_size"], (list, tuple)) and len(data["image_size"]) == 2:
-        return int(data["image_size"][0]), int(data["image_size"][1])
+    if data.get("image_size") is not None:
+        size = data["image_size"]
+        if isinstance(size, np.ndarray):  # an OpenCV matrix
+            size = size.ravel().tolist()
+        if not isinstance(size, (list, tuple)) or len(size) != 2 or not all(_side(v) for v in size):
+            raise InputError(f"must be [width, height], two positive integers (at most {MAX_IMAGE_SIDE}), "
+                             f"got {size!r:.60}", source=source, key="image_size")
+        return int(size[0]), int(size[1])
     w, h = data.get("image_width"), data.get("image_height")
     for key, v in (("image_width", w), ("image_height", h)):
-        if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool) or int(v) != v or v <= 0):
-            raise InputError(f"must be a positive integer, got {v!r}", source=source, key=key)
+        if v is not None and not _side(v):
+            raise InputError(f"must be a positive integer (at most {MAX_IMAGE_SIDE}), got {v!r:.40}",
+                             source=source, key=key)
+    if (w is None) != (h is None):
+        raise InputError("image_width and image_height go together (give both or neither)", source=source,
+                         key="image_width" if w is None else "image_height")
     return (int(w) if w is not None else None, int(h) if h is not None else None)
 
 
@@ -116,16 +155,19 @@ _DIST_MODELS = {5: "plumb_bob", 4: "plumb_bob", 8: "rational_polynomial", 12: "r
 
 def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
     """Intrinsics from OpenCV / ROS style keys (``camera_matrix`` and friends), or None when absent."""
-    w, h = _image_size(data, source)
     for kkey, dkey in (("camera_matrix", "distortion_coefficients"), ("M1", "D1"), ("K", "D"),
                        ("cameraMatrix", "distCoeffs"), ("camera_matrix", "dist_coeffs")):
         if kkey in data:
+            w, h = _image_size(data, source)
             K = _matrix(data[kkey], kkey, source, size=9).reshape(3, 3)
             coeffs: tuple = ()
             if dkey in data and data[dkey] is not None:
                 coeffs = tuple(_matrix(data[dkey], dkey, source).ravel())
             model = data.get("distortion_model") or (_DIST_MODELS.get(len(coeffs), "plumb_bob") if coeffs
                                                      else "none")
+            if not isinstance(model, str):
+                raise InputError(f"must be a distortion model name, got {model!r:.40}", source=source,
+                                 key="distortion_model")
             if coeffs and not np.any(coeffs):
                 coeffs, model = (), "none"
             try:
@@ -144,8 +186,12 @@ _STEP_KEYS = ("zoom", "fx", "fy", "ox", "oy", "skew", "distortion")
 
 def _number(value, key: str, source: str, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"must be a number, got {value!r}", source=source, key=key)
-    v = float(value)
+        raise InputError(f"must be a number, got {value!r:.40}", source=source, key=key)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the float64 range, e.g. 10**400
+        raise InputError(f"must be finite, got an integer of {len(str(abs(value)))} digits", source=source,
+                         key=key) from None
     if not np.isfinite(v):
         raise InputError(f"must be finite, got {value!r}", source=source, key=key)
     if positive and v <= 0:
@@ -173,11 +219,14 @@ def _distortion(value, key: str, source: str) -> tuple[str, tuple[float, ...]]:
     if value is None:
         return "none", ()
     d = _mapping(value, key, source)
-    model = d.get("model", "none" if not d.get("coefficients") else None)
-    coeffs = d.get("coefficients", []) or []
+    coeffs = d.get("coefficients")
+    if coeffs is None:
+        coeffs = []
+    n = np.size(coeffs) if isinstance(coeffs, (list, np.ndarray)) else None
+    model = d.get("model", "none" if n == 0 else None)
     if model is None:
-        model = distortion_model_for(len(coeffs)) if isinstance(coeffs, list) else "none"
-    if model not in DISTORTION_MODELS:
+        model = distortion_model_for(n) if n is not None else "none"
+    if not isinstance(model, str) or model not in DISTORTION_MODELS:
         raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
                          source=source, key=f"{key}.model")
     arr = _matrix(coeffs, f"{key}.coefficients", source).ravel()
@@ -210,7 +259,7 @@ def _units(value, key: str, source: str) -> UnitMapping | None:
                          source=source, key=f"{key}.scale_deg_per_unit")
     offset = _number(d.get("offset_deg", 0.0), f"{key}.offset_deg", source)
     direction = d.get("direction", 1)
-    if direction not in (1, -1) or isinstance(direction, bool):
+    if isinstance(direction, bool) or not isinstance(direction, (int, float)) or direction not in (1, -1):
         raise InputError(f"must be 1 or -1, got {direction!r}", source=source, key=f"{key}.direction")
     rng = d.get("range")
     if rng is not None:
@@ -242,7 +291,15 @@ def _zoom_step(value, key: str, source: str) -> ZoomStep:
         extra["standard_errors"] = _errors_block(extra["standard_errors"], f"{key}.standard_errors", source)
     if extra.get("reprojection_rms_px") is not None:
         _number(extra["reprojection_rms_px"], f"{key}.reprojection_rms_px", source, nonneg=True)
-    return ZoomStep(distortion_model=model, distortion=coeffs, extra=extra, **nums)
+    return _step(key, source, distortion_model=model, distortion=coeffs, extra=extra, **nums)
+
+
+def _step(key: str, source: str, **kw) -> ZoomStep:
+    """``ZoomStep(**kw)``; its InputError (e.g. a focal length of 1e-300 px) names ``source`` and ``key.<field>``."""
+    try:
+        return ZoomStep(**kw)
+    except InputError as exc:
+        raise InputError(exc.reason, source=source, key=f"{key}.{exc.key}" if exc.key else key) from None
 
 
 _MODEL_KEYS = ("ptzcal_model", "camera_name", "image_width", "image_height", "image_size", "intrinsics",
@@ -270,7 +327,9 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
                 raise InputError("must be non-zero", source=source, key=f"intrinsics.{k}")
         intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
     ptz = _mapping(data["ptz"], "ptz", source) if data.get("ptz") is not None else {}
-    table = ptz.get("zoom") or []
+    table = ptz.get("zoom")
+    if table is None:
+        table = []
     if not isinstance(table, list):
         raise InputError(f"must be a list of zoom steps, got {type(table).__name__}", source=source, key="ptz.zoom")
     steps = tuple(_zoom_step(v, f"ptz.zoom[{i}]", source) for i, v in enumerate(table))
@@ -308,10 +367,13 @@ def model_from_mapping(data: dict, source: str) -> PTZModel:
         raise InputError(f"unsupported distortion: model {intr.distortion_model!r} with {len(intr.distortion)} "
                          f"coefficients (ptzcal reads {', '.join(DISTORTION_MODELS)})", source=source, key=key)
     name = data.get("camera_name", "camera")
-    rms = data.get("avg_reprojection_error", data.get("reprojection_rms_px"))
+    if isinstance(name, bool) or not isinstance(name, (str, int)):  # ROS may write a numeric name unquoted
+        raise InputError(f"must be a string, got {name!r:.40}", source=source, key="camera_name")
+    rms_key = "avg_reprojection_error" if "avg_reprojection_error" in data else "reprojection_rms_px"
+    rms = data.get(rms_key)
     return PTZModel(camera_name=str(name), image_width=intr.image_width, image_height=intr.image_height,
                     intrinsics=intr, source=source,
-                    reprojection_rms_px=None if rms is None else _number(rms, "avg_reprojection_error", source))
+                    reprojection_rms_px=None if rms is None else _number(rms, rms_key, source, nonneg=True))
 
 
 def load_model(path) -> PTZModel:
@@ -494,19 +556,20 @@ def zoom_step_from_result(data: dict, source: str, zoom: float, base: PTZModel) 
             ox, oy = (_number(v, f"principal_point[{i}]", source) for i, v in enumerate(pp))
         elif base.intrinsics is not None:
             ox, oy = base.intrinsics.ox, base.intrinsics.oy
-        elif base.image_width is not None:
+        elif base.image_width is not None and base.image_height is not None:
             ox, oy = (base.image_width - 1) / 2.0, (base.image_height - 1) / 2.0
         else:
             raise InputError("the pan result has no principal_point and the model no image size", source=source)
-        ses = data.get("standard_errors") or {}
+        ses = data.get("standard_errors")
+        ses = {} if ses is None else _mapping(ses, "standard_errors", source)
         extra = {}
-        if isinstance(ses, dict) and ses.get("focal_px") is not None:
+        if ses.get("focal_px") is not None:
             se = _number(ses["focal_px"], "standard_errors.focal_px", source, nonneg=True)
             extra["standard_errors"] = {"fx": se, "fy": se}
         if data.get("rms_px") is not None:
             extra["reprojection_rms_px"] = _number(data["rms_px"], "rms_px", source, nonneg=True)
         extra["provenance"] = {"from": source, "kind": "pan result"}
-        return ZoomStep(zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra)
+        return _step("focal_px", source, zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra)
     other = model_from_mapping(data, source)
     intr = other.intrinsics_at(None)
     if base.image_width is not None and intr.image_width is not None and \
@@ -519,12 +582,21 @@ def zoom_step_from_result(data: dict, source: str, zoom: float, base: PTZModel) 
     if other.reprojection_rms_px is not None:
         extra["reprojection_rms_px"] = float(np.float64(other.reprojection_rms_px))
     dist = intr.distortion if intr.distortion else None
-    return ZoomStep(zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
-                    distortion_model=intr.distortion_model if dist else None, distortion=dist, extra=extra)
+    return _step("intrinsics", source, zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
+                 distortion_model=intr.distortion_model if dist else None, distortion=dist, extra=extra)
 
 
 def angle_from_result(data: dict, key: str, source: str) -> float:
-    """The angle ``data[key]`` (e.g. ``pan_deg`` of a pan result) as a finite float; InputError naming the key."""
+    """The angle ``data[key]`` (e.g. ``pan_deg`` of a pan result) as a finite float of at most
+    :data:`MAX_ANGLE_DEG` in magnitude; InputError naming the key."""
     if key not in data:
         raise InputError("missing key", source=source, key=key)
-    return _number(data[key], key, source)
+    angle = _number(data[key], key, source)
+    if abs(angle) > MAX_ANGLE_DEG:
+        raise InputError(f"must be at most {MAX_ANGLE_DEG:g} degrees in magnitude, got {angle!r}", source=source,
+                         key=key)
+    return angle
+
+
+#: an angle read from a result file beyond this (degrees) is a broken file (a head turns a few times at most)
+MAX_ANGLE_DEG = 1e6
