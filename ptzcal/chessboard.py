@@ -30,6 +30,9 @@ from .geometry.validate import as_image_size
 from .model import distortion_model_for
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
+#: square sizes accepted by :func:`parse_length` (metres), inner corners per side by :func:`parse_board`
+SQUARE_LIMITS_M = (1e-9, 1e6)
+MAX_BOARD_CORNERS = 1000
 
 #: dist_model -> (calibrateCamera flags as names, coefficients kept)
 DIST_MODELS = {
@@ -47,18 +50,22 @@ def parse_length(text: str) -> float:
     """A length in metres from ``25mm``, ``2.5cm``, ``0.025m`` or a plain number (metres)."""
     m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(mm|cm|m)?\s*", str(text))
     if not m:
-        raise InputError(f"square size must be a number with an optional unit mm, cm or m, got {text!r}")
+        raise InputError(f"square size must be a number with an optional unit mm, cm or m, got {text!r:.40}")
     value = float(m.group(1)) * _UNITS[m.group(2) or ""]
     if value <= 0:
         raise InputError(f"square size must be > 0, got {text!r}")
+    if not SQUARE_LIMITS_M[0] <= value <= SQUARE_LIMITS_M[1]:  # 1e400 is inf, 1e-320mm a subnormal
+        raise InputError(f"square size must be between {SQUARE_LIMITS_M[0]:g} and {SQUARE_LIMITS_M[1]:g} m, "
+                         f"got {text!r:.40}")
     return value
 
 
 def parse_board(text: str) -> tuple[int, int]:
     """Inner corners ``COLSxROWS`` (e.g. ``9x6``) -> (cols, rows)."""
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
-    if not m or int(m.group(1)) < 2 or int(m.group(2)) < 2:
-        raise InputError(f"chessboard must be inner corners as COLSxROWS with both >= 2, e.g. 9x6, got {text!r}")
+    m = re.fullmatch(r"\s*([0-9]{1,9})\s*[xX]\s*([0-9]{1,9})\s*", str(text))
+    if not m or not all(2 <= int(g) <= MAX_BOARD_CORNERS for g in m.groups()):
+        raise InputError(f"chessboard must be inner corners as COLSxROWS with both >= 2 (and at most "
+                         f"{MAX_BOARD_CORNERS}), e.g. 9x6, got {text!r:.40}")
     return int(m.group(1)), int(m.group(2))
 
 
@@ -186,9 +193,15 @@ def corners_from_rows(table: np.ndarray, dims: int = 2) -> np.ndarray:
     """Points from a numeric table whose rows hold k points of ``dims`` numbers each (Zhang's files:
     8 numbers per row = 4 corners (x, y) of one square) -> (N, dims), in file order."""
     table = np.asarray(table, dtype=np.float64)
+    if table.ndim != 2 or table.shape[1] == 0:
+        raise InputError(f"a corner table must have shape (rows, k * {dims}), got {table.shape}")
     if table.shape[1] % dims:
         raise InputError(f"rows must hold a multiple of {dims} numbers (points of {dims} coordinates), "
                          f"got {table.shape[1]}")
+    bad = ~np.isfinite(table)
+    if bad.any():
+        row = int(np.argwhere(bad)[0][0])
+        raise InputError(f"row {row} (0-based data row) holds a non-finite value ({table[row][bad[row]][0]})")
     return table.reshape(-1, dims)
 
 

@@ -33,7 +33,7 @@ def parse_correspondences(text: str, source: str) -> tuple[np.ndarray, np.ndarra
         if world.shape[0] != image.shape[0]:
             raise InputError(f"'world' has {world.shape[0]} points but 'image' has {image.shape[0]}", source=source)
         return world, image, source
-    rows = parse_table(text, 5, source)
+    rows = parse_table(text, 5, source, finite=True)
     return rows[:, :3], rows[:, 3:], source
 
 
@@ -51,8 +51,8 @@ def read_correspondences(path=None, world_path=None, image_path=None) -> tuple[n
         raise InputError("no input: give a points file (rows X Y Z u v, or - for stdin) or both --world and --image")
     if str(world_path) == "-" and str(image_path) == "-":
         raise InputError("--world and --image cannot both read standard input")
-    world = read_table(world_path, 3)
-    image = read_table(image_path, 2)
+    world = read_table(world_path, 3, finite=True)
+    image = read_table(image_path, 2, finite=True)
     src = f"{source_name(world_path)} + {source_name(image_path)}"
     if world.shape[0] != image.shape[0]:
         raise InputError(f"{source_name(world_path)} has {world.shape[0]} world points but "

@@ -16,7 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..model import MAX_PIXEL_VALUE, MIN_FOCAL_PX
 from .text import read_text, source_name
+
+#: a pan or tilt beyond this (degrees) is a broken row, not a camera
+MAX_ANGLE_DEG = 1e6
 
 
 def _floats(cells):
@@ -29,7 +33,8 @@ def _floats(cells):
 def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pan_deg, tilt_deg, focal_px) arrays (N,) from ``path`` (or ``-``); header lines before the data are skipped.
 
-    InputError naming the file and line for a malformed data row, a non-positive focal length, or < 2 frames.
+    InputError naming the file and line for a malformed data row, a non-finite value, a focal length outside
+    MIN_FOCAL_PX..MAX_PIXEL_VALUE (``ptzcal.model``), an angle beyond MAX_ANGLE_DEG, or < 2 frames.
     """
     source = source_name(path)
     rows, seen = [], False
@@ -44,6 +49,10 @@ def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             continue  # header text
         if not all(np.isfinite(vals)) or vals[2] <= 0:
             raise InputError(f"pan, tilt must be finite and focal > 0, got {vals}", source=source, line=lineno)
+        if abs(vals[0]) > MAX_ANGLE_DEG or abs(vals[1]) > MAX_ANGLE_DEG \
+                or not MIN_FOCAL_PX <= vals[2] <= MAX_PIXEL_VALUE:
+            raise InputError(f"pan, tilt must be within +-{MAX_ANGLE_DEG:g} deg and focal within "
+                             f"{MIN_FOCAL_PX:g}..{MAX_PIXEL_VALUE:g} px, got {vals}", source=source, line=lineno)
         seen = True
         rows.append(vals)
     if len(rows) < 2:
