@@ -154,6 +154,13 @@ def _duplicates(world, image):
     return w, i
 
 
+@cache
+def _skewed_P():
+    from ptzcal.synth.rig import make_rig
+
+    return make_rig(2024, n_points=20, noise_px=0.3, skew=40.0).P
+
+
 def matrix_text(name: str, M) -> Make:
     return table(name, np.asarray(M, dtype=np.float64))
 
@@ -502,6 +509,14 @@ def _cases() -> list[Case]:
     add(Case("decompose -o naming the input file", 7, matrix_text("P.txt", good_M),
              ("decompose", "P.txt", "-o", "P.txt"), E, r"overwrite.*P\.txt|P\.txt.*overwrite",
              "refuses to overwrite its input"))
+    add(Case("origin on the principal plane, no points", 2, matrix_text("P.txt", _rig(a34_zero=True).P),
+             ("decompose", "P.txt", "-o", "out.yaml"), OK, r"principal plane and no points were given",
+             "succeeds; a warning (stderr and the output's warnings list) says the sign was chosen by handedness "
+             "and to pass the points", outputs=("out.yaml",), warnings_key=True))
+    add(Case("skewed matrix through the Trucco steps", 2, matrix_text("P.txt", _skewed_P()),
+             ("decompose", "P.txt", "-o", "out.yaml"), OK, r"from orthonormal.*use method 'rq'",
+             "succeeds; a warning (stderr and the output's warnings list) says the matrix has skew: use --method rq",
+             outputs=("out.yaml",), warnings_key=True))
     add(Case("--points of the wrong width", 2, files(matrix_text("P.txt", good_M), text("pts.txt", "1 2\n3 4\n")),
              ("decompose", "P.txt", "--points", "pts.txt", "-o", "out.yaml"), E, r"pts\.txt.*3",
              "names the points file: rows X Y Z expected"))
@@ -707,6 +722,12 @@ def _cases() -> list[Case]:
     add(Case("stray NaN in a zoom table", 7, model(replace=("fx: 900.0", "fx: .nan")),
              ("export", "model.yaml", "--zoom", "0.5", "-o", "out.yaml"), E, r"model\.yaml: .*(fx|zoom)",
              "names the file and the zoom step's key"))
+    add(Case("zoom table whose focal length rises and falls", 5,
+             model(replace=("  - {zoom: 1.0,", "  - {zoom: 0.5, fx: 200.0, fy: 300.0, ox: 99.5, oy: 99.5, skew: 0.0}\n"
+                                               "  - {zoom: 1.0,")),
+             ("export", "model.yaml", "-o", "out.yaml"), OK, r"model\.yaml: ptz\.zoom: fx rises and falls",
+             "succeeds; a warning on stderr says to check the zoom values (the model file written has no warnings "
+             "list)", outputs=("out.yaml",)))
     add(Case("zoom outside the table (export)", 5, MODEL,
              ("export", "model.yaml", "--format", "ros", "--zoom", "1.5", "-o", "out.yaml"), E,
              r"model\.yaml: .*zoom.*--extrapolate", "says the zoom is outside 0..1; --extrapolate allows it"))
