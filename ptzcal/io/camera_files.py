@@ -163,8 +163,9 @@ def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
             coeffs: tuple = ()
             if dkey in data and data[dkey] is not None:
                 coeffs = tuple(_matrix(data[dkey], dkey, source).ravel())
-            model = data.get("distortion_model") or (_DIST_MODELS.get(len(coeffs), "plumb_bob") if coeffs
-                                                     else "none")
+            model = data.get("distortion_model")
+            if model is None or (isinstance(model, str) and not model):
+                model = _DIST_MODELS.get(len(coeffs), "plumb_bob") if coeffs else "none"
             if not isinstance(model, str):
                 raise InputError(f"must be a distortion model name, got {model!r:.40}", source=source,
                                  key="distortion_model")
@@ -222,7 +223,7 @@ def _distortion(value, key: str, source: str) -> tuple[str, tuple[float, ...]]:
     coeffs = d.get("coefficients")
     if coeffs is None:
         coeffs = []
-    n = np.size(coeffs) if isinstance(coeffs, (list, np.ndarray)) else None
+    n = coeffs.size if isinstance(coeffs, np.ndarray) else len(coeffs) if isinstance(coeffs, list) else None
     model = d.get("model", "none" if n == 0 else None)
     if model is None:
         model = distortion_model_for(n) if n is not None else "none"
@@ -309,7 +310,7 @@ _MODEL_KEYS = ("ptzcal_model", "camera_name", "image_width", "image_height", "im
 def _ptzcal_model(data: dict, source: str) -> PTZModel:
     """A ptzcal model (or any mapping with an ``intrinsics`` block, e.g. ``decompose`` output), validated."""
     version = data.get("ptzcal_model", SCHEMA_VERSION)
-    if version != SCHEMA_VERSION or isinstance(version, bool):
+    if isinstance(version, bool) or not isinstance(version, (int, float)) or version != SCHEMA_VERSION:
         raise InputError(f"unsupported schema version {version!r} (this ptzcal reads version {SCHEMA_VERSION})",
                          source=source, key="ptzcal_model")
     w, h = _image_size(data, source)
