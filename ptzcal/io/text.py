@@ -38,7 +38,9 @@ MAX_ALIAS_NODES = 100_000
 MAX_TEXT_BYTES = 2 * 1024**3
 _SPLIT = re.compile(r"[\s,;]+")
 _TO_SPACE = str.maketrans(",;", "  ")
-_ODD_BREAKS = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
+# line breaks of str.splitlines that np.loadtxt reads differently: \v, \f, ... within a line, and a lone \r (old Mac
+# files) ends a line for it but not a "#" comment, which swallowed the rows after it
+_ODD_BREAKS = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]|\r(?!\n)")
 
 
 class _SafeUniqueLoader(yaml.SafeLoader):
@@ -186,7 +188,7 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
     not take as is (ragged rows, non-numeric cells, a wrong column count, no rows) goes through that
     loop, which gives the message with the line number.
     """
-    if _ODD_BREAKS.search(text):  # str.splitlines breaks lines there, np.loadtxt does not: the loop decides
+    if _ODD_BREAKS.search(text):  # line breaks np.loadtxt reads otherwise than str.splitlines: the loop decides
         return None
     start = 0
     for raw in text.splitlines(keepends=True):  # up to the first data line (a header is skipped)
