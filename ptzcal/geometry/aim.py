@@ -48,7 +48,7 @@ from ..errors import EstimationError, InputError
 from .camera import Intrinsics
 from .rotation_fit import rotation_homography
 from .rotations import relative_rotation, wrap_angle
-from .validate import as_image_size, as_points
+from .validate import as_finite, as_float_array, as_image_size, as_points, as_positive
 
 #: pixels per block in :func:`aim` (cache-sized)
 _BLOCK = 8192
@@ -65,11 +65,14 @@ def _camera(intrinsics_or_K) -> Intrinsics:
 
 
 def _angle(a, name: str) -> np.ndarray:
-    arr = np.asarray(a, dtype=np.float64)
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise InputError(f"{name} must be finite, got {arr[bad].flat[0]}" if arr.ndim else
-                         f"{name} must be finite, got {a!r}")
+    return as_finite(a, name)
+
+
+def _pose_for(a, n: int, name: str) -> np.ndarray:
+    """A pose angle for n pixels: a scalar or an (n,) array (InputError otherwise)."""
+    arr = _angle(a, name)
+    if arr.ndim != 0 and arr.shape != (n,):
+        raise InputError(f"{name} must be one number or one per pixel ({n},), got shape {arr.shape}")
     return arr
 
 
@@ -113,7 +116,7 @@ def rays_from_pixels(intrinsics_or_K, pixels) -> np.ndarray:
     normalized coordinates, so skew stays in K).
     """
     cam = _camera(intrinsics_or_K)
-    px = np.asarray(pixels, dtype=np.float64)
+    px = _pixels(pixels)
     xy = _normalized_from_pixels(cam.K, px)
     dist = _distortion(cam)
     if dist is not None and len(xy):
@@ -121,6 +124,11 @@ def rays_from_pixels(intrinsics_or_K, pixels) -> np.ndarray:
 
         xy = cv2.undistortPoints(xy.reshape(-1, 1, 2), np.eye(3), dist,
                                  criteria=_UNDISTORT_CRITERIA).reshape(-1, 2)
+    lost = ~np.isfinite(xy).all(axis=1)
+    if lost.any():
+        i = int(np.flatnonzero(lost)[0])
+        raise EstimationError(f"pixel ({px[i, 0]:g}, {px[i, 1]:g}) at row {i} gives no direction ({int(lost.sum())} "
+                              f"of {len(lost)} pixels): undistortion failed, is it far outside the image?")
     return np.column_stack([xy, np.ones(len(xy))])
 
 
@@ -128,8 +136,16 @@ def pixels_from_rays(intrinsics_or_K, rays) -> np.ndarray:
     """Pixels (..., 2) of camera-frame rays (..., 3) with z > 0: ``K [x/z, y/z, 1]``, distorted if the
     intrinsics carry distortion (``cv2.projectPoints`` with identity K, then K with skew)."""
     cam = _camera(intrinsics_or_K)
-    d = np.asarray(rays, dtype=np.float64)
-    xy = d[..., :2] / d[..., 2:3]
+    d = as_finite(rays, "rays")
+    if d.ndim == 0 or d.shape[-1] != 3:
+        raise InputError(f"rays must have shape (..., 3), got {tuple(d.shape)}")
+    if d.size and not (d[..., 2] > 0).all():
+        z = d[..., 2][~(d[..., 2] > 0)].flat[0]
+        raise InputError(f"rays must point in front of the camera (z > 0), got z = {z:g}")
+    with np.errstate(over="ignore"):
+        xy = d[..., :2] / d[..., 2:3]
+    if not np.isfinite(xy).all():
+        raise InputError("rays must not be (nearly) parallel to the image plane: x/z or y/z overflows")
     dist = _distortion(cam)
     if dist is not None and xy.size:
         import cv2
@@ -137,9 +153,13 @@ def pixels_from_rays(intrinsics_or_K, rays) -> np.ndarray:
         flat = np.column_stack([xy.reshape(-1, 2), np.ones(xy.size // 2)])
         xy = cv2.projectPoints(flat, np.zeros(3), np.zeros(3), np.eye(3), dist)[0].reshape(xy.shape)
     K = cam.K
-    u = K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2]
-    v = K[1, 1] * xy[..., 1] + K[1, 2]
-    return np.stack([u, v], axis=-1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        u = K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2]
+        v = K[1, 1] * xy[..., 1] + K[1, 2]
+    out = np.stack([u, v], axis=-1)
+    if not np.isfinite(out).all():
+        raise InputError("rays far outside the field of view: their pixels overflow float64")
+    return out
 
 
 def _image_radius(cam: Intrinsics, size) -> float:
@@ -286,7 +306,7 @@ def _aim_fast(cam: Intrinsics, px: np.ndarray, pan: float, tilt: float):
     """
     n = len(px)
     ct, st = math.cos(tilt), math.sin(tilt)
-    a_u, a_v = 1.0 / cam.fx, -cam.skew / (cam.fx * cam.fy)
+    a_u, a_v = 1.0 / cam.fx, -cam.skew / cam.fx / cam.fy  # (no fx fy product: it underflows for absurd focals)
     b_v, c_v = -ct / cam.fy, st / cam.fy
     p0 = float(wrap_angle(pan))
     # one allocation for the four outputs (rows): four separate 8 MB arrays took 2 ms each of first-touch page
@@ -294,7 +314,9 @@ def _aim_fast(cam: Intrinsics, px: np.ndarray, pan: float, tilt: float):
     delta_pan, tilt_t, pan_t, delta_tilt = np.empty((4, n))
     m = min(n, _BLOCK)
     x, ny, z = np.empty(m), np.empty(m), np.empty(m)
-    with np.errstate(divide="ignore", invalid="ignore"):  # x / z1 at z1 = 0 is replaced by atan2 below
+    # x / z1 at z1 = 0 is replaced by atan2 below; overflow (absurd focal lengths) ends as a non-finite direction,
+    # which aim() refuses
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for lo in range(0, n, _BLOCK):  # a loop over blocks of pixels, not over pixels
             sl = slice(lo, lo + _BLOCK)
             k = min(_BLOCK, n - lo)
@@ -349,8 +371,8 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     """
     cam = _camera(intrinsics_or_K)
     px = _pixels(pixels)
-    pan = _angle(pan, "pan")
-    tilt = _angle(tilt, "tilt")
+    pan = _pose_for(pan, len(px), "pan")
+    tilt = _pose_for(tilt, len(px), "tilt")
     delta_tilt = None
     if np.ndim(pan) == 0 and np.ndim(tilt) == 0 and _distortion(cam) is None:
         delta_pan, tilt_t, pan_t, delta_tilt = _aim_fast(cam, px, float(pan), float(tilt))
@@ -400,7 +422,7 @@ def aim_shortcut(intrinsics_or_K, pixels, pan=0.0, tilt=0.0) -> AimResult:
     """
     cam = _camera(intrinsics_or_K)
     px = _pixels(pixels)
-    pan, tilt = _angle(pan, "pan"), _angle(tilt, "tilt")
+    pan, tilt = _pose_for(pan, len(px), "pan"), _pose_for(tilt, len(px), "tilt")
     dpan = np.arctan((px[:, 0] - cam.ox) / cam.fx)
     dtilt = np.arctan((cam.oy - px[:, 1]) / cam.fy)
     return AimResult(pan=wrap_angle(pan + dpan), tilt=tilt + dtilt, delta_pan=dpan, delta_tilt=dtilt,
@@ -432,7 +454,7 @@ def in_image(pixels, image_size) -> np.ndarray:
     [True, False]
     """
     w, h = as_image_size(image_size)
-    pixels = np.asarray(pixels, dtype=np.float64)
+    pixels = as_float_array(pixels, "pixels")
     if pixels.shape[-1:] != (2,):
         raise InputError(f"pixels must have shape (..., 2), got {pixels.shape}")
     u, v = pixels[..., 0], pixels[..., 1]
@@ -458,6 +480,9 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     px = _pixels(pixels)
     (p1, t1), (p2, t2) = (_pose(from_pose, "from pose"), _pose(to_pose, "to pose"))
     R12 = relative_rotation(p1, t1, p2, t2)
+    if R12.ndim > 3 or (R12.ndim == 3 and len(R12) not in (1, len(px)) and len(px) != 1):
+        raise InputError(f"poses must be scalars or arrays (M,) with M = 1 or M = the {len(px)} pixels, or one pixel "
+                         f"with any M; got poses of shape {R12.shape[:-2]}")
     if R12.ndim == 2 and _distortion(cam) is None:
         uv, depth = _homography(rotation_homography(cam.K, R12), px)
         in_front = depth > 0
@@ -495,26 +520,31 @@ def _homography(H, px) -> tuple[np.ndarray, np.ndarray]:
 
 def _positive(x, name: str) -> float:
     """A positive finite scalar, else InputError."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if not (np.isfinite(v) and v > 0):
-        raise InputError(f"{name} must be a positive number, got {x!r}")
-    return v
+    return as_positive(x, name)
 
 
 def _pose(pose, name: str) -> tuple[np.ndarray, np.ndarray]:
-    if len(pose) != 2:
+    try:
+        ok = not isinstance(pose, (str, bytes, dict)) and len(pose) == 2
+    except TypeError:
+        ok = False
+    if not ok:
         raise InputError(f"{name} must be (pan, tilt), got {pose!r}")
-    return _angle(pose[0], f"{name} pan"), _angle(pose[1], f"{name} tilt")
+    pan, tilt = _angle(pose[0], f"{name} pan"), _angle(pose[1], f"{name} tilt")
+    try:
+        np.broadcast_shapes(pan.shape, tilt.shape)
+    except ValueError:
+        raise InputError(f"{name} pan and tilt must be scalars or arrays of one length, got shapes {pan.shape} "
+                         f"and {tilt.shape}") from None
+    return pan, tilt
 
 
 # ---------------------------------------------------------------- kinematics
 
 def _limit(x, name: str) -> np.ndarray:
     """A per-axis limit: scalar (both axes) or (pan, tilt); positive and finite."""
-    arr = np.broadcast_to(np.asarray(x, dtype=np.float64), (2,)) if np.size(x) in (1, 2) else None
+    arr = as_float_array(x, name)
+    arr = np.broadcast_to(arr, (2,)) if arr.size in (1, 2) and arr.ndim <= 1 else None
     if arr is None or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise InputError(f"{name} must be one positive number or two (pan, tilt), got {x!r}")
     return arr
@@ -528,9 +558,14 @@ def axis_move_time(distance, max_rate, max_accel):
     >>> float(axis_move_time(50.0, 100.0, 100.0)), float(axis_move_time(300.0, 100.0, 100.0))
     (1.4142135623730951, 4.0)
     """
-    d = np.abs(np.asarray(distance, dtype=np.float64))
+    d = np.abs(_angle(distance, "distance"))
     v, a = _positive(max_rate, "max rate"), _positive(max_accel, "max acceleration")
-    return np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
+    with np.errstate(over="ignore", under="ignore"):
+        t = np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
+    if not np.isfinite(t).all():
+        raise InputError(f"the move time overflows float64: distance {float(d.max()):g} at max rate {v:g} and "
+                         f"max acceleration {a:g}")
+    return t
 
 
 @dataclass(frozen=True)
@@ -583,15 +618,26 @@ def simulate_head(s0, inputs, dt: float, b) -> np.ndarray:
     Closed form of that recurrence for this A and B (no loop over steps):
     ``rate(k) = rate(0) + b cumsum(u)(k - 1)``, ``angle(k) = angle(0) + dt sum_{j<k} rate(j)``.
     """
-    s0 = np.asarray(s0, dtype=np.float64)
+    s0 = as_float_array(s0, "initial state")
     if s0.shape != (4,) or not np.all(np.isfinite(s0)):
         raise InputError(f"initial state must be 4 finite numbers [pan, tilt, pan_rate, tilt_rate], got {s0.shape}")
     u = as_points(inputs, 2, "inputs", min_count=0)
     dt = _positive(dt, "time step dt")
     bb = _limit(b, "b")
-    rates = s0[2:] + np.vstack([np.zeros((1, 2)), np.cumsum(u * bb, axis=0)])
-    angles = s0[:2] + dt * np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1], axis=0)])
-    return np.hstack([angles, rates])
+    with np.errstate(over="ignore", invalid="ignore"):
+        rates = s0[2:] + np.vstack([np.zeros((1, 2)), np.cumsum(u * bb, axis=0)])
+        angles = s0[:2] + dt * np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1], axis=0)])
+    out = np.hstack([angles, rates])
+    if not np.isfinite(out).all():
+        raise InputError("the simulated states overflow float64: inputs, b or dt far too large")
+    return out
+
+
+def _scalar_pose(pose, name: str) -> tuple[float, float]:
+    pan, tilt = _pose(pose, name)
+    if pan.ndim or tilt.ndim:
+        raise InputError(f"{name} must be two numbers (pan, tilt), got shapes {pan.shape} and {tilt.shape}")
+    return float(pan), float(tilt)
 
 
 def _ceil(x):
@@ -610,9 +656,13 @@ def _axis_inputs(distance: float, v: float, a: float, dt: float) -> np.ndarray:
     d = abs(distance)
     if d == 0:
         return np.zeros(0)
-    m_max = int(max(_ceil(v / (a * dt)), _ceil(math.sqrt(d / a) / dt))) + 1
-    if 2 * m_max > MAX_STEPS:
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        d_, v_, a_, dt_ = (np.float64(x) for x in (d, v, a, dt))
+        ramp = max(_ceil(v_ / (a_ * dt_)), _ceil(np.sqrt(d_ / a_) / dt_))
+        cruise = d_ / (v_ * dt_)
+    if not (2 * (ramp + 1) <= MAX_STEPS and cruise <= MAX_STEPS):
         raise InputError(f"the move needs more than {MAX_STEPS} steps of dt = {dt} s: use a larger --dt")
+    m_max = int(ramp) + 1
     m = np.arange(1, m_max + 1, dtype=np.float64)
     c = np.maximum.reduce([np.zeros_like(m), _ceil(d / (v * dt) - m), _ceil(d / (a * dt * dt * m) - m)])
     n = 2 * m + c
@@ -660,13 +710,14 @@ def plan_move(start, target, max_rate, max_accel, dt: float, wrap_pan: bool = Tr
     >>> round(float(np.degrees(tr.pan[-1])), 9), abs(float(tr.pan_rate[-1])) < 1e-12, round(tr.duration_s, 2)
     (30.0, True, 1.1)
     """
-    dt = float(dt)
-    if not (math.isfinite(dt) and dt > 0):
-        raise InputError(f"time step dt must be a positive number of seconds, got {dt!r}")
+    dt = as_positive(dt, "time step dt", "seconds")
     v = _limit(max_rate, "max rate")
     a = _limit(max_accel, "max acceleration")
-    p0, t0 = (float(x) for x in _pose(start, "start pose"))
-    p1, t1 = (float(x) for x in _pose(target, "target pose"))
+    (p0, t0), (p1, t1) = (_scalar_pose(pose, name) for pose, name in ((start, "start pose"), (target, "target pose")))
+    with np.errstate(over="ignore"):
+        if not np.isfinite(np.concatenate([a * dt * dt, v * dt])).all():
+            raise InputError(f"time step dt = {dt:g} s is too large for the limits (max rate {v.tolist()}, max "
+                             f"acceleration {a.tolist()}): their products overflow float64")
     d = (float(wrap_angle(p1 - p0)) if wrap_pan else p1 - p0, t1 - t0)
     per_axis = [_axis_inputs(d[i], v[i], a[i], dt) for i in range(2)]
     n = max(len(x) for x in per_axis)

@@ -18,13 +18,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError
+from .validate import as_finite, as_image_size, as_matrix, as_positive
+
+#: coefficient counts OpenCV's distortion model accepts (k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]])
+DISTORTION_COUNTS = (0, 4, 5, 8, 12, 14)
 
 
 @dataclass(frozen=True)
 class Intrinsics:
     """Pinhole intrinsics in pixels, with optional image size and distortion.
 
-    Validated on construction: finite values, fx and fy non-zero.
+    Validated on construction: finite values, fx and fy non-zero (negative fy is a mirrored
+    image axis, as :func:`ptzcal.geometry.decompose.decompose` reports it), a distortion of 0, 4, 5, 8, 12 or 14
+    finite OpenCV coefficients, image sizes positive integers.
     """
 
     fx: float
@@ -41,6 +47,8 @@ class Intrinsics:
         for name in ("fx", "fy", "ox", "oy", "skew"):
             v = getattr(self, name)
             try:
+                if isinstance(v, (str, bytes)) or np.ndim(v) != 0:
+                    raise TypeError
                 fv = float(v)
             except (TypeError, ValueError):
                 raise InputError(f"intrinsics {name} must be a number, got {v!r}") from None
@@ -49,28 +57,39 @@ class Intrinsics:
             object.__setattr__(self, name, fv)
         if self.fx == 0 or self.fy == 0:
             raise InputError(f"intrinsics focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}")
-        object.__setattr__(self, "distortion", tuple(float(c) for c in self.distortion))
+        if not isinstance(self.distortion_model, str):
+            raise InputError(f"distortion model must be a name, got {self.distortion_model!r}")
+        coeffs = as_finite(() if self.distortion is None else self.distortion, "distortion coefficients")
+        if coeffs.ndim != 1 or coeffs.size not in DISTORTION_COUNTS:
+            raise InputError(f"distortion must be {', '.join(map(str, DISTORTION_COUNTS))} coefficients (OpenCV order "
+                             f"k1, k2, p1, p2[, k3[, k4, k5, k6...]]), got {coeffs.size}")
+        object.__setattr__(self, "distortion", tuple(float(c) for c in coeffs))
         for name in ("image_width", "image_height"):
             v = getattr(self, name)
             if v is not None:
-                if int(v) != v or int(v) <= 0:
+                try:
+                    ok = not isinstance(v, (bool, np.bool_, str, bytes)) and int(v) == v and int(v) > 0
+                except (TypeError, ValueError, OverflowError):
+                    ok = False
+                if not ok:
                     raise InputError(f"{name} must be a positive integer, got {v!r}")
                 object.__setattr__(self, name, int(v))
 
     @classmethod
     def from_K(cls, K, **kw) -> Intrinsics:
         """Build from a 3x3 camera matrix (normalized so K[2, 2] = 1)."""
-        K = np.asarray(K, dtype=np.float64)
-        if K.shape != (3, 3):
-            raise InputError(f"camera matrix K must have shape (3, 3), got {K.shape}")
-        if not np.all(np.isfinite(K)) or K[2, 2] == 0:
+        K = as_matrix(K, (3, 3), "camera matrix K")
+        if K[2, 2] == 0:
             raise InputError("camera matrix K must be finite with K[2, 2] != 0")
         K = K / K[2, 2]
         return cls(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1], **kw)
 
     @classmethod
     def from_focal(cls, focal_px: float, image_width: int, image_height: int) -> Intrinsics:
-        """Square pixels, principal point at the image centre ``((w - 1) / 2, (h - 1) / 2)``."""
+        """Square pixels, principal point at the image centre ``((w - 1) / 2, (h - 1) / 2)``; the focal length
+        must be positive."""
+        focal_px = as_positive(focal_px, "focal length", "pixels")
+        image_width, image_height = as_image_size((image_width, image_height))
         return cls(fx=focal_px, fy=focal_px, ox=(image_width - 1) / 2.0, oy=(image_height - 1) / 2.0,
                    image_width=image_width, image_height=image_height)
 

@@ -62,7 +62,7 @@ import numpy as np
 from ..errors import DegenerateDataError, InputError, PtzcalWarning
 from .camera import Intrinsics
 from .rotations import rotvec_from_rotation
-from .validate import as_matrix, check_finite
+from .validate import as_choice, as_float_array, as_image_size, as_matrix, check_finite
 
 METHODS = ("trucco", "rq")
 FRAMES = ("opencv", "trucco")
@@ -384,10 +384,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
         The third row's first three entries are zero, M has rank < 3, or M[:, :3] is singular (a camera
         centre at infinity).
     """
-    if method not in METHODS:
-        raise InputError(f"decomposition method must be one of {', '.join(METHODS)}, got {method!r}")
-    if frame not in FRAMES:
-        raise InputError(f"camera frame must be one of {', '.join(FRAMES)}, got {frame!r}")
+    as_choice(method, METHODS, "decomposition method")
+    as_choice(frame, FRAMES, "camera frame")
     axes = world_axes(world_up)
     up_name = str(world_up).strip().lower().lstrip("+")
     M = as_matrix(M, (3, 4), "camera matrix", allow_stack=True)
@@ -398,14 +396,17 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
         raise InputError("camera matrix stack is empty, got shape (0, 3, 4)")
     width = height = None
     if image_size is not None:
-        try:
-            width, height = (int(v) for v in image_size)
-        except (TypeError, ValueError):
-            raise InputError(f"image size must be (width, height), got {image_size!r}") from None
-        if width <= 0 or height <= 0 or (width, height) != tuple(image_size):
-            raise InputError(f"image size must be two positive integers, got {image_size!r}")
+        width, height = as_image_size(image_size)
+    # the decomposition is scale invariant: bring each matrix's largest entry into [0.5, 1) by a power of two
+    # (exact), so that squares of entries neither overflow (1e300) nor underflow (1e-300)
+    big = np.abs(stack).max(axis=(1, 2))
+    if np.any(big == 0):
+        _fail(DegenerateDataError, big == 0, "all entries are zero: not a camera matrix", single)
+    exponent = np.frexp(big)[1]
+    if np.any(exponent != 0):
+        stack = np.ldexp(stack, -exponent[:, None, None])
     if points is not None:
-        points = np.asarray(points, dtype=np.float64)
+        points = as_float_array(points, "points")
         if points.shape == (3,):  # one point
             points = points[None]
         ok = (points.ndim == 2 and points.shape[1] == 3 and points.shape[0] >= 1) or \
@@ -414,6 +415,9 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
             raise InputError(f"points must have shape (K, 3) or (N, K, 3) with N = {n} matrices, "
                              f"got {tuple(points.shape)}")
         check_finite(points.reshape(-1, 3), "points")
+        if points.size and np.abs(points).max() > 1e100:
+            raise InputError(f"points must be within 1e100 world units, got {np.abs(points).max():g}: give them in a "
+                             "larger unit")
 
     out = {k: np.empty(n) for k in ("fx", "fy", "ox", "oy", "skew", "ortho", "pan", "tilt", "roll")}
     out.update(rotation=np.empty((n, 3, 3)), translation=np.empty((n, 3)), camera_center=np.empty((n, 3)),

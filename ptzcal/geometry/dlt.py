@@ -36,7 +36,12 @@ import numpy as np
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
 from .rotations import rotation_from_rotvec
-from .validate import as_points
+from .validate import as_choice, as_count, as_matrix, as_points, as_positive, as_rng
+
+#: image points closer together than this (px, from their centroid) cannot determine a camera
+MIN_IMAGE_SPAN_PX = 1e-9
+#: pixel coordinates beyond this magnitude are refused (their squares would overflow the moment sums)
+MAX_PIXEL = 1e100
 
 METHODS = ("dlt", "pinv")
 MIN_POINTS = 6
@@ -67,11 +72,25 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
     if world.shape[0] != image.shape[0]:
         raise InputError(f"world points ({world.shape[0]}) and image points ({image.shape[0]}) "
                          "must have the same count")
+    big = np.abs(image).max(axis=1) > MAX_PIXEL
+    if big.any():
+        i = int(np.flatnonzero(big)[0])
+        raise InputError(f"image point at row {i} is ({image[i, 0]:g}, {image[i, 1]:g}): pixel coordinates must be "
+                         f"within {MAX_PIXEL:g}")
     _check_duplicates(world)
+    image_span = float(np.abs(image - _mean_rows(image)).max())
+    if not image_span > MIN_IMAGE_SPAN_PX:
+        raise DegenerateDataError(f"all image points lie within {image_span:.3g} px of their centroid: the DLT "
+                                  "system is rank deficient (the points do not determine the camera)")
     centred = world - _mean_rows(world)
     span = float(np.abs(centred).max())
     if not 1e-100 <= span <= 1e100:  # squares of the coordinates would under- or overflow float64
-        raise InputError(f"world points span {span:.3g} units: give them in a unit where they span 1e-100 to 1e100")
+        raise InputError(f"world points span {span:.3g} units: give them in a unit where they span 1e-100 to "
+                         "1e100")
+    if np.abs(world).max() > 1e100:
+        i = int(np.flatnonzero(np.abs(world).max(axis=1) > 1e100)[0])
+        raise InputError(f"world point at row {i} is {world[i].tolist()}: give world points in a unit where they are "
+                         "within 1e100")
     # singular values of the centred points from the 3 x 3 scatter matrix (cheap for large N)
     s = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
     if s[1] <= PLANAR_TOL * s[0]:
@@ -119,11 +138,13 @@ def _fmt(s) -> str:
 
 def homogeneous(world: np.ndarray) -> np.ndarray:
     """(N, 3) -> (N, 4) with a column of ones."""
+    world = as_points(world, 3, "world points")
     return np.hstack([world, np.ones((world.shape[0], 1))])
 
 
 def normalization_2d(image: np.ndarray) -> np.ndarray:
     """Hartley's similarity (3 x 3) moving the centroid to 0 and the mean distance to sqrt(2)."""
+    image = as_points(image, 2, "image points")
     c = image.mean(axis=0)
     d = np.hypot(image[:, 0] - c[0], image[:, 1] - c[1]).mean()
     s = np.sqrt(2.0) / d if d > 0 else 1.0
@@ -132,6 +153,7 @@ def normalization_2d(image: np.ndarray) -> np.ndarray:
 
 def normalization_3d(world: np.ndarray) -> np.ndarray:
     """Hartley's similarity (4 x 4) moving the centroid to 0 and the mean distance to sqrt(3)."""
+    world = as_points(world, 3, "world points")
     c = world.mean(axis=0)
     d = np.sqrt((world[:, 0] - c[0]) ** 2 + (world[:, 1] - c[1]) ** 2 + (world[:, 2] - c[2]) ** 2).mean()
     s = np.sqrt(3.0) / d if d > 0 else 1.0
@@ -292,7 +314,9 @@ def normalize_camera_matrix(P, world=None) -> np.ndarray:
     The depth of a point is then ``P[2] . [X, Y, Z, 1]`` in world units. Without ``world`` the sign
     makes ``det(P[:, :3]) > 0``.
     """
-    P = np.asarray(P, dtype=np.float64)
+    P = as_matrix(P, (3, 4), "camera matrix")
+    if world is not None:
+        world = as_points(world, 3, "world points")
     n = np.linalg.norm(P[2, :3])
     if not np.isfinite(n) or n == 0:
         raise EstimationError("the estimated camera matrix has a zero third row (no finite solution)")
@@ -308,14 +332,23 @@ def normalize_camera_matrix(P, world=None) -> np.ndarray:
 def reprojection_errors(P, world, image) -> np.ndarray:
     """Euclidean reprojection error (px) of each point, shape (N,): ``|| pi(P Xh_i) - x_i ||``.
 
-    Points on the camera's principal plane (zero depth) get ``inf``, never NaN.
+    Points on the camera's principal plane (zero depth) get ``inf``, never NaN. InputError for wrong
+    shapes, non-finite values or mismatched counts.
     """
-    P = np.asarray(P, dtype=np.float64)
-    world = np.asarray(world, dtype=np.float64)
-    image = np.asarray(image, dtype=np.float64)
+    P = as_matrix(P, (3, 4), "camera matrix")
+    world = as_points(world, 3, "world points", min_count=0)
+    image = as_points(image, 2, "image points", min_count=0)
+    if world.shape[0] != image.shape[0]:
+        raise InputError(f"world points ({world.shape[0]}) and image points ({image.shape[0]}) "
+                         "must have the same count")
+    return _reprojection_errors(P, world, image)
+
+
+def _reprojection_errors(P: np.ndarray, world: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """:func:`reprojection_errors` on validated float64 arrays."""
     # one matrix-vector product per row of P (thin (N x 3)(3 x 3) products are slow in numpy)
     x, y, z = (world @ P[k, :3] + P[k, 3] for k in range(3))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         np.divide(1.0, z, out=z)  # z now holds 1 / depth
         x *= z
         x -= image[:, 0]
@@ -342,7 +375,7 @@ def krt_from_camera_matrix(P, points=None) -> tuple[np.ndarray, np.ndarray, np.n
     """
     from .decompose import decompose
 
-    P = np.asarray(P, dtype=np.float64)
+    P = as_matrix(P, (3, 4), "camera matrix")
     if points is None:
         try:
             C = -np.linalg.solve(P[:, :3], P[:, 3])
@@ -435,10 +468,15 @@ def projection_jacobian(K, R, T, world, free_skew: bool = False) -> tuple[np.nda
     [fx, fy, ox, oy, (skew), rot_x, rot_y, rot_z, tx, ty, tz] at the camera (K, R, T), rotations as
     small rotations about the camera axes. ``sigma^2 (J^T J)^-1`` is the Cramer-Rao bound for
     Gaussian pixel noise of standard deviation sigma. Returns (J, names)."""
-    world = np.asarray(world, dtype=np.float64)
-    m = _Model(world, np.zeros((world.shape[0], 2)), np.asarray(R, dtype=np.float64), free_skew)
-    return m.jacobian(m.pack(np.asarray(K, dtype=np.float64), np.zeros(3), np.asarray(T, dtype=np.float64))), \
-        m.names
+    world = as_points(world, 3, "world points")
+    K, R = as_matrix(K, (3, 3), "K"), as_matrix(R, (3, 3), "rotation")
+    T = as_matrix(T, (3,), "translation")
+    m = _Model(world, np.zeros((world.shape[0], 2)), R, free_skew)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        J = m.jacobian(m.pack(K, np.zeros(3), T))
+    if not np.isfinite(J).all():
+        raise InputError("some world points are on the camera's principal plane (zero depth): no Jacobian there")
+    return J, m.names
 
 
 # --------------------------------------------------------------------------------------------------
@@ -455,9 +493,19 @@ def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: f
     errors on all points come from one batched product. The number of samples adapts to the best inlier
     ratio w: ``log(1 - confidence) / log(1 - w^6)``.
     """
-    if not threshold_px > 0:
-        raise InputError(f"RANSAC threshold must be a positive number of pixels, got {threshold_px}")
-    rng = np.random.default_rng(rng)
+    threshold_px = as_positive(threshold_px, "RANSAC threshold", "pixels")
+    world, image = check_correspondences(world, image)
+    try:
+        ok = not isinstance(confidence, (bool, str)) and np.ndim(confidence) == 0 and 0 < float(confidence) < 1
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"RANSAC confidence must be in (0, 1), got {confidence!r}")
+    max_samples = as_count(max_samples, "RANSAC max_samples")
+    batch = as_count(batch, "RANSAC batch")
+    if batch > 65536:
+        raise InputError(f"RANSAC batch must be at most 65536 samples (memory), got {batch:g}")
+    rng = as_rng(rng)
     n = world.shape[0]
     Tn = normalization_2d(image)
     U = normalization_3d(world)
@@ -484,14 +532,15 @@ def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: f
             err2 = ((uv - image) ** 2).sum(-1)
         # an inlier must also be in front of the camera (consistently signed depth)
         depth_sign = np.sign(np.median(proj[..., 2], axis=1))[:, None]
-        ok = (err2 <= threshold_px ** 2) & (proj[..., 2] * depth_sign > 0)
+        ok = (err2 <= min(threshold_px, 1e150) ** 2) & (proj[..., 2] * depth_sign > 0)
         counts = ok.sum(axis=1)
         k = int(np.argmax(counts))
         if counts[k] > best_count:
             best_count, best_mask = int(counts[k]), ok[k]
             w = best_count / n
-            needed = int(np.ceil(np.log(1 - confidence) / np.log(max(1 - w ** MIN_POINTS, 1e-12)))) \
-                if w < 1 else 1
+            p_good = w ** MIN_POINTS  # probability that a sample is all inliers
+            needed = 1 if w >= 1 else max_samples if p_good < 1e-12 else \
+                int(min(np.ceil(np.log(1 - confidence) / np.log1p(-p_good)), max_samples))
         done += batch
     if best_count < MIN_POINTS + 1:
         raise EstimationError(f"RANSAC found no camera matrix with more than {best_count} inliers within "
@@ -499,7 +548,7 @@ def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: f
     # re-estimate on the inliers and take the consensus of that model (one local optimization step)
     try:
         P = dlt_normalized(world[best_mask], image[best_mask], check=False)
-        mask = reprojection_errors(P, world, image) <= threshold_px
+        mask = _reprojection_errors(P, world, image) <= threshold_px
         if mask.sum() >= best_count:
             best_mask = mask
     except DegenerateDataError:
@@ -604,8 +653,9 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     >>> bool(abs(est.intrinsics.fx - rig.K[0, 0]) < 5 * est.standard_errors["fx"])
     True
     """
-    if method not in METHODS:
-        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    as_choice(method, METHODS, "method")
+    if ransac_px is not None:
+        ransac_px = as_positive(ransac_px, "RANSAC threshold", "pixels")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
         raise InputError(f"max_iterations must be a positive integer, got {max_iterations!r}")
     world, image = check_correspondences(world, image)
@@ -651,11 +701,21 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     p0 = model.pack(K0, np.zeros(3), T0)
     from scipy.optimize import least_squares
 
-    sol = least_squares(model.residuals, p0, jac=model.jacobian, method="lm", x_scale="jac",
-                        max_nfev=max_iterations * (len(p0) + 1))
+    if not np.all(np.isfinite(p0)):
+        raise EstimationError("the linear estimate gives no finite camera to refine: the data do not fit a pinhole "
+                              "camera")
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a trial step may put points at depth 0
+        try:
+            sol = least_squares(model.residuals, p0, jac=model.jacobian, method="lm", x_scale="jac",
+                                max_nfev=max_iterations * (len(p0) + 1))
+        except ValueError as exc:  # scipy refuses non-finite residuals at the start
+            raise EstimationError(f"the refinement failed ({exc})") from None
     p = sol.x
     if not np.all(np.isfinite(p)) or sol.status < 0:
         raise EstimationError(f"the refinement failed ({sol.message})")
+    if p[0] * K0[0, 0] <= 0 or p[1] * K0[1, 1] <= 0:
+        raise EstimationError(f"the refinement drove a focal length through zero (fx {K0[0, 0]:.4g} -> {p[0]:.4g} px, "
+                              f"fy {K0[1, 1]:.4g} -> {p[1]:.4g} px): the data do not fit a pinhole camera")
     if sol.status == 0:
         msg = (f"the refinement stopped at its evaluation limit ({sol.nfev} evaluations) before converging: "
                f"the {method} start may be poor" + ("; use --method dlt" if method == "pinv" else ""))
@@ -674,6 +734,9 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
         cov = sigma2 * np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         raise EstimationError("the refined camera's Jacobian is singular: parameters not determined") from None
+    if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0)):
+        raise EstimationError("the refined camera's covariance is not finite and positive: the parameters are not "
+                              "determined by the points")
     # back to the given world coordinates: T = T_c - R(v) R c, so dT/dT_c = I and dT/dv = [R c]_x (R(v) = I + [v]_x)
     T = T_c - R @ c
     A = np.eye(len(p_opt))
@@ -698,12 +761,16 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
 def _finish(P, world, image, mask, **kw) -> CameraEstimate:
     everything = bool(mask.all())
     P = normalize_camera_matrix(P, world if everything else world[mask])
-    res = reprojection_errors(P, world, image)
+    res = _reprojection_errors(P, world, image)
     r_in = res if everything else res[mask]
     if not np.all(np.isfinite(P)) or not np.all(np.isfinite(r_in)):
         raise EstimationError("the estimated camera puts some points on or behind its principal plane "
                               "(non-finite reprojection): the data do not fit a pinhole camera")
+    with np.errstate(over="ignore"):
+        rms = float(np.sqrt(np.mean(r_in ** 2)))
+    if not np.isfinite(rms):
+        raise EstimationError(f"the estimated camera misses the points by up to {float(r_in.max()):.3g} px: the data "
+                              "do not fit a pinhole camera")
     return CameraEstimate(camera_matrix=P, refined=kw.pop("refined"), residuals_px=res,
-                          rms_px=float(np.sqrt(np.mean(r_in ** 2))), max_px=float(r_in.max()),
-                          **kw)
+                          rms_px=rms, max_px=float(r_in.max()), **kw)
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError
 from ..model import UnitMapping
+from .validate import as_float_array
 
 
 @dataclass(frozen=True)
@@ -70,25 +71,48 @@ def fit_units(device, angle_deg) -> UnitFit:
     Raises InputError for mismatched/non-finite input and DegenerateDataError when all device
     values are equal or the fitted slope is zero.
     """
-    x = np.asarray(device, dtype=np.float64).ravel()
-    a = np.asarray(angle_deg, dtype=np.float64).ravel()
+    x = as_float_array(device, "device values").ravel()
+    a = as_float_array(angle_deg, "angles").ravel()
     if x.shape != a.shape:
         raise InputError(f"device values and angles must have the same length, got {x.size} and {a.size}")
     if x.size < 3:
         raise InputError(f"need at least 3 (device, angle) pairs for a fit with standard errors, got {x.size}")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(a))):
         raise InputError("device values and angles must be finite")
-    xm, am = x.mean(), a.mean()
-    dx = x - xm
+    # centred and scaled by powers of two (exact), so that squares neither overflow (1e300) nor underflow (1e-300)
+    xm, am = _mean(x), _mean(a)
+    ex, ea = _scale_exponent(x - xm), _scale_exponent(a - am)
+    dx, da = np.ldexp(x - xm, -ex), np.ldexp(a - am, -ea)
     sxx = float(dx @ dx)
-    if sxx <= 1e-24 * max(1.0, float(np.abs(x).max()) ** 2) * x.size:
+    if sxx == 0 or np.abs(x - xm).max() <= 1e-12 * float(np.abs(x).max()):
         raise DegenerateDataError(f"all device values are equal ({x[0]:g}): the scale is undetermined")
-    slope = float(dx @ (a - am)) / sxx
-    if slope == 0:
+    slope_s = float(dx @ da) / sxx  # slope = slope_s 2^(ea - ex)
+    if slope_s == 0:
         raise DegenerateDataError("the fitted slope is zero: the angle does not change with the device value")
-    offset = float(am - slope * xm)
-    r = a - (offset + slope * x)
-    s = float(np.sqrt(r @ r / (x.size - 2)))
-    return UnitFit(slope_deg_per_unit=slope, offset_deg=offset, slope_se=s / np.sqrt(sxx),
-                   offset_se=s * float(np.sqrt(1.0 / x.size + xm * xm / sxx)), residuals_deg=r,
-                   rms_deg=float(np.sqrt(np.mean(r * r))), max_abs_deg=float(np.abs(r).max()), pairs=int(x.size))
+    r_s = da - slope_s * dx  # residuals / 2^ea
+    s_s = float(np.sqrt(r_s @ r_s / (x.size - 2)))
+    with np.errstate(over="ignore", under="ignore"):
+        slope = float(np.ldexp(slope_s, ea - ex))
+        offset = float(am - slope * xm)
+        r = np.ldexp(r_s, ea)
+        slope_se = float(np.ldexp(s_s / np.sqrt(sxx), ea - ex))
+        offset_se = float(np.ldexp(s_s, ea) * np.sqrt(1.0 / x.size + (np.ldexp(xm, -ex)) ** 2 / sxx))
+    values = (slope, offset, slope_se, offset_se)
+    if not (np.all(np.isfinite(values)) and slope != 0):
+        raise InputError(f"device values (up to {np.abs(x).max():g}) and angles (up to {np.abs(a).max():g} deg) give a "
+                         "slope or offset beyond float64: give them in sensible units")
+    return UnitFit(slope_deg_per_unit=slope, offset_deg=offset, slope_se=slope_se, offset_se=offset_se,
+                   residuals_deg=r, rms_deg=float(np.ldexp(np.sqrt(np.mean(r_s * r_s)), ea)),
+                   max_abs_deg=float(np.abs(r).max()), pairs=int(x.size))
+
+
+def _mean(v: np.ndarray) -> float:
+    """Mean without overflow: of v / 2^e, times 2^e."""
+    e = _scale_exponent(v)
+    return float(np.ldexp(np.mean(np.ldexp(v, -e)), e))
+
+
+def _scale_exponent(v: np.ndarray) -> int:
+    """e with max |v| / 2^e in [0.5, 1) (0 for all zeros)."""
+    m = float(np.abs(v).max())
+    return int(np.frexp(m)[1]) if m > 0 else 0

@@ -16,11 +16,25 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from .validate import as_finite, as_float_array
+
+#: rotation angles beyond this many radians (in magnitude) are refused: cos and sin lose every digit there,
+#: and squares of rotation-vector components overflow
+MAX_ANGLE = 1e15
+
+
+def _angles(a, name: str = "rotation angle") -> np.ndarray:
+    """Finite angles (radians, any shape) of magnitude at most :data:`MAX_ANGLE`, else InputError."""
+    a = as_finite(a, name)
+    if a.size and np.abs(a).max() > MAX_ANGLE:
+        raise InputError(f"{name} must be at most {MAX_ANGLE:g} rad in magnitude, "
+                         f"got {a[np.abs(a) > MAX_ANGLE].flat[0]:g}")
+    return a
 
 
 def Rx(a) -> np.ndarray:
     """Rotation about x by ``a`` radians: ``[[1,0,0],[0,c,-s],[0,s,c]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
+    a = _angles(a)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
     return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
@@ -28,7 +42,7 @@ def Rx(a) -> np.ndarray:
 
 def Ry(a) -> np.ndarray:
     """Rotation about y by ``a`` radians: ``[[c,0,s],[0,1,0],[-s,0,c]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
+    a = _angles(a)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
@@ -36,7 +50,7 @@ def Ry(a) -> np.ndarray:
 
 def Rz(a) -> np.ndarray:
     """Rotation about z by ``a`` radians: ``[[c,-s,0],[s,c,0],[0,0,1]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
+    a = _angles(a)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
@@ -68,14 +82,19 @@ def pan_tilt_from_direction(d_base) -> tuple[np.ndarray, np.ndarray]:
 
     ``ψ = atan2(d_x, d_z)``, ``τ = atan2(-d_y, hypot(d_x, d_z))``; ``d_base`` has shape (..., 3).
     """
-    d = np.asarray(d_base, dtype=np.float64)
+    d = as_finite(d_base, "direction")
+    if d.ndim == 0 or d.shape[-1] != 3:
+        raise InputError(f"directions must have shape (..., 3), got {tuple(d.shape)}")
     x, y, z = d[..., 0], d[..., 1], d[..., 2]
     return np.arctan2(x, z), np.arctan2(-y, np.hypot(x, z))
 
 
 def nearest_rotation(M) -> np.ndarray:
     """Nearest proper rotation (Frobenius norm) to ``M`` (..., 3, 3): ``U diag(1, 1, det(U V^T)) V^T``."""
-    U, _, Vt = np.linalg.svd(np.asarray(M, dtype=np.float64))
+    M = as_finite(M, "matrix")
+    if M.ndim < 2 or M.shape[-2:] != (3, 3):
+        raise InputError(f"matrices must have shape (..., 3, 3), got {tuple(M.shape)}")
+    U, _, Vt = np.linalg.svd(M)
     d = np.sign(np.linalg.det(U @ Vt))
     d = np.where(d == 0, 1.0, d)
     U = U.copy()
@@ -96,9 +115,10 @@ def rotation_from_rotvec(rvec) -> np.ndarray:
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
     """
-    r = np.asarray(rvec, dtype=np.float64)
+    r = as_float_array(rvec, "rotation vectors")
     if r.ndim == 0 or r.shape[-1] != 3:
         raise InputError(f"rotation vectors must have shape (..., 3), got {tuple(r.shape)}")
+    _angles(r, "rotation vector components")
     x, y, z = r[..., 0], r[..., 1], r[..., 2]
     theta = np.sqrt(x * x + y * y + z * z)
     c = np.cos(theta)
@@ -115,6 +135,9 @@ def rotation_from_rotvec(rvec) -> np.ndarray:
     return R
 
 
+#: largest deviation of R^T R from I that :func:`rotvec_from_rotation` accepts as a rotation
+ORTHO_TOL = 1e-6
+
 #: rotations per block in :func:`rotvec_from_rotation` (its temporaries stay in the CPU cache)
 _BLOCK = 4096
 
@@ -130,13 +153,14 @@ def rotvec_from_rotation(R) -> np.ndarray:
     and ``r = θ sign(w) v / |v|``. The quaternion is never normalized (atan2 and v / |v| do not need it).
     At exactly pi, r and -r are the same rotation; which one is returned is unspecified.
 
-    Raises InputError for a wrong shape, non-finite entries or a determinant <= 0 (a mirror is not a rotation).
+    Raises InputError for a wrong shape, non-finite entries, a determinant <= 0 (a mirror is not a rotation) or
+    columns that are not orthonormal to 1e-6 (:data:`ORTHO_TOL`).
 
     >>> import numpy as np
     >>> np.round(rotvec_from_rotation(rotation_from_rotvec([0.1, -0.2, 0.3])), 12)
     array([ 0.1, -0.2,  0.3])
     """
-    R = np.asarray(R, dtype=np.float64)
+    R = as_float_array(R, "rotation matrices")
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InputError(f"rotation matrices must have shape (..., 3, 3), got {tuple(R.shape)}")
     flat = R.reshape(-1, 9)
@@ -152,12 +176,24 @@ def rotvec_from_rotation(R) -> np.ndarray:
 def _rotvec_block(flat, out, lo: int) -> None:
     """Shepperd's method (see :func:`rotvec_from_rotation`) on a block ``flat`` (n, 9) into ``out`` (n, 3)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = np.ascontiguousarray(flat.T)
-    det = r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20)
+    # orthonormal columns: R^T R = I to ORTHO_TOL (entries within [-1, 1] first, so no square overflows)
+    off = np.abs(flat).max(axis=1) > 1.0 + ORTHO_TOL
+    if not off.any():
+        gram = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
+                r02 * r02 + r12 * r12 + r22 * r22 - 1.0, r00 * r01 + r10 * r11 + r20 * r21,
+                r00 * r02 + r10 * r12 + r20 * r22, r01 * r02 + r11 * r12 + r21 * r22)
+        off = np.max(np.abs(np.stack(gram)), axis=0) > ORTHO_TOL
+    with np.errstate(over="ignore", invalid="ignore"):  # entries far beyond 1 are refused just below anyway
+        det = r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20)
     bad = ~(det > 0)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InputError(f"rotation matrix {lo + i} has determinant {det[i]:.6g}: not a proper rotation "
                          "(a mirrored matrix, or not a rotation at all)")
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise InputError(f"rotation matrix {lo + i} is not orthonormal (R^T R differs from I by more than "
+                         f"{ORTHO_TOL:g}): not a rotation")
     tr = r00 + r11 + r22
     skew = (r21 - r12, r02 - r20, r10 - r01)  # 4 w (x, y, z)
     sym = (r01 + r10, r02 + r20, r12 + r21)  # 4 (xy, xz, yz)
@@ -179,14 +215,14 @@ def _rotvec_block(flat, out, lo: int) -> None:
 
 
 def wrap_angle(a):
-    """Wrap radians to (-pi, pi]."""
-    a = np.asarray(a, dtype=np.float64)
+    """Wrap radians to (-pi, pi] (InputError for non-finite angles)."""
+    a = as_finite(a, "angle")
     w = np.mod(a + np.pi, 2 * np.pi) - np.pi
     return np.where(w == -np.pi, np.pi, w)
 
 
 def wrap_deg(a):
-    """Wrap degrees to (-180, 180]."""
-    a = np.asarray(a, dtype=np.float64)
+    """Wrap degrees to (-180, 180] (InputError for non-finite angles)."""
+    a = as_finite(a, "angle")
     w = np.mod(a + 180.0, 360.0) - 180.0
     return np.where(w == -180.0, 180.0, w)
