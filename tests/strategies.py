@@ -55,3 +55,93 @@ def unit_mappings(draw):
 
     return UnitMapping(scale_deg_per_unit=draw(st.floats(0.01, 1000)), offset_deg=draw(st.floats(-180, 180)),
                        direction=draw(st.sampled_from([1, -1])))
+
+
+# --------------------------------------------------------------------------------------------------
+# bad inputs for the API hardening properties (tests/geometry/test_hardening_*.py)
+# --------------------------------------------------------------------------------------------------
+
+#: special floats: NaN, infinities, huge and tiny magnitudes, zeros of both signs
+SPECIAL_FLOATS = (np.nan, np.inf, -np.inf, 1e300, -1e300, 1e-300, -1e-300, 0.0, -0.0, 1e150)
+
+
+def any_floats():
+    """Any float64, with the special values above drawn often."""
+    return st.one_of(st.sampled_from(SPECIAL_FLOATS), st.floats(allow_nan=True, allow_infinity=True, width=64))
+
+
+def float_arrays(shape, special: bool = True, lo: float = -1e4, hi: float = 1e4):
+    """float64 arrays of ``shape`` (a tuple or a strategy of tuples): plausible values in [lo, hi], and with
+    ``special`` a few entries replaced by NaN, inf, huge or tiny values."""
+    from hypothesis.extra.numpy import arrays
+
+    shapes = shape if isinstance(shape, st.SearchStrategy) else st.just(tuple(shape))
+
+    @st.composite
+    def build(draw):
+        shp = draw(shapes)
+        a = draw(arrays(np.float64, shp, elements=st.floats(lo, hi, allow_nan=False, allow_infinity=False)))
+        if special and a.size and draw(st.booleans()):
+            flat = a.reshape(-1)
+            for _ in range(draw(st.integers(1, 3))):
+                flat[draw(st.integers(0, a.size - 1))] = draw(st.sampled_from(SPECIAL_FLOATS))
+        return a
+
+    return build()
+
+
+def odd_shapes(max_dims: int = 3, max_side: int = 7):
+    """Array shapes with 0 to ``max_dims`` axes, sides 0..max_side (empty arrays included)."""
+    return st.lists(st.integers(0, max_side), min_size=0, max_size=max_dims).map(tuple)
+
+
+def junk():
+    """Values that are not what any API function expects: None, strings, bools, ints, dicts, ragged and
+    nested lists, object and complex arrays, special floats, arrays of odd shapes."""
+    return st.one_of(
+        st.none(),
+        st.text(max_size=5),
+        st.booleans(),
+        st.integers(-10, 10),
+        st.sampled_from(SPECIAL_FLOATS),
+        st.just({}),
+        st.just({"a": 1}),
+        st.just([[1.0, 2.0], [3.0]]),          # ragged
+        st.just([["a", "b"], ["c", "d"]]),
+        st.just([None, None]),
+        st.just(np.array([object(), object()], dtype=object)),
+        st.just(np.array([[1 + 2j, 3j]] * 8)),
+        st.just(np.array(["1", "2", "3"])),
+        float_arrays(odd_shapes()),
+    )
+
+
+def points(n, dim: int, lo: float = -1e3, hi: float = 1e3, special: bool = False):
+    """float64 point arrays (n, dim), n an int or a strategy of ints."""
+    ns = n if isinstance(n, st.SearchStrategy) else st.just(n)
+    return float_arrays(ns.map(lambda k: (k, dim)), special=special, lo=lo, hi=hi)
+
+
+def call_api(fn, *args, **kwargs):
+    """Call an API function under the error contract: return ``(result, None)``, or ``(None, error)`` when it
+    raised one of ptzcal's own errors (with a message). Any other exception propagates (the test fails
+    with its traceback); any warning other than a PtzcalWarning fails the test."""
+    import warnings
+
+    import pytest
+
+    from ptzcal.errors import PtzcalError, PtzcalWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            result, error = fn(*args, **kwargs), None
+        except PtzcalError as exc:
+            result, error = None, exc
+    stray = [w for w in caught if not issubclass(w.category, PtzcalWarning)]
+    if stray:
+        pytest.fail(f"{getattr(fn, '__name__', fn)} issued a {stray[0].category.__name__} that is not a "
+                    f"PtzcalWarning: {stray[0].message}")
+    if error is not None:
+        assert len(error.reason) >= 10, f"error message too short to say what was wrong: {error!r}"
+    return result, error
