@@ -230,7 +230,10 @@ def test_parse_opencv_yaml_random_text(text):
     assert got is None or isinstance(got, dict)
 
 
-@pytest.mark.parametrize("value", ["2001-02-30", "!!int abc", "!!float abc", "1" * 5000])
+CONSTRUCTOR_ERRORS = ["2001-02-30", "!!int abc", "!!float abc", "1" * 5000]
+
+
+@pytest.mark.parametrize("value", CONSTRUCTOR_ERRORS, ids=["Feb 30", "int tag", "float tag", "5000 digits"])
 def test_opencv_yaml_constructor_errors_are_input_errors(value):
     with pytest.raises(InputError, match="cv.yaml: cannot parse OpenCV YAML"):
         parse_opencv_yaml(f"%YAML:1.0\n---\nfx: {value}\n", "cv.yaml")
@@ -238,7 +241,7 @@ def test_opencv_yaml_constructor_errors_are_input_errors(value):
 
 @pytest.mark.xfail(strict=True, raises=ValueError, reason="io.text.parse_mapping (the lead's): SafeLoader "
                    "constructors raise ValueError for 2001-02-30, !!int abc, !!float abc and 5000-digit integers")
-@pytest.mark.parametrize("value", ["2001-02-30", "!!int abc", "!!float abc", "1" * 5000])
+@pytest.mark.parametrize("value", CONSTRUCTOR_ERRORS, ids=["Feb 30", "int tag", "float tag", "5000 digits"])
 def test_parse_mapping_constructor_errors(value):
     from ptzcal.io.text import parse_mapping
 
