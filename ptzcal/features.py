@@ -36,6 +36,7 @@ from .geometry.rotation_fit import (
     pairwise_consistency,
     transfer,
 )
+from .geometry.validate import as_choice, as_count, as_finite, as_image_size, as_positive
 
 FEATURES = ("sift", "orb", "akaze")
 #: default caps on the number of keypoints per image (the matching is quadratic in it)
@@ -82,15 +83,24 @@ def detect(image: np.ndarray, method: str = "sift", max_features: int | None = N
     """
     import cv2
 
-    if method not in FEATURES:
-        raise InputError(f"features must be one of {', '.join(FEATURES)}, got {method!r}")
+    as_choice(method, FEATURES, "features")
+    if max_features is not None:
+        max_features = as_count(max_features, "max_features")
+    image = np.asarray(image) if isinstance(image, np.ndarray) else image
+    if not isinstance(image, np.ndarray) or image.ndim != 2 or image.dtype != np.uint8 or min(image.shape) < 1:
+        what = f"{image.dtype} {image.shape}" if isinstance(image, np.ndarray) else type(image).__name__
+        raise InputError(f"feature detection needs a gray uint8 image (H, W), got {what}", source=name)
     cap = max_features or (FAST_MAX_FEATURES if fast else MAX_FEATURES[method])
     img, s = image, 1.0
     if fast and max(image.shape[:2]) > FAST_MAX_SIDE:
         s = max(image.shape[:2]) / FAST_MAX_SIDE
         img = cv2.resize(image, (round(image.shape[1] / s), round(image.shape[0] / s)), interpolation=cv2.INTER_AREA)
         s = image.shape[1] / img.shape[1]
-    kps, desc = _detector(method, cap).detectAndCompute(img, None)
+    try:
+        kps, desc = _detector(method, cap).detectAndCompute(img, None)
+    except cv2.error as exc:  # e.g. AKAZE on an image a few pixels wide
+        raise DegenerateDataError(f"no features found ({method} on a {image.shape[1]}x{image.shape[0]} image: "
+                                  f"{str(exc).strip().splitlines()[-1]})", source=name) from None
     if len(kps) > cap:  # AKAZE has no cap of its own: keep the strongest responses
         order = np.argsort([-k.response for k in kps])[:cap]
         kps, desc = [kps[i] for i in order], desc[order]
@@ -111,7 +121,24 @@ def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> 
     ``block`` rows of image 1 at a time (64 MB for 8000 keypoints in image 2). A match (i, j) needs
     ``d(i, j) < ratio * d(i, second best)`` (Lowe) and i to be the nearest feature of j (cross-check).
     """
+    if not (isinstance(f1, Features) and isinstance(f2, Features)):
+        raise InputError(f"match needs two Features, got {type(f1).__name__} and {type(f2).__name__}")
+    ratio = as_positive(ratio, "ratio")
+    if ratio > 1:
+        raise InputError(f"ratio must be in (0, 1], got {ratio}")
+    block = as_count(block, "block")
     a, b = f1.descriptors, f2.descriptors
+    for k, (f, d) in enumerate(((f1, a), (f2, b))):
+        ok = isinstance(d, np.ndarray) and d.ndim == 2 and d.dtype.kind in "uf" and \
+            isinstance(f.points, np.ndarray) and f.points.shape == (len(d), 2)
+        if not ok:
+            raise InputError(f"features {k + 1} need descriptors (N, D) and points (N, 2), got "
+                             f"{getattr(d, 'shape', type(d).__name__)} and {getattr(f.points, 'shape', '?')}")
+    if a.shape[1] != b.shape[1] or f1.binary != f2.binary:
+        raise InputError(f"the two feature sets come from different detectors: descriptors {a.dtype} x {a.shape[1]} "
+                         f"and {b.dtype} x {b.shape[1]}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise InputError("descriptors must be finite")
     if len(a) < 2 or len(b) < 2:
         return np.zeros((0, 2)), np.zeros((0, 2))
     if f1.binary:
@@ -233,16 +260,24 @@ def _as_image(img, k: int):
 
     if isinstance(img, (str, os.PathLike)):
         return read_image(img), os.fspath(img)
-    arr = np.asarray(img)
+    name = f"image {k + 1}"
+    if isinstance(img, np.ndarray) and img.dtype == np.uint8:
+        arr = img
+    else:
+        arr = as_finite(img, name)  # strings, None, complex, NaN refused
+        if isinstance(img, np.ndarray) and img.dtype == bool:
+            arr = arr * 255.0
+    if arr.ndim == 3 and arr.shape[2] == 1:
+        arr = arr[:, :, 0]
+    if arr.ndim not in (2, 3) or arr.size == 0 or (arr.ndim == 3 and arr.shape[2] not in (3, 4)):
+        raise InputError(f"{name} must be a non-empty (H, W), (H, W, 3) or (H, W, 4) array, got shape {arr.shape}")
+    if arr.dtype != np.uint8:
+        arr = np.clip(np.rint(arr), 0, 255).astype(np.uint8)
     if arr.ndim == 3:
         import cv2
 
-        arr = cv2.cvtColor(arr, cv2.COLOR_BGR2GRAY)
-    if arr.ndim != 2 or arr.size == 0:
-        raise InputError(f"image {k + 1} must be a (H, W) or (H, W, 3) array, got shape {arr.shape}")
-    if arr.dtype != np.uint8:
-        arr = np.clip(arr, 0, 255).astype(np.uint8)
-    return arr, f"image {k + 1}"
+        arr = cv2.cvtColor(np.ascontiguousarray(arr), cv2.COLOR_BGR2GRAY if arr.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+    return arr, name
 
 
 def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None,
@@ -269,6 +304,14 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     """
     if intrinsics is not None and focal_px is not None:
         raise InputError("give either intrinsics or focal_px, not both")
+    if intrinsics is not None and not isinstance(intrinsics, Intrinsics):
+        raise InputError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
+    if focal_px is not None:
+        focal_px = as_positive(focal_px, "focal_px", "pixels")
+    if image_size is not None:
+        image_size = as_image_size(image_size)
+    as_choice(model, ("pan", "pan-tilt", "full"), "model")
+    as_choice(features, FEATURES, "features")
     grays, names = [], []
     for k, img in enumerate(images):
         g, name = _as_image(img, k)
@@ -293,7 +336,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     else:
         if len(grays) < 2:
             raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
-        if ratio <= 0 or ratio > 1:
+        if as_positive(ratio, "ratio") > 1:
             raise InputError(f"ratio must be in (0, 1], got {ratio}")
         feats = _detect_all(grays, names, features, max_features, fast)
         n_images = len(grays)
@@ -312,10 +355,8 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
         if intrinsics is None or intrinsics.image_size is None:
             raise InputError("image_size (width, height) is needed for matched points without images")
         image_size = intrinsics.image_size
-    w, h = int(image_size[0]), int(image_size[1])
+    w, h = as_image_size(image_size)
     if focal_px is not None:
-        if not np.isfinite(focal_px) or focal_px <= 0:
-            raise InputError(f"focal_px must be a positive number, got {focal_px}")
         intrinsics = Intrinsics.from_focal(float(focal_px), w, h)
     elif intrinsics is not None and intrinsics.image_size is None:
         intrinsics = intrinsics.replace(image_width=w, image_height=h)

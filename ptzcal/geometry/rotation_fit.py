@@ -40,10 +40,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DegenerateDataError, EstimationError, InputError
+from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalError
 from .camera import Intrinsics
 from .rotations import R_base_cam, Rx, Ry, Rz, pan_tilt_from_direction, rotvec_from_rotation
-from .validate import as_matrix, as_points
+from .validate import as_choice, as_count, as_finite, as_image_size, as_matrix, as_points, as_positive
 
 MODELS = ("pan", "pan-tilt", "full")
 _NPAR = {"pan": 1, "pan-tilt": 2, "full": 3}
@@ -56,6 +56,9 @@ LOSS_SCALE_PX = 1.5
 #: with more matches: it is what bounds the focal length's accuracy at small rotations. Calibrated on the
 #: rendered real photographs of benchmarks/bench_rotation_sweep.py (SIFT, 1280x960).
 SYSTEMATIC_PX = 0.01
+#: focal lengths (px) a rotation fit accepts, and the largest pixel coordinate of a match
+FOCAL_RANGE_PX = (1e-6, 1e9)
+MAX_PIXEL = 1e9
 
 
 # ----------------------------------------------------------------------------------------- the model
@@ -91,10 +94,19 @@ def head_angles_from_rotation(R12, tilt1: float = 0.0) -> tuple[float, float, fl
     ``R12 = head_bases(ψ2, τ2, ρ)^T R_base_cam(0, tilt1)`` away from τ2 = ±90°.
     """
     R12 = as_matrix(R12, (3, 3), "R12")
+    rotvec_from_rotation(R12)  # InputError unless a proper rotation
+    tilt1 = _scalar_angle(tilt1, "tilt1")
     B2 = R_base_cam(0.0, tilt1) @ R12.T
     psi2, tau2 = pan_tilt_from_direction(B2[:, 2])
     M = (Ry(psi2) @ Rx(tau2)).T @ B2
     return float(psi2), float(tau2 - tilt1), float(np.arctan2(M[1, 0], M[0, 0]))
+
+
+def _scalar_angle(a, name: str) -> float:
+    arr = as_finite(a, name)
+    if arr.ndim:
+        raise InputError(f"{name} must be one angle in radians, got shape {arr.shape}")
+    return float(arr)
 
 
 def _angles_from_params(theta: np.ndarray, model: str, tilt1: float, n_images: int):
@@ -240,15 +252,23 @@ def robust_homography(pts1, pts2, center, threshold_px: float = HOMOGRAPHY_THRES
     """
     import cv2
 
-    c = np.asarray(center, dtype=np.float64)
+    pts1, pts2 = as_points(pts1, 2, "image 1 points", 0), as_points(pts2, 2, "image 2 points", 0)
+    if pts1.shape != pts2.shape:
+        raise InputError(f"matched point arrays must have the same shape, got {pts1.shape} and {pts2.shape}")
+    c = as_matrix(center, (2,), "centre")
+    threshold_px = as_positive(threshold_px, "homography threshold", "pixels")
     n = len(pts1)
     if n < MIN_MATCHES:
         raise EstimationError(f"too few matches: {n} (need at least {MIN_MATCHES})", source=source)
     if np.allclose(pts1, pts2, atol=1e-9, rtol=0):  # identical images: cv2 is fine but skip the sampling
         return np.eye(3), np.ones(n, bool), 0.0
-    Hc, mask = cv2.findHomography(pts1 - c, pts2 - c, cv2.USAC_MAGSAC, threshold_px, maxIters=5000,
-                                  confidence=0.9999)
-    if Hc is None or mask is None:
+    try:
+        Hc, mask = cv2.findHomography(pts1 - c, pts2 - c, cv2.USAC_MAGSAC, threshold_px, maxIters=5000,
+                                      confidence=0.9999)
+    except cv2.error as exc:
+        raise EstimationError(f"no homography fits the {n} matches (OpenCV: {str(exc).strip().splitlines()[-1]})",
+                              source=source) from None
+    if Hc is None or mask is None or not np.all(np.isfinite(Hc)) or np.linalg.det(Hc) == 0:
         raise EstimationError(f"no homography fits the {n} matches: the images do not overlap", source=source)
     mask = mask.ravel().astype(bool)
     if mask.sum() < MIN_MATCHES:
@@ -268,21 +288,34 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
     minimise ``||M M^T - I||_F`` over a log-spaced grid of f in [lo, hi] * image_width
     (vectorized over the grid), then one parabolic step on the best three.
     """
+    H = as_matrix(H, (3, 3), "homography")
+    c = as_matrix(center, (2,), "centre")
+    image_width = as_positive(image_width, "image width", "pixels")
+    lo, hi = as_positive(lo, "grid start"), as_positive(hi, "grid end")
+    n = as_count(n, "grid size", 3)
+    if not lo < hi:
+        raise InputError(f"the focal grid needs lo < hi, got {lo:g} and {hi:g}")
+    if not abs(np.linalg.det(H)) > 0:
+        raise DegenerateDataError("the homography is singular: no focal length makes it a rotation")
     fs = np.geomspace(lo, hi, n) * image_width
-    c = np.asarray(center, dtype=np.float64)
     K = np.zeros((n, 3, 3))
     K[:, 0, 0] = K[:, 1, 1] = fs
     K[:, 0, 2], K[:, 1, 2], K[:, 2, 2] = c[0], c[1], 1.0
     Kinv = np.linalg.inv(K)
-    M = Kinv @ np.asarray(H, dtype=np.float64) @ K
-    M = M / np.cbrt(np.linalg.det(M))[:, None, None]
-    err = np.linalg.norm(M @ np.swapaxes(M, 1, 2) - np.eye(3), axis=(1, 2))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        M = Kinv @ H @ K
+        M = M / np.cbrt(np.linalg.det(M))[:, None, None]
+        err = np.linalg.norm(M @ np.swapaxes(M, 1, 2) - np.eye(3), axis=(1, 2))
+    err = np.where(np.isfinite(err), err, np.inf)
     k = int(np.clip(np.argmin(err), 1, n - 2))
     y0, y1, y2 = np.log(err[k - 1:k + 2] + 1e-300)
     den = y0 - 2 * y1 + y2
     step = 0.5 * (y0 - y2) / den if den > 0 else 0.0
     logf = np.log(fs[k]) + np.clip(step, -1, 1) * (np.log(fs[1]) - np.log(fs[0]))
-    return float(np.exp(logf))
+    f = float(np.exp(logf))
+    if not (np.isfinite(f) and f > 0):
+        raise EstimationError("the focal grid search found no focal length that makes the homography a rotation")
+    return f
 
 
 # -------------------------------------------------------------------------------- the joint fit
@@ -301,14 +334,29 @@ def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size
 
 
 def _check_model(model: str) -> None:
-    if model not in MODELS:
-        raise InputError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    as_choice(model, MODELS, "model")
 
 
 def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *, image_size=None,
                   model: str = "pan-tilt", tilt1: float = 0.0, estimate_focal: bool | None = None,
                   estimate_center: bool = False, systematic_px: float = SYSTEMATIC_PX,
                   source: str | None = None) -> RotationFit:
+    try:
+        return _fit_rotations(pairs, n_images, intrinsics, image_size=image_size, model=model, tilt1=tilt1,
+                              estimate_focal=estimate_focal, estimate_center=estimate_center,
+                              systematic_px=systematic_px, source=source)
+    except PtzcalError:
+        raise
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:  # a singular K or non-finite step
+        raise EstimationError(f"the rotation fit failed numerically ({exc}): the matches do not determine a "
+                              "rotation", source=source) from None
+
+
+
+def _fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *, image_size=None,
+                   model: str = "pan-tilt", tilt1: float = 0.0, estimate_focal: bool | None = None,
+                   estimate_center: bool = False, systematic_px: float = SYSTEMATIC_PX,
+                   source: str | None = None) -> RotationFit:
     """Jointly fit every image's rotation relative to image 0 and the shared intrinsics.
 
     ``pairs``: list of ``(i, j, pts_i, pts_j)`` matched pixels between images i < j (each (N, 2));
@@ -325,6 +373,22 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
     point not determined: rotation too small, or all rotations about one axis).
     """
     _check_model(model)
+    n_images = as_count(n_images, "number of images", 2)
+    tilt1 = _scalar_angle(tilt1, "tilt1 (the first image's tilt)")
+    if systematic_px != 0:
+        try:
+            systematic_px = as_positive(systematic_px, "systematic_px")
+        except InputError:
+            raise InputError(f"systematic_px must be a non-negative number, got {systematic_px!r}") from None
+    if intrinsics is not None and not isinstance(intrinsics, Intrinsics):
+        raise InputError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
+    if image_size is not None:
+        image_size = as_image_size(image_size)
+    _check_pairs(pairs, n_images)
+    if intrinsics is not None and not all(FOCAL_RANGE_PX[0] <= abs(f) <= FOCAL_RANGE_PX[1]
+                                          for f in (intrinsics.fx, intrinsics.fy)):
+        raise InputError(f"focal lengths must be within {FOCAL_RANGE_PX[0]:g} to {FOCAL_RANGE_PX[1]:g} px for a "
+                         f"rotation fit, got fx={intrinsics.fx:g}, fy={intrinsics.fy:g}")
     if intrinsics is None and image_size is None:
         raise InputError("image_size (width, height) is needed when the intrinsics are not given")
     if intrinsics is None:
@@ -343,6 +407,10 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
         p2 = as_points(p2, 2, f"image {j + 1} points")
         if p1.shape != p2.shape:
             raise InputError(f"matched point arrays must have the same shape, got {p1.shape} and {p2.shape}")
+        for k, p in ((i, p1), (j, p2)):
+            if p.size and np.abs(p).max() > MAX_PIXEL:
+                raise InputError(f"image {k + 1} points must lie within {MAX_PIXEL:g} px of the image, got "
+                                 f"{np.abs(p).max():g}", source=source)
         where = source if len(pairs) == 1 else f"images {i + 1}-{j + 1}"
         try:
             H, mask, rms_h = robust_homography(p1, p2, center, source=where)
@@ -394,7 +462,13 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
 
     from scipy.optimize import least_squares
 
-    robust = least_squares(residuals, x0, loss="soft_l1", f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf")
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        r0 = residuals(x0)
+    if not np.all(np.isfinite(x0)) or not np.all(np.isfinite(r0)):
+        raise EstimationError("the initial rotation gives no finite prediction: the matches do not describe a rotation",
+                              source=source)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a trial step may map points to infinity
+        robust = least_squares(residuals, x0, loss="soft_l1", f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf")
     # trimmed linear polish: drop gross rotation outliers (> 3 robust sigma) for the covariance
     r = robust.fun.reshape(-1, 2)
     norm = np.hypot(r[:, 0], r[:, 1])
@@ -402,8 +476,15 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
     keep = norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
     if keep.sum() < max(MIN_MATCHES, x0.size + 2):
         keep = np.ones(len(norm), bool)
-    polish = least_squares(residuals, robust.x, kwargs={"sel": keep}, x_scale="jac", method="lm")
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        polish = least_squares(residuals, robust.x, kwargs={"sel": keep}, x_scale="jac", method="lm")
     x = polish.x
+    if not np.all(np.isfinite(x)):
+        raise EstimationError("the rotation fit diverged (non-finite parameters)", source=source)
+    if estimate_focal and not x[n_rot] > 0:
+        raise EstimationError(f"the focal length estimate went to {x[n_rot]:.4g} px (not positive): the matches are "
+                              "not those of a camera turning about its centre (a mirrored or flipped image?)",
+                              source=source)
     all_r = residuals(x).reshape(-1, 2)
     sq = np.sum(all_r * all_r, axis=1)
     rms = float(np.sqrt(np.mean(sq)))
@@ -423,11 +504,12 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
     sigma2 = float(np.sum(polish.fun ** 2) / dof)
     names = [f"theta{k}" for k in range(n_rot)] + (["focal_px"] if estimate_focal else []) + \
         (["ox", "oy"] if estimate_center else [])
-    if systematic_px < 0 or not np.isfinite(systematic_px):
-        raise InputError(f"systematic_px must be a non-negative number, got {systematic_px}")
     def floor():  # evaluated once the fit is known to determine every parameter
         return systematic_covariance(J, X2[keep], I[keep], systematic_px) if systematic_px > 0 else 0.0
     cov = _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source, floor)
+    if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0)):
+        raise EstimationError("the standard errors of the rotation fit are not finite: the matches do not determine "
+                              "the parameters", source=source)
     se = np.sqrt(np.diag(cov))
 
     psi, tau, rho, K = unpack(x)
@@ -453,6 +535,24 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
                        matches=int(sum(len(p["pts1"]) for p in prepared)), inliers=int(counts.sum()),
                        rms_px=rms, homography_rms_px=rms_h, pure_rotation=pure, standard_errors=sh,
                        residuals=res_split, pairs=prepared, covariance=cov[:n_rot, :n_rot])
+
+
+def _check_pairs(pairs, n_images: int) -> None:
+    """InputError unless ``pairs`` is a non-empty list of (i, j, pts_i, pts_j) with 0 <= i < j < n_images."""
+    if isinstance(pairs, (str, bytes, dict)) or not hasattr(pairs, "__len__") or len(pairs) == 0:
+        raise InputError(f"pairs must be a non-empty list of (i, j, pts_i, pts_j), got {pairs!r:.60}")
+    for k, pair in enumerate(pairs):
+        ok = isinstance(pair, (tuple, list)) and len(pair) == 4
+        if ok:
+            i, j = pair[0], pair[1]
+            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (i, j)) and \
+                0 <= i < j < n_images
+        if not ok:
+            raise InputError(f"pair {k} must be (i, j, pts_i, pts_j) with image indices 0 <= i < j < {n_images}, "
+                             f"got {pair!r:.80}")
+
+
+fit_rotations.__doc__ = _fit_rotations.__doc__
 
 
 def check_center_estimable(n_images: int, model: str, source=None) -> None:
@@ -539,6 +639,9 @@ def _covariance(J, sigma2, names, x, estimate_focal, estimate_center, source, fl
     scale = np.linalg.norm(J, axis=0)
     scale = np.where(scale == 0, 1.0, scale)
     Js = J / scale
+    if not np.all(np.isfinite(Js)):
+        raise EstimationError("the rotation fit's Jacobian is not finite: the matches do not describe a rotation",
+                              source=source)
     s = np.linalg.svd(Js, compute_uv=False)
     if s[-1] < 1e-8 * s[0]:
         if estimate_focal or estimate_center:

@@ -150,6 +150,10 @@ def check_finite(arr: np.ndarray, name: str) -> None:
         raise InputError(f"{name} contain a non-finite value ({arr[tuple(idx)]}) at row {int(idx[0])}")
 
 
+#: the largest image side (px) :func:`as_image_size` accepts
+MAX_IMAGE_SIDE = 10 ** 9
+
+
 def as_image_size(size, name: str = "image size") -> tuple[int, int]:
     """``(width, height)`` in pixels as two positive integers, else InputError.
 
@@ -158,11 +162,13 @@ def as_image_size(size, name: str = "image size") -> tuple[int, int]:
     """
     try:
         w, h = size
-        ok = not isinstance(w, bool) and not isinstance(h, bool) and int(w) == w and int(h) == h and w > 0 and h > 0
+        ok = not isinstance(w, bool) and not isinstance(h, bool) and int(w) == w and int(h) == h and w > 0 and h > 0 \
+            and w <= MAX_IMAGE_SIDE and h <= MAX_IMAGE_SIDE
     except (TypeError, ValueError, OverflowError):
         ok = False
     if not ok:
-        raise InputError(f"{name} must be (width, height) in pixels, two positive integers, got {size!r}")
+        raise InputError(f"{name} must be (width, height) in pixels, two positive integers (at most "
+                         f"{MAX_IMAGE_SIDE:g}), got {size!r}")
     return int(w), int(h)
 
 
