@@ -75,12 +75,15 @@ class LazyGroup(click.Group):
 
     def invoke(self, ctx):
         debug = ctx.find_root().params.get("debug", False)
+        failed = True  # until the command returns: a failure's stderr is its one error line, no warnings
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
             try:
                 with output_session() as session:  # outputs are renamed into place only when the command succeeds
                     session.warnings = caught  # so that results list the warnings given so far
-                    return super().invoke(ctx)
+                    result = super().invoke(ctx)
+                failed = False
+                return result
             except PtzcalError as exc:
                 if debug:
                     raise
@@ -103,14 +106,20 @@ class LazyGroup(click.Group):
                            "--debug shows the traceback)", err=True)
                 ctx.exit(1)
             finally:
-                said = set()
-                for w in caught:
-                    if issubclass(w.category, PtzcalWarning):
-                        if str(w.message) not in said:  # once, however often a copy of the data repeats it
-                            said.add(str(w.message))
-                            click.echo(f"ptzcal: warning: {w.message}", err=True)
-                    else:
-                        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+                _report_warnings(caught, failed, debug)
+
+
+def _report_warnings(caught, failed: bool, debug: bool) -> None:
+    """ptzcal's warnings, one line each (each message once), after a successful command; other libraries'
+    warnings (numpy, OpenCV) only with ``--debug``, where they may point at a bug."""
+    said = set()
+    for w in list(caught):  # (inside catch_warnings, showwarning would append to the list being read)
+        if issubclass(w.category, PtzcalWarning):
+            if not failed and str(w.message) not in said:  # once, however often a copy of the data repeats it
+                said.add(str(w.message))
+                click.echo(f"ptzcal: warning: {w.message}", err=True)
+        elif debug:
+            click.echo(warnings.formatwarning(w.message, w.category, w.filename, w.lineno).rstrip(), err=True)
 
 
 @click.group(cls=LazyGroup, lazy=COMMANDS, lazy_help=HELP,

@@ -21,9 +21,11 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import signal
 import struct
 import sys
 import tempfile
+import threading
 
 import numpy as np
 
@@ -111,6 +113,9 @@ def native_stderr():
     if log is not None:
         log.setLogLevel(log.LOG_LEVEL_SILENT)
     said: list[str] = []
+    # SIGTERM / SIGINT wait while fd 2 points at the capture file (their handlers print a line to stderr)
+    can_block = hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread()
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT}) if can_block else None
     try:
         try:
             sys.stderr.flush()
@@ -132,6 +137,8 @@ def native_stderr():
     finally:
         if log is not None:
             log.setLogLevel(level)
+        if blocked is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)  # a pending signal is delivered now
 
 
 def _check_pixels(size: tuple[int, int], limit: int, source: str) -> None:

@@ -127,3 +127,38 @@ def test_interrupt_leaves_no_file_and_exits_130(runner, cli, tmp_path, monkeypat
     assert res.exit_code == 130
     assert res.stderr.strip() == "ptzcal: interrupted; no output file written"
     assert os.listdir(tmp_path) == []
+
+
+def test_a_failure_prints_only_its_error_line(runner, cli, tmp_path, monkeypatch):
+    import warnings
+
+    import ptzcal.geometry.dlt as dlt
+    from ptzcal.errors import EstimationError, PtzcalWarning
+
+    def warns_then_fails(*args, **kwargs):
+        warnings.warn("a warning on the way", PtzcalWarning, stacklevel=1)
+        warnings.warn("numpy-style noise", RuntimeWarning, stacklevel=1)
+        raise EstimationError("did not converge")
+
+    monkeypatch.setattr(dlt, "estimate", warns_then_fails)
+    res = runner.invoke(cli, ["estimate", str(RIG)])
+    assert res.exit_code == 1
+    assert res.stderr.splitlines() == [f"ptzcal: error: {RIG}: did not converge"]
+
+
+def test_other_libraries_warnings_only_with_debug(runner, cli, monkeypatch):
+    import warnings
+
+    import ptzcal.geometry.dlt as dlt
+
+    real = dlt.estimate
+
+    def noisy(*args, **kwargs):
+        warnings.warn("numpy-style noise", RuntimeWarning, stacklevel=1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(dlt, "estimate", noisy)
+    quiet = runner.invoke(cli, ["estimate", str(RIG)])
+    assert quiet.exit_code == 0 and quiet.stderr == ""
+    loud = runner.invoke(cli, ["--debug", "estimate", str(RIG)])
+    assert loud.exit_code == 0 and "RuntimeWarning: numpy-style noise" in loud.stderr
