@@ -110,11 +110,9 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
 
     frames = s.frame_truth()
     if render_dir:
-        import cv2
+        from ..io.images import read_image
 
-        photo = cv2.imread(photo_file, cv2.IMREAD_COLOR)
-        if photo is None:
-            raise InputError("cannot read the photograph (missing or not an image)", source=photo_file)
+        photo = read_image(photo_file, gray=False)
         if not Path(render_dir).is_dir():
             raise InputError("folder does not exist", source=render_dir)
         focal = photo_focal or s.intrinsics[0].fx
