@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError
 from .geometry.camera import Intrinsics
-from .geometry.validate import as_image_size
+from .geometry.validate import as_choice, as_float_array, as_image_size
 from .model import distortion_model_for
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
@@ -94,8 +94,16 @@ def detect_corners(gray: np.ndarray, board: tuple[int, int], detector: str = "cl
     import cv2
 
     gray = np.asarray(gray)
-    if gray.ndim != 2 or gray.dtype != np.uint8:
+    if gray.ndim != 2 or gray.dtype != np.uint8 or gray.size == 0:
         raise InputError(f"corner detection needs a gray uint8 image (H, W), got {gray.dtype} {gray.shape}")
+    try:
+        ok = isinstance(board, (tuple, list)) and len(board) == 2 and all(
+            isinstance(b, (int, np.integer)) and not isinstance(b, bool) and 2 <= b <= 1000 for b in board)
+    except TypeError:
+        ok = False
+    if not ok:
+        raise InputError(f"board must be (cols, rows) of inner corners, integers 2..1000, got {board!r}")
+    board = (int(board[0]), int(board[1]))
 
     if detector == "sb":
         ok, corners = cv2.findChessboardCornersSB(gray, board, cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
@@ -140,20 +148,29 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
 
     w, h = as_image_size(image_size)
 
-    if dist_model not in DIST_MODELS:
-        raise InputError(f"distortion model must be one of {', '.join(DIST_MODELS)}, got {dist_model!r}")
+    as_choice(dist_model, tuple(DIST_MODELS), "distortion model")
+    for what, v in (("model points", object_points), ("image points", image_points)):
+        try:
+            ok = not isinstance(v, (str, bytes, dict)) and len(v) >= 0
+        except TypeError:
+            ok = False
+        if not ok:
+            raise InputError(f"{what} must be a list of per-view arrays, got {type(v).__name__}")
     if len(object_points) != len(image_points):
         raise InputError(f"need one model-point set per view, got {len(object_points)} and {len(image_points)}")
     if len(image_points) < 2:
         raise DegenerateDataError(f"planar calibration needs at least 2 views of the target, got {len(image_points)}")
     obj, img = [], []
     for v, (o, i) in enumerate(zip(object_points, image_points, strict=True)):
-        o, i = np.asarray(o, dtype=np.float64), np.asarray(i, dtype=np.float64)
+        o, i = as_float_array(o, f"view {v} model points"), as_float_array(i, f"view {v} image points")
         if o.ndim != 2 or o.shape[1] != 3 or i.shape != (o.shape[0], 2) or o.shape[0] < 4:
             raise InputError(f"view {v}: model points must be (N, 3) and image points (N, 2) with N >= 4, "
                              f"got {o.shape} and {i.shape}")
         if not (np.all(np.isfinite(o)) and np.all(np.isfinite(i))):
             raise InputError(f"view {v}: points must be finite")
+        if np.abs(o).max() > 1e30 or np.abs(i).max() > 1e9:  # OpenCV works in float32
+            raise InputError(f"view {v}: model points must be within 1e30 and image points within 1e9 px, got "
+                             f"{np.abs(o).max():g} and {np.abs(i).max():g}")
         obj.append(o.astype(np.float32))
         img.append(i.astype(np.float32).reshape(-1, 1, 2))
     names, ncoef = DIST_MODELS[dist_model]
@@ -174,6 +191,12 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
     std = np.asarray(std_in, dtype=np.float64).ravel()
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist)) and np.isfinite(rms)):
         raise EstimationError("OpenCV calibration returned non-finite values (too few or degenerate views?)")
+    if not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise EstimationError(f"OpenCV calibration returned focal lengths fx={K[0, 0]:.4g}, fy={K[1, 1]:.4g} px (not "
+                              "positive): the views do not determine the camera (degenerate or inconsistent corners)")
+    if not np.all(np.isfinite(std[: 4 + ncoef])):
+        raise EstimationError("OpenCV calibration returned non-finite standard errors: the views do not determine "
+                              "the intrinsics (add views at different angles)")
     # OpenCV's order: fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6, ...; only the estimated terms are kept
     ses = {n: float(std[i]) for i, n in enumerate(_STD_NAMES[: 4 + ncoef]) if i < std.size}
     if fix_aspect:  # fx = a * fy with a fixed: fx's error follows fy's

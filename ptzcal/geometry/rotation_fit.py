@@ -307,9 +307,11 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
         M = M / np.cbrt(np.linalg.det(M))[:, None, None]
         err = np.linalg.norm(M @ np.swapaxes(M, 1, 2) - np.eye(3), axis=(1, 2))
     err = np.where(np.isfinite(err), err, np.inf)
+    if not np.isfinite(err).any():
+        raise DegenerateDataError("the homography is (nearly) singular: no focal length makes it a rotation")
     k = int(np.clip(np.argmin(err), 1, n - 2))
     y0, y1, y2 = np.log(err[k - 1:k + 2] + 1e-300)
-    den = y0 - 2 * y1 + y2
+    den = y0 - 2 * y1 + y2 if np.isfinite([y0, y1, y2]).all() else 0.0
     step = 0.5 * (y0 - y2) / den if den > 0 else 0.0
     logf = np.log(fs[k]) + np.clip(step, -1, 1) * (np.log(fs[1]) - np.log(fs[0]))
     f = float(np.exp(logf))

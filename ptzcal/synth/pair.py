@@ -26,6 +26,19 @@ from ..errors import InputError
 from ..geometry.camera import Intrinsics
 from ..geometry.rotation_fit import rotation_homography
 from ..geometry.rotations import relative_rotation
+from ..geometry.validate import as_finite, as_positive
+
+
+def _check_view_args(image, focal_px, *angles) -> float:
+    """InputError unless ``image`` is a non-empty (H, W[, C]) array, the focal length positive and angles finite."""
+    if not isinstance(image, np.ndarray) or image.ndim not in (2, 3) or image.size == 0 or \
+            image.dtype.kind not in "uif":
+        raise InputError(f"the photograph must be a non-empty (H, W) or (H, W, C) array, got "
+                         f"{getattr(image, 'shape', type(image).__name__)}")
+    for a in angles:
+        if np.ndim(as_finite(a, "angle")) != 0:
+            raise InputError(f"angles must be single numbers (radians), got {a!r}")
+    return as_positive(focal_px, "focal length", "pixels")
 
 
 def crop_resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -57,8 +70,7 @@ def render_pair(image: np.ndarray, pan: float, tilt: float, focal_px: float, fir
     """
     import cv2
 
-    if not np.isfinite(focal_px) or focal_px <= 0:
-        raise InputError(f"focal length must be a positive number of pixels, got {focal_px}")
+    focal_px = _check_view_args(image, focal_px, pan, tilt, first_tilt)
     h, w = image.shape[:2]
     cam = Intrinsics.from_focal(float(focal_px), w, h)
     R12 = relative_rotation(0.0, first_tilt, pan, first_tilt + tilt)
@@ -96,8 +108,7 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
 
     from ..geometry.rotations import R_base_cam
 
-    if not np.isfinite(focal_px) or focal_px <= 0:
-        raise InputError(f"focal length must be a positive number of pixels, got {focal_px}")
+    focal_px = _check_view_args(image, focal_px, pan, tilt, first_tilt)
     h, w = image.shape[:2]
     cam = Intrinsics.from_focal(float(focal_px), w, h)
     B1, B2 = R_base_cam(0.0, first_tilt), R_base_cam(pan, first_tilt + tilt)

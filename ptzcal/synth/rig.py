@@ -22,6 +22,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.rotations import Rz
+from ..geometry.validate import as_count, as_finite, as_image_size, as_rng
+
+#: at most this many rig points (memory: the candidates are 4x as many)
+MAX_POINTS = 10 ** 7
 
 
 @dataclass
@@ -72,7 +76,11 @@ def look_at(center, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     >>> look_at([0, -5, 0], [0, 0, 0]).tolist()  # looking along +Y with up +Z: x = +X, y = -Z
     [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
     """
-    z = np.asarray(target, float) - np.asarray(center, float)
+    up = as_finite(up, "up")
+    z = as_finite(target, "target") - as_finite(center, "centre")
+    if z.shape != (3,) or up.shape != (3,):
+        raise InputError(f"look_at needs 3-vectors, got centre {np.shape(center)}, target {np.shape(target)}, "
+                         f"up {np.shape(up)}")
     dist = np.linalg.norm(z)
     if not (np.isfinite(dist) and dist > 0):
         raise InputError(f"look_at needs a target away from the camera centre, got {center} -> {target}")
@@ -85,6 +93,10 @@ def look_at(center, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     return np.vstack([x, np.cross(z, x), z]) + 0.0
 
 
+def _not_scalar(name: str, v):
+    raise InputError(f"{name} must be one number, got {v!r}")
+
+
 def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_fraction: float = 0.0, *,
              focal_px: float = 1000.0, image_size: tuple[int, int] = (1280, 960), skew: float = 0.0,
              aspect: float = 1.0, a34_zero: bool = False) -> Rig:
@@ -95,15 +107,23 @@ def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_f
     ``focal_px`` = fx, ``aspect`` = fy / fx, ``skew`` in px; ``a34_zero`` moves the world origin onto the
     camera's principal plane (Tz = 0, so a34 = 0: the case where the pinv DLT fails).
     """
-    rng = rng_or_seed if isinstance(rng_or_seed, np.random.Generator) else np.random.default_rng(rng_or_seed)
-    if int(n_points) != n_points or n_points < 1:
-        raise InputError(f"number of points must be a positive integer, got {n_points}")
+    rng = as_rng(rng_or_seed)
+    try:
+        n_points = as_count(n_points, "number of points")
+    except InputError:
+        raise InputError(f"number of points must be a positive integer, got {n_points!r}") from None
+    if n_points > MAX_POINTS:
+        raise InputError(f"number of points must be at most {MAX_POINTS:g}, got {n_points}")
+    noise_px, focal_px, aspect, skew, outlier_fraction = (
+        float(as_finite(v, name)) if np.ndim(as_finite(v, name)) == 0 else
+        _not_scalar(name, v) for v, name in ((noise_px, "noise"), (focal_px, "focal length"), (aspect, "aspect"),
+                                             (skew, "skew"), (outlier_fraction, "outlier fraction")))
     if not (0.0 <= outlier_fraction < 1.0):
         raise InputError(f"outlier fraction must be in [0, 1), got {outlier_fraction}")
     if not noise_px >= 0 or not focal_px > 0 or not aspect > 0:
         raise InputError(f"noise must be >= 0 and focal, aspect > 0, got noise {noise_px}, focal {focal_px}, "
                          f"aspect {aspect}")
-    w, h = (int(v) for v in image_size)
+    w, h = as_image_size(image_size)
     if w < 16 or h < 16:
         raise InputError(f"image size must be at least 16x16, got {w}x{h}")
     K = np.array([[focal_px, skew, (w - 1) / 2 + rng.uniform(-0.02, 0.02) * w],

@@ -33,7 +33,12 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
 from ..geometry.rotations import R_base_cam, relative_rotation
+from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
+
+#: at most this many frames and matches per pair (memory)
+MAX_FRAMES = 100_000
+MAX_POINTS = 1_000_000
 
 
 @dataclass
@@ -103,12 +108,21 @@ def commanded_raster(model: PTZModel, n_frames: int, pan_range_deg=(-20.0, 20.0)
     """Commanded rows ``(device pan, device tilt, zoom)`` (n_frames, 3): pan stepping linearly across
     ``pan_range_deg`` and tilt across ``tilt_range_deg``, the frames split into consecutive blocks, one per
     zoom value in ``zooms``; device values rounded to whole units, as a head accepts them."""
-    n = int(n_frames)
-    if n < 2:
-        raise InputError(f"a sweep needs at least 2 frames, got {n_frames}")
+    try:
+        n = as_count(n_frames, "frames", 2)
+    except InputError:
+        raise InputError(f"a sweep needs at least 2 frames, got {n_frames!r}") from None
+    if n > MAX_FRAMES:
+        raise InputError(f"a sweep has at most {MAX_FRAMES} frames, got {n}")
+    pan_range_deg, tilt_range_deg = as_finite(pan_range_deg, "pan range"), as_finite(tilt_range_deg, "tilt range")
+    if pan_range_deg.shape != (2,) or tilt_range_deg.shape != (2,):
+        raise InputError(f"pan and tilt ranges must be (min, max) in degrees, got {pan_range_deg.shape} and "
+                         f"{tilt_range_deg.shape}")
     pan = np.linspace(*pan_range_deg, n)
     tilt = np.linspace(*tilt_range_deg, n)
-    zooms = np.asarray(zooms, dtype=np.float64).ravel()
+    zooms = as_finite(zooms, "zooms").ravel()
+    if zooms.size == 0:
+        raise InputError("zooms must hold at least one zoom value")
     block = np.minimum((np.arange(n) * len(zooms)) // n, len(zooms) - 1)
     return np.column_stack([np.round(model.pan_units.device_from_deg(pan)),
                             np.round(model.tilt_units.device_from_deg(tilt)), zooms[block]])
@@ -119,7 +133,10 @@ def commanded_from_trajectory(model: PTZModel, pan_deg, tilt_deg, focal_px, n_fr
     e.g. ``../shared/data/ptz-basketball/seq1.txt``): device values from the unit mappings (not rounded, so the
     angles are the recorded ones) and the zoom whose focal length (model fx) equals the recorded focal length,
     by inverting the monotone zoom curve (clipped to the zoom table). ``n_frames`` picks evenly spaced frames."""
-    pan_deg, tilt_deg, focal_px = (np.asarray(a, dtype=np.float64).ravel() for a in (pan_deg, tilt_deg, focal_px))
+    pan_deg, tilt_deg, focal_px = (as_finite(a, name).ravel() for a, name in
+                                   ((pan_deg, "pan"), (tilt_deg, "tilt"), (focal_px, "focal length")))
+    if model.zoom_range is None:
+        raise InputError("following a trajectory needs a model with a zoom table")
     if not (pan_deg.shape == tilt_deg.shape == focal_px.shape) or pan_deg.size < 2:
         raise InputError(f"a trajectory needs >= 2 frames of pan, tilt, focal; got {pan_deg.size}")
     if n_frames is not None and n_frames < pan_deg.size:
@@ -165,16 +182,24 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
     (fewer when the frames overlap less), Gaussian ``noise_px`` on every matched pixel.
     Raises InputError for commanded values outside the heads' ranges or zooms outside the zoom table.
     """
-    rng = rng_or_seed if isinstance(rng_or_seed, np.random.Generator) else np.random.default_rng(rng_or_seed)
-    if not noise_px >= 0:
+    rng = as_rng(rng_or_seed)
+    noise = as_finite(noise_px, "noise")
+    if noise.ndim or not noise >= 0:
         raise InputError(f"noise must be >= 0 px, got {noise_px}")
-    if int(n_points) != n_points or n_points < 1:
-        raise InputError(f"number of points must be a positive integer, got {n_points}")
+    noise_px = float(noise)
+    try:
+        n_points = as_count(n_points, "number of points")
+    except InputError:
+        raise InputError(f"number of points must be a positive integer, got {n_points!r}") from None
+    if n_points > MAX_POINTS:
+        raise InputError(f"number of points must be at most {MAX_POINTS}, got {n_points}")
+    if model is not None and not isinstance(model, PTZModel):
+        raise InputError(f"model must be a PTZModel, got {type(model).__name__}")
     model = model if model is not None else default_model(image_size)
     if model.pan_units is None or model.tilt_units is None or model.image_width is None:
         raise InputError("a sweep model needs pan and tilt unit mappings and an image size")
     cmd = (commanded_raster(model, n_frames, pan_range_deg, tilt_range_deg, zooms) if commanded is None
-           else np.asarray(commanded, dtype=np.float64))
+           else as_finite(commanded, "commanded values"))
     if cmd.ndim != 2 or cmd.shape[1] != 3 or cmd.shape[0] < 2 or not np.all(np.isfinite(cmd)):
         raise InputError(f"commanded values must have shape (N, 3) with N >= 2 and be finite, got {cmd.shape}")
     for axis, col in (("pan", 0), ("tilt", 1)):
@@ -196,8 +221,8 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
 def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str, np.ndarray]:
     """Rows ``(device, measured deg)`` (N, 2) for the pan and the tilt axis: the commanded device values and
     the true angles plus Gaussian ``noise_deg`` (what ``ptzcal model fit-units --pairs`` reads)."""
-    rng = rng_or_seed if isinstance(rng_or_seed, np.random.Generator) else np.random.default_rng(rng_or_seed)
-    if not noise_deg >= 0:
+    rng = as_rng(rng_or_seed)
+    if np.ndim(as_finite(noise_deg, "angle noise")) or not noise_deg >= 0:
         raise InputError(f"angle noise must be >= 0 deg, got {noise_deg}")
     out = {}
     for axis, dev, deg in (("pan", sweep.device_pan, sweep.pan_deg), ("tilt", sweep.device_tilt, sweep.tilt_deg)):
