@@ -343,7 +343,9 @@ def test_estimate_on_random_points(world, image):
 @given(M=float_arrays(st.sampled_from([(3, 4), (2, 3, 4)]), lo=-10, hi=10),
        scale=st.sampled_from([1.0, 1e300, 1e-300, 1e150, 1e-150, -1.0]), method=st.sampled_from(["trucco", "rq"]))
 def test_decompose_any_matrix_at_any_scale(M, scale, method):
-    d, err = call_api(decompose.decompose, M * scale, method)
+    with np.errstate(over="ignore", under="ignore"):
+        M_scaled = M * scale
+    d, err = call_api(decompose.decompose, M_scaled, method)
     if d is None:
         return
     assert_finite(d)
@@ -371,11 +373,13 @@ def test_decompose_is_scale_invariant_far_from_one(scale):
 @given(x=float_arrays(st.integers(0, 8).map(lambda n: (n,)), lo=-1e6, hi=1e6),
        slope=st.sampled_from([1.0, -170.0, 1e-300, 1e300, 0.0]), scale=st.sampled_from([1.0, 1e300, 1e-300]))
 def test_fit_units_any_values(x, slope, scale):
-    fit, err = call_api(fit_units.fit_units, x * scale, slope * x * scale + 3.0)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        device, angle = x * scale, slope * x * scale + 3.0
+    fit, err = call_api(fit_units.fit_units, device, angle)
     if fit is not None:
         assert_finite(fit)
         assert fit.scale_deg_per_unit > 0 and fit.slope_se >= 0 and fit.offset_se >= 0
-        fit.mapping()  # the UnitMapping accepts it
+        call_api(fit.mapping)  # a UnitMapping, or its own InputError for a scale outside the range it accepts
 
 
 def test_fit_units_all_equal_and_huge():
