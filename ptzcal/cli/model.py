@@ -170,13 +170,13 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
         x, a = np.asarray(devices, dtype=np.float64), np.asarray(angles)
     if reference_device is not None:
         x, a = np.append(x, reference_device), np.append(a, 0.0)
-    try:
-        fit = run(x, a)
-    except PtzcalError as exc:  # bad values or too few / all-equal device values: name the file
-        raise exc.with_source(source_name(pairs_file) if pairs_file else str(result_files[0])) from None
     old = getattr(base, f"{axis}_units")
     rng = tuple(device_range) if device_range else (old.range if old is not None else None)
-    mapping = fit.mapping(range=rng)
+    try:
+        fit = run(x, a)
+        mapping = fit.mapping(range=rng)  # also refuses a scale beyond the model's limits
+    except PtzcalError as exc:  # bad values or too few / all-equal device values: name the file
+        raise exc.with_source(source_name(pairs_file) if pairs_file else str(result_files[0])) from None
     click.echo(dumps({"axis": axis, **fit.as_dict(), "range": list(rng) if rng else None}, fmt), nl=False)
     if not dry_run:
         _write_model(base.with_units(axis, mapping), output or model_file, edits=model_file)

@@ -266,7 +266,7 @@ def read_matches(path) -> tuple[np.ndarray, np.ndarray]:
     """Matched pixels from a table with rows ``u1 v1 u2 v2`` (whitespace or commas, ``#`` comments,
     optional header); returns ``(pts1, pts2)``, each (N, 2) float64.
     """
-    table = read_table(path, 4)
+    table = read_table(path, 4, finite=True)
     if len(table) < 8:
         raise InputError(f"need at least 8 matches (rows u1 v1 u2 v2), got {len(table)}", source=source_name(path))
     return table[:, :2].copy(), table[:, 2:].copy()

@@ -235,6 +235,10 @@ def parse_mapping(text: str, source: str) -> dict:
     if data is None:
         try:
             data = load_yaml(text, _SafeUniqueLoader, source)
+        except (ValueError, OverflowError, TypeError) as exc:  # SafeLoader's constructors: 2001-02-30, !!int abc
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"cannot parse YAML/JSON: a value cannot be read ({exc})", source=source) from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             line = mark.line + 1 if mark is not None else None

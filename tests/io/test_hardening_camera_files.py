@@ -239,13 +239,11 @@ def test_opencv_yaml_constructor_errors_are_input_errors(value):
         parse_opencv_yaml(f"%YAML:1.0\n---\nfx: {value}\n", "cv.yaml")
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="io.text.parse_mapping (the lead's): SafeLoader "
-                   "constructors raise ValueError for 2001-02-30, !!int abc, !!float abc and 5000-digit integers")
 @pytest.mark.parametrize("value", CONSTRUCTOR_ERRORS, ids=["Feb 30", "int tag", "float tag", "5000 digits"])
 def test_parse_mapping_constructor_errors(value):
     from ptzcal.io.text import parse_mapping
 
-    with pytest.raises(InputError, match="m.yaml"):
+    with pytest.raises(InputError, match="m.yaml: cannot parse YAML/JSON: a value cannot be read"):
         parse_mapping(f"fx: {value}\n", "m.yaml")
 
 

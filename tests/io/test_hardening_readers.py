@@ -395,8 +395,6 @@ def test_read_matches_shapes(scratch, content):
         assert pts1.shape[0] >= 8
 
 
-@pytest.mark.xfail(strict=True, reason="read_matches returns NaN cells (pan refuses them later, naming the file); "
-                                       "io/images.py is the lead's: read_table(path, 4, finite=True) would fix it")
 def test_read_matches_refuses_nan(scratch):
     path = write(scratch, "u1 v1 u2 v2\n" + "1 2 3 4\n" * 7 + "nan 2 3 4\n")
     with pytest.raises(InputError, match="non-finite"):
