@@ -252,6 +252,14 @@ class PTZModel:
             raise InputError(f"zoom value {dup:g} appears twice in the zoom table", source=self.source,
                              key="ptz.zoom")
         object.__setattr__(self, "zoom_table", steps)
+        for q in ("fx", "fy"):  # a sign change would interpolate through a focal length of zero
+            signs = {bool(getattr(s, q) > 0) for s in steps}
+            if len(signs) > 1:
+                bad = next(i for i, s in enumerate(steps) if (getattr(s, q) > 0) != (getattr(steps[0], q) > 0))
+                raise InputError(f"{q} changes sign along the zoom table ({getattr(steps[0], q):g} px at zoom "
+                                 f"{steps[0].zoom:g}, {getattr(steps[bad], q):g} px at zoom {steps[bad].zoom:g}): "
+                                 "one camera has one handedness at every zoom", source=self.source,
+                                 key=f"ptz.zoom[{bad}].{q}")
         fx_steps = np.diff([s.fx for s in steps])
         if (fx_steps > 0).any() and (fx_steps < 0).any():  # real zoom lenses: fx monotone in zoom
             import warnings

@@ -172,3 +172,12 @@ def test_warns_when_fx_rises_and_falls_with_zoom():
 def test_model_image_size_must_be_positive_integers(size):
     with pytest.raises(InputError, match="must be a positive integer"):
         PTZModel(image_width=size[0], image_height=size[1], zoom_table=_table([0.0], [1000.0]))
+
+
+def test_a_focal_length_that_changes_sign_along_the_zoom_table_is_refused():
+    steps = (ZoomStep(0, 300, 300, 100, 100), ZoomStep(1, -5, 300, 100, 100))
+    with pytest.raises(InputError, match=r"m.yaml: key 'ptz.zoom\[1\].fx': fx changes sign along the zoom table "
+                                         r"\(300 px at zoom 0, -5 px at zoom 1\)"):
+        PTZModel(zoom_table=steps, source="m.yaml")
+    left = (ZoomStep(0, 300, -300, 100, 100), ZoomStep(1, 600, -600, 100, 100))  # left-handed at every zoom: fine
+    assert PTZModel(zoom_table=left).intrinsics_at(0.5).fy == pytest.approx(-450)
