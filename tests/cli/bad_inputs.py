@@ -728,6 +728,12 @@ def _cases() -> list[Case]:
              ("export", "model.yaml", "-o", "out.yaml"), OK, r"model\.yaml: ptz\.zoom: fx rises and falls",
              "succeeds; a warning on stderr says to check the zoom values (the model file written has no warnings "
              "list)", outputs=("out.yaml",)))
+    add(Case("zoom table whose focal length changes sign", 5,
+             model(replace=("  - {zoom: 1.0,", "  - {zoom: 0.5, fx: -5.0, fy: 300.0, ox: 99.5, oy: 99.5, skew: 0.0}\n"
+                                               "  - {zoom: 1.0,")),
+             ("export", "model.yaml", "--zoom", "0.7", "-o", "out.yaml"), E,
+             r"model\.yaml: key 'ptz\.zoom\[1\]\.fx': fx changes sign along the zoom table",
+             "names the file and the step: interpolating through a focal length of zero is refused"))
     add(Case("zoom outside the table (export)", 5, MODEL,
              ("export", "model.yaml", "--format", "ros", "--zoom", "1.5", "-o", "out.yaml"), E,
              r"model\.yaml: .*zoom.*--extrapolate", "says the zoom is outside 0..1; --extrapolate allows it"))
