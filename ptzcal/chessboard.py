@@ -105,6 +105,18 @@ def detect_corners(gray: np.ndarray, board: tuple[int, int], detector: str = "cl
         raise InputError(f"board must be (cols, rows) of inner corners, integers 2..1000, got {board!r}")
     board = (int(board[0]), int(board[1]))
 
+    try:
+        return _find_corners(gray, board, detector)
+    except cv2.error:  # e.g. an image a few pixels wide: OpenCV's thresholds assert on its size
+        if min(gray.shape) >= 64:
+            raise EstimationError(f"OpenCV corner detection failed on a {gray.shape[1]}x{gray.shape[0]} "
+                                  "image") from None
+        return None
+
+
+def _find_corners(gray: np.ndarray, board: tuple[int, int], detector: str) -> np.ndarray | None:
+    import cv2
+
     if detector == "sb":
         ok, corners = cv2.findChessboardCornersSB(gray, board, cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
                                                   | cv2.CALIB_CB_ACCURACY)

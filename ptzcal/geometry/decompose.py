@@ -260,13 +260,15 @@ _FAILURES = (
     (DegenerateDataError, "the matrix has rank < 3, so it is not a camera matrix"),
     (DegenerateDataError, "M[:, :3] is singular: the camera centre is at infinity (an affine camera), "
                           "which this decomposition does not handle"),
+    (DegenerateDataError, "a focal length comes out zero or non-finite (one of the first two rows is negligible "
+                          "against the others): not a finite projective camera"),
 )
 
 
 def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dict, lo: int) -> None:
     """Decompose the block ``S`` (n, 3, 4) into ``out[key][lo:lo + n]`` (steps 1-6 of the module docstring).
 
-    Never raises: a matrix that fails a check gets ``out["fail"] = 1, 2 or 3`` (the rows of ``_FAILURES``) and
+    Never raises: a matrix that fails a check gets ``out["fail"] = 1, 2, 3 or 4`` (the rows of ``_FAILURES``) and
     garbage elsewhere; :func:`decompose` raises for the first one after all blocks.
     """
     n = S.shape[0]
@@ -341,6 +343,8 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
         r1, r2 = alpha * r1 + beta * r2, beta * r1 + alpha * r2
     # (rq: Gram-Schmidt rows are orthonormal to rounding already)
 
+    finite = np.isfinite(r1).all(axis=0) & np.isfinite(r2).all(axis=0) & np.isfinite(C).all(axis=0)
+    fail[(fail == 0) & ~((fx > 0) & (fy > 0) & np.isfinite(fx) & np.isfinite(fy) & finite)] = 4
     out["fx"][sl], out["fy"][sl], out["ox"][sl], out["oy"][sl] = fx, fy * flip, ox, oy
     out["skew"][sl] = skew * flip
     out["ortho"][sl], out["left"][sl], out["rule"][sl] = ortho, left, rule
@@ -424,7 +428,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
                left=np.empty(n, dtype=bool), rule=np.empty(n, dtype=np.int8), fail=np.zeros(n, dtype=np.int8),
                split=np.empty(n, dtype=bool), minority=np.empty(n, dtype=np.intp), total=np.empty(n, dtype=np.intp))
     sel = _axis_selection(axes)
-    with np.errstate(divide="ignore", invalid="ignore"):  # only matrices that fail a check divide by zero
+    # only matrices that fail a check divide by zero (or overflow): they are refused after all blocks
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # n // _BLOCK equal blocks of _BLOCK to 2 _BLOCK matrices (no small remainder block: each costs ~250 calls)
         edges = np.linspace(0, n, max(1, n // _BLOCK) + 1).astype(np.intp)
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):  # cache-sized blocks, not a loop over matrices

@@ -145,8 +145,11 @@ def homogeneous(world: np.ndarray) -> np.ndarray:
 def normalization_2d(image: np.ndarray) -> np.ndarray:
     """Hartley's similarity (3 x 3) moving the centroid to 0 and the mean distance to sqrt(2)."""
     image = as_points(image, 2, "image points")
-    c = image.mean(axis=0)
-    d = np.hypot(image[:, 0] - c[0], image[:, 1] - c[1]).mean()
+    with np.errstate(over="ignore", invalid="ignore"):
+        c = image.mean(axis=0)
+        d = np.hypot(image[:, 0] - c[0], image[:, 1] - c[1]).mean()
+    if not (np.isfinite(c).all() and np.isfinite(d)):
+        raise InputError("image points too large to normalize: their spread overflows float64")
     s = np.sqrt(2.0) / d if d > 0 else 1.0
     return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
 
@@ -154,8 +157,11 @@ def normalization_2d(image: np.ndarray) -> np.ndarray:
 def normalization_3d(world: np.ndarray) -> np.ndarray:
     """Hartley's similarity (4 x 4) moving the centroid to 0 and the mean distance to sqrt(3)."""
     world = as_points(world, 3, "world points")
-    c = world.mean(axis=0)
-    d = np.sqrt((world[:, 0] - c[0]) ** 2 + (world[:, 1] - c[1]) ** 2 + (world[:, 2] - c[2]) ** 2).mean()
+    with np.errstate(over="ignore", invalid="ignore"):
+        c = world.mean(axis=0)
+        d = np.sqrt((world[:, 0] - c[0]) ** 2 + (world[:, 1] - c[1]) ** 2 + (world[:, 2] - c[2]) ** 2).mean()
+    if not (np.isfinite(c).all() and np.isfinite(d)):
+        raise InputError("world points too large to normalize: their spread overflows float64")
     s = np.sqrt(3.0) / d if d > 0 else 1.0
     U = np.eye(4) * s
     U[3, 3] = 1.0

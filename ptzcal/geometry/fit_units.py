@@ -81,8 +81,13 @@ def fit_units(device, angle_deg) -> UnitFit:
         raise InputError("device values and angles must be finite")
     # centred and scaled by powers of two (exact), so that squares neither overflow (1e300) nor underflow (1e-300)
     xm, am = _mean(x), _mean(a)
-    ex, ea = _scale_exponent(x - xm), _scale_exponent(a - am)
-    dx, da = np.ldexp(x - xm, -ex), np.ldexp(a - am, -ea)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cx, ca = x - xm, a - am
+    if not (np.isfinite(cx).all() and np.isfinite(ca).all()):
+        raise InputError(f"device values (up to {np.abs(x).max():g}) and angles (up to {np.abs(a).max():g} deg) are "
+                         "too large: their spread overflows float64; give them in sensible units")
+    ex, ea = _scale_exponent(cx), _scale_exponent(ca)
+    dx, da = np.ldexp(cx, -ex), np.ldexp(ca, -ea)
     sxx = float(dx @ dx)
     if sxx == 0 or np.abs(x - xm).max() <= 1e-12 * float(np.abs(x).max()):
         raise DegenerateDataError(f"all device values are equal ({x[0]:g}): the scale is undetermined")
@@ -98,7 +103,7 @@ def fit_units(device, angle_deg) -> UnitFit:
         slope_se = float(np.ldexp(s_s / np.sqrt(sxx), ea - ex))
         offset_se = float(np.ldexp(s_s, ea) * np.sqrt(1.0 / x.size + (np.ldexp(xm, -ex)) ** 2 / sxx))
     values = (slope, offset, slope_se, offset_se)
-    if not (np.all(np.isfinite(values)) and slope != 0):
+    if not (np.all(np.isfinite(values)) and np.isfinite(r).all() and slope != 0):
         raise InputError(f"device values (up to {np.abs(x).max():g}) and angles (up to {np.abs(a).max():g} deg) give a "
                          "slope or offset beyond float64: give them in sensible units")
     return UnitFit(slope_deg_per_unit=slope, offset_deg=offset, slope_se=slope_se, offset_se=offset_se,

@@ -295,7 +295,9 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
     n = as_count(n, "grid size", 3)
     if not lo < hi:
         raise InputError(f"the focal grid needs lo < hi, got {lo:g} and {hi:g}")
-    if not abs(np.linalg.det(H)) > 0:
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        det_H = np.linalg.det(H)
+    if not abs(det_H) > 0:
         raise DegenerateDataError("the homography is singular: no focal length makes it a rotation")
     fs = np.geomspace(lo, hi, n) * image_width
     K = np.zeros((n, 3, 3))
@@ -541,7 +543,11 @@ def _fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *
 
 def _check_pairs(pairs, n_images: int) -> None:
     """InputError unless ``pairs`` is a non-empty list of (i, j, pts_i, pts_j) with 0 <= i < j < n_images."""
-    if isinstance(pairs, (str, bytes, dict)) or not hasattr(pairs, "__len__") or len(pairs) == 0:
+    try:
+        ok = not isinstance(pairs, (str, bytes, dict)) and len(pairs) > 0
+    except TypeError:
+        ok = False
+    if not ok:
         raise InputError(f"pairs must be a non-empty list of (i, j, pts_i, pts_j), got {pairs!r:.60}")
     for k, pair in enumerate(pairs):
         ok = isinstance(pair, (tuple, list)) and len(pair) == 4

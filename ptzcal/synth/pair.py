@@ -32,8 +32,8 @@ from ..geometry.validate import as_finite, as_positive
 def _check_view_args(image, focal_px, *angles) -> float:
     """InputError unless ``image`` is a non-empty (H, W[, C]) array, the focal length positive and angles finite."""
     if not isinstance(image, np.ndarray) or image.ndim not in (2, 3) or image.size == 0 or \
-            image.dtype.kind not in "uif":
-        raise InputError(f"the photograph must be a non-empty (H, W) or (H, W, C) array, got "
+            image.dtype.kind not in "uif" or (image.ndim == 3 and image.shape[2] not in (3, 4)):
+        raise InputError(f"the photograph must be a non-empty (H, W), (H, W, 3) or (H, W, 4) array, got "
                          f"{getattr(image, 'shape', type(image).__name__)}")
     for a in angles:
         if np.ndim(as_finite(a, "angle")) != 0:
