@@ -84,6 +84,11 @@ HANDEDNESS = np.array(["right", "left"])
 
 #: relative size below which a quantity counts as zero (rank, principal-plane and orthogonality tests)
 _TINY = 1e-12
+#: relative size below which M (its minors) or M[:, :3] (its determinant) counts as singular. For a finite camera
+#: det(M[:, :3]) / (product of its row norms) is about 1 / sqrt((1 + (ox/fx)^2) (1 + (oy/fy)^2)), whatever the focal
+#: length, so 1e-9 refuses no real camera, while a singular matrix written with 10 significant digits (relative
+#: rounding 5e-11) is caught; _TINY would pass it on as a camera with a vanishing focal length.
+_SINGULAR = 1e-9
 #: orthogonality error above which the Trucco steps warn (about 0.6 degrees of non-orthogonality)
 _ORTHO_WARN = 1e-2
 
@@ -294,9 +299,9 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
     # rank < 3: every minor negligible against the product of its three columns' norms (its Hadamard bound)
     c01, c23 = col[0] * col[1], col[2] * col[3]
     bound = np.stack([col[1] * c23, col[0] * c23, c01 * col[3], c01 * col[2]])
-    fail[(fail == 0) & (np.abs(h) <= _TINY * bound).all(axis=0)] = 2
+    fail[(fail == 0) & (np.abs(h) <= _SINGULAR * bound).all(axis=0)] = 2
     a_norm = np.sqrt((sq3[0] / g2) * (sq3[1] / g2))  # product of the row norms of M[:, :3] / gamma (row 3: 1)
-    fail[(fail == 0) & (np.abs(h[3]) <= _TINY * a_norm)] = 3
+    fail[(fail == 0) & (np.abs(h[3]) <= _SINGULAR * a_norm)] = 3
     C = h[:3] / h[3]
 
     sigma, rule, split, minority, total = _choose_sign(m, C, None if points is None else

@@ -489,9 +489,7 @@ def _cases() -> list[Case]:
              "names the file and line: 4 columns expected, got 3"))
     add(Case("matrix of rank 2", 2, matrix_text("P.txt", np.r_[good_M[:2], [good_M[0] + good_M[1]]]),
              ("decompose", "P.txt", "-o", "out.yaml"), E, r"P\.txt: .*(rank|singular|degenerate)",
-             "refused: the left 3x3 block is singular (no camera)",
-             xfail="decompose of a rank-2 matrix read from text (smallest singular value 4e-11 of the largest) "
-                   "passes the rank check, then fails on NaN rotation entries without naming the file"))
+             "refused: the matrix has rank < 3 (no camera)"))
     add(Case("all-zero matrix", 2, matrix_text("P.txt", np.zeros((3, 4))), ("decompose", "P.txt", "-o", "out.yaml"),
              E, r"P\.txt: .*(zero|rank|singular)", "refused: not a camera matrix"))
     add(Case("NaN in a matrix", 2, matrix_text("P.txt", np.where(np.eye(3, 4) > 0, np.nan, good_M)),

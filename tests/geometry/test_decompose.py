@@ -426,3 +426,25 @@ def test_benchmark_quick_smoke():
     assert result["name"] == "decompose" and len(result["tables"]) == 4  # speed, rotvec, exact, noisy
     accuracy, rotations_ok, rotvec_ok = result["targets"][2], result["targets"][3], result["targets"][5]
     assert accuracy["met"] and rotations_ok["met"] and rotvec_ok["met"]
+
+
+def test_a_singular_matrix_written_to_ten_digits_is_refused_as_singular():
+    from ptzcal.synth.rig import make_rig
+
+    M = make_rig(2024, n_points=20, noise_px=0.3).P
+    rank2 = np.array([[float(f"{v:.10g}") for v in row] for row in np.r_[M[:2], [M[0] + M[1]]]])
+    with pytest.raises(DegenerateDataError, match="rank < 3"):
+        decompose(rank2)
+    affine = M.copy()
+    affine[2, :3] = np.array([float(f"{v:.10g}") for v in (0.3 * M[0, :3] + 0.7 * M[1, :3])])  # M[:, :3] singular
+    with pytest.raises(DegenerateDataError, match="singular|rank"):
+        decompose(affine)
+
+
+@pytest.mark.parametrize("focal_px", [1e3, 1e6, 1e9])
+def test_long_lenses_are_not_taken_for_singular(focal_px):
+    K = np.array([[focal_px, 0, 640], [0, focal_px, 480], [0, 0, 1.0]])
+    R = np.eye(3)
+    M = K @ np.c_[R, [0.1, -0.2, 5.0]]
+    d = decompose(M)
+    assert d.fx == pytest.approx(focal_px, rel=1e-9) and d.ox == pytest.approx(640, rel=1e-6)
