@@ -492,6 +492,10 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
         in_front = depth > 0
         uv = np.full(d2.shape[:-1] + (2,), np.nan)
         uv[in_front] = pixels_from_rays(cam, d2[in_front])
+    if not np.isfinite(depth).all():
+        i = np.argwhere(~np.isfinite(depth))[0]
+        raise EstimationError(f"pixel ({px[i[-1], 0]:g}, {px[i[-1], 1]:g}) gives no finite ray after the move: the "
+                              f"intrinsics are degenerate (fx = {cam.fx:g}, fy = {cam.fy:g} px)")
     size = image_size if image_size is not None else cam.image_size
     in_view = None
     if size is not None:

@@ -267,6 +267,8 @@ _FAILURES = (
                           "which this decomposition does not handle"),
     (DegenerateDataError, "a focal length comes out zero or non-finite (one of the first two rows is negligible "
                           "against the others): not a finite projective camera"),
+    (DegenerateDataError, "the matrix is too close to rank 2 for a stable rotation (its rows are nearly "
+                          "dependent): not a usable camera matrix"),
 )
 
 
@@ -347,6 +349,10 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
         alpha, beta = 0.5 * (ip + im), 0.5 * (ip - im)
         r1, r2 = alpha * r1 + beta * r2, beta * r1 + alpha * r2
     # (rq: Gram-Schmidt rows are orthonormal to rounding already)
+    # nearly dependent rows make the closed forms lose every digit: refuse what is not a rotation to 1e-9
+    worst = np.maximum.reduce([np.abs(_dot(r1, r1) - 1), np.abs(_dot(r2, r2) - 1), np.abs(_dot(r1, r2)),
+                               np.abs(_dot(r1, r3)), np.abs(_dot(r2, r3))])
+    fail[(fail == 0) & ~(worst <= 1e-9)] = 5
 
     finite = np.isfinite(r1).all(axis=0) & np.isfinite(r2).all(axis=0) & np.isfinite(C).all(axis=0)
     fail[(fail == 0) & ~((fx > 0) & (fy > 0) & np.isfinite(fx) & np.isfinite(fy) & finite)] = 4
