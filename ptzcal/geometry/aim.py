@@ -484,7 +484,8 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
         raise InputError(f"poses must be scalars or arrays (M,) with M = 1 or M = the {len(px)} pixels, or one pixel "
                          f"with any M; got poses of shape {R12.shape[:-2]}")
     if R12.ndim == 2 and _distortion(cam) is None:
-        uv, depth = _homography(rotation_homography(cam.K, R12), px)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # degenerate K: refused just below
+            uv, depth = _homography(rotation_homography(cam.K, R12), px)
         in_front = depth > 0
     else:
         d2 = _rotate(R12, rays_from_pixels(cam, px))  # camera-2 rays
@@ -492,8 +493,9 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
         in_front = depth > 0
         uv = np.full(d2.shape[:-1] + (2,), np.nan)
         uv[in_front] = pixels_from_rays(cam, d2[in_front])
-    if not np.isfinite(depth).all():
-        i = np.argwhere(~np.isfinite(depth))[0]
+    lost = ~np.isfinite(depth) | (in_front & ~np.isfinite(uv).all(axis=-1))
+    if lost.any():
+        i = np.argwhere(lost)[0]
         raise EstimationError(f"pixel ({px[i[-1], 0]:g}, {px[i[-1], 1]:g}) gives no finite ray after the move: the "
                               f"intrinsics are degenerate (fx = {cam.fx:g}, fy = {cam.fy:g} px)")
     size = image_size if image_size is not None else cam.image_size

@@ -81,7 +81,8 @@ class Intrinsics:
         K = as_matrix(K, (3, 3), "camera matrix K")
         if K[2, 2] == 0:
             raise InputError("camera matrix K must be finite with K[2, 2] != 0")
-        K = K / K[2, 2]
+        with np.errstate(over="ignore"):  # a tiny K[2, 2]: the entries overflow and are refused as non-finite
+            K = K / K[2, 2]
         return cls(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1], **kw)
 
     @classmethod
