@@ -281,6 +281,74 @@ def robust_homography(pts1, pts2, center, threshold_px: float = HOMOGRAPHY_THRES
     return H, mask, float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
 
 
+#: collinear matches: second singular value of the centred coordinates below this fraction of the first, or below
+#: this RMS (px) off their line
+LINE_RATIO, LINE_RMS_PX = 1e-3, 1.0
+#: parallax: a second homography needs max(8, this fraction of the matches) of the first one's outliers
+PARALLAX_FRACTION = 0.2
+
+
+def check_spread(pts, image: int, source: str | None = None) -> None:
+    """DegenerateDataError when the matched pixels (N, 2) of one image lie on one line (or on one point).
+
+    A line of matches fixes the homography only up to a 1-parameter family (and a rotation's focal length not
+    at all): MAGSAC then returns an arbitrary member and the rotation fit blames the camera. Near-collinear:
+    the second singular value of the centred coordinates is below ``LINE_RATIO`` of the first, or the points
+    lie within ``LINE_RMS_PX`` RMS of their line.
+    """
+    pts = np.asarray(pts, dtype=np.float64)
+    if len(pts) < MIN_MATCHES:  # too few: robust_homography says so
+        return
+    s = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+    if s[1] <= LINE_RATIO * s[0] or s[1] / np.sqrt(len(pts)) < LINE_RMS_PX:
+        raise DegenerateDataError(
+            f"the {len(pts)} matches lie on one line in image {image} ({s[1] / np.sqrt(len(pts)):.2g} px RMS off it): "
+            "a line does not determine the rotation (or the focal length); use images with texture spread over "
+            "the frame", source=source)
+
+
+def check_parallax(pts1, pts2, H, mask, center, threshold_px: float = HOMOGRAPHY_THRESHOLD_PX,
+                   source: str | None = None) -> None:
+    """EstimationError when the matches MAGSAC rejected fit a second homography over the same part of the image.
+
+    A camera turning about its centre maps every part of the image by one homography. Parallax (a moving
+    centre, or a scene close to a pivot off the optical centre) splits the matches into depth layers, each
+    with its own homography; MAGSAC keeps one layer and the rotation fits it with a wrong angle. Wrong
+    matches rarely agree on a second homography, and when they do (repeated texture, a moving object)
+    they occupy a part of the image of their own. Refused: a second homography (MAGSAC on the outliers)
+    with at least max(8, ``PARALLAX_FRACTION`` N) inliers that moves the first one's inliers by a median of
+    more than twice the threshold, while at least half of its inliers lie within the 5..95 percentile box of
+    the first one's inliers in image 1.
+    """
+    import cv2
+
+    out = np.flatnonzero(~np.asarray(mask, bool))
+    need = max(MIN_MATCHES, int(np.ceil(PARALLAX_FRACTION * len(pts1))))
+    if len(out) < need:
+        return
+    c = np.asarray(center, dtype=np.float64)
+    try:
+        H2c, mask2 = cv2.findHomography(pts1[out] - c, pts2[out] - c, cv2.USAC_MAGSAC, threshold_px, maxIters=5000,
+                                        confidence=0.9999)
+    except cv2.error:
+        return
+    if H2c is None or mask2 is None or not np.all(np.isfinite(H2c)):
+        return
+    second = out[mask2.ravel().astype(bool)]
+    if len(second) < need:
+        return
+    T = np.array([[1.0, 0, c[0]], [0, 1, c[1]], [0, 0, 1]])
+    first = pts1[np.asarray(mask, bool)]
+    apart = float(np.median(np.linalg.norm(transfer(T @ H2c @ np.linalg.inv(T), first) - transfer(H, first), axis=1)))
+    lo, hi = np.percentile(first, [5, 95], axis=0)
+    inside = float(np.mean(np.all((pts1[second] >= lo) & (pts1[second] <= hi), axis=1)))
+    if apart > 2 * threshold_px and inside >= 0.5:
+        raise EstimationError(
+            f"the matches fit two different homographies ({len(first)} and {len(second)} matches, {apart:.1f} px "
+            "apart over the same part of the image): parallax, so the rotation model leaves one set unexplained: "
+            "the camera moved, or the scene is too close to the pivot", source=source)
+
+
 def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float = 20.0, n: int = 400) -> float:
     """Initial focal length (px) from a homography: the f making ``K^-1 H K`` closest to a rotation.
 
@@ -417,8 +485,11 @@ def _fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *
                                  f"{np.abs(p).max():g}", source=source)
         where = source if len(pairs) == 1 else f"images {i + 1}-{j + 1}"
         try:
+            for k, p in ((i, p1), (j, p2)):
+                check_spread(p, k + 1, source=where)
             H, mask, rms_h = robust_homography(p1, p2, center, source=where)
-        except EstimationError:
+            check_parallax(p1, p2, H, mask, center, source=where)
+        except (EstimationError, DegenerateDataError):
             if j == i + 1:
                 raise
             continue  # images further apart may not overlap: such a pair is optional

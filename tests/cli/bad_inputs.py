@@ -526,9 +526,7 @@ def _cases() -> list[Case]:
              "refused: the rotation model leaves N px RMS, the camera moved or the scene is too close"))
     add(Case("a scene too close to the pivot", 3, matches(kind="close"),
              ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
-             r"m\.txt: .*rotation model leaves .*too close", "refused like a moving camera (no wrong angle)",
-             xfail="accepted as pure_rotation: true with pan 11.8 deg (true 10) from 25 of 60 matches: the robust "
-                   "fit keeps one depth layer as inliers"))
+             r"m\.txt: .*rotation model leaves .*too close", "refused like a moving camera (no wrong angle)"))
     add(Case("too few matches in a file", 3, matches(n=5),
              ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
              r"m\.txt: need at least 8 matches.*got 5", "says at least 8 matches are needed, got 5"))
@@ -550,9 +548,7 @@ def _cases() -> list[Case]:
              "refused like identical images: give --focal"))
     add(Case("all matches on a line", 7, matches(kind="line"),
              ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
-             r"m\.txt: .*(line|collinear|degenerate)", "refused: matches on one line do not determine the homography",
-             xfail="the matches are an exact rotation, but the message says the rotation model leaves 32 px RMS "
-                   "and the camera moved (the homography start is degenerate on a line)"))
+             r"m\.txt: .*(line|collinear|degenerate)", "refused: matches on one line do not determine the homography"))
     add(Case("NaN in a match file", 7, text("m.txt", "1 2 3 4\n" * 7 + "1 2 nan 4\n" + "5 6 7 8\n" * 4),
              ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
              r"m\.txt(:8)?: .*non-finite", "names the file and the bad match"))

@@ -237,3 +237,67 @@ def test_systematic_floor_matches_the_scatter_of_smooth_error_fields(rng):
     assert np.std(z_iid) > 5.0, np.std(z_iid)
     with pytest.raises(InputError, match="systematic_px"):
         fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=-1.0)
+
+
+def _pivot_matches(rng, n=120, pivot_m=0.3, depth_m=(0.2, 2.0), pan_deg=10.0):
+    """Matches of a camera panning about a pivot ``pivot_m`` behind its optical centre, scene depths in depth_m."""
+    depth = rng.uniform(*depth_m, n)
+    x1 = rng.uniform([100, 100], [W - 100, H - 100], (n, 2))
+    X = np.c_[(x1 - [CAM.ox, CAM.oy]) / CAM.fx * depth[:, None], depth]
+    a = np.radians(pan_deg)
+    R = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])
+    pivot = np.array([0.0, 0.0, -pivot_m])
+    X2 = (X - pivot) @ R.T + pivot
+    return x1, CAM.fx * X2[:, :2] / X2[:, 2:] + [CAM.ox, CAM.oy] + rng.normal(0, 0.2, (n, 2))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_parallax_of_a_close_scene_is_refused_not_a_wrong_angle(seed):
+    x1, x2 = _pivot_matches(np.random.default_rng(seed))
+    with pytest.raises(EstimationError, match=r"m\.txt: .*rotation model leaves.*too close"):
+        fit_rotation(x1, x2, CAM, model="pan", source="m.txt")
+    # the same head with a distant scene: parallax below the threshold, the pan is right
+    x1, x2 = _pivot_matches(np.random.default_rng(seed), depth_m=(50.0, 200.0))
+    fit = fit_rotation(x1, x2, CAM, model="pan")
+    assert abs(fit.pan_deg - 10.0) < 0.05, fit.pan_deg
+
+
+def test_wrong_matches_on_a_second_homography_elsewhere_are_outliers(rng):
+    # repeated texture / a moving object: 35% of the matches agree on a shifted homography, but in a part of the
+    # image of their own (the bottom), not among the rotation's matches: they are rejected as before
+    R = relative_rotation(0.0, 0.0, np.radians(3.0), np.radians(1.0))
+    x1, x2 = matches(rng, R, n=300, outliers=0.0)
+    top = x1[:, 1] < 0.6 * H
+    x1, x2 = x1[top], x2[top]
+    y1 = rng.uniform([0, 0.65 * H], [W, H], (int(0.35 * len(x1) / 0.65), 2))
+    y2 = transfer(rotation_homography(CAM.K, R), y1) + [70.0, 5.0] + rng.normal(0, NOISE, y1.shape)
+    fit = fit_rotation(np.r_[x1, y1], np.r_[x2, y2], CAM)
+    assert fit.inliers <= len(x1)
+    assert abs(fit.pan_deg - 3.0) < 0.02 and abs(fit.tilt_deg - 1.0) < 0.02, (fit.pan_deg, fit.tilt_deg)
+
+
+@pytest.mark.parametrize("off_px", [0.0, 0.3])
+def test_matches_on_one_line_are_refused_as_degenerate(rng, off_px):
+    R = relative_rotation(0.0, 0.0, np.radians(3.0), 0.0)
+    u = np.linspace(50, W - 50, 80)
+    x1 = np.c_[u, 0.4 * u + 100] + rng.normal(0, off_px, (80, 1)) * [-0.4, 1.0] / np.hypot(0.4, 1.0)
+    x2 = transfer(rotation_homography(CAM.K, R), x1)
+    for intrinsics, size in ((CAM, None), (None, (W, H))):
+        with pytest.raises(DegenerateDataError, match=r"m\.txt: the 80 matches lie on one line in image 1"):
+            fit_rotation(x1, x2, intrinsics, image_size=size, source="m.txt")
+    # a single point repeated is degenerate too, and an image-2 line is named as image 2
+    with pytest.raises(DegenerateDataError, match="on one line in image 1"):
+        fit_rotation(np.tile(x1[:1], (20, 1)), x2[:20], CAM)
+    with pytest.raises(DegenerateDataError, match="on one line in image 2"):
+        fit_rotation(x1[:30] + np.arange(30)[:, None] ** 2 * [0.0, 0.5], x2[:30], CAM)
+
+
+def test_two_depth_layers_are_refused_as_parallax(tmp_path):
+    # the CLI's "scene too close to the pivot" matches (f = 300, 200x200): MAGSAC keeps one depth layer (25 of
+    # 60) that a rotation fits well (pan 11.8 deg, truth 10); the rejected matches fit a second homography
+    from tests.cli.bad_inputs import matches as cli_matches
+
+    cli_matches(kind="close")(tmp_path)
+    x = np.loadtxt(tmp_path / "m.txt", skiprows=1)
+    with pytest.raises(EstimationError, match=r"two different homographies \(25 and 1\d matches.*too close"):
+        fit_rotation(x[:, :2], x[:, 2:], Intrinsics.from_focal(300.0, 200, 200), model="pan")
