@@ -30,7 +30,7 @@ from tests.cli.bad_inputs import CASES, Case, markdown
 ROOT = Path(__file__).resolve().parents[2]
 IDS = [c.name for c in CASES]
 assert len(set(IDS)) == len(IDS), "case names must be unique"
-TIMEOUT_S = 60
+TIMEOUT_S = 300  # a guard against a hang, not a speed test: a loaded 2-core machine took 60 s for one case
 
 
 def _params():
