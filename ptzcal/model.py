@@ -252,6 +252,15 @@ class PTZModel:
             raise InputError(f"zoom value {dup:g} appears twice in the zoom table", source=self.source,
                              key="ptz.zoom")
         object.__setattr__(self, "zoom_table", steps)
+        if len(steps) > 1:  # interpolation divides by the gaps: steps closer than 1e-9 of the range are one step
+            zooms_sorted = [s.zoom for s in steps]
+            gaps = np.diff(zooms_sorted)
+            span = max(abs(zooms_sorted[0]), abs(zooms_sorted[-1]), 1e-300)
+            k = int(np.argmin(gaps))
+            if not gaps[k] > 1e-9 * span:
+                raise InputError(f"zoom values {zooms_sorted[k]:g} and {zooms_sorted[k + 1]:g} are too close together "
+                                 "to interpolate between (merge them into one step)", source=self.source,
+                                 key=f"ptz.zoom[{k + 1}].zoom")
         for q in ("fx", "fy"):  # a sign change would interpolate through a focal length of zero
             signs = {bool(getattr(s, q) > 0) for s in steps}
             if len(signs) > 1:
@@ -340,8 +349,16 @@ class PTZModel:
         else:
             from scipy.interpolate import PchipInterpolator
 
-            out = PchipInterpolator(zt, values, axis=0, extrapolate=True)(np.clip(z, lo, hi) if not extrapolate
-                                                                           else z)
+            try:
+                with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # checked just below
+                    out = PchipInterpolator(zt, values, axis=0, extrapolate=True)(np.clip(z, lo, hi)
+                                                                                   if not extrapolate else z)
+            except ValueError:  # scipy refuses non-finite slopes
+                out = np.full(z.shape + values.shape[1:], np.nan)
+            if not np.all(np.isfinite(out)):
+                raise InputError(f"the zoom table cannot be interpolated at zoom {float(z.flat[0]):g}: its steps are "
+                                 "too close together or its values too large for a finite result",
+                                 source=self.source, key="ptz.zoom")
         res = {q: out[..., i] for i, q in enumerate(ZOOM_QUANTITIES)}
         res["distortion"] = out[..., len(ZOOM_QUANTITIES):]
         res["distortion_model"] = model

@@ -391,6 +391,10 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
 
 
 # -------------------------------------------------------------------------------- the joint fit
+#: largest systematic error floor accepted (px): beyond any image, and its square stays finite
+MAX_SYSTEMATIC_PX = 1e6
+
+
 def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size=None, model: str = "pan-tilt",
                  tilt1: float = 0.0, estimate_focal: bool | None = None, systematic_px: float = SYSTEMATIC_PX,
                  source: str | None = None) -> RotationFit:
@@ -452,6 +456,8 @@ def _fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *
             systematic_px = as_positive(systematic_px, "systematic_px")
         except InputError:
             raise InputError(f"systematic_px must be a non-negative number, got {systematic_px!r}") from None
+        if systematic_px > MAX_SYSTEMATIC_PX:  # its square enters the covariance
+            raise InputError(f"systematic_px must be at most {MAX_SYSTEMATIC_PX:g} px, got {systematic_px!r}")
     if intrinsics is not None and not isinstance(intrinsics, Intrinsics):
         raise InputError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
     if image_size is not None:

@@ -181,3 +181,9 @@ def test_a_focal_length_that_changes_sign_along_the_zoom_table_is_refused():
         PTZModel(zoom_table=steps, source="m.yaml")
     left = (ZoomStep(0, 300, -300, 100, 100), ZoomStep(1, 600, -600, 100, 100))  # left-handed at every zoom: fine
     assert PTZModel(zoom_table=left).intrinsics_at(0.5).fy == pytest.approx(-450)
+
+
+def test_zoom_steps_too_close_to_interpolate_are_refused():
+    steps = (ZoomStep(0, 300, 300, 100, 100), ZoomStep(1e-310, 900, 900, 100, 100), ZoomStep(1, 1000, 1000, 100, 100))
+    with pytest.raises(InputError, match=r"key 'ptz.zoom\[1\].zoom': zoom values 0 and 1e-310 are too close together"):
+        PTZModel(zoom_table=steps, source="m.yaml")

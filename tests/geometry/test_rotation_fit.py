@@ -301,3 +301,11 @@ def test_two_depth_layers_are_refused_as_parallax(tmp_path):
     x = np.loadtxt(tmp_path / "m.txt", skiprows=1)
     with pytest.raises(EstimationError, match=r"two different homographies \(25 and 1\d matches.*too close"):
         fit_rotation(x[:, :2], x[:, 2:], Intrinsics.from_focal(300.0, 200, 200), model="pan")
+
+
+def test_an_absurd_systematic_floor_is_refused():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 200, (30, 2))
+    cam = Intrinsics(fx=300, fy=300, ox=99.5, oy=99.5, image_width=200, image_height=200)
+    with pytest.raises(InputError, match="systematic_px must be at most 1e\\+06 px, got 1e\\+300"):
+        fit_rotation(pts, pts + 1.0, cam, systematic_px=1e300)
