@@ -145,3 +145,17 @@ def call_api(fn, *args, **kwargs):
     if error is not None:
         assert len(error.reason) >= 10, f"error message too short to say what was wrong: {error!r}"
     return result, error
+
+
+def with_junk_argument(data, args, kwargs, skip=()):
+    """Copies of ``args`` / ``kwargs`` with one argument (an index or a keyword, not in ``skip``) replaced by
+    a :func:`junk` value, both drawn from hypothesis' ``data``."""
+    args, kwargs = list(args), dict(kwargs)
+    slots = [k for k in list(range(len(args))) + list(kwargs) if k not in skip]
+    slot = data.draw(st.sampled_from(slots), label="argument")
+    bad = data.draw(junk(), label="junk")
+    if isinstance(slot, int):
+        args[slot] = bad
+    else:
+        kwargs[slot] = bad
+    return args, kwargs

@@ -97,6 +97,17 @@ def _not_scalar(name: str, v):
     raise InputError(f"{name} must be one number, got {v!r}")
 
 
+def point_count(n_points, most: int) -> int:
+    """``n_points`` as a positive integer of at most ``most`` (a synthetic data set's size); InputError otherwise."""
+    try:
+        n = as_count(n_points, "number of points")
+    except InputError:
+        raise InputError(f"number of points must be a positive integer, got {n_points!r}") from None
+    if n > most:
+        raise InputError(f"number of points must be at most {most:g}, got {n}")
+    return n
+
+
 def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_fraction: float = 0.0, *,
              focal_px: float = 1000.0, image_size: tuple[int, int] = (1280, 960), skew: float = 0.0,
              aspect: float = 1.0, a34_zero: bool = False) -> Rig:
@@ -108,12 +119,7 @@ def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_f
     camera's principal plane (Tz = 0, so a34 = 0: the case where the pinv DLT fails).
     """
     rng = as_rng(rng_or_seed)
-    try:
-        n_points = as_count(n_points, "number of points")
-    except InputError:
-        raise InputError(f"number of points must be a positive integer, got {n_points!r}") from None
-    if n_points > MAX_POINTS:
-        raise InputError(f"number of points must be at most {MAX_POINTS:g}, got {n_points}")
+    n_points = point_count(n_points, MAX_POINTS)
     noise_px, focal_px, aspect, skew, outlier_fraction = (
         float(as_finite(v, name)) if np.ndim(as_finite(v, name)) == 0 else
         _not_scalar(name, v) for v, name in ((noise_px, "noise"), (focal_px, "focal length"), (aspect, "aspect"),

@@ -35,6 +35,7 @@ from ..geometry.camera import Intrinsics
 from ..geometry.rotations import R_base_cam, relative_rotation
 from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
+from .rig import point_count
 
 #: at most this many frames and matches per pair (memory)
 MAX_FRAMES = 100_000
@@ -187,12 +188,7 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
     if noise.ndim or not noise >= 0:
         raise InputError(f"noise must be >= 0 px, got {noise_px}")
     noise_px = float(noise)
-    try:
-        n_points = as_count(n_points, "number of points")
-    except InputError:
-        raise InputError(f"number of points must be a positive integer, got {n_points!r}") from None
-    if n_points > MAX_POINTS:
-        raise InputError(f"number of points must be at most {MAX_POINTS}, got {n_points}")
+    n_points = point_count(n_points, MAX_POINTS)
     if model is not None and not isinstance(model, PTZModel):
         raise InputError(f"model must be a PTZModel, got {type(model).__name__}")
     model = model if model is not None else default_model(image_size)

@@ -22,7 +22,7 @@ from ptzcal.errors import DegenerateDataError, InputError
 from ptzcal.geometry import aim, decompose, dlt, fit_units, rotations, validate
 from ptzcal.geometry.camera import Intrinsics
 from ptzcal.synth.rig import make_rig
-from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk, points
+from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk, points, with_junk_argument
 
 K = np.array([[1000.0, 0, 640], [0, 1000, 480], [0, 0, 1]])
 CAM = Intrinsics(fx=1000, fy=1000, ox=640, oy=480, image_width=1280, image_height=960)
@@ -139,14 +139,7 @@ UNCHECKED = {"dlt.reprojection_errors"}
 
 def _call_with_junk(name, data):
     fn, (args, kwargs), allow_nan = CASES[name]
-    args, kwargs = list(args), dict(kwargs)
-    slots = [k for k in list(range(len(args))) + list(kwargs) if k not in NOT_DATA.get(name, ())]
-    slot = data.draw(st.sampled_from(slots), label="argument")
-    bad = data.draw(junk(), label="junk")
-    if isinstance(slot, int):
-        args[slot] = bad
-    else:
-        kwargs[slot] = bad
+    args, kwargs = with_junk_argument(data, args, kwargs, skip=NOT_DATA.get(name, ()))
     result, _ = call_api(fn, *args, **kwargs)
     if result is not None and name not in UNCHECKED:
         assert_finite(result, name, allow_nan)

@@ -19,7 +19,7 @@ from ptzcal.geometry import rotation_fit as rf
 from ptzcal.geometry.camera import Intrinsics
 from ptzcal.geometry.rotations import relative_rotation, rotation_from_rotvec
 from tests.geometry.test_hardening_api import assert_finite, assert_rotation
-from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk
+from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk, with_junk_argument
 
 W, H = 640, 480
 CAM = Intrinsics.from_focal(700.0, W, H)
@@ -66,13 +66,7 @@ CASES = {
 @settings(deadline=None, max_examples=25)  # each example is a robust fit (~10 ms); 25 x 7 keeps the file fast
 def test_junk_in_any_argument(name, data):
     fn, args, kwargs = CASES[name]
-    args, kwargs = list(args), dict(kwargs)
-    slot = data.draw(st.sampled_from(list(range(len(args))) + list(kwargs)), label="argument")
-    bad = data.draw(junk(), label="junk")
-    if isinstance(slot, int):
-        args[slot] = bad
-    else:
-        kwargs[slot] = bad
+    args, kwargs = with_junk_argument(data, args, kwargs)
     result, _ = call_api(fn, *args, **kwargs)
     if isinstance(result, rf.RotationFit):
         check_fit(result)
