@@ -145,7 +145,7 @@ class Decomposition:
     @cached_property
     def rotation_vector(self) -> np.ndarray:
         """Rodrigues vector(s) of ``rotation``, (3,) or (N, 3), radians (computed on first use)."""
-        return rotvec_from_rotation(self.rotation)
+        return rotvec_from_rotation(self.rotation, check=False)  # proper by construction
 
     @property
     def K(self) -> np.ndarray:

@@ -142,7 +142,7 @@ ORTHO_TOL = 1e-6
 _BLOCK = 4096
 
 
-def rotvec_from_rotation(R) -> np.ndarray:
+def rotvec_from_rotation(R, *, check: bool = True) -> np.ndarray:
     """Inverse Rodrigues: rotation vector(s) (..., 3) of proper rotation(s) (..., 3, 3), angle in [0, pi].
 
     Through the unit quaternion (w, v) = (cos θ/2, sin θ/2 axis), by Shepperd's method (J. Guidance Control
@@ -154,7 +154,8 @@ def rotvec_from_rotation(R) -> np.ndarray:
     At exactly pi, r and -r are the same rotation; which one is returned is unspecified.
 
     Raises InputError for a wrong shape, non-finite entries, a determinant <= 0 (a mirror is not a rotation) or
-    columns that are not orthonormal to 1e-6 (:data:`ORTHO_TOL`).
+    columns that are not orthonormal to 1e-6 (:data:`ORTHO_TOL`). ``check=False`` skips the determinant and
+    orthonormality tests, for rotations proper by construction (a decomposition's).
 
     >>> import numpy as np
     >>> np.round(rotvec_from_rotation(rotation_from_rotvec([0.1, -0.2, 0.3])), 12)
@@ -169,13 +170,20 @@ def rotvec_from_rotation(R) -> np.ndarray:
     out = np.empty((len(flat), 3))
     edges = np.linspace(0, len(flat), max(1, len(flat) // _BLOCK) + 1).astype(np.intp)  # blocks of 1 to 2 _BLOCK
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):  # cache-sized blocks, not a loop over rotations
-        _rotvec_block(flat[lo:hi], out[lo:hi], int(lo))
+        _rotvec_block(flat[lo:hi], out[lo:hi], int(lo), check)
     return out.reshape(R.shape[:-2] + (3,))
 
 
-def _rotvec_block(flat, out, lo: int) -> None:
+def _rotvec_block(flat, out, lo: int, check: bool = True) -> None:
     """Shepperd's method (see :func:`rotvec_from_rotation`) on a block ``flat`` (n, 9) into ``out`` (n, 3)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = np.ascontiguousarray(flat.T)
+    if check:
+        _check_rotation_block(flat, r00, r01, r02, r10, r11, r12, r20, r21, r22, lo)
+    _shepperd(out, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+
+
+def _check_rotation_block(flat, r00, r01, r02, r10, r11, r12, r20, r21, r22, lo: int) -> None:
+    """InputError naming the first matrix of the block that is not a proper rotation (see rotvec_from_rotation)."""
     # orthonormal columns: R^T R = I to ORTHO_TOL (entries within [-1, 1] first, so no square overflows)
     off = np.abs(flat).max(axis=1) > 1.0 + ORTHO_TOL
     if not off.any():
@@ -194,6 +202,9 @@ def _rotvec_block(flat, out, lo: int) -> None:
         i = int(np.flatnonzero(off)[0])
         raise InputError(f"rotation matrix {lo + i} is not orthonormal (R^T R differs from I by more than "
                          f"{ORTHO_TOL:g}): not a rotation")
+
+
+def _shepperd(out, r00, r01, r02, r10, r11, r12, r20, r21, r22) -> None:
     tr = r00 + r11 + r22
     skew = (r21 - r12, r02 - r20, r10 - r01)  # 4 w (x, y, z)
     sym = (r01 + r10, r02 + r20, r12 + r21)  # 4 (xy, xz, yz)
