@@ -81,17 +81,7 @@ def parse_opencv_yaml(text: str, source: str) -> dict:
     """Parse OpenCV FileStorage YAML text into a mapping (matrices as float arrays)."""
     check_yaml_size(text, source)
     body = re.sub(r"^%YAML[:\s]1\.\d+[^\n]*\n", "", text.lstrip(), count=1)
-    try:
-        data = load_yaml(body, _OpenCVLoader, source)  # a SafeLoader subclass, alias bombs refused
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 2 if mark is not None else None  # +1 for 1-based, +1 for the header
-        problem = getattr(exc, "problem", None) or "invalid OpenCV YAML"
-        raise InputError(f"cannot parse OpenCV YAML: {problem}", source=source, line=line) from None
-    except InputError:
-        raise
-    except (ValueError, OverflowError, TypeError) as exc:  # SafeLoader's constructors: 2001-02-30, !!int abc, 10**5000
-        raise InputError(f"cannot parse OpenCV YAML: a value cannot be read ({exc})", source=source) from None
+    data = load_yaml(body, _OpenCVLoader, source, what="OpenCV YAML", lines_before=1)  # the header line
     if not isinstance(data, dict):
         raise InputError("expected an OpenCV FileStorage mapping", source=source)
     return data

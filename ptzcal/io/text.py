@@ -233,17 +233,7 @@ def parse_mapping(text: str, source: str) -> dict:
         return parse_opencv_yaml(text, source)
     data = _json(text, source)
     if data is None:
-        try:
-            data = load_yaml(text, _SafeUniqueLoader, source)
-        except (ValueError, OverflowError, TypeError) as exc:  # SafeLoader's constructors: 2001-02-30, !!int abc
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"cannot parse YAML/JSON: a value cannot be read ({exc})", source=source) from None
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            line = mark.line + 1 if mark is not None else None
-            problem = getattr(exc, "problem", None) or "invalid YAML"
-            raise InputError(f"cannot parse YAML/JSON: {problem}", source=source, line=line) from None
+        data = load_yaml(text, _SafeUniqueLoader, source)
     if not isinstance(data, dict):
         raise InputError(f"expected a YAML/JSON mapping, got {type(data).__name__}", source=source)
     return data
@@ -277,25 +267,33 @@ def _json(text: str, source: str):
         return None
 
 
-def load_yaml(text: str, loader_cls, source: str):
+def load_yaml(text: str, loader_cls, source: str, what: str = "YAML/JSON", lines_before: int = 0):
     """Compose ``text`` with ``loader_cls`` (a SafeLoader subclass), refuse alias bombs and recursive or
-    too deeply nested documents (InputError), then construct it. Other YAML errors propagate as YAMLError.
+    too deeply nested documents, then construct it. Every failure is an InputError "cannot parse ``what``: ..."
+    naming ``source`` (and the line, counting ``lines_before`` lines stripped off before ``text``).
     """
-    loader = loader_cls(text)
+    loader = None
     try:
-        try:
-            node = loader.get_single_node()
-        except RecursionError:
-            raise InputError("cannot parse YAML: nested too deeply", source=source) from None
+        loader = loader_cls(text)  # its reader already refuses some characters
+        node = loader.get_single_node()
         if node is None:
             return None
         _check_aliases(node, source)
-        try:
-            return loader.construct_document(node)
-        except RecursionError:
-            raise InputError("cannot parse YAML: nested too deeply", source=source) from None
+        return loader.construct_document(node)
+    except RecursionError:
+        raise InputError("cannot parse YAML: nested too deeply", source=source) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 + lines_before if mark is not None else None
+        problem = getattr(exc, "problem", None) or f"invalid {what.split('/')[0]}"
+        raise InputError(f"cannot parse {what}: {problem}", source=source, line=line) from None
+    except InputError:
+        raise
+    except (ValueError, OverflowError, TypeError) as exc:  # SafeLoader's constructors: 2001-02-30, !!int abc
+        raise InputError(f"cannot parse {what}: a value cannot be read ({exc})", source=source) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _check_aliases(root, source: str) -> None:
