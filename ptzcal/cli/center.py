@@ -17,6 +17,7 @@ from ..errors import InputError, PtzcalError, PtzcalWarning
 from ..io.atomic import commit_staged
 from ..io.text import source_name
 from . import options
+from .options import FINITE, FiniteFloat
 
 #: negative pixel coordinates (``ptzcal center -20 35``) are values, not options
 CONTEXT = {"ignore_unknown_options": True}
@@ -38,31 +39,6 @@ class AxisPair(click.ParamType):
         if len(vals) not in (1, 2) or not all(np.isfinite(vals)) or min(vals) <= 0:
             self.fail(f"expected one positive number or two as PAN,TILT, got {value!r}", param, ctx)
         return vals * 2 if len(vals) == 1 else vals
-
-
-class FiniteFloat(click.ParamType):
-    """A finite number (click's float takes ``nan`` and ``inf``), greater than ``minimum`` when given."""
-
-    name = "FLOAT"
-
-    def __init__(self, minimum: float | None = None):
-        self.minimum = minimum
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, float) and np.isfinite(value) and (self.minimum is None or value > self.minimum):
-            return value
-        try:
-            x = float(value)
-        except (TypeError, ValueError):
-            x = float("nan")
-        if not np.isfinite(x) or (self.minimum is not None and x <= self.minimum):
-            above = "" if self.minimum is None else f" above {self.minimum:g}"
-            self.fail(f"expected a finite number{above}, got {value!r}", param, ctx)
-        return x
-
-
-#: a finite number of degrees (or device units): poses and ranges
-FINITE = FiniteFloat()
 
 
 def ordered_range(ctx, param, value):

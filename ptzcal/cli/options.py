@@ -11,6 +11,7 @@ Usage in a command module::
 
 from __future__ import annotations
 
+import math
 import re
 
 import click
@@ -85,3 +86,28 @@ zoom = click.option("--zoom", type=float, default=None,
 
 #: ``--extrapolate``: allow a zoom value outside the table.
 extrapolate = click.option("--extrapolate", is_flag=True, help="Allow a zoom value outside the zoom table.")
+
+
+class FiniteFloat(click.ParamType):
+    """A finite number (click's float takes ``nan`` and ``inf``), greater than ``minimum`` when given."""
+
+    name = "FLOAT"
+
+    def __init__(self, minimum: float | None = None):
+        self.minimum = minimum
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float) and math.isfinite(value) and (self.minimum is None or value > self.minimum):
+            return value
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            x = float("nan")
+        if not math.isfinite(x) or (self.minimum is not None and x <= self.minimum):
+            above = "" if self.minimum is None else f" above {self.minimum:g}"
+            self.fail(f"expected a finite number{above}, got {value!r}", param, ctx)
+        return x
+
+
+#: a finite number of degrees (or device units): poses and ranges
+FINITE = FiniteFloat()

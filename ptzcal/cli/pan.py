@@ -6,7 +6,7 @@ import click
 import numpy as np
 
 from . import options
-from .center import FiniteFloat
+from .options import FiniteFloat
 
 
 @click.command()

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..errors import PtzcalError, PtzcalWarning
 from . import options
-from .center import CONTEXT, FINITE, Head, camera_options, emit_rows, read_pixels
+from .center import CONTEXT, Head, camera_options, emit_rows, read_pixels
+from .options import FINITE
 
 
 @click.command(context_settings=CONTEXT)
