@@ -35,6 +35,7 @@ import numpy as np
 
 from .errors import InputError
 from .geometry.camera import Intrinsics
+from .geometry.validate import MAX_IMAGE_SIDE  # image width / height in pixels: one limit for model and geometry
 
 #: distortion model name -> allowed coefficient counts (OpenCV order k1, k2, p1, p2, k3, k4, k5, k6, ...)
 DISTORTION_MODELS = {"none": (0,), "plumb_bob": (4, 5), "rational_polynomial": (8, 12, 14)}
@@ -46,7 +47,6 @@ SCHEMA_VERSION = 1
 MAX_PIXEL_VALUE = 1e9  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels
 MIN_FOCAL_PX = 1e-6  # |fx|, |fy| in pixels
 MAX_DISTORTION = 1e6  # |each distortion coefficient|
-MAX_IMAGE_SIDE = 2**31 - 1  # image width / height in pixels (OpenCV's int)
 SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
 
 
