@@ -33,10 +33,10 @@ from benchmarks.common import best_time, main
 
 def loop_design(K, pixels, pan, tilt):
     """The obvious implementation: design section 5 written out per pixel (numpy 3x3 products, math.atan2)."""
-    from ptzcal.geometry.rotations import R_base_cam
+    from ptzcal.geometry.rotations import base_from_camera
 
     K_inv = np.linalg.inv(np.asarray(K))
-    B = R_base_cam(pan, tilt)
+    B = base_from_camera(pan, tilt)
     out = []
     for u, v in pixels:
         d_base = B @ (K_inv @ np.array([u, v, 1.0]))
@@ -202,7 +202,7 @@ def shortcut_table() -> tuple[dict, list]:
 
 
 def kinematics() -> tuple[dict, list]:
-    from ptzcal.geometry.aim import plan_move, slew_time
+    from ptzcal.geometry.kinematics import plan_move, slew_time
 
     rows, ok = [], True
     moves = [((0, 0), (30, 0)), ((0, 0), (120, 10)), ((170, 10), (-170, -20)), ((-90, -40), (90, 40))]

@@ -31,7 +31,7 @@ _LAZY = {
     "estimate_rotation": "features:estimate_rotation",
     "aim": "geometry.aim:aim",
     "predict": "geometry.aim:predict",
-    "slew_time": "geometry.aim:slew_time",
+    "slew_time": "geometry.kinematics:slew_time",
 }
 
 __all__ = ["__version__", *_LAZY]

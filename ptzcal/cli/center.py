@@ -7,7 +7,6 @@ Thin layer over :mod:`ptzcal.geometry.aim`; usage in docs/aiming.md. The helpers
 
 from __future__ import annotations
 
-import io
 import warnings
 
 import click
@@ -126,21 +125,6 @@ def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None 
     emit_text(dumps_columns(columns, fmt, extra, single), output)
 
 
-def write_trajectory(path, cam, pixel, start, traj) -> None:
-    """The sampled move as CSV (atomically), with the target pixel's track in the image."""
-    from ..geometry.aim import predict
-    from ..geometry.rotations import wrap_deg
-    from ..io.atomic import write_text
-
-    track = predict(cam, pixel, start, (traj.pan, traj.tilt)).pixels
-    table = np.column_stack([traj.t, wrap_deg(np.degrees(traj.pan)), np.degrees(traj.tilt),
-                             np.degrees(traj.pan_rate), np.degrees(traj.tilt_rate), track, traj.inputs])
-    buf = io.StringIO()
-    np.savetxt(buf, table, delimiter=",", fmt="%.10g", comments="",
-               header="t,pan_deg,tilt_deg,pan_rate,tilt_rate,u,v,input_pan,input_tilt")
-    write_text(path, buf.getvalue())
-
-
 def _range_text(name, rng):
     return f"{name} [{rng[0]:g}, {rng[1]:g}] deg"
 
@@ -178,7 +162,9 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
     tilt_time_s; with --units device also pan_device, tilt_device, delta_pan_device, delta_tilt_device.
     Positive pan turns right, positive tilt up (docs/conventions.md).
     """
-    from ..geometry.aim import aim, plan_move, slew_time
+    from ..geometry.aim import aim, predict
+    from ..geometry.kinematics import plan_move, slew_time
+    from ..io.trajectory import write_trajectory_csv
 
     px, single, source = read_pixels(u, v, pixels_file)
     if (max_rate is None) != (max_accel is None):
@@ -217,7 +203,7 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
     if trajectory_file is not None and r.reachable[0] | r.clamped:  # no trajectory to an unreachable pose
         traj = plan_move((pan, tilt), (pan + r.delta_pan[0], r.tilt[0]), np.radians(max_rate),
                          np.radians(max_accel), dt, wrap_pan=False)
-        write_trajectory(trajectory_file, head.cam, px, (pan, tilt), traj)
+        write_trajectory_csv(trajectory_file, traj, predict(head.cam, px, (pan, tilt), (traj.pan, traj.tilt)).pixels)
         extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(traj.t) - 1}
     bad = np.flatnonzero(~r.reachable)
     msg = None

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalError
 from .camera import Intrinsics
-from .rotations import R_base_cam, Rx, Ry, Rz, pan_tilt_from_direction, rotvec_from_rotation
+from .rotations import Rx, Ry, Rz, base_from_camera, pan_tilt_from_direction, rotvec_from_rotation
 from .validate import as_choice, as_count, as_finite, as_image_size, as_matrix, as_points, as_positive
 
 MODELS = ("pan", "pan-tilt", "full")
@@ -88,15 +88,15 @@ def head_bases(pan, tilt, roll) -> np.ndarray:
 def head_angles_from_rotation(R12, tilt1: float = 0.0) -> tuple[float, float, float]:
     """Pan, tilt and roll change (radians) of the head that turns by ``R12`` from pose (0, tilt1).
 
-    ``B2 = B1 R12^T`` with ``B1 = R_base_cam(0, tilt1)``; the optical axis ``B2 [0, 0, 1]`` gives the
+    ``B2 = B1 R12^T`` with ``B1 = base_from_camera(0, tilt1)``; the optical axis ``B2 [0, 0, 1]`` gives the
     absolute pan ψ2 and tilt τ2 (:func:`pan_tilt_from_direction`), and roll is what is left:
     ``Rz(ρ) = (Ry(ψ2) Rx(τ2))^T B2``. Returns ``(ψ2, τ2 - tilt1, ρ)``; exact inverse of
-    ``R12 = head_bases(ψ2, τ2, ρ)^T R_base_cam(0, tilt1)`` away from τ2 = ±90°.
+    ``R12 = head_bases(ψ2, τ2, ρ)^T base_from_camera(0, tilt1)`` away from τ2 = ±90°.
     """
     R12 = as_matrix(R12, (3, 3), "R12")
     rotvec_from_rotation(R12)  # InputError unless a proper rotation
     tilt1 = _scalar_angle(tilt1, "tilt1")
-    B2 = R_base_cam(0.0, tilt1) @ R12.T
+    B2 = base_from_camera(0.0, tilt1) @ R12.T
     psi2, tau2 = pan_tilt_from_direction(B2[:, 2])
     M = (Ry(psi2) @ Rx(tau2)).T @ B2
     return float(psi2), float(tau2 - tilt1), float(np.arctan2(M[1, 0], M[0, 0]))

@@ -5,7 +5,7 @@ positive pan turns the optical axis towards +x (right). Tilt τ turns about the 
 axis (x): positive tilt turns the optical axis up (towards -y).
 
 The head pans about its fixed vertical axis, then tilts about the panned horizontal axis, so the
-camera-to-base rotation is ``B(ψ, τ) = Ry(ψ) Rx(τ)`` (:func:`R_base_cam`). With the OpenCV frame,
+camera-to-base rotation is ``B(ψ, τ) = Ry(ψ) Rx(τ)`` (:func:`base_from_camera`). With the OpenCV frame,
 ``Rx(τ) [0, 0, 1] = [0, -sin τ, cos τ]``: positive tilt looks up, as it should.
 
 All functions take radians and accept scalars or arrays (broadcast), returning (..., 3, 3).
@@ -56,16 +56,39 @@ def Rz(a) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def R_base_cam(pan, tilt) -> np.ndarray:
+def base_from_camera(pan, tilt) -> np.ndarray:
     """Camera-to-base rotation of the pan-tilt head, ``B(ψ, τ) = Ry(ψ) Rx(τ)`` (radians).
 
-    ``d_base = R_base_cam(pan, tilt) @ d_cam``. Its transpose maps base rays to camera rays.
+    ``d_base = base_from_camera(pan, tilt) @ d_cam``. Its transpose maps base rays to camera rays.
 
     >>> import numpy as np
-    >>> np.round(R_base_cam(np.radians(90), 0) @ [0, 0, 1], 12)  # panned right: looks along +x
+    >>> np.round(base_from_camera(np.radians(90), 0) @ [0, 0, 1], 12)  # panned right: looks along +x
     array([1., 0., 0.])
     """
     return Ry(pan) @ Rx(tilt)
+
+
+def pose_angles(pose, name: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+    """``(pan, tilt)`` of a head pose (radians): two finite scalars or arrays of broadcastable shapes.
+
+    InputError naming ``name`` for anything else (a string, a mapping, a wrong length, non-finite values).
+
+    >>> [float(a) for a in pose_angles((0.5, -0.1))]
+    [0.5, -0.1]
+    """
+    try:
+        ok = not isinstance(pose, (str, bytes, dict)) and len(pose) == 2
+    except TypeError:
+        ok = False
+    if not ok:
+        raise InputError(f"{name} must be (pan, tilt), got {pose!r}")
+    pan, tilt = as_finite(pose[0], f"{name} pan"), as_finite(pose[1], f"{name} tilt")
+    try:
+        np.broadcast_shapes(pan.shape, tilt.shape)
+    except ValueError:
+        raise InputError(f"{name} pan and tilt must be scalars or arrays of one length, got shapes {pan.shape} "
+                         f"and {tilt.shape}") from None
+    return pan, tilt
 
 
 def relative_rotation(pan1, tilt1, pan2, tilt2) -> np.ndarray:
@@ -74,7 +97,7 @@ def relative_rotation(pan1, tilt1, pan2, tilt2) -> np.ndarray:
     ``R12 = B(ψ2, τ2)^T B(ψ1, τ1) = Rx(-τ2) Ry(ψ1 - ψ2) Rx(τ1)``; pixels map by
     ``x2 ~ K R12 K^-1 x1``. Only when τ1 = 0 does it depend on the pan difference alone.
     """
-    return np.swapaxes(R_base_cam(pan2, tilt2), -1, -2) @ R_base_cam(pan1, tilt1)
+    return np.swapaxes(base_from_camera(pan2, tilt2), -1, -2) @ base_from_camera(pan1, tilt1)
 
 
 def pan_tilt_from_direction(d_base) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,8 @@
-"""Reading recorded PTZ trajectories: rows ``[name] pan_deg tilt_deg focal_px``.
+"""PTZ trajectories as text: recorded ones read (rows ``[name] pan_deg tilt_deg focal_px``), planned ones written.
+
+:func:`write_trajectory_csv` writes a planned move (:class:`ptzcal.geometry.kinematics.Trajectory`) as the CSV
+of ``ptzcal center --trajectory`` (columns in docs/aiming.md).
+
 
 The format of the UBC basketball PTZ data (``../shared/data/ptz-basketball/seq*.txt``): free-text header
 lines, then one row per frame with an image name and the camera's pan (deg), tilt (deg) and focal length (px).
@@ -13,10 +17,13 @@ A first column that is not a number is taken as the frame's name; ``#`` starts a
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 
 from ..errors import InputError
 from ..model import MAX_PIXEL_VALUE, MIN_FOCAL_PX
+from .atomic import write_text
 from .text import read_text, source_name
 
 #: a pan or tilt beyond this (degrees) is a broken row, not a camera
@@ -59,3 +66,25 @@ def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise InputError(f"a trajectory needs at least 2 frames, got {len(rows)}", source=source)
     a = np.asarray(rows, dtype=np.float64)
     return a[:, 0], a[:, 1], a[:, 2]
+
+
+#: the columns of :func:`write_trajectory_csv` (degrees, deg/s, seconds, pixels)
+TRAJECTORY_COLUMNS = ("t", "pan_deg", "tilt_deg", "pan_rate", "tilt_rate", "u", "v", "input_pan", "input_tilt")
+
+
+def write_trajectory_csv(path, trajectory, track_px) -> None:
+    """Write a sampled head move as CSV (atomically): :data:`TRAJECTORY_COLUMNS`, one row per sample.
+
+    ``trajectory``: a :class:`ptzcal.geometry.kinematics.Trajectory` (radians); pan is written wrapped to
+    (-180, 180] deg, rates in deg/s. ``track_px`` (n + 1, 2): where the target pixel is in the image at each
+    sample (NaN once it is behind the camera).
+    """
+    from ..geometry.rotations import wrap_deg
+
+    track = np.asarray(track_px, dtype=np.float64).reshape(len(trajectory.t), 2)
+    table = np.column_stack([trajectory.t, wrap_deg(np.degrees(trajectory.pan)), np.degrees(trajectory.tilt),
+                             np.degrees(trajectory.pan_rate), np.degrees(trajectory.tilt_rate), track,
+                             trajectory.inputs])
+    buf = io.StringIO()
+    np.savetxt(buf, table, delimiter=",", fmt="%.10g", comments="", header=",".join(TRAJECTORY_COLUMNS))
+    write_text(path, buf.getvalue())

@@ -95,7 +95,7 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
 
     The photograph is taken as the view of a virtual camera at the half-way pose
     ``(pan / 2, first_tilt + tilt / 2)``; view k is rendered from it by ``H_k = K B_k^T B_s K^-1``
-    (``B = R_base_cam``), with the same ``interpolation`` (default ``cv2.INTER_LANCZOS4``) for both.
+    (``B = base_from_camera``), with the same ``interpolation`` (default ``cv2.INTER_LANCZOS4``) for both.
     Returns ``(view1, view2, truth)``; ``truth`` as in :func:`render_pair` (R12 and H map view 1 to view 2).
 
     >>> import numpy as np
@@ -106,13 +106,13 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
     """
     import cv2
 
-    from ..geometry.rotations import R_base_cam
+    from ..geometry.rotations import base_from_camera
 
     focal_px = _check_view_args(image, focal_px, pan, tilt, first_tilt)
     h, w = image.shape[:2]
     cam = Intrinsics.from_focal(float(focal_px), w, h)
-    B1, B2 = R_base_cam(0.0, first_tilt), R_base_cam(pan, first_tilt + tilt)
-    Bs = R_base_cam(pan / 2.0, first_tilt + tilt / 2.0)
+    B1, B2 = base_from_camera(0.0, first_tilt), base_from_camera(pan, first_tilt + tilt)
+    Bs = base_from_camera(pan / 2.0, first_tilt + tilt / 2.0)
     flags = cv2.INTER_LANCZOS4 if interpolation is None else interpolation
     views = [cv2.warpPerspective(image, rotation_homography(cam.K, B.T @ Bs), (w, h), flags=flags,
                                  borderMode=cv2.BORDER_CONSTANT) for B in (B1, B2)]

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
-from ..geometry.rotations import R_base_cam, relative_rotation
+from ..geometry.rotations import base_from_camera, relative_rotation
 from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
 from .rig import point_count
@@ -237,6 +237,6 @@ def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float) -> lis
     k0 = Intrinsics.from_focal(photo_focal_px, pw, ph)
     out = []
     for k, p, t in zip(sweep.intrinsics, np.radians(sweep.pan_deg), np.radians(sweep.tilt_deg), strict=True):
-        H = k.K @ R_base_cam(p, t).T @ k0.K_inv
+        H = k.K @ base_from_camera(p, t).T @ k0.K_inv
         out.append(cv2.warpPerspective(photo, H / H[2, 2], k.image_size, flags=cv2.INTER_LINEAR))
     return out

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ptzcal.geometry.aim import axis_move_time, predict
+from ptzcal.geometry.aim import predict
 from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.kinematics import axis_move_time
 from tests.conftest import ROOT
 
 F, OX, OY, W, H = 1000.0, 640.0, 360.0, 1281, 721

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import yaml
 
-from ptzcal.geometry.rotations import R_base_cam
+from ptzcal.geometry.rotations import base_from_camera
 from ptzcal.io.camera_files import load_intrinsics
 
 K = np.array([[900.0, 0, 320], [0, 950, 240], [0, 0, 1]])
-R = R_base_cam(0.3, -0.1).T
+R = base_from_camera(0.3, -0.1).T
 C = np.array([0.5, -0.2, -6.0])
 T = -R @ C
 P = K @ np.hstack([R, T[:, None]])

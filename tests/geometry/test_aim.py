@@ -1,4 +1,4 @@
-"""Aiming, prediction and head kinematics (ptzcal.geometry.aim) against known truths."""
+"""Aiming and prediction (ptzcal.geometry.aim) against known truths."""
 
 from __future__ import annotations
 
@@ -11,17 +11,13 @@ from ptzcal.errors import InputError
 from ptzcal.geometry.aim import (
     aim,
     aim_shortcut,
-    axis_move_time,
-    head_state_space,
     in_image,
-    plan_move,
     predict,
     rays_from_pixels,
-    simulate_head,
-    slew_time,
 )
 from ptzcal.geometry.camera import Intrinsics
-from ptzcal.geometry.rotations import R_base_cam, pan_tilt_from_direction, relative_rotation, wrap_angle
+from ptzcal.geometry.kinematics import plan_move, slew_time
+from ptzcal.geometry.rotations import base_from_camera, pan_tilt_from_direction, relative_rotation, wrap_angle
 from tests.strategies import intrinsics, pan_tilt
 
 K0 = np.array([[1000.0, 0, 640], [0, 1000, 360], [0, 0, 1]])
@@ -53,7 +49,7 @@ def test_target_lands_on_principal_point(cam, pose, fracs):
     np.testing.assert_allclose(pose[1] + r.delta_tilt, r.tilt, atol=1e-12)
     assert np.all(r.delta_pan > -np.pi) and np.all(r.delta_pan <= np.pi)
     # and the fast path equals design section 5 written out: pan_tilt_from_direction(B(pan, tilt) d_cam)
-    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ R_base_cam(*pose).T)
+    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ base_from_camera(*pose).T)
     np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
     np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
 
@@ -168,72 +164,6 @@ def test_in_image_edges_are_half_a_pixel_out():
     assert inside.tolist() == [True, True, False, False, False]
 
 
-def test_axis_move_time_closed_form():
-    # v = 100 deg/s, a = 100 deg/s^2: bang-bang below d = v^2 / a = 100 deg, trapezoid above
-    np.testing.assert_allclose(axis_move_time([0.0, 25.0, 100.0, 300.0, -300.0], 100.0, 100.0),
-                               [0.0, 1.0, 2.0, 4.0, 4.0], rtol=1e-15)
-    # continuous at the switch
-    d = 100.0
-    np.testing.assert_allclose(axis_move_time(d * (1 + 1e-12), 100.0, 100.0), 2.0, rtol=1e-9)
-
-
-def test_slew_time_per_axis_limits_and_wrap():
-    t = slew_time(np.radians(350), np.radians(40), np.radians([100, 50]), np.radians([100, 100]))
-    # pan goes -10 deg the short way: 2 sqrt(10 / 100); tilt 40 deg > 50^2 / 100, so 40/50 + 50/100 = 1.3
-    np.testing.assert_allclose([t.pan_s, t.tilt_s, t.total_s], [2 * np.sqrt(0.1), 1.3, 1.3], rtol=1e-12)
-    with pytest.raises(InputError, match="max rate"):
-        slew_time(1.0, 1.0, -1.0, 1.0)
-    with pytest.raises(InputError, match="max acceleration"):
-        slew_time(1.0, 1.0, 1.0, [1.0, 2.0, 3.0])
-
-
-def test_simulate_head_is_the_state_space_recurrence(rng):
-    dt, b = 0.02, np.array([0.7, 1.3])
-    A, B = head_state_space(dt, b)
-    u = rng.uniform(-1, 1, (50, 2))
-    s0 = np.array([0.3, -0.2, 0.5, -0.1])
-    s = [s0]
-    for uk in u:  # the model exactly as written, step by step
-        s.append(A @ s[-1] + B @ uk)
-    np.testing.assert_allclose(simulate_head(s0, u, dt, b), np.array(s), rtol=0, atol=1e-12)
-
-
-@settings(deadline=None)
-@given(start=pan_tilt(80.0), target=pan_tilt(80.0),
-       rate=st.tuples(st.floats(0.2, 3.0), st.floats(0.2, 3.0)),
-       accel=st.tuples(st.floats(0.2, 6.0), st.floats(0.2, 6.0)),
-       dt=st.sampled_from([0.005, 0.02, 0.1]))
-def test_trajectory_lands_on_target_within_limits(start, target, rate, accel, dt):
-    tr = plan_move(start, target, rate, accel, dt)
-    A, B = head_state_space(dt, np.asarray(accel) * dt)
-    # every step obeys s(k+1) = A s(k) + B u(k) with |u| <= 1 and the rate limits
-    S = np.column_stack([tr.pan, tr.tilt, tr.pan_rate, tr.tilt_rate])
-    np.testing.assert_allclose(S[1:], S[:-1] @ A.T + tr.inputs[:-1] @ B.T, rtol=0, atol=1e-12)
-    assert np.all(np.abs(tr.inputs) <= 1.0)
-    assert np.all(np.abs(tr.pan_rate) <= rate[0] * (1 + 1e-9))
-    assert np.all(np.abs(tr.tilt_rate) <= rate[1] * (1 + 1e-9))
-    # ends on the target, at rest
-    assert abs(wrap_angle(tr.pan[-1] - target[0])) < 1e-9 and abs(tr.tilt[-1] - target[1]) < 1e-9
-    assert abs(tr.pan_rate[-1]) < 1e-9 and abs(tr.tilt_rate[-1]) < 1e-9
-    # never faster than the continuous optimum, and at most 2 steps slower (whole steps; any move takes >= 2)
-    T = float(slew_time(target[0] - start[0], target[1] - start[1], rate, accel).total_s)
-    assert T - 1e-9 <= tr.duration_s <= T + 2 * dt + 1e-12
-
-
-def test_trajectory_wraps_across_180():
-    tr = plan_move((np.radians(170), 0.0), (np.radians(-170), 0.0), 1.0, 1.0, 0.01)
-    assert np.all(tr.pan_rate >= -1e-12)  # +20 deg through 180, not -340
-    np.testing.assert_allclose(np.degrees(tr.pan[-1]), 190.0, atol=1e-9)
-    np.testing.assert_allclose(tr.duration_s, 2 * np.sqrt(np.radians(20)), atol=0.02)
-
-
-def test_plan_move_rejects_bad_dt():
-    with pytest.raises(InputError, match="dt"):
-        plan_move((0, 0), (1, 0), 1.0, 1.0, 0.0)
-    with pytest.raises(InputError, match="larger --dt"):
-        plan_move((0, 0), (1, 0), 1.0, 1.0, 1e-9)
-
-
 def test_pan_range_forbids_crossing_its_gap():
     # head travel -170..170 deg, at +160: a target at -160 is 40 deg away through 180, which the head
     # cannot cross, so it goes the other way round (-320 deg)
@@ -315,7 +245,7 @@ def test_many_pixels_in_blocks_match_the_formula(rng):
     cam = Intrinsics(fx=1500.0, fy=1480.0, ox=955.0, oy=545.0, skew=3.0)
     px = rng.uniform([-100, -100], [2000, 1200], (20000, 2))
     r = aim(cam, px, 2.5, -0.7)
-    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ R_base_cam(2.5, -0.7).T)
+    ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ base_from_camera(2.5, -0.7).T)
     np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
     np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
     np.testing.assert_allclose(wrap_angle(r.delta_pan - (ref_pan - 2.5)), 0, atol=1e-12)
@@ -341,14 +271,8 @@ def test_real_ptz_trajectory_aim_tracks_the_next_frame(shared_data, seq):
     (lambda: predict(np.eye(3), [[1.0, 2.0]], (0, 0), (0, 0), image_size=(0, 5)), "image size must be"),
     (lambda: in_image([[1.0, 2.0]], (640.5, 480)), "image size must be"),
     (lambda: in_image([[1.0, 2.0, 3.0]], (640, 480)), r"shape \(\.\.\., 2\)"),
-    (lambda: axis_move_time(1.0, 1.0, 0.0), "max acceleration must be a positive number"),
-    (lambda: axis_move_time(1.0, np.nan, 1.0), "max rate must be a positive number"),
-    (lambda: head_state_space(-0.1, (1.0, 1.0)), "time step dt must be a positive number"),
-    (lambda: simulate_head([0.0, 0.0, 0.0], np.zeros((3, 2)), 0.1, (1.0, 1.0)), "initial state must be 4"),
-    (lambda: simulate_head(np.zeros(4), np.zeros((3, 2)), 0.0, (1.0, 1.0)), "time step dt"),
-    (lambda: simulate_head(np.zeros(4), [[np.nan, 0.0]], 0.1, (1.0, 1.0)), "non-finite"),
 ])
-def test_kinematics_and_view_checks_say_what_they_got(call, message):
+def test_view_checks_say_what_they_got(call, message):
     with pytest.raises(InputError, match=message):
         call()
 

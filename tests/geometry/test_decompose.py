@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from ptzcal.errors import DegenerateDataError, InputError, PtzcalWarning
 from ptzcal.geometry.decompose import WORLD_UP, decompose, world_axes
-from ptzcal.geometry.rotations import R_base_cam, Rz, nearest_rotation, rotation_from_rotvec
+from ptzcal.geometry.rotations import Rz, base_from_camera, nearest_rotation, rotation_from_rotvec
 from tests.strategies import intrinsics, pan_tilt, rotations
 
 REL = 1e-9  # relative tolerance for exact (noise-free) matrices
@@ -106,7 +106,7 @@ def test_shared_points_choose_the_sign_for_a_stack(rng):
 
 def test_origin_on_principal_plane_falls_back_to_right_handed():
     K = np.array([[800.0, 0, 320], [0, 820, 240], [0, 0, 1]])
-    R = R_base_cam(0.3, -0.2).T
+    R = base_from_camera(0.3, -0.2).T
     C = R.T @ np.array([1.0, 2.0, 0.0])  # origin at camera depth 0: Tz = 0
     P, T = compose(K, R, C)
     assert abs(T[2]) < 1e-12
@@ -177,7 +177,7 @@ def test_nearest_rotation_matches_svd_on_noisy_stacks(rng):
 @pytest.mark.parametrize("method", ["trucco", "rq"])
 def test_mirrored_v_axis_is_left_handed_with_negative_fy(method):
     # v pointing up: K with -fy; the decomposition returns the proper rotation and the matching sign on fy
-    R = R_base_cam(0.4, 0.1).T
+    R = base_from_camera(0.4, 0.1).T
     C = np.array([0.5, -0.2, -8.0])
     K = np.array([[900.0, 0, 320], [0, -950.0, 240], [0, 0, 1]])
     P, T = compose(K, R, C)
@@ -190,7 +190,7 @@ def test_mirrored_v_axis_is_left_handed_with_negative_fy(method):
 
 
 def test_mirrored_u_axis_is_left_handed_and_reproduces_the_matrix():
-    R = R_base_cam(-0.4, 0.3).T
+    R = base_from_camera(-0.4, 0.3).T
     K = np.array([[-900.0, 0, 320], [0, 950.0, 240], [0, 0, 1]])
     P, _ = compose(K, R, np.array([1.0, 2.0, -6.0]))
     d = decompose(P)
@@ -286,7 +286,7 @@ def test_sign_level_camera_up_z_looks_along_plus_y_with_zero_angles():
 
 
 def test_sign_camera_looking_up_has_positive_tilt():
-    up_tilted = R_base_cam(0.0, np.radians(20)).T @ camera_rotation(0, 0)  # the head tilts up by 20 deg
+    up_tilted = base_from_camera(0.0, np.radians(20)).T @ camera_rotation(0, 0)  # the head tilts up by 20 deg
     pan, tilt, roll = orientation_of(up_tilted)
     assert abs(tilt - 20) < 1e-9 and abs(pan) < 1e-9 and abs(roll) < 1e-9
     assert up_tilted[2, 2] > 0  # the optical axis has a positive z (up) component
@@ -294,7 +294,7 @@ def test_sign_camera_looking_up_has_positive_tilt():
 
 def test_sign_camera_turned_towards_plus_x_has_positive_pan():
     # compass-like: pan +90 looks along +X (east of +Y north), i.e. the head panned right
-    R = R_base_cam(np.radians(90), 0.0).T @ camera_rotation(0, 0)
+    R = base_from_camera(np.radians(90), 0.0).T @ camera_rotation(0, 0)
     assert np.allclose(R[2], [1, 0, 0], atol=1e-12)
     pan, tilt, roll = orientation_of(R)
     assert abs(pan - 90) < 1e-9 and abs(tilt) < 1e-9 and abs(roll) < 1e-9
@@ -312,7 +312,7 @@ def test_sign_positive_roll_turns_camera_x_towards_camera_y():
 def test_world_up_minus_y_reads_back_the_head_pan_and_tilt(pt):
     # a world aligned with the head's base frame (x right, y down, z forward): R = B(pan, tilt)^T
     pan, tilt = pt
-    p, t, r = orientation_of(R_base_cam(pan, tilt).T, world_up="-y")
+    p, t, r = orientation_of(base_from_camera(pan, tilt).T, world_up="-y")
     assert abs(((p - np.degrees(pan)) + 180) % 360 - 180) < 1e-8
     assert abs(t - np.degrees(tilt)) < 1e-8 and abs(r) < 1e-8
 
@@ -337,7 +337,7 @@ def test_world_axes_are_right_handed_and_documented():
 @pytest.mark.parametrize("tilt, expect_pan", [(90.0, 30.0), (-90.0, 30.0)])
 def test_looking_straight_up_or_down_gives_finite_angles(tilt, expect_pan):
     # the head panned to 30 then tilted to +-90: pan is read from the camera's y axis, roll is 0
-    R = (R_base_cam(np.radians(30), np.radians(tilt)).T @ camera_rotation(0, 0))
+    R = (base_from_camera(np.radians(30), np.radians(tilt)).T @ camera_rotation(0, 0))
     p, t, r = orientation_of(R)
     assert abs(t - tilt) < 1e-9 and abs(p - expect_pan) < 1e-6 and abs(r) < 1e-9
 
@@ -347,7 +347,7 @@ def test_looking_straight_up_or_down_gives_finite_angles(tilt, expect_pan):
 
 def test_trucco_frame_negates_x_and_y_and_keeps_the_camera():
     K = np.array([[900.0, 0, 320], [0, 950, 240], [0, 0, 1]])
-    R = R_base_cam(0.2, 0.1).T
+    R = base_from_camera(0.2, 0.1).T
     C = np.array([0.1, 0.2, -4.0])
     P, _ = compose(K, R, C)
     cv = decompose(P)
@@ -365,7 +365,7 @@ def test_trucco_frame_negates_x_and_y_and_keeps_the_camera():
 
 def test_fields_intrinsics_rotation_vector_and_dict():
     K = np.array([[900.0, 1.5, 320], [0, 950, 240], [0, 0, 1]])
-    R = R_base_cam(0.2, 0.1).T
+    R = base_from_camera(0.2, 0.1).T
     P, _ = compose(K, R, np.array([0.1, 0.2, -4.0]))
     d = decompose(P, method="rq", image_size=(640, 480))
     intr = d.intrinsics

@@ -1,6 +1,6 @@
 """Hardening of the public geometry API (issue 7): bad inputs get ptzcal's own errors, results are finite.
 
-Every public function of ptzcal.geometry (validate, camera, rotations, dlt, decompose, aim, fit_units) is
+Every public function of ptzcal.geometry (validate, camera, rotations, dlt, decompose, aim, kinematics, fit_units) is
 called with junk in each argument in turn (None, strings, ragged lists, object and complex arrays, NaN,
 inf, 1e300, 1e-300, arrays of odd shapes; ``tests/strategies.py``), the other arguments valid. The contract
 (``strategies.call_api``): either a result whose documented-finite parts are finite (positive focal
@@ -19,7 +19,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ptzcal.errors import DegenerateDataError, InputError
-from ptzcal.geometry import aim, decompose, dlt, fit_units, rotations, validate
+from ptzcal.geometry import aim, decompose, dlt, fit_units, kinematics, rotations, validate
 from ptzcal.geometry.camera import Intrinsics
 from ptzcal.synth.rig import make_rig
 from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk, points, with_junk_argument
@@ -82,7 +82,7 @@ CASES = {
     "rotations.Rx": (rotations.Rx, _args(0.3), ()),
     "rotations.Ry": (rotations.Ry, _args(0.3), ()),
     "rotations.Rz": (rotations.Rz, _args(0.3), ()),
-    "rotations.R_base_cam": (rotations.R_base_cam, _args(0.3, -0.2), ()),
+    "rotations.base_from_camera": (rotations.base_from_camera, _args(0.3, -0.2), ()),
     "rotations.relative_rotation": (rotations.relative_rotation, _args(0.1, 0.2, 0.3, 0.4), ()),
     "rotations.pan_tilt_from_direction": (rotations.pan_tilt_from_direction, _args([0.1, 0.2, 1.0]), ()),
     "rotations.nearest_rotation": (rotations.nearest_rotation, _args(R0 + 0.01), ()),
@@ -119,19 +119,21 @@ CASES = {
     "aim.rays_from_pixels": (aim.rays_from_pixels, _args(CAM_DIST, [[100.0, 200.0]]), ()),
     "aim.pixels_from_rays": (aim.pixels_from_rays, _args(CAM_DIST, [[0.1, 0.2, 1.0]]), ()),
     "aim.in_image": (aim.in_image, _args([[1.0, 2.0]], (640, 480)), ()),
-    "aim.axis_move_time": (aim.axis_move_time, _args(0.5, 1.0, 2.0), ()),
-    "aim.slew_time": (aim.slew_time, _args(0.5, 0.2, 1.0, 2.0), ()),
-    "aim.slew_time_pairs": (aim.slew_time, _args([0.5, 4.0], [0.2, -0.1], (1.0, 0.5), (2.0, 1.0), False), ()),
-    "aim.head_state_space": (aim.head_state_space, _args(0.01, (1.0, 1.0)), ()),
-    "aim.simulate_head": (aim.simulate_head, _args([0, 0, 0, 0], np.ones((5, 2)), 0.01, (1.0, 1.0)), ()),
-    "aim.plan_move": (aim.plan_move, _args((0.0, 0.0), (0.5, 0.1), 2.0, 4.0, 0.05), ()),
+    "kinematics.axis_move_time": (kinematics.axis_move_time, _args(0.5, 1.0, 2.0), ()),
+    "kinematics.slew_time": (kinematics.slew_time, _args(0.5, 0.2, 1.0, 2.0), ()),
+    "kinematics.slew_time_pairs": (kinematics.slew_time, _args([0.5, 4.0], [0.2, -0.1], (1.0, 0.5), (2.0, 1.0), False),
+                                   ()),
+    "kinematics.head_state_space": (kinematics.head_state_space, _args(0.01, (1.0, 1.0)), ()),
+    "kinematics.simulate_head": (kinematics.simulate_head, _args([0, 0, 0, 0], np.ones((5, 2)), 0.01, (1.0, 1.0)),
+                                 ()),
+    "kinematics.plan_move": (kinematics.plan_move, _args((0.0, 0.0), (0.5, 0.1), 2.0, 4.0, 0.05), ()),
 }
 
 
 #: arguments that are not data (flags, the names and shapes a validator is told), left valid
 NOT_DATA = {
     "validate.as_points": {1, 2}, "validate.as_matrix": {1, 2}, "validate.check_finite": {1},
-    "dlt.estimate": {3, 4}, "dlt.estimate_ransac": {3, 4}, "aim.aim": {5}, "aim.slew_time_pairs": {4},
+    "dlt.estimate": {3, 4}, "dlt.estimate_ransac": {3, 4}, "aim.aim": {5}, "kinematics.slew_time_pairs": {4},
 }
 #: results documented to hold inf or NaN: reprojection errors of points on the principal plane are inf
 UNCHECKED = {"dlt.reprojection_errors"}
@@ -421,10 +423,10 @@ def test_pixels_from_rays_refuses_rays_not_in_front(rays):
 @given(d=st.sampled_from([0.0, 1.0, 1e300, -1e300, 1e-300]), v=st.sampled_from([1.0, 1e-300, 1e300]),
        a=st.sampled_from([1.0, 1e-300, 1e300]), dt=st.sampled_from([0.01, 1e-300, 1e300, 1.0]))
 def test_kinematics_extremes(d, v, a, dt):
-    t, err = call_api(aim.slew_time, d, d, v, a)
+    t, err = call_api(kinematics.slew_time, d, d, v, a)
     if t is not None:
         assert_finite(t)
         assert np.all(t.total_s >= 0)
-    tr, err = call_api(aim.plan_move, (0.0, 0.0), (d, d), v, a, dt)
+    tr, err = call_api(kinematics.plan_move, (0.0, 0.0), (d, d), v, a, dt)
     if tr is not None:
         assert_finite(tr)

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 
 from ptzcal.geometry.rotations import (
-    R_base_cam,
     Rx,
     Ry,
     Rz,
+    base_from_camera,
     nearest_rotation,
     pan_tilt_from_direction,
     relative_rotation,
@@ -44,9 +44,9 @@ def test_sign_tilt_up_moves_scene_down():
 
 
 def test_positive_pan_looks_right_positive_tilt_looks_up():
-    axis = R_base_cam(np.radians(30), 0.0) @ [0, 0, 1]
+    axis = base_from_camera(np.radians(30), 0.0) @ [0, 0, 1]
     assert axis[0] > 0  # towards +x (right)
-    axis = R_base_cam(0.0, np.radians(30)) @ [0, 0, 1]
+    axis = base_from_camera(0.0, np.radians(30)) @ [0, 0, 1]
     assert axis[1] < 0  # towards -y (up in the OpenCV frame)
 
 
@@ -70,7 +70,7 @@ def test_relative_rotation_closed_form(p1, p2):
 @given(pan_tilt(max_tilt_deg=89))
 def test_pan_tilt_from_direction_inverts_head(pose):
     pan, tilt = pose
-    d = R_base_cam(pan, tilt) @ [0, 0, 1]
+    d = base_from_camera(pan, tilt) @ [0, 0, 1]
     p, t = pan_tilt_from_direction(d)
     assert abs(wrap_deg(np.degrees(p - pan))) < 1e-9
     assert abs(t - tilt) < 1e-9
@@ -102,5 +102,5 @@ def test_wrap_deg_half_open():
 def test_vectorized_shapes():
     a = np.linspace(-1, 1, 7)
     assert Rx(a).shape == (7, 3, 3)
-    assert R_base_cam(a, a).shape == (7, 3, 3)
+    assert base_from_camera(a, a).shape == (7, 3, 3)
     assert rotation_from_rotvec(np.zeros((4, 3))).shape == (4, 3, 3)

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from ptzcal.errors import InputError
-from ptzcal.geometry.rotations import R_base_cam
+from ptzcal.geometry.rotations import base_from_camera
 from ptzcal.io.trajectory import read_trajectory
 from ptzcal.synth.sweep import commanded_from_trajectory, default_model, make_sweep, render_frames
 
 
 def _base_rays(intr, pts, pan_deg, tilt_deg):
     """Unit rays of pixels in the head's base frame: B(pan, tilt) K^-1 [u, v, 1]."""
-    d = np.column_stack([pts, np.ones(len(pts))]) @ intr.K_inv.T @ R_base_cam(np.radians(pan_deg),
+    d = np.column_stack([pts, np.ones(len(pts))]) @ intr.K_inv.T @ base_from_camera(np.radians(pan_deg),
                                                                                  np.radians(tilt_deg)).T
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
@@ -102,7 +102,7 @@ def test_rendered_frames_put_a_dot_where_the_rotation_says():
     assert frames[0].shape == (240, 320, 3)
     ray = np.linalg.inv(m.intrinsics_at(0.0).K) @ [200.0, 90.0, 1.0]  # the photo is the pose pan = tilt = 0
     for k, img, p, t in zip(s.intrinsics, frames, s.pan_deg, s.tilt_deg, strict=True):
-        x = k.K @ R_base_cam(np.radians(p), np.radians(t)).T @ ray
+        x = k.K @ base_from_camera(np.radians(p), np.radians(t)).T @ ray
         want = x[:2] / x[2]
         g = img[..., 1].astype(float)
         got = np.array([(g * xx).sum(), (g * yy).sum()]) / g.sum()
