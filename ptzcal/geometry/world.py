@@ -5,7 +5,7 @@ Conventions (docs/conventions.md, "The world frame", "The mount"): a right-hande
 ``world_from_base`` of the head's base; with ``W0 = [[1,0,0],[0,0,1],[0,-1,0]]`` (a level camera looking north)::
 
     world_from_base   = Rz(-heading) W0 Rx(elevation) Rz(roll)
-    world_from_camera = world_from_base B(pan, tilt),      B = Ry(pan) Rx(tilt)   (rotations.R_base_cam)
+    world_from_camera = world_from_base B(pan, tilt),      B = Ry(pan) Rx(tilt)   (rotations.base_from_camera)
     X_cam             = world_from_camera^T (X - position)
 
 Everything is radians and metres, vectorized over points (arrays (N, 3) of world points, (N, 2) of pixels);
@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError
 from .aim import _camera, _distortion, _image_radius, in_image, pixels_from_rays, rays_from_pixels
-from .rotations import R_base_cam, Rx, Rz, nearest_rotation
+from .rotations import Rx, Rz, base_from_camera, nearest_rotation
 from .validate import as_finite, as_points, as_positive
 
 #: base-to-world rotation of a level camera looking north (heading, elevation, roll 0): camera x east, y down,
@@ -144,7 +144,7 @@ class Mount:
 
 def world_from_camera(mount: Mount, pan, tilt) -> np.ndarray:
     """``world_from_base B(pan, tilt)`` (radians; pan and tilt broadcast): (..., 3, 3)."""
-    return mount.world_from_base @ R_base_cam(pan, tilt)
+    return mount.world_from_base @ base_from_camera(pan, tilt)
 
 
 def _world_points(X, name: str = "world points") -> np.ndarray:
