@@ -25,9 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError
-from .geometry.camera import Intrinsics
+from .geometry.camera import Intrinsics, distortion_model_for
 from .geometry.validate import as_choice, as_float_array, as_image_size
-from .model import distortion_model_for
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
 #: square sizes accepted by :func:`parse_length` (metres), inner corners per side by :func:`parse_board`

@@ -34,11 +34,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import InputError
-from .geometry.camera import Intrinsics
+from .geometry.camera import (  # the distortion table and its check live with Intrinsics (one home)
+    DISTORTION_MODELS,
+    Intrinsics,
+    check_distortion,
+    distortion_model_for,
+)
 from .geometry.validate import MAX_IMAGE_SIDE  # image width / height in pixels: one limit for model and geometry
 
-#: distortion model name -> allowed coefficient counts (OpenCV order k1, k2, p1, p2, k3, k4, k5, k6, ...)
-DISTORTION_MODELS = {"none": (0,), "plumb_bob": (4, 5), "rational_polynomial": (8, 12, 14)}
+__all__ = ["DISTORTION_MODELS", "MAX_IMAGE_SIDE", "PTZModel", "UnitMapping", "ZoomStep", "check_camera_values",
+           "distortion_model_for", "model_from_intrinsics"]
 
 SCHEMA_VERSION = 1
 
@@ -46,7 +51,6 @@ SCHEMA_VERSION = 1
 #: all precision downstream (1 / 5e-324 is inf; a 1e308 principal point squares to inf)
 MAX_PIXEL_VALUE = 1e9  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels
 MIN_FOCAL_PX = 1e-6  # |fx|, |fy| in pixels
-MAX_DISTORTION = 1e6  # |each distortion coefficient|
 SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
 
 
@@ -71,9 +75,18 @@ class UnitMapping:
     (min, max) of the device values the head accepts, or None. ``standard_errors`` (optional) holds
     ``scale_deg_per_unit`` and ``offset_deg`` standard errors in degrees from ``model fit-units``.
 
+    ``continuous`` (a pan head that turns without end): device values wrap modulo one turn
+    (:attr:`turn_units` = 360 / scale device units) into ``[range[0], range[0] + one turn)`` (``[0, one turn)``
+    without a range), so :meth:`device_from_deg` of any angle is a value the head accepts; the range then spans
+    one turn (within 1 %), e.g. 0..35999 at 0.01 deg per unit. :meth:`shortest_device_delta` is the move the
+    shortest way round.
+
     >>> m = UnitMapping(scale_deg_per_unit=170.0, offset_deg=5.0, range=(-1.0, 1.0))
     >>> float(m.deg_from_device(1.0)), float(m.device_from_deg(5.0))
     (175.0, 0.0)
+    >>> c = UnitMapping(scale_deg_per_unit=0.01, range=(0, 35999), continuous=True)
+    >>> float(c.device_from_deg(390.42)), float(c.device_from_deg(-1.0)), float(c.shortest_device_delta(35900, 3042))
+    (3042.0, 35900.0, 3142.0)
     """
 
     scale_deg_per_unit: float = 1.0
@@ -82,6 +95,7 @@ class UnitMapping:
     range: tuple[float, float] | None = None
     standard_errors: dict | None = None
     rms_deg: float | None = None
+    continuous: bool = False
 
     def __post_init__(self):
         for name in ("scale_deg_per_unit", "offset_deg"):
@@ -105,6 +119,52 @@ class UnitMapping:
             if r is None or r.shape != (2,) or not np.all(np.isfinite(r)) or not r[0] < r[1]:
                 raise InputError(f"must be [min, max] with min < max, got {self.range!r}", key="range")
             object.__setattr__(self, "range", (float(r[0]), float(r[1])))
+        self._check_continuous()
+
+    def _check_continuous(self) -> None:
+        """``continuous`` is a bool, and with a range that range spans one turn (within 1 %)."""
+        if not isinstance(self.continuous, (bool, np.bool_)):
+            raise InputError(f"must be true or false, got {self.continuous!r}", key="continuous")
+        object.__setattr__(self, "continuous", bool(self.continuous))
+        if self.continuous and self.range is not None:
+            span, turn = self.range[1] - self.range[0], self.turn_units
+            if not 0.99 * turn <= span <= 1.01 * turn:
+                raise InputError(f"a continuous axis wraps after one turn (360 deg = {turn:g} device units at "
+                                 f"{self.scale_deg_per_unit:g} deg per unit), but range {list(self.range)} spans "
+                                 f"{span:g} units ({span * self.scale_deg_per_unit:g} deg): fix range or "
+                                 "scale_deg_per_unit, or drop 'continuous'", key="range")
+
+    @property
+    def turn_units(self) -> float:
+        """Device units in one turn (360 degrees)."""
+        return 360.0 / self.scale_deg_per_unit
+
+    def wrap_device(self, x):
+        """Device value(s) ``x`` wrapped modulo one turn into ``[range[0], range[0] + one turn)`` for a
+        continuous axis (``[0, one turn)`` without a range); unchanged otherwise."""
+        x = np.asarray(x, dtype=np.float64)
+        if not self.continuous:
+            return x
+        lo, turn = (self.range[0] if self.range is not None else 0.0), self.turn_units
+        w = np.mod(x - lo, turn)
+        return lo + np.where(w >= turn, w - turn, w)  # np.mod(-1e-17, turn) rounds to turn
+
+    def shortest_device_delta(self, from_device, to_device):
+        """The device change from ``from_device`` to ``to_device``: for a continuous axis the shortest way round
+        (in ``[-half a turn, half a turn)``), else the plain difference."""
+        d = np.asarray(to_device, dtype=np.float64) - np.asarray(from_device, dtype=np.float64)
+        if not self.continuous:
+            return d
+        turn = self.turn_units
+        return np.mod(d + turn / 2.0, turn) - turn / 2.0
+
+    @classmethod
+    def from_fit(cls, fit, range=None, continuous: bool = False) -> UnitMapping:  # noqa: A002 - the schema's key
+        """The mapping of a :class:`ptzcal.geometry.fit_units.UnitFit` (its scale, direction, offset, standard
+        errors and RMS); ``range`` = device (min, max) or None."""
+        return cls(scale_deg_per_unit=fit.scale_deg_per_unit, offset_deg=fit.offset_deg, direction=fit.direction,
+                   range=range, continuous=continuous, rms_deg=fit.rms_deg,
+                   standard_errors={"scale_deg_per_unit": fit.slope_se, "offset_deg": fit.offset_se})
 
     @property
     def slope_deg_per_unit(self) -> float:
@@ -116,8 +176,9 @@ class UnitMapping:
         return self.offset_deg + self.slope_deg_per_unit * np.asarray(x, dtype=np.float64)
 
     def device_from_deg(self, a):
-        """Device value(s) for angle(s) ``a`` in degrees (any shape); see :meth:`in_range` for limits."""
-        return (np.asarray(a, dtype=np.float64) - self.offset_deg) / self.slope_deg_per_unit
+        """Device value(s) for angle(s) ``a`` in degrees (any shape), wrapped into one turn for a continuous axis
+        (:meth:`wrap_device`); see :meth:`in_range` for limits."""
+        return self.wrap_device((np.asarray(a, dtype=np.float64) - self.offset_deg) / self.slope_deg_per_unit)
 
     def device_delta_from_deg(self, d):
         """Change of device value for a change of angle ``d`` degrees (no offset)."""
@@ -128,10 +189,13 @@ class UnitMapping:
         return self.slope_deg_per_unit * np.asarray(dx, dtype=np.float64)
 
     def in_range(self, x):
-        """Boolean array: device value(s) within ``range`` (all True when no range is known)."""
+        """Boolean array: device value(s) within ``range`` (all True when no range is known; for a continuous axis
+        ``[range[0], range[0] + one turn)`` too)."""
         x = np.asarray(x, dtype=np.float64)
         if self.range is None:
             return np.ones(x.shape, dtype=bool)
+        if self.continuous:  # what wrap_device gives: [lo, lo + one turn), also when the range ends a little short
+            return (x >= self.range[0]) & ((x <= self.range[1]) | (x < self.range[0] + self.turn_units))
         return (x >= self.range[0]) & (x <= self.range[1])
 
     @property
@@ -151,6 +215,8 @@ class UnitMapping:
             d["standard_errors"] = dict(self.standard_errors)
         if self.rms_deg is not None:
             d["rms_deg"] = float(self.rms_deg)
+        if self.continuous:
+            d["continuous"] = True
         return d
 
 
@@ -193,7 +259,7 @@ class ZoomStep:
         check_camera_values({q: getattr(self, q) for q in ZOOM_QUANTITIES})
         if self.distortion is not None:
             object.__setattr__(self, "distortion", tuple(float(c) for c in self.distortion))
-            _check_distortion(self.distortion_model or "none", self.distortion)
+            check_distortion(self.distortion_model or "none", self.distortion)
 
     @classmethod
     def from_intrinsics(cls, zoom: float, intr: Intrinsics, extra: dict | None = None) -> ZoomStep:
@@ -201,25 +267,6 @@ class ZoomStep:
         return cls(zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
                    distortion_model=intr.distortion_model, distortion=tuple(intr.distortion),
                    extra=dict(extra or {}))
-
-
-def distortion_model_for(n: int) -> str:
-    """The distortion model name for ``n`` OpenCV coefficients: none (0), plumb_bob (<= 5), else rational."""
-    return "none" if n == 0 else "plumb_bob" if n <= 5 else "rational_polynomial"
-
-
-def _check_distortion(model: str, coeffs) -> None:
-    if not isinstance(model, str) or model not in DISTORTION_MODELS:
-        raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
-                         key="distortion.model")
-    if len(coeffs) not in DISTORTION_MODELS[model]:
-        want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
-        raise InputError(f"distortion model {model} needs {want} coefficients, got {len(coeffs)}",
-                         key="distortion.coefficients")
-    c = np.asarray(coeffs, dtype=np.float64)
-    if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= MAX_DISTORTION)):
-        raise InputError(f"distortion coefficients must be finite and at most {MAX_DISTORTION:g} in magnitude, "
-                         f"got {list(coeffs)}", key="distortion.coefficients")
 
 
 @dataclass(frozen=True)
@@ -285,7 +332,7 @@ class PTZModel:
             try:
                 check_camera_values({q: getattr(self.intrinsics, q) for q in ZOOM_QUANTITIES}, "intrinsics.")
                 if self.intrinsics.distortion:
-                    _check_distortion(self.intrinsics.distortion_model, self.intrinsics.distortion)
+                    check_distortion(self.intrinsics.distortion_model, self.intrinsics.distortion)
             except InputError as exc:
                 raise exc.with_source(self.source) if self.source else exc from None
         for name in ("image_width", "image_height"):

@@ -152,6 +152,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
     from ..io.camera_files import angle_from_result, load_model
     from ..io.output import dumps
     from ..io.text import read_mapping, read_table, source_name
+    from ..model import UnitMapping
 
     base = load_model(model_file)
     if bool(pairs_file) == bool(result_files):
@@ -174,7 +175,7 @@ def fit_units(model_file, axis, pairs_file, result_files, devices, reference_dev
     rng = tuple(device_range) if device_range else (old.range if old is not None else None)
     try:
         fit = run(x, a)
-        mapping = fit.mapping(range=rng)  # also refuses a scale beyond the model's limits
+        mapping = UnitMapping.from_fit(fit, range=rng, continuous=old.continuous if old is not None else False)
     except PtzcalError as exc:  # bad values or too few / all-equal device values: name the file
         raise exc.with_source(source_name(pairs_file) if pairs_file else str(result_files[0])) from None
     click.echo(dumps({"axis": axis, **fit.as_dict(), "range": list(rng) if rng else None}, fmt), nl=False)

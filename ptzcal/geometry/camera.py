@@ -20,8 +20,39 @@ import numpy as np
 from ..errors import InputError
 from .validate import as_finite, as_image_size, as_matrix, as_positive
 
-#: coefficient counts OpenCV's distortion model accepts (k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]])
-DISTORTION_COUNTS = (0, 4, 5, 8, 12, 14)
+#: THE distortion-model table (one home): model name (ROS names) -> allowed OpenCV coefficient counts, in OpenCV's
+#: order k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]]
+DISTORTION_MODELS = {"none": (0,), "plumb_bob": (4, 5), "rational_polynomial": (8, 12, 14)}
+#: every coefficient count OpenCV's distortion model accepts
+DISTORTION_COUNTS = tuple(sorted({n for counts in DISTORTION_MODELS.values() for n in counts}))
+#: |each distortion coefficient| beyond this is a broken file (it overflows downstream)
+MAX_DISTORTION = 1e6
+
+
+def distortion_model_for(n: int) -> str:
+    """The distortion model name for ``n`` OpenCV coefficients: none (0), plumb_bob (4, 5), else rational_polynomial.
+
+    >>> distortion_model_for(5), distortion_model_for(8)
+    ('plumb_bob', 'rational_polynomial')
+    """
+    return next((name for name, counts in DISTORTION_MODELS.items() if n in counts),
+                "plumb_bob" if n <= 5 else "rational_polynomial")
+
+
+def check_distortion(model, coeffs) -> None:
+    """InputError (key ``distortion.model`` or ``distortion.coefficients``) unless ``model`` is a name of
+    :data:`DISTORTION_MODELS`, ``coeffs`` one of its counts, each finite and at most :data:`MAX_DISTORTION`."""
+    if not isinstance(model, str) or model not in DISTORTION_MODELS:
+        raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
+                         key="distortion.model")
+    if len(coeffs) not in DISTORTION_MODELS[model]:
+        want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
+        raise InputError(f"distortion model {model} needs {want} coefficients, got {len(coeffs)}",
+                         key="distortion.coefficients")
+    c = np.asarray(coeffs, dtype=np.float64)
+    if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= MAX_DISTORTION)):
+        raise InputError(f"distortion coefficients must be finite and at most {MAX_DISTORTION:g} in magnitude, "
+                         f"got {[float(v) for v in c]}", key="distortion.coefficients")
 
 
 @dataclass(frozen=True)
@@ -63,6 +94,9 @@ class Intrinsics:
         if coeffs.ndim != 1 or coeffs.size not in DISTORTION_COUNTS:
             raise InputError(f"distortion must be {', '.join(map(str, DISTORTION_COUNTS))} coefficients (OpenCV order "
                              f"k1, k2, p1, p2[, k3[, k4, k5, k6...]]), got {coeffs.size}")
+        if coeffs.size == 0 and self.distortion_model in DISTORTION_MODELS:  # no coefficients: no distortion
+            object.__setattr__(self, "distortion_model", "none")
+        check_distortion(self.distortion_model, coeffs)
         object.__setattr__(self, "distortion", tuple(float(c) for c in coeffs))
         for name in ("image_width", "image_height"):
             v = getattr(self, name)

@@ -8,7 +8,7 @@ least-squares line ``a = b + m x`` with the standard errors of the textbook (e.g
     se(m) = s / sqrt(S_xx),  se(b) = s sqrt(1/n + mean(x)^2 / S_xx)
 
 The slope's sign becomes the mapping's ``direction`` and its magnitude ``scale_deg_per_unit``
-(see :class:`ptzcal.model.UnitMapping`).
+(``ptzcal.model.UnitMapping.from_fit(fit)`` makes the model's mapping; geometry does not import the model).
 
 Example
 -------
@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DegenerateDataError, InputError
-from ..model import UnitMapping
 from .validate import as_float_array
 
 
@@ -50,12 +49,6 @@ class UnitFit:
     @property
     def direction(self) -> int:
         return 1 if self.slope_deg_per_unit > 0 else -1
-
-    def mapping(self, range=None) -> UnitMapping:  # noqa: A002 - the schema's key name
-        """The :class:`UnitMapping` of this fit (``range`` = device (min, max) or None)."""
-        return UnitMapping(scale_deg_per_unit=self.scale_deg_per_unit, offset_deg=self.offset_deg,
-                           direction=self.direction, range=range, rms_deg=self.rms_deg,
-                           standard_errors={"scale_deg_per_unit": self.slope_se, "offset_deg": self.offset_se})
 
     def as_dict(self) -> dict:
         return {"scale_deg_per_unit": self.scale_deg_per_unit, "direction": self.direction,

@@ -19,75 +19,24 @@ PyYAML cannot read OpenCV's header and tag by itself: :func:`parse_opencv_yaml` 
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
-import yaml
 
 from .. import __version__
 from ..errors import InputError
-from ..geometry.camera import Intrinsics
+from ..geometry.camera import DISTORTION_MODELS, Intrinsics, distortion_model_for
 from ..model import (
-    DISTORTION_MODELS,
     MAX_IMAGE_SIDE,
     SCHEMA_VERSION,
     PTZModel,
     UnitMapping,
     ZoomStep,
-    distortion_model_for,
     model_from_intrinsics,
 )
 from .output import dumps, to_builtin
-from .text import _SafeUniqueLoader, check_yaml_size, get_array, load_yaml, parse_mapping, read_text, source_name
+from .text import count_value, get_array, integer_value, parse_mapping, read_text, source_name
 
 
-class _OpenCVLoader(_SafeUniqueLoader):
-    """SafeLoader (duplicate keys refused) that understands ``!!opencv-matrix`` and ``!!opencv-nd-matrix``."""
-
-
-def _construct_opencv_matrix(loader, node):
-    m = loader.construct_mapping(node, deep=True)
-    rows, cols = _count(m.get("rows")), _count(m.get("cols"))
-    try:
-        data = get_array(m, "data", None, "")
-    except InputError:
-        data = None
-    if rows is None or cols is None or data is None:
-        raise yaml.constructor.ConstructorError(
-            None, None, "opencv-matrix needs rows and cols (integers >= 0) and data (finite numbers)", node.start_mark)
-    if data.size != rows * cols:
-        raise yaml.constructor.ConstructorError(
-            None, None, f"opencv-matrix has {data.size} values for {rows}x{cols}", node.start_mark)
-    return data.reshape(rows, cols)
-
-
-def _integer(v) -> int | None:
-    """``v`` as an int when it is an integer (3.0 is 3; not True, not 3.5, not inf), else None."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not v.is_integer()):
-        return None
-    return int(v)
-
-
-def _count(v) -> int | None:
-    """``v`` as a matrix dimension (an integer >= 0), or None."""
-    n = _integer(v)
-    return n if n is not None and n >= 0 else None
-
-
-_OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_opencv_matrix)
-
-
-def parse_opencv_yaml(text: str, source: str) -> dict:
-    """Parse OpenCV FileStorage YAML text into a mapping (matrices as float arrays)."""
-    check_yaml_size(text, source)
-    body = re.sub(r"^%YAML[:\s]1\.\d+[^\n]*\n", "", text.lstrip(), count=1)
-    data = load_yaml(body, _OpenCVLoader, source, what="OpenCV YAML", lines_before=1)  # the header line
-    if not isinstance(data, dict):
-        raise InputError("expected an OpenCV FileStorage mapping", source=source)
-    return data
-
-
-def _matrix(value, key: str, source: str, size: int | None = None) -> np.ndarray:
+def matrix_from_value(value, key: str, source: str, size: int | None = None) -> np.ndarray:
     """A matrix value: ndarray (OpenCV), {rows, cols, data} (ROS/OpenCV), or nested lists."""
     if isinstance(value, dict) and "data" in value:
         try:
@@ -97,7 +46,7 @@ def _matrix(value, key: str, source: str, size: int | None = None) -> np.ndarray
                 raise
             raise InputError(f"matrix must hold numeric rows, cols and data: data {exc.reason}", source=source,
                              key=key) from None
-        rows, cols = _count(value.get("rows", 1)), _count(value.get("cols", data.size))
+        rows, cols = count_value(value.get("rows", 1)), count_value(value.get("cols", data.size))
         if rows is None or cols is None:
             raise InputError(f"matrix must hold numeric rows, cols and data: rows and cols must be integers >= 0, "
                              f"got rows={value.get('rows')!r:.40}, cols={value.get('cols')!r:.40}", source=source,
@@ -115,7 +64,7 @@ def _matrix(value, key: str, source: str, size: int | None = None) -> np.ndarray
 
 def _side(v) -> bool:
     """``v`` is an image side in pixels: a positive integer (640.0 is 640) up to MAX_IMAGE_SIDE."""
-    n = _integer(v)
+    n = integer_value(v)
     return n is not None and 0 < n <= MAX_IMAGE_SIDE
 
 
@@ -139,23 +88,19 @@ def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:
     return (int(w) if w is not None else None, int(h) if h is not None else None)
 
 
-_DIST_MODELS = {5: "plumb_bob", 4: "plumb_bob", 8: "rational_polynomial", 12: "rational_polynomial",
-                14: "rational_polynomial"}
-
-
 def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
     """Intrinsics from OpenCV / ROS style keys (``camera_matrix`` and friends), or None when absent."""
     for kkey, dkey in (("camera_matrix", "distortion_coefficients"), ("M1", "D1"), ("K", "D"),
                        ("cameraMatrix", "distCoeffs"), ("camera_matrix", "dist_coeffs")):
         if kkey in data:
             w, h = _image_size(data, source)
-            K = _matrix(data[kkey], kkey, source, size=9).reshape(3, 3)
+            K = matrix_from_value(data[kkey], kkey, source, size=9).reshape(3, 3)
             coeffs: tuple = ()
             if dkey in data and data[dkey] is not None:
-                coeffs = tuple(_matrix(data[dkey], dkey, source).ravel())
+                coeffs = tuple(matrix_from_value(data[dkey], dkey, source).ravel())
             model = data.get("distortion_model")
             if model is None or (isinstance(model, str) and not model):
-                model = _DIST_MODELS.get(len(coeffs), "plumb_bob") if coeffs else "none"
+                model = distortion_model_for(len(coeffs))
             if not isinstance(model, str):
                 raise InputError(f"must be a distortion model name, got {model!r:.40}", source=source,
                                  key="distortion_model")
@@ -165,6 +110,9 @@ def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
                 return Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=str(model),
                                          distortion=coeffs)
             except InputError as exc:
+                if (exc.key or "").startswith("distortion"):  # the model name or the coefficient count
+                    raise InputError(f"unsupported distortion: {exc.reason}", source=source,
+                                     key="distortion_model" if "distortion_model" in data else dkey) from None
                 raise InputError(exc.reason, source=source, key=kkey) from None
     return None
 
@@ -220,7 +168,7 @@ def _distortion(value, key: str, source: str) -> tuple[str, tuple[float, ...]]:
     if not isinstance(model, str) or model not in DISTORTION_MODELS:
         raise InputError(f"unknown distortion model {model!r} (expected one of {', '.join(DISTORTION_MODELS)})",
                          source=source, key=f"{key}.model")
-    arr = _matrix(coeffs, f"{key}.coefficients", source).ravel()
+    arr = matrix_from_value(coeffs, f"{key}.coefficients", source).ravel()
     if arr.size not in DISTORTION_MODELS[model]:
         want = " or ".join(str(n) for n in DISTORTION_MODELS[model])
         raise InputError(f"distortion model {model} needs {want} coefficients, got {arr.size}",
@@ -239,10 +187,22 @@ def _errors_block(value, key: str, source: str) -> dict | None:
     return out
 
 
+#: the keys of a ``ptz.pan`` / ``ptz.tilt`` block (any other key is refused: a misspelt ``continous`` must not be
+#: dropped without a word)
+UNIT_KEYS = ("scale_deg_per_unit", "offset_deg", "direction", "range", "standard_errors", "rms_deg", "continuous")
+
+
 def _units(value, key: str, source: str) -> UnitMapping | None:
     if value is None:
         return None
     d = _mapping(value, key, source)
+    unknown = [k for k in d if k not in UNIT_KEYS]
+    if unknown:
+        raise InputError(f"unknown key {unknown[0]!r} (a device-unit block holds {', '.join(UNIT_KEYS)})",
+                         source=source, key=f"{key}.{unknown[0]}")
+    if d.get("continuous") is not None and key.endswith("tilt") and d["continuous"] is not False:
+        raise InputError("only pan turns without end: a tilt axis cannot be continuous", source=source,
+                         key=f"{key}.continuous")
     _require(d, ["scale_deg_per_unit"], key, source)
     scale = _number(d["scale_deg_per_unit"], f"{key}.scale_deg_per_unit", source)
     if scale <= 0:
@@ -261,9 +221,13 @@ def _units(value, key: str, source: str) -> UnitMapping | None:
             raise InputError(f"must be [min, max] with min < max, got {rng!r}", source=source, key=f"{key}.range")
         rng = (lo, hi)
     rms = d.get("rms_deg")
-    return UnitMapping(scale_deg_per_unit=scale, offset_deg=offset, direction=int(direction), range=rng,
-                       standard_errors=_errors_block(d.get("standard_errors"), f"{key}.standard_errors", source),
-                       rms_deg=None if rms is None else _number(rms, f"{key}.rms_deg", source, nonneg=True))
+    try:
+        return UnitMapping(scale_deg_per_unit=scale, offset_deg=offset, direction=int(direction), range=rng,
+                           standard_errors=_errors_block(d.get("standard_errors"), f"{key}.standard_errors", source),
+                           rms_deg=None if rms is None else _number(rms, f"{key}.rms_deg", source, nonneg=True),
+                           continuous=d.get("continuous", False))
+    except InputError as exc:  # the dataclass's own checks (continuous, range span): name the file and the key
+        raise InputError(exc.reason, source=source, key=f"{key}.{exc.key}" if exc.key else key) from None
 
 
 def _zoom_step(value, key: str, source: str) -> ZoomStep:
@@ -316,7 +280,10 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
         for k in ("fx", "fy"):
             if vals[k] == 0:
                 raise InputError("must be non-zero", source=source, key=f"intrinsics.{k}")
-        intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
+        try:
+            intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
+        except InputError as exc:
+            raise InputError(exc.reason, source=source, key=exc.key or "intrinsics") from None
     ptz = _mapping(data["ptz"], "ptz", source) if data.get("ptz") is not None else {}
     table = ptz.get("zoom")
     if table is None:
@@ -352,11 +319,6 @@ def model_from_mapping(data: dict, source: str) -> PTZModel:
     if intr is None:
         raise InputError("no intrinsics found (expected a ptzcal model, an 'intrinsics' mapping, or "
                          "'camera_matrix' as in OpenCV and ROS camera files)", source=source)
-    key = "distortion_model" if "distortion_model" in data else "distortion_coefficients"
-    if intr.distortion_model not in DISTORTION_MODELS or len(intr.distortion) not in \
-            DISTORTION_MODELS[intr.distortion_model]:
-        raise InputError(f"unsupported distortion: model {intr.distortion_model!r} with {len(intr.distortion)} "
-                         f"coefficients (ptzcal reads {', '.join(DISTORTION_MODELS)})", source=source, key=key)
     name = data.get("camera_name", "camera")
     if isinstance(name, bool) or not isinstance(name, (str, int)):  # ROS may write a numeric name unquoted
         raise InputError(f"must be a string, got {name!r:.40}", source=source, key="camera_name")

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .camera_files import _matrix
+from .camera_files import matrix_from_value
 from .text import get_array, looks_structured, parse_mapping, parse_table, read_table, read_text, source_name
 
 #: keys holding the 3x4 matrix, in the order they are looked for
@@ -78,7 +78,7 @@ def parse_camera_matrix(text: str, source: str) -> CameraMatrixFile:
 def _matrix_value(data: dict, key: str, source: str) -> np.ndarray:
     value = data[key]
     if isinstance(value, (dict, np.ndarray)):  # {rows, cols, data} or an OpenCV matrix
-        matrix = _matrix(value, key, source)
+        matrix = matrix_from_value(value, key, source)
         if matrix.shape != (3, 4):
             raise InputError(f"must have shape (3, 4), got {matrix.shape}", source=source, key=key)
         return matrix

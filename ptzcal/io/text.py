@@ -5,7 +5,9 @@ lines ignored, and an optional (non-numeric) header line before the first data r
 
 YAML is read with safe loading only (a ``yaml.SafeLoader`` that also refuses a key given twice; JSON is
 a subset, read by the json module when the text is JSON). OpenCV's FileStorage YAML (``%YAML:1.0`` header,
-``!!opencv-matrix`` tags) is handled in :mod:`ptzcal.io.camera_files`.
+``!!opencv-matrix`` tags) is read by :func:`parse_opencv_yaml` (what a camera file means is
+:mod:`ptzcal.io.camera_files`). Numbers are read as a person means them (:data:`YAML_NUMBERS`), not as YAML 1.1's
+octal and base 60.
 
 Limits (so that a hostile or broken file is an error, not an exhausted machine): a YAML/JSON document
 of more than :data:`MAX_YAML_BYTES` is refused before parsing; aliases may not expand the document to
@@ -43,9 +45,15 @@ _TO_SPACE = str.maketrans(",;", "  ")
 _ODD_BREAKS = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]|\r(?!\n)")
 
 
-class _SafeUniqueLoader(yaml.SafeLoader):
+class SafeUniqueLoader(yaml.SafeLoader):
     """``yaml.SafeLoader`` that refuses a key given twice in one mapping (PyYAML keeps the last silently:
-    a hand-edited file with two ``fx:`` would use the second without a word)."""
+    a hand-edited file with two ``fx:`` would use the second without a word), and reads numbers as a person
+    means them (:data:`YAML_NUMBERS`): ``0400`` is 400, not YAML 1.1's octal 256; ``13:20`` is the text
+    "13:20", not YAML 1.1's base-60 800 (so a reader refuses it as not a number); ``1e5`` is 100000.0.
+
+    >>> yaml.load("{a: 0400, b: 13:20, c: 1e5, d: 1_000, e: 0x10}", SafeUniqueLoader)
+    {'a': 400, 'b': '13:20', 'c': 100000.0, 'd': 1000, 'e': 16}
+    """
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -62,6 +70,110 @@ class _SafeUniqueLoader(yaml.SafeLoader):
                 if duplicate:
                     raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
         return super().construct_mapping(node, deep=deep)
+
+
+#: how YAML numbers are read (every YAML read of ptzcal goes through :class:`SafeUniqueLoader`): plain decimal
+#: integers (a leading zero is decimal: ``0400`` = 400), ``0x``/``0b`` integers, ``_`` between digits (``1_000``),
+#: decimal floats with a dot and/or an exponent (``1.5``, ``1.``, ``.5``, ``1e5``, ``1.0e+5``), ``.inf``/``.nan``
+#: (refused later by every reader that needs a finite value). YAML 1.1's base 60 (``13:20``, ``1:30.5``) is not a
+#: number: it stays text, and a reader expecting a number refuses it naming the key.
+YAML_NUMBERS = {
+    "int": re.compile(r"^[-+]?(?:0b[01_]+|0x[0-9a-fA-F_]+|[0-9][0-9_]*)$"),
+    "float": re.compile(r"^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?"
+                        r"|[0-9][0-9_]*[eE][-+]?[0-9]+|\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+}
+_NUMBER_TAGS = {"int": "tag:yaml.org,2002:int", "float": "tag:yaml.org,2002:float"}
+
+
+def _construct_int(loader, node) -> int:
+    """A YAML integer read as a person means it: decimal (leading zeros too), or 0x.. / 0b.. when so written."""
+    text = loader.construct_scalar(node).replace("_", "")
+    sign = -1 if text.startswith("-") else 1
+    digits = text.lstrip("+-")
+    if digits[:2] in ("0x", "0b"):
+        return sign * int(digits[2:], 16 if digits[1] == "x" else 2)
+    return sign * int(digits, 10)  # ValueError (e.g. "!!int 13:20") becomes the loader's InputError
+
+
+def _construct_float(loader, node) -> float:
+    """A YAML float: decimal, ``.inf``, ``.nan``; base 60 is refused (ValueError -> the loader's InputError)."""
+    text = loader.construct_scalar(node).replace("_", "").lower()
+    sign = -1.0 if text.startswith("-") else 1.0
+    body = text.lstrip("+-")
+    if body == ".inf":
+        return sign * float("inf")
+    if body == ".nan":
+        return float("nan")
+    return sign * float(body)
+
+
+def _install_number_rules(loader_cls) -> None:
+    resolvers = {first: [(tag, rx) for tag, rx in rules if tag not in _NUMBER_TAGS.values()]
+                 for first, rules in loader_cls.yaml_implicit_resolvers.items()}
+    loader_cls.yaml_implicit_resolvers = resolvers
+    for kind in ("int", "float"):  # int first: a plain integer is never a float
+        loader_cls.add_implicit_resolver(_NUMBER_TAGS[kind], YAML_NUMBERS[kind], list("-+0123456789."))
+    loader_cls.add_constructor(_NUMBER_TAGS["int"], _construct_int)
+    loader_cls.add_constructor(_NUMBER_TAGS["float"], _construct_float)
+
+
+_install_number_rules(SafeUniqueLoader)
+
+
+class OpenCVLoader(SafeUniqueLoader):
+    """:class:`SafeUniqueLoader` that understands OpenCV FileStorage's ``!!opencv-matrix`` (rows, cols, dt, data;
+    ``dt: 2f`` is a 2-channel matrix, read as (rows, cols, 2)) as a float array."""
+
+
+def _construct_opencv_matrix(loader, node):
+    m = loader.construct_mapping(node, deep=True)
+    rows, cols, channels = count_value(m.get("rows")), count_value(m.get("cols")), _channels(m.get("dt", "d"))
+    try:
+        data = get_array(m, "data", None, "")
+    except InputError:
+        data = None
+    if rows is None or cols is None or data is None or channels is None:
+        raise yaml.constructor.ConstructorError(
+            None, None, "opencv-matrix needs rows and cols (integers >= 0), dt (e.g. d, f, 2f) and data (finite "
+            "numbers)", node.start_mark)
+    if data.size != rows * cols * channels:
+        each = f" of {channels} channels" if channels > 1 else ""
+        raise yaml.constructor.ConstructorError(
+            None, None, f"opencv-matrix has {data.size} values for {rows}x{cols}{each}", node.start_mark)
+    return data.reshape((rows, cols, channels) if channels > 1 else (rows, cols))
+
+
+def _channels(dt) -> int | None:
+    """The channel count of an OpenCV ``dt`` (``d`` 1, ``2f`` 2, ``3d`` 3; OpenCV's types u c w s i f d h), or None."""
+    match = re.fullmatch(r"([1-9][0-9]?)?([ucwsifdh])", dt) if isinstance(dt, str) else None
+    return int(match.group(1) or 1) if match else None
+
+
+def integer_value(v) -> int | None:
+    """``v`` as an int when it is an integer (3.0 is 3; not True, not 3.5, not inf), else None."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not v.is_integer()):
+        return None
+    return int(v)
+
+
+def count_value(v) -> int | None:
+    """``v`` as a matrix dimension (an integer >= 0), or None."""
+    n = integer_value(v)
+    return n if n is not None and n >= 0 else None
+
+
+OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_opencv_matrix)
+
+
+def parse_opencv_yaml(text: str, source: str) -> dict:
+    """Parse OpenCV FileStorage YAML text (``%YAML:1.0`` or ``%YAML 1.2`` header) into a mapping (matrices as float
+    arrays), with :class:`OpenCVLoader`."""
+    check_yaml_size(text, source)
+    body = re.sub(r"^%YAML[:\s]1\.\d+[^\n]*\n", "", text.lstrip(), count=1)
+    data = load_yaml(body, OpenCVLoader, source, what="OpenCV YAML", lines_before=1)  # the header line
+    if not isinstance(data, dict):
+        raise InputError("expected an OpenCV FileStorage mapping", source=source)
+    return data
 
 
 def source_name(path) -> str:
@@ -228,12 +340,10 @@ def parse_mapping(text: str, source: str) -> dict:
     """Parse YAML or JSON text into a mapping (safe loading, duplicate keys refused); InputError otherwise."""
     check_yaml_size(text, source)
     if text.lstrip().startswith("%YAML") or "!!opencv-matrix" in text:  # OpenCV 4 writes %YAML:1.0, 5 %YAML 1.2
-        from .camera_files import parse_opencv_yaml
-
         return parse_opencv_yaml(text, source)
     data = _json(text, source)
     if data is None:
-        data = load_yaml(text, _SafeUniqueLoader, source)
+        data = load_yaml(text, SafeUniqueLoader, source)
     if not isinstance(data, dict):
         raise InputError(f"expected a YAML/JSON mapping, got {type(data).__name__}", source=source)
     return data

@@ -7,6 +7,7 @@ import pytest
 
 from ptzcal.errors import DegenerateDataError, InputError
 from ptzcal.geometry.fit_units import fit_units
+from ptzcal.model import UnitMapping
 
 
 def test_recovers_known_scale_and_offset_within_three_sigma(rng):
@@ -19,7 +20,7 @@ def test_recovers_known_scale_and_offset_within_three_sigma(rng):
     assert abs(fit.offset_deg - offset) < 3 * fit.offset_se
     assert fit.rms_deg == pytest.approx(noise, rel=0.3)
     assert fit.residuals_deg.shape == (40,)
-    np.testing.assert_allclose(fit.residuals_deg, a - fit.mapping().deg_from_device(x), atol=1e-9)
+    np.testing.assert_allclose(fit.residuals_deg, a - UnitMapping.from_fit(fit).deg_from_device(x), atol=1e-9)
 
 
 def test_standard_errors_are_calibrated_over_many_trials(rng):
@@ -41,7 +42,7 @@ def test_sign_negative_slope_becomes_direction_minus_one(rng):
     x = np.linspace(-1, 1, 9)
     fit = fit_units(x, 5.0 - 45.0 * x + rng.normal(0, 0.01, x.size))
     assert fit.direction == -1 and fit.scale_deg_per_unit == pytest.approx(45.0, abs=0.05)
-    m = fit.mapping(range=(-1, 1))
+    m = UnitMapping.from_fit(fit, range=(-1, 1))
     assert m.deg_from_device(1.0) == pytest.approx(-40.0, abs=0.1)
     assert m.standard_errors["scale_deg_per_unit"] == fit.slope_se
 

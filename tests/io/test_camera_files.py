@@ -231,3 +231,89 @@ def test_ros_export_fits_opencv_distortion_to_ros_models():
     prism = twelve[:8] + (0.01, 0, 0, 0)
     with pytest.raises(InputError, match="cannot hold"):
         dumps_ros(Intrinsics(**base, distortion_model="rational_polynomial", distortion=prism))
+
+
+# ---------------------------------------------------------------------------------------------------
+# continuous pan in the model file (issue 11 item 4)
+
+def _model_text(pan: str) -> str:
+    return ("ptzcal_model: 1\nimage_width: 1280\nimage_height: 720\n"
+            "intrinsics: {fx: 1000.0, fy: 1000.0, ox: 639.5, oy: 359.5}\n" f"ptz:\n  pan: {pan}\n")
+
+
+def test_continuous_pan_is_read_honoured_and_written_back(tmp_path):
+    p = tmp_path / "m.yaml"
+    p.write_text(_model_text("{scale_deg_per_unit: 0.01, range: [0, 35999], continuous: true}"))
+    m = load_model(p)
+    assert m.pan_units.continuous and float(m.pan_units.device_from_deg(390.42)) == pytest.approx(3042.0)
+    again = tmp_path / "again.yaml"
+    again.write_text(dumps_ptzcal(m))
+    assert yaml.safe_load(again.read_text())["ptz"]["pan"]["continuous"] is True
+    assert load_model(again).pan_units == m.pan_units
+
+
+@pytest.mark.parametrize("pan, key, reason", [
+    ("{scale_deg_per_unit: 0.01, range: [0, 35999], continous: true}", "ptz.pan.continous", "unknown key"),
+    ("{scale_deg_per_unit: 0.01, range: [0, 35999], continuous: 1}", "ptz.pan.continuous", "true or false"),
+    ("{scale_deg_per_unit: 0.01, range: [0, 9000], continuous: true}", "ptz.pan.range", "one turn"),
+])
+def test_bad_continuous_pan_is_refused_naming_the_key(tmp_path, pan, key, reason):
+    p = tmp_path / "m.yaml"
+    p.write_text(_model_text(pan))
+    with pytest.raises(InputError, match=reason) as exc:
+        load_model(p)
+    assert exc.value.key == key and exc.value.source == str(p)
+
+
+def test_continuous_tilt_is_refused(tmp_path):
+    p = tmp_path / "m.yaml"
+    p.write_text(_model_text("{scale_deg_per_unit: 0.01}") + "  tilt: {scale_deg_per_unit: 0.01, continuous: true}\n")
+    with pytest.raises(InputError, match="tilt axis cannot be continuous") as exc:
+        load_model(p)
+    assert exc.value.key == "ptz.tilt.continuous"
+
+
+# ---------------------------------------------------------------------------------------------------
+# YAML 1.1 numbers are read as a person means them (issue 12), in every YAML read
+
+@pytest.mark.parametrize("text, want", [
+    ("ox: 0400", 400), ("ox: -0400", -400), ("ox: 0400.5", 400.5), ("fx: 1e3", 1000.0), ("fx: 1_000", 1000),
+    ("fx: 0x10", 16), ("fx: 1.", 1.0), ("fx: .5", 0.5), ("fx: +12", 12), ("fx: 00", 0),
+])
+def test_yaml_numbers_are_decimal(text, want):
+    from ptzcal.io.text import parse_mapping, parse_opencv_yaml
+
+    for parse in (parse_mapping, lambda t, s: parse_opencv_yaml("%YAML:1.0\n---\n" + t, s)):
+        got = next(iter(parse(text + "\n", "f.yaml").values()))
+        assert got == want and type(got) is type(want)
+
+
+@pytest.mark.parametrize("value", ["13:20", "1:30.5", "190:20:30"])
+def test_base_60_is_not_a_number(tmp_path, value):
+    p = tmp_path / "m.yaml"
+    p.write_text(f"intrinsics: {{fx: {value}, fy: 800, ox: 320, oy: 240}}\n")
+    with pytest.raises(InputError, match="must be a number") as exc:
+        load_model(p)
+    assert exc.value.key == "intrinsics.fx"
+
+
+def test_octal_looking_principal_point_is_decimal(tmp_path):
+    p = tmp_path / "m.yaml"
+    p.write_text("intrinsics: {fx: 800, fy: 800, ox: 0400, oy: 0300}\n")
+    assert (load_model(p).intrinsics.ox, load_model(p).intrinsics.oy) == (400.0, 300.0)  # not 256, 192
+
+
+def test_opencv_two_channel_matrix_is_read(tmp_path):
+    # OpenCV's calibration sample writes image points and per-view extrinsics as multi-channel matrices (dt: "2f")
+    p = str(tmp_path / "cv.yaml")
+    fs = cv2.FileStorage(p, cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 640)
+    fs.write("image_height", 480)
+    fs.write("camera_matrix", np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[-0.2], [0.1], [0.0], [0.0], [0.0]]))
+    fs.write("image_points", np.arange(24, dtype=np.float32).reshape(3, 4, 2))
+    fs.release()
+    from ptzcal.io.text import read_mapping
+
+    assert read_mapping(p)["image_points"].shape == (3, 4, 2)
+    assert load_intrinsics(p).distortion[0] == -0.2

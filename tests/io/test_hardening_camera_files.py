@@ -33,9 +33,9 @@ from ptzcal.io.camera_files import (
     load_intrinsics,
     load_model,
     model_from_mapping,
-    parse_opencv_yaml,
     zoom_step_from_result,
 )
+from ptzcal.io.text import parse_opencv_yaml
 from ptzcal.model import MAX_IMAGE_SIDE, MAX_PIXEL_VALUE, MIN_FOCAL_PX, PTZModel, ZoomStep
 
 from .test_hardening_readers import ODD_CELLS, outcome, random_bytes, scratch, write, yaml_scalars, yaml_values

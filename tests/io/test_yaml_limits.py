@@ -6,7 +6,7 @@ import pytest
 
 from ptzcal.errors import InputError
 from ptzcal.io import text as text_io
-from ptzcal.io.camera_files import parse_opencv_yaml
+from ptzcal.io.text import parse_opencv_yaml
 
 
 def billion_laughs(levels: int = 9, width: int = 9) -> str:

@@ -187,3 +187,64 @@ def test_zoom_steps_too_close_to_interpolate_are_refused():
     steps = (ZoomStep(0, 300, 300, 100, 100), ZoomStep(1e-310, 900, 900, 100, 100), ZoomStep(1, 1000, 1000, 100, 100))
     with pytest.raises(InputError, match=r"key 'ptz.zoom\[1\].zoom': zoom values 0 and 1e-310 are too close together"):
         PTZModel(zoom_table=steps, source="m.yaml")
+
+
+# ---------------------------------------------------------------------------------------------------
+# continuous pan (issue 11 item 4): device values wrap modulo one turn inside the range
+
+def _continuous(**kw):
+    return UnitMapping(**{"scale_deg_per_unit": 0.01, "range": (0.0, 35999.0), "continuous": True, **kw})
+
+
+def test_continuous_pan_wraps_device_values_into_the_range():
+    # the issue's head: device 0..35999 at 0.01 deg per unit, aimed from 359 deg at a target 31.42 deg to its right
+    m = _continuous()
+    assert float(m.device_from_deg(359.0 + 31.42)) == pytest.approx(3042.0, abs=1e-9)
+    assert float(m.device_from_deg(-1.0)) == pytest.approx(35900.0, abs=1e-9)
+    assert float(m.shortest_device_delta(35900.0, 3042.0)) == pytest.approx(3142.0, abs=1e-9)  # not -32858
+    assert float(m.shortest_device_delta(3042.0, 35900.0)) == pytest.approx(-3142.0, abs=1e-9)
+    # every angle lands in [0, 36000) and maps back to itself modulo 360
+    a = np.linspace(-1000.0, 1000.0, 2001)
+    x = m.device_from_deg(a)
+    assert np.all((x >= 0.0) & (x < 36000.0)) and m.in_range(x).all()
+    np.testing.assert_allclose(np.mod(m.deg_from_device(x) - a + 180.0, 360.0) - 180.0, 0.0, atol=1e-9)
+
+
+def test_continuous_pan_without_range_wraps_into_one_turn_and_a_plain_axis_does_not():
+    m = UnitMapping(scale_deg_per_unit=0.01, offset_deg=0.0, continuous=True)
+    assert float(m.device_from_deg(-31.069)) == pytest.approx(36000.0 - 3106.9, abs=1e-6)  # not -3106.9
+    plain = UnitMapping(scale_deg_per_unit=0.01)
+    assert float(plain.device_from_deg(-31.069)) == pytest.approx(-3106.9, abs=1e-6)
+    assert float(plain.shortest_device_delta(35900.0, 3042.0)) == pytest.approx(-32858.0)
+
+
+def test_continuous_direction_and_offset_and_symmetric_range():
+    m = UnitMapping(scale_deg_per_unit=180.0, offset_deg=10.0, direction=-1, range=(-1.0, 1.0), continuous=True)
+    a = np.array([10.0, 100.0, -80.0, 190.0, 370.0, -350.0])
+    x = m.device_from_deg(a)
+    assert np.all((x >= -1.0) & (x < 1.0))
+    np.testing.assert_allclose(np.mod(m.deg_from_device(x) - a + 180.0, 360.0) - 180.0, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("rng_units", [(0.0, 18000.0), (0.0, 72000.0)])
+def test_continuous_range_must_span_one_turn(rng_units):
+    with pytest.raises(InputError, match="wraps after one turn") as exc:
+        _continuous(range=rng_units)
+    assert exc.value.key == "range"
+
+
+def test_continuous_must_be_a_bool_and_round_trips_in_as_dict():
+    with pytest.raises(InputError, match="true or false"):
+        _continuous(continuous="yes")
+    assert _continuous().as_dict()["continuous"] is True
+    assert "continuous" not in UnitMapping(scale_deg_per_unit=0.01).as_dict()
+
+
+def test_unit_mapping_from_fit_keeps_the_fit():
+    from ptzcal.geometry.fit_units import fit_units
+
+    x = np.array([0.0, 1.0, 2.0, 3.0])
+    fit = fit_units(x, 5.0 - 2.0 * x + np.array([0.01, -0.01, -0.01, 0.01]))
+    m = UnitMapping.from_fit(fit, range=(0.0, 3.0))
+    assert (m.direction, m.range) == (-1, (0.0, 3.0))
+    assert m.scale_deg_per_unit == pytest.approx(2.0, abs=0.05) and m.standard_errors["offset_deg"] > 0
