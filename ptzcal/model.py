@@ -200,8 +200,9 @@ class UnitMapping:
 
     @property
     def range_deg(self) -> tuple[float, float] | None:
-        """The device range expressed in degrees, as (min, max), or None."""
-        if self.range is None:
+        """The device range expressed in degrees, as (min, max): the limits of the angles the head reaches, or None
+        when it has none (no range, or a continuous axis, which reaches every angle)."""
+        if self.range is None or self.continuous:
             return None
         a = self.deg_from_device(np.asarray(self.range))
         return (float(a.min()), float(a.max()))

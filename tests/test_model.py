@@ -248,3 +248,8 @@ def test_unit_mapping_from_fit_keeps_the_fit():
     m = UnitMapping.from_fit(fit, range=(0.0, 3.0))
     assert (m.direction, m.range) == (-1, (0.0, 3.0))
     assert m.scale_deg_per_unit == pytest.approx(2.0, abs=0.05) and m.standard_errors["offset_deg"] > 0
+
+
+def test_continuous_axis_has_no_angle_limits():
+    assert _continuous().range_deg is None  # every angle is reachable: center must not refuse -1 deg
+    assert UnitMapping(scale_deg_per_unit=0.01, range=(0.0, 35999.0)).range_deg == pytest.approx((0.0, 359.99))

@@ -203,7 +203,10 @@ def _summary(m) -> str:
             lines.append(f"{axis}: no device-unit mapping")
             continue
         s = f"{axis}: deg = {u.offset_deg:+.4g} {'+' if u.direction > 0 else '-'} {u.scale_deg_per_unit:.6g} * device"
-        if u.range is not None:
+        if u.continuous:
+            s += ", continuous (device values wrap modulo one turn" + (
+                f" into {u.range[0]:g}..{u.range[1]:g})" if u.range is not None else ")")
+        elif u.range is not None:
             lo, hi = u.range_deg
             s += f", device {u.range[0]:g}..{u.range[1]:g} = {lo:.4g}..{hi:.4g} deg"
         if u.standard_errors:

@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from ptzcal.errors import DegenerateDataError, InputError
 from ptzcal.geometry import aim, decompose, dlt, fit_units, kinematics, rotations, validate
 from ptzcal.geometry.camera import Intrinsics
+from ptzcal.model import UnitMapping
 from ptzcal.synth.rig import make_rig
 from tests.strategies import SPECIAL_FLOATS, call_api, float_arrays, junk, points, with_junk_argument
 
@@ -374,7 +375,7 @@ def test_fit_units_any_values(x, slope, scale):
     if fit is not None:
         assert_finite(fit)
         assert fit.scale_deg_per_unit > 0 and fit.slope_se >= 0 and fit.offset_se >= 0
-        call_api(fit.mapping)  # a UnitMapping, or its own InputError for a scale outside the range it accepts
+        call_api(UnitMapping.from_fit, fit)  # a UnitMapping, or its InputError (scale out of range)
 
 
 def test_fit_units_all_equal_and_huge():
