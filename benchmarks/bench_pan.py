@@ -47,7 +47,7 @@ def _pairs(quick: bool):
     return out
 
 
-def _stitcher(img1, img2):
+def stitcher(img1, img2):
     import cv2
 
     st = cv2.Stitcher_create(cv2.Stitcher_PANORAMA)
@@ -71,7 +71,7 @@ def _errors(p, R12, focal=None):
 def run(quick: bool = False) -> dict:
     import cv2
 
-    from ptzcal.features import _detect_all, detect, estimate_rotation, match
+    from ptzcal.features import detect, detect_all, estimate_rotation, match
     from ptzcal.geometry.rotation_fit import fit_rotation
 
     cv2.setNumThreads(2)
@@ -83,7 +83,7 @@ def run(quick: bool = False) -> dict:
         tk, fk = best_time(estimate_rotation, p["gray1"], p["gray2"], focal_px=F, tilt1=p["tilt1"], repeat=rep)
         ts, fs = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], repeat=rep)
         tf, ff = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], fast=True, repeat=rep)
-        tcv, cv = best_time(_stitcher, p["img1"], p["img2"], repeat=rep)
+        tcv, cv = best_time(stitcher, p["img1"], p["img2"], repeat=rep)
         ek, es, ef = _errors(p, fk.R12), _errors(p, fs.R12, fs.focal_px), _errors(p, ff.R12, ff.focal_px)
         ec = _errors(p, cv["R12"], cv["focal"]) if cv else None
         acc.append([p["name"], ek["pan"], ek["tilt"], es["pan"], es["tilt"], es["focal_pct"], ef["angle"],
@@ -96,7 +96,7 @@ def run(quick: bool = False) -> dict:
     # what dominates the default path (one pair)
     p = pairs[0]
     t_det, f1 = best_time(detect, p["gray1"], repeat=rep)
-    t_both, (f1, f2) = best_time(_detect_all, [p["gray1"], p["gray2"]], ["1", "2"], "sift", None, False, repeat=rep)
+    t_both, (f1, f2) = best_time(detect_all, [p["gray1"], p["gray2"]], ["1", "2"], "sift", None, False, repeat=rep)
     t_match, (x1, x2) = best_time(match, f1, f2, repeat=rep)
     t0 = time.perf_counter()
     fit_rotation(x1, x2, None, image_size=(W, H), tilt1=p["tilt1"])

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from benchmarks import plots
-from benchmarks.bench_pan import DATA, _stitcher
+from benchmarks.bench_pan import DATA, stitcher
 from benchmarks.common import best_time, main
 
 PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("panorama-outdoor1", "img2.jpg")]
@@ -87,7 +87,7 @@ def run(quick: bool = False) -> dict:
         res, tms = {}, {}
         for name, fn in (("ptzcal", lambda g1=g1, g2=g2: estimate_rotation(g1, g2)),
                          ("fast", lambda g1=g1, g2=g2: estimate_rotation(g1, g2, fast=True)),
-                         ("stitcher", lambda a=a, b=b: _stitcher(a, b))):
+                         ("stitcher", lambda a=a, b=b: stitcher(a, b))):
             try:
                 t, out = best_time(fn, repeat=rep)
             except (PtzcalError, cv2.error) as exc:

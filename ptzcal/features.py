@@ -1,4 +1,4 @@
-"""Feature detection and matching with OpenCV, the picture of the matches, and ``estimate_rotation``.
+"""Feature detection and matching with OpenCV, and ``estimate_rotation`` from images or matched points.
 
 This is the only module of ``ptzcal pan`` that touches images; the geometry is in
 :mod:`ptzcal.geometry.rotation_fit` and works on matched points alone.
@@ -21,22 +21,27 @@ Example
 from __future__ import annotations
 
 import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
-from .errors import DegenerateDataError, EstimationError, InputError
+from .errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .geometry.camera import Intrinsics
+from .geometry.homography import MIN_MATCHES, transfer
 from .geometry.rotation_fit import (
-    MIN_MATCHES,
+    MOTIONS,
     RotationFit,
     check_center_estimable,
     fit_rotation,
     fit_rotations,
     pairwise_consistency,
-    transfer,
+    resolve_intrinsics,
 )
 from .geometry.validate import as_choice, as_count, as_finite, as_image_size, as_positive
+from .io.images import read_image
 
 FEATURES = ("sift", "orb", "akaze")
 #: default caps on the number of keypoints per image (the matching is quadratic in it)
@@ -61,8 +66,6 @@ class Features:
 
 
 def _detector(method: str, max_features: int):
-    import cv2
-
     if method == "sift":
         return cv2.SIFT_create(nfeatures=max_features)
     if method == "orb":
@@ -81,8 +84,6 @@ def detect(image: np.ndarray, method: str = "sift", max_features: int | None = N
     ``fast``: detect on a copy downscaled so its longer side is at most 800 px, with at most 2000
     keypoints, and scale the positions back to full-resolution pixels (``x_full = (x + 0.5) s - 0.5``).
     """
-    import cv2
-
     as_choice(method, FEATURES, "features")
     if max_features is not None:
         max_features = as_count(max_features, "max_features")
@@ -177,87 +178,7 @@ def match(f1: Features, f2: Features, ratio: float = 0.8, block: int = 2048) -> 
     return f1.points[idx], f2.points[best[idx]]
 
 
-#: --draw: residual magnitude bins (px) and their BGR colours (green, yellow, orange, red)
-DRAW_BINS_PX = (0.5, 1.0, 2.0)
-DRAW_COLOURS = ((80, 210, 60), (40, 220, 240), (0, 140, 255), (40, 40, 235))
-
-
-def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, magnify: float = 20.0,
-                 max_width: int = 2400, max_lines: int = 150, title: str | None = None) -> np.ndarray:
-    """A BGR picture of a fit for a person: the two images side by side (slightly dimmed), every inlier
-    marked in both, a spatially spread subset of at most ``max_lines`` matches as thin translucent
-    lines, and in image 2 every residual vector (model prediction minus measurement) magnified
-    ``magnify`` times, coloured by its length (green < 0.5 px, yellow < 1, orange < 2, red >= 2 px).
-    A banner holds ``title`` and a legend; the picture is at most ``max_width`` pixels wide.
-    """
-    import cv2
-
-    def bgr(im):
-        return cv2.cvtColor(im, cv2.COLOR_GRAY2BGR) if im.ndim == 2 else im.copy()
-
-    a, b = bgr(image1), bgr(image2)
-    gap = max(4, a.shape[1] // 200)
-    h = max(a.shape[0], b.shape[0])
-    canvas = np.full((h, a.shape[1] + gap + b.shape[1], 3), 255, np.uint8)
-    canvas[:a.shape[0], :a.shape[1]] = a
-    canvas[:b.shape[0], a.shape[1] + gap:] = b
-    s = min(1.0, max_width / canvas.shape[1])
-    if s < 1.0:
-        canvas = cv2.resize(canvas, (round(canvas.shape[1] * s), round(canvas.shape[0] * s)),
-                            interpolation=cv2.INTER_AREA)
-    canvas = cv2.addWeighted(canvas, 0.7, np.zeros_like(canvas), 0.0, 20.0)  # dim: the overlay stands out
-    pts1, pts2, res = (np.asarray(x, dtype=np.float64).reshape(-1, 2) for x in (pts1, pts2, residuals))
-    off = np.array([a.shape[1] + gap, 0.0])
-    p1, p2 = pts1 * s, (pts2 + off) * s
-    # match lines: one per cell of a 16 x 12 grid over image 1 (spread over the picture), at most max_lines
-    cell = np.floor(pts1 / np.maximum([a.shape[1] / 16, a.shape[0] / 12], 1)).astype(int)
-    _, pick = np.unique(cell[:, 0] * 1000 + cell[:, 1], return_index=True)
-    pick = pick[np.linspace(0, len(pick) - 1, min(max_lines, len(pick))).astype(int)] if len(pick) else pick
-    overlay = canvas.copy()
-    cv2.polylines(overlay, list(np.stack([p1[pick], p2[pick]], 1).round().astype(np.int32)), False,
-                  (255, 200, 80), 1, cv2.LINE_AA)
-    canvas = cv2.addWeighted(overlay, 0.55, canvas, 0.45, 0.0)
-    # every inlier: a small cross in both images
-    r = 2
-    for p in (p1, p2):
-        q = p.round().astype(np.int32)
-        ticks = np.concatenate([np.stack([q - [r, 0], q + [r, 0]], 1), np.stack([q - [0, r], q + [0, r]], 1)])
-        cv2.polylines(canvas, list(ticks), False, (255, 255, 255), 1, cv2.LINE_AA)
-    # residual vectors by length bin
-    length = np.hypot(res[:, 0], res[:, 1])
-    bins = np.digitize(length, DRAW_BINS_PX)
-    tips = p2 + res * magnify * s
-    lw = max(1, round(2 * s))
-    for k, colour in enumerate(DRAW_COLOURS):
-        sel = bins == k
-        if sel.any():
-            cv2.polylines(canvas, list(np.stack([p2[sel], tips[sel]], 1).round().astype(np.int32)), False, colour,
-                          lw, cv2.LINE_AA)
-    # banner: title, then the legend with the count in each bin
-    font, fs = cv2.FONT_HERSHEY_SIMPLEX, 0.6
-    banner = np.full((64, canvas.shape[1], 3), 30, np.uint8)
-    cv2.putText(banner, title or f"{len(p1)} inliers", (10, 24), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
-    x = 10
-    labels = [f"< {DRAW_BINS_PX[0]:g} px", *(f"{lo:g}-{hi:g} px" for lo, hi in zip(DRAW_BINS_PX, DRAW_BINS_PX[1:],
-                                                                                 strict=False)),
-              f">= {DRAW_BINS_PX[-1]:g} px"]
-    head = f"residuals x{magnify:g} in image 2 (median {np.median(length) if len(length) else 0:.2f} px):"
-    cv2.putText(banner, head, (x, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
-    x += cv2.getTextSize(head, font, fs, 1)[0][0] + 14
-    for colour, label, count in zip(DRAW_COLOURS, labels, np.bincount(bins, minlength=4), strict=True):
-        cv2.line(banner, (x, 47), (x + 24, 47), colour, 3, cv2.LINE_AA)
-        text = f"{label} ({count})"
-        cv2.putText(banner, text, (x + 30, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
-        x += 30 + cv2.getTextSize(text, font, fs, 1)[0][0] + 18
-    note = f"{len(pick)} of {len(p1)} matches drawn as lines"
-    cv2.putText(banner, note, (canvas.shape[1] - cv2.getTextSize(note, font, fs, 1)[0][0] - 10, 24), font, fs,
-                (200, 200, 200), 1, cv2.LINE_AA)
-    return np.concatenate([banner, canvas], axis=0)
-
-
 def _as_image(img, k: int):
-    from .io.images import read_image
-
     if isinstance(img, (str, os.PathLike)):
         return read_image(img), os.fspath(img)
     name = f"image {k + 1}"
@@ -274,14 +195,12 @@ def _as_image(img, k: int):
     if arr.dtype != np.uint8:
         arr = np.clip(np.rint(arr), 0, 255).astype(np.uint8)
     if arr.ndim == 3:
-        import cv2
-
         arr = cv2.cvtColor(np.ascontiguousarray(arr), cv2.COLOR_BGR2GRAY if arr.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     return arr, name
 
 
 def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None,
-                      focal_px: float | None = None, model: str = "pan-tilt", tilt1: float = 0.0,
+                      focal_px: float | None = None, motion: str = "pan-tilt", tilt1: float = 0.0,
                       estimate_center: bool = False, features: str = "sift", fast: bool = False,
                       max_features: int | None = None, ratio: float = 0.8, image_size=None,
                       consistency: bool = True) -> RotationFit:
@@ -289,10 +208,14 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
 
     ``images``: arrays (gray or BGR) or paths; or give matched pixels ``pts1``, ``pts2`` (N, 2) instead.
     Intrinsics: ``intrinsics`` (known K), or ``focal_px`` (square pixels, principal point at the image
-    centre), or neither (the focal length is estimated). ``model``: ``pan`` / ``pan-tilt`` / ``full``;
+    centre), or neither (the focal length is estimated): decided once, by
+    :func:`ptzcal.geometry.rotation_fit.resolve_intrinsics`. ``motion``: ``pan`` / ``pan-tilt`` / ``full``;
     ``tilt1``: absolute tilt (radians) of the first image. With 3+ images every image is fitted
     relative to the first in one least-squares problem, and ``consistency`` compares the
     independent 1-3 fit with the composition of 1-2 and 2-3 (consecutive triples).
+
+    Steps: read the images (one size), match every pair (or take ``pts1``, ``pts2``), resolve the
+    intrinsics, fit (:func:`ptzcal.geometry.rotation_fit.fit_rotations`), check the consistency.
 
     Returns a :class:`ptzcal.geometry.rotation_fit.RotationFit`; ``fit.pan_deg`` is positive when the
     camera turned right, ``fit.tilt_deg`` when it turned up.
@@ -302,85 +225,101 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     >>> round(estimate_rotation(pts1=x, pts2=x + [0.0, 0.0], focal_px=800, image_size=(501, 501)).pan_deg, 9)
     0.0
     """
+    _check_choices(intrinsics, focal_px, motion, features, ratio)
+    if image_size is not None:
+        image_size = as_image_size(image_size)
+    grays, names = load_images(images)
+    if grays:
+        image_size = (grays[0].shape[1], grays[0].shape[0])
+    n_images = 2 if pts1 is not None or pts2 is not None else len(grays)
+    if estimate_center:  # refuse before detecting anything
+        check_center_estimable(n_images, motion, names[0] if len(grays) == 2 or pts1 is not None and names else None)
+    if pts1 is not None or pts2 is not None:
+        pairs = _pairs_from_points(pts1, pts2, grays)
+    else:
+        pairs = match_images(grays, names, features, max_features, fast, ratio)
+    if image_size is None:
+        if intrinsics is None or intrinsics.image_size is None:
+            raise InputError("image_size (width, height) is needed for matched points without images")
+        image_size = intrinsics.image_size
+    intrinsics, estimate_focal = resolve_intrinsics(intrinsics, focal_px, image_size)
+    source = names[0] if n_images == 2 and names else None
+    fit = fit_rotations(pairs, n_images, intrinsics, motion=motion, tilt1=tilt1, estimate_focal=estimate_focal,
+                        estimate_center=estimate_center, source=source)
+    if consistency and n_images > 2:
+        _add_consistency(fit, pairs, intrinsics, estimate_focal, motion, tilt1)
+    return fit
+
+
+def _check_choices(intrinsics, focal_px, motion, features, ratio) -> None:
+    """Refuse wrong arguments before any image is read."""
     if intrinsics is not None and focal_px is not None:
         raise InputError("give either intrinsics or focal_px, not both")
     if intrinsics is not None and not isinstance(intrinsics, Intrinsics):
         raise InputError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
     if focal_px is not None:
-        focal_px = as_positive(focal_px, "focal_px", "pixels")
-    if image_size is not None:
-        image_size = as_image_size(image_size)
-    as_choice(model, ("pan", "pan-tilt", "full"), "model")
+        as_positive(focal_px, "focal_px", "pixels")
+    as_choice(motion, MOTIONS, "motion")
     as_choice(features, FEATURES, "features")
+    if as_positive(ratio, "ratio") > 1:
+        raise InputError(f"ratio must be in (0, 1], got {ratio}")
+
+
+def load_images(images) -> tuple[list[np.ndarray], list[str]]:
+    """Gray uint8 arrays and names (file names, or "image k") of arrays or paths, all of one size."""
     grays, names = [], []
     for k, img in enumerate(images):
         g, name = _as_image(img, k)
         grays.append(g)
         names.append(name)
-    if grays:
-        sizes = {g.shape for g in grays}
-        if len(sizes) > 1:
-            desc = ", ".join(f"{n} is {g.shape[1]}x{g.shape[0]}" for n, g in zip(names, grays, strict=True))
-            raise InputError(f"images must all have the same size: {desc}")
-        image_size = (grays[0].shape[1], grays[0].shape[0])
-    if estimate_center:  # refuse before detecting anything
-        check_center_estimable(2 if pts1 is not None else len(grays), model,
-                               names[0] if len(grays) == 2 or pts1 is not None and names else None)
-    if pts1 is not None or pts2 is not None:
-        if pts1 is None or pts2 is None:
-            raise InputError("give both pts1 and pts2")
-        if len(grays) > 2:
-            raise InputError("matched points describe one pair: give at most two images with pts1, pts2")
-        pairs = [(0, 1, pts1, pts2)]
-        n_images = 2
-    else:
-        if len(grays) < 2:
-            raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
-        if as_positive(ratio, "ratio") > 1:
-            raise InputError(f"ratio must be in (0, 1], got {ratio}")
-        feats = _detect_all(grays, names, features, max_features, fast)
-        n_images = len(grays)
-        pairs = []
-        for i in range(n_images):
-            for j in range(i + 1, n_images):
-                p1, p2 = match(feats[i], feats[j], ratio)
-                # non-consecutive pairs may not overlap: use them only when they match well
-                if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
-                    pairs.append((i, j, p1, p2))
-                if j == i + 1 and len(p1) < MIN_MATCHES:
-                    where = names[0] if n_images == 2 else f"{names[i]} and {names[j]}"
-                    raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
-                                          "not overlap, or are featureless", source=where)
-    if image_size is None:
-        if intrinsics is None or intrinsics.image_size is None:
-            raise InputError("image_size (width, height) is needed for matched points without images")
-        image_size = intrinsics.image_size
-    w, h = as_image_size(image_size)
-    if focal_px is not None:
-        intrinsics = Intrinsics.from_focal(float(focal_px), w, h)
-    elif intrinsics is not None and intrinsics.image_size is None:
-        intrinsics = intrinsics.replace(image_width=w, image_height=h)
-    source = names[0] if n_images == 2 and names else None
-    if n_images == 2:
-        i, j, p1, p2 = pairs[0]
-        return fit_rotation(p1, p2, intrinsics, image_size=(w, h), model=model, tilt1=tilt1, source=source)
-    fit = fit_rotations(pairs, n_images, intrinsics, image_size=(w, h), model=model, tilt1=tilt1,
-                        estimate_center=estimate_center)
-    if consistency:
-        _add_consistency(fit, pairs, intrinsics, (w, h), model, tilt1)
-    return fit
+    if len({g.shape for g in grays}) > 1:
+        desc = ", ".join(f"{n} is {g.shape[1]}x{g.shape[0]}" for n, g in zip(names, grays, strict=True))
+        raise InputError(f"images must all have the same size: {desc}")
+    return grays, names
 
 
-def _detect_all(grays, names, features, max_features, fast) -> list[Features]:
+def _pairs_from_points(pts1, pts2, grays) -> list:
+    if pts1 is None or pts2 is None:
+        raise InputError("give both pts1 and pts2")
+    if len(grays) > 2:
+        raise InputError("matched points describe one pair: give at most two images with pts1, pts2")
+    return [(0, 1, pts1, pts2)]
+
+
+def match_images(grays, names, features: str = "sift", max_features: int | None = None, fast: bool = False,
+                 ratio: float = 0.8) -> list:
+    """Matched pixels ``(i, j, pts_i, pts_j)`` of every consecutive pair, and of pairs further apart that match well.
+
+    A consecutive pair with fewer than ``MIN_MATCHES`` matches is refused (EstimationError naming the images);
+    a pair further apart joins only with at least ``4 MIN_MATCHES`` matches (the images may not overlap).
+    """
+    if len(grays) < 2:
+        raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
+    feats = detect_all(grays, names, features, max_features, fast)
+    n_images = len(grays)
+    pairs = []
+    for i in range(n_images):
+        for j in range(i + 1, n_images):
+            p1, p2 = match(feats[i], feats[j], ratio)
+            if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
+                pairs.append((i, j, p1, p2))
+            if j == i + 1 and len(p1) < MIN_MATCHES:
+                where = names[0] if n_images == 2 else f"{names[i]} and {names[j]}"
+                raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
+                                      "not overlap, or are featureless", source=where)
+    return pairs
+
+
+def detect_all(grays, names, features: str = "sift", max_features: int | None = None,
+               fast: bool = False) -> list[Features]:
     """:func:`detect` on every image, two at a time: OpenCV releases the GIL, and SIFT's own threading
     keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
-    from concurrent.futures import ThreadPoolExecutor
-
     with ThreadPoolExecutor(max_workers=min(2, len(grays))) as pool:
         return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
 
 
-def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, tilt1) -> None:
+def _add_consistency(fit: RotationFit, pairs, intrinsics: Intrinsics, estimate_focal: bool, motion: str,
+                     tilt1: float) -> None:
     """Worst consecutive-triple residual of independent pair fits: R_ac vs R_bc R_ab."""
     by = {(i, j): (p1, p2) for i, j, p1, p2 in pairs}
     worst = None
@@ -390,7 +329,7 @@ def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, til
             continue
         # each pair fit starts from the jointly estimated absolute tilt of its first image
         t = [tilt1 + fit.images[k].tilt for k in (a, b, a)]
-        fits = [fit_rotation(*by[key], intrinsics, image_size=image_size, model=model, tilt1=tk)
+        fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
                 for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
         res = pairwise_consistency(*fits)
         if worst is None or res[0] > worst[0]:
@@ -398,10 +337,6 @@ def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, til
     if worst is not None:
         fit.consistency_residual, fit.consistency_se = worst
     else:
-        import warnings
-
-        from .errors import PtzcalWarning
-
         warnings.warn("no consistency check: images 1 and 3 (two apart) share too few matches", PtzcalWarning,
                       stacklevel=3)
 
@@ -409,9 +344,8 @@ def _add_consistency(fit: RotationFit, pairs, intrinsics, image_size, model, til
 def residual_vectors(fit: RotationFit, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inlier points of pair ``k`` and their residuals (prediction minus measurement), for drawing."""
     p = fit.pairs[k]
-    m = p["mask"]
-    return p["pts1"][m], p["pts2"][m], fit.residuals[k]
+    return p.inliers_i, p.inliers_j, fit.residuals[k]
 
 
-__all__ = ["FEATURES", "Features", "detect", "draw_matches", "estimate_rotation", "match", "residual_vectors",
-           "transfer"]
+__all__ = ["FEATURES", "Features", "detect", "detect_all", "estimate_rotation", "load_images", "match", "match_images",
+           "residual_vectors", "transfer"]

@@ -46,7 +46,7 @@ def test_rendered_pair_known_focal(photos, pan, tilt, first, photo):
 def test_rendered_pair_large_rotation_full_and_focal(photos, sign):
     # 30 deg with a wide lens (f 400 px: 77 deg field of view) keeps enough overlap
     view2, _ = render(photos["sf-pair"], 30.0 * sign, 0.0, 400.0)
-    fit = estimate_rotation(photos["sf-pair"], view2, model="full")
+    fit = estimate_rotation(photos["sf-pair"], view2, motion="full")
     assert abs(fit.pan_deg - 30.0 * sign) < 0.05 and abs(fit.tilt_deg) < 0.05 and abs(fit.roll_deg) < 0.05
     assert abs(fit.focal_px - 400.0) / 400.0 < 0.005
 
@@ -54,7 +54,7 @@ def test_rendered_pair_large_rotation_full_and_focal(photos, sign):
 def test_rendered_pair_pan_model_sign(photos):
     # camera turns right -> positive pan_deg (the rendering uses the convention, the fit must agree)
     view2, _ = render(photos["templering"], 2.0, 0.0, 900.0)
-    fit = estimate_rotation(photos["templering"], view2, focal_px=900.0, model="pan")
+    fit = estimate_rotation(photos["templering"], view2, focal_px=900.0, motion="pan")
     assert fit.pan_deg > 0 and abs(fit.pan_deg - 2.0) < 0.01
 
 
@@ -92,7 +92,7 @@ def test_different_sizes_and_unreadable(photos, tmp_path):
 def test_sf_pair_real(shared_data):
     # data README: focal near 2500 px, rotation near 8.7 deg mostly about the vertical axis, ~1.3 px RMS
     d = shared_data("sf-pair")
-    fit = estimate_rotation(d / "San_Francisco_2315.jpg", d / "San_Francisco_2316.jpg", model="full")
+    fit = estimate_rotation(d / "San_Francisco_2315.jpg", d / "San_Francisco_2316.jpg", motion="full")
     angle = np.degrees(np.linalg.norm([fit.pan, fit.tilt, fit.roll]))
     assert 2400 < fit.focal_px < 2600
     assert 8.3 < angle < 8.9 and abs(fit.pan_deg) > 8.0
@@ -103,7 +103,7 @@ def test_sf_pair_real(shared_data):
 def test_alcatraz_pair_refused(shared_data):
     d = shared_data("alcatraz-pair")
     with pytest.raises(EstimationError, match=r"rotation model leaves \d+\.\d px RMS.*camera moved"):
-        estimate_rotation(d / "alcatraz1.jpg", d / "alcatraz2.jpg", model="full", fast=True)
+        estimate_rotation(d / "alcatraz1.jpg", d / "alcatraz2.jpg", motion="full", fast=True)
 
 
 def test_panorama_three_images(shared_data):
@@ -111,13 +111,13 @@ def test_panorama_three_images(shared_data):
     d = shared_data("panorama-outdoor1")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fit = estimate_rotation(*[d / f"img{k}.jpg" for k in (1, 2, 3)], model="full", fast=True)
+        fit = estimate_rotation(*[d / f"img{k}.jpg" for k in (1, 2, 3)], motion="full", fast=True)
     assert 1250 < fit.focal_px < 1350 and fit.pure_rotation and fit.rms_px < 3.0
     a12 = np.degrees(np.linalg.norm(_rotvec(fit.images[1].R_1k)))
     a23 = np.degrees(np.linalg.norm(_rotvec(fit.images[2].R_1k @ fit.images[1].R_1k.T)))
     assert 30 < a12 < 34 and 27 < a23 < 31
     # the joint 1-2 and 2-3 agree with the independent pair fits within their standard errors
-    f23 = estimate_rotation(d / "img2.jpg", d / "img3.jpg", model="full", fast=True,
+    f23 = estimate_rotation(d / "img2.jpg", d / "img3.jpg", motion="full", fast=True,
                             tilt1=fit.images[1].tilt)
     R23_joint = fit.images[2].R_1k @ fit.images[1].R_1k.T
     diff = np.degrees(np.linalg.norm(_rotvec(R23_joint.T @ f23.R12)))

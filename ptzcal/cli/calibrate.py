@@ -21,7 +21,7 @@ def _draw_found(draw_dir, names, corners, model_points, result, board) -> None:
     import cv2
     import numpy as np
 
-    from ..chessboard import draw_corners
+    from ..drawing import draw_corners
     from ..io.atomic import write_png
     from ..io.images import read_image
 
@@ -78,8 +78,9 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
     """
     import numpy as np
 
-    from ..chessboard import board_points, corners_from_rows, detect_corners, draw_corners, parse_board, parse_length
+    from ..chessboard import board_points, corners_from_rows, detect_corners, parse_board, parse_length
     from ..chessboard import calibrate as run
+    from ..drawing import draw_corners
     from ..errors import InputError
     from ..io.atomic import write_png, write_text
     from ..io.camera_files import dumps_ptzcal, load_model, provenance

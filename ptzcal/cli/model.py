@@ -256,7 +256,7 @@ def show(model_file, plot_file, fmt):
     if plot_file:
         if len(m.zoom_table) < 1:
             raise InputError("has no zoom table (ptz.zoom) to plot", source=m.source, key="ptz.zoom")
-        from ..io.plot import plot_curve_png
+        from ..drawing import plot_curve_png
 
         lo, hi = m.zoom_range
         z = np.linspace(lo, hi, 400) if hi > lo else np.array([lo])

@@ -68,7 +68,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, e
         pts1, pts2 = read_matches(matches_file)
     source = matches_file or (images[0] if len(images) == 2 else None)
     try:
-        fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px, model=model,
+        fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px, motion=model,
                                 tilt1=np.radians(tilt_deg), estimate_center=estimate_center, features=features,
                                 fast=fast, max_features=max_features, ratio=ratio, image_size=image_size)
     except Exception as exc:
@@ -84,7 +84,8 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, e
 
 
 def _draw(fit, images, draw_file):
-    from ..features import draw_matches, residual_vectors
+    from ..drawing import draw_matches
+    from ..features import residual_vectors
     from ..io.atomic import write_png
     from ..io.images import read_image
 

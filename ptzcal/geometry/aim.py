@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import EstimationError, InputError
 from .camera import Intrinsics
-from .rotation_fit import rotation_homography
+from .homography import rotation_homography
 from .rotations import pose_angles, relative_rotation, wrap_angle
 from .validate import as_finite, as_float_array, as_image_size, as_points
 

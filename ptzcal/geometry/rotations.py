@@ -56,16 +56,19 @@ def Rz(a) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def base_from_camera(pan, tilt) -> np.ndarray:
+def base_from_camera(pan, tilt, roll=None) -> np.ndarray:
     """Camera-to-base rotation of the pan-tilt head, ``B(ψ, τ) = Ry(ψ) Rx(τ)`` (radians).
 
-    ``d_base = base_from_camera(pan, tilt) @ d_cam``. Its transpose maps base rays to camera rays.
+    ``d_base = base_from_camera(pan, tilt) @ d_cam``. Its transpose maps base rays to camera rays. With
+    ``roll`` ρ (a camera turned about its optical axis, as the ``full`` motion of a rotation fit estimates):
+    ``B = Ry(ψ) Rx(τ) Rz(ρ)``, positive ρ turning the image x axis towards the image y axis.
 
     >>> import numpy as np
     >>> np.round(base_from_camera(np.radians(90), 0) @ [0, 0, 1], 12)  # panned right: looks along +x
     array([1., 0., 0.])
     """
-    return Ry(pan) @ Rx(tilt)
+    B = Ry(pan) @ Rx(tilt)
+    return B if roll is None else B @ Rz(roll)
 
 
 def pose_angles(pose, name: str = "pose") -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
-from ..geometry.rotation_fit import rotation_homography
+from ..geometry.homography import rotation_homography
 from ..geometry.rotations import relative_rotation
 from ..geometry.validate import as_finite, as_positive
 

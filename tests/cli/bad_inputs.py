@@ -339,7 +339,7 @@ CORNER_ARGS = ("calibrate", "--corners", "v1.txt", "--corners", "v2.txt", "--cor
 
 def _rotation_matches(pan_deg=3.0, n=60, seed=3, pts1=None):
     from ptzcal.geometry.camera import Intrinsics
-    from ptzcal.geometry.rotation_fit import rotation_homography, transfer
+    from ptzcal.geometry.homography import rotation_homography, transfer
     from ptzcal.geometry.rotations import relative_rotation
 
     K = Intrinsics(fx=300.0, fy=300.0, ox=99.5, oy=99.5).K

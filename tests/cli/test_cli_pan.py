@@ -64,7 +64,7 @@ def test_pan_self_calibrated_full_yaml_and_draw(runner, cli, rendered, tmp_path)
 
 def test_pan_intrinsics_file_and_matches(runner, cli, tmp_path, rng):
     from ptzcal.geometry.camera import Intrinsics
-    from ptzcal.geometry.rotation_fit import rotation_homography, transfer
+    from ptzcal.geometry.homography import rotation_homography, transfer
     from ptzcal.geometry.rotations import relative_rotation
 
     cam = Intrinsics(fx=1000, fy=1010, ox=630, oy=470)

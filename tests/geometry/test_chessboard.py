@@ -76,7 +76,7 @@ def test_bad_arguments_say_what_they_got(call, message):
 
 
 def test_drawn_marks_scale_with_the_image():
-    from ptzcal.chessboard import draw_corners
+    from ptzcal.drawing import draw_corners
 
     small = cv2.GaussianBlur(drawn_board(), (5, 5), 1.0)
     corners = detect_corners(small, (9, 6))

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from ptzcal import features
 from ptzcal.errors import DegenerateDataError, EstimationError, InputError
+from ptzcal.geometry import homography as hg
 from ptzcal.geometry import rotation_fit as rf
 from ptzcal.geometry.camera import Intrinsics
 from ptzcal.geometry.rotations import relative_rotation, rotation_from_rotvec
@@ -25,7 +26,7 @@ W, H = 640, 480
 CAM = Intrinsics.from_focal(700.0, W, H)
 _rng = np.random.default_rng(7)
 X1 = _rng.uniform([0, 0], [W, H], (60, 2))
-X2 = rf.transfer(rf.rotation_homography(CAM.K, relative_rotation(0, 0, np.radians(4), np.radians(2))), X1)
+X2 = hg.transfer(hg.rotation_homography(CAM.K, relative_rotation(0, 0, np.radians(4), np.radians(2))), X1)
 
 
 def check_fit(fit) -> None:
@@ -47,17 +48,17 @@ def check_fit(fit) -> None:
 # --------------------------------------------------------------------------------------------------
 
 CASES = {
-    "fit_rotation": (rf.fit_rotation, (X1, X2, None), dict(image_size=(W, H), model="pan-tilt", tilt1=0.0,
+    "fit_rotation": (rf.fit_rotation, (X1, X2, None), dict(image_size=(W, H), motion="pan-tilt", tilt1=0.0,
                                                              systematic_px=0.01)),
-    "fit_rotation_known_K": (rf.fit_rotation, (X1, X2, CAM), dict(model="full")),
-    "fit_rotations": (rf.fit_rotations, ([(0, 1, X1, X2)], 2, CAM), dict(model="pan-tilt")),
-    "robust_homography": (rf.robust_homography, (X1, X2, (320.0, 240.0)), dict(threshold_px=3.0)),
-    "focal_grid_search": (rf.focal_grid_search, (rf.rotation_homography(CAM.K, rotation_from_rotvec([0.02, 0.05, 0])),
+    "fit_rotation_known_K": (rf.fit_rotation, (X1, X2, CAM), dict(motion="full")),
+    "fit_rotations": (rf.fit_rotations, ([(0, 1, X1, X2)], 2, CAM), dict(motion="pan-tilt")),
+    "robust_homography": (hg.robust_homography, (X1, X2, (320.0, 240.0)), dict(threshold_px=3.0)),
+    "focal_grid_search": (hg.focal_grid_search, (hg.rotation_homography(CAM.K, rotation_from_rotvec([0.02, 0.05, 0])),
                                                  (CAM.ox, CAM.oy), W), dict(lo=0.2, hi=20.0, n=400)),
     "head_angles_from_rotation": (rf.head_angles_from_rotation, (rotation_from_rotvec([0.1, 0.2, 0.0]),),
                                   dict(tilt1=0.3)),
     "estimate_rotation": (features.estimate_rotation, (), dict(pts1=X1, pts2=X2, focal_px=None, image_size=(W, H),
-                                                               model="pan-tilt", tilt1=0.0)),
+                                                               motion="pan-tilt", tilt1=0.0)),
 }
 
 
@@ -100,26 +101,26 @@ def degenerate_matches(draw):
         x2 = x1.copy()
     elif kind == "roll_only":
         R = rotation_from_rotvec([0, 0, np.radians(draw(st.floats(-30, 30)))])
-        x2 = rf.transfer(rf.rotation_homography(CAM.K, R), x1)
+        x2 = hg.transfer(hg.rotation_homography(CAM.K, R), x1)
     elif kind == "mirrored_u":
         x2 = np.column_stack([W - 1 - x1[:, 0], x1[:, 1]])
     elif kind == "mirrored_v":
-        x2 = rf.transfer(rf.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0)), x1)
+        x2 = hg.transfer(hg.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0)), x1)
         x2[:, 1] = H - 1 - x2[:, 1]
     elif kind == "collinear":
         t = rng.uniform(0, 1, n)
         x1 = np.column_stack([t * W, t * H * 0.5 + 10])
-        x2 = rf.transfer(rf.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0.02)), x1)
+        x2 = hg.transfer(hg.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0.02)), x1)
     elif kind == "duplicated":
         x1 = np.repeat(x1[:2], n // 2 + 4, axis=0)
-        x2 = rf.transfer(rf.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0.02)), x1)
+        x2 = hg.transfer(hg.rotation_homography(CAM.K, relative_rotation(0, 0, 0.05, 0.02)), x1)
     elif kind == "random":
         x2 = rng.uniform([0, 0], [W, H], (n, 2))
     elif kind == "one_point":
         x1[:] = x1[0]
         x2 = x1 + 5.0
     elif kind == "tiny_rotation":
-        x2 = rf.transfer(rf.rotation_homography(CAM.K, relative_rotation(0, 0, 1e-7, 0)), x1)
+        x2 = hg.transfer(hg.rotation_homography(CAM.K, relative_rotation(0, 0, 1e-7, 0)), x1)
     elif kind == "huge_coordinates":
         x1, x2 = x1 * 1e150, x1 * 1e150 + 1.0
     else:  # a translation of the image: no rotation about the centre does that exactly at the edges
@@ -132,7 +133,7 @@ def degenerate_matches(draw):
 @settings(deadline=None, max_examples=40)  # robust fits: ~20 ms each
 def test_self_calibration_on_degenerate_matches(case, model):
     x1, x2, kind = case
-    fit, err = call_api(rf.fit_rotation, x1, x2, None, image_size=(W, H), model=model)
+    fit, err = call_api(rf.fit_rotation, x1, x2, None, image_size=(W, H), motion=model)
     if kind in ("zero_rotation", "roll_only", "tiny_rotation", "one_point", "duplicated", "random",
                 "huge_coordinates"):
         assert err is not None, f"{kind}: a focal length of {fit.focal_px if fit else None} px from no information"
@@ -146,16 +147,16 @@ def test_self_calibration_on_degenerate_matches(case, model):
 def test_zero_rotation_and_roll_only_say_why():
     with pytest.raises(DegenerateDataError, match="too small"):
         rf.fit_rotation(X1, X1, None, image_size=(W, H))
-    x2 = rf.transfer(rf.rotation_homography(CAM.K, rotation_from_rotvec([0, 0, 0.2])), X1)
+    x2 = hg.transfer(hg.rotation_homography(CAM.K, rotation_from_rotvec([0, 0, 0.2])), X1)
     with pytest.raises((DegenerateDataError, EstimationError), match="optical axis|too small|roll"):
-        rf.fit_rotation(X1, x2, None, image_size=(W, H), model="full")
+        rf.fit_rotation(X1, x2, None, image_size=(W, H), motion="full")
 
 
 def test_mirrored_image_never_gives_a_focal_length():
     x2 = np.column_stack([W - 1 - X1[:, 0], X1[:, 1]])
     for model in ("pan", "pan-tilt", "full"):
         with pytest.raises((EstimationError, DegenerateDataError)):
-            rf.fit_rotation(X1, x2, None, image_size=(W, H), model=model)
+            rf.fit_rotation(X1, x2, None, image_size=(W, H), motion=model)
 
 
 @given(tilt1=st.sampled_from([np.radians(95), np.radians(-120), np.pi, 10.0, np.nan, np.inf, 1e300]))
@@ -169,7 +170,7 @@ def test_tilt_beyond_90_degrees(tilt1):
 
 @given(H_=float_arrays((3, 3), lo=-3, hi=3), width=st.sampled_from([640.0, 1e-300, 1e300, 0.0, -5.0, np.nan]))
 def test_focal_grid_search_any_homography(H_, width):
-    f, err = call_api(rf.focal_grid_search, H_, (320.0, 240.0), width)
+    f, err = call_api(hg.focal_grid_search, H_, (320.0, 240.0), width)
     if f is not None:
         assert np.isfinite(f) and f > 0
 

@@ -9,16 +9,14 @@ from hypothesis import strategies as st
 
 from ptzcal.errors import DegenerateDataError, EstimationError, InputError
 from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.homography import rotation_homography, transfer
 from ptzcal.geometry.rotation_fit import (
     fit_rotation,
     fit_rotations,
     head_angles_from_rotation,
-    head_bases,
     pairwise_consistency,
-    rotation_homography,
-    transfer,
 )
-from ptzcal.geometry.rotations import relative_rotation
+from ptzcal.geometry.rotations import base_from_camera, relative_rotation
 
 W, H = 1280, 960
 CAM = Intrinsics.from_focal(1100.0, W, H)
@@ -26,7 +24,8 @@ NOISE = 0.3
 
 
 def pose_rotation(pan_deg, tilt_deg, roll_deg, tilt1_deg):
-    B = head_bases(np.radians([0.0, pan_deg]), np.radians([tilt1_deg, tilt1_deg + tilt_deg]), np.radians([0, roll_deg]))
+    B = base_from_camera(np.radians([0.0, pan_deg]), np.radians([tilt1_deg, tilt1_deg + tilt_deg]),
+                         np.radians([0, roll_deg]))
     return B[1].T @ B[0]
 
 
@@ -55,7 +54,7 @@ def test_known_K_recovers_angles(rng, model, size_deg, tilt1_deg):
     truth = np.array([a, b, c]) * size_deg
     R = pose_rotation(*truth, tilt1_deg)
     x1, x2 = matches(rng, R, cam)
-    fit = fit_rotation(x1, x2, cam, model=model, tilt1=np.radians(tilt1_deg))
+    fit = fit_rotation(x1, x2, cam, motion=model, tilt1=np.radians(tilt1_deg))
     got = np.degrees([fit.pan, fit.tilt, fit.roll])
     se = np.degrees([fit.images[1].pan_se, fit.images[1].tilt_se or 0, fit.images[1].roll_se or 0])
     k = {"pan": 1, "pan-tilt": 2, "full": 3}[model]
@@ -71,7 +70,7 @@ def test_focal_self_calibration(rng, model, sign):
     truth = np.array([20.0, 8.0, 3.0 if model == "full" else 0.0]) * sign
     R = pose_rotation(*truth, 10.0)
     x1, x2 = matches(rng, R)
-    fit = fit_rotation(x1, x2, None, image_size=(W, H), model=model, tilt1=np.radians(10))
+    fit = fit_rotation(x1, x2, None, image_size=(W, H), motion=model, tilt1=np.radians(10))
     f_se = fit.standard_errors["focal_px"]
     assert fit.focal_estimated
     assert abs(fit.focal_px - 1100.0) <= 5 * f_se and f_se < 5.0
@@ -83,14 +82,14 @@ def test_sign_pan_right_is_positive(rng):
     # (near the centre a small pan is a shift: the scene moves left when the camera turns right)
     x1 = rng.uniform([560, 400], [720, 560], (50, 2))
     x2 = x1 - [20.0, 0.0]
-    fit = fit_rotation(x1, x2, CAM, model="pan")
+    fit = fit_rotation(x1, x2, CAM, motion="pan")
     assert fit.pan_deg > 0 and abs(fit.pan_deg - np.degrees(np.arctan(20 / 1100))) < 0.02
 
 
 def test_sign_tilt_up_is_positive(rng):
     x1 = rng.uniform([560, 400], [720, 560], (50, 2))
     x2 = x1 + [0.0, 20.0]  # scene moves down when the camera turns up
-    fit = fit_rotation(x1, x2, CAM, model="pan-tilt")
+    fit = fit_rotation(x1, x2, CAM, motion="pan-tilt")
     assert fit.tilt_deg > 0 and abs(fit.tilt_deg - np.degrees(np.arctan(20 / 1100))) < 0.02
     assert abs(fit.pan_deg) < 0.01
 
@@ -103,12 +102,12 @@ def test_sign_roll_clockwise_is_positive(rng):
     d1, d2 = x1 - c, x2 - c
     turn = np.median(np.arctan2(d2[:, 1], d2[:, 0]) - np.arctan2(d1[:, 1], d1[:, 0]))
     assert turn < 0  # v points down, so a negative angle is counterclockwise on screen
-    assert abs(fit_rotation(x1, x2, CAM, model="full").roll_deg - 2.0) < 0.01
+    assert abs(fit_rotation(x1, x2, CAM, motion="full").roll_deg - 2.0) < 0.01
 
 
 @settings(deadline=None)
 @given(st.floats(-170, 170), st.floats(-55, 55), st.floats(-60, 60), st.floats(-30, 30))
-def test_head_angles_invert_head_bases(pan, tilt, roll, tilt1):
+def test_head_angles_invert_base_from_camera(pan, tilt, roll, tilt1):
     # defined for an absolute tilt inside (-90, 90) deg: |tilt1 + tilt| <= 85 here
     R = pose_rotation(pan, tilt, roll, tilt1)
     got = np.degrees(head_angles_from_rotation(R, np.radians(tilt1)))
@@ -152,15 +151,15 @@ def test_bad_input():
         fit_rotation(x, x, CAM)
     with pytest.raises(InputError, match=r"shape \(N, 2\)"):
         fit_rotation(np.zeros((10, 3)), np.zeros((10, 3)), CAM)
-    with pytest.raises(InputError, match="model must be one of"):
-        fit_rotation(np.zeros((10, 2)), np.zeros((10, 2)), CAM, model="tilt")
+    with pytest.raises(InputError, match="motion must be one of"):
+        fit_rotation(np.zeros((10, 2)), np.zeros((10, 2)), CAM, motion="tilt")
     with pytest.raises(InputError, match="image_size"):
         fit_rotation(np.zeros((10, 2)), np.zeros((10, 2)), None)
 
 
 def three_views(rng, cam, poses, tilt1=0.0):
     """Matches between every pair of three images with absolute head poses (deg) ``poses``."""
-    B = head_bases(*np.radians(np.array(poses).T))
+    B = base_from_camera(*np.radians(np.array(poses).T))
     pairs = []
     for i, j in [(0, 1), (1, 2), (0, 2)]:
         x1, x2 = matches(rng, B[j].T @ B[i], cam, n=250)
@@ -171,7 +170,7 @@ def three_views(rng, cam, poses, tilt1=0.0):
 def test_three_images_joint_with_principal_point(rng):
     cam = Intrinsics(fx=900, fy=900, ox=660, oy=455, image_width=W, image_height=H)
     pairs, B = three_views(rng, cam, [(0, 0, 0), (15, 5, 1), (8, 15, -1)])
-    fit = fit_rotations(pairs, 3, None, image_size=(W, H), model="full", estimate_center=True)
+    fit = fit_rotations(pairs, 3, None, image_size=(W, H), motion="full", estimate_center=True)
     se = fit.standard_errors
     assert abs(fit.focal_px - 900) <= 5 * se["focal_px"]
     assert abs(fit.intrinsics.ox - 660) <= 5 * se["ox"] and abs(fit.intrinsics.oy - 455) <= 5 * se["oy"]
@@ -183,7 +182,7 @@ def test_three_images_joint_with_principal_point(rng):
 def test_single_axis_principal_point_is_degenerate(rng):
     pairs, _ = three_views(rng, CAM, [(0, 0, 0), (10, 0, 0), (20, 0, 0)])
     with pytest.raises(DegenerateDataError, match="one axis"):
-        fit_rotations(pairs, 3, None, image_size=(W, H), model="pan-tilt", estimate_center=True)
+        fit_rotations(pairs, 3, None, image_size=(W, H), motion="pan-tilt", estimate_center=True)
     with pytest.raises(DegenerateDataError, match="principal point"):
         fit_rotations(pairs[:1], 2, None, image_size=(W, H), estimate_center=True)
 
@@ -255,10 +254,10 @@ def _pivot_matches(rng, n=120, pivot_m=0.3, depth_m=(0.2, 2.0), pan_deg=10.0):
 def test_parallax_of_a_close_scene_is_refused_not_a_wrong_angle(seed):
     x1, x2 = _pivot_matches(np.random.default_rng(seed))
     with pytest.raises(EstimationError, match=r"m\.txt: .*rotation model leaves.*too close"):
-        fit_rotation(x1, x2, CAM, model="pan", source="m.txt")
+        fit_rotation(x1, x2, CAM, motion="pan", source="m.txt")
     # the same head with a distant scene: parallax below the threshold, the pan is right
     x1, x2 = _pivot_matches(np.random.default_rng(seed), depth_m=(50.0, 200.0))
-    fit = fit_rotation(x1, x2, CAM, model="pan")
+    fit = fit_rotation(x1, x2, CAM, motion="pan")
     assert abs(fit.pan_deg - 10.0) < 0.05, fit.pan_deg
 
 
@@ -300,7 +299,7 @@ def test_two_depth_layers_are_refused_as_parallax(tmp_path):
     cli_matches(kind="close")(tmp_path)
     x = np.loadtxt(tmp_path / "m.txt", skiprows=1)
     with pytest.raises(EstimationError, match=r"two different homographies \(25 and 1\d matches.*too close"):
-        fit_rotation(x[:, :2], x[:, 2:], Intrinsics.from_focal(300.0, 200, 200), model="pan")
+        fit_rotation(x[:, :2], x[:, 2:], Intrinsics.from_focal(300.0, 200, 200), motion="pan")
 
 
 def test_an_absurd_systematic_floor_is_refused():
@@ -309,3 +308,12 @@ def test_an_absurd_systematic_floor_is_refused():
     cam = Intrinsics(fx=300, fy=300, ox=99.5, oy=99.5, image_width=200, image_height=200)
     with pytest.raises(InputError, match="systematic_px must be at most 1e\\+06 px, got 1e\\+300"):
         fit_rotation(pts, pts + 1.0, cam, systematic_px=1e300)
+
+
+@pytest.mark.parametrize("name", ["ptzcal.geometry.rotation_fit", "ptzcal.features"])
+def test_docstring_examples_of_the_pan_modules(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0

@@ -1,0 +1,227 @@
+"""The pictures ptzcal draws for a person to look at: matches and residuals, chessboard corners, line plots.
+
+Pure functions returning BGR uint8 images (OpenCV drawing, no matplotlib), plus :func:`plot_curve_png`,
+which writes a plot atomically.
+
+- :func:`draw_matches`: two images side by side, the inlier matches and their magnified residuals (``pan --draw``);
+- :func:`draw_corners`: detected chessboard corners and reprojection errors (``calibrate --draw``);
+- :func:`render_curve` / :func:`plot_curve_png`: one curve and its measured points (``model show --plot``).
+
+Example
+-------
+>>> nice_ticks(1436.0, 4137.0).tolist()
+[1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0]
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .io.atomic import write_png
+
+# ------------------------------------------------------------------------------- matches (pan --draw)
+#: --draw: residual magnitude bins (px) and their BGR colours (green, yellow, orange, red)
+DRAW_BINS_PX = (0.5, 1.0, 2.0)
+DRAW_COLOURS = ((80, 210, 60), (40, 220, 240), (0, 140, 255), (40, 40, 235))
+
+
+def draw_matches(image1: np.ndarray, image2: np.ndarray, pts1, pts2, residuals, magnify: float = 20.0,
+                 max_width: int = 2400, max_lines: int = 150, title: str | None = None) -> np.ndarray:
+    """A BGR picture of a fit for a person: the two images side by side (slightly dimmed), every inlier
+    marked in both, a spatially spread subset of at most ``max_lines`` matches as thin translucent
+    lines, and in image 2 every residual vector (model prediction minus measurement) magnified
+    ``magnify`` times, coloured by its length (green < 0.5 px, yellow < 1, orange < 2, red >= 2 px).
+    A banner holds ``title`` and a legend; the picture is at most ``max_width`` pixels wide.
+    """
+    def bgr(im):
+        return cv2.cvtColor(im, cv2.COLOR_GRAY2BGR) if im.ndim == 2 else im.copy()
+
+    a, b = bgr(image1), bgr(image2)
+    gap = max(4, a.shape[1] // 200)
+    h = max(a.shape[0], b.shape[0])
+    canvas = np.full((h, a.shape[1] + gap + b.shape[1], 3), 255, np.uint8)
+    canvas[:a.shape[0], :a.shape[1]] = a
+    canvas[:b.shape[0], a.shape[1] + gap:] = b
+    s = min(1.0, max_width / canvas.shape[1])
+    if s < 1.0:
+        canvas = cv2.resize(canvas, (round(canvas.shape[1] * s), round(canvas.shape[0] * s)),
+                            interpolation=cv2.INTER_AREA)
+    canvas = cv2.addWeighted(canvas, 0.7, np.zeros_like(canvas), 0.0, 20.0)  # dim: the overlay stands out
+    pts1, pts2, res = (np.asarray(x, dtype=np.float64).reshape(-1, 2) for x in (pts1, pts2, residuals))
+    off = np.array([a.shape[1] + gap, 0.0])
+    p1, p2 = pts1 * s, (pts2 + off) * s
+    # match lines: one per cell of a 16 x 12 grid over image 1 (spread over the picture), at most max_lines
+    cell = np.floor(pts1 / np.maximum([a.shape[1] / 16, a.shape[0] / 12], 1)).astype(int)
+    _, pick = np.unique(cell[:, 0] * 1000 + cell[:, 1], return_index=True)
+    pick = pick[np.linspace(0, len(pick) - 1, min(max_lines, len(pick))).astype(int)] if len(pick) else pick
+    overlay = canvas.copy()
+    cv2.polylines(overlay, list(np.stack([p1[pick], p2[pick]], 1).round().astype(np.int32)), False,
+                  (255, 200, 80), 1, cv2.LINE_AA)
+    canvas = cv2.addWeighted(overlay, 0.55, canvas, 0.45, 0.0)
+    # every inlier: a small cross in both images
+    r = 2
+    for p in (p1, p2):
+        q = p.round().astype(np.int32)
+        ticks = np.concatenate([np.stack([q - [r, 0], q + [r, 0]], 1), np.stack([q - [0, r], q + [0, r]], 1)])
+        cv2.polylines(canvas, list(ticks), False, (255, 255, 255), 1, cv2.LINE_AA)
+    # residual vectors by length bin
+    length = np.hypot(res[:, 0], res[:, 1])
+    bins = np.digitize(length, DRAW_BINS_PX)
+    tips = p2 + res * magnify * s
+    lw = max(1, round(2 * s))
+    for k, colour in enumerate(DRAW_COLOURS):
+        sel = bins == k
+        if sel.any():
+            cv2.polylines(canvas, list(np.stack([p2[sel], tips[sel]], 1).round().astype(np.int32)), False, colour,
+                          lw, cv2.LINE_AA)
+    # banner: title, then the legend with the count in each bin
+    font, fs = cv2.FONT_HERSHEY_SIMPLEX, 0.6
+    banner = np.full((64, canvas.shape[1], 3), 30, np.uint8)
+    cv2.putText(banner, title or f"{len(p1)} inliers", (10, 24), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+    x = 10
+    labels = [f"< {DRAW_BINS_PX[0]:g} px", *(f"{lo:g}-{hi:g} px" for lo, hi in zip(DRAW_BINS_PX, DRAW_BINS_PX[1:],
+                                                                                 strict=False)),
+              f">= {DRAW_BINS_PX[-1]:g} px"]
+    head = f"residuals x{magnify:g} in image 2 (median {np.median(length) if len(length) else 0:.2f} px):"
+    cv2.putText(banner, head, (x, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+    x += cv2.getTextSize(head, font, fs, 1)[0][0] + 14
+    for colour, label, count in zip(DRAW_COLOURS, labels, np.bincount(bins, minlength=4), strict=True):
+        cv2.line(banner, (x, 47), (x + 24, 47), colour, 3, cv2.LINE_AA)
+        text = f"{label} ({count})"
+        cv2.putText(banner, text, (x + 30, 52), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+        x += 30 + cv2.getTextSize(text, font, fs, 1)[0][0] + 18
+    note = f"{len(pick)} of {len(p1)} matches drawn as lines"
+    cv2.putText(banner, note, (canvas.shape[1] - cv2.getTextSize(note, font, fs, 1)[0][0] - 10, 24), font, fs,
+                (200, 200, 200), 1, cv2.LINE_AA)
+    return np.concatenate([banner, canvas], axis=0)
+
+
+# ------------------------------------------------------------------------- corners (calibrate --draw)
+def _draw_rows(out: np.ndarray, board: tuple[int, int], corners: np.ndarray, s: int) -> None:
+    """drawChessboardCorners' picture with lines and marks ``s`` times thicker: each row of corners in its own
+    colour (red to blue), joined in detection order, a cross on every corner."""
+    cols, rows = board
+    hues = np.linspace(0, 120, rows, endpoint=True).astype(np.uint8)  # OpenCV hue: red .. blue
+    colours = cv2.cvtColor(np.stack([hues, np.full(rows, 255, np.uint8), np.full(rows, 230, np.uint8)], 1)
+                           .reshape(-1, 1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
+    r = 5 * s
+    for k in range(rows):  # one polyline call per row of the board (a handful), not per corner
+        row = corners[k * cols:(k + 1) * cols]
+        colour = tuple(int(c) for c in colours[k])
+        cv2.polylines(out, [row.round().astype(np.int32)], False, colour, s, cv2.LINE_AA)
+        arms = np.concatenate([np.stack([row - (r, 0), row + (r, 0)], 1), np.stack([row - (0, r), row + (0, r)], 1)])
+        cv2.polylines(out, list(arms.round().astype(np.int32)), False, colour, s, cv2.LINE_AA)
+    if rows > 1:  # the jump from the end of one row to the start of the next, as OpenCV draws it
+        jumps = np.stack([corners[cols - 1:-1:cols], corners[cols::cols]], 1).round().astype(np.int32)
+        cv2.polylines(out, list(jumps), False, (200, 200, 200), s, cv2.LINE_AA)
+
+
+def draw_corners(image: np.ndarray, board: tuple[int, int], corners: np.ndarray | None,
+                 reprojected: np.ndarray | None = None, caption: str | None = None,
+                 error_scale: float = 20.0) -> np.ndarray:
+    """A BGR copy of ``image`` with the detected corners drawn for a person to check.
+
+    ``corners`` (N, 2) px are drawn with ``cv2.drawChessboardCorners`` (coloured rows joined in detection
+    order, so a flipped or shifted board shows), or "board not found" when None. With ``reprojected``
+    (N, 2) px (the calibrated camera's projection of the model points), each reprojection error is drawn
+    as a magenta line from the corner, ``error_scale`` times longer than it is (errors are sub-pixel). A
+    ``caption`` is written on a dark band at the top. Marks scale with the image (about 1 px per 800 px).
+
+    Example: ``draw_corners(gray, (9, 6), corners, projected, "left01.jpg: RMS 0.19 px")`` -> (H, W, 3) uint8.
+    """
+    out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
+    h, w = out.shape[:2]
+    s = max(1, round(max(h, w) / 800))  # line thickness / font scale for big images
+    if corners is not None:
+        if s == 1:
+            cv2.drawChessboardCorners(out, board, corners.reshape(-1, 1, 2).astype(np.float32), True)
+        else:  # OpenCV's marks are a few pixels whatever the image: draw the same picture scaled by s
+            _draw_rows(out, board, corners.reshape(-1, 2), s)
+        if reprojected is not None:
+            c = corners.reshape(-1, 2)
+            tips = c + error_scale * (np.asarray(reprojected, dtype=np.float64).reshape(-1, 2) - c)
+            segs = np.stack([c, tips], axis=1).round().astype(np.int32)  # (N, 2, 2): one segment per corner
+            cv2.polylines(out, list(segs), False, (255, 0, 255), s + 1, cv2.LINE_AA)
+    else:
+        caption = (caption + ": " if caption else "") + f"{board[0]}x{board[1]} board not found"
+    if caption:
+        scale = 0.6 * s
+        (tw, th), base = cv2.getTextSize(caption, cv2.FONT_HERSHEY_SIMPLEX, scale, s)
+        band = th + base + 12 * s
+        out[:band] = (out[:band] * 0.35).astype(np.uint8)  # darken the band under the text
+        colour = (255, 255, 255) if corners is not None else (80, 80, 255)
+        cv2.putText(out, caption, (8 * s, 6 * s + th), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, s, cv2.LINE_AA)
+    return out
+
+
+# ------------------------------------------------------------------------------------------- line plots
+def nice_ticks(lo: float, hi: float, count: int = 6) -> np.ndarray:
+    """Round tick values covering [lo, hi] with about ``count`` steps of 1, 2 or 5 x 10^k.
+
+    >>> nice_ticks(1436.0, 4137.0).tolist()
+    [1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0]
+    """
+    if hi <= lo:
+        hi = lo + (abs(lo) or 1.0)
+    raw = (hi - lo) / max(count, 1)
+    mag = 10.0 ** np.floor(np.log10(raw))
+    step = mag * min((m for m in (1, 2, 5, 10) if m * mag >= raw), default=10)
+    start = np.ceil(lo / step - 1e-9) * step
+    ticks = np.arange(start, hi + step * 1e-9, step)
+    return np.round(ticks / step) * step + 0.0  # + 0.0: no '-0' label
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.6g}" if abs(v) < 1e5 else f"{v:.3g}"
+
+
+def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = "", xlabel: str = "",
+                 ylabel: str = "", size: tuple[int, int] = (800, 500)) -> np.ndarray:
+    """A BGR uint8 image of the curve (blue line) and points (red dots) with axes, ticks and labels."""
+    w, h = size
+    img = np.full((h, w, 3), 255, np.uint8)
+    left, right, top, bottom = 90, 25, 45, 60
+    xs = np.concatenate([np.ravel(x_curve), np.ravel(x_points if x_points is not None else [])])
+    ys = np.concatenate([np.ravel(y_curve), np.ravel(y_points if y_points is not None else [])])
+    # 4% margins so the end points (dots) sit inside the frame, not on it
+    xpad = 0.04 * (np.ptp(xs) or abs(xs[0]) or 1.0)
+    ypad = 0.04 * (np.ptp(ys) or abs(ys[0]) or 1.0)
+    x0, x1 = xs.min() - xpad, xs.max() + xpad
+    y0, y1 = ys.min() - ypad, ys.max() + ypad
+    xt, yt = nice_ticks(x0, x1), nice_ticks(y0, y1)
+
+    def to_px(x, y):
+        u = left + (np.asarray(x, float) - x0) / (x1 - x0) * (w - left - right)
+        v = h - bottom - (np.asarray(y, float) - y0) / (y1 - y0) * (h - top - bottom)
+        return np.stack([u, v], -1)
+
+    black, grey, font = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX
+    for t in xt:
+        (u, v0), (_, v1) = to_px(t, y0), to_px(t, y1)
+        cv2.line(img, (int(u), int(v0)), (int(u), int(v1)), grey, 1)
+        cv2.line(img, (int(u), int(v0)), (int(u), int(v0) + 6), black, 1)
+        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
+        cv2.putText(img, _fmt(t), (int(u) - tw // 2, int(v0) + 22), font, 0.45, black, 1, cv2.LINE_AA)
+    for t in yt:
+        (u0, v), (u1, _) = to_px(x0, t), to_px(x1, t)
+        cv2.line(img, (int(u0), int(v)), (int(u1), int(v)), grey, 1)
+        cv2.line(img, (int(u0) - 6, int(v)), (int(u0), int(v)), black, 1)
+        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
+        cv2.putText(img, _fmt(t), (int(u0) - 10 - tw, int(v) + 5), font, 0.45, black, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
+    curve = to_px(x_curve, y_curve).round().astype(np.int32).reshape(-1, 1, 2)
+    cv2.polylines(img, [curve], False, (200, 80, 0), 2, cv2.LINE_AA)
+    if x_points is not None:
+        for u, v in to_px(x_points, y_points).round().astype(int):  # a few table steps
+            cv2.circle(img, (int(u), int(v)), 5, (0, 0, 220), -1, cv2.LINE_AA)
+    cv2.putText(img, title, (left, 28), font, 0.65, black, 1, cv2.LINE_AA)
+    (tw, _), _ = cv2.getTextSize(xlabel, font, 0.55, 1)
+    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - 15), font, 0.55, black, 1, cv2.LINE_AA)
+    cv2.putText(img, ylabel, (5, top - 12), font, 0.5, black, 1, cv2.LINE_AA)
+    return img
+
+
+def plot_curve_png(path, x_curve, y_curve, x_points=None, y_points=None, **kw) -> None:
+    """Draw :func:`render_curve` and write it to ``path`` atomically."""
+    write_png(path, render_curve(x_curve, y_curve, x_points, y_points, **kw))
