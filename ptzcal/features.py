@@ -35,6 +35,7 @@ from .geometry.rotation_fit import (
     MOTIONS,
     RotationFit,
     check_center_estimable,
+    distorted_pixels,
     fit_rotation,
     fit_rotations,
     pairwise_consistency,
@@ -230,7 +231,10 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
         image_size = as_image_size(image_size)
     grays, names = load_images(images)
     if grays:
-        image_size = (grays[0].shape[1], grays[0].shape[0])
+        size = (grays[0].shape[1], grays[0].shape[0])
+        if image_size is not None and tuple(image_size) != size:
+            raise InputError(f"image_size is {image_size[0]}x{image_size[1]}, but {names[0]} is {size[0]}x{size[1]}")
+        image_size = size
     n_images = 2 if pts1 is not None or pts2 is not None else len(grays)
     if estimate_center:  # refuse before detecting anything
         check_center_estimable(n_images, motion, names[0] if len(grays) == 2 or pts1 is not None and names else None)
@@ -247,7 +251,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     fit = fit_rotations(pairs, n_images, intrinsics, motion=motion, tilt1=tilt1, estimate_focal=estimate_focal,
                         estimate_center=estimate_center, source=source)
     if consistency and n_images > 2:
-        _add_consistency(fit, pairs, intrinsics, estimate_focal, motion, tilt1)
+        _add_consistency(fit, pairs, names, intrinsics, estimate_focal, motion, tilt1)
     return fit
 
 
@@ -318,33 +322,50 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
         return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
 
 
-def _add_consistency(fit: RotationFit, pairs, intrinsics: Intrinsics, estimate_focal: bool, motion: str,
+def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, estimate_focal: bool, motion: str,
                      tilt1: float) -> None:
-    """Worst consecutive-triple residual of independent pair fits: R_ac vs R_bc R_ab."""
+    """Worst consecutive-triple residual of independent pair fits: R_ac vs R_bc R_ab.
+
+    The check is optional and never undoes the joint fit: a triple whose pair (a, c) the joint fit left out
+    (the images do not overlap) is skipped, and so is one whose independent pair fits fail, with a warning
+    naming the images.
+    """
     by = {(i, j): (p1, p2) for i, j, p1, p2 in pairs}
-    worst = None
+    joined = {(p.i, p.j) for p in fit.pairs}
+    worst, skipped = None, []
     for a in range(len(fit.images) - 2):
         b, c = a + 1, a + 2
-        if (a, c) not in by:
+        if (a, c) not in joined:
+            skipped.append(f"{names[a]} and {names[c]} do not overlap enough")
             continue
         # each pair fit starts from the jointly estimated absolute tilt of its first image
         t = [tilt1 + fit.images[k].tilt for k in (a, b, a)]
-        fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
-                for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
+        try:
+            fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
+                    for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
+        except (EstimationError, DegenerateDataError) as exc:
+            skipped.append(f"the pair fits of {names[a]}, {names[b]} and {names[c]} failed ({exc})")
+            continue
         res = pairwise_consistency(*fits)
         if worst is None or res[0] > worst[0]:
             worst = res
     if worst is not None:
         fit.consistency_residual, fit.consistency_se = worst
-    else:
-        warnings.warn("no consistency check: images 1 and 3 (two apart) share too few matches", PtzcalWarning,
+    for why in skipped:
+        warnings.warn(f"no consistency check of images two apart: {why}; the joint fit stands", PtzcalWarning,
                       stacklevel=3)
 
 
 def residual_vectors(fit: RotationFit, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inlier points of pair ``k`` and their residuals (prediction minus measurement), for drawing."""
+    """Inlier points of pair ``k`` in the images as they are, and their residuals (prediction minus measurement),
+    for drawing. With distortion the fit ran on undistorted pixels: points and predictions are distorted back."""
     p = fit.pairs[k]
-    return p.inliers_i, p.inliers_j, fit.residuals[k]
+    x_i, x_j, res = p.inliers_i, p.inliers_j, fit.residuals[k]
+    cam = fit.undistorted_with
+    if cam is None:
+        return x_i, x_j, res
+    seen_j = distorted_pixels(cam, x_j)
+    return distorted_pixels(cam, x_i), seen_j, distorted_pixels(cam, x_j + res) - seen_j
 
 
 __all__ = ["FEATURES", "Features", "detect", "detect_all", "estimate_rotation", "load_images", "match", "match_images",

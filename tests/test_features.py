@@ -196,3 +196,28 @@ def test_self_calibrated_errors_within_three_standard_errors(photos, photo, pan,
     assert abs(fit.focal_px - 700.0) <= 3 * se["focal_px"], (fit.focal_px, se["focal_px"])
     assert abs(fit.pan_deg - pan) <= 3 * np.degrees(im.pan_se), (fit.pan_deg, np.degrees(im.pan_se))
     assert abs(fit.tilt_deg - tilt) <= 3 * np.degrees(im.tilt_se), (fit.tilt_deg, np.degrees(im.tilt_se))
+
+
+def test_a_failing_optional_check_does_not_undo_the_joint_fit(monkeypatch, rng):
+    # images 1 and 3 share 40 matches (enough to be tried) that no homography explains: the joint fit of 1-2, 2-3
+    # stands, the optional 1-3 check is skipped with a warning naming both images (it used to raise "too few
+    # inlier matches: 6 of 102" and throw the joint fit away)
+    from ptzcal import features
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.homography import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    cam = Intrinsics.from_focal(800.0, W, H)
+    x = rng.uniform([0, 0], [W, H], (200, 2))
+    R12 = relative_rotation(0, 0, np.radians(3), 0)
+    R23 = relative_rotation(np.radians(3), 0, np.radians(6), np.radians(1))
+    pairs = [(0, 1, x, transfer(rotation_homography(cam.K, R12), x)),
+             (1, 2, x, transfer(rotation_homography(cam.K, R23), x)),
+             (0, 2, rng.uniform([0, 0], [W, H], (40, 2)), rng.uniform([0, 0], [W, H], (40, 2)))]
+    monkeypatch.setattr(features, "match_images", lambda *a, **k: pairs)
+    gray = np.zeros((H, W), np.uint8)
+    with pytest.warns(PtzcalWarning, match=r"no consistency check .*image 1 and image 3 do not overlap.*joint fit "
+                                            r"stands"):
+        fit = features.estimate_rotation(gray, gray, gray, focal_px=800.0)
+    assert abs(fit.images[1].pan - np.radians(3)) < 1e-9 and abs(fit.images[2].pan - np.radians(6)) < 1e-9
+    assert fit.consistency_residual is None and [(p.i, p.j) for p in fit.pairs] == [(0, 1), (1, 2)]

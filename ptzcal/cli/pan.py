@@ -18,8 +18,12 @@ from .options import FiniteFloat
               help="Focal length in pixels (square pixels, principal point at the image centre).")
 @click.option("--model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt", show_default=True,
               help="pan: 1 dof; pan-tilt: 2 dof; full: pan, tilt and roll.")
-@click.option("--tilt", "tilt_deg", type=FiniteFloat(), default=0.0, show_default=True,
-              help="Absolute tilt of the first image in degrees (the relative rotation depends on it).")
+@click.option("--tilt", "tilt_value", type=FiniteFloat(), default=0.0, show_default=True,
+              help="Absolute tilt of the first image in degrees, or device units with --units device (the relative "
+                   "rotation depends on it).")
+@click.option("--units", type=click.Choice(["deg", "device"]), default="deg", show_default=True,
+              help="Units of --tilt: degrees, or the head's device units through the model file's ptz.tilt mapping "
+                   "(--intrinsics MODEL).")
 @click.option("--estimate-center", is_flag=True,
               help="Also estimate the principal point (3+ images turning about two axes).")
 @click.option("--features", type=click.Choice(["sift", "orb", "akaze"]), default="sift", show_default=True)
@@ -30,13 +34,12 @@ from .options import FiniteFloat
 @click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (at most 2000 keypoints).")
 @click.option("--matches", "matches_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
               help="Skip detection: matched pixels, rows 'u1 v1 u2 v2'.")
-@click.option("--image-size", nargs=2, type=click.IntRange(min=1), default=None, metavar="W H",
-              help="Image size for --matches without images (for the principal point).")
+@options.image_size("Image size for --matches without images (for the principal point), e.g. 1280x960.")
 @click.option("--draw", "draw_file", type=click.Path(dir_okay=False), default=None,
               help="Write a PNG of the two images, inlier matches and magnified residuals.")
 @options.output
 @options.fmt()
-def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, estimate_center, features,
+def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_value, units, estimate_center, features,
         max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
     """How far the camera turned between IMAGE1 and IMAGE2 [IMAGE3 ...].
 
@@ -46,7 +49,10 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, e
     --focal the focal length is estimated with the rotation (square pixels, principal point at the
     image centre). Exit 1 when the rotation model does not explain the matches (the camera moved).
     """
+    from ..errors import PtzcalError
     from ..features import estimate_rotation
+    from ..geometry.rotation_fit import IntrinsicsSizeError
+    from ..io.text import source_name
 
     if intrinsics_file and focal_px is not None:
         raise click.UsageError("give --intrinsics or --focal, not both")
@@ -56,11 +62,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, e
         raise click.UsageError("--matches describes one pair: give at most two images with it")
     if draw_file and (len(images) < 2 and matches_file is None or not images):
         raise click.UsageError("--draw needs the two images")
-    intr = None
-    if intrinsics_file:
-        from ..io.camera_files import load_intrinsics
-
-        intr = load_intrinsics(intrinsics_file, zoom=zoom, extrapolate=extrapolate)
+    intr, tilt_deg = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
     pts1 = pts2 = None
     if matches_file:
         from ..io.images import read_matches
@@ -71,16 +73,41 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_deg, e
         fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px, motion=model,
                                 tilt1=np.radians(tilt_deg), estimate_center=estimate_center, features=features,
                                 fast=fast, max_features=max_features, ratio=ratio, image_size=image_size)
-    except Exception as exc:
-        from ..errors import PtzcalError
-
-        if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
+    except IntrinsicsSizeError as exc:
+        raise exc.with_source(source_name(intrinsics_file)) from None
+    except PtzcalError as exc:
+        if exc.source is None and source is not None:
             exc.with_source(source)
         raise
     result = fit.as_dict()
     if draw_file:
         _draw(fit, images, draw_file)
     options.emit(result, output, fmt)
+
+
+def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
+    """The known intrinsics (or None) and the first image's tilt in degrees (from device units with --units
+    device, through the model file's ptz.tilt mapping)."""
+    if units == "device" and not intrinsics_file:
+        raise click.UsageError("--units device needs --intrinsics MODEL (a PTZ model file with a ptz.tilt mapping)")
+    if not intrinsics_file:
+        return None, tilt_value
+    from ..errors import InputError
+    from ..io.camera_files import load_model
+    from ..io.text import source_name
+
+    model = load_model(intrinsics_file)
+    intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
+    if units == "deg":
+        return intr, tilt_value
+    src, tilt_units = source_name(intrinsics_file), model.tilt_units
+    if tilt_units is None:
+        raise InputError("--units device needs the tilt unit mapping (ptz.tilt) of a PTZ model file", source=src)
+    if not tilt_units.in_range(tilt_value):
+        lo, hi = tilt_units.range
+        raise InputError(f"--tilt: device tilt {tilt_value:g} is outside the head's device range {lo:g}..{hi:g}",
+                         source=src, key="ptz.tilt.range")
+    return intr, float(tilt_units.deg_from_device(tilt_value))
 
 
 def _draw(fit, images, draw_file):

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalError
+from .aim import pixels_from_rays, rays_from_pixels
 from .camera import Intrinsics
 from .homography import (
     MIN_MATCHES,
@@ -152,6 +153,9 @@ class RotationFit:
     consistency_residual: float | None = None
     consistency_se: float | None = None
     covariance: np.ndarray | None = field(default=None, repr=False)  # of the per-image angle parameters
+    #: the intrinsics whose lens distortion was removed from the matches before the fit (``pairs`` and
+    #: ``residuals`` are in its ideal pinhole pixels, :func:`undistorted_pixels`); None without distortion
+    undistorted_with: Intrinsics | None = field(default=None, repr=False)
 
     @property
     def R12(self) -> np.ndarray:
@@ -322,12 +326,13 @@ def _fit_rotations(pairs, n_images, intrinsics, *, image_size, motion, tilt1, es
     if estimate_center:
         check_center_estimable(n_images, motion, source)
     prepared = prepare_pairs(pairs, intrinsics, source)
-    problem = _Problem(prepared, n_images, intrinsics, motion, tilt1, estimate_focal, estimate_center)
+    pinhole = intrinsics.replace(distortion_model="none", distortion=())  # the pairs are undistorted
+    problem = _Problem(prepared, n_images, pinhole, motion, tilt1, estimate_focal, estimate_center)
     x0 = _initial_guess(problem, source)
     solved = _solve(problem, x0, source)
     rms_px, homography_rms_px = _check_pure_rotation(problem, solved.x, source)
     cov = _covariance_of(problem, solved, systematic_px, source)
-    return _result(problem, solved.x, cov, rms_px, homography_rms_px)
+    return _result(problem, solved.x, cov, rms_px, homography_rms_px, intrinsics)
 
 
 def _check_systematic(systematic_px) -> float:
@@ -342,6 +347,10 @@ def _check_systematic(systematic_px) -> float:
     return systematic_px
 
 
+class IntrinsicsSizeError(InputError):
+    """The intrinsics are for another image size than the images (refused before any fit)."""
+
+
 def resolve_intrinsics(intrinsics: Intrinsics | None = None, focal_px: float | None = None, image_size=None,
                        estimate_focal: bool | None = None) -> tuple[Intrinsics, bool]:
     """The camera a rotation fit starts from, decided once: known K, known focal length, or unknown.
@@ -353,7 +362,8 @@ def resolve_intrinsics(intrinsics: Intrinsics | None = None, focal_px: float | N
 
     ``estimate_focal`` (None: only when unknown) may also ask to refine a known focal length. Returns
     ``(intrinsics, estimate_focal)``. InputError for both ``intrinsics`` and ``focal_px``, a focal length
-    outside ``FOCAL_RANGE_PX``, or no image size where one is needed.
+    outside ``FOCAL_RANGE_PX``, or no image size where one is needed; :class:`IntrinsicsSizeError` when the
+    intrinsics' image size is not ``image_size``.
 
     >>> cam, estimated = resolve_intrinsics(image_size=(640, 480))
     >>> estimated, (cam.ox, cam.oy)
@@ -375,6 +385,11 @@ def resolve_intrinsics(intrinsics: Intrinsics | None = None, focal_px: float | N
         estimate_focal = focal_px is None if estimate_focal is None else estimate_focal
     elif intrinsics.image_size is None and image_size is not None:
         intrinsics = intrinsics.replace(image_width=image_size[0], image_height=image_size[1])
+    elif image_size is not None and tuple(intrinsics.image_size) != tuple(image_size):
+        (iw, ih), (w, h) = intrinsics.image_size, image_size
+        raise IntrinsicsSizeError(f"the intrinsics are for {iw}x{ih} images, but the images are {w}x{h}: give the "
+                                  f"intrinsics of {w}x{h} images (of a resized image: fx, fy, ox, oy scaled by the size"
+                                  " ratio)")
     if not all(FOCAL_RANGE_PX[0] <= abs(f) <= FOCAL_RANGE_PX[1] for f in (intrinsics.fx, intrinsics.fy)):
         raise InputError(f"focal lengths must be within {FOCAL_RANGE_PX[0]:g} to {FOCAL_RANGE_PX[1]:g} px for a "
                          f"rotation fit, got fx={intrinsics.fx:g}, fy={intrinsics.fy:g}")
@@ -385,15 +400,17 @@ def resolve_intrinsics(intrinsics: Intrinsics | None = None, focal_px: float | N
 def prepare_pairs(pairs, intrinsics: Intrinsics, source: str | None = None) -> list[MatchedPair]:
     """Check every pair's matches and fit its robust homography (on coordinates centred at the principal point).
 
-    ``pairs``: ``(i, j, pts_i, pts_j)`` as for :func:`fit_rotations`. A pair of consecutive images (j = i + 1)
-    must pass (:func:`check_spread`, :func:`robust_homography`, :func:`check_parallax`: their errors are raised
-    naming the pair); a pair further apart is optional and is left out when it fails or has fewer than
-    ``4 MIN_MATCHES`` inliers (the images may not overlap).
+    ``pairs``: ``(i, j, pts_i, pts_j)`` as for :func:`fit_rotations`. With distortion in ``intrinsics`` the
+    points are undistorted first (:func:`undistorted_pixels`): the pairs hold ideal pinhole pixels. A pair of
+    consecutive images (j = i + 1) must pass (:func:`check_spread`, :func:`robust_homography`,
+    :func:`check_parallax`: their errors are raised naming the pair); a pair further apart is optional and is
+    left out when it fails or has fewer than ``4 MIN_MATCHES`` inliers (the images may not overlap).
     """
     center = np.array([intrinsics.ox, intrinsics.oy])
     prepared = []
     for i, j, p1, p2 in pairs:
         p1, p2 = _pair_points(i, j, p1, p2, source)
+        p1, p2 = undistorted_pixels(intrinsics, p1), undistorted_pixels(intrinsics, p2)
         where = source if len(pairs) == 1 else f"images {i + 1}-{j + 1}"
         try:
             for k, p in ((i, p1), (j, p2)):
@@ -408,6 +425,35 @@ def prepare_pairs(pairs, intrinsics: Intrinsics, source: str | None = None) -> l
             continue
         prepared.append(MatchedPair(i, j, p1, p2, H, mask, rms_h, where))
     return prepared
+
+
+def has_distortion(intrinsics: Intrinsics) -> bool:
+    """True when the intrinsics carry a non-zero lens distortion."""
+    return any(c != 0 for c in intrinsics.distortion)
+
+
+def undistorted_pixels(intrinsics: Intrinsics, pixels) -> np.ndarray:
+    """Pixels (N, 2) of an ideal pinhole camera with the same K: ``K d`` for the undistorted ray d of each pixel.
+
+    OpenCV's distortion model inverted (:func:`ptzcal.geometry.aim.rays_from_pixels`, iterated to convergence),
+    as ``cv2.undistortPoints(..., P=K)``; the pixels unchanged without distortion.
+
+    >>> cam = Intrinsics(fx=800, fy=800, ox=320, oy=240, distortion=(-0.265, 0, 0, 0))
+    >>> undistorted_pixels(cam, [[320.0, 240.0], [600.0, 400.0]]).round(2).tolist()
+    [[320.0, 240.0], [613.95, 407.97]]
+    """
+    px = np.asarray(pixels, dtype=np.float64)
+    if not has_distortion(intrinsics) or not len(px):
+        return px
+    return (rays_from_pixels(intrinsics, px) @ intrinsics.K.T)[:, :2]
+
+
+def distorted_pixels(intrinsics: Intrinsics, pixels) -> np.ndarray:
+    """The inverse of :func:`undistorted_pixels`: where ideal pinhole pixels (N, 2) appear in the distorted image."""
+    px = np.asarray(pixels, dtype=np.float64)
+    if not has_distortion(intrinsics) or not len(px):
+        return px
+    return pixels_from_rays(intrinsics, np.column_stack([px, np.ones(len(px))]) @ intrinsics.K_inv.T)
 
 
 def _pair_points(i: int, j: int, p1, p2, source) -> tuple[np.ndarray, np.ndarray]:
@@ -568,8 +614,8 @@ def _covariance_of(problem: _Problem, solved: _Solution, systematic_px: float, s
     return cov
 
 
-def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float,
-            homography_rms_px: float) -> RotationFit:
+def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float, homography_rms_px: float,
+            given: Intrinsics) -> RotationFit:
     se = np.sqrt(np.diag(cov))
     psi, tau, rho, K = problem.unpack(x)
     B = base_from_camera(psi, tau, rho)
@@ -585,9 +631,8 @@ def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float,
         shared_se["focal_px"] = float(se[n_rot])
     if problem.estimate_center:
         shared_se["ox"], shared_se["oy"] = float(se[-2]), float(se[-1])
-    intr0 = problem.intrinsics
-    intr = Intrinsics.from_K(K, image_width=intr0.image_width, image_height=intr0.image_height,
-                             distortion_model=intr0.distortion_model, distortion=intr0.distortion)
+    intr = Intrinsics.from_K(K, image_width=given.image_width, image_height=given.image_height,
+                             distortion_model=given.distortion_model, distortion=given.distortion)
     prepared = problem.prepared
     all_r = problem.residuals(x).reshape(-1, 2)
     residuals = np.split(all_r, np.cumsum([p.n_inliers for p in prepared])[:-1])
@@ -596,7 +641,8 @@ def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float,
                        images=images, matches=int(sum(len(p.pts_i) for p in prepared)),
                        inliers=int(sum(p.n_inliers for p in prepared)), rms_px=rms_px,
                        homography_rms_px=homography_rms_px, pure_rotation=True, standard_errors=shared_se,
-                       residuals=residuals, pairs=prepared, covariance=cov[:n_rot, :n_rot])
+                       residuals=residuals, pairs=prepared, covariance=cov[:n_rot, :n_rot],
+                       undistorted_with=given if has_distortion(given) else None)
 
 def _check_pairs(pairs, n_images: int) -> None:
     """InputError unless ``pairs`` is a non-empty list of (i, j, pts_i, pts_j) with 0 <= i < j < n_images."""

@@ -521,14 +521,14 @@ def _cases() -> list[Case]:
 
     # ---------------- pan (issue 3, 7)
     add(Case("a translating camera", 3, matches(kind="translation"),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt: rotation model leaves .* px RMS .*: the camera moved, or the scene is too close",
              "refused: the rotation model leaves N px RMS, the camera moved or the scene is too close"))
     add(Case("a scene too close to the pivot", 3, matches(kind="close"),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt: .*rotation model leaves .*too close", "refused like a moving camera (no wrong angle)"))
     add(Case("too few matches in a file", 3, matches(n=5),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt: need at least 8 matches.*got 5", "says at least 8 matches are needed, got 5"))
     add(Case("images with nothing in common", 3,
              files(image("a.png", texture), image("b.png", lambda: texture(seed=9))),
@@ -544,16 +544,16 @@ def _cases() -> list[Case]:
              ("pan", "a.png", "a.png", "-o", "out.yaml"), E, r"too small.*--focal",
              "refused: the focal length is not observable without rotation; give --focal"))
     add(Case("zero rotation in a match file", 7, matches(kind="still"),
-             ("pan", "--matches", "m.txt", "--image-size", "200", "200", "-o", "out.yaml"), E, r"too small.*--focal",
+             ("pan", "--matches", "m.txt", "--image-size", "200x200", "-o", "out.yaml"), E, r"too small.*--focal",
              "refused like identical images: give --focal"))
     add(Case("all matches on a line", 7, matches(kind="line"),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt: .*(line|collinear|degenerate)", "refused: matches on one line do not determine the homography"))
     add(Case("NaN in a match file", 7, text("m.txt", "1 2 3 4\n" * 7 + "1 2 nan 4\n" + "5 6 7 8\n" * 4),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt(:8)?: .*non-finite", "names the file and the bad match"))
     add(Case("random bytes as match file", 7, random_bytes("m.txt"),
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "out.yaml"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "out.yaml"), E,
              r"m\.txt: not a text file", "says the file is not text"))
     add(Case("unreadable image (random bytes)", 3, files(random_bytes("a.png"), image("b.png", texture)),
              ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E, r"a\.png: cannot read as an image",
@@ -586,10 +586,10 @@ def _cases() -> list[Case]:
              E, r"PTZCAL_MAX_IMAGE_PIXELS must be a positive integer", "names the environment variable",
              env={"PTZCAL_MAX_IMAGE_PIXELS": "lots"}))
     add(Case("NaN first tilt", 3, MATCH,
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "--tilt", "nan"), U,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "--tilt", "nan"), U,
              r"'--tilt': expected a finite number", "usage error naming --tilt"))
     add(Case("negative focal length", 3, MATCH,
-             ("pan", "--matches", "m.txt", "--focal", "-300", "--image-size", "200", "200"), U,
+             ("pan", "--matches", "m.txt", "--focal", "-300", "--image-size", "200x200"), U,
              r"'--focal': expected a finite number above 0", "usage error naming --focal"))
     add(Case("principal point from a pair", 3, PAIR,
              ("pan", "a.png", "b.png", "--estimate-center", "-o", "out.yaml"), E, r"one rotation axis",
@@ -599,7 +599,7 @@ def _cases() -> list[Case]:
              ("pan", "a.png", "b.png", "c.png", "--estimate-center", "-o", "out.yaml"), E, r"about one axis",
              "refused: all rotations are about one axis, the principal point is not determined"))
     add(Case("pan -o naming the match file", 7, MATCH,
-             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200", "-o", "m.txt"), E,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "-o", "m.txt"), E,
              r"overwrite.*m\.txt|m\.txt.*overwrite", "refuses to overwrite its input"))
     add(Case("pan --draw into a missing folder", 7, PAIR,
              ("pan", "a.png", "b.png", "--focal", "300", "--draw", "missing/m.png", "-o", "out.yaml"), E,

@@ -44,7 +44,7 @@ SLOTS = [
     Slot("decompose MATRIX", ("decompose", "{f}", "-o", "out.yaml")),
     Slot("decompose --points", ("decompose", "P.txt", "--points", "{f}", "-o", "out.yaml"),
          b.matrix_text("P.txt", b._rig().P)),
-    Slot("pan --matches", ("pan", "--matches", "{f}", "--focal", "300", "--image-size", "200", "200", "-o",
+    Slot("pan --matches", ("pan", "--matches", "{f}", "--focal", "300", "--image-size", "200x200", "-o",
                            "out.yaml")),
     Slot("pan --intrinsics", ("pan", "--matches", "m.txt", "--intrinsics", "{f}", "-o", "out.yaml"), b.matches()),
     Slot("pan IMAGE", ("pan", "{f}", "b.png", "--focal", "300", "-o", "out.yaml"), b.image("b.png", b.texture),

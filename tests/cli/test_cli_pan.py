@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.conftest import data_path
+from tests.conftest import ROOT, data_path
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_pan_intrinsics_file_and_matches(runner, cli, tmp_path, rng):
 def test_pan_matches_file_errors(runner, cli, tmp_path):
     m = tmp_path / "m.txt"
     m.write_text("1 2 3\n")
-    res = runner.invoke(cli, ["pan", "--matches", str(m), "--image-size", "640", "480"])
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--image-size", "640x480"])
     assert res.exit_code == 1 and f"{m}:1: expected 4 columns" in res.stderr
     m.write_text("1 2 3 4\n" * 10)
     res = runner.invoke(cli, ["pan", "--matches", str(m)])
@@ -144,3 +144,89 @@ def test_identical_and_differently_sized_images(runner, cli, rendered, tmp_path)
     cv2.imwrite(str(small), cv2.imread(v1)[:400, :600])
     res = runner.invoke(cli, ["pan", v1, str(small), "--focal", "800"])
     assert res.exit_code == 1 and "images must all have the same size" in res.stderr and "600x400" in res.stderr
+
+
+# ---- issue 11 (pan items) and issue 12 (image size)
+def _pan_match_file(tmp_path, rng, pan_deg=3.0, tilt_deg=0.0, tilt1_deg=0.0, cam=None, n=80):
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.homography import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    cam = cam or Intrinsics(fx=1000, fy=1000, ox=639.5, oy=359.5)
+    x1 = rng.uniform([100, 100], [1180, 620], (n, 2))
+    R = relative_rotation(0, np.radians(tilt1_deg), np.radians(pan_deg), np.radians(tilt1_deg + tilt_deg))
+    x2 = transfer(rotation_homography(cam.K, R), x1)
+    m = tmp_path / "m.txt"
+    np.savetxt(m, np.c_[x1, x2], header="u1 v1 u2 v2")
+    return m
+
+
+def test_pan_image_size_is_the_shared_wxh_option(runner, cli, tmp_path, rng):
+    m = _pan_match_file(tmp_path, rng)
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--image-size", "1280x720", "--focal", "1000"])
+    assert res.exit_code == 0, res.output
+    assert abs(yaml.safe_load(res.stdout)["pan_deg"] - 3.0) < 1e-6
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--image-size", "1280", "720", "--focal", "1000"])
+    assert res.exit_code == 2 and "expected WIDTHxHEIGHT" in res.stderr
+
+
+def test_pan_tilt_in_device_units_through_the_model_file(runner, cli, tmp_path, rng):
+    # samples/ptz_model.yaml: tilt = 45 deg/unit * device - 45 deg; device 0.6 is tilt -18 deg
+    from ptzcal.io.camera_files import load_model
+
+    model = ROOT / "samples" / "ptz_model.yaml"
+    cam = load_model(model).intrinsics_at(0.0).replace(distortion_model="none", distortion=())
+    m = _pan_match_file(tmp_path, rng, pan_deg=4.0, tilt_deg=2.0, tilt1_deg=-18.0, cam=cam)
+    nodist = tmp_path / "cam.yaml"
+    text = model.read_text().replace("coefficients: [-0.12, 0.05, 0.0, 0.0, 0.0]", "coefficients: [0, 0, 0, 0, 0]")
+    nodist.write_text(text)
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--intrinsics", str(nodist), "--zoom", "0", "--units",
+                              "device", "--tilt", "0.6"])
+    assert res.exit_code == 0, res.output
+    r = yaml.safe_load(res.stdout)
+    assert abs(r["first_tilt_deg"] + 18.0) < 1e-9 and abs(r["pan_deg"] - 4.0) < 1e-6 and abs(r["tilt_deg"] - 2) < 1e-6
+    # the same tilt in degrees gives the same answer; a device value outside the range is refused naming the key
+    res_deg = runner.invoke(cli, ["pan", "--matches", str(m), "--intrinsics", str(nodist), "--zoom", "0", "--tilt",
+                                  "-18"])
+    assert yaml.safe_load(res_deg.stdout)["pan_deg"] == r["pan_deg"]
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--intrinsics", str(nodist), "--zoom", "0", "--units",
+                              "device", "--tilt", "1.5"])
+    assert res.exit_code == 1 and f"{nodist}: key 'ptz.tilt.range': --tilt: device tilt 1.5" in res.stderr
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--focal", "1000", "--image-size", "1280x720", "--units",
+                              "device", "--tilt", "0.6"])
+    assert res.exit_code == 2 and "--units device needs --intrinsics" in res.stderr
+
+
+def test_pan_intrinsics_for_another_image_size_name_both(runner, cli, tmp_path, rendered):
+    # 640x480 images with intrinsics for 1280x960: refused before any matching, naming the file and both sizes
+    intr = tmp_path / "cam.yaml"
+    intr.write_text(yaml.safe_dump({"intrinsics": {"fx": 1600.0, "fy": 1600.0, "ox": 639.5, "oy": 479.5},
+                                    "image_width": 1280, "image_height": 960}))
+    res = runner.invoke(cli, ["pan", str(rendered / "view2_view1.png"), str(rendered / "view2.png"), "--intrinsics",
+                              str(intr)])
+    assert res.exit_code == 1
+    assert f"{intr}: the intrinsics are for 1280x960 images, but the images are 640x480" in res.stderr
+    assert "camera moved" not in res.stderr
+
+
+def test_pan_honours_the_distortion_of_the_intrinsics(runner, cli, tmp_path, rng):
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.homography import rotation_homography, transfer
+    from ptzcal.geometry.rotation_fit import distorted_pixels
+    from ptzcal.geometry.rotations import relative_rotation
+
+    cam = Intrinsics(fx=1000.0, fy=1000.0, ox=639.5, oy=479.5, image_width=1280, image_height=960,
+                     distortion_model="plumb_bob", distortion=(-0.265, 0.0, 0.0, 0.0, 0.0))
+    ideal = rng.uniform([150, 100], [1000, 860], (200, 2))
+    seen1 = distorted_pixels(cam, ideal)
+    seen2 = distorted_pixels(cam, transfer(rotation_homography(cam.K, relative_rotation(0, 0, np.radians(5), 0)),
+                                           ideal))
+    m = tmp_path / "m.txt"
+    np.savetxt(m, np.c_[seen1, seen2], fmt="%.12f")
+    intr = tmp_path / "cam.yaml"
+    intr.write_text(yaml.safe_dump({"intrinsics": cam.as_dict(), "image_width": 1280, "image_height": 960,
+                                    "distortion": {"model": "plumb_bob", "coefficients": list(cam.distortion)}}))
+    res = runner.invoke(cli, ["pan", "--matches", str(m), "--intrinsics", str(intr)])
+    assert res.exit_code == 0, res.output
+    r = yaml.safe_load(res.stdout)
+    assert f"{r['pan_deg']:.6f}" == "5.000000" and abs(r["tilt_deg"]) < 1e-6

@@ -317,3 +317,58 @@ def test_docstring_examples_of_the_pan_modules(name):
 
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+# ---- lens distortion in the intrinsics (issue 11 item 2)
+def _distorted_pan_matches(rng, pan_deg=5.0, k1=-0.265, n=300):
+    from ptzcal.geometry.rotation_fit import distorted_pixels
+
+    cam = Intrinsics(fx=1000.0, fy=1000.0, ox=639.5, oy=479.5, image_width=W, image_height=H,
+                     distortion_model="plumb_bob", distortion=(k1, 0.0, 0.0, 0.0, 0.0))
+    ideal1 = rng.uniform([0, 0], [W, H], (4 * n, 2))
+    ideal2 = transfer(rotation_homography(cam.K, relative_rotation(0, 0, np.radians(pan_deg), 0)), ideal1)
+    seen1, seen2 = distorted_pixels(cam, ideal1), distorted_pixels(cam, ideal2)
+    inside = np.all((seen1 >= 0) & (seen1 < [W, H]) & (seen2 >= 0) & (seen2 < [W, H]), axis=1)
+    return cam, seen1[inside][:n], seen2[inside][:n]
+
+
+def test_distortion_in_the_intrinsics_is_removed_before_the_fit(rng):
+    # noise-free matches of a 5 deg pan seen through k1 = -0.265: refused as "the camera moved" when ignored
+    cam, x1, x2 = _distorted_pan_matches(rng)
+    for motion in ("pan-tilt", "full"):
+        fit = fit_rotation(x1, x2, cam, motion=motion)
+        assert abs(fit.pan_deg - 5.0) < 5e-7 and abs(fit.tilt_deg) < 5e-7 and fit.rms_px < 1e-5
+        assert fit.intrinsics.distortion == cam.distortion and fit.undistorted_with == cam
+    # the focal length self-calibrated from the undistorted matches
+    fit = fit_rotation(x1, x2, cam, estimate_focal=True)
+    assert abs(fit.focal_px - 1000.0) < 1e-3 and abs(fit.pan_deg - 5.0) < 5e-7
+
+
+def test_residual_vectors_are_drawn_where_the_points_are_seen(rng):
+    from ptzcal.features import residual_vectors
+
+    cam, x1, x2 = _distorted_pan_matches(rng)
+    x2 = x2 + rng.normal(0, 0.3, x2.shape)
+    fit = fit_rotation(x1, x2, cam)
+    p1, p2, res = residual_vectors(fit, 0)
+    keep = fit.pairs[0].inlier
+    np.testing.assert_allclose(p1, x1[keep], atol=1e-6)
+    np.testing.assert_allclose(p2, x2[keep], atol=1e-6)
+    # the prediction, distorted: the model's pixel of x1 in the distorted image 2
+    from ptzcal.geometry.rotation_fit import distorted_pixels, undistorted_pixels
+
+    H = rotation_homography(fit.intrinsics.K, fit.R12)
+    expected = distorted_pixels(cam, transfer(H, undistorted_pixels(cam, x1[keep]))) - x2[keep]
+    np.testing.assert_allclose(res, expected, atol=1e-6)
+
+
+def test_intrinsics_for_another_image_size_are_refused(rng):
+    from ptzcal.features import estimate_rotation
+    from ptzcal.geometry.rotation_fit import IntrinsicsSizeError
+
+    cam = Intrinsics(fx=800.0, fy=800.0, ox=399.5, oy=299.5, image_width=800, image_height=600)
+    x = rng.uniform([0, 0], [400, 300], (50, 2))
+    with pytest.raises(IntrinsicsSizeError, match="intrinsics are for 800x600 images, but the images are 400x300"):
+        estimate_rotation(pts1=x, pts2=x + [3.0, 0.0], intrinsics=cam, image_size=(400, 300))
+    with pytest.raises(IntrinsicsSizeError, match="800x600 images, but the images are 400x300"):
+        fit_rotation(x, x + [3.0, 0.0], cam, image_size=(400, 300))

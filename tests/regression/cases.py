@@ -51,11 +51,11 @@ CASES: list[Case] = [
     # ---- pan from matched pixels of the sweep (frames 0-1 at zoom 0, frames 2-3 at zoom 1)
     Case("pan_matches_known_k", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml",
                                  "--zoom", "0", "--tilt", "-8")),
-    Case("pan_matches_focal", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640", "480", "--tilt", "-4")),
+    Case("pan_matches_focal", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640x480", "--tilt", "-4")),
     # ---- pan on the rendered 240x180 pair (committed PNGs: SIFT, MAGSAC, rotation fit)
     Case("pan_images_focal", ("pan", "pair_view1.png", "pair.png")),
     Case("pan_images_known_focal", ("pan", "pair_view1.png", "pair.png", "--focal", "260", "--format", "json")),
-    Case("pan_matches_result", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640", "480", "--tilt", "-4",
+    Case("pan_matches_result", ("pan", "--matches", "sweep_02_03.txt", "--image-size", "640x480", "--tilt", "-4",
                                 "-o", "pan_matches_result.yaml"), produces=("pan_matches_result.yaml",)),
     Case("pan_matches_full", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml", "--zoom",
                               "0", "--model", "full", "--tilt", "-8")),

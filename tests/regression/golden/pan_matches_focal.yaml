@@ -1,4 +1,4 @@
-# golden output of: ptzcal pan --matches sweep_02_03.txt --image-size 640 480 --tilt -4
+# golden output of: ptzcal pan --matches sweep_02_03.txt --image-size 640x480 --tilt -4
 # regenerate with: python -m tests.regression.regenerate --only pan_matches_focal
 exit_code: 0
 stdout:
