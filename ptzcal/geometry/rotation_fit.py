@@ -438,7 +438,7 @@ def undistorted_pixels(intrinsics: Intrinsics, pixels) -> np.ndarray:
     OpenCV's distortion model inverted (:func:`ptzcal.geometry.aim.rays_from_pixels`, iterated to convergence),
     as ``cv2.undistortPoints(..., P=K)``; the pixels unchanged without distortion.
 
-    >>> cam = Intrinsics(fx=800, fy=800, ox=320, oy=240, distortion=(-0.265, 0, 0, 0))
+    >>> cam = Intrinsics(fx=800, fy=800, ox=320, oy=240, distortion_model="plumb_bob", distortion=(-0.265, 0, 0, 0))
     >>> undistorted_pixels(cam, [[320.0, 240.0], [600.0, 400.0]]).round(2).tolist()
     [[320.0, 240.0], [613.95, 407.97]]
     """
