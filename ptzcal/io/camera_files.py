@@ -19,6 +19,8 @@ PyYAML cannot read OpenCV's header and tag by itself: :func:`parse_opencv_yaml` 
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .. import __version__
@@ -68,53 +70,241 @@ def _side(v) -> bool:
     return n is not None and 0 < n <= MAX_IMAGE_SIDE
 
 
-def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:
-    if data.get("image_size") is not None:
-        size = data["image_size"]
+# ---------------------------------------------------------------------------------------------------
+# foreign camera files: OpenCV FileStorage, ROS 1 / ROS 2 camera_info, Kalibr camchain
+
+#: THE table of camera-parameter keys ptzcal reads from OpenCV, ROS and Kalibr files (docs/model-file.md lists it):
+#: what the value means -> every spelling real tools write. Two spellings of one meaning in one file must agree
+#: (else the file is refused naming both); a key outside this table and :data:`NOT_CAMERA_KEYS` that looks like a
+#: camera parameter (:data:`LOOKS_LIKE_CAMERA`) is refused naming it: nothing is ever dropped.
+CAMERA_KEYS = {
+    "camera_matrix": ("camera_matrix", "cameraMatrix", "K", "k", "M1", "intrinsics"),  # Kalibr: [fu, fv, pu, pv]
+    "distortion": ("distortion_coefficients", "dist_coeffs", "dist_coeff", "distCoeffs", "D", "d", "D1",
+                   "distortion_coeffs"),
+    "distortion_model": ("distortion_model",),
+    "image_width": ("image_width", "width"),
+    "image_height": ("image_height", "height"),
+    "image_size": ("image_size", "resolution"),  # [width, height]
+    "camera_name": ("camera_name",),
+    "rms_px": ("avg_reprojection_error", "reprojection_rms_px"),
+    "camera_model": ("camera_model",),  # Kalibr: pinhole only
+}
+
+#: keys of those files that are read and checked but are not the camera's intrinsics, with why
+NOT_CAMERA_KEYS = {
+    # ROS: the rectified view (the camera itself is K and D), and the message header
+    "rectification_matrix": "rectified view", "projection_matrix": "rectified view", "R": "rectified view",
+    "P": "rectified view", "r": "rectified view", "p": "rectified view", "header": "message header",
+    # OpenCV's calibration sample: the calibration run, not the camera
+    "calibration_time": "run", "nr_of_frames": "run", "nframes": "run", "board_width": "run",
+    "board_height": "run", "square_size": "run", "marker_size": "run", "flags": "run", "fix_aspect_ratio": "run",
+    "aspectRatio": "run", "per_view_reprojection_errors": "run", "extrinsic_parameters": "run",
+    "image_points": "run", "grid_points": "run",
+    # Kalibr: poses and topics
+    "rostopic": "topic", "T_cam_imu": "pose", "T_cn_cnm1": "pose", "timeshift_cam_imu": "time",
+    "cam_overlaps": "topology",
+    # ptzcal's own export
+    "zoom": "the zoom value the camera was exported at",
+}
+
+#: refused unless trivial: the camera is not the one the matrices describe
+_REFUSED_UNLESS = {
+    "binning_x": (lambda v: v in (0, 1), "binned images: give the intrinsics of the binned image"),
+    "binning_y": (lambda v: v in (0, 1), "binned images: give the intrinsics of the binned image"),
+    "fisheye_model": (lambda v: v in (0, False), "a fisheye calibration: ptzcal has no fisheye model"),
+}
+
+#: a key that looks like a camera parameter (refused unless ptzcal reads it)
+LOOKS_LIKE_CAMERA = re.compile(r"(?i)dist|camera|intrinsic|focal|principal|coeff|skew|width|height|resolution"
+                               r"|image_?size|^f[xy]$|^c[xy]$|^[kdmp][0-9]*$|^[kp][0-9]$|lens|model")
+
+#: distortion model names of the files ptzcal reads -> ptzcal's (ROS) names; None: recognised and refused
+DISTORTION_MODEL_NAMES = {"plumb_bob": "plumb_bob", "rational_polynomial": "rational_polynomial", "none": "none",
+                          "radtan": "plumb_bob", "equidistant": None, "fisheye": None, "fov": None,
+                          "kannala_brandt": None}
+
+_SECOND_CAMERA = ("M2", "D2", "cam1")
+
+
+def _spelling(data: dict, role: str, source: str, prefix: str = ""):
+    """(key, value) of ``role`` (:data:`CAMERA_KEYS`) in ``data``, or (None, None); two spellings must agree."""
+    present = [k for k in CAMERA_KEYS[role] if data.get(k) is not None]
+    if not present:
+        return None, None
+    first = present[0]
+    for other in present[1:]:
+        if not _agree(data[first], data[other]):
+            raise InputError(f"{prefix}{first} and {prefix}{other} are both given and differ "
+                             f"({_short(data[first])} vs {_short(data[other])}): keep one", source=source,
+                             key=f"{prefix}{other}")
+    return first, data[first]
+
+
+def _agree(a, b) -> bool:
+    """Two values of one meaning agree: equal, or numbers equal within 1e-6 relative (rounded copies)."""
+    try:
+        x = np.asarray(a.get("data") if isinstance(a, dict) else a, dtype=np.float64).ravel()
+        y = np.asarray(b.get("data") if isinstance(b, dict) else b, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        return a == b
+    return x.shape == y.shape and bool(np.allclose(x, y, rtol=1e-6, atol=1e-9))
+
+
+def _short(v) -> str:
+    if isinstance(v, np.ndarray):
+        v = v.ravel().tolist()
+    if isinstance(v, dict) and "data" in v:
+        v = v["data"]
+    return f"{v!r:.50}"
+
+
+def _check_keys(block: dict, source: str, prefix: str) -> None:
+    """Refuse a second camera, a camera the matrices do not describe (binning, region of interest, fisheye), and an
+    unknown key that looks like a camera parameter, naming the key."""
+    known = {k for keys in CAMERA_KEYS.values() for k in keys} | set(NOT_CAMERA_KEYS) | {"roi"}
+    for key, value in block.items():
+        name = str(key)
+        if name in _SECOND_CAMERA:
+            raise InputError(f"a second camera ({name}): ptzcal reads one camera per file; split the file",
+                             source=source, key=prefix + name)
+        if name in _REFUSED_UNLESS:
+            ok, why = _REFUSED_UNLESS[name]
+            if not ok(value):
+                raise InputError(f"{why} (got {value!r:.40})", source=source, key=prefix + name)
+        elif name == "roi" and not _trivial_roi(value, block):
+            raise InputError(f"a region of interest ({_short(value)}): give the intrinsics of the full image",
+                             source=source, key=prefix + name)
+        elif name not in known and LOOKS_LIKE_CAMERA.search(name):
+            raise InputError("looks like a camera parameter but ptzcal does not read it (the keys it reads are listed "
+                             "in docs/model-file.md): rename or remove it", source=source, key=prefix + name)
+
+
+def _trivial_roi(roi, block: dict) -> bool:
+    """A ROS roi that is the whole image: all zeros, or offsets 0 and the image's width and height."""
+    if not isinstance(roi, dict):
+        return False
+    size = (roi.get("width", 0), roi.get("height", 0))
+    full = (block.get("width", block.get("image_width")), block.get("height", block.get("image_height")))
+    return roi.get("x_offset", 0) == 0 and roi.get("y_offset", 0) == 0 and size in ((0, 0), full)
+
+
+def _camera_block(data: dict, source: str) -> tuple[dict, str]:
+    """The mapping that holds the camera: the file itself, or the one ``camN`` block of a Kalibr camchain."""
+    cams = [k for k in data if re.fullmatch(r"cam[0-9]+", str(k)) and isinstance(data[k], dict)]
+    if not cams:
+        return data, ""
+    if len(cams) > 1:
+        raise InputError(f"a camchain of {len(cams)} cameras ({', '.join(map(str, cams))}): ptzcal reads one camera "
+                         "per file; keep one camN block", source=source, key=str(cams[1]))
+    _check_keys({k: v for k, v in data.items() if k != cams[0]}, source, "")
+    return data[cams[0]], f"{cams[0]}."
+
+
+def _foreign_K(key: str, value, block: dict, source: str, prefix: str) -> np.ndarray:
+    """The 3x3 camera matrix of ``block[key]``: a 9-number matrix, or Kalibr's pinhole ``intrinsics: [fu, fv, pu,
+    pv]`` (``camera_model: pinhole``)."""
+    if key != "intrinsics":
+        return matrix_from_value(value, prefix + key, source, size=9).reshape(3, 3)
+    model = block.get("camera_model", "pinhole")
+    if model != "pinhole":
+        raise InputError(f"camera model {model!r}: ptzcal reads pinhole cameras only", source=source,
+                         key=prefix + "camera_model")
+    fu, fv, pu, pv = matrix_from_value(value, prefix + key, source, size=4).ravel()
+    return np.array([[fu, 0.0, pu], [0.0, fv, pv], [0.0, 0.0, 1.0]])
+
+
+def _distortion_model_name(block: dict, coeffs: tuple, source: str, prefix: str) -> str:
+    """The ptzcal distortion model of a foreign file: its ``distortion_model`` (ROS, Kalibr names) or, without one,
+    the model of the coefficient count."""
+    _, name = _spelling(block, "distortion_model", source, prefix)
+    if name is None or name == "":
+        return distortion_model_for(len(coeffs))
+    if not isinstance(name, str) or name not in DISTORTION_MODEL_NAMES:
+        raise InputError(f"unsupported distortion: unknown distortion model {name!r:.40} (ptzcal reads "
+                         f"{', '.join(k for k, v in DISTORTION_MODEL_NAMES.items() if v)})", source=source,
+                         key=prefix + "distortion_model")
+    if DISTORTION_MODEL_NAMES[name] is None:
+        raise InputError(f"unsupported distortion: {name} is a fisheye/wide-angle model, which ptzcal does not have "
+                         f"(it reads {', '.join(DISTORTION_MODELS)})", source=source, key=prefix + "distortion_model")
+    return DISTORTION_MODEL_NAMES[name]
+
+
+def _foreign_intrinsics(data: dict, source: str) -> tuple[Intrinsics, dict, str] | None:
+    """(intrinsics, the camera's mapping, its key prefix) from OpenCV / ROS / Kalibr keys (:data:`CAMERA_KEYS`), or
+    None without a camera matrix. Every key is used, checked or refused (:func:`_check_keys`)."""
+    block, prefix = _camera_block(data, source)
+    _check_keys(block, source, prefix)
+    kkey, kval = _spelling(block, "camera_matrix", source, prefix)
+    if kkey is None:
+        return None
+    K = _foreign_K(kkey, kval, block, source, prefix)
+    dkey, dval = _spelling(block, "distortion", source, prefix)
+    coeffs = () if dkey is None else tuple(matrix_from_value(dval, prefix + dkey, source).ravel())
+    model = _distortion_model_name(block, coeffs, source, prefix)
+    if coeffs and not np.any(coeffs):
+        coeffs, model = (), "none"
+    w, h = _image_size(block, source, prefix)
+    try:
+        intr = Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=model, distortion=coeffs)
+    except InputError as exc:
+        if (exc.key or "").startswith("distortion"):  # the model name or the coefficient count
+            raise InputError(f"unsupported distortion: {exc.reason}", source=source,
+                             key=prefix + ("distortion_model" if "distortion_model" in block else dkey)) from None
+        raise InputError(exc.reason, source=source, key=prefix + kkey) from None
+    return intr, block, prefix
+
+
+def _image_size(data: dict, source: str, prefix: str = "") -> tuple[int | None, int | None]:
+    """(width, height) from ``image_size`` / ``resolution`` ([w, h]) or ``image_width`` / ``width`` and
+    ``image_height`` / ``height``; spellings that disagree are refused naming both."""
+    skey, size = _spelling(data, "image_size", source, prefix)
+    if size is not None:
         if isinstance(size, np.ndarray):  # an OpenCV matrix
             size = size.ravel().tolist()
         if not isinstance(size, (list, tuple)) or len(size) != 2 or not all(_side(v) for v in size):
             raise InputError(f"must be [width, height], two positive integers (at most {MAX_IMAGE_SIDE}), "
-                             f"got {size!r:.60}", source=source, key="image_size")
-        return int(size[0]), int(size[1])
-    w, h = data.get("image_width"), data.get("image_height")
-    for key, v in (("image_width", w), ("image_height", h)):
+                             f"got {size!r:.60}", source=source, key=prefix + skey)
+        size = (int(size[0]), int(size[1]))
+    (wkey, w), (hkey, h) = _spelling(data, "image_width", source, prefix), _spelling(data, "image_height", source,
+                                                                                     prefix)
+    for key, v in ((wkey, w), (hkey, h)):
         if v is not None and not _side(v):
             raise InputError(f"must be a positive integer (at most {MAX_IMAGE_SIDE}), got {v!r:.40}",
-                             source=source, key=key)
+                             source=source, key=prefix + key)
     if (w is None) != (h is None):
-        raise InputError("image_width and image_height go together (give both or neither)", source=source,
-                         key="image_width" if w is None else "image_height")
-    return (int(w) if w is not None else None, int(h) if h is not None else None)
+        raise InputError("image width and height go together (give both or neither)", source=source,
+                         key=prefix + ("image_width" if w is None else "image_height"))
+    if w is None:
+        return size if size is not None else (None, None)
+    if size is not None and size != (int(w), int(h)):
+        raise InputError(f"{prefix}{skey} {list(size)} and {prefix}{wkey}/{hkey} {int(w)}x{int(h)} are both given and "
+                         "differ: keep one", source=source, key=prefix + skey)
+    return int(w), int(h)
 
 
-def _intrinsics_from_matrices(data: dict, source: str) -> Intrinsics | None:
-    """Intrinsics from OpenCV / ROS style keys (``camera_matrix`` and friends), or None when absent."""
-    for kkey, dkey in (("camera_matrix", "distortion_coefficients"), ("M1", "D1"), ("K", "D"),
-                       ("cameraMatrix", "distCoeffs"), ("camera_matrix", "dist_coeffs")):
-        if kkey in data:
-            w, h = _image_size(data, source)
-            K = matrix_from_value(data[kkey], kkey, source, size=9).reshape(3, 3)
-            coeffs: tuple = ()
-            if dkey in data and data[dkey] is not None:
-                coeffs = tuple(matrix_from_value(data[dkey], dkey, source).ravel())
-            model = data.get("distortion_model")
-            if model is None or (isinstance(model, str) and not model):
-                model = distortion_model_for(len(coeffs))
-            if not isinstance(model, str):
-                raise InputError(f"must be a distortion model name, got {model!r:.40}", source=source,
-                                 key="distortion_model")
-            if coeffs and not np.any(coeffs):
-                coeffs, model = (), "none"
-            try:
-                return Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=str(model),
-                                         distortion=coeffs)
-            except InputError as exc:
-                if (exc.key or "").startswith("distortion"):  # the model name or the coefficient count
-                    raise InputError(f"unsupported distortion: {exc.reason}", source=source,
-                                     key="distortion_model" if "distortion_model" in data else dkey) from None
-                raise InputError(exc.reason, source=source, key=kkey) from None
-    return None
+def _check_agrees_with_intrinsics(data: dict, intr: Intrinsics | None, source: str) -> None:
+    """In a ptzcal file: OpenCV / ROS spellings of the camera matrix (3x3) and distortion next to ``intrinsics`` and
+    ``distortion`` must say the same (within 1e-6 relative), else the file is refused naming both keys. A 3x4
+    ``camera_matrix`` is the projection matrix of ``estimate`` / ``decompose`` output, not K."""
+    for key in CAMERA_KEYS["camera_matrix"][:-1] + CAMERA_KEYS["distortion"]:
+        if data.get(key) is None:
+            continue
+        value = matrix_from_value(data[key], key, source)
+        if key == "camera_matrix" and value.size == 12:
+            continue
+        if intr is None:
+            raise InputError("a camera parameter next to a zoom table without 'intrinsics': move it into "
+                             "'intrinsics' / 'distortion' or remove it", source=source, key=key)
+        if key in CAMERA_KEYS["camera_matrix"]:
+            ours, theirs, what = intr.K.ravel(), matrix_from_value(data[key], key, source, size=9).ravel(), "intrinsics"
+            theirs = theirs / theirs[8] if theirs[8] != 0 else theirs
+        else:
+            n = max(value.size, len(intr.distortion))
+            ours, theirs, what = np.zeros(n), np.zeros(n), "distortion"
+            ours[:len(intr.distortion)], theirs[:value.size] = intr.distortion, value.ravel()
+        if not np.allclose(ours, theirs, rtol=1e-6, atol=1e-9):
+            raise InputError(f"'{what}' and '{key}' are both given and differ ({_short(ours)} vs {_short(theirs)}): "
+                             "keep one", source=source, key=key)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -284,6 +474,7 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
             intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
         except InputError as exc:
             raise InputError(exc.reason, source=source, key=exc.key or "intrinsics") from None
+    _check_agrees_with_intrinsics(data, intr, source)
     ptz = _mapping(data["ptz"], "ptz", source) if data.get("ptz") is not None else {}
     table = ptz.get("zoom")
     if table is None:
@@ -313,20 +504,22 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
 
 def model_from_mapping(data: dict, source: str) -> PTZModel:
     """A :class:`PTZModel` from a parsed mapping of any supported camera format (see the module doc)."""
-    if any(k in data for k in ("ptzcal_model", "intrinsics", "ptz")):
+    if "ptzcal_model" in data or "ptz" in data or isinstance(data.get("intrinsics"), dict):
         return _ptzcal_model(data, source)
-    intr = _intrinsics_from_matrices(data, source)
-    if intr is None:
-        raise InputError("no intrinsics found (expected a ptzcal model, an 'intrinsics' mapping, or "
-                         "'camera_matrix' as in OpenCV and ROS camera files)", source=source)
-    name = data.get("camera_name", "camera")
+    found = _foreign_intrinsics(data, source)
+    if found is None:
+        raise InputError("no intrinsics found (expected a ptzcal model, an 'intrinsics' mapping, or a camera matrix "
+                         f"as OpenCV, ROS and Kalibr write it: {', '.join(CAMERA_KEYS['camera_matrix'])})",
+                         source=source)
+    intr, block, prefix = found
+    _, name = _spelling(block, "camera_name", source, prefix)
+    name = "camera" if name is None else name
     if isinstance(name, bool) or not isinstance(name, (str, int)):  # ROS may write a numeric name unquoted
-        raise InputError(f"must be a string, got {name!r:.40}", source=source, key="camera_name")
-    rms_key = "avg_reprojection_error" if "avg_reprojection_error" in data else "reprojection_rms_px"
-    rms = data.get(rms_key)
+        raise InputError(f"must be a string, got {name!r:.40}", source=source, key=prefix + "camera_name")
+    rms_key, rms = _spelling(block, "rms_px", source, prefix)
     return PTZModel(camera_name=str(name), image_width=intr.image_width, image_height=intr.image_height,
                     intrinsics=intr, source=source,
-                    reprojection_rms_px=None if rms is None else _number(rms, rms_key, source, nonneg=True))
+                    reprojection_rms_px=None if rms is None else _number(rms, prefix + rms_key, source, nonneg=True))
 
 
 def load_model(path) -> PTZModel:
@@ -423,6 +616,24 @@ def _cv_float(v: float) -> str:
     return f"{float(v):.16e}"
 
 
+#: characters a FileStorage string cannot hold: control characters OpenCV does not unescape, and the line breaks
+#: YAML folds inside a quoted string (NEL, LS, PS)
+_CV_UNSAFE = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\x85\u2028\u2029]")
+
+
+def _cv_string(text: str, key: str, source: str | None) -> str:
+    """``text`` as a FileStorage double-quoted string: backslash, quote, newline, tab and carriage return escaped (as
+    cv2.FileStorage itself writes them, so that no value can end the string and start a key); a character
+    FileStorage cannot hold is refused naming the key."""
+    bad = _CV_UNSAFE.search(text)
+    if bad:
+        raise InputError(f"holds the character {bad.group()!r}, which an OpenCV FileStorage string cannot hold",
+                         source=source, key=key)
+    for raw, escaped in (("\\", "\\\\"), ('"', '\\"'), ("\n", "\\n"), ("\t", "\\t"), ("\r", "\\r")):
+        text = text.replace(raw, escaped)
+    return f'"{text}"'
+
+
 def _cv_matrix(name: str, arr: np.ndarray) -> str:
     arr = np.atleast_2d(np.asarray(arr, dtype=np.float64))
     data = ", ".join(_cv_float(v) for v in arr.ravel())
@@ -440,7 +651,7 @@ def dumps_opencv(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> s
     text = "%YAML:1.0\n---\n"
     if intr.image_width is not None:
         text += f"image_width: {intr.image_width}\nimage_height: {intr.image_height}\n"
-    text += f"camera_name: \"{m.camera_name}\"\n"
+    text += f"camera_name: {_cv_string(m.camera_name, 'camera_name', m.source)}\n"
     if zoom is not None:
         text += f"zoom: {_cv_float(zoom)}\n"
     text += _cv_matrix("camera_matrix", intr.K) + _cv_matrix("distortion_coefficients", coeffs)

@@ -122,7 +122,8 @@ _install_number_rules(SafeUniqueLoader)
 
 class OpenCVLoader(SafeUniqueLoader):
     """:class:`SafeUniqueLoader` that understands OpenCV FileStorage's ``!!opencv-matrix`` (rows, cols, dt, data;
-    ``dt: 2f`` is a 2-channel matrix, read as (rows, cols, 2)) as a float array."""
+    ``dt: 2f`` is a 2-channel matrix, read as (rows, cols, 2)) and ``!!opencv-nd-matrix`` (sizes, dt, data) as
+    float arrays."""
 
 
 def _construct_opencv_matrix(loader, node):
@@ -162,7 +163,27 @@ def count_value(v) -> int | None:
     return n if n is not None and n >= 0 else None
 
 
+def _construct_opencv_nd_matrix(loader, node):
+    """``!!opencv-nd-matrix`` (sizes, dt, data), as cv2.FileStorage writes 1-D and n-D arrays."""
+    m = loader.construct_mapping(node, deep=True)
+    sizes, channels = m.get("sizes"), _channels(m.get("dt", "d"))
+    dims = [count_value(v) for v in sizes] if isinstance(sizes, list) and sizes else None
+    try:
+        data = get_array(m, "data", None, "")
+    except InputError:
+        data = None
+    if dims is None or None in dims or channels is None or data is None:
+        raise yaml.constructor.ConstructorError(
+            None, None, "opencv-nd-matrix needs sizes (integers >= 0), dt and data (finite numbers)", node.start_mark)
+    shape = (*dims, channels) if channels > 1 else tuple(dims)
+    if data.size != int(np.prod(shape)):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"opencv-nd-matrix has {data.size} values for sizes {dims}", node.start_mark)
+    return data.reshape(shape)
+
+
 OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_opencv_matrix)
+OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-nd-matrix", _construct_opencv_nd_matrix)
 
 
 def parse_opencv_yaml(text: str, source: str) -> dict:

@@ -834,6 +834,48 @@ def _cases() -> list[Case]:
              ("calibrate", "c1.png", "--chessboard", "9x6", "--model", "model.yaml"), U, r"--model needs --zoom",
              "usage error: --model needs --zoom"))
 
+    # ---------------- camera files from other tools, contradictions, YAML numbers, extrapolation (trust-files:
+    # issues 11, 12)
+    ros_k = ("image_width: 200\nimage_height: 200\n"
+             "camera_matrix: {rows: 3, cols: 3, data: [300, 0, 99.5, 0, 300, 99.5, 0, 0, 1]}\n")
+    add(Case("camera key ptzcal does not read", 11, text("cam.yaml", ros_k + "focal_length: 1200\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: key 'focal_length': looks like a camera parameter",
+             "names the key it would otherwise drop"))
+    add(Case("two distortion spellings that differ", 11,
+             text("cam.yaml", ros_k + "distortion_coefficients: [-0.2, 0, 0, 0, 0]\n"
+                  "dist_coeffs: [0.1, 0, 0, 0, 0]\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: key 'dist_coeffs': .*both given and differ",
+             "refuses, naming both keys"))
+    add(Case("intrinsics next to a different camera_matrix", 12,
+             text("cam.yaml", CAM_YAML.format(fx=300, fy=300)
+                  + "camera_matrix: {rows: 3, cols: 3, data: [600, 0, 99.5, 0, 600, 99.5, 0, 0, 1]}\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: key 'camera_matrix': 'intrinsics' and 'camera_matrix' are both given and differ",
+             "refuses, naming both keys"))
+    add(Case("image_size next to a different image_width", 12,
+             text("cam.yaml", CAM_YAML.format(fx=300, fy=300) + "image_size: [400, 300]\n"),
+             ("export", "cam.yaml", "-o", "out.yaml"), E, r"cam\.yaml: key 'image_size': .*both given and differ",
+             "refuses, naming both keys"))
+    add(Case("YAML 1.1 base-60 number", 12, text("cam.yaml", CAM_YAML.format(fx="13:20", fy=300)),
+             ("export", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: key 'intrinsics\.fx': must be a number, got '13:20'",
+             "refuses 13:20 (YAML 1.1 reads 800) as not a number"))
+    add(Case("YAML 1.1 octal-looking number", 12, text("cam.yaml", CAM_YAML.format(fx="0300", fy="0300")),
+             ("export", "cam.yaml", "-o", "out.yaml"), OK, r"^$", "succeeds: 0300 is read as 300 (not octal 192)",
+             outputs=("out.yaml",)))
+    add(Case("Kalibr camchain of two cameras", 11,
+             text("camchain.yaml", "".join(f"cam{i}:\n  camera_model: pinhole\n"
+                                            "  intrinsics: [300, 300, 99.5, 99.5]\n"
+                                            "  distortion_model: radtan\n  distortion_coeffs: [0, 0, 0, 0]\n"
+                                            "  resolution: [200, 200]\n" for i in range(2))),
+             ("export", "camchain.yaml", "-o", "out.yaml"), E, r"camchain\.yaml: key 'cam1': a camchain of 2 cameras",
+             "refuses: one camera per file"))
+    add(Case("continuous tilt", 11, model(replace=("tilt: {scale_deg_per_unit: 45.0",
+                                                   "tilt: {continuous: true, scale_deg_per_unit: 45.0")),
+             ("export", "model.yaml", "-o", "out.yaml"), E, r"model\.yaml: key 'ptz\.tilt\.continuous'",
+             "refuses: only pan turns without end"))
+
     # ---------------- synth (issues 2, 6)
     add(Case("synth rig with 5 points", 2, files(), ("synth", "rig", "--points", "5"), U, r"--points",
              "usage error: at least 6 points"))

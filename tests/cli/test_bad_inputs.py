@@ -259,5 +259,5 @@ def test_table_covers_every_command():
     covered = {" ".join(c.argv[:2]) if c.argv[0] in ("model", "synth") else c.argv[0] for c in CASES}
     names = {name for name, _ in COMMANDS} | {"pan", "synth pair"}
     assert names <= covered, sorted(names - covered)
-    assert {c.issue for c in CASES} == {2, 3, 4, 5, 6, 7}
+    assert {c.issue for c in CASES} >= {2, 3, 4, 5, 6, 7}
     assert all(c.gets and c.stderr for c in CASES)

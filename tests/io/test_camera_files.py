@@ -317,3 +317,38 @@ def test_opencv_two_channel_matrix_is_read(tmp_path):
 
     assert read_mapping(p)["image_points"].shape == (3, 4, 2)
     assert load_intrinsics(p).distortion[0] == -0.2
+
+
+# ---------------------------------------------------------------------------------------------------
+# export injection (issue 12): every string escaped, every export read back by its own reader
+
+HOSTILE_NAMES = ['dome"\nfx: 1600', 'a"b\ncamera_matrix: !!opencv-matrix', "it's", "back\\slash\\", "# comment",
+                 "&anchor *alias", "!!python/object:os.system", "{fx: 1600}", "- 1", "---", "...", "%YAML:1.0",
+                 "tab\there", "cr\rhere", "123", "true", "null", "", " padded ", "caméra ☃", "x" * 3000]
+
+
+@pytest.mark.parametrize("name", HOSTILE_NAMES, ids=range(len(HOSTILE_NAMES)))
+def test_exports_escape_the_camera_name(tmp_path, camera, name):
+    m = PTZModel(camera_name=name, image_width=640, image_height=480, intrinsics=camera)
+    cv_path = tmp_path / "cv.yaml"
+    cv_path.write_text(dumps_opencv(m))
+    fs = cv2.FileStorage(str(cv_path), cv2.FILE_STORAGE_READ)  # OpenCV's own reader
+    assert fs.getNode("camera_name").string() == name
+    np.testing.assert_array_equal(fs.getNode("camera_matrix").mat(), camera.K)
+    fs.release()
+    ros = yaml.safe_load(dumps_ros(m))  # ROS reads camera_info with yaml
+    assert ros["camera_name"] == name and ros["camera_matrix"]["data"] == camera.K.ravel().tolist()
+    for text in (dumps_opencv(m), dumps_ros(m), dumps_ptzcal(m), dumps_ptzcal(m, fmt="json")):
+        p = tmp_path / "again.yaml"
+        p.write_text(text)
+        again = load_model(p)  # ptzcal's reader
+        assert again.camera_name == name and again.intrinsics == camera
+
+
+@pytest.mark.parametrize("name", ["bell\x07", "nul\x00", "nel\x85", "ls\u2028"])
+def test_opencv_export_refuses_what_filestorage_cannot_hold(tmp_path, camera, name):
+    m = PTZModel(camera_name=name, intrinsics=camera)
+    with pytest.raises(InputError, match="cannot hold") as exc:
+        dumps_opencv(m)
+    assert exc.value.key == "camera_name"
+    assert yaml.safe_load(dumps_ros(m))["camera_name"] == name  # YAML escapes them
