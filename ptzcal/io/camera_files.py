@@ -504,8 +504,8 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
 
 def model_from_mapping(data: dict, source: str) -> PTZModel:
     """A :class:`PTZModel` from a parsed mapping of any supported camera format (see the module doc)."""
-    if "ptzcal_model" in data or "ptz" in data or isinstance(data.get("intrinsics"), dict):
-        return _ptzcal_model(data, source)
+    if "ptzcal_model" in data or "ptz" in data or ("intrinsics" in data and "camera_model" not in data):
+        return _ptzcal_model(data, source)  # Kalibr's list of intrinsics goes with its camera_model
     found = _foreign_intrinsics(data, source)
     if found is None:
         raise InputError("no intrinsics found (expected a ptzcal model, an 'intrinsics' mapping, or a camera matrix "
