@@ -1,5 +1,5 @@
-"""``python -m ptzcal``."""
+"""``python -m ptzcal``: the signal handlers first (see :mod:`ptzcal.cli.signals`), then the CLI."""
 
-from .cli.main import main
+from .cli.signals import main
 
 main()

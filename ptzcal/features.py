@@ -318,8 +318,11 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
                fast: bool = False) -> list[Features]:
     """:func:`detect` on every image, two at a time: OpenCV releases the GIL, and SIFT's own threading
     keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
-    with ThreadPoolExecutor(max_workers=min(2, len(grays))) as pool:
+    pool = ThreadPoolExecutor(max_workers=min(2, len(grays)))
+    try:
         return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
+    finally:  # on ^C / SIGTERM the main thread goes at once: it does not wait for the OpenCV calls to end
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, estimate_focal: bool, motion: str,

@@ -9,18 +9,20 @@ overwrites a file it read.
 
 from __future__ import annotations
 
+import errno
 import importlib
+import io
 import os
 import signal
 import sys
-import threading
 import warnings
 
 import click
 
 from .. import __version__
-from ..errors import PtzcalError, PtzcalWarning
-from ..io.atomic import output_session
+from ..errors import InputError, PtzcalError, PtzcalWarning
+from ..io.atomic import output_session, set_force
+from . import signals
 
 # name -> "module:attribute", relative to ptzcal.cli. A new command is one line here.
 COMMANDS = {
@@ -48,6 +50,33 @@ HELP = {
 }
 
 
+def _force_option(ctx, param, value):
+    if value:
+        set_force(True)
+    return value
+
+
+#: ``--force`` on every command: replace a write-protected output file (as ``cp -f``)
+FORCE = click.Option(["--force"], is_flag=True, expose_value=False, is_eager=True, callback=_force_option,
+                     help="Replace write-protected output files.")
+
+
+def _harden(command: click.Command) -> click.Command:
+    """Give ``command`` (and each subcommand of a group) the shared ``--force`` option, and let ptzcal's
+    readers, not click, report an input file it may not read: exit 1 with the one error line, as for a
+    missing file (click's check would be a usage error, exit 2)."""
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            _harden(sub)
+        return command
+    if not any(p.name == "force" for p in command.params):
+        command.params.append(FORCE)
+    for param in command.params:
+        if isinstance(param.type, click.Path):
+            param.type.readable = False
+    return command
+
+
 class LazyGroup(click.Group):
     """A click group whose subcommands are imported on first use."""
 
@@ -63,7 +92,7 @@ class LazyGroup(click.Group):
         if name in self.lazy:
             modname, attr = self.lazy[name].split(":")
             module = importlib.import_module(f"{__package__}.{modname}")
-            return getattr(module, attr)
+            return _harden(getattr(module, attr))
         return super().get_command(ctx, name)
 
     def format_commands(self, ctx, formatter):
@@ -79,26 +108,36 @@ class LazyGroup(click.Group):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
             try:
+                signals.set_phase("running")
                 with output_session() as session:  # outputs are renamed into place only when the command succeeds
                     session.warnings = caught  # so that results list the warnings given so far
                     result = super().invoke(ctx)
+                    _flush_stdout()
+                signals.set_phase("done")
                 failed = False
                 return result
             except PtzcalError as exc:
                 if debug:
                     raise
-                click.echo(f"ptzcal: error: {exc}", err=True)
-                ctx.exit(1)
-            except KeyboardInterrupt:  # ^C: the staged outputs are already deleted
+                _error(ctx, str(exc))
+            except (KeyboardInterrupt, signals.Interrupted) as exc:  # the staged outputs are already deleted
+                signals.set_phase("done")
                 if debug:
                     raise
-                click.echo("ptzcal: interrupted; no output file written", err=True)
-                ctx.exit(130)
+                code = exc.exit_code if isinstance(exc, signals.Interrupted) else 128 + signal.SIGINT
+                what = exc.what if isinstance(exc, signals.Interrupted) else "interrupted"
+                click.echo(f"ptzcal: {what}; no output file written", err=True)
+                signals.exit_now_if_threads_linger(code)
+                ctx.exit(code)
             except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
                 raise  # usage errors (exit 2), --help: click's own handling
             except BrokenPipeError:  # the reader went away (`... | head`): nothing more to say
-                sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - so that the exit flush does not fail again
+                _silence_stdout()
                 ctx.exit(1)
+            except OSError as exc:  # the file system said no (a full disk, a name too long, a closed stream...)
+                if debug:
+                    raise
+                _error(ctx, _os_error_line(exc))
             except Exception as exc:  # a bug: one line, not a traceback (the traceback with --debug)
                 if debug:
                     raise
@@ -106,7 +145,45 @@ class LazyGroup(click.Group):
                            "--debug shows the traceback)", err=True)
                 ctx.exit(1)
             finally:
+                signals.set_phase("done")
                 _report_warnings(caught, failed, debug)
+
+
+def _flush_stdout() -> None:
+    """Flush standard output inside the command, so that a full disk or a closed stream is its error (and
+    its staged files are not renamed into place), not a message of the interpreter's exit."""
+    if sys.stdout is None:
+        return
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except (OSError, ValueError) as exc:
+        _silence_stdout()
+        raise InputError(f"cannot write to standard output: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def _silence_stdout() -> None:
+    """Point sys.stdout at /dev/null, so that the interpreter's exit flush does not fail a second time."""
+    sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - lives until the process exits
+
+
+def _os_error_line(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}"
+
+
+def _error(ctx, line: str) -> None:
+    try:
+        click.echo(f"ptzcal: error: {line}", err=True)
+    except (OSError, ValueError, AttributeError):  # stderr closed: the exit code says it
+        pass
+    if sys.stdout is not None:
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            _silence_stdout()
+    ctx.exit(1)
 
 
 def _report_warnings(caught, failed: bool, debug: bool) -> None:
@@ -133,17 +210,40 @@ def cli(debug):
     """
 
 
-def _terminate(signum, frame):
-    # SIGTERM (kill, a supervisor stopping the job): unwind like ^C, so that staged outputs are deleted
-    click.echo("ptzcal: terminated (SIGTERM); no output file written", err=True)
-    raise SystemExit(128 + signal.SIGTERM)
-
-
 def main(argv=None):
-    """Console-script entry point (``ptzcal``, ``python -m ptzcal``); SIGTERM ends the run cleanly."""
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)
+    """Console-script entry point (``ptzcal``, ``python -m ptzcal``): ^C and SIGTERM end the run cleanly
+    (:mod:`ptzcal.cli.signals`), closed standard streams are the one error line."""
+    signals.install()
+    _closed_streams()
     return cli.main(args=argv, prog_name="ptzcal")
+
+
+def _closed_streams() -> None:
+    """``ptzcal ... >&-`` or ``<&-``: Python sets sys.stdout / sys.stdin to None; give them a stream that
+    fails with a clear reason when used (and only then: a command that writes to -o does not need stdout)."""
+    if sys.stdin is None:
+        sys.stdin = _Closed("standard input")
+    if sys.stdout is None:
+        sys.stdout = _Closed("standard output")
+
+
+class _Closed(io.TextIOBase):
+    """A closed standard stream: reading or writing it raises OSError (EBADF) saying it is closed."""
+
+    def __init__(self, name: str):
+        super().__init__()
+        self.stream_name = name
+
+    def _fail(self, *args, **kw):
+        raise OSError(errno.EBADF, "it is closed")
+
+    read = readline = write = fileno = _fail
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return False
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -20,39 +20,88 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import errno
 import os
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
 
+#: a temporary file's name is at most this long (most file systems' NAME_MAX), whatever the target's length
+_NAME_MAX = 255
+
+
+@dataclass
+class _Staged:
+    tmp: str  # the temporary file holding the target's new content
+    edits: tuple | None = None  # the identity of the file this write edits in place, as the command read it
+    name: str = ""  # the target as the command named it (for messages)
+
 
 @dataclass
 class _Session:
-    inputs: set = field(default_factory=set)  # (st_dev, st_ino) of every file read
-    staged: dict = field(default_factory=dict)  # target path -> temporary file holding its new content
+    inputs: dict = field(default_factory=dict)  # (st_dev, st_ino) of every file read -> its identity then
+    staged: dict = field(default_factory=dict)  # target path -> _Staged
     warnings: list = field(default_factory=list)  # warnings.WarningMessage records (the CLI's catch_warnings list)
+    force: bool = False  # --force: a write-protected target may be replaced
+    held: list = field(default_factory=list)  # descriptors of the text inputs, open until the session ends
+    read_as: dict = field(default_factory=dict)  # absolute path of each file read -> its identity then
 
 
 _SESSION: contextvars.ContextVar[_Session | None] = contextvars.ContextVar("ptzcal_output_session", default=None)
 
 
-def _file_id(path) -> tuple[int, int] | None:
+def _stat(path) -> os.stat_result | None:
     try:
-        st = os.stat(path)
+        return os.stat(path)
     except (OSError, ValueError):
         return None
-    return st.st_dev, st.st_ino
 
 
-def register_input(path) -> None:
-    """Record that the running command read ``path``, so that no output overwrites it (no-op outside a session)."""
+def _file_id(path) -> tuple[int, int] | None:
+    st = _stat(path)
+    return None if st is None else (st.st_dev, st.st_ino)
+
+
+def _identity(st: os.stat_result) -> tuple[int, int, int, int]:
+    """What tells one version of a file from another: device, inode, size, modification time (ns)."""
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def register_input(path, *, hold: bool = False) -> None:
+    """Record that the running command read ``path`` (``-``: standard input, when that is a file), so that
+    no output overwrites it and an edit in place can tell whether it changed since (no-op outside a session).
+
+    ``hold``: keep the file open until the command ends (text inputs: a model file edited in place), so that
+    its inode cannot be reused by another program's new file and the identity compared at the end is sound.
+    """
     session = _SESSION.get()
-    if session is not None and str(path) != "-":
-        fid = _file_id(path)
-        if fid is not None:
-            session.inputs.add(fid)
+    if session is None:
+        return
+    try:
+        if str(path) == "-":
+            st = os.fstat(sys.stdin.fileno())
+        elif hold:
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO does not block the open
+            session.held.append(fd)
+            st = os.fstat(fd)
+        else:
+            st = os.stat(path)
+    except (AttributeError, OSError, ValueError):  # closed, missing, not a real file: the reader reports it
+        return
+    if st is not None:
+        session.inputs.setdefault((st.st_dev, st.st_ino), _identity(st))
+        if str(path) != "-":
+            session.read_as.setdefault(os.path.abspath(path), _identity(st))
+
+
+def set_force(force: bool) -> None:
+    """``--force``: the running command may replace write-protected files (as ``cp -f``)."""
+    session = _SESSION.get()
+    if session is not None:
+        session.force = bool(force)
 
 
 @contextlib.contextmanager
@@ -68,33 +117,46 @@ def output_session():
         yield session
     except BaseException:
         _SESSION.reset(token)
-        for tmp in session.staged.values():
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+        _discard(session)
         raise
     _SESSION.reset(token)
-    pending = list(session.staged.items())
     try:
-        while pending:
-            target, tmp = pending[0]
-            _commit(tmp, Path(target))
-            pending.pop(0)
+        _commit_all(session)
     finally:
-        for _, tmp in pending:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+        _discard(session)
+
+
+def _discard(session: _Session) -> None:
+    for staged in session.staged.values():
+        with contextlib.suppress(OSError):
+            os.unlink(staged.tmp)
+    session.staged.clear()
+    for fd in session.held:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    session.held.clear()
+
+
+def _commit_all(session: _Session) -> None:
+    """Rename every staged file onto its target, after checking all of them: none is an input of the command
+    (a file read after the output was staged), none of the files edited in place changed meanwhile."""
+    for target, staged in session.staged.items():
+        _check_not_input(Path(target), session, staged.edits[:2] if staged.edits is not None else None,
+                         staged.name)
+        if staged.edits is not None:
+            _check_unchanged(Path(target), staged.edits, staged.name)
+    while session.staged:
+        target, staged = next(iter(session.staged.items()))
+        _commit(staged, Path(target))
+        del session.staged[target]
 
 
 def commit_staged() -> None:
     """Rename the files staged so far onto their targets now (for a command whose output is complete
     although it will exit 1, e.g. ``center`` with targets out of the head's range)."""
     session = _SESSION.get()
-    if session is None:
-        return
-    while session.staged:
-        target, tmp = next(iter(session.staged.items()))
-        del session.staged[target]
-        _commit(tmp, Path(target))
+    if session is not None:
+        _commit_all(session)
 
 
 def session_warnings() -> list[str]:
@@ -109,35 +171,115 @@ def session_warnings() -> list[str]:
 
 
 def check_writable(path, *, edits=None, inputs: bool = True) -> None:
-    """InputError when ``path`` cannot be an output: its folder is missing, it is a folder, or (inside an
-    output session, when ``inputs``) it is a file the command has read, other than ``edits`` (the one file
-    the command edits in place)."""
+    """InputError when ``path`` cannot be an output: its folder is missing, it is a folder, its name is too
+    long for the file system, it is write-protected (unless ``--force``), or (inside an output session, when
+    ``inputs``) it is a file the command has read, other than ``edits`` (the one file the command edits in
+    place)."""
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"cannot write {target}: folder {folder} does not exist")
-    if target.is_dir():
+    _check_name_length(target, folder)
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:  # a name too long, a loop of links, a file where a folder should be
+        raise InputError(f"cannot write {target}: {exc.strerror}") from None
+    if st is not None and target.is_dir():
         raise InputError(f"cannot write {target}: it is a folder")
     session = _SESSION.get()
+    if st is not None and target.is_file() and _write_protected(target, st) and not (session and session.force):
+        raise InputError(f"cannot write {target}: it is write-protected (mode {st.st_mode & 0o777:04o}); "
+                         "--force replaces it")
     if session is not None and inputs:
-        fid = _file_id(target)
-        if fid is not None and fid in session.inputs and (edits is None or _file_id(edits) != fid):
-            raise InputError(f"refusing to overwrite {target}: it is an input of this command "
-                             "(write the output to another file)")
+        _check_not_input(target, session, _file_id(edits) if edits is not None else None)
 
 
-def _commit(tmp: str, target: Path) -> None:
+def _write_protected(target: Path, st: os.stat_result) -> bool:
+    """No write permission for this user, or no write bit at all (what ``cp`` and ``rm`` call write-protected,
+    also for root, whom permissions do not stop)."""
+    return not os.access(target, os.W_OK) or not st.st_mode & 0o222
+
+
+def _check_name_length(target: Path, folder: Path) -> None:
+    try:
+        limit = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = _NAME_MAX
+    if len(os.fsencode(target.name)) > limit:
+        raise InputError(f"cannot write {target}: the name is {len(os.fsencode(target.name))} bytes, longer than "
+                         f"the file system's limit of {limit}")
+
+
+def _check_not_input(target: Path, session: _Session, edits_id: tuple[int, int] | None, name: str = "") -> None:
+    """InputError when ``target`` is a file the command read, other than the one it edits (``edits_id``:
+    its device and inode)."""
+    fid = _file_id(target)
+    if fid is not None and fid in session.inputs and fid != edits_id:
+        raise InputError(f"refusing to overwrite {name or target}: it is an input of this command "
+                         "(write the output to another file)")
+
+
+def _check_unchanged(target: Path, as_read: tuple, name: str = "") -> None:
+    st = _stat(target)
+    if st is None or _identity(st) != as_read:
+        raise InputError(f"{name or target} was changed by another program while this command ran; nothing written "
+                         "(run the command again to apply it to the new content)")
+
+
+def _commit(staged: _Staged, target: Path) -> None:
     try:
         mode = target.stat().st_mode & 0o7777
     except OSError:
         mode = 0o666 & ~_umask()
     try:
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
+        os.chmod(staged.tmp, mode)
+        if staged.edits is None:
+            os.replace(staged.tmp, target)
+            return
+        with _locked(target):  # compare and swap: no other edit lands between the check and the rename
+            _check_unchanged(target, staged.edits, staged.name)
+            os.replace(staged.tmp, target)
     except OSError as exc:
         with contextlib.suppress(OSError):
-            os.unlink(tmp)
+            os.unlink(staged.tmp)
         raise InputError(f"cannot write {target}: {exc.strerror}") from None
+
+
+@contextlib.contextmanager
+def _locked(target: Path):
+    """An exclusive ``flock`` on the file now at ``target`` (the version about to be replaced)."""
+    import fcntl
+
+    fd = os.open(target, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _temporary(target: Path, folder: Path) -> str:
+    """A new empty file next to ``target`` named ``.<target name>.<random><suffix>``, the name shortened so
+    that it fits the file system's name limit whenever the target's own name does."""
+    suffix = target.suffix if len(target.suffix) <= 16 else ".tmp"
+    room = _NAME_MAX - len(suffix) - 2 - 8 - 8  # the dots, mkstemp's 8 random characters, some margin
+    stem = os.fsdecode(os.fsencode(target.name)[:room]) if len(os.fsencode(target.name)) > room else target.name
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=folder)
+    except UnicodeDecodeError:  # the cut fell inside a multi-byte character
+        fd, tmp = tempfile.mkstemp(prefix=".ptzcal.", suffix=suffix, dir=folder)
+    os.close(fd)
+    return tmp
+
+
+def _write_error(target, exc: OSError) -> InputError:
+    """The one-line error of a write that failed: the disk is full, the file size limit (``ulimit -f``)..."""
+    reason = exc.strerror or str(exc)
+    if exc.errno == errno.EFBIG:
+        reason += " (the file size limit, ulimit -f?)"
+    return InputError(f"cannot write {target}: {reason}")
 
 
 @contextlib.contextmanager
@@ -146,40 +288,60 @@ def atomic_path(path: str | os.PathLike, *, edits=None):
 
     The new file gets the permissions of the file it replaces, else those of a newly created file
     (0666 less the umask), not the private 0600 of a temporary file. An unwritable folder or target
-    is an InputError naming the file (:func:`check_writable`). Inside an :func:`output_session` the
-    rename waits until the session ends. A symbolic link is followed (the file it names is replaced,
-    the link stays); a device or pipe (``/dev/null``, ``/dev/stdout``, a FIFO) is written directly,
-    never replaced by a regular file.
+    is an InputError naming the file (:func:`check_writable`); so is a write that fails (a full disk,
+    the file size limit). Inside an :func:`output_session` the rename waits until the session ends, and
+    two outputs of one command with the same name are refused. A symbolic link is followed (the file it
+    names is replaced, the link stays); a device or pipe (``/dev/null``, ``/dev/stdout``, a FIFO) is
+    written directly, never replaced by a regular file. ``edits``: the input file this write edits in
+    place: the new content replaces it only if no other program replaced or changed it since it was read
+    (checked under an ``flock``), else InputError.
     """
     target = Path(path)
     check_writable(target, edits=edits)
     if target.is_symlink():
         target = Path(os.path.realpath(target))
+    session = _SESSION.get()
+    key = os.path.abspath(target)
+    if session is not None and key in session.staged:
+        raise InputError(f"two outputs of this command are named {path}: give each its own file name")
     if target.exists() and not target.is_file():  # a device or a pipe: no rename onto it
-        yield str(target)
+        try:
+            yield str(target)
+        except OSError as exc:
+            raise _write_error(target, exc) from None
         return
     folder = target.parent if str(target.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=folder)
+        tmp = _temporary(target, folder)
     except OSError as exc:
         raise InputError(f"cannot write {target}: {exc.strerror}") from None
-    os.close(fd)
-    session = _SESSION.get()
     try:
         yield tmp
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise _write_error(target, exc) from None
         raise
+    staged = _Staged(tmp, _edit_identity(session, target, edits), os.fspath(path))
     if session is None:
-        _commit(tmp, target)
+        _commit(staged, target)
         return
-    key = os.path.abspath(target)
-    previous = session.staged.pop(key, None)  # written twice in one command: the last content wins
-    if previous is not None:
-        with contextlib.suppress(OSError):
-            os.unlink(previous)
-    session.staged[key] = tmp
+    session.staged[key] = staged
+
+
+def _edit_identity(session: _Session | None, target: Path, edits) -> tuple | None:
+    """The identity of the file ``edits`` as the command read it, when this write replaces it (edits it in
+    place); its identity now when no reader recorded it."""
+    if edits is None or session is None:
+        return None
+    st, edited = _stat(target), _stat(edits)
+    as_read = session.read_as.get(os.path.abspath(edits))
+    if st is None or edited is None:
+        return as_read if os.path.abspath(edits) == os.path.abspath(target) else None
+    if (st.st_dev, st.st_ino) != (edited.st_dev, edited.st_ino):
+        return None
+    return as_read or _identity(st)
 
 
 def _umask() -> int:

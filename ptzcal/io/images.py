@@ -5,8 +5,13 @@ returned as 8-bit gray (or BGR): 16-bit and float images are scaled by their own
 the finite values) to 0..255, alpha is dropped. An image with more than :data:`MAX_IMAGE_PIXELS`
 pixels (100 megapixels; the environment variable ``PTZCAL_MAX_IMAGE_PIXELS`` changes it) is refused with
 its size: for PNG, JPEG, BMP, TIFF, WebP and PNM the size is read from the file's header before
-anything is decoded, so an absurd file never reaches memory; other formats are checked after decoding
-(OpenCV's own limit, 2^30 pixels, applies first).
+anything is decoded (a JPEG's markers are walked to its frame header, however many EXIF, ICC or
+thumbnail segments come first), so an absurd file never reaches memory; other formats are checked after
+decoding (OpenCV's own limit, 2^30 pixels, applies first).
+
+EXIF orientation (JPEG, PNG ``eXIf``, WebP, TIFF) is not applied: a PTZ camera's frame is what the sensor
+saw, and rotating or mirroring it would change the geometry (a mirrored frame turns pan +5 deg into -5).
+The pixels are read as stored and a warning names the file and the flag it ignored.
 
 >>> import numpy as np, tempfile, os
 >>> d = tempfile.mkdtemp(); p = os.path.join(d, "m.txt")
@@ -19,6 +24,7 @@ anything is decoded, so an absurd file never reaches memory; other formats are c
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import re
 import signal
@@ -26,10 +32,12 @@ import struct
 import sys
 import tempfile
 import threading
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, PtzcalWarning
 from .text import read_table, source_name
 
 #: default largest image accepted, in pixels (width x height); PTZCAL_MAX_IMAGE_PIXELS overrides it
@@ -78,18 +86,24 @@ def read_image(path, gray: bool = True) -> np.ndarray:
     try:
         with open(p, "rb") as fh:
             head = fh.read(_HEADER_BYTES)
-            size = image_size_from_header(head, fh)
+            header = read_header(head, fh)
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", source=p) from None
     if not head:
         raise InputError("cannot read as an image: the file is empty", source=p)
-    if size is not None:
-        _check_pixels(size, limit, p)
+    if header.size is not None:
+        _check_pixels(header.size, limit, p)
+    if header.orientation in ORIENTATIONS:
+        warnings.warn(f"{p}: EXIF orientation {header.orientation} ({ORIENTATIONS[header.orientation]}) ignored: "
+                      "ptzcal uses the pixels as the sensor recorded them, not as a photo viewer shows them",
+                      PtzcalWarning, stacklevel=2)
     data = np.fromfile(p, dtype=np.uint8)  # also works for non-ASCII paths
     with native_stderr() as said:  # libpng / libjpeg print to the process's stderr: keep it for the message
         try:
-            # OpenCV's own gray conversion (as IMREAD_GRAYSCALE always gave), at the file's bit depth
-            img = cv2.imdecode(data, (cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR) | cv2.IMREAD_ANYDEPTH)
+            # OpenCV's own gray conversion (as IMREAD_GRAYSCALE always gave), at the file's bit depth, and the
+            # pixels as stored: an EXIF orientation would rotate or mirror the geometry (pan +5 deg read as -5)
+            mode = (cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR) | cv2.IMREAD_ANYDEPTH
+            img = cv2.imdecode(data, mode | cv2.IMREAD_IGNORE_ORIENTATION)
         except cv2.error:  # e.g. beyond OpenCV's own size limit
             img = None
     if img is None or img.size == 0:
@@ -174,68 +188,166 @@ def _as_8bit(img: np.ndarray, gray: bool) -> np.ndarray:
     return img if code[1] is None else cv2.cvtColor(img, code[1])
 
 
-_HEADER_BYTES = 1 << 16  # JPEG's frame header may come after EXIF / ICC segments of up to 64 KiB
+_HEADER_BYTES = 1 << 16  # the first bytes read for the formats whose size is at a fixed place
+#: at most this many JPEG segments / PNG or WebP chunks are walked looking for the frame header or EXIF
+_MAX_SEGMENTS = 100_000
+_MAX_FILL_BYTES = 4096  # 0xFF fill bytes allowed before one JPEG marker
+_EXIF_MAX_BYTES = 1 << 16  # an EXIF block is at most one JPEG segment (64 KiB)
+
+#: what a viewer does for each EXIF orientation value (TIFF tag 274); ptzcal does none of it
+ORIENTATIONS = {2: "mirror left-right", 3: "rotate 180 deg", 4: "mirror top-bottom",
+                5: "mirror along the main diagonal", 6: "rotate 90 deg clockwise",
+                7: "mirror along the other diagonal", 8: "rotate 90 deg counter-clockwise"}
+
+
+@dataclass(frozen=True)
+class ImageHeader:
+    """What the header of an image file says: ``size`` (width, height) and the EXIF ``orientation`` (1..8),
+    each None when the format does not carry it or it cannot be read."""
+
+    size: tuple[int, int] | None = None
+    orientation: int | None = None
 
 
 def image_size_from_header(head: bytes, fh=None) -> tuple[int, int] | None:
-    """(width, height) read from the first bytes of a PNG, JPEG, BMP, TIFF, WebP or PNM file; None when
-    the format is another one or the header cannot be read (then OpenCV decides). ``fh``, the open file
-    (binary), lets a TIFF's directory be read where it is (often at the end of the file).
+    """(width, height) read from the header of a PNG, JPEG, BMP, TIFF, WebP or PNM file; None when
+    the format is another one or the header cannot be read (then OpenCV decides). ``head`` holds the
+    first bytes; ``fh``, the open file (binary), lets the reader go on where the information is (a
+    JPEG's frame header after EXIF / ICC segments of any length, a TIFF's directory at the end).
 
     >>> import struct
     >>> image_size_from_header(b"\\x89PNG\\r\\n\\x1a\\n" + struct.pack(">I4sII", 13, b"IHDR", 640, 480))
     (640, 480)
     """
+    return read_header(head, fh).size
+
+
+def read_header(head: bytes, fh=None) -> ImageHeader:
+    """The :class:`ImageHeader` of an image file from its first bytes ``head`` (and the open file ``fh``,
+    read further where the format needs it); never raises on a broken or hostile header."""
+    src = fh if fh is not None else io.BytesIO(head)
     try:
         if head.startswith(b"\x89PNG\r\n\x1a\n") and head[12:16] == b"IHDR":
-            return struct.unpack(">II", head[16:24])
+            return ImageHeader(struct.unpack(">II", head[16:24]), _png_orientation(src))
         if head.startswith(b"\xff\xd8"):
-            return _jpeg_size(head)
+            return _jpeg_header(src)
         if head.startswith(b"BM") and len(head) >= 26:
             w, h = struct.unpack("<ii", head[18:26])
-            return abs(w), abs(h)
+            return ImageHeader((abs(w), abs(h)))
         if head[:4] in (b"II*\x00", b"MM\x00*"):
-            return _tiff_size(head, fh)
+            return ImageHeader(_tiff_size(head, fh), _tiff_orientation(head, fh))
         if head.startswith(b"RIFF") and head[8:12] == b"WEBP":
-            return _webp_size(head)
+            return ImageHeader(_webp_size(head), _webp_orientation(src))
         if len(head) >= 2 and head[:1] == b"P" and head[1:2] in b"123456":
-            return _pnm_size(head)
-    except (struct.error, IndexError, ValueError):
-        return None
-    return None
+            return ImageHeader(_pnm_size(head))
+    except (struct.error, IndexError, ValueError, OSError):
+        return ImageHeader()
+    return ImageHeader()
 
 
-def _jpeg_size(head: bytes) -> tuple[int, int] | None:
-    i = 2
-    while i + 9 < len(head):
-        if head[i] != 0xFF:
-            return None
-        marker = head[i + 1]
-        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7 or marker == 0xFF:  # no length
-            i += 1 if marker == 0xFF else 2
+def _jpeg_header(fh) -> ImageHeader:
+    """Walk a JPEG's marker segments from the start of the file to its frame header (SOFn), seeking over
+    each segment's body (APPn segments of EXIF, ICC profiles or thumbnails may be any number of 64 KiB);
+    the EXIF orientation of the first APP1 ``Exif`` segment on the way."""
+    fh.seek(2)
+    orientation = None
+    for _ in range(_MAX_SEGMENTS):
+        byte = fh.read(1)
+        if byte != b"\xff":
+            return ImageHeader(None, orientation)
+        marker = fh.read(1)
+        for _ in range(_MAX_FILL_BYTES):  # fill bytes before the marker
+            if marker != b"\xff":
+                break
+            marker = fh.read(1)
+        if not marker:
+            break
+        m = marker[0]
+        if m in (0xD8, 0x01) or 0xD0 <= m <= 0xD7:  # no length
             continue
-        length = struct.unpack(">H", head[i + 2:i + 4])[0]
-        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start-of-frame
-            h, w = struct.unpack(">HH", head[i + 5:i + 9])
-            return w, h
-        i += 2 + length
+        if m in (0xD9, 0xDA):  # end of image / start of scan before any frame header
+            break
+        length = struct.unpack(">H", fh.read(2))[0]
+        if length < 2:
+            break
+        if 0xC0 <= m <= 0xCF and m not in (0xC4, 0xC8, 0xCC):  # a start-of-frame
+            h, w = struct.unpack(">HH", fh.read(5)[1:5])
+            return ImageHeader((w, h), orientation)
+        if m == 0xE1 and orientation is None:
+            body = fh.read(length - 2)
+            if body.startswith(b"Exif\x00\x00"):
+                orientation = _tiff_orientation(body[6:])
+            continue
+        fh.seek(length - 2, os.SEEK_CUR)
+    return ImageHeader(None, orientation)
+
+
+def _tiff_orientation(tiff: bytes, fh=None) -> int | None:
+    """The Orientation tag (274) of the first directory of a TIFF structure (a TIFF file's start, or the
+    EXIF block of a JPEG, PNG or WebP), or None."""
+    if tiff[:2] not in (b"II", b"MM"):
+        return None
+    value = _ifd_values(*_tiff_ifd(tiff, fh), {274}).get(274)
+    return value if value in ORIENTATIONS or value == 1 else None
+
+
+def _png_orientation(fh) -> int | None:
+    """The orientation in a PNG's ``eXIf`` chunk (chunks are walked by their lengths up to IEND)."""
+    fh.seek(8)
+    for _ in range(_MAX_SEGMENTS):
+        head = fh.read(8)
+        if len(head) < 8:
+            return None
+        length, kind = struct.unpack(">I4s", head)
+        if kind == b"eXIf":
+            return _tiff_orientation(fh.read(min(length, _EXIF_MAX_BYTES)))
+        if kind == b"IEND":
+            return None
+        fh.seek(length + 4, os.SEEK_CUR)  # the data and its CRC
     return None
 
 
-def _tiff_size(head: bytes, fh=None) -> tuple[int, int] | None:
+def _webp_orientation(fh) -> int | None:
+    """The orientation in a WebP's ``EXIF`` chunk (RIFF chunks walked by their lengths)."""
+    fh.seek(12)
+    for _ in range(_MAX_SEGMENTS):
+        head = fh.read(8)
+        if len(head) < 8:
+            return None
+        kind, length = struct.unpack("<4sI", head)
+        if kind == b"EXIF":
+            body = fh.read(min(length, _EXIF_MAX_BYTES))
+            return _tiff_orientation(body.removeprefix(b"Exif\x00\x00"))
+        fh.seek(length + (length & 1), os.SEEK_CUR)  # chunks are padded to an even length
+    return None
+
+
+def _tiff_ifd(head: bytes, fh=None) -> tuple[str, bytes]:
+    """A TIFF structure's byte order (``<`` or ``>``) and its first directory (read from ``fh`` when it lies
+    beyond ``head``)."""
     end = "<" if head[:2] == b"II" else ">"
     offset = struct.unpack(end + "I", head[4:8])[0]
-    ifd = head[offset:]
+    ifd = head[offset:offset + 2 + 12 * 512]
     if len(ifd) < 2 and fh is not None:
         fh.seek(offset)
         ifd = fh.read(2 + 12 * 512)
-    count = min(struct.unpack(end + "H", ifd[:2])[0], 512)
+    return end, ifd
+
+
+def _ifd_values(end: str, ifd: bytes, tags: set[int]) -> dict[int, int]:
+    """The values of the integer ``tags`` (SHORT or LONG, one value, held in the entry) of a TIFF directory."""
     found = {}
+    count = min(struct.unpack(end + "H", ifd[:2])[0], 512)
     for k in range(count):  # a few dozen directory entries at most
         e = 2 + 12 * k
         tag, typ = struct.unpack(end + "HH", ifd[e:e + 4])
-        if tag in (256, 257):
+        if tag in tags and typ in (3, 4):
             found[tag] = struct.unpack(end + ("H" if typ == 3 else "I"), ifd[e + 8:e + (10 if typ == 3 else 12)])[0]
+    return found
+
+
+def _tiff_size(head: bytes, fh=None) -> tuple[int, int] | None:
+    found = _ifd_values(*_tiff_ifd(head, fh), {256, 257})
     return (found[256], found[257]) if len(found) == 2 else None
 
 

@@ -129,10 +129,25 @@ def dumps_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, s
 def emit_text(text: str, output: str | None = None) -> None:
     """Write ``text`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
     if output in (None, "-"):
-        sys.stdout.write(text)
-        sys.stdout.flush()
+        write_stdout(text)
     else:
         write_text(output, text)
+
+
+def write_stdout(text: str) -> None:
+    """Write ``text`` to standard output and flush it; a closed stream, a full disk (``> /dev/full``) or
+    the file size limit is an InputError "cannot write to standard output: ..." (a reader that went away,
+    BrokenPipeError, is left to the CLI: it ends quietly)."""
+    from ..errors import InputError
+
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except (OSError, ValueError, AttributeError) as exc:
+        reason = getattr(exc, "strerror", None) or ("it is closed" if sys.stdout is None else str(exc))
+        raise InputError(f"cannot write to standard output: {reason}") from None
 
 
 def with_warnings(result):

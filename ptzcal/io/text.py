@@ -208,28 +208,25 @@ def read_text(path) -> str:
     UTF-8, with a leading byte-order mark (as Windows tools write) dropped, so that it is not taken for
     a header cell; bytes that are not UTF-8 (an image, a binary file) are refused, also on stdin.
     """
-    if str(path) == STDIN:
-        raw = getattr(sys.stdin, "buffer", None)
-        if raw is None:  # a text stream without bytes underneath (tests, embedding)
-            return sys.stdin.read().removeprefix("\ufeff")
-        data = raw.read(MAX_TEXT_BYTES + 1)
-        if len(data) > MAX_TEXT_BYTES:
-            raise InputError(f"standard input is larger than the {_size(MAX_TEXT_BYTES)} limit for a text input",
-                             source=source_name(path))
-        try:
-            return data.decode("utf-8-sig")
-        except UnicodeDecodeError:
-            raise InputError("not a text file (cannot decode as UTF-8)", source=source_name(path)) from None
     from .atomic import register_input
 
+    if str(path) == STDIN:
+        register_input(path)  # standard input may be a file too (`< rig.txt`): never an output then
+        try:
+            raw = getattr(sys.stdin, "buffer", None)
+            if raw is None:  # a text stream without bytes underneath (tests, embedding)
+                return sys.stdin.read().removeprefix("\ufeff")
+            return _read_stream(raw, source_name(path))
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc.strerror or exc}", source=source_name(path)) from None
     try:
-        register_input(path)
+        register_input(path, hold=True)
         size = os.stat(path).st_size
         if size > MAX_TEXT_BYTES:
             raise InputError(f"file is {_size(size)}, larger than the {_size(MAX_TEXT_BYTES)} limit for a text input",
                              source=str(path))
-        with open(path, encoding="utf-8-sig") as fh:
-            return fh.read()
+        with open(path, "rb") as fh:
+            return _read_stream(fh, str(path))
     except FileNotFoundError:
         raise InputError("file not found", source=str(path)) from None
     except IsADirectoryError:
@@ -238,6 +235,40 @@ def read_text(path) -> str:
         raise InputError("not a text file (cannot decode as UTF-8)", source=str(path)) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", source=str(path)) from None
+
+
+#: a stream is read this many bytes at a time
+_CHUNK_BYTES = 1 << 20
+
+
+def _read_stream(fh, source: str) -> str:
+    """The UTF-8 text of the binary stream ``fh`` (a file, a pipe, a device), read in chunks with a running
+    count: more than :data:`MAX_TEXT_BYTES` is refused when the count passes it, bytes that are not UTF-8 or
+    a NUL byte (``/dev/zero``, a binary file) at the first chunk holding them, so that neither a device
+    whose size says 0 nor an endless pipe is read into memory to its end."""
+    import codecs
+
+    decoder = codecs.getincrementaldecoder("utf-8-sig")()
+    parts: list[str] = []
+    total = 0
+    while True:
+        chunk = fh.read(_CHUNK_BYTES)
+        if not chunk:
+            break
+        total += len(chunk)
+        if total > MAX_TEXT_BYTES:
+            raise InputError(f"input is larger than the {_size(MAX_TEXT_BYTES)} limit for a text input", source=source)
+        if b"\0" in chunk:
+            raise InputError("not a text file (holds a NUL byte)", source=source)
+        try:
+            parts.append(decoder.decode(chunk))
+        except UnicodeDecodeError:
+            raise InputError("not a text file (cannot decode as UTF-8)", source=source) from None
+    try:
+        parts.append(decoder.decode(b"", final=True))
+    except UnicodeDecodeError:
+        raise InputError("not a text file (cannot decode as UTF-8)", source=source) from None
+    return "".join(parts)
 
 
 def _size(n: int) -> str:

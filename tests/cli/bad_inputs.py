@@ -902,7 +902,95 @@ def _cases() -> list[Case]:
     return c
 
 
-CASES: list[Case] = _cases()
+# --------------------------------------------------------------------------------------------------
+# issue 12 (reliability): files the sensor wrote with an EXIF flag, outputs that would destroy data,
+# streams and file systems that say no
+
+
+def exif_jpeg(name: str, array_fn: Callable[[], np.ndarray], orientation: int) -> Make:
+    """``array_fn()`` as a JPEG whose EXIF block (an APP1 segment written here) carries ``orientation``."""
+    import struct
+
+    def make(folder: Path) -> None:
+        import cv2
+
+        ok, buf = cv2.imencode(".jpg", array_fn(), [cv2.IMWRITE_JPEG_QUALITY, 95])
+        assert ok
+        tiff = (b"MM\x00*" + struct.pack(">IH", 8, 1) + struct.pack(">HHIHH", 274, 3, 1, orientation, 0)
+                + struct.pack(">I", 0))
+        seg = b"Exif\x00\x00" + tiff
+        data = buf.tobytes()
+        (folder / name).write_bytes(data[:2] + b"\xff\xe1" + struct.pack(">H", len(seg) + 2) + seg + data[2:])
+    return make
+
+
+def board_image(seed: int, cols: int = 9, rows: int = 6, size=(320, 240)) -> Callable[[], np.ndarray]:
+    """A chessboard of ``cols`` x ``rows`` inner corners seen obliquely (a seeded homography), gray uint8."""
+    def fn():
+        import cv2
+
+        sq = 20
+        board = np.kron((np.add.outer(np.arange(rows + 1), np.arange(cols + 1)) % 2), np.ones((sq, sq)))
+        board = np.pad(board * 255, sq, constant_values=255).astype(np.uint8)
+        h, w = board.shape
+        rng = np.random.default_rng(seed)
+        src = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
+        dst = np.float32([[20, 15], [300, 20], [295, 225], [25, 220]]) + rng.uniform(-12, 12, (4, 2)).astype(
+            np.float32)
+        H = cv2.getPerspectiveTransform(src, dst)
+        return cv2.warpPerspective(board, H, size, borderValue=255)
+    return fn
+
+
+def write_protected(name: str, content: str = "old: 1\n") -> Make:
+    def make(folder: Path) -> None:
+        (folder / name).write_text(content)
+        (folder / name).chmod(0o444)
+    return make
+
+
+LONG_NAME = "a" * 250 + ".yaml"  # 255 bytes: legal on every common file system
+
+
+def _reliability_cases() -> list[Case]:
+    c: list[Case] = []
+    add = c.append
+    add(Case("JPEG with an EXIF orientation flag", 12, files(exif_jpeg("a.jpg", texture, 1),
+                                                            exif_jpeg("b.jpg", _view2(), 2)),
+             ("pan", "a.jpg", "b.jpg", "--focal", "300", "-o", "out.yaml"), OK,
+             r"b\.jpg: EXIF orientation 2 \(mirror left-right\) ignored",
+             "succeeds on the pixels as the sensor stored them (pan +3, not the mirrored -3); a warning names the "
+             "file and the flag it ignored", outputs=("out.yaml",), warnings_key=True))
+    add(Case("calibrate --draw onto an input image", 12,
+             files(image("v.png", lambda: np.full((240, 320), 128, np.uint8)), image("v_corners.png", board_image(1)),
+                   image("w.png", board_image(2)), image("x.png", board_image(3))),
+             ("calibrate", "v.png", "v_corners.png", "w.png", "x.png", "--chessboard", "9x6", "--draw", ".",
+              "-o", "out.yaml"), E, r"refusing to overwrite (\./)?v_corners\.png: it is an input",
+             "refused: the drawing of v.png would replace the input v_corners.png; nothing is written"))
+    add(Case("two outputs with one name", 12, PAIR,
+             ("pan", "a.png", "b.png", "--focal", "300", "--draw", "same.png", "-o", "same.png"), E,
+             r"two outputs of this command are named same\.png",
+             "refused: one would be lost; nothing is written"))
+    add(Case("write-protected output file", 12, files(RIG, write_protected("out.yaml")),
+             ("estimate", "rig.txt", "-o", "out.yaml"), E, r"cannot write out\.yaml: it is write-protected "
+             r"\(mode 0444\); --force", "refused as cp would; --force replaces it"))
+    add(Case("write-protected output file, --force", 12, files(RIG, write_protected("out.yaml")),
+             ("estimate", "rig.txt", "-o", "out.yaml", "--force"), OK, r"^$",
+             "succeeds: --force replaces the file (it stays 0444)", rewrites=("out.yaml",)))
+    add(Case("output name over the file system's limit", 12, RIG,
+             ("estimate", "rig.txt", "-o", "a" * 300 + ".yaml"), E, r"cannot write a+\.yaml: the name is 305 bytes, "
+             r"longer than the file system's limit of 255", "names the file and the limit"))
+    add(Case("output name of 255 bytes", 12, RIG, ("estimate", "rig.txt", "-o", LONG_NAME), OK, r"^$",
+             "succeeds (the temporary file's name is shortened to fit)", outputs=(LONG_NAME,)))
+    add(Case("/dev/zero as a point file", 12, files(), ("estimate", "/dev/zero", "-o", "out.yaml"), E,
+             r"/dev/zero: not a text file \(holds a NUL byte\)",
+             "refused at the first MiB (its size says 0: it is read in chunks with a running count)"))
+    add(Case("/dev/full as -o", 12, RIG, ("estimate", "rig.txt", "-o", "/dev/full"), E,
+             r"cannot write /dev/full: No space left on device", "names the file and the reason"))
+    return c
+
+
+CASES: list[Case] = _cases() + _reliability_cases()
 
 
 # --------------------------------------------------------------------------------------------------

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import re
 import struct
+import warnings
 
 import cv2
 import numpy as np
@@ -10,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ptzcal.errors import InputError
+from ptzcal.errors import InputError, PtzcalWarning
 from ptzcal.io import images
 from ptzcal.io.images import image_size_from_header, read_image
 
@@ -137,3 +139,90 @@ def test_random_bytes_are_an_input_error_or_an_8bit_image(tmp_path_factory, data
 def test_the_default_limit_is_documented():
     assert images.MAX_IMAGE_PIXELS == 100_000_000
     assert "PTZCAL_MAX_IMAGE_PIXELS" in images.__doc__ and "100 megapixels" in images.__doc__
+
+
+# ----- EXIF orientation (issue 12): the pixels as stored, and a warning naming the file and the flag
+
+
+def exif_block(orientation: int, big_endian: bool = True) -> bytes:
+    """A TIFF-structured EXIF block whose first directory holds one entry: Orientation (274) = ``orientation``."""
+    end = ">" if big_endian else "<"
+    return ((b"MM\x00*" if big_endian else b"II*\x00") + struct.pack(end + "I", 8) + struct.pack(end + "H", 1)
+            + struct.pack(end + "HHIHH", 274, 3, 1, orientation, 0) + struct.pack(end + "I", 0))
+
+
+def with_exif(encoded: bytes, ext: str, orientation: int) -> bytes:
+    """``encoded`` (a JPEG, PNG or WebP file) with an EXIF block carrying ``orientation`` inserted."""
+    import zlib
+
+    block = exif_block(orientation, big_endian=orientation % 2 == 0)
+    if ext == ".jpg":
+        seg = b"Exif\x00\x00" + block
+        return encoded[:2] + b"\xff\xe1" + struct.pack(">H", len(seg) + 2) + seg + encoded[2:]
+    if ext == ".png":
+        chunk = struct.pack(">I", len(block)) + b"eXIf" + block + struct.pack(">I", zlib.crc32(b"eXIf" + block))
+        return encoded[:33] + chunk + encoded[33:]  # after IHDR
+    assert ext == ".webp"
+    chunk = b"EXIF" + struct.pack("<I", len(block)) + block + b"\0" * (len(block) & 1)
+    body = encoded[12:] + chunk
+    return b"RIFF" + struct.pack("<I", len(body) + 4) + b"WEBP" + body
+
+
+@pytest.mark.parametrize("ext", [".jpg", ".png"])
+@pytest.mark.parametrize("orientation", range(1, 9))
+def test_exif_orientation_is_not_applied_and_is_reported(tmp_path, photo, ext, orientation):
+    photo = photo[:40]  # 40 x 80: a rotation would swap the sides
+    ok, buf = cv2.imencode(ext, photo)
+    assert ok
+    plain, flagged = tmp_path / f"plain{ext}", tmp_path / f"flagged{ext}"
+    plain.write_bytes(buf.tobytes())
+    flagged.write_bytes(with_exif(buf.tobytes(), ext, orientation))
+    if orientation != 1:  # OpenCV itself rotates or mirrors such a file
+        assert cv2.imread(str(flagged)).shape[:2] != photo.shape[:2] or not np.array_equal(
+            cv2.imread(str(flagged)), cv2.imread(str(plain)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got_gray, got_bgr = read_image(flagged), read_image(flagged, gray=False)
+    np.testing.assert_array_equal(got_gray, read_image(plain))
+    np.testing.assert_array_equal(got_bgr, read_image(plain, gray=False))
+    said = [str(w.message) for w in caught if issubclass(w.category, PtzcalWarning)]
+    if orientation == 1:
+        assert said == []
+    else:
+        assert said and all(re.match(rf"{re.escape(str(flagged))}: EXIF orientation {orientation} \(.*\) ignored", m)
+                            for m in said), said
+
+
+def test_webp_exif_orientation_is_read():
+    ok, buf = cv2.imencode(".webp", np.full((8, 16, 3), 9, np.uint8))
+    assert ok
+    data = with_exif(buf.tobytes(), ".webp", 6)
+    assert images.read_header(data[:1 << 16]) == images.ImageHeader((16, 8), 6)
+
+
+def test_jpeg_frame_header_after_70_kb_of_app_segments_is_read(tmp_path, monkeypatch):
+    """The size limit is applied from the header even when the frame header lies beyond the first 64 KiB."""
+    ok, buf = cv2.imencode(".jpg", np.zeros((120, 100), np.uint8))
+    assert ok
+    app = b"".join(b"\xff\xe2" + struct.pack(">H", 35_000 + 2) + bytes([k]) * 35_000 for k in range(2))
+    p = tmp_path / "big.jpg"
+    p.write_bytes(buf.tobytes()[:2] + app + buf.tobytes()[2:])
+    with open(p, "rb") as fh:
+        assert image_size_from_header(fh.read(1 << 16), fh) == (100, 120)
+    monkeypatch.setenv("PTZCAL_MAX_IMAGE_PIXELS", "10000")
+
+    def no_decoding(*a, **k):
+        raise AssertionError("the file was read for decoding")
+
+    monkeypatch.setattr(images.np, "fromfile", no_decoding)
+    with pytest.raises(InputError, match=r"big\.jpg: image is 100 x 120 = 12,000 pixels"):
+        read_image(p)
+
+
+@given(body=st.binary(max_size=400), orientation=st.integers(0, 70000))
+def test_header_walk_never_raises(body, orientation):
+    """A JPEG / PNG / WebP / TIFF start followed by anything: an ImageHeader, never an exception."""
+    for start in (b"\xff\xd8", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", b"RIFF\0\0\0\0WEBP", b"MM\x00*"):
+        data = start + body + exif_block(orientation % 65536)
+        h = images.read_header(data)
+        assert h.orientation is None or 1 <= h.orientation <= 8

@@ -36,12 +36,13 @@ def test_a_failed_session_leaves_no_file_and_keeps_old_ones(tmp_path, exc):
     assert (tmp_path / "a.yaml").read_text() == "old\n"
 
 
-def test_the_last_write_of_a_target_wins(tmp_path):
-    with atomic.output_session():
+def test_two_outputs_with_one_name_are_refused(tmp_path):
+    """``pan --draw same.png -o same.png``: one of the two would be lost (issue 12); nothing is written."""
+    with pytest.raises(InputError, match=r"two outputs of this command are named .*a\.yaml"), \
+            atomic.output_session():
         atomic.write_text(tmp_path / "a.yaml", "first\n")
-        atomic.write_text(tmp_path / "a.yaml", "second\n")
-    assert listing(tmp_path) == ["a.yaml"]
-    assert (tmp_path / "a.yaml").read_text() == "second\n"
+        atomic.write_text(tmp_path / "./a.yaml", "second\n")
+    assert listing(tmp_path) == []
 
 
 def test_an_input_is_never_overwritten(tmp_path):

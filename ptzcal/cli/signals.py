@@ -1,0 +1,87 @@
+"""^C (SIGINT) and SIGTERM for the ``ptzcal`` command: installed first, before anything slow is imported.
+
+What a signal does depends on how far the command got, so that its message is always true:
+
+- ``starting`` (imports, option parsing): nothing can have been written; the process says so and ends at once
+  (no traceback from an import interrupted half-way);
+- ``running`` (inside the command's output session): :class:`Interrupted` unwinds the command, its staged
+  outputs are deleted, and the CLI says "no output file written";
+- ``done`` (the outputs are in place): the process says that they were written, and ends.
+
+The file size limit (SIGXFSZ, ``ulimit -f``) is ignored so that the write that hits it fails with EFBIG and
+becomes the one error line, instead of killing the process with a core dump. Only this module's own imports
+(``os``, ``signal``, ``sys``, ``threading``) run before the handlers are in place.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+
+#: how far the running command got: "starting", "running" or "done"
+phase = "starting"
+_NAMES = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated (SIGTERM)"}
+
+
+class Interrupted(BaseException):
+    """^C or SIGTERM while the command runs (a BaseException, like KeyboardInterrupt: no ``except Exception``
+    swallows it)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+        self.exit_code = 128 + signum
+        self.what = _NAMES.get(signum, f"signal {signum}")
+
+
+def _say(line: str) -> None:
+    try:
+        os.write(2, (line + "\n").encode())
+    except OSError:  # stderr closed: the exit code says it
+        pass
+
+
+def _handler(signum, frame):
+    if phase == "running":
+        raise Interrupted(signum)
+    what = _NAMES.get(signum, f"signal {signum}")
+    _say(f"ptzcal: {what}; no output file written" if phase == "starting"
+         else f"ptzcal: {what} after its output was written")
+    os._exit(128 + signum)
+
+
+def install() -> None:
+    """Install the handlers (main thread only; a no-op elsewhere, e.g. inside a test runner's thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGINT, _handler)
+    signal.signal(signal.SIGTERM, _handler)
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
+def set_phase(value: str) -> None:
+    global phase
+    phase = value
+
+
+def exit_now_if_threads_linger(code: int) -> None:
+    """End the process with ``code`` at once when worker threads (OpenCV calls in a pool) are still running:
+    the interpreter would wait for them (tens of seconds for a large image) before exiting."""
+    if threading.active_count() > 1:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (AttributeError, OSError, ValueError):
+                pass
+        os._exit(code)
+
+
+def main(argv=None):
+    """The ``ptzcal`` console script: the handlers first, then the CLI (:func:`ptzcal.cli.main.main`)."""
+    install()
+    from .main import main as run
+
+    return run(argv)
