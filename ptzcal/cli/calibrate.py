@@ -84,7 +84,7 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
     from ..errors import InputError
     from ..io.atomic import write_png, write_text
     from ..io.camera_files import dumps_ptzcal, load_model, provenance
-    from ..io.output import dumps, to_builtin
+    from ..io.output import dumps, emit_text, to_builtin
     from ..model import PTZModel, ZoomStep
 
     if model_file and zoom is None:
@@ -186,9 +186,8 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
                                  f"{size[0]}x{size[1]}", source=model_file, key="image_width")
             updated = base.with_zoom_step(step, replace_existing=replace)
             write_text(output if output not in (None, "-") else model_file, dumps_ptzcal(updated), edits=model_file)
-            text = dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.intrinsics.as_dict(),
-                                                   **step.extra}}), fmt)
-            click.echo(text, nl=False)
+            emit_text(dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.intrinsics.as_dict(),
+                                                      **step.extra}}), fmt))
             return
         new = PTZModel(camera_name=camera_name, intrinsics=result.intrinsics, zoom_table=(step,),
                        standard_errors=result.standard_errors, reprojection_rms_px=result.rms_px, provenance=prov,
@@ -196,8 +195,4 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
     else:
         new = PTZModel(camera_name=camera_name, intrinsics=result.intrinsics, standard_errors=result.standard_errors,
                        reprojection_rms_px=result.rms_px, provenance=prov, extra={"calibration": info})
-    text = dumps_ptzcal(new, fmt=fmt)
-    if output in (None, "-"):
-        click.echo(text, nl=False)
-    else:
-        write_text(output, text)
+    emit_text(dumps_ptzcal(new, fmt=fmt), output)

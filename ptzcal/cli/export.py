@@ -27,8 +27,8 @@ def export(camera_file, fmt, zoom, extrapolate, output):
     Example:
       ptzcal export samples/ptz_model.yaml --format ros --zoom 0.5 -o camera_info.yaml
     """
-    from ..io.atomic import write_text
     from ..io.camera_files import dumps_opencv, dumps_ptzcal, dumps_ros, load_model, provenance
+    from ..io.output import emit_text
 
     model = load_model(camera_file)
     if fmt in ("opencv", "ros") and zoom is None and model.zoom_table:
@@ -48,7 +48,4 @@ def export(camera_file, fmt, zoom, extrapolate, output):
         if not model.provenance:
             model = model.replace(provenance=provenance("ptzcal export", [camera_file]))
         text = dumps_ptzcal(model, zoom, extrapolate, fmt="json" if fmt == "json" else "yaml")
-    if output in (None, "-"):
-        click.echo(text, nl=False)
-    else:
-        write_text(output, text)
+    emit_text(text, output)

@@ -107,12 +107,14 @@ class LazyGroup(click.Group):
         failed = True  # until the command returns: a failure's stderr is its one error line, no warnings
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PtzcalWarning)
+            held = None
             try:
                 signals.set_phase("running")
                 with output_session() as session:  # outputs are renamed into place only when the command succeeds
                     session.warnings = caught  # so that results list the warnings given so far
                     result = super().invoke(ctx)
                     _flush_stdout()
+                    held = signals.hold()  # a signal now waits until the outputs are in place
                 signals.set_phase("done")
                 failed = False
                 return result
@@ -146,6 +148,7 @@ class LazyGroup(click.Group):
                 ctx.exit(1)
             finally:
                 signals.set_phase("done")
+                signals.release(held)
                 _report_warnings(caught, failed, debug)
 
 

@@ -14,14 +14,9 @@ from . import options
 def _write_model(model, path, fmt: str = "yaml", edits=None) -> None:
     """Write ``model`` to ``path`` (stdout for None / ``-``); ``edits`` is the model file edited in place."""
     from ..io.camera_files import dumps_ptzcal
+    from ..io.output import emit_text
 
-    text = dumps_ptzcal(model, fmt=fmt)
-    if path in (None, "-"):
-        click.echo(text, nl=False)
-    else:
-        from ..io.atomic import write_text
-
-        write_text(path, text, edits=edits)
+    emit_text(dumps_ptzcal(model, fmt=fmt), path, edits=edits)
 
 
 @click.group(name="model")

@@ -67,6 +67,21 @@ def set_phase(value: str) -> None:
     phase = value
 
 
+def hold():
+    """Block SIGINT and SIGTERM (main thread; a no-op elsewhere) while the outputs are renamed into place, so
+    that a signal is handled before the first rename or after the phase is "done"; returns what
+    :func:`release` needs."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+def release(previous) -> None:
+    """Undo :func:`hold`: a signal that came meanwhile is handled now."""
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def exit_now_if_threads_linger(code: int) -> None:
     """End the process with ``code`` at once when worker threads (OpenCV calls in a pool) are still running:
     the interpreter would wait for them (tens of seconds for a large image) before exiting."""

@@ -33,7 +33,7 @@ def rig(seed, n_points, noise_px, outlier_fraction, focal_px, aspect, skew, imag
     The same --seed gives the same data.
     """
     from ..io.atomic import write_text
-    from ..io.output import dumps
+    from ..io.output import dumps, emit_text
     from ..io.points import format_points_table
     from ..synth.rig import make_rig
 
@@ -43,7 +43,4 @@ def rig(seed, n_points, noise_px, outlier_fraction, focal_px, aspect, skew, imag
     truth = dict(r.truth(), seed=seed, a34_zero=a34_zero)
     if truth_file:
         write_text(truth_file, dumps(truth))
-    if output in (None, "-"):
-        click.echo(text, nl=False)
-    else:
-        write_text(output, text)
+    emit_text(text, output)

@@ -11,6 +11,7 @@ import io
 import itertools
 import json
 import math
+import re
 import sys
 
 import numpy as np
@@ -121,17 +122,70 @@ def dumps_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, s
         rows = zip(*cols.values(), *(itertools.repeat(v, n) for v in extra.values()), strict=True)
         writer.writerows(itertools.islice(rows, 1) if single else rows)
         return buf.getvalue()
+    if fmt == "yaml" and not single:
+        text = _yaml_rows(cols, extra)
+        if text is not None:
+            return text
     keys = list(cols)
     rows = [dict(zip(keys, vals, strict=True), **extra) for vals in zip(*cols.values(), strict=True)]
     return dumps(rows[0] if single else rows, fmt, plain=True)
 
 
-def emit_text(text: str, output: str | None = None) -> None:
-    """Write ``text`` to ``output`` atomically, or to standard output when ``output`` is None/``-``."""
+_PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+# plain words that YAML 1.1 reads as something else than a string key
+_RESERVED = {"y", "n", "yes", "no", "on", "off", "true", "false", "null"}
+
+
+def _yaml_scalar(v) -> str:
+    """A float, int, bool or None as PyYAML's SafeRepresenter writes it."""
+    if v is None:
+        return "null"
+    if v is True or v is False:
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    text = repr(float(v)).lower()  # finite: builtin_columns made the others None
+    return text.replace("e", ".0e", 1) if "." not in text and "e" in text else text
+
+
+def _yaml_rows(cols: dict[str, list], extra: dict) -> str | None:
+    """The YAML of the list of row mappings (the text :func:`dumps` gives) written row by row, without
+    PyYAML's node graph (which costs about 4 KB and 0.1 ms per row); None when a key or an extra value
+    is of a kind whose text this writer does not reproduce exactly (then PyYAML writes it)."""
+    keys = [*cols, *extra]
+    if not keys or any(not _PLAIN_KEY.fullmatch(k) or k.lower() in _RESERVED for k in keys):
+        return None
+    if any(isinstance(v, str) and len(v) > 60 for v in extra.values()):
+        return None  # PyYAML may fold a long string at another column inside a list item
+    if any(not all(v is None or isinstance(v, (bool, int, float)) for v in col) for col in cols.values()):
+        return None
+    tail = ""
+    if extra:  # the same scalars in every row: written once by PyYAML, indented as in a list item
+        tail = "".join("  " + ln + "\n" for ln in dumps(extra, plain=True).splitlines())
+    names = list(cols)
+    first = f"- {names[0]}: " if names else None
+    rest = [f"  {k}: " for k in names[1:]]
+    columns = [[_yaml_scalar(v) for v in col] for col in cols.values()]
+    if not columns:  # only the extras: one row? dumps decides
+        return None
+    out = io.StringIO()
+    for vals in zip(*columns, strict=True):
+        out.write(first + vals[0] + "\n")
+        for prefix, v in zip(rest, vals[1:], strict=True):
+            out.write(prefix + v + "\n")
+        if tail:
+            out.write(tail)
+    text = out.getvalue()
+    return text if text else "[]\n"
+
+
+def emit_text(text: str, output: str | None = None, *, edits=None) -> None:
+    """Write ``text`` to ``output`` atomically, or to standard output when ``output`` is None/``-`` (the one
+    home of "stdout or a file"); ``edits``: the input file this write may replace (edited in place)."""
     if output in (None, "-"):
         write_stdout(text)
     else:
-        write_text(output, text)
+        write_text(output, text, edits=edits)
 
 
 def write_stdout(text: str) -> None:

@@ -258,12 +258,12 @@ def _read_stream(fh, source: str) -> str:
         total += len(chunk)
         if total > MAX_TEXT_BYTES:
             raise InputError(f"input is larger than the {_size(MAX_TEXT_BYTES)} limit for a text input", source=source)
-        if b"\0" in chunk:
-            raise InputError("not a text file (holds a NUL byte)", source=source)
         try:
             parts.append(decoder.decode(chunk))
         except UnicodeDecodeError:
             raise InputError("not a text file (cannot decode as UTF-8)", source=source) from None
+        if b"\0" in chunk:
+            raise InputError("not a text file (holds a NUL byte)", source=source)
     try:
         parts.append(decoder.decode(b"", final=True))
     except UnicodeDecodeError:
@@ -317,7 +317,11 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str, fin
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
-        cells = [c for c in _SPLIT.split(line) if c]
+        cap = width if width is not None else (max(allowed) if allowed is not None else None)
+        cells, count = _split_cells(line, cap)
+        if count is not None:  # more cells than any allowed width: say so without splitting the whole line
+            raise InputError(f"expected {cap if width is not None else ' or '.join(str(a) for a in allowed)} "
+                             f"columns, got {count}", source=source, line=lineno)
         try:
             vals = [float(c) for c in cells]
         except ValueError:
@@ -345,6 +349,19 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str, fin
     return np.asarray(rows, dtype=np.float64)
 
 
+def _split_cells(line: str, cap: int | None) -> tuple[list[str], int | None]:
+    """The cells of a stripped line, and None; or, when it has more than ``cap`` cells, its first ``cap``
+    cells and the true count (counted without making a string per cell: one 40 MB line of numbers would
+    be millions of them)."""
+    if cap is None:
+        return [c for c in _SPLIT.split(line) if c], None
+    parts = _SPLIT.split(line, maxsplit=cap)
+    if len(parts) <= cap:
+        return [c for c in parts if c], None
+    count = 1 + sum(1 for _ in _SPLIT.finditer(line))
+    return parts[:cap], count
+
+
 def _fast_table(text: str, allowed) -> np.ndarray | None:
     """The table parsed by numpy's C reader (``np.loadtxt``) when it is well formed, else None.
 
@@ -363,7 +380,11 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
                 start += len(raw)
             break
         start += len(raw)
-    body = text[start:].translate(_TO_SPACE)
+    body = text[start:]
+    if _has_long_line(body, _MAX_FAST_LINE):  # numpy's reader needs ~15 bytes per character of one line
+        return None
+    if "," in body or ";" in body:
+        body = body.translate(_TO_SPACE)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # loadtxt only warns on an empty input
@@ -373,6 +394,22 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
     if arr.size == 0 or (allowed is not None and arr.shape[1] not in allowed):
         return None
     return arr
+
+
+#: a line longer than this (characters) is left to the validating loop, whose memory does not grow with it
+_MAX_FAST_LINE = 4096
+
+
+def _has_long_line(text: str, limit: int) -> bool:
+    """True when a line of ``text`` is longer than ``limit`` characters; one ``rfind`` per ``limit``
+    characters, not one step per line."""
+    p, n = 0, len(text)
+    while n - p > limit:
+        nl = text.rfind("\n", p, p + limit + 1)
+        if nl < 0:
+            return True
+        p = nl + 1
+    return False
 
 
 def _is_float(c: str) -> bool:

@@ -33,10 +33,18 @@ assert len(set(IDS)) == len(IDS), "case names must be unique"
 TIMEOUT_S = 300  # a guard against a hang, not a speed test: a loaded 2-core machine took 60 s for one case
 
 
-def _params():
+#: the subprocess run of every SAMPLE_EVERY-th case is in the default run; all of them with ``pytest -m slow``
+SAMPLE_EVERY = 8
+
+
+def _params(sampled: bool = False):
+    """One param per case; with ``sampled``, all but every SAMPLE_EVERY-th case (and the cases of streams and
+    files that only a real process shows: issue 12) are marked slow."""
     out = []
-    for c in CASES:
+    for k, c in enumerate(CASES):
         marks = [pytest.mark.xfail(strict=True, reason=c.xfail)] if c.xfail else []
+        if sampled and k % SAMPLE_EVERY and c.issue != 12:
+            marks.append(pytest.mark.slow)
         out.append(pytest.param(c, id=c.name, marks=marks))
     return out
 
@@ -152,11 +160,13 @@ def _run_subprocess(case: Case, folder: Path):
 
 
 @pytest.fixture(scope="module")
-def subprocess_runs(tmp_path_factory):
-    """Every case run as ``python -m ptzcal ...`` in its own folder, a few at a time: name -> (folder,
-    snapshot before, exit code, stderr)."""
+def subprocess_runs(tmp_path_factory, request):
+    """Every selected case (the default run: a sample; ``-m slow``: the rest) run as ``python -m ptzcal ...``
+    in its own folder, a few at a time: name -> (folder, snapshot before, exit code, stderr)."""
+    selected = {item.callspec.params["case"].name for item in request.session.items
+                if getattr(item, "originalname", None) == "test_subprocess" and hasattr(item, "callspec")}
     base = tmp_path_factory.mktemp("bad_inputs_subprocess")
-    prepared = {c.name: (base / f"case{k:03d}", c) for k, c in enumerate(CASES)}
+    prepared = {c.name: (base / f"case{k:03d}", c) for k, c in enumerate(CASES) if c.name in selected}
     before = {name: _prepare(c, folder) for name, (folder, c) in prepared.items()}
     workers = max(4, (os.cpu_count() or 2) + 2)  # the children are mostly start-up (imports): overlap them
     with concurrent.futures.ThreadPoolExecutor(workers) as pool:
@@ -164,7 +174,7 @@ def subprocess_runs(tmp_path_factory):
         return {name: (prepared[name][0], before[name], *f.result()) for name, f in futures.items()}
 
 
-@pytest.mark.parametrize("case", _params())
+@pytest.mark.parametrize("case", _params(sampled=True))
 def test_subprocess(case: Case, subprocess_runs):
     folder, before, code, stderr = subprocess_runs[case.name]
     assert code is not None, stderr

@@ -67,13 +67,18 @@ def test_center_out_of_range_keeps_its_table_and_exits_1(runner, cli, tmp_path):
 
 SELF_KILL = textwrap.dedent("""
     import os, signal, sys
-    from ptzcal.cli.main import _terminate
+    from ptzcal.cli import signals
     from ptzcal.io import atomic
-    signal.signal(signal.SIGTERM, _terminate)
-    with atomic.output_session():
-        atomic.write_text(sys.argv[1], "half a result\\n")
-        os.kill(os.getpid(), signal.SIGTERM)
-        signal.pause()
+    signals.install()
+    signals.set_phase("running")
+    try:
+        with atomic.output_session():
+            atomic.write_text(sys.argv[1], "half a result\\n")
+            os.kill(os.getpid(), signal.SIGTERM)
+            signal.pause()
+    except signals.Interrupted as exc:  # what the CLI's group does with it
+        print(f"ptzcal: {exc.what}; no output file written", file=sys.stderr)
+        sys.exit(exc.exit_code)
 """)
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from ptzcal.errors import InputError
 from ptzcal.io import text as text_mod
@@ -90,3 +92,25 @@ def test_a_key_given_twice_is_an_error_naming_the_line():
     # the same key in different mappings, and YAML merge keys, are fine
     assert parse_mapping("a: {x: 1}\nb: {x: 2}\n", "ok.yaml") == {"a": {"x": 1}, "b": {"x": 2}}
     assert parse_mapping("base: &b {x: 1}\nc:\n  <<: *b\n  y: 2\n", "ok.yaml")["c"] == {"x": 1, "y": 2}
+
+
+def test_one_huge_line_costs_memory_in_proportion_to_its_file():
+    """A 6 MB line of numbers (10^6 cells) where 5 columns are expected: the error at once, with a peak
+    well below the 100 MB it took (a string per cell, and numpy's reader at ~15 bytes per character)."""
+    import tracemalloc
+
+    text = "X Y Z u v\n0 0 1 2 3\n" + " ".join(["1.5"] * 1_000_000) + "\n"
+    tracemalloc.start()
+    try:
+        with pytest.raises(InputError, match=r"big\.txt:3: expected 5 columns, got 1000000"):
+            parse_table(text, 5, "big.txt", finite=True)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 3 * len(text), peak
+
+
+@given(st.lists(st.integers(0, 30), max_size=40), st.integers(1, 12))
+def test_long_line_scan(lengths, limit):
+    text = "\n".join("x" * n for n in lengths)
+    assert text_mod._has_long_line(text, limit) == any(n > limit for n in lengths)
