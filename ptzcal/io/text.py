@@ -320,8 +320,12 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str, fin
         cap = width if width is not None else (max(allowed) if allowed is not None else None)
         cells, count = _split_cells(line, cap)
         if count is not None:  # more cells than any allowed width: say so without splitting the whole line
-            raise InputError(f"expected {cap if width is not None else ' or '.join(str(a) for a in allowed)} "
-                             f"columns, got {count}", source=source, line=lineno)
+            if not seen_data and not header_skipped and not _any_number(line):
+                header_skipped = True  # a (long) header
+                continue
+            want = f"{width} columns like the first row" if width is not None else \
+                " or ".join(str(a) for a in allowed) + " columns"
+            raise InputError(f"expected {want}, got {count}", source=source, line=lineno)
         try:
             vals = [float(c) for c in cells]
         except ValueError:
@@ -347,6 +351,14 @@ def parse_table(text: str, ncols: int | tuple[int, ...] | None, source: str, fin
     if not rows:
         raise InputError("no numeric rows found", source=source)
     return np.asarray(rows, dtype=np.float64)
+
+
+_CELL = re.compile(r"[^\s,;]+")
+
+
+def _any_number(line: str) -> bool:
+    """Whether a cell of ``line`` is a number, looking at one cell at a time (no list of every cell)."""
+    return any(_is_float(m.group()) for m in _CELL.finditer(line))
 
 
 def _split_cells(line: str, cap: int | None) -> tuple[list[str], int | None]:

@@ -61,6 +61,9 @@ class Case:
 
 
 def _quote(arg: str) -> str:
+    long = re.fullmatch(r"(\w)\1{59,}([\w.]*)", arg)  # a run of one letter (a name at a length limit)
+    if long:
+        return f"$(printf '{long.group(1)}%.0s' {{1..{len(arg) - len(long.group(2))}}}){long.group(2)}"
     return arg if re.fullmatch(r"[\w./:,=+-]+", arg) else f"'{arg}'"
 
 

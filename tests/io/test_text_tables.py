@@ -102,7 +102,7 @@ def test_one_huge_line_costs_memory_in_proportion_to_its_file():
     text = "X Y Z u v\n0 0 1 2 3\n" + " ".join(["1.5"] * 1_000_000) + "\n"
     tracemalloc.start()
     try:
-        with pytest.raises(InputError, match=r"big\.txt:3: expected 5 columns, got 1000000"):
+        with pytest.raises(InputError, match=r"big\.txt:3: expected 5 columns like the first row, got 1000000"):
             parse_table(text, 5, "big.txt", finite=True)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -114,3 +114,25 @@ def test_one_huge_line_costs_memory_in_proportion_to_its_file():
 def test_long_line_scan(lengths, limit):
     text = "\n".join("x" * n for n in lengths)
     assert text_mod._has_long_line(text, limit) == any(n > limit for n in lengths)
+
+
+@given(st.lists(st.lists(st.sampled_from(["1", "2.5", "x", "nan", "a,b", "#c"]), min_size=1, max_size=8), min_size=1,
+                max_size=5), st.sampled_from([2, 3, (3, 5)]))
+def test_table_errors_do_not_depend_on_the_cell_cap(rows, ncols):
+    """The capped split (issue 12) gives the same rows or the same message as splitting every cell."""
+    text = "\n".join(" ".join(r) for r in rows) + "\n"
+
+    def outcome():
+        try:
+            return repr(parse_table(text, ncols, "t.txt").tolist())  # repr: nan == nan
+        except InputError as exc:
+            return str(exc)
+
+    capped = outcome()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(text_mod, "_split_cells", lambda line, cap: ([c for c in text_mod._SPLIT.split(line) if c], None))
+        uncapped = outcome()
+    if "not a number" not in uncapped:
+        assert capped == uncapped
+    else:  # a too-wide row with a word in it: the width is reported first now
+        assert "columns" in capped or capped == uncapped
