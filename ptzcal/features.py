@@ -318,11 +318,33 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
                fast: bool = False) -> list[Features]:
     """:func:`detect` on every image, two at a time: OpenCV releases the GIL, and SIFT's own threading
     keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
+    _check_detection_memory(grays, names, features, fast)
     pool = ThreadPoolExecutor(max_workers=min(2, len(grays)))
     try:
         return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
     finally:  # on ^C / SIGTERM the main thread goes at once: it does not wait for the OpenCV calls to end
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+#: peak memory of detection per image pixel, measured on 3200x2400 pairs (docs/reliability.md): SIFT doubles
+#: its base image and keeps float32 pyramids (about 196 bytes per pixel); ORB about 13
+DETECT_BYTES_PER_PIXEL = {"sift": 200, "akaze": 200, "orb": 16}
+
+
+def _check_detection_memory(grays, names, features, fast) -> None:
+    """Refuse before detecting when the two largest images (detected at once) would need more memory than
+    is available (reliability, issue 12: a 40-megapixel pair needed 14 GB)."""
+    from .io.images import check_memory
+
+    def pixels(g):
+        n = g.shape[0] * g.shape[1]
+        return min(n, n * (FAST_MAX_SIDE / max(g.shape[:2])) ** 2) if fast else n
+
+    order = sorted(range(len(grays)), key=lambda k: -pixels(grays[k]))[:2]
+    need = DETECT_BYTES_PER_PIXEL.get(features, 200) * sum(pixels(grays[k]) for k in order)
+    sizes = " and ".join(f"{names[k]} ({grays[k].shape[1]}x{grays[k].shape[0]})" for k in order)
+    check_memory(need, f"{features} feature detection on {sizes}",
+                 "give --fast (detection on images downscaled to 800 px), --features orb, or smaller images")
 
 
 def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, estimate_focal: bool, motion: str,

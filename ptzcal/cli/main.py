@@ -123,7 +123,7 @@ class LazyGroup(click.Group):
                     raise
                 _error(ctx, str(exc))
             except (KeyboardInterrupt, signals.Interrupted) as exc:  # the staged outputs are already deleted
-                signals.set_phase("done")
+                signals.set_phase("stopping")
                 if debug:
                     raise
                 code = exc.exit_code if isinstance(exc, signals.Interrupted) else 128 + signal.SIGINT
@@ -147,7 +147,8 @@ class LazyGroup(click.Group):
                            "--debug shows the traceback)", err=True)
                 ctx.exit(1)
             finally:
-                signals.set_phase("done")
+                if signals.phase != "stopping":
+                    signals.set_phase("done")
                 signals.release(held)
                 _report_warnings(caught, failed, debug)
 

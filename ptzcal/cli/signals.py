@@ -20,7 +20,8 @@ import signal
 import sys
 import threading
 
-#: how far the running command got: "starting", "running" or "done"
+#: how far the running command got: "starting", "running", "stopping" (a signal is being handled),
+#: "committing" (outputs being renamed into place) or "done"
 phase = "starting"
 _NAMES = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated (SIGTERM)"}
 
@@ -43,12 +44,42 @@ def _say(line: str) -> None:
         pass
 
 
+#: how long the main thread has to unwind after a signal before the watchdog ends the process itself
+WATCHDOG_S = 0.5
+_watchdog: threading.Timer | None = None
+
+
 def _handler(signum, frame):
+    if phase == "stopping":  # a second signal while the first one unwinds: it is being handled
+        return
     if phase == "running":
+        _arm_watchdog(signum)
         raise Interrupted(signum)
     what = _NAMES.get(signum, f"signal {signum}")
     _say(f"ptzcal: {what}; no output file written" if phase == "starting"
          else f"ptzcal: {what} after its output was written")
+    os._exit(128 + signum)
+
+
+def _arm_watchdog(signum: int) -> None:
+    """Python runs a handler between any two bytecodes, also inside a weakref callback or ``__del__``,
+    where its exception is printed and dropped ("Exception ignored in ...") and the command would run on.
+    So the handler also starts a timer: if the command has not begun to stop within WATCHDOG_S, the timer
+    deletes the staged outputs itself and ends the process with the same line and exit code."""
+    global _watchdog
+    if _watchdog is None:
+        _watchdog = threading.Timer(WATCHDOG_S, _stop_anyway, args=(signum,))
+        _watchdog.daemon = True
+        _watchdog.start()
+
+
+def _stop_anyway(signum: int) -> None:
+    if phase != "running":  # stopping (the main thread has it), or the outputs are being written / written
+        return
+    from ..io.atomic import discard_live_sessions
+
+    discard_live_sessions()
+    _say(f"ptzcal: {_NAMES.get(signum, f'signal {signum}')}; no output file written")
     os._exit(128 + signum)
 
 
@@ -73,7 +104,9 @@ def hold():
     :func:`release` needs."""
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
         return None
-    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    set_phase("committing")
+    return previous
 
 
 def release(previous) -> None:

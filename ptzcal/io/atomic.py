@@ -51,6 +51,16 @@ class _Session:
 
 
 _SESSION: contextvars.ContextVar[_Session | None] = contextvars.ContextVar("ptzcal_output_session", default=None)
+_LIVE: list[_Session] = []  # the sessions open now, in any thread (for discard_live_sessions)
+
+
+def discard_live_sessions() -> None:
+    """Delete the staged files of every open session (the CLI's signal watchdog, from another thread, when the
+    main thread could not unwind)."""
+    for session in list(_LIVE):
+        for staged in list(session.staged.values()):
+            with contextlib.suppress(OSError):
+                os.unlink(staged.tmp)
 
 
 def _stat(path) -> os.stat_result | None:
@@ -113,17 +123,21 @@ def output_session():
     """
     session = _Session()
     token = _SESSION.set(session)
+    _LIVE.append(session)
     try:
-        yield session
-    except BaseException:
+        try:
+            yield session
+        except BaseException:
+            _SESSION.reset(token)
+            _discard(session)
+            raise
         _SESSION.reset(token)
-        _discard(session)
-        raise
-    _SESSION.reset(token)
-    try:
-        _commit_all(session)
+        try:
+            _commit_all(session)
+        finally:
+            _discard(session)
     finally:
-        _discard(session)
+        _LIVE.remove(session)
 
 
 def _discard(session: _Session) -> None:

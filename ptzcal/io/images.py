@@ -155,6 +155,52 @@ def native_stderr():
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)  # a pending signal is delivered now
 
 
+def available_memory_bytes() -> int | None:
+    """The memory a command may plan for, in bytes: the least of the system's available memory
+    (``MemAvailable``), the room left under the process's cgroup limit (a container's ``memory.max``) and
+    ``PTZCAL_MEMORY_LIMIT`` (bytes, or with a suffix K, M, G); None when none of them is known."""
+    known = []
+    raw = os.environ.get("PTZCAL_MEMORY_LIMIT")
+    if raw is not None:
+        m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*([KMG]?)i?B?\s*", raw, re.I)
+        if not m:
+            raise InputError(f"environment variable PTZCAL_MEMORY_LIMIT must be a size such as 4G or 500M, got {raw!r}")
+        known.append(int(float(m.group(1)) * 1024 ** " KMG".index((m.group(2) or " ").upper())))
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    known.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        with open("/sys/fs/cgroup/memory.max") as fh:
+            limit = fh.read().strip()
+        with open("/sys/fs/cgroup/memory.current") as fh:
+            used = int(fh.read().strip())
+        if limit != "max":
+            known.append(max(int(limit) - used, 0))
+    except (OSError, ValueError):
+        pass
+    return min(known) if known else None
+
+
+def check_memory(need_bytes: float, what: str, hint: str, source: str | None = None) -> None:
+    """InputError when ``what`` would need more than :func:`available_memory_bytes` (refused before it
+    starts, with the estimate and ``hint``, what to do instead)."""
+    room = available_memory_bytes()
+    if room is not None and need_bytes > room:
+        raise InputError(f"{what} would need about {_bytes(need_bytes)} of memory, {_bytes(room)} is available: "
+                         f"{hint}", source=source)
+
+
+def _bytes(n: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("KB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
 def _check_pixels(size: tuple[int, int], limit: int, source: str) -> None:
     w, h = size
     if w * h > limit:

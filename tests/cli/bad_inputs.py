@@ -988,6 +988,13 @@ def _reliability_cases() -> list[Case]:
     add(Case("/dev/zero as a point file", 12, files(), ("estimate", "/dev/zero", "-o", "out.yaml"), E,
              r"/dev/zero: not a text file \(holds a NUL byte\)",
              "refused at the first MiB (its size says 0: it is read in chunks with a running count)"))
+    add(Case("images too large for the memory available", 12, PAIR,
+             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E,
+             r"sift feature detection on a\.png \(200x200\) and b\.png \(200x200\) would need about 16 MB of "
+             r"memory, 10\.5 MB is available: give --fast", "refused before detecting, with the estimate (about 200 "
+             "bytes per pixel for SIFT, two images at once) and what to do; PTZCAL_MEMORY_LIMIT caps the memory "
+             "ptzcal plans for (else the system's available memory and the cgroup limit)",
+             env={"PTZCAL_MEMORY_LIMIT": "10M"}))
     add(Case("/dev/full as -o", 12, RIG, ("estimate", "rig.txt", "-o", "/dev/full"), E,
              r"cannot write /dev/full: No space left on device", "names the file and the reason"))
     return c
