@@ -225,3 +225,62 @@ def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = ""
 def plot_curve_png(path, x_curve, y_curve, x_points=None, y_points=None, **kw) -> None:
     """Draw :func:`render_curve` and write it to ``path`` atomically."""
     write_png(path, render_curve(x_curve, y_curve, x_points, y_points, **kw))
+
+
+def render_drift(table: list[dict], threshold_deg: float | None = None,
+                 size: tuple[int, int] = (900, 500)) -> np.ndarray:
+    """A BGR bar chart of the largest drift per camera (``table``: rows of :func:`ptzcal.fleet.summarize`):
+    one bar per camera and night (oldest left, darker later), red above ``threshold_deg`` (a dashed line),
+    a grey cross for a camera with no measured preset."""
+    w, h = size
+    img = np.full((h, w, 3), 255, np.uint8)
+    left, right, top, bottom = 80, 20, 45, 110
+    cameras = list(dict.fromkeys(r["camera"] for r in table))
+    nights = sorted({r.get("night", 1) for r in table})
+    drift = {(r["camera"], r.get("night", 1)): r["max_drift_deg"] for r in table}
+    values = [v for v in drift.values() if v is not None] + ([threshold_deg] if threshold_deg else [])
+    y1 = float(max(values, default=1.0)) * 1.1 or 1.0
+    ticks = nice_ticks(0.0, y1)
+    black, grey, font = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX
+    slot = (w - left - right) / max(len(cameras), 1)
+    bar = max(slot * 0.8 / len(nights), 1.0)
+    every = max(1, int(np.ceil(70 / slot)))  # camera names at least 70 px apart
+
+    def v_of(y):
+        return int(round(h - bottom - y / y1 * (h - top - bottom)))
+
+    for t in ticks:
+        cv2.line(img, (left, v_of(t)), (w - right, v_of(t)), grey, 1)
+        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
+        cv2.putText(img, _fmt(t), (left - 10 - tw, v_of(t) + 5), font, 0.45, black, 1, cv2.LINE_AA)
+    for c, camera in enumerate(cameras):
+        x0 = left + c * slot + slot * 0.1
+        for k, night in enumerate(nights):
+            v = drift.get((camera, night))
+            u0, u1 = int(x0 + k * bar), int(x0 + (k + 1) * bar) - 1
+            if v is None:
+                if (camera, night) in drift:  # no preset measured: a cross on the axis
+                    cv2.drawMarker(img, ((u0 + u1) // 2, v_of(0) - 8), (150, 150, 150), cv2.MARKER_TILTED_CROSS, 12, 2)
+                continue
+            shade = 1.0 - 0.5 * k / max(len(nights) - 1, 1)
+            above = threshold_deg is not None and v > threshold_deg
+            colour = tuple(int(x * shade) for x in ((40, 40, 220) if above else (200, 120, 30)))
+            cv2.rectangle(img, (u0, v_of(v)), (max(u1, u0), v_of(0)), colour, -1)
+        if c % every == 0:
+            cv2.putText(img, str(camera)[:12], (int(x0), h - bottom + 18), font, 0.45, black, 1, cv2.LINE_AA)
+    if threshold_deg is not None:
+        for u in range(left, w - right, 12):
+            cv2.line(img, (u, v_of(threshold_deg)), (min(u + 6, w - right), v_of(threshold_deg)), (0, 0, 200), 1)
+    cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
+    title = "largest drift per camera" + (f" ({len(nights)} reports, oldest left)" if len(nights) > 1 else "")
+    cv2.putText(img, title, (left, 28), font, 0.65, black, 1, cv2.LINE_AA)
+    cv2.putText(img, "deg", (5, top - 12), font, 0.5, black, 1, cv2.LINE_AA)
+    if threshold_deg is not None:
+        cv2.putText(img, f"threshold {threshold_deg:g} deg (dashed); red: drifted", (left, h - 20), font, 0.5,
+                    (0, 0, 200), 1, cv2.LINE_AA)
+    return img
+
+
+def plot_drift_png(path, table: list[dict], threshold_deg: float | None = None) -> None:
+    """Draw :func:`render_drift` and write it to ``path`` atomically."""
+    write_png(path, render_drift(table, threshold_deg))

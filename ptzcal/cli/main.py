@@ -35,6 +35,7 @@ COMMANDS = {
     "export": "export:export",
     "calibrate": "calibrate:calibrate",
     "model": "model:model",
+    "fleet": "fleet:fleet",
 }
 
 HELP = {
@@ -47,6 +48,7 @@ HELP = {
     "export": "Write a camera file as OpenCV, ROS camera_info, ptzcal YAML or JSON (--zoom for PTZ models).",
     "calibrate": "Intrinsics and distortion from chessboard images or corner files; writes a model file.",
     "model": "Build and inspect PTZ model files: init, add-zoom, fit-units, show.",
+    "fleet": "Drift checks of many cameras on a process pool or a Dask cluster: check, summary.",
 }
 
 

@@ -111,3 +111,19 @@ class FiniteFloat(click.ParamType):
 
 #: a finite number of degrees (or device units): poses and ranges
 FINITE = FiniteFloat()
+
+
+#: ``--progress/--no-progress``: a progress bar on stderr (default: when stderr is a terminal).
+progress = click.option("--progress/--no-progress", default=None,
+                        help="Progress bar on stderr (default: when stderr is a terminal).")
+
+
+def progress_bar(length: int, label: str, show: bool | None = None):
+    """A click progress bar on stderr for ``length`` steps, drawn when ``show`` (default: stderr is a terminal);
+    ``bar.update(1, item)`` after each step."""
+    import sys
+
+    tty = sys.stderr.isatty()
+    return click.progressbar(length=max(int(length), 0), label=label, file=sys.stderr,
+                             hidden=not (tty if show is None else show and tty),
+                             item_show_func=lambda item: None if item is None else str(item))

@@ -10,6 +10,7 @@ SUBCOMMANDS = {
     "rig": "synth_rig:rig",
     "sweep": "synth_sweep:sweep",
     "pair": "synth_pair:pair",
+    "fleet": "synth_fleet:fleet",
 }
 SUBHELP = {
     "sweep": "A PTZ sweep: commanded device units and zoom per frame, true angles and intrinsics, matches.",
