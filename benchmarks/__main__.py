@@ -103,8 +103,35 @@ def _copy_plot(rel: str) -> str | None:
     return str(dst.relative_to(ROOT))
 
 
-def render_page(results: list[dict]) -> str:
-    """The text of BENCHMARKS.md from saved results."""
+def kept_sections(page: str, names: set[str]) -> tuple[dict[str, str], list[list]]:
+    """From the text of an earlier BENCHMARKS.md: the ``## name`` section of each benchmark in ``names`` and
+    its rows of the "All targets" table, so that a run of some benchmarks keeps the others' last results
+    even where their JSON results (benchmarks/results/, not committed) are not on this machine."""
+    sections: dict[str, list[str]] = {}
+    rows: list[list] = []
+    current = None
+    for line in page.splitlines():
+        if line.startswith("## "):
+            current = line[3:].strip()
+            if current in names:
+                sections[current] = [line]
+            continue
+        if current in sections:
+            sections[current].append(line)
+        elif current == "Targets" and line.startswith("| "):
+            raw = line.strip()[1:-1].split("|")
+            cells = [c.strip() for c in raw]
+            if len(cells) >= 5 and cells[0] in names:  # "what" may hold a "|" of its own: |diff|
+                rows.append([cells[0], "|".join(raw[1:-3]).strip(), *cells[-3:-1], cells[-1] == "yes"])
+    return {k: "\n".join(v).rstrip() for k, v in sections.items()}, rows
+
+
+def render_page(results: list[dict], previous: str = "", modules: list[str] | None = None) -> str:
+    """The text of BENCHMARKS.md from saved results; benchmarks of ``modules`` without a saved result keep
+    their section and targets from ``previous`` (the page as it was)."""
+    have = {r["module"] for r in results}
+    missing = {m.removeprefix("bench_") for m in (modules or []) if m not in have}
+    kept, kept_rows = kept_sections(previous, missing) if previous else ({}, [])
     lines = ["# ptzcal benchmarks", ""]
     when = sorted({r.get("time", "?") for r in results})
     quick = [r["name"] for r in results if r.get("quick")]
@@ -144,6 +171,7 @@ def render_page(results: list[dict]) -> str:
             rows.append([r["name"], t["what"], t["target"], t["measured"], bool(t["met"])])
         if r.get("error"):
             rows.append([r["name"], "benchmark ran", "no error", r["error"], False])
+    rows += kept_rows
     met = sum(1 for x in rows if x[4])
     lines += ["## Targets", "", f"{met} of {len(rows)} targets met.", "",
               common.table_text({"title": "All targets", "columns": ["benchmark", "what", "target", "measured",
@@ -164,13 +192,16 @@ def render_page(results: list[dict]) -> str:
             img = _copy_plot(rel)
             if img:
                 lines += [f"![{Path(rel).stem}]({img})", ""]
+    for name in sorted(kept):
+        lines += [kept[name], "", "*(kept from the previous page: not rerun on this machine)*", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
 def write_page(modules: list[str]) -> Path:
     from ptzcal.io.atomic import write_text
 
-    write_text(PAGE, render_page(load_results(modules)))
+    previous = PAGE.read_text() if PAGE.exists() else ""
+    write_text(PAGE, render_page(load_results(modules), previous, modules))
     return PAGE
 
 

@@ -29,6 +29,20 @@ def test_page_shows_tables_targets_misses_and_failures():
     assert runner.COMMAND in page and "## Machine" in page
 
 
+def test_page_keeps_benchmarks_not_rerun_here():
+    """A run of one benchmark keeps the other benchmarks' sections and target rows from the page as it was."""
+    old = {"name": "alpha", "module": "bench_alpha", "wall_s": 2.0, "time": "2026-01-01 00:00:00",
+           "tables": [{"title": "Alpha table", "columns": ["x"], "rows": [[1]]}],
+           "targets": [{"what": "max |diff| px", "target": "<= 1e-6", "measured": "1e-9", "met": True}], "plots": []}
+    new = {"name": "beta", "module": "bench_beta", "wall_s": 1.0, "time": "2026-01-02 00:00:00", "tables": [],
+           "targets": [{"what": "speed", "target": ">= 2x", "measured": "1.5x", "met": False}], "plots": []}
+    previous = runner.render_page([old])
+    page = runner.render_page([new], previous, ["bench_alpha", "bench_beta"])
+    assert "## alpha" in page and "Alpha table" in page and "kept from the previous page" in page
+    assert "| alpha | max |diff| px | <= 1e-6 | 1e-9 | yes |" in page
+    assert "| beta | speed | >= 2x | 1.5x | NO |" in page and "1 of 2 targets met." in page
+
+
 def test_crlb_sweep_quick_smoke():
     """The accuracy sweep runs (quick: 12 trials, ~4 s): pinv breaks at a34 = 0, the refined estimate does not."""
     from benchmarks import bench_crlb_sweep
