@@ -15,7 +15,7 @@ runs at most a small window of jobs at once; a job whose worker process dies is 
 >>> from ptzcal.io.fleet_files import FleetJob
 >>> row = check_job(FleetJob("cam1", "1", "missing_ref.png", "missing_cur.png"), CheckSettings(focal_px=1000))
 >>> row["status"], row["message"]
-('failed', 'missing_ref.png: file not found')
+('failed', 'missing_ref.png: image file not found')
 """
 
 from __future__ import annotations
@@ -91,7 +91,8 @@ def _estimate(job: FleetJob, settings: CheckSettings):
         try:
             return estimate_rotation(ref, cur, intrinsics=intrinsics,
                                      focal_px=None if intrinsics is not None else settings.focal_px,
-                                     features=settings.features, fast=settings.fast)
+                                     tilt1=math.radians(job.preset_tilt_deg), features=settings.features,
+                                     fast=settings.fast)
         except PtzcalError as exc:
             raise _renamed(exc, {ref: job.reference, cur: job.current}) from None
 

@@ -31,11 +31,13 @@ def inprocess_rows(fleet_dir):
 
 
 def test_every_drift_found_within_001_deg_and_3_se(fleet_dir, inprocess_rows):
+    """Every drift within 0.01 deg; the errors in units of their standard errors look like N(0, 1): RMS 0.5..1.5,
+    at most 1 in 10 beyond 3 (14 values here; on 120 values of bench_fleet-like fleets RMS was 0.96, max 2.6)."""
     _, paths = fleet_dir
     truth = by_key(read_csv(paths["truth"]))
     rows = by_key(inprocess_rows)
     assert rows.keys() == truth.keys()
-    measured = 0
+    measured, zs = 0, []
     for key, t in truth.items():
         r = rows[key]
         if t["broken"]:
@@ -47,8 +49,11 @@ def test_every_drift_found_within_001_deg_and_3_se(fleet_dir, inprocess_rows):
         for axis in ("pan", "tilt"):
             err = r[f"{axis}_deg"] - float(t[f"{axis}_deg"])
             assert abs(err) < 0.01, (key, axis, err)
-            assert abs(err) < 3 * r[f"{axis}_se_deg"], (key, axis, err, r[f"{axis}_se_deg"])
+            zs.append(err / r[f"{axis}_se_deg"])
     assert measured == 7
+    zs = np.asarray(zs)
+    assert 0.5 <= np.sqrt(np.mean(zs**2)) <= 1.5, zs
+    assert np.mean(np.abs(zs) > 3) <= 0.1 and np.all(np.abs(zs) < 5), zs
     assert {t["broken"] for t in truth.values()} - {""} == set(BROKEN_KINDS)
 
 

@@ -12,7 +12,7 @@ from .options import FiniteFloat
 @click.argument("n_cameras", type=click.IntRange(min=1, max=100_000))
 @click.option("--photo", type=click.Path(dir_okay=False), required=True,
               help="A real photograph: every preset looks at a part of it.")
-@click.option("-o", "--output", "folder", type=click.Path(file_okay=False), required=True,
+@click.option("-o", "--output", type=click.Path(file_okay=False), required=True,
               help="Folder to write into (created): manifest.csv, truth.csv, camera.yaml and the frames.")
 @click.option("--presets", type=click.IntRange(min=1, max=1000), default=2, show_default=True)
 @options.image_size("Size of every frame.", default="640x480")
@@ -25,7 +25,8 @@ from .options import FiniteFloat
 @click.option("--broken", type=click.IntRange(min=0), default=0, show_default=True,
               help="Cameras with a broken job (missing, corrupt, blank frame, in turn).")
 @options.seed
-def fleet(n_cameras, photo, folder, presets, image_size, focal_px, drifted_fraction, max_drift_deg, broken, seed):
+@options.fmt()
+def fleet(n_cameras, photo, output, presets, image_size, focal_px, drifted_fraction, max_drift_deg, broken, seed, fmt):
     """N_CAMERAS cameras, each with --presets presets: reference and current frames, and the true drift."""
     import os
 
@@ -36,6 +37,6 @@ def fleet(n_cameras, photo, folder, presets, image_size, focal_px, drifted_fract
     img = read_image(photo, gray=False)
     made = make_fleet(img, n_cameras, seed=seed, presets=presets, size=image_size, focal_px=focal_px,
                       drifted_fraction=drifted_fraction, max_drift_deg=max_drift_deg, broken=broken)
-    os.makedirs(folder, exist_ok=True)
-    paths = write_synth_fleet(folder, made)
-    options.emit({"cameras": n_cameras, "presets": len(made.presets), **paths}, None, "yaml")
+    os.makedirs(output, exist_ok=True)
+    paths = write_synth_fleet(output, made)
+    options.emit({"cameras": n_cameras, "presets": len(made.presets), **paths}, None, fmt)

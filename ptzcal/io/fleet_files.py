@@ -1,9 +1,10 @@
 """Fleet files: the manifest of drift-check jobs (CSV or YAML) and the report written as results arrive.
 
-Manifest: a CSV with the header ``camera,preset,reference,current`` and optional ``model`` and ``zoom``
-columns, or a YAML/JSON list of mappings with the same keys. ``reference``, ``current`` and ``model`` are
-paths relative to the manifest's folder (absolute paths and ``http(s)://`` / ``file://`` URLs are taken as
-they are: the worker reads them). Every column is used or the manifest is refused naming it.
+Manifest: a CSV with the header ``camera,preset,reference,current`` and optional ``model``, ``zoom`` and
+``preset_tilt_deg`` (the absolute tilt of the preset, so that drift is measured in head angles) columns, or a
+YAML/JSON list of mappings with the same keys. ``reference``, ``current`` and ``model`` are paths relative to
+the manifest's folder (absolute paths and ``http(s)://`` / ``file://`` URLs are taken as they are: the worker
+reads them). Every column is used or the manifest is refused naming it.
 
 Report: a CSV with :data:`REPORT_COLUMNS`, one row per job, appended and flushed as each job finishes, so a
 crash or ^C loses nothing finished; :func:`read_report` reads it back (a last line cut short by a crash is
@@ -28,7 +29,7 @@ from ..errors import InputError
 from .text import looks_structured, read_text, source_name
 
 MANIFEST_COLUMNS = ("camera", "preset", "reference", "current")  # required
-MANIFEST_OPTIONAL = ("model", "zoom")
+MANIFEST_OPTIONAL = ("model", "zoom", "preset_tilt_deg")
 REPORT_COLUMNS = ("camera", "preset", "status", "pan_deg", "tilt_deg", "zoom_ratio", "pan_se_deg", "tilt_se_deg",
                   "inliers", "coverage", "message")
 STATUSES = ("ok", "drifted", "failed")
@@ -46,6 +47,7 @@ class FleetJob:
     current: str
     model: str | None = None
     zoom: float | None = None
+    preset_tilt_deg: float = 0.0
     where: str = ""  # "manifest.csv:3": for messages
 
     @property
@@ -137,20 +139,28 @@ def _job(row: dict, where: str, folder: str) -> FleetJob:
     for c in MANIFEST_COLUMNS:
         if not row[c]:
             raise InputError(f"{where}: empty {c!r}")
-    zoom = None
-    if row.get("zoom"):
-        try:
-            zoom = float(row["zoom"])
-        except ValueError:
-            raise InputError(f"{where}: zoom must be a number, got {row['zoom']!r}") from None
-        if not math.isfinite(zoom):
-            raise InputError(f"{where}: zoom must be finite, got {row['zoom']!r}")
-        if not row.get("model"):
-            raise InputError(f"{where}: a zoom reading needs a model (the model file's zoom table gives the "
-                             "intrinsics at that zoom)")
+    zoom = _number(row, "zoom", where)
+    if zoom is not None and not row.get("model"):
+        raise InputError(f"{where}: a zoom reading needs a model (the model file's zoom table gives the intrinsics "
+                         "at that zoom)")
+    tilt = _number(row, "preset_tilt_deg", where)
+    if tilt is not None and not -90 <= tilt <= 90:
+        raise InputError(f"{where}: preset_tilt_deg must be within [-90, 90] degrees, got {tilt:g}")
     model = _resolve(row["model"], folder) if row.get("model") else None
     return FleetJob(row["camera"], row["preset"], _resolve(row["reference"], folder),
-                    _resolve(row["current"], folder), model, zoom, where)
+                    _resolve(row["current"], folder), model, zoom, tilt or 0.0, where)
+
+
+def _number(row: dict, column: str, where: str) -> float | None:
+    if not row.get(column):
+        return None
+    try:
+        value = float(row[column])
+    except ValueError:
+        raise InputError(f"{where}: {column} must be a number, got {row[column]!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{where}: {column} must be finite, got {row[column]!r}")
+    return value
 
 
 # ------------------------------------------------------------------------------------------------ report
@@ -277,7 +287,7 @@ def write_synth_fleet(folder, fleet) -> dict:
             write_bytes(os.path.join(folder, name), data[: len(data) // 2] if p.broken == "corrupt" and
                         name == names[1] else data)
         rows.append({"camera": p.camera, "preset": p.preset, "reference": names[0], "current": names[1],
-                     "model": "camera.yaml"})
+                     "model": "camera.yaml", "preset_tilt_deg": p.preset_tilt_deg})
     manifest, truth = os.path.join(folder, "manifest.csv"), os.path.join(folder, "truth.csv")
     write_text(manifest, dumps(rows, "csv"))
     write_text(truth, dumps(fleet.truth(), "csv"))

@@ -1,19 +1,19 @@
 """A synthetic fleet with known drift (``ptzcal synth fleet``): rendered preset pairs of a real photograph.
 
-Camera ``c``, preset ``p`` looks at its own part of the photograph (a random crop, resized to the image
-size). Its reference and current frames are both rendered from that crop with the exact rotation
-homography (:func:`ptzcal.synth.pair.render_views`), the current one after the head drifted by a known
-``(pan, tilt)``; a ``drifted_fraction`` of the cameras drift (every preset of a drifted camera by the same
-amount: a knocked mount), the others do not move. Each frame gets its own sensor noise and JPEG
-compression, so that no two frames are identical. ``broken`` cameras get one failure each, in turn:
-``missing`` (the current frame does not exist), ``corrupt`` (a truncated PNG), ``blank`` (a featureless
-frame: a covered lens).
+Camera ``c``, preset ``p`` looks at its own part of the photograph (a random crop, resized to the image size)
+from its own absolute tilt (uniform in :data:`PRESET_TILT_DEG`, written to the manifest). Its reference and
+current frames are both rendered from that crop with the exact rotation homography
+(:func:`ptzcal.synth.pair.render_views`), the current one after the head drifted by a known ``(pan, tilt)``; a
+``drifted_fraction`` of the cameras drift (every preset of a drifted camera by the same amount: a knocked
+mount), the others do not move. Each frame gets its own sensor noise and JPEG compression, so that no two frames
+are identical. ``broken`` cameras get one failure each, in turn: ``missing`` (the current frame does not exist),
+``corrupt`` (a truncated PNG), ``blank`` (a featureless frame: a covered lens).
 
 >>> import numpy as np
 >>> photo = np.random.default_rng(0).integers(0, 255, (240, 320), dtype=np.uint8)
 >>> f = make_fleet(photo, 3, seed=1, size=(160, 120), focal_px=150.0, broken=1)
 >>> [(p.camera, p.broken) for p in f.presets][:3]
-[('cam001', ''), ('cam001', ''), ('cam002', '')]
+[('cam001', ''), ('cam001', ''), ('cam002', 'missing')]
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from .pair import crop_resize, render_views
 
 BROKEN_KINDS = ("missing", "corrupt", "blank")
 MAX_CAMERAS = 100_000
+PRESET_TILT_DEG = (-35.0, 10.0)  # presets look down at the scene, some a little up
 
 
 @dataclass
@@ -41,6 +42,7 @@ class SynthPreset:
     current: np.ndarray | None
     pan_deg: float
     tilt_deg: float
+    preset_tilt_deg: float = 0.0  # absolute tilt of the reference frame
     broken: str = ""  # "" or one of BROKEN_KINDS
 
 
@@ -51,7 +53,8 @@ class SynthFleet:
 
     def truth(self) -> list[dict]:
         return [{"camera": p.camera, "preset": p.preset, "drifted": bool(p.pan_deg or p.tilt_deg),
-                 "pan_deg": p.pan_deg, "tilt_deg": p.tilt_deg, "broken": p.broken} for p in self.presets]
+                 "pan_deg": p.pan_deg, "tilt_deg": p.tilt_deg, "preset_tilt_deg": p.preset_tilt_deg,
+                 "broken": p.broken} for p in self.presets]
 
 
 def make_fleet(photo: np.ndarray, n_cameras: int, *, seed=0, presets: int = 2, size=(640, 480),
@@ -83,9 +86,11 @@ def make_fleet(photo: np.ndarray, n_cameras: int, *, seed=0, presets: int = 2, s
     for c in range(n_cameras):  # a camera at a time: each renders two frames per preset
         pan, tilt = _drift(rng, max_drift_deg) if c in drifted else (0.0, 0.0)
         for p in range(presets):
-            ref, cur = _views(photo, rng, cam, pan, tilt, noise, jpeg_quality)
+            preset_tilt = float(rng.uniform(*PRESET_TILT_DEG))
+            ref, cur = _views(photo, rng, cam, pan, tilt, preset_tilt, noise, jpeg_quality)
             kind = broken_at.get(c, "") if p == 0 else ""
-            fleet.presets.append(SynthPreset(f"cam{c + 1:03d}", str(p + 1), ref, _broken(cur, kind), pan, tilt, kind))
+            fleet.presets.append(SynthPreset(f"cam{c + 1:03d}", str(p + 1), ref, _broken(cur, kind), pan, tilt,
+                                             preset_tilt, kind))
     return fleet
 
 
@@ -95,14 +100,15 @@ def _drift(rng, max_drift_deg: float) -> tuple[float, float]:
     return float(size * np.cos(a)), float(size * np.sin(a))
 
 
-def _views(photo, rng, cam: Intrinsics, pan_deg: float, tilt_deg: float, noise: float, quality: int):
+def _views(photo, rng, cam: Intrinsics, pan_deg: float, tilt_deg: float, preset_tilt_deg: float, noise: float,
+           quality: int):
     """Reference and current frame of one preset: a random crop of ``photo`` seen by ``cam``."""
     h, w = photo.shape[:2]
     scale = rng.uniform(0.6, 0.9)
     cw, ch = max(int(w * scale), 8), max(int(h * scale), 8)
     x0, y0 = rng.integers(0, w - cw + 1), rng.integers(0, h - ch + 1)
     crop = crop_resize(photo[y0:y0 + ch, x0:x0 + cw], cam.image_width, cam.image_height)
-    v1, v2, _ = render_views(crop, np.radians(pan_deg), np.radians(tilt_deg), cam.fx)
+    v1, v2, _ = render_views(crop, np.radians(pan_deg), np.radians(tilt_deg), cam.fx, np.radians(preset_tilt_deg))
     return _sensor(v1, rng, noise, quality), _sensor(v2, rng, noise, quality)
 
 

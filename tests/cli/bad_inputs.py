@@ -902,6 +902,25 @@ def _cases() -> list[Case]:
     add(Case("synth sweep from an unreadable photo", 6, files(random_bytes("photo.png"), directory("frames")),
              ("synth", "sweep", "--frames", "2", "--photo", "photo.png", "--render", "frames", "-o", "out.yaml"), E,
              r"photo\.png: cannot read", "names the file: cannot read the photograph"))
+
+    # ---------------- fleet (issue 18)
+    fleet_manifest = text("m.csv", "camera,preset,reference,current\ncam1,1,r.png,c.png\n")
+    add(Case("fleet manifest without the current column", 18, text("m.csv", "camera,preset,reference\nc,1,r.png\n"),
+             ("fleet", "check", "m.csv", "-o", "report.csv"), E, r"m\.csv:1: missing column 'current'",
+             "names the manifest, the line and the missing column; no report is written"))
+    add(Case("fleet check onto an existing report", 18, files(fleet_manifest, text("report.csv", "camera\n")),
+             ("fleet", "check", "m.csv", "-o", "report.csv"), E, r"report\.csv exists: --resume",
+             "refuses: last night's report is never overwritten (--resume continues it)"))
+    add(Case("fleet check -o naming the manifest", 18, fleet_manifest, ("fleet", "check", "m.csv", "-o", "m.csv"), E,
+             r"m\.csv", "refuses to overwrite its input"))
+    add(Case("fleet check --scheduler with the pool engine", 18, fleet_manifest,
+             ("fleet", "check", "m.csv", "-o", "report.csv", "--engine", "pool", "--scheduler", "tcp://127.0.0.1:1"),
+             U, r"--scheduler goes with --engine dask", "usage error: a scheduler address is for the dask engine"))
+    add(Case("fleet summary of a file that is not a report", 18, fleet_manifest, ("fleet", "summary", "m.csv"), E,
+             r"m\.csv:1: not a ptzcal fleet report", "names the file: not a fleet report"))
+    add(Case("synth fleet from an unreadable photo", 18, random_bytes("photo.png"),
+             ("synth", "fleet", "2", "--photo", "photo.png", "-o", "fleet"), E, r"photo\.png: cannot read",
+             "names the file: cannot read the photograph"))
     return c
 
 

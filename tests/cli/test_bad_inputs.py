@@ -266,7 +266,7 @@ def test_readme_holds_the_generated_table():
 def test_table_covers_every_command():
     from tests.cli.test_cli_conventions import COMMANDS
 
-    covered = {" ".join(c.argv[:2]) if c.argv[0] in ("model", "synth") else c.argv[0] for c in CASES}
+    covered = {" ".join(c.argv[:2]) if c.argv[0] in ("model", "synth", "fleet") else c.argv[0] for c in CASES}
     names = {name for name, _ in COMMANDS} | {"pan", "synth pair"}
     assert names <= covered, sorted(names - covered)
     assert {c.issue for c in CASES} >= {2, 3, 4, 5, 6, 7}

@@ -166,6 +166,33 @@ def test_a_worker_killed_mid_run_loses_nothing(fleet, tmp_path):
     assert _strip(by_key(read_csv(out))) == _strip(reference)
 
 
+def test_interrupt_keeps_finished_rows_and_resume_completes(fleet, tmp_path):
+    """^C mid-run: exit 130 soon, every row written so far is whole, and --resume finishes the report."""
+    d, paths, reference = fleet
+    out = tmp_path / "report.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "fleet", "check", paths["manifest"], "-o", str(out),
+                             "--workers", "2", "--no-progress"], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.exists() and len(out.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr.decode()
+    assert time.monotonic() - t0 < 10
+    assert stderr.decode().count("\n") == 1 and "ptzcal:" in stderr.decode()
+    partial = by_key(read_csv(out))
+    assert 2 <= len(partial) < len(reference)
+    assert _strip(partial) == {k: _strip(reference)[k] for k in partial}
+    r = subprocess.run([sys.executable, "-m", "ptzcal", "fleet", "check", paths["manifest"], "-o", str(out),
+                        "--resume", "--no-progress"], env=_env(), capture_output=True, timeout=300)
+    assert r.returncode == 0, r.stderr.decode()
+    assert _strip(by_key(read_csv(out))) == _strip(reference)
+
+
 @contextlib.contextmanager
 def _dask_cluster(tmp_path, n_workers=2):
     """A real Dask cluster of separate processes: ``dask scheduler`` and ``dask worker``."""

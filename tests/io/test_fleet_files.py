@@ -24,7 +24,7 @@ def test_csv_manifest_paths_relative_to_the_manifest(tmp_path):
                        "c2,1,http://host/r.jpg,https://host/c.jpg?x=1,,\n")
     a, b = read_manifest(p)
     assert a.reference == str(sub / "ref" / "a.png") and a.current == "/abs/b.png"
-    assert a.model == str(sub / "cam.yaml") and a.zoom == 0.5 and a.where == f"{p}:2"
+    assert a.model == str(sub / "cam.yaml") and a.zoom == 0.5 and a.where == f"{p}:2" and a.preset_tilt_deg == 0
     assert b.reference == "http://host/r.jpg" and b.model is None and b.zoom is None
 
 
@@ -40,6 +40,8 @@ def test_yaml_manifest(tmp_path):
 @pytest.mark.parametrize("text, match", [
     ("camera,preset,reference\nc,1,a\n", "missing column 'current'"),
     ("camera,preset,reference,current,tilt\nc,1,a,b,3\n", "unknown column 'tilt'"),
+    ("camera,preset,reference,current,preset_tilt_deg\nc,1,a,b,95\n", "within \\[-90, 90\\]"),
+    ("camera,preset,reference,current,preset_tilt_deg\nc,1,a,b,down\n", "preset_tilt_deg must be a number"),
     ("camera,preset,reference,current\nc,1,a\n", ":2: expected 4 cells"),
     ("camera,preset,reference,current\nc,1,,b\n", "empty 'reference'"),
     ("camera,preset,reference,current\nc,1,a,b\nc,1,x,y\n", "listed twice"),
