@@ -103,9 +103,9 @@ def _csv_rows(text: str, source: str) -> list[tuple[str, dict]]:
 
 
 def _yaml_rows(text: str, source: str) -> list[tuple[str, dict]]:
-    from .text import _SafeUniqueLoader, load_yaml
+    from .text import SafeUniqueLoader, load_yaml
 
-    data = load_yaml(text, _SafeUniqueLoader, source)
+    data = load_yaml(text, SafeUniqueLoader, source)
     if isinstance(data, dict) and set(data) == {"jobs"}:
         data = data["jobs"]
     if not isinstance(data, list):
