@@ -245,9 +245,9 @@ def test_images_read_over_http(fleet, runner, tmp_path):
         base = f"http://127.0.0.1:{server.server_address[1]}"
         rows = read_csv(paths["manifest"])[:3]
         m = tmp_path / "m.csv"
-        m.write_text("camera,preset,reference,current,model\n" + "".join(
-            f"{r['camera']},{r['preset']},{base}/{r['reference']},{base}/{r['current']},{d / r['model']}\n"
-            for r in rows))
+        m.write_text("camera,preset,reference,current,model,preset_tilt_deg\n" + "".join(
+            f"{r['camera']},{r['preset']},{base}/{r['reference']},{base}/{r['current']},{d / r['model']},"
+            f"{r['preset_tilt_deg']}\n" for r in rows))
         r = runner.invoke(cli, ["fleet", "check", str(m), "-o", str(tmp_path / "r.csv"), "--engine", "inprocess"])
     finally:
         server.shutdown()
