@@ -241,7 +241,9 @@ class _Dask:
         self.window = 2 * max(threads, 1)
 
     def submit(self, job, settings):
-        return self.client.submit(check_job, job, settings, pure=False)
+        from .io.fleet_files import absolute
+
+        return self.client.submit(check_job, absolute(job), settings, pure=False)  # workers run elsewhere
 
     def wait(self, pending):
         return self._d.wait(list(pending), return_when="FIRST_COMPLETED").done

@@ -63,11 +63,21 @@ def _resolve(ref: str, folder: str) -> str:
     return ref if is_url(ref) or os.path.isabs(ref) else os.path.normpath(os.path.join(folder, ref))
 
 
+def absolute(job: FleetJob) -> FleetJob:
+    """The job with absolute paths (for workers that do not share this process's working folder)."""
+    from dataclasses import replace
+
+    def a(ref):
+        return ref if ref is None or is_url(ref) else os.path.abspath(ref)
+
+    return replace(job, reference=a(job.reference), current=a(job.current), model=a(job.model))
+
+
 def read_manifest(path) -> list[FleetJob]:
     """The jobs of a manifest file (CSV or YAML/JSON list); InputError naming the file and line or entry."""
     text = read_text(path)
     source = source_name(path)
-    folder = os.path.dirname(os.path.abspath(path)) if source != "<stdin>" else os.getcwd()
+    folder = os.path.dirname(str(path)) if source != "<stdin>" else ""  # paths stay as relative as the manifest's
     rows = _yaml_rows(text, source) if _is_yaml_list(text) else _csv_rows(text, source)
     jobs = [_job(row, where, folder) for where, row in rows]
     if not jobs:
@@ -294,5 +304,5 @@ def write_synth_fleet(folder, fleet) -> dict:
     return {"manifest": manifest, "truth": truth, "camera": camera}
 
 
-__all__ = ["MANIFEST_COLUMNS", "MANIFEST_OPTIONAL", "REPORT_COLUMNS", "FleetJob", "ReportWriter", "is_url",
+__all__ = ["MANIFEST_COLUMNS", "MANIFEST_OPTIONAL", "REPORT_COLUMNS", "FleetJob", "ReportWriter", "absolute", "is_url",
            "read_manifest", "read_report", "write_synth_fleet"]

@@ -16,7 +16,7 @@ def _manifest(tmp_path, text, name="m.csv"):
     return p
 
 
-def test_csv_manifest_paths_relative_to_the_manifest(tmp_path):
+def test_csv_manifest_paths_relative_to_the_manifest(tmp_path, monkeypatch):
     sub = tmp_path / "night"
     sub.mkdir()
     p = _manifest(sub, "camera,preset,reference,current,model,zoom\n"
@@ -24,6 +24,8 @@ def test_csv_manifest_paths_relative_to_the_manifest(tmp_path):
                        "c2,1,http://host/r.jpg,https://host/c.jpg?x=1,,\n")
     a, b = read_manifest(p)
     assert a.reference == str(sub / "ref" / "a.png") and a.current == "/abs/b.png"
+    monkeypatch.chdir(tmp_path)  # a relative manifest keeps its paths relative (messages name them as the user does)
+    assert read_manifest("night/m.csv")[0].reference == os.path.join("night", "ref", "a.png")
     assert a.model == str(sub / "cam.yaml") and a.zoom == 0.5 and a.where == f"{p}:2" and a.preset_tilt_deg == 0
     assert b.reference == "http://host/r.jpg" and b.model is None and b.zoom is None
 

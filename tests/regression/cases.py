@@ -13,6 +13,8 @@ from __future__ import annotations
 from .harness import Case
 
 SWEEP_MATCHES = ("sweep_00_01.txt", "sweep_01_02.txt", "sweep_02_03.txt")
+FLEET = tuple(f"fleet/{n}" for n in ("manifest.csv", "truth.csv", "camera.yaml", "cam001_1_reference.png",
+                                     "cam002_1_reference.png", "cam002_1_current.png"))
 ZHANG = tuple(a for i in range(1, 6) for a in ("--corners", f"{{data}}/zhang/data{i}.txt"))
 
 CASES: list[Case] = [
@@ -78,6 +80,13 @@ CASES: list[Case] = [
     Case("export_opencv", ("export", "sweep_model.yaml", "--format", "opencv", "--zoom", "0.5")),
     Case("export_ros", ("export", "camera.yaml", "--format", "ros")),
     Case("export_json", ("export", "sweep_model.yaml", "--format", "json")),
+    # ---- fleet: a two-camera synthetic fleet (one current frame missing), checked in-process and summarized
+    Case("synth_fleet", ("synth", "fleet", "2", "--presets", "1", "--photo", "pair_view1.png", "--size", "160x120",
+                         "--focal", "170", "--broken", "1", "--drifted", "0.5", "--seed", "3", "-o", "fleet"),
+         produces=FLEET),
+    Case("fleet_check", ("fleet", "check", "fleet/manifest.csv", "-o", "fleet_report.csv", "--engine", "inprocess"),
+         produces=("fleet_report.csv",)),
+    Case("fleet_summary", ("fleet", "summary", "fleet_report.csv", "--threshold", "0.2")),
     # ---- calibrate from Zhang's published corner files (real data, small)
     Case("calibrate_zhang", ("calibrate", *ZHANG, "--model-points", "{data}/zhang/Model.txt", "--image-size",
                              "640x480", "--dist-model", "k1k2"), needs_data=True),

@@ -138,9 +138,11 @@ def copy_inputs(dest: Path, exclude=()) -> Path:
     (a case's own products, so a command that stops writing them is caught), and return ``dest``."""
     dest.mkdir(parents=True, exist_ok=True)
     if INPUTS.is_dir():
-        for p in INPUTS.iterdir():
-            if p.is_file() and p.name not in exclude:
-                shutil.copy2(p, dest / p.name)
+        for p in INPUTS.rglob("*"):
+            rel = p.relative_to(INPUTS).as_posix()
+            if p.is_file() and rel not in exclude:
+                (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(p, dest / rel)
     return dest
 
 
@@ -182,6 +184,13 @@ def _number(v):
     return v
 
 
+def _number_or_text(cell: str):
+    try:
+        return float(cell)
+    except ValueError:
+        return cell
+
+
 def file_content(path: Path):
     """A produced file as a comparable structure: mapping, numeric table, PNG pixels or text tokens."""
     suffix = path.suffix.lower()
@@ -191,6 +200,11 @@ def file_content(path: Path):
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         return {"__png__": img}
     text = path.read_text(encoding="utf-8")
+    if suffix == ".csv":  # a table with a header: rows of named cells, numbers compared within tolerance
+        import csv
+        import io
+
+        return {"rows": [{k: _number_or_text(v) for k, v in row.items()} for row in csv.DictReader(io.StringIO(text))]}
     if suffix in (".yaml", ".yml", ".json"):
         from ptzcal.io.text import parse_mapping
 

@@ -38,6 +38,8 @@ cases:
   pan_images_focal: *iterative
   pan_matches_result: *iterative
   model_add_zoom: *iterative  # its zoom step comes from the iterative pan_matches_result
+  fleet_check: *iterative  # each job is an iterative rotation fit (the report's numbers)
+  fleet_summary: *iterative
   pan_images_known_focal: *iterative
   calibrate_zhang: *iterative
   synth_pair:

@@ -1,0 +1,12 @@
+# golden output of: ptzcal fleet check fleet/manifest.csv -o fleet_report.csv --engine inprocess
+# regenerate with: python -m tests.regression.regenerate --only fleet_check
+exit_code: 0
+stdout:
+  jobs: 2
+  ok: 0
+  drifted: 1
+  failed: 1
+  skipped: 0
+  seconds: 1.8021653710002283
+  report: fleet_report.csv
+  warnings: ['1 of 2 jobs failed: their reasons are in the report''s message column']
