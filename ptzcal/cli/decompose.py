@@ -36,16 +36,25 @@ def decompose(matrix_file, method, world_up, points_file, image_size, frame, out
     3 rows of 4 numbers. Any non-zero scale or sign of the matrix gives the same answer: the sign is chosen so
     the points (--points, or the file's points_centroid) are in front of the camera, else so the world origin
     is (reported as sign_rule). R, T are world-to-camera (X_cam = R X + T), C the camera centre in world units.
+    With the file's camera_matrix_covariance (written by `ptzcal estimate`) the output carries standard_errors
+    of the intrinsics, the orientation, the rotation, the centre and the translation (first order).
 
     \b
     Example:
       ptzcal estimate samples/rig.txt | ptzcal decompose - --image-size 1280x960
     """
+    import warnings
+
+    from ..errors import PtzcalWarning
     from ..geometry.decompose import decompose as run
-    from ..io.matrices import read_camera_matrix, read_world_points
+    from ..io.matrices import COVARIANCE_KEY, read_camera_matrix, read_world_points
     from ..io.text import source_name
 
     cam = read_camera_matrix(matrix_file)
+    if cam.unpropagated:
+        warnings.warn(f"{cam.source}: {', '.join(cam.unpropagated)} not propagated: the file has no {COVARIANCE_KEY} "
+                      "(re-run ptzcal estimate to get the decomposition's standard errors)", PtzcalWarning,
+                      stacklevel=1)
     points = cam.points
     source = cam.source
     if points_file is not None:
@@ -53,7 +62,7 @@ def decompose(matrix_file, method, world_up, points_file, image_size, frame, out
         source = f"{cam.source} with points {source_name(points_file)}"
     try:
         result = run(cam.matrix, method=method, world_up=world_up, points=points, image_size=image_size,
-                     frame=frame)
+                     frame=frame, covariance=cam.covariance)
     except PtzcalError as exc:
         raise exc.with_source(source) from None
     options.emit(result.as_dict(), output, fmt)

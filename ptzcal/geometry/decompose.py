@@ -112,7 +112,9 @@ def world_axes(world_up: str) -> np.ndarray:
 class Decomposition:
     """The parts of a camera matrix ``M ~ K [R | T]``; arrays of length N for a stack of N matrices.
 
-    Lengths in world units, pixels for the intrinsics, degrees for ``*_deg``. ``rotation`` (3, 3) or
+    Lengths in world units, pixels for the intrinsics; ``pan``, ``tilt``, ``roll`` in radians with degree views
+    ``pan_deg``, ``tilt_deg``, ``roll_deg``; ``covariance`` (17, 17) or (N, 17, 17) over :data:`COVARIANCE_NAMES`
+    when the matrix came with one (``standard_errors`` its square roots). ``rotation`` (3, 3) or
     (N, 3, 3) is world-to-camera in the OpenCV frame (``frame="trucco"`` rotates the camera axes by 180
     degrees about the optical axis); ``camera_center`` is in world coordinates, ``translation = -R C``.
     """
@@ -125,9 +127,9 @@ class Decomposition:
     rotation: np.ndarray
     translation: np.ndarray
     camera_center: np.ndarray
-    pan_deg: float | np.ndarray
-    tilt_deg: float | np.ndarray
-    roll_deg: float | np.ndarray
+    pan: float | np.ndarray
+    tilt: float | np.ndarray
+    roll: float | np.ndarray
     orthogonality_error: float | np.ndarray
     handedness: str | np.ndarray
     sign_rule: str | np.ndarray
@@ -137,6 +139,41 @@ class Decomposition:
     image_width: int | None = None
     image_height: int | None = None
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    covariance: np.ndarray | None = None
+
+    @property
+    def pan_deg(self) -> float | np.ndarray:
+        """Azimuth of the optical axis, degrees (``pan`` is radians)."""
+        return _degrees(self.pan)
+
+    @property
+    def tilt_deg(self) -> float | np.ndarray:
+        """Elevation of the optical axis above the world horizontal plane, degrees (positive looking up)."""
+        return _degrees(self.tilt)
+
+    @property
+    def roll_deg(self) -> float | np.ndarray:
+        """Rotation about the optical axis, degrees."""
+        return _degrees(self.roll)
+
+    @property
+    def standard_errors(self) -> dict | None:
+        """Standard errors of the parts (sqrt of ``covariance``'s diagonal), or None without a covariance:
+        fx, fy, ox, oy, skew (px); pan_deg, tilt_deg, roll_deg, rot_x_deg, rot_y_deg, rot_z_deg (degrees;
+        rot_* about the camera axes); camera_center, translation (world units, 3 each)."""
+        if self.covariance is None:
+            return None
+        se = np.sqrt(np.clip(np.diagonal(self.covariance, axis1=-2, axis2=-1), 0.0, None))
+        col = dict(zip(COVARIANCE_NAMES, np.moveaxis(se, -1, 0), strict=True))
+
+        def val(a):
+            return float(a) if np.ndim(a) == 0 else a
+
+        out = {k: val(col[k]) for k in ("fx", "fy", "ox", "oy", "skew")}
+        out.update({f"{k}_deg": val(np.degrees(col[k])) for k in ("pan", "tilt", "roll", "rot_x", "rot_y", "rot_z")})
+        out["camera_center"] = np.stack([col["cx"], col["cy"], col["cz"]], axis=-1)
+        out["translation"] = np.stack([col["tx"], col["ty"], col["tz"]], axis=-1)
+        return out
 
     @property
     def is_stack(self) -> bool:
@@ -188,12 +225,18 @@ class Decomposition:
             "sign_rule": self.sign_rule,
             "method": self.method,
         }
+        if self.covariance is not None:
+            out["standard_errors"] = self.standard_errors
         if self.frame != "opencv":
             out["frame"] = self.frame
         if self.image_width is not None:
             out["image_width"] = self.image_width
             out["image_height"] = self.image_height
         return out
+
+
+def _degrees(a):
+    return float(np.degrees(a)) if np.ndim(a) == 0 else np.degrees(a)
 
 
 # --- small helpers on component-first vectors of shape (3, N) -------------------------------------------------
@@ -370,7 +413,7 @@ def _decompose_block(S, points, trucco: bool, trucco_frame: bool, axes, out: dic
 
 
 def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image_size=None,
-              frame: str = "opencv") -> Decomposition:
+              frame: str = "opencv", covariance=None) -> Decomposition:
     """Decompose camera matrix ``M`` (3, 4), or a stack (N, 3, 4), into K, R, T, C and orientation.
 
     Parameters
@@ -385,6 +428,10 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     image_size : (width, height) in pixels, optional; recorded for later commands.
     frame : "opencv" (default: x right, y down) or "trucco" (x, y negated; the model
         ``u = -fx x/z + ox``). The intrinsics, centre and orientation do not depend on it.
+    covariance : array (12, 12) or (N, 12, 12), optional
+        Covariance of the entries of M (row-major, at M's scale), e.g. ``camera_matrix_covariance`` of
+        :func:`ptzcal.geometry.dlt.estimate`. Propagated to first order into ``covariance`` /
+        ``standard_errors`` of the parts (:func:`propagate_covariance`).
 
     Returns
     -------
@@ -394,7 +441,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     Raises
     ------
     InputError
-        Wrong shape, non-finite entries, bad method/world_up/points/image_size.
+        Wrong shape, non-finite entries, bad method/world_up/points/image_size, a covariance that is not
+        symmetric positive semi-definite.
     DegenerateDataError
         The third row's first three entries are zero, M has rank < 3, or M[:, :3] is singular (a camera
         centre at infinity).
@@ -409,9 +457,41 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     n = stack.shape[0]
     if n == 0:
         raise InputError("camera matrix stack is empty, got shape (0, 3, 4)")
-    width = height = None
-    if image_size is not None:
-        width, height = as_image_size(image_size)
+    size = (None, None) if image_size is None else as_image_size(image_size)
+    points = _check_points(points, n)
+    cov = None if covariance is None else as_covariance(covariance, n, single)
+    out = _decompose_stack(stack, points, method, frame, axes, single)
+    notes = _warn_about(out, method, n, single)
+    cov_parts = None
+    if cov is not None:
+        cov_parts = _propagate(stack, cov, out, points, method, frame, axes)
+    return _result(out, single, cov_parts, method=method, world_up=up_name, frame=frame, image_width=size[0],
+                   image_height=size[1], warnings=tuple(notes))
+
+
+def _check_points(points, n: int):
+    """The points that choose the sign: (K, 3) shared or (N, K, 3) per matrix, finite, within 1e100; or None."""
+    if points is None:
+        return None
+    points = as_float_array(points, "points")
+    if points.shape == (3,):  # one point
+        points = points[None]
+    ok = (points.ndim == 2 and points.shape[1] == 3 and points.shape[0] >= 1) or \
+         (points.ndim == 3 and points.shape[0] == n and points.shape[2] == 3 and points.shape[1] >= 1)
+    if not ok:
+        raise InputError(f"points must have shape (K, 3) or (N, K, 3) with N = {n} matrices, "
+                         f"got {tuple(points.shape)}")
+    check_finite(points.reshape(-1, 3), "points")
+    if points.size and np.abs(points).max() > 1e100:
+        raise InputError(f"points must be within 1e100 world units, got {np.abs(points).max():g}: give them in a "
+                         "larger unit")
+    return points
+
+
+def _decompose_stack(stack, points, method: str, frame: str, axes, single: bool) -> dict:
+    """Steps 1-6 on a validated stack (n, 3, 4): the per-matrix arrays of :func:`_decompose_block`; raises the
+    first matrix's failure (``_FAILURES``) after all blocks."""
+    n = stack.shape[0]
     # the decomposition is scale invariant: bring each matrix's largest entry into [0.5, 1) by a power of two
     # (exact), so that squares of entries neither overflow (1e300) nor underflow (1e-300)
     big = np.abs(stack).max(axis=(1, 2))
@@ -420,20 +500,6 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     exponent = np.frexp(big)[1]
     if np.any(exponent != 0):
         stack = np.ldexp(stack, -exponent[:, None, None])
-    if points is not None:
-        points = as_float_array(points, "points")
-        if points.shape == (3,):  # one point
-            points = points[None]
-        ok = (points.ndim == 2 and points.shape[1] == 3 and points.shape[0] >= 1) or \
-             (points.ndim == 3 and points.shape[0] == n and points.shape[2] == 3 and points.shape[1] >= 1)
-        if not ok:
-            raise InputError(f"points must have shape (K, 3) or (N, K, 3) with N = {n} matrices, "
-                             f"got {tuple(points.shape)}")
-        check_finite(points.reshape(-1, 3), "points")
-        if points.size and np.abs(points).max() > 1e100:
-            raise InputError(f"points must be within 1e100 world units, got {np.abs(points).max():g}: give them in a "
-                             "larger unit")
-
     out = {k: np.empty(n) for k in ("fx", "fy", "ox", "oy", "skew", "ortho", "pan", "tilt", "roll")}
     out.update(rotation=np.empty((n, 3, 3)), translation=np.empty((n, 3)), camera_center=np.empty((n, 3)),
                left=np.empty(n, dtype=bool), rule=np.empty(n, dtype=np.int8), fail=np.zeros(n, dtype=np.int8),
@@ -449,18 +515,23 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
         bad = out["fail"] == code
         if bad.any():
             _fail(cls, bad, reason, single)
+    return out
 
+
+def _warn_about(out: dict, method: str, n: int, single: bool) -> list[str]:
+    """The PtzcalWarnings of a decomposition (points on both sides, the sign from handedness, a skewed or noisy
+    rotation); returns the notes the result keeps (the orthogonality one)."""
     if out["split"].any():
         i = int(np.flatnonzero(out["split"])[0])
         warnings.warn(f"{_where_name(i, n, single)}: {int(out['minority'][i])} of {int(out['total'][i])} "
                       "points are behind the camera whichever sign is chosen; kept the majority in front",
-                      PtzcalWarning, stacklevel=2)
+                      PtzcalWarning, stacklevel=3)
     plane = out["rule"] == 2
     if plane.any():
         i = int(np.flatnonzero(plane)[0])
         warnings.warn(f"{_where_name(i, n, single)}: the world origin lies on the camera's principal plane and no "
                       "points were given, so the sign of the matrix was chosen to make the image axes right-handed "
-                      "(sign_rule: right-handed); pass the calibration points to be sure", PtzcalWarning, stacklevel=2)
+                      "(sign_rule: right-handed); pass the calibration points to be sure", PtzcalWarning, stacklevel=3)
     ortho = out["ortho"]
     notes = []
     if method == "trucco":
@@ -471,26 +542,113 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
                    f"({int(big.sum())} of {n} matrices above {_ORTHO_WARN}): the matrix has skew or noise; the nearest "
                    "rotation is returned and skew is reported as 0 (use method 'rq' to estimate the skew)")
             notes.append(msg)
-            warnings.warn(msg, PtzcalWarning, stacklevel=2)
+            warnings.warn(msg, PtzcalWarning, stacklevel=3)
+    return notes
 
+
+def _result(out: dict, single: bool, cov_parts, **kw) -> Decomposition:
+    """The :class:`Decomposition` of the per-matrix arrays (floats and single matrices for one matrix)."""
     hand = HANDEDNESS[out["left"].view(np.uint8)]
     rule = SIGN_RULES[out["rule"]]
-    fx, fy, ox, oy, skew = out["fx"], out["fy"], out["ox"], out["oy"], out["skew"]
-    pan, tilt, roll = out["pan"], out["tilt"], out["roll"]
-    rot, T, C = out["rotation"], out["translation"], out["camera_center"]
+    scalars = {k: out[k] for k in ("fx", "fy", "ox", "oy", "skew", "pan", "tilt", "roll")}
+    arrays = {"rotation": out["rotation"], "translation": out["translation"], "camera_center": out["camera_center"]}
     if single:
-        def f(a):
-            return float(a[0])
-        return Decomposition(
-            fx=f(fx), fy=f(fy), ox=f(ox), oy=f(oy), skew=f(skew), rotation=rot[0], translation=T[0],
-            camera_center=C[0], pan_deg=f(pan), tilt_deg=f(tilt), roll_deg=f(roll),
-            orthogonality_error=f(ortho), handedness=str(hand[0]), sign_rule=str(rule[0]), method=method,
-            world_up=up_name, frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
-    return Decomposition(
-        fx=fx, fy=fy, ox=ox, oy=oy, skew=skew, rotation=rot, translation=T,
-        camera_center=C, pan_deg=pan, tilt_deg=tilt, roll_deg=roll,
-        orthogonality_error=ortho, handedness=hand, sign_rule=rule, method=method, world_up=up_name,
-        frame=frame, image_width=width, image_height=height, warnings=tuple(notes))
+        return Decomposition(**{k: float(v[0]) for k, v in scalars.items()}, **{k: v[0] for k, v in arrays.items()},
+                             orthogonality_error=float(out["ortho"][0]), handedness=str(hand[0]),
+                             sign_rule=str(rule[0]), covariance=None if cov_parts is None else cov_parts[0], **kw)
+    return Decomposition(**scalars, **arrays, orthogonality_error=out["ortho"], handedness=hand, sign_rule=rule,
+                         covariance=cov_parts, **kw)
+
+
+# --- first-order propagation of the covariance of M -----------------------------------------------------------
+
+#: the parts :func:`propagate_covariance` propagates into, in the order of ``Decomposition.covariance``: pixels,
+#: radians (the orientation; ``rot_*`` small rotations about the camera axes, ``R -> R(rot) R``), world units
+COVARIANCE_NAMES = ("fx", "fy", "ox", "oy", "skew", "pan", "tilt", "roll", "rot_x", "rot_y", "rot_z",
+                    "cx", "cy", "cz", "tx", "ty", "tz")
+#: central-difference step along each principal direction of the covariance, in its standard deviations
+_STEP_SIGMA = 1e-3
+#: ... but at least this fraction of ||M|| (directions with a negligible variance still get a clean derivative)
+_STEP_MIN = 1e-8
+#: a covariance whose most negative eigenvalue exceeds this fraction of its largest is not positive semi-definite
+_PSD_TOL = 1e-9
+
+
+def as_covariance(covariance, n: int, single: bool) -> np.ndarray:
+    """A (n, 12, 12) stack of symmetric positive semi-definite covariances of camera-matrix entries, else InputError.
+
+    Symmetric to 1e-9 of the largest entry, eigenvalues above ``-_PSD_TOL`` times the largest."""
+    cov = as_float_array(covariance, "camera matrix covariance")
+    want = (12, 12) if single else (n, 12, 12)
+    if cov.shape == (12, 12) and not single:
+        cov = np.broadcast_to(cov, want)
+    if cov.shape != want:
+        raise InputError(f"camera matrix covariance must have shape {want} (the 12 entries of the matrix, row-major), "
+                         f"got {tuple(cov.shape)}")
+    check_finite(cov.reshape(-1, 12), "camera matrix covariance")
+    cov = cov.reshape(-1, 12, 12)
+    scale = np.abs(cov).max(axis=(1, 2))
+    asym = np.abs(cov - np.swapaxes(cov, -1, -2)).max(axis=(1, 2))
+    bad = asym > 1e-9 * scale
+    if bad.any():
+        _fail(InputError, bad, f"its covariance is not symmetric (|C - C^T| up to {asym[bad][0]:.3g})", single)
+    low = np.linalg.eigvalsh(0.5 * (cov + np.swapaxes(cov, -1, -2)))
+    bad = low[:, 0] < -_PSD_TOL * np.maximum(low[:, -1], 0.0)
+    if bad.any() or not np.all(low[:, -1] >= 0):
+        bad = bad | ~(low[:, -1] >= 0)
+        _fail(InputError, bad, f"its covariance is not positive semi-definite (eigenvalue {low[bad][0, 0]:.3g})",
+              single)
+    return cov
+
+
+def propagate_covariance(M, covariance, **kwargs) -> np.ndarray:
+    """First-order covariance (..., 17, 17) of the parts :data:`COVARIANCE_NAMES` of ``decompose(M, **kwargs)``
+    from the covariance (12, 12) (or (N, 12, 12)) of the entries of M: ``J C J^T``, J by central differences.
+
+    The differences run along the principal directions of C (``C = sum_k s_k u_k u_k^T``): a step of
+    ``1e-3 sqrt(s_k)`` (at least ``1e-8 ||M||``) each way along ``u_k``, all 24 perturbed matrices of each M
+    decomposed as one stack, so ``J C J^T = sum_k g_k g_k^T`` with ``g_k = sqrt(s_k) dparts/du_k``.
+    Differences of angles are wrapped; the rotation's are ``rotvec(R(+) R(-)^T)``. Checked against Monte Carlo
+    in tests/geometry/test_decompose_covariance.py. Same as ``decompose(M, covariance=C, ...).covariance``.
+
+    >>> import numpy as np
+    >>> K = np.array([[1000.0, 0, 320], [0, 1000, 240], [0, 0, 1]])
+    >>> M = K @ np.hstack([np.eye(3), [[0.1], [0.2], [5.0]]])
+    >>> C = np.zeros((12, 12)); C[2, 2] = 4.0                 # sd 2 on m13 (= fx r13 + ox r33) alone
+    >>> float(np.round(np.sqrt(propagate_covariance(M, C)[2, 2]), 9))   # sd of ox: 2 px
+    2.0
+    """
+    return decompose(M, covariance=covariance, **kwargs).covariance
+
+
+def _parts(out: dict) -> np.ndarray:
+    """(n, 14) of the scalar parts (fx .. roll, camera centre, translation) and the rotations (n, 3, 3)."""
+    cols = [out[k] for k in ("fx", "fy", "ox", "oy", "skew", "pan", "tilt", "roll")]
+    return np.column_stack(cols + [out["camera_center"], out["translation"]])
+
+
+def _propagate(stack, cov, out, points, method: str, frame: str, axes) -> np.ndarray:
+    """J C J^T (n, 17, 17) in the order of :data:`COVARIANCE_NAMES` (see :func:`propagate_covariance`)."""
+    n = stack.shape[0]
+    s, U = np.linalg.eigh(cov)  # (n, 12), (n, 12, 12): columns u_k
+    s = np.clip(s, 0.0, None)
+    norm = np.sqrt((stack.reshape(n, 12) ** 2).sum(axis=1))
+    step = np.maximum(_STEP_SIGMA * np.sqrt(s), _STEP_MIN * norm[:, None])  # (n, 12)
+    delta = np.swapaxes(U, 1, 2) * step[:, :, None]  # (n, 12 directions, 12 entries)
+    base = stack.reshape(n, 1, 12)
+    pert = np.concatenate([base + delta, base - delta], axis=1).reshape(n * 24, 3, 4)
+    pts = points if points is None or points.ndim == 2 else np.repeat(points, 24, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PtzcalWarning)  # the warnings belong to M, said once already
+        po = _decompose_stack(pert, pts, method, frame, axes, False)
+    vals = _parts(po).reshape(n, 2, 12, -1)
+    d = vals[:, 0] - vals[:, 1]  # (n, 12, 14)
+    d[..., 5:8] = (d[..., 5:8] + np.pi) % (2 * np.pi) - np.pi  # pan, tilt, roll: wrapped differences
+    rot = po["rotation"].reshape(n, 2, 12, 3, 3)
+    d_rot = rotvec_from_rotation(rot[:, 0] @ np.swapaxes(rot[:, 1], -1, -2), check=False)  # (n, 12, 3)
+    g = np.concatenate([d[..., :8], d_rot, d[..., 8:]], axis=-1)  # (n, 12, 17) in COVARIANCE_NAMES order
+    g *= (np.sqrt(s) / (2.0 * step))[:, :, None]
+    return np.einsum("nki,nkj->nij", g, g)
 
 
 def _axis_selection(axes):
@@ -512,7 +670,7 @@ def _in_axes(sel, r):
 
 
 def _orientation(r1, r2, r3, axes):
-    """pan, tilt, roll (degrees, (N,)) of a camera with world-to-camera rows r1, r2, r3 (component-first).
+    """pan, tilt, roll (radians, (N,)) of a camera with world-to-camera rows r1, r2, r3 (component-first).
 
     In the world horizontal frame (right, forward, up) = ``axes``: the optical axis is d = r3,
     ``pan = atan2(d.right, d.forward)`` in (-180, 180], ``tilt = atan2(d.up, hypot(d.right, d.forward))``.
@@ -535,6 +693,4 @@ def _orientation(r1, r2, r3, axes):
         s = np.where(d2[pole] >= 0, 1.0, -1.0)
         pan[pole] = np.arctan2(s * y0 + 0.0, s * y1)
         roll[pole] = 0.0
-    for a in (pan, tilt, roll):
-        np.degrees(a, out=a)
     return pan, tilt, roll

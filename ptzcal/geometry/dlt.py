@@ -489,6 +489,28 @@ def projection_jacobian(K, R, T, world, free_skew: bool = False) -> tuple[np.nda
 # RANSAC
 # --------------------------------------------------------------------------------------------------
 
+def camera_matrix_jacobian(K, R, T, free_skew: bool = False) -> np.ndarray:
+    """d vec(P) / d params (12 x p) of ``P = K [R | T]`` (entries row-major) with respect to the parameters of
+    :func:`projection_jacobian` ([fx, fy, ox, oy, (skew), rot_x, rot_y, rot_z, tx, ty, tz], rotations as small
+    rotations about the camera axes, ``R -> R(v) R``). ``J cov J^T`` is the covariance of the entries of P.
+    """
+    RT = np.hstack([R, np.asarray(T, dtype=np.float64).reshape(3, 1)])
+    cols = []
+    for row, src in ((0, 0), (1, 1), (0, 2), (1, 2)) + (((0, 1),) if free_skew else ()):  # fx, fy, ox, oy, skew
+        d = np.zeros((3, 4))
+        d[row] = RT[src]
+        cols.append(d)
+    for k in range(3):  # d(R(v) R)/dv_k = [e_k]_x R; then the translation; six columns, not a loop over data
+        d = np.zeros((3, 4))
+        d[:, :3] = K @ _skew_matrix(np.eye(3)[k]) @ R
+        cols.append(d)
+    for k in range(3):
+        d = np.zeros((3, 4))
+        d[:, 3] = K[:, k]
+        cols.append(d)
+    return np.stack([c.reshape(12) for c in cols], axis=1)
+
+
 def ransac_inliers(world, image, threshold_px: float, *, rng=None, confidence: float = 0.999,
                    max_samples: int = 20000, batch: int = 256) -> np.ndarray:
     """RANSAC over 6-point minimal samples; returns the boolean inlier mask (N,) of the best model,
@@ -586,7 +608,9 @@ class CameraEstimate:
     in pixels for every input point (inliers and outliers); ``rms_px`` / ``max_px`` over the inliers.
     When refined: ``intrinsics``, ``rotation`` (world to camera), ``translation`` (world units),
     ``covariance`` (p x p over ``covariance_names``) and ``standard_errors`` (fx, fy, ox, oy[, skew] in px,
-    rot_x/rot_y/rot_z_deg about the camera axes, tx, ty, tz in world units).
+    rot_x/rot_y/rot_z_deg about the camera axes, tx, ty, tz in world units), and
+    ``camera_matrix_covariance`` (12 x 12) of the entries of ``camera_matrix`` (row-major), first order
+    (:func:`camera_matrix_jacobian`): what ``ptzcal decompose`` propagates into its standard errors.
     """
 
     camera_matrix: np.ndarray
@@ -604,6 +628,7 @@ class CameraEstimate:
     translation: np.ndarray | None = None
     covariance: np.ndarray | None = None
     covariance_names: list[str] | None = None
+    camera_matrix_covariance: np.ndarray | None = None
     ransac_px: float | None = None
     free_skew: bool = False
     warnings: list[str] = field(default_factory=list)
@@ -634,6 +659,8 @@ class CameraEstimate:
         if self.refined:
             out["intrinsics"] = self.intrinsics.as_dict()
             out["standard_errors"] = self.standard_errors
+            if self.camera_matrix_covariance is not None:
+                out["camera_matrix_covariance"] = self.camera_matrix_covariance
         if self.warnings:
             out["warnings"] = list(self.warnings)
         if world is not None and image is not None:
@@ -759,9 +786,11 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
             std[name] = float(val)
     std["sigma_px"] = float(np.sqrt(sigma2))
     Pr = K @ np.hstack([R, T[:, None]])
+    JP = camera_matrix_jacobian(K, R, T, free_skew)  # ||P[2, :3]|| = 1 already: _finish rescales by +-1 only
     intr = Intrinsics(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1])
     return _finish(Pr, world, image, mask, refined=True, standard_errors=std, intrinsics=intr, rotation=R,
-                   translation=T, covariance=cov, covariance_names=names, **result)
+                   translation=T, covariance=cov, covariance_names=names, camera_matrix_covariance=JP @ cov @ JP.T,
+                   **result)
 
 
 def _finish(P, world, image, mask, **kw) -> CameraEstimate:

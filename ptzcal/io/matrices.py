@@ -6,6 +6,8 @@ Accepted (detected from the content, not the file name; ``-`` reads standard inp
   or ``projection_matrix`` (a ROS camera_info file); either may also be a ``{rows, cols, data}`` mapping or an
   OpenCV ``!!opencv-matrix``. Optional ``points_centroid`` [X, Y, Z] (written by ``estimate``: a point in
   front of the camera) and ``world`` (rows X, Y, Z) are returned as points that fix the sign of the matrix;
+  optional ``camera_matrix_covariance`` (12 x 12, the entries of the matrix row-major, as ``estimate`` writes)
+  is returned for ``decompose`` to propagate;
 - a text file of 3 rows of 4 numbers (whitespace or commas, ``#`` comments, an optional header line), such as
   the Oxford VGG ``*.P`` files.
 
@@ -28,6 +30,8 @@ from .text import get_array, looks_structured, parse_mapping, parse_table, read_
 
 #: keys holding the 3x4 matrix, in the order they are looked for
 MATRIX_KEYS = ("camera_matrix", "projection_matrix")
+#: the key of the covariance (12 x 12) of camera_matrix's entries (row-major), as ``ptzcal estimate`` writes it
+COVARIANCE_KEY = "camera_matrix_covariance"
 
 
 @dataclass(frozen=True)
@@ -35,12 +39,16 @@ class CameraMatrixFile:
     """A camera matrix as read from ``source``: ``matrix`` (3, 4) and optional ``points`` (K, 3) in front of it.
 
     ``points_from`` names the key the points came from (``points_centroid`` or ``world``), or None.
+    ``covariance`` (12, 12): ``camera_matrix_covariance`` of the entries of ``matrix`` (row-major), or None;
+    ``unpropagated``: uncertainty keys present without it (``standard_errors`` of an older estimate output).
     """
 
     matrix: np.ndarray
     source: str
     points: np.ndarray | None = None
     points_from: str | None = None
+    covariance: np.ndarray | None = None
+    unpropagated: tuple[str, ...] = ()
 
 
 def parse_camera_matrix(text: str, source: str) -> CameraMatrixFile:
@@ -72,7 +80,16 @@ def parse_camera_matrix(text: str, source: str) -> CameraMatrixFile:
         points, points_from = get_array(data, "points_centroid", (3,), source).reshape(1, 3), "points_centroid"
     elif data.get("world") is not None:
         points, points_from = get_array(data, "world", (-1, 3), source), "world"
-    return CameraMatrixFile(matrix=matrix, source=source, points=points, points_from=points_from)
+    covariance, unpropagated = None, ()
+    if data.get(COVARIANCE_KEY) is not None:
+        if key != MATRIX_KEYS[0]:
+            raise InputError(f"{COVARIANCE_KEY} is the covariance of camera_matrix, but the matrix was read from {key}",
+                             source=source, key=COVARIANCE_KEY)
+        covariance = get_array(data, COVARIANCE_KEY, (12, 12), source)
+    elif data.get("standard_errors") is not None:
+        unpropagated = ("standard_errors",)
+    return CameraMatrixFile(matrix=matrix, source=source, points=points, points_from=points_from,
+                            covariance=covariance, unpropagated=unpropagated)
 
 
 def _matrix_value(data: dict, key: str, source: str) -> np.ndarray:

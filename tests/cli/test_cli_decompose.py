@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -171,3 +172,42 @@ def test_warning_is_one_line(runner, cli, tmp_path):
     assert out["intrinsics"]["skew"] == 0 and out["orthogonality_error"] > 0.1
     res = run(runner, cli, [str(f), "--method", "rq"])
     assert abs(yaml.safe_load(res.stdout)["intrinsics"]["skew"] - 90.0) < 1e-9 and "warning" not in res.stderr
+
+
+def test_estimate_then_decompose_keeps_the_standard_errors(runner, cli, tmp_path):
+    # issue 11 item 7: estimate writes camera_matrix_covariance; decompose propagates it (the parts both report
+    # carry the same first-order errors), and JSON carries it as well as YAML
+    est = runner.invoke(cli, ["estimate", "samples/rig.txt", "-o", str(tmp_path / "est.json"), "--format", "json"])
+    assert est.exit_code == 0, est.stderr
+    e = json.loads((tmp_path / "est.json").read_text())
+    assert np.shape(e["camera_matrix_covariance"]) == (12, 12)
+    res = run(runner, cli, [str(tmp_path / "est.json")])
+    assert res.exit_code == 0 and not res.stderr, res.stderr
+    se, ref = yaml.safe_load(res.stdout)["standard_errors"], e["standard_errors"]
+    for k in ("fx", "fy", "ox", "oy", "rot_x_deg", "rot_y_deg", "rot_z_deg"):
+        assert se[k] == pytest.approx(ref[k], rel=1e-6), k
+    np.testing.assert_allclose(se["translation"], [ref["tx"], ref["ty"], ref["tz"]], rtol=1e-6)
+    assert all(se[k] > 0 for k in ("pan_deg", "tilt_deg", "roll_deg")) and min(se["camera_center"]) > 0
+
+
+def test_standard_errors_without_a_covariance_are_not_dropped_silently(runner, cli, tmp_path):
+    f = tmp_path / "est.yaml"
+    f.write_text(yaml.safe_dump({"camera_matrix": P.tolist(), "standard_errors": {"fx": 3.0}}))
+    res = run(runner, cli, [str(f)])
+    assert res.exit_code == 0 and "standard_errors" not in yaml.safe_load(res.stdout)
+    warn = [ln for ln in res.stderr.splitlines() if ln.startswith("ptzcal: warning:")]
+    assert len(warn) == 1 and "standard_errors not propagated" in warn[0] and "camera_matrix_covariance" in warn[0]
+
+
+@pytest.mark.parametrize("cov, msg", [
+    (np.eye(11), r"key 'camera_matrix_covariance'.*shape"),
+    (np.diag([-1.0] + [1.0] * 11), "not positive semi-definite"),
+    (np.eye(12) + np.eye(12, k=1), "not symmetric"),
+])
+def test_bad_covariance_in_the_file_is_refused(runner, cli, tmp_path, cov, msg):
+    f = tmp_path / "est.yaml"
+    f.write_text(yaml.safe_dump({"camera_matrix": P.tolist(), "camera_matrix_covariance": cov.tolist()}))
+    res = run(runner, cli, [str(f), "-o", str(tmp_path / "out.yaml")])
+    assert res.exit_code == 1 and not (tmp_path / "out.yaml").exists()
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"ptzcal: error: {f}") and re.search(msg, lines[0]), res.stderr
