@@ -187,7 +187,8 @@ def shortcut_table() -> tuple[dict, list]:
             sc = aim_shortcut(cam, grid, 0.0, tilt)
             dpan = np.degrees(np.abs(ptzcal.geometry.rotations.wrap_angle(ex.pan - sc.pan)))
             dtilt = np.degrees(np.abs(ex.tilt - sc.tilt))
-            land = ptzcal.predict(cam, grid, (0.0, tilt), (sc.pan, sc.tilt)).pixels
+            pose = np.abs(sc.tilt) <= np.pi / 2  # the shortcut's tilt beyond straight up is no pose: left out
+            land = ptzcal.predict(cam, grid[pose], (0.0, tilt), (sc.pan[pose], sc.tilt[pose])).pixels
             miss = np.hypot(land[:, 0] - cam.ox, land[:, 1] - cam.oy)
             rows.append([hfov, round(f, 1), tilt_deg, float(dpan.max()), float(dtilt.max()), float(np.nanmax(miss))])
             if hfov == 18.0 and tilt_deg == 15:

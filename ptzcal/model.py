@@ -456,8 +456,68 @@ class PTZModel:
     def replace(self, **kw) -> PTZModel:
         return replace(self, **kw)
 
+    def head_at(self, zoom=None, extrapolate: bool = False) -> Head:
+        """The head at ``zoom`` as the aiming commands use it: :meth:`intrinsics_at` and the unit mappings."""
+        return Head(intrinsics=self.intrinsics_at(zoom, extrapolate=extrapolate), pan_units=self.pan_units,
+                    tilt_units=self.tilt_units, source=self.source)
+
 
 def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -> PTZModel:
     """A model holding only ``intr`` (no zoom table, no device units)."""
     return PTZModel(camera_name=camera_name, image_width=intr.image_width, image_height=intr.image_height,
                     intrinsics=intr, **kw)
+
+
+@dataclass(frozen=True)
+class Head:
+    """A PTZ head at one zoom (:meth:`PTZModel.head_at`): the camera's intrinsics there, the pan and tilt unit
+    mappings (None when the file has none) and the file it came from (``source``, for messages).
+
+    >>> from ptzcal.geometry.camera import Intrinsics
+    >>> h = Head(Intrinsics(fx=800, fy=800, ox=320, oy=240), pan_units=UnitMapping(0.01, range=(-17000, 17000)),
+    ...          tilt_units=UnitMapping(0.01, range=(-9000, 9000)))
+    >>> h.deg_from_device(1000, -500), h.range_deg("pan")
+    ((10.0, -5.0), (-170.0, 170.0))
+    """
+
+    intrinsics: Intrinsics
+    pan_units: UnitMapping | None = None
+    tilt_units: UnitMapping | None = None
+    source: str | None = None
+
+    @property
+    def pan_continuous(self) -> bool:
+        """The pan axis turns without end (``ptz.pan.continuous: true``): no travel limits, device values wrap."""
+        return self.pan_units is not None and bool(getattr(self.pan_units, "continuous", False))
+
+    @property
+    def has_device_units(self) -> bool:
+        """Both axes have a unit mapping (ptz.pan and ptz.tilt)."""
+        return self.pan_units is not None and self.tilt_units is not None
+
+    def units(self, axis: str) -> UnitMapping | None:
+        """The unit mapping of ``axis`` ('pan' or 'tilt')."""
+        if axis not in ("pan", "tilt"):
+            raise InputError(f"axis must be 'pan' or 'tilt', got {axis!r}")
+        return self.pan_units if axis == "pan" else self.tilt_units
+
+    def deg_from_device(self, pan, tilt, names=("pan", "tilt")) -> tuple[float, float]:
+        """A pose in device units, in degrees. A value outside an axis's device range (a command the head would
+        refuse) or an axis without a mapping is an InputError naming the argument (``names``) and the key."""
+        if not self.has_device_units:
+            raise InputError("device units need the pan and tilt unit mappings (ptz.pan, ptz.tilt) of a PTZ model "
+                             "file", source=self.source, key="ptz.pan" if self.pan_units is None else "ptz.tilt")
+        out = []
+        for axis, value, name in (("pan", pan, names[0]), ("tilt", tilt, names[1])):
+            units = self.units(axis)
+            if not units.in_range(value):
+                lo, hi = units.range
+                raise InputError(f"{name}: device {axis} {value:g} is outside the head's device range {lo:g}..{hi:g}",
+                                 source=self.source, key=f"ptz.{axis}.range")
+            out.append(float(units.deg_from_device(value)))
+        return out[0], out[1]
+
+    def range_deg(self, axis: str) -> tuple[float, float] | None:
+        """The head's range on ``axis`` in degrees from the model file's device range, or None."""
+        units = self.units(axis)
+        return None if units is None else units.range_deg

@@ -1,6 +1,6 @@
 """``ptzcal center``: the pan/tilt that brings a pixel to the image centre (the principal point).
 
-Thin layer over :mod:`ptzcal.geometry.aim`; usage in docs/aiming.md. The helpers here (``U V`` or
+Thin layer: parse, :func:`ptzcal.aiming.center`, write; usage in docs/aiming.md. The helpers here (``U V`` or
 ``--pixels``, the camera file with ``--zoom`` / ``--units``, one output row per pixel) are shared with
 ``ptzcal predict``.
 """
@@ -82,39 +82,17 @@ def read_pixels(u, v, pixels_file) -> tuple[np.ndarray, bool, str]:
         raise exc.with_source("U V") from None
 
 
-class Head:
-    """The camera file as the aiming commands need it: intrinsics at a zoom, unit mappings, ranges."""
+def load_head(intrinsics_file, zoom=None, extrapolate=False, units="deg"):
+    """The camera file at ``--zoom`` as a :class:`ptzcal.model.Head`; ``--units device`` needs its unit mappings."""
+    from ..io.camera_files import load_model
 
-    def __init__(self, intrinsics_file, zoom=None, extrapolate=False, units="deg"):
-        from ..io.camera_files import load_model
-
-        if intrinsics_file is None:
-            raise click.UsageError("--intrinsics FILE is required")
-        self.source = source_name(intrinsics_file)
-        self.model = load_model(intrinsics_file)
-        self.cam = self.model.intrinsics_at(zoom, extrapolate=extrapolate)
-        self.device = units == "device"
-        if self.device and (self.model.pan_units is None or self.model.tilt_units is None):
-            raise InputError("--units device needs the pan and tilt unit mappings (ptz.pan, ptz.tilt) of a "
-                             "PTZ model file", source=self.source)
-
-    def deg_from_units(self, pan, tilt, options=("--pan", "--tilt")) -> tuple[float, float]:
-        """A pose given in the --units, in degrees; a device value outside the mapping's device range
-        (a command the head would refuse) is an InputError naming the option and the key."""
-        if not self.device:
-            return float(pan), float(tilt)
-        for axis, value, option in (("pan", pan, options[0]), ("tilt", tilt, options[1])):
-            units = getattr(self.model, f"{axis}_units")
-            if not units.in_range(value):
-                lo, hi = units.range
-                raise InputError(f"{option}: device {axis} {value:g} is outside the head's device range "
-                                 f"{lo:g}..{hi:g}", source=self.source, key=f"ptz.{axis}.range")
-        return (float(self.model.pan_units.deg_from_device(pan)), float(self.model.tilt_units.deg_from_device(tilt)))
-
-    def range_deg(self, axis: str):
-        """The head's range on ``axis`` in degrees from the model file's device range, or None."""
-        units = getattr(self.model, f"{axis}_units")
-        return None if units is None else units.range_deg
+    if intrinsics_file is None:
+        raise click.UsageError("--intrinsics FILE is required")
+    head = load_model(intrinsics_file).head_at(zoom, extrapolate=extrapolate)
+    if units == "device" and not head.has_device_units:
+        raise InputError("--units device needs the pan and tilt unit mappings (ptz.pan, ptz.tilt) of a "
+                         "PTZ model file", source=source_name(intrinsics_file))
+    return head
 
 
 def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None = None) -> None:
@@ -123,10 +101,6 @@ def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None 
     from ..io.output import dumps_columns, emit_text
 
     emit_text(dumps_columns(columns, fmt, extra, single), output)
-
-
-def _range_text(name, rng):
-    return f"{name} [{rng[0]:g}, {rng[1]:g}] deg"
 
 
 @click.command(context_settings=CONTEXT)
@@ -162,8 +136,8 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
     tilt_time_s; with --units device also pan_device, tilt_device, delta_pan_device, delta_tilt_device.
     Positive pan turns right, positive tilt up (docs/conventions.md).
     """
-    from ..geometry.aim import aim, predict
-    from ..geometry.kinematics import plan_move, slew_time
+    from ..aiming import center as run
+    from ..aiming import travel_deg
     from ..io.trajectory import write_trajectory_csv
 
     px, single, source = read_pixels(u, v, pixels_file)
@@ -171,51 +145,21 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
         raise click.UsageError("--max-rate and --max-accel go together (the slew time needs both)")
     if trajectory_file is not None and (max_rate is None or not single):
         raise click.UsageError("--trajectory needs --max-rate, --max-accel and a single pixel U V")
-    head = Head(intrinsics_file, zoom, extrapolate, units)
-    pan_deg, tilt_deg = head.deg_from_units(pan_value, tilt_value)
-    tilt_range = tilt_range or head.range_deg("tilt")
-    pan_range = pan_range or head.range_deg("pan")
-    if clamp and tilt_range is None and pan_range is None:
+    head = load_head(intrinsics_file, zoom, extrapolate, units)
+    if clamp and travel_deg(head, pan_range, tilt_range) == (None, None):
         raise click.UsageError("--clamp needs --tilt-range or --pan-range (or a model file with ranges)")
-    pan, tilt = np.radians(pan_deg), np.radians(tilt_deg)
-    t_rng = None if tilt_range is None else np.radians(tilt_range)
-    p_rng = None if pan_range is None else np.radians(pan_range)
-    try:
-        exact = aim(head.cam, px, pan, tilt, tilt_range=t_rng, pan_range=p_rng)
-        r = aim(head.cam, px, pan, tilt, tilt_range=t_rng, pan_range=p_rng, clamp=True) if clamp else exact
-    except PtzcalError as exc:
-        raise exc.with_source(source) from None
-    cols = {"u": px[:, 0], "v": px[:, 1], "pan_deg": r.pan_deg, "tilt_deg": r.tilt_deg,
-            "delta_pan_deg": r.delta_pan_deg, "delta_tilt_deg": r.delta_tilt_deg}
-    if head.device:
-        pu, tu = head.model.pan_units, head.model.tilt_units
-        cols.update(pan_device=pu.device_from_deg(pan_deg + r.delta_pan_deg),
-                    tilt_device=tu.device_from_deg(r.tilt_deg),
-                    delta_pan_device=pu.device_delta_from_deg(r.delta_pan_deg),
-                    delta_tilt_device=tu.device_delta_from_deg(r.delta_tilt_deg))
-    if t_rng is not None or p_rng is not None:
-        cols["reachable"] = r.reachable
-        cols["clamped"] = r.clamped & ~r.reachable
-    if max_rate is not None:
-        t = slew_time(r.delta_pan, r.delta_tilt, np.radians(max_rate), np.radians(max_accel), wrap_pan=False)
-        cols.update(slew_time_s=t.total_s, pan_time_s=t.pan_s, tilt_time_s=t.tilt_s)
+    r = run(head, px, pan_value, tilt_value, units=units, tilt_range_deg=tilt_range, pan_range_deg=pan_range,
+            clamp=clamp, max_rate_deg=max_rate, max_accel_deg=max_accel,
+            trajectory_dt=dt if trajectory_file is not None else None, names=("--pan", "--tilt"),
+            pixels_source=source)
     extra = None
-    if trajectory_file is not None and r.reachable[0] | r.clamped:  # no trajectory to an unreachable pose
-        traj = plan_move((pan, tilt), (pan + r.delta_pan[0], r.tilt[0]), np.radians(max_rate),
-                         np.radians(max_accel), dt, wrap_pan=False)
-        write_trajectory_csv(trajectory_file, traj, predict(head.cam, px, (pan, tilt), (traj.pan, traj.tilt)).pixels)
-        extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(traj.t) - 1}
-    bad = np.flatnonzero(~r.reachable)
-    msg = None
-    if bad.size:
-        i = bad[0]
-        where = "target" if single else f"{bad.size} of {len(px)} targets (first: row {i + 1})"
-        ranges = " and ".join(_range_text(n, g) for n, g in (("pan", pan_range), ("tilt", tilt_range)) if g)
-        msg = (f"{where} at pan {exact.pan_deg[i]:.3f}, tilt {exact.tilt_deg[i]:.3f} deg "
-               f"{'is' if single else 'are'} outside the head's range ({ranges})")
-        if clamp:  # before the output is written, so that its warnings list holds it too
-            warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
-    emit_rows(cols, single, output, fmt, extra)
+    if r.trajectory is not None:
+        write_trajectory_csv(trajectory_file, r.trajectory, r.track_px)
+        extra = {"trajectory": str(trajectory_file), "trajectory_steps": len(r.trajectory.t) - 1}
+    msg = r.unreachable_message(single)
+    if msg is not None and clamp:  # before the output is written, so that its warnings list holds it too
+        warnings.warn(f"{msg}: clamped to the nearest reachable pose", PtzcalWarning, stacklevel=1)
+    emit_rows(r.columns(), single, output, fmt, extra)
     if msg is not None and not clamp:
         commit_staged()  # the table is complete (reachable: false rows): keep the output file, then exit 1
         raise InputError(f"{msg} (reachable: false; --clamp gives the nearest reachable pose)",

@@ -35,12 +35,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..errors import EstimationError, InputError
 from .camera import Intrinsics
 from .homography import rotation_homography
-from .rotations import pose_angles, relative_rotation, wrap_angle
+from .rotations import as_tilt, pose_angles, relative_rotation, wrap_angle
 from .validate import as_finite, as_float_array, as_image_size, as_points
 
 #: pixels per block in :func:`aim` (cache-sized)
@@ -109,8 +110,6 @@ def rays_from_pixels(intrinsics_or_K, pixels) -> np.ndarray:
     xy = _normalized_from_pixels(cam.K, px)
     dist = _distortion(cam)
     if dist is not None and len(xy):
-        import cv2
-
         xy = cv2.undistortPoints(xy.reshape(-1, 1, 2), np.eye(3), dist,
                                  criteria=_UNDISTORT_CRITERIA).reshape(-1, 2)
     lost = ~np.isfinite(xy).all(axis=1)
@@ -137,8 +136,6 @@ def pixels_from_rays(intrinsics_or_K, rays) -> np.ndarray:
         raise InputError("rays must not be (nearly) parallel to the image plane: x/z or y/z overflows")
     dist = _distortion(cam)
     if dist is not None and xy.size:
-        import cv2
-
         flat = np.column_stack([xy.reshape(-1, 2), np.ones(xy.size // 2)])
         xy = cv2.projectPoints(flat, np.zeros(3), np.zeros(3), np.eye(3), dist)[0].reshape(xy.shape)
     K = cam.K
@@ -204,13 +201,41 @@ class AimResult:
         return np.degrees(self.delta_tilt)
 
 
+#: a pan travel wider than this (radians, two turns) is no head's: degrees passed as radians
+MAX_PAN_TRAVEL = 4 * np.pi
+
+
 def _range(value, name: str) -> tuple[float, float] | None:
+    """(min, max) radians of a range; a tilt range within +-pi/2, a pan range at most two turns wide."""
     if value is None:
         return None
-    arr = _angle(value, name).reshape(-1)
+    arr = (as_tilt(value, name) if name.startswith("tilt") else _angle(value, name)).reshape(-1)
     if arr.size != 2 or not arr[0] <= arr[1]:
         raise InputError(f"{name} must be (min, max) with min <= max, got {value!r}")
+    if arr[1] - arr[0] > MAX_PAN_TRAVEL:
+        raise InputError(f"{name} ({arr[0]:g}, {arr[1]:g}) is {arr[1] - arr[0]:g} rad wide, more than two turns: "
+                         f"angles are radians (was it degrees? np.radians gives ({np.radians(arr[0]):.6g}, "
+                         f"{np.radians(arr[1]):.6g}))")
     return float(arr[0]), float(arr[1])
+
+
+def pan_in_travel(pan, pan_range, turn: float = 2 * np.pi) -> np.ndarray:
+    """The current pan as the head's angle inside its travel ``pan_range = (lo, hi)``: ``pan + k turn`` in
+    ``[lo, lo + turn)`` (e.g. 200 deg is -160 deg on a -170..170 deg head). ``turn``: 2 pi (radians) or 360
+    (degrees). InputError when that angle is beyond ``hi`` (the pan is in the travel's gap).
+
+    >>> float(pan_in_travel(200.0, (-170.0, 170.0), 360.0))
+    -160.0
+    """
+    lo, hi = pan_range
+    pan = np.asarray(pan, dtype=np.float64)
+    inside = pan + turn * np.ceil((lo - pan) / turn)
+    if np.any(inside > hi):
+        bad = np.broadcast_to(pan, inside.shape)[inside > hi].flat[0]
+        to_deg = 360.0 / turn
+        raise InputError(f"the current pan {bad * to_deg:.6g} deg is outside the pan range "
+                         f"[{lo * to_deg:.6g}, {hi * to_deg:.6g}] deg")
+    return inside
 
 
 def _pan_move(pan, delta_short, pan_range, clamp: bool):
@@ -361,7 +386,7 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     cam = _camera(intrinsics_or_K)
     px = _pixels(pixels)
     pan = _pose_for(pan, len(px), "pan")
-    tilt = _pose_for(tilt, len(px), "tilt")
+    tilt = as_tilt(_pose_for(tilt, len(px), "tilt"), "tilt")
     delta_tilt = None
     if np.ndim(pan) == 0 and np.ndim(tilt) == 0 and _distortion(cam) is None:
         delta_pan, tilt_t, pan_t, delta_tilt = _aim_fast(cam, px, float(pan), float(tilt))
@@ -387,14 +412,7 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
             tilt_t = np.clip(tilt_t, t_rng[0], t_rng[1])
             delta_tilt = None
     if p_rng is not None:
-        # the current pan as an angle inside the travel (e.g. 200 deg is -160 deg on a -170..170 head)
-        k = np.ceil((p_rng[0] - pan) / (2 * np.pi))
-        inside = pan + 2 * np.pi * k
-        if np.any(inside > p_rng[1]):
-            bad = np.degrees(np.broadcast_to(pan, inside.shape)[inside > p_rng[1]].flat[0])
-            raise InputError(f"the current pan {bad:.6g} deg is outside the pan range "
-                             f"[{np.degrees(p_rng[0]):.6g}, {np.degrees(p_rng[1]):.6g}] deg")
-        pan = inside
+        pan = pan_in_travel(pan, p_rng)
         delta_pan, pan_ok = _pan_move(pan, delta_pan, p_rng, clamp)
         reachable &= pan_ok
         pan_t = wrap_angle(pan + delta_pan)
@@ -411,7 +429,7 @@ def aim_shortcut(intrinsics_or_K, pixels, pan=0.0, tilt=0.0) -> AimResult:
     """
     cam = _camera(intrinsics_or_K)
     px = _pixels(pixels)
-    pan, tilt = _pose_for(pan, len(px), "pan"), _pose_for(tilt, len(px), "tilt")
+    pan, tilt = _pose_for(pan, len(px), "pan"), as_tilt(_pose_for(tilt, len(px), "tilt"), "tilt")
     dpan = np.arctan((px[:, 0] - cam.ox) / cam.fx)
     dtilt = np.arctan((cam.oy - px[:, 1]) / cam.fy)
     return AimResult(pan=wrap_angle(pan + dpan), tilt=tilt + dtilt, delta_pan=dpan, delta_tilt=dtilt,

@@ -90,6 +90,10 @@ def slew_time(delta_pan, delta_tilt, max_rate, max_accel, wrap_pan: bool = True)
     dp = as_finite(delta_pan, "delta pan")
     dp = wrap_angle(dp) if wrap_pan else dp
     dt = as_finite(delta_tilt, "delta tilt")
+    if dt.size and np.abs(dt).max() > np.pi * (1.0 + 1e-12):  # from straight down to straight up at most
+        bad = float(dt[np.abs(dt) > np.pi * (1.0 + 1e-12)].flat[0]) if dt.ndim else float(dt)
+        raise InputError(f"delta tilt must be within +-pi rad (from straight down to straight up), got {bad:g}: "
+                         f"angles are radians (was it degrees? np.radians({bad:g}) = {np.radians(bad):.6g})")
     return SlewTime(pan_s=axis_move_time(dp, v[0], a[0]), tilt_s=axis_move_time(dt, v[1], a[1]))
 
 

@@ -71,8 +71,36 @@ def base_from_camera(pan, tilt, roll=None) -> np.ndarray:
     return B if roll is None else B @ Rz(roll)
 
 
+#: a pan-tilt head's tilt is at most this many radians from level (straight up or down)
+MAX_TILT = np.pi / 2
+
+
+def as_tilt(a, name: str = "tilt") -> np.ndarray:
+    """Finite head tilt(s) in radians within +-pi/2 (:data:`MAX_TILT`), else InputError saying radians are expected.
+
+    A tilt beyond straight up or down is no pose of a pan-tilt head: almost always degrees passed as radians
+    (``tilt=-20`` is 1146 degrees), which would otherwise give a silent wrong answer.
+
+    >>> float(as_tilt(-0.35))
+    -0.35
+    >>> try:
+    ...     as_tilt(-20.0)
+    ... except InputError as exc:
+    ...     print(str(exc).split(": ")[1])
+    angles are radians (was it degrees? np.radians(-20) = -0.349066)
+    """
+    a = as_finite(a, name)
+    beyond = np.abs(a) > MAX_TILT * (1.0 + 1e-12)
+    if beyond.any():
+        bad = float(a[beyond].flat[0]) if a.ndim else float(a)
+        raise InputError(f"{name} must be within +-pi/2 rad (straight up or down), got {bad:g}: angles are radians "
+                         f"(was it degrees? np.radians({bad:g}) = {np.radians(bad):.6g})")
+    return a
+
+
 def pose_angles(pose, name: str = "pose") -> tuple[np.ndarray, np.ndarray]:
-    """``(pan, tilt)`` of a head pose (radians): two finite scalars or arrays of broadcastable shapes.
+    """``(pan, tilt)`` of a head pose (radians): two finite scalars or arrays of broadcastable shapes, the tilt
+    within +-pi/2 (:func:`as_tilt`).
 
     InputError naming ``name`` for anything else (a string, a mapping, a wrong length, non-finite values).
 
@@ -85,7 +113,7 @@ def pose_angles(pose, name: str = "pose") -> tuple[np.ndarray, np.ndarray]:
         ok = False
     if not ok:
         raise InputError(f"{name} must be (pan, tilt), got {pose!r}")
-    pan, tilt = as_finite(pose[0], f"{name} pan"), as_finite(pose[1], f"{name} tilt")
+    pan, tilt = as_finite(pose[0], f"{name} pan"), as_tilt(pose[1], f"{name} tilt")
     try:
         np.broadcast_shapes(pan.shape, tilt.shape)
     except ValueError:

@@ -22,6 +22,7 @@ import io
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.rotations import wrap_deg
 from ..model import MAX_PIXEL_VALUE, MIN_FOCAL_PX
 from .atomic import write_text
 from .text import read_text, source_name
@@ -79,8 +80,6 @@ def write_trajectory_csv(path, trajectory, track_px) -> None:
     (-180, 180] deg, rates in deg/s. ``track_px`` (n + 1, 2): where the target pixel is in the image at each
     sample (NaN once it is behind the camera).
     """
-    from ..geometry.rotations import wrap_deg
-
     track = np.asarray(track_px, dtype=np.float64).reshape(len(trajectory.t), 2)
     table = np.column_stack([trajectory.t, wrap_deg(np.degrees(trajectory.pan)), np.degrees(trajectory.tilt),
                              np.degrees(trajectory.pan_rate), np.degrees(trajectory.tilt_rate), track,

@@ -879,6 +879,31 @@ def _cases() -> list[Case]:
              ("export", "model.yaml", "-o", "out.yaml"), E, r"model\.yaml: key 'ptz\.tilt\.continuous'",
              "refuses: only pan turns without end"))
 
+    # ---------------- trust-aim: uncertainty through decompose, absurd angles, continuous heads (issues 11, 12)
+    cov_yaml = "camera_matrix: " + str(_rig().P.tolist()) + "\ncamera_matrix_covariance: {}\n"
+    add(Case("camera_matrix_covariance not 12x12", 11, text("est.yaml", cov_yaml.format(np.eye(11).tolist())),
+             ("decompose", "est.yaml", "-o", "out.yaml"), E,
+             r"est\.yaml: key 'camera_matrix_covariance': must have shape \(12, 12\)", "names the file and the key"))
+    add(Case("camera_matrix_covariance not symmetric", 11,
+             text("est.yaml", cov_yaml.format((np.eye(12) + np.eye(12, k=1)).tolist())),
+             ("decompose", "est.yaml", "-o", "out.yaml"), E, r"est\.yaml: .*covariance is not symmetric",
+             "names the file: the covariance is not symmetric"))
+    add(Case("camera_matrix_covariance not positive semi-definite", 11,
+             text("est.yaml", cov_yaml.format(np.diag([-1.0] + [1.0] * 11).tolist())),
+             ("decompose", "est.yaml", "-o", "out.yaml"), E, r"est\.yaml: .*not positive semi-definite",
+             "names the file: the covariance has a negative eigenvalue"))
+    add(Case("standard_errors without camera_matrix_covariance", 11,
+             text("est.yaml", "camera_matrix: " + str(_rig().P.tolist()) + "\nstandard_errors: {fx: 3.0}\n"),
+             ("decompose", "est.yaml", "-o", "out.yaml"), OK, r"standard_errors not propagated.*re-run ptzcal estimate",
+             "succeeds; a warning says the errors cannot be propagated without the covariance (re-run estimate)",
+             outputs=("out.yaml",), warnings_key=True))
+    add(Case("center --tilt 1e6", 12, CAM, ("center", "10", "20", "--intrinsics", "cam.yaml", "--tilt", "1e6", "-o",
+                                            "out.yaml"), E, r"--tilt 1e\+06 deg is beyond the physical range",
+             "refused: a tilt is within -90..90 deg (it answered a delta of -1000055 deg)"))
+    add(Case("predict --to with tilt 100", 12, CAM, ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0",
+                                                     "0", "--to", "0", "100", "-o", "out.yaml"), E,
+             r"--to 100 deg is beyond the physical range", "refused: a tilt is within -90..90 deg"))
+
     # ---------------- synth (issues 2, 6)
     add(Case("synth rig with 5 points", 2, files(), ("synth", "rig", "--points", "5"), U, r"--points",
              "usage error: at least 6 points"))

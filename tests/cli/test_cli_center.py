@@ -279,3 +279,48 @@ def test_units_device_outside_the_device_range_is_refused(runner, cli):
     assert res.exit_code == 1 and not res.stdout
     assert ("ptz_model.yaml: key 'ptz.tilt.range': --tilt: device tilt -20 is outside the head's device range "
             "-1..1") in res.stderr
+
+
+# --- absurd angles (issue 12) --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("tilt", ["1e6", "90.5", "-91"])
+def test_tilt_beyond_the_physical_range_is_refused(runner, cli, tmp_path, tilt):
+    # --tilt 1e6 answered a delta of -1000055 deg
+    cam = write_camera(tmp_path)
+    out = tmp_path / "out.yaml"
+    res = run(runner, cli, ["700", "300", "--intrinsics", cam, "--tilt", tilt, "-o", str(out)])
+    assert res.exit_code == 1 and not out.exists()
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--tilt" in lines[0] and "beyond the physical range of a tilt, -90..90 deg" in lines[0]
+    assert run(runner, cli, ["700", "300", "--intrinsics", cam, "--tilt", "90"]).exit_code == 0  # straight up is fine
+
+
+def test_huge_pans_are_reduced_exactly(runner, cli, tmp_path):
+    # 10^17 = 280 (mod 360) exactly: --pan 1e17 is --pan -80 (it was 5.7 deg off after the modulo in radians)
+    cam = write_camera(tmp_path)
+    big = yaml.safe_load(run(runner, cli, ["900", "300", "--intrinsics", cam, "--pan", "1e17"]).stdout)
+    ref = yaml.safe_load(run(runner, cli, ["900", "300", "--intrinsics", cam, "--pan", "-80"]).stdout)
+    assert big == ref
+    big = yaml.safe_load(run(runner, cli, ["900", "300", "--intrinsics", cam, "--pan", "-1.2345e300"]).stdout)
+    ref = yaml.safe_load(run(runner, cli, ["900", "300", "--intrinsics", cam, "--pan",
+                                           repr(__import__("math").remainder(-1.2345e300, 360.0))]).stdout)
+    assert big == ref
+
+
+def test_the_current_pan_is_read_inside_the_heads_travel(runner, cli, tmp_path):
+    # the pan is reduced to (-180, 180] exactly, then read as the angle inside the head's travel: on a 0..340 deg
+    # head (device 0..2 at 170 deg per unit) device 1.9 is 323 deg, the target 10 deg right is device 1.9588...,
+    # not -37 + 10 = -27 deg (device -0.159, which the head refuses)
+    model = tmp_path / "model.yaml"
+    model.write_text(MODEL.replace("range: [-1.0, 1.0]}\n  tilt", "range: [0.0, 2.0]}\n  tilt"))
+    u = 639.5 + 1400.0 * np.tan(np.radians(10))  # 10 deg right at zoom 0, level
+    res = run(runner, cli, [str(u), "359.5", "--intrinsics", str(model), "--zoom", "0", "--pan", "1.9", "--tilt",
+                            "1", "--units", "device"])
+    d = yaml.safe_load(res.stdout)
+    assert res.exit_code == 0 and d["delta_pan_deg"] == pytest.approx(10.0, abs=1e-9) and d["reachable"] is True
+    assert d["pan_device"] == pytest.approx((1.9 * 170 + 10) / 170, rel=1e-12)
+    # in degrees the same: --pan 323 (or 323 + 3600) on the 0..340 head goes 10 deg right, not the long way
+    for pan in ("323", "3923"):
+        d = yaml.safe_load(run(runner, cli, [str(u), "359.5", "--intrinsics", str(model), "--zoom", "0", "--pan", pan,
+                                             "--tilt", "0"]).stdout)
+        assert d["delta_pan_deg"] == pytest.approx(10.0, abs=1e-9) and d["reachable"] is True

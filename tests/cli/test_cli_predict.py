@@ -104,3 +104,42 @@ def test_device_pose_outside_the_device_range_is_refused(runner, cli):
                             "--from", "0", "-0.5", "--to", "3", "-0.5"])
     assert res.exit_code == 1 and not res.stdout
     assert "key 'ptz.pan.range': --to: device pan 3 is outside the head's device range -1..1" in res.stderr
+
+
+def test_distortion_in_the_camera_file_is_honoured(runner, cli, tmp_path):
+    # issue 11 item 2 (predict side): the pixel is undistorted before the rotation and distorted after, as
+    # OpenCV's own model says (cv2.undistortPoints to convergence, then cv2.projectPoints)
+    import cv2
+
+    K = np.array([[1000.0, 0, 639.5], [0, 1000, 359.5], [0, 0, 1]])
+    D = np.array([-0.265, 0.05, 0.001, -0.0005, 0.0])
+    cam = tmp_path / "cam.yaml"
+    cam.write_text("image_width: 1280\nimage_height: 720\nintrinsics: {fx: 1000.0, fy: 1000.0, ox: 639.5, "
+                   f"oy: 359.5, skew: 0.0}}\ndistortion: {{model: plumb_bob, coefficients: {D.tolist()}}}\n")
+    res = runner.invoke(cli, ["predict", "100", "100", "--intrinsics", str(cam), "--from", "0", "0", "--to", "5", "-3"])
+    assert res.exit_code == 0, res.stderr
+    d = yaml.safe_load(res.stdout)
+    x = cv2.undistortPoints(np.array([[[100.0, 100.0]]]), K, D, criteria=(3, 50, 1e-15)).reshape(2)
+    a, t = np.radians(5.0), np.radians(-3.0)
+    Ry = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    Rx = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    ray = (Ry @ Rx).T @ [x[0], x[1], 1.0]  # B(to)^T B(from) with B(from) = I
+    want = cv2.projectPoints(ray.reshape(1, 3), np.zeros(3), np.zeros(3), K, D)[0].reshape(2)
+    assert [d["u_to"], d["v_to"]] == pytest.approx(want.tolist(), abs=1e-6)
+    # and it differs from the pinhole answer by tens of pixels: the distortion is not dropped
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(cam.read_text().split("distortion")[0])
+    p = yaml.safe_load(runner.invoke(cli, ["predict", "100", "100", "--intrinsics", str(plain), "--from", "0", "0",
+                                           "--to", "5", "-3"]).stdout)
+    assert abs(p["u_to"] - d["u_to"]) > 10
+
+
+def test_absurd_poses_are_refused(runner, cli, tmp_path):
+    cam = tmp_path / "cam.yaml"
+    cam.write_text("intrinsics: {fx: 1000.0, fy: 1000.0, ox: 640.0, oy: 360.0, skew: 0.0}\n")
+    res = runner.invoke(cli, ["predict", "100", "100", "--intrinsics", str(cam), "--from", "0", "0", "--to", "0",
+                              "1e6"])
+    assert res.exit_code == 1 and "--to 1e+06 deg is beyond the physical range of a tilt" in res.stderr
+    ok = runner.invoke(cli, ["predict", "100", "100", "--intrinsics", str(cam), "--from", "1e17", "0", "--to", "-80",
+                             "0"])  # 1e17 deg is -80 deg exactly: no move
+    assert ok.exit_code == 0 and yaml.safe_load(ok.stdout)["u_to"] == pytest.approx(100.0, abs=1e-9)

@@ -296,3 +296,29 @@ def test_a_pixel_without_direction_is_an_error_not_nan(monkeypatch):
                                                                             np.array([0.0, np.nan])))
     with pytest.raises(EstimationError, match=r"pixel \(3000, 5\) at row 1 gives no direction \(1 of 2"):
         aim(cam, [[640.0, 360.0], [3000.0, 5.0]])
+
+
+# --- radians are expected (issue 11): degrees passed as radians are refused, not answered -------------------------
+
+@pytest.mark.parametrize("call, message", [
+    # aim(tilt=-20) answered a tilt of 1098 deg: -20 rad is no head's pose
+    (lambda: aim(K0, [[100.0, 100.0]], tilt=-20), r"tilt must be within \+-pi/2 rad.*radians.*np.radians\(-20\)"),
+    (lambda: aim(K0, [[100.0, 100.0], [5.0, 5.0]], tilt=np.array([0.1, 1.6])), r"tilt.*got 1.6: angles are radians"),
+    (lambda: aim(K0, [[100.0, 100.0]], tilt_range=(-30, 10)), r"tilt range must be within \+-pi/2 rad"),
+    (lambda: aim(K0, [[100.0, 100.0]], pan_range=(-170, 170)), r"pan range .* more than two turns: angles are radians"),
+    (lambda: predict(K0, [[100.0, 100.0]], (0, 0), (0.5, 30)), r"to pose tilt must be within \+-pi/2 rad"),
+    (lambda: predict(K0, [[100.0, 100.0]], (0, -45), (0, 0)), r"from pose tilt must be within \+-pi/2 rad"),
+    (lambda: aim_shortcut(K0, [[100.0, 100.0]], tilt=5.0), r"tilt must be within \+-pi/2 rad"),
+])
+def test_degrees_passed_as_radians_are_refused(call, message):
+    with pytest.raises(InputError, match=message):
+        call()
+
+
+def test_tilts_up_to_straight_up_or_down_are_poses():
+    # the edge itself is a pose: np.radians(90) == pi / 2 exactly
+    r = aim(K0, [[640.0, 360.0]], tilt=np.radians(90))
+    assert r.tilt_deg[0] == pytest.approx(90.0)
+    r = aim(K0, [[640.0, 360.0]], tilt=-np.pi / 2, tilt_range=(-np.pi / 2, np.pi / 2))
+    assert r.reachable.tolist() == [True]
+    assert predict(K0, [[640.0, 360.0]], (0, -np.pi / 2), (0, np.pi / 2)).in_front.tolist() == [False]

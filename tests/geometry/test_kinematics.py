@@ -90,3 +90,12 @@ def test_plan_move_rejects_bad_dt():
 def test_kinematics_checks_say_what_they_got(call, message):
     with pytest.raises(InputError, match=message):
         call()
+
+
+def test_degrees_passed_as_radians_are_refused():
+    # a tilt change beyond straight down to straight up, or a target tilt beyond +-pi/2, is degrees in disguise
+    with pytest.raises(InputError, match=r"delta tilt must be within \+-pi rad.*radians"):
+        slew_time(0.1, 40.0, 1.0, 1.0)
+    with pytest.raises(InputError, match=r"target pose tilt must be within \+-pi/2 rad.*radians"):
+        plan_move((0.0, 0.0), (0.5, 30.0), 1.0, 1.0, 0.01)
+    assert slew_time(0.0, np.pi, 1.0, 1.0).tilt_s > 0  # straight down to straight up is a move

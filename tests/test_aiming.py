@@ -1,0 +1,97 @@
+"""The aiming pipelines (ptzcal.aiming) and the head of a model file (PTZModel.head_at)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ptzcal.aiming import center, pose_deg, predict_view, reduce_pan_deg, travel_deg
+from ptzcal.errors import InputError
+from ptzcal.geometry.aim import aim
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.model import Head, PTZModel, UnitMapping, ZoomStep
+
+CAM = Intrinsics(fx=1000, fy=1000, ox=640, oy=360, image_width=1281, image_height=721)
+PAN = UnitMapping(scale_deg_per_unit=0.01, range=(-17000, 17000))
+TILT = UnitMapping(scale_deg_per_unit=0.01, range=(-9000, 1000))
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_pans_are_reduced_exactly(x):
+    # the exact residue of the float x modulo 360 (rational arithmetic), in (-180, 180]
+    r = Fraction(x) % 360
+    want = float(r - 360 if r > 180 else r)
+    got = reduce_pan_deg(x)
+    assert got == want and -180 < got <= 180
+
+
+def test_head_at_a_zoom_of_the_model():
+    model = PTZModel(image_width=1280, image_height=720, pan_units=PAN, tilt_units=TILT,
+                     zoom_table=(ZoomStep(zoom=0.0, fx=1000, fy=1000, ox=639.5, oy=359.5),
+                                 ZoomStep(zoom=1.0, fx=3000, fy=3000, ox=640.5, oy=358.5)))
+    head = model.head_at(0.5)
+    assert head.intrinsics.ox == pytest.approx(640.0) and head.pan_units is PAN and head.has_device_units
+    assert head.range_deg("pan") == (-170.0, 170.0) and head.range_deg("tilt") == (-90.0, 10.0)
+    assert head.deg_from_device(1000, -500) == (10.0, -5.0)
+    with pytest.raises(InputError, match=r"tilt: device tilt 2000 is outside the head's device range -9000..1000"):
+        head.deg_from_device(0, 2000)
+    with pytest.raises(InputError, match="unit mappings"):
+        Head(CAM).deg_from_device(0, 0)
+
+
+def test_center_is_the_geometry_in_degrees():
+    rng = np.random.default_rng(4)
+    px = rng.uniform([0, 0], [1280, 720], (20, 2))
+    r = center(Head(CAM), px, 30.0, -20.0)
+    ref = aim(CAM, px, np.radians(30.0), np.radians(-20.0))
+    cols = r.columns()
+    np.testing.assert_allclose(cols["pan_deg"], ref.pan_deg, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cols["delta_tilt_deg"], ref.delta_tilt_deg, rtol=0, atol=1e-12)
+    assert "reachable" not in cols and "pan_device" not in cols
+
+
+def test_center_device_units_ranges_and_trajectory():
+    head = Head(CAM, pan_units=PAN, tilt_units=TILT)
+    r = center(head, [[1640.0, 360.0]], 16000, 0, units="device", max_rate_deg=100, max_accel_deg=100,
+               trajectory_dt=0.01)
+    cols = r.columns()
+    # 160 deg, 45 deg right: 205 deg is outside the travel -170..170, so the head goes the long way (-315 deg)
+    assert cols["delta_pan_deg"][0] == pytest.approx(-315.0) and cols["reachable"][0]
+    assert cols["pan_device"][0] == pytest.approx(-15500.0) and cols["delta_pan_device"][0] == pytest.approx(-31500.0)
+    assert r.trajectory is not None and r.track_px.shape == (len(r.trajectory.t), 2)
+    assert np.degrees(r.trajectory.pan[-1]) == pytest.approx(160.0 - 315.0, abs=1e-9)
+    np.testing.assert_allclose(r.track_px[-1], [640.0, 360.0], atol=1e-6)
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"tilt": 1e6}, r"tilt 1e\+06 deg is beyond the physical range of a tilt, -90..90 deg"),
+    ({"tilt": np.nan}, "tilt must be a finite number"),
+    ({"clamp": True}, "clamp needs a tilt or pan range"),
+    ({"max_rate_deg": 100}, "needs both the rate and the acceleration"),
+    ({"trajectory_dt": 0.1}, "a trajectory needs the rate and acceleration limits"),
+    ({"units": "rad"}, "units must be 'deg' or 'device'"),
+])
+def test_center_refuses_with_the_reason(kw, message):
+    with pytest.raises(InputError, match=message):
+        center(Head(CAM), [[700.0, 300.0]], **kw)
+
+
+def test_predict_view_poses_in_degrees():
+    v = predict_view(Head(CAM), [[640.0, 360.0]], (0.0, 0.0), (10.0, 0.0))
+    assert v.columns()["u_to"][0] == pytest.approx(640 - 1000 * np.tan(np.radians(10)))  # pan right: scene left
+    with pytest.raises(InputError, match=r"to tilt 100 deg is beyond the physical range"):
+        predict_view(Head(CAM), [[640.0, 360.0]], (0.0, 0.0), (0.0, 100.0))
+
+
+def test_pose_and_travel_rules():
+    head = Head(CAM, pan_units=PAN, tilt_units=TILT)
+    with pytest.raises(InputError, match="outside the head's device range"):
+        pose_deg(head, 36100, 0, "device")
+    assert pose_deg(head, 540.0, 0.0) == (180.0, 0.0)
+    assert travel_deg(head) == ((-170.0, 170.0), (-90.0, 10.0))
+    assert travel_deg(head, pan_range_deg=(-10, 10), tilt_range_deg=(-5, 5)) == ((-10, 10), (-5, 5))
+    assert travel_deg(Head(CAM)) == (None, None)
