@@ -488,7 +488,7 @@ class Head:
     @property
     def pan_continuous(self) -> bool:
         """The pan axis turns without end (``ptz.pan.continuous: true``): no travel limits, device values wrap."""
-        return self.pan_units is not None and bool(getattr(self.pan_units, "continuous", False))
+        return self.pan_units is not None and self.pan_units.continuous
 
     @property
     def has_device_units(self) -> bool:

@@ -324,3 +324,77 @@ def test_the_current_pan_is_read_inside_the_heads_travel(runner, cli, tmp_path):
         d = yaml.safe_load(run(runner, cli, [str(u), "359.5", "--intrinsics", str(model), "--zoom", "0", "--pan", pan,
                                              "--tilt", "0"]).stdout)
         assert d["delta_pan_deg"] == pytest.approx(10.0, abs=1e-9) and d["reachable"] is True
+
+
+# --- continuous-pan heads (issue 11 item 4) ------------------------------------------------------------------------
+
+CONTINUOUS = """ptzcal_model: 1
+image_width: 1281
+image_height: 721
+intrinsics: {fx: 1000.0, fy: 1000.0, ox: 640.0, oy: 360.0, skew: 0.0}
+ptz:
+  pan: {scale_deg_per_unit: 0.01, offset_deg: 0.0, direction: 1, range: [0, 35999], continuous: true}
+  tilt: {scale_deg_per_unit: 0.01, offset_deg: 0.0, direction: 1, range: [-9000, 9000]}
+"""
+
+
+def write_continuous(folder, text=CONTINUOUS):
+    path = folder / "endless.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+U_3142 = OX + F * np.tan(np.radians(31.42))  # a target 31.42 deg to the right (at level)
+
+
+@pytest.mark.parametrize("units, pan", [("device", "35900"), ("deg", "359"), ("deg", "-1")])
+def test_continuous_head_takes_the_short_way_across_zero(runner, cli, tmp_path, units, pan):
+    # from 359 deg, 31.42 deg to the right: +31.42 (it went -328.58 the long way round the range 0..35999)
+    model = write_continuous(tmp_path)
+    res = run(runner, cli, [str(U_3142), str(OY), "--intrinsics", model, "--pan", pan, "--units", units])
+    assert res.exit_code == 0, res.stderr
+    d = yaml.safe_load(res.stdout)
+    assert d["delta_pan_deg"] == pytest.approx(31.42, abs=1e-9) and d["pan_deg"] == pytest.approx(30.42, abs=1e-9)
+    assert d["reachable"] is True  # no pan travel to stop it
+    if units == "device":
+        assert d["delta_pan_device"] == pytest.approx(3142.0, abs=1e-6)
+        assert d["pan_device"] == pytest.approx(3042.0, abs=1e-6)  # wrapped into one turn
+
+
+def test_continuous_head_device_values_wrap_into_one_turn(runner, cli, tmp_path):
+    # without a range the device values wrap into [0, 36000) (pan_device came out as -3106.9)
+    model = write_continuous(tmp_path, CONTINUOUS.replace("range: [0, 35999], ", ""))
+    res = run(runner, cli, [str(OX - F * np.tan(np.radians(40))), str(OY), "--intrinsics", model, "--pan", "10",
+                            "--units", "device"])
+    d = yaml.safe_load(res.stdout)
+    assert res.exit_code == 0 and d["delta_pan_deg"] == pytest.approx(-40.0, abs=1e-9)
+    assert d["pan_device"] == pytest.approx(36000 - 3990.0, abs=1e-6) and d["delta_pan_device"] == pytest.approx(-4000)
+
+
+def test_continuous_head_trajectory_goes_the_short_way(runner, cli, tmp_path):
+    model = write_continuous(tmp_path)
+    traj = tmp_path / "move.csv"
+    res = run(runner, cli, [str(U_3142), str(OY), "--intrinsics", model, "--pan", "35900", "--units", "device",
+                            "--max-rate", "100", "--max-accel", "100", "--trajectory", str(traj)])
+    assert res.exit_code == 0, res.stderr
+    a = np.loadtxt(traj, delimiter=",", skiprows=1)
+    assert np.all(a[:, 3] >= -1e-9)  # pan rate never negative: +31.42 through 0, not -328.58
+    assert a[-1, 1] == pytest.approx(30.42, abs=1e-7)
+    assert yaml.safe_load(res.stdout)["slew_time_s"] == pytest.approx(2 * np.sqrt(31.42 / 100), rel=1e-9)
+
+
+def test_continuous_head_with_a_pan_range_is_a_contradiction(runner, cli, tmp_path):
+    model = write_continuous(tmp_path)
+    res = run(runner, cli, ["700", "300", "--intrinsics", model, "--pan-range", "-170", "170"])
+    assert res.exit_code == 1
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "endless.yaml: key 'ptz.pan.continuous'" in lines[0] and "pan range" in lines[0]
+
+
+def test_predict_on_a_continuous_head(runner, cli, tmp_path):
+    model = write_continuous(tmp_path)
+    dev = runner.invoke(cli, ["predict", str(U_3142), str(OY), "--intrinsics", model, "--units", "device",
+                              "--from", "35900", "0", "--to", "3042", "0"])
+    assert dev.exit_code == 0, dev.stderr
+    d = yaml.safe_load(dev.stdout)
+    assert (d["u_to"], d["v_to"]) == (pytest.approx(OX, abs=1e-6), pytest.approx(OY, abs=1e-6))
