@@ -34,10 +34,8 @@ import numpy as np
 from .errors import InputError, PtzcalError
 from .geometry.aim import AimResult, PredictResult, aim, pan_in_travel, predict
 from .geometry.kinematics import SlewTime, Trajectory, plan_move, slew_time
+from .geometry.rotations import MAX_TILT_DEG
 from .model import Head
-
-#: a pan-tilt head's tilt, in degrees from level, is at most this (straight up or down)
-MAX_TILT_DEG = 90.0
 
 
 def reduce_pan_deg(pan_deg: float) -> float:

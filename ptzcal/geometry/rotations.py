@@ -71,8 +71,9 @@ def base_from_camera(pan, tilt, roll=None) -> np.ndarray:
     return B if roll is None else B @ Rz(roll)
 
 
-#: a pan-tilt head's tilt is at most this many radians from level (straight up or down)
+#: a pan-tilt head's tilt is at most this many radians from level (straight up or down); in degrees at the edges
 MAX_TILT = np.pi / 2
+MAX_TILT_DEG = 90.0
 
 
 def as_tilt(a, name: str = "tilt") -> np.ndarray:

@@ -22,7 +22,7 @@ import io
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.rotations import wrap_deg
+from ..geometry.rotations import MAX_TILT_DEG, wrap_deg
 from ..model import MAX_PIXEL_VALUE, MIN_FOCAL_PX
 from .atomic import write_text
 from .text import read_text, source_name
@@ -42,7 +42,8 @@ def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pan_deg, tilt_deg, focal_px) arrays (N,) from ``path`` (or ``-``); header lines before the data are skipped.
 
     InputError naming the file and line for a malformed data row, a non-finite value, a focal length outside
-    MIN_FOCAL_PX..MAX_PIXEL_VALUE (``ptzcal.model``), an angle beyond MAX_ANGLE_DEG, or < 2 frames.
+    MIN_FOCAL_PX..MAX_PIXEL_VALUE (``ptzcal.model``), a pan beyond MAX_ANGLE_DEG, a tilt beyond
+    +-90 deg (``rotations.MAX_TILT_DEG``), or < 2 frames.
     """
     source = source_name(path)
     rows, seen = [], False
@@ -57,10 +58,11 @@ def read_trajectory(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             continue  # header text
         if not all(np.isfinite(vals)) or vals[2] <= 0:
             raise InputError(f"pan, tilt must be finite and focal > 0, got {vals}", source=source, line=lineno)
-        if abs(vals[0]) > MAX_ANGLE_DEG or abs(vals[1]) > MAX_ANGLE_DEG \
+        if abs(vals[0]) > MAX_ANGLE_DEG or abs(vals[1]) > MAX_TILT_DEG \
                 or not MIN_FOCAL_PX <= vals[2] <= MAX_PIXEL_VALUE:
-            raise InputError(f"pan, tilt must be within +-{MAX_ANGLE_DEG:g} deg and focal within "
-                             f"{MIN_FOCAL_PX:g}..{MAX_PIXEL_VALUE:g} px, got {vals}", source=source, line=lineno)
+            raise InputError(f"pan, tilt must be within +-{MAX_ANGLE_DEG:g} and +-{MAX_TILT_DEG:g} deg (a tilt is at "
+                             f"most straight up or down) and focal within {MIN_FOCAL_PX:g}..{MAX_PIXEL_VALUE:g} px, "
+                             f"got {vals}", source=source, line=lineno)
         seen = True
         rows.append(vals)
     if len(rows) < 2:

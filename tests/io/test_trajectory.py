@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ptzcal.geometry.kinematics import plan_move
 from ptzcal.io.trajectory import TRAJECTORY_COLUMNS, write_trajectory_csv
@@ -25,3 +26,15 @@ def test_trajectory_csv_rereads_in_degrees(tmp_path):
     np.testing.assert_allclose(a[:, 3], np.degrees(tr.pan_rate), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(a[:, 5:7], track)
     np.testing.assert_allclose(a[:, 7:9], tr.inputs, atol=1e-9)
+
+
+def test_recorded_tilts_beyond_straight_up_or_down_are_refused(tmp_path):
+    from ptzcal.errors import InputError
+    from ptzcal.io.trajectory import read_trajectory
+
+    path = tmp_path / "seq.txt"
+    path.write_text("a.jpg 0.5 -11.4 1919.1\nb.jpg 0.6 -90 1919.1\nc.jpg 0.7 -95.5 1900\n")
+    with pytest.raises(InputError, match=r"seq\.txt:3: .*a tilt is at most straight up or down"):
+        read_trajectory(path)
+    path.write_text("a.jpg 720.5 -11.4 1919.1\nb.jpg 0.6 90 1919.1\n")  # pans may turn; tilt 90 is straight up
+    assert read_trajectory(path)[1].tolist() == [-11.4, 90.0]
