@@ -104,6 +104,7 @@ class CenterResult:
     slew: SlewTime | None = None
     trajectory: Trajectory | None = None
     track_px: np.ndarray | None = None
+    pose_se_deg: tuple[np.ndarray, np.ndarray] | None = None
 
     def columns(self) -> dict:
         """The output columns (arrays (N,)): u, v, pan_deg, tilt_deg, delta_pan_deg, delta_tilt_deg; the
@@ -122,6 +123,8 @@ class CenterResult:
             cols["clamped"] = r.clamped & ~r.reachable
         if self.slew is not None:
             cols.update(slew_time_s=self.slew.total_s, pan_time_s=self.slew.pan_s, tilt_time_s=self.slew.tilt_s)
+        if self.pose_se_deg is not None:
+            cols.update(pan_se_deg=self.pose_se_deg[0], tilt_se_deg=self.pose_se_deg[1])
         return cols
 
     def unreachable_message(self, single: bool) -> str | None:
@@ -147,7 +150,8 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     outside them. ``max_rate_deg`` / ``max_accel_deg`` (deg/s, deg/s^2; one value or (pan, tilt)): the slew
     times; with ``trajectory_dt`` (s) also the sampled move of the single pixel (none to an unreachable target).
     ``names``: how errors name the pose arguments (the CLI passes its options); ``pixels_source``: how errors
-    about the pixels name them (their file).
+    about the pixels name them (their file). A head with ``standard_errors`` (from the model file) adds the
+    standard errors of the target pose, ``pan_se_deg`` and ``tilt_se_deg`` (:func:`propagate_intrinsics_errors`).
     """
     pan_deg, tilt_deg = pose_deg(head, pan, tilt, units, names)
     pan_rng, tilt_rng = travel_deg(head, pan_range_deg, tilt_range_deg)
@@ -173,10 +177,47 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
         slew = slew_time(r.delta_pan, r.delta_tilt, rate, accel, wrap_pan=False)
         if trajectory_dt is not None and (r.reachable[0] or r.clamped):  # no trajectory to an unreachable pose
             traj, track = _trajectory(head, pixels, (pan0, tilt0), r, rate, accel, trajectory_dt)
+    pose_se = None
+    if head.standard_errors:
+        def target(cam):
+            t = aim(cam, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=clamp)
+            return t.pan, t.tilt
+
+        pose_se = tuple(np.degrees(e) for e in propagate_intrinsics_errors(target, head, wrap=(0,)))
     return CenterResult(head=head, pixels=np.asarray(pixels, dtype=np.float64), aim=r, exact=exact,
                         pan_from_deg=pan_from_deg, tilt_from_deg=tilt_deg, pan_range_deg=pan_rng,
                         tilt_range_deg=tilt_rng, device=units == "device", slew=slew, trajectory=traj,
-                        track_px=track)
+                        track_px=track, pose_se_deg=pose_se)
+
+
+#: central-difference step in each intrinsic, in its standard errors
+_SE_STEP = 1e-3
+
+
+def propagate_intrinsics_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...]:
+    """First-order standard errors of the arrays ``f(intrinsics)`` returns (a tuple) from the head's
+    ``standard_errors`` (fx, fy, ox, oy, skew, taken as independent: a model file stores errors, not their
+    correlations): ``sqrt(sum_q (df/dq sigma_q)^2)``, each derivative by central differences of a step
+    ``1e-3 sigma_q``. ``wrap``: indices of outputs that are angles (their differences wrapped to (-pi, pi]).
+    Checked against Monte Carlo in tests/test_aiming.py.
+    """
+    cam, errors = head.intrinsics, head.standard_errors or {}
+    var = None
+    for q, sd in errors.items():  # five intrinsics at most, not a loop over data
+        if not sd:
+            continue
+        h = _SE_STEP * sd
+        plus, minus = (f(cam.replace(**{q: getattr(cam, q) + d})) for d in (h, -h))
+        terms = []
+        for i, (a, b) in enumerate(zip(plus, minus, strict=True)):
+            d = np.asarray(a, dtype=np.float64) - b
+            if i in wrap:
+                d = (d + np.pi) % (2 * np.pi) - np.pi
+            terms.append((d / (2 * h) * sd) ** 2)
+        var = terms if var is None else [v + t for v, t in zip(var, terms, strict=True)]
+    if var is None:
+        return tuple(np.zeros(np.shape(a)) for a in f(cam))
+    return tuple(np.sqrt(v) for v in var)
 
 
 def _trajectory(head: Head, pixels, start, r: AimResult, rate, accel, dt):
@@ -197,13 +238,18 @@ class PredictView:
     result: PredictResult
     from_deg: tuple[float, float]
     to_deg: tuple[float, float]
+    pixel_se_px: tuple[np.ndarray, np.ndarray] | None = None
 
     def columns(self) -> dict:
-        """u_from, v_from, u_to, v_to (NaN behind the camera), in_front, in_view (None without an image size)."""
+        """u_from, v_from, u_to, v_to (NaN behind the camera), in_front, in_view (None without an image size);
+        u_to_se_px, v_to_se_px with the head's standard errors."""
         r = self.result
         in_view = r.in_view if r.in_view is not None else np.full(len(self.pixels), None, dtype=object)
-        return {"u_from": self.pixels[:, 0], "v_from": self.pixels[:, 1], "u_to": r.pixels[:, 0],
+        cols = {"u_from": self.pixels[:, 0], "v_from": self.pixels[:, 1], "u_to": r.pixels[:, 0],
                 "v_to": r.pixels[:, 1], "in_front": r.in_front, "in_view": in_view}
+        if self.pixel_se_px is not None:
+            cols.update(u_to_se_px=self.pixel_se_px[0], v_to_se_px=self.pixel_se_px[1])
+        return cols
 
 
 def predict_view(head: Head, pixels, from_pose, to_pose, *, units: str = "deg",
@@ -211,11 +257,20 @@ def predict_view(head: Head, pixels, from_pose, to_pose, *, units: str = "deg",
                  pixels_source: str | None = None) -> PredictView:
     """Where ``pixels`` (N, 2) seen at ``from_pose = (pan, tilt)`` appear at ``to_pose`` (in ``units``), through the
     head's intrinsics, distortion included (undistorted before the rotation, distorted after). ``names``,
-    ``pixels_source``: as in :func:`center`."""
+    ``pixels_source``: as in :func:`center`. A head with ``standard_errors`` adds the standard errors of the
+    predicted pixel (:func:`propagate_intrinsics_errors`)."""
     p1 = pose_deg(head, *from_pose, units=units, names=names[0])
     p2 = pose_deg(head, *to_pose, units=units, names=names[1])
     try:
         r = predict(head.intrinsics, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)))
     except PtzcalError as exc:
         raise exc.with_source(pixels_source) if pixels_source else exc from None
-    return PredictView(pixels=np.asarray(pixels, dtype=np.float64), result=r, from_deg=p1, to_deg=p2)
+    se = None
+    if head.standard_errors:
+        def where(cam):
+            uv = predict(cam, pixels, tuple(np.radians(p1)), tuple(np.radians(p2))).pixels
+            return uv[:, 0], uv[:, 1]
+
+        se = propagate_intrinsics_errors(where, head)
+    return PredictView(pixels=np.asarray(pixels, dtype=np.float64), result=r, from_deg=p1, to_deg=p2,
+                       pixel_se_px=se)

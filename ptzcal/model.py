@@ -457,9 +457,43 @@ class PTZModel:
         return replace(self, **kw)
 
     def head_at(self, zoom=None, extrapolate: bool = False) -> Head:
-        """The head at ``zoom`` as the aiming commands use it: :meth:`intrinsics_at` and the unit mappings."""
+        """The head at ``zoom`` as the aiming commands use it: :meth:`intrinsics_at`, the unit mappings and
+        :meth:`standard_errors_at`."""
         return Head(intrinsics=self.intrinsics_at(zoom, extrapolate=extrapolate), pan_units=self.pan_units,
-                    tilt_units=self.tilt_units, source=self.source)
+                    tilt_units=self.tilt_units, source=self.source,
+                    standard_errors=self.standard_errors_at(zoom, extrapolate=extrapolate))
+
+    def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
+        """Standard errors of fx, fy, ox, oy, skew (px) of :meth:`intrinsics_at` ``zoom``, or None when the file
+        has none.
+
+        The reference intrinsics (``zoom=None``): the model's ``standard_errors``. At a zoom: the steps'
+        ``standard_errors`` carried through the table's interpolation to first order (central differences of
+        :meth:`evaluate` in each step's value; the steps' errors taken as independent); a quantity is left out
+        unless every step gives its error.
+        """
+        if zoom is None and (self.intrinsics is not None or len(self.zoom_table) != 1):
+            errors = {q: self.standard_errors[q] for q in ZOOM_QUANTITIES
+                      if self.standard_errors and self.standard_errors.get(q) is not None}
+            return errors or None
+        if zoom is None:
+            zoom = self.zoom_table[0].zoom
+        step_errors = [s.extra.get("standard_errors") or {} for s in self.zoom_table]
+        out = {}
+        for q in ZOOM_QUANTITIES:
+            sigma = [e.get(q) for e in step_errors]
+            if any(v is None for v in sigma):
+                continue
+            var = 0.0
+            for k, (step, sd) in enumerate(zip(self.zoom_table, sigma, strict=True)):  # a few steps, not data
+                if sd > 0:
+                    h = 1e-3 * sd
+                    ends = [self.replace(zoom_table=self.zoom_table[:k] + (replace(step, **{q: getattr(step, q) + d}),)
+                                         + self.zoom_table[k + 1:]).evaluate(zoom, extrapolate=extrapolate)[q]
+                            for d in (h, -h)]
+                    var += float((ends[0] - ends[1]) / (2 * h) * sd) ** 2
+            out[q] = var ** 0.5
+        return out or None
 
 
 def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -> PTZModel:
@@ -471,7 +505,8 @@ def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -
 @dataclass(frozen=True)
 class Head:
     """A PTZ head at one zoom (:meth:`PTZModel.head_at`): the camera's intrinsics there, the pan and tilt unit
-    mappings (None when the file has none) and the file it came from (``source``, for messages).
+    mappings (None when the file has none), the file it came from (``source``, for messages) and the standard
+    errors of the intrinsics there (``standard_errors``: fx, fy, ox, oy, skew in px, or None).
 
     >>> from ptzcal.geometry.camera import Intrinsics
     >>> h = Head(Intrinsics(fx=800, fy=800, ox=320, oy=240), pan_units=UnitMapping(0.01, range=(-17000, 17000)),
@@ -484,6 +519,7 @@ class Head:
     pan_units: UnitMapping | None = None
     tilt_units: UnitMapping | None = None
     source: str | None = None
+    standard_errors: dict | None = None
 
     @property
     def pan_continuous(self) -> bool:

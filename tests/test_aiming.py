@@ -95,3 +95,69 @@ def test_pose_and_travel_rules():
     assert travel_deg(head) == ((-170.0, 170.0), (-90.0, 10.0))
     assert travel_deg(head, pan_range_deg=(-10, 10), tilt_range_deg=(-5, 5)) == ((-10, 10), (-5, 5))
     assert travel_deg(Head(CAM)) == (None, None)
+
+
+# --- aiming uncertainty from the model's standard errors (issue 14 item 3) -----------------------------------------
+
+SE = {"fx": 8.0, "fy": 6.0, "ox": 5.0, "oy": 4.0}
+
+
+def _sample_cams(rng, cam, n):
+    draws = {q: getattr(cam, q) + sd * rng.standard_normal(n) for q, sd in SE.items()}
+    return [cam.replace(**{q: float(draws[q][i]) for q in SE}) for i in range(n)]
+
+
+def test_pose_errors_match_monte_carlo():
+    # 3000 cameras drawn from the standard errors (independent, as a model file states them): the spread of the
+    # exact target pose against the propagated errors, to 6 % (the sample sd is good to about 1.3 %)
+    head = Head(CAM, standard_errors=SE)
+    px = np.array([[1200.0, 100.0], [100.0, 700.0], [640.0, 360.0], [900.0, 500.0]])
+    r = center(head, px, 30.0, -25.0)
+    se_pan, se_tilt = r.columns()["pan_se_deg"], r.columns()["tilt_se_deg"]
+    cams = _sample_cams(np.random.default_rng(3), CAM, 3000)
+    poses = np.array([[r2.pan, r2.tilt] for r2 in (aim(c, px, np.radians(30), np.radians(-25)) for c in cams)])
+    mc = np.degrees(np.std(poses, axis=0, ddof=1))  # (2, N)
+    np.testing.assert_allclose(mc[0], se_pan, rtol=0.06)
+    np.testing.assert_allclose(mc[1], se_tilt, rtol=0.06)
+    # the principal point's own pixel moves with ox, oy: its pan error is sigma_ox / fx (radians) at level
+    level = center(head, [[640.0, 360.0]], 0.0, 0.0).columns()
+    assert level["pan_se_deg"][0] == pytest.approx(np.degrees(np.arctan(5.0 / 1000)), rel=1e-4)
+
+
+def test_predicted_pixel_errors_match_monte_carlo():
+    from ptzcal.geometry.aim import predict
+
+    head = Head(CAM, standard_errors=SE)
+    px = np.array([[1200.0, 100.0], [100.0, 700.0], [640.0, 360.0]])
+    v = predict_view(head, px, (0.0, -10.0), (12.0, 5.0)).columns()
+    cams = _sample_cams(np.random.default_rng(5), CAM, 3000)
+    uv = np.array([predict(c, px, (0.0, np.radians(-10)), (np.radians(12), np.radians(5))).pixels for c in cams])
+    mc = np.std(uv, axis=0, ddof=1)  # (N, 2)
+    np.testing.assert_allclose(mc[:, 0], v["u_to_se_px"], rtol=0.06)
+    np.testing.assert_allclose(mc[:, 1], v["v_to_se_px"], rtol=0.06)
+    # no move: the pixel stays where it is whatever the intrinsics: no error
+    still = predict_view(head, px, (3.0, 4.0), (3.0, 4.0)).columns()
+    np.testing.assert_allclose(still["u_to_se_px"], 0.0, atol=1e-9)
+
+
+def test_no_standard_errors_no_columns():
+    assert "pan_se_deg" not in center(Head(CAM), [[700.0, 300.0]]).columns()
+    assert "u_to_se_px" not in predict_view(Head(CAM), [[700.0, 300.0]], (0, 0), (1, 1)).columns()
+
+
+def test_zoom_table_errors_through_the_interpolation():
+    # the steps' errors carried through the PCHIP interpolation, against Monte Carlo over the steps' values
+    steps = tuple(ZoomStep(zoom=z, fx=f, fy=f, ox=640.0 + z, oy=360.0, extra={"standard_errors": {"fx": s, "fy": s}})
+                  for z, f, s in ((0.0, 1000.0, 3.0), (0.5, 2200.0, 6.0), (1.0, 4000.0, 15.0)))
+    model = PTZModel(image_width=1280, image_height=720, zoom_table=steps)
+    at_step = model.standard_errors_at(0.5)
+    assert at_step == {"fx": pytest.approx(6.0), "fy": pytest.approx(6.0)}  # no ox error given: left out
+    got = model.standard_errors_at(0.3)["fx"]
+    rng = np.random.default_rng(9)
+    fx = []
+    for _ in range(2000):  # 2000 redrawn tables, not a loop over data
+        drawn = tuple(ZoomStep(zoom=s.zoom, fx=s.fx + s.extra["standard_errors"]["fx"] * rng.standard_normal(),
+                               fy=s.fy, ox=s.ox, oy=s.oy) for s in steps)
+        fx.append(float(model.replace(zoom_table=drawn).evaluate(0.3)["fx"]))
+    assert np.std(fx, ddof=1) == pytest.approx(got, rel=0.06)
+    assert model.head_at(0.3).standard_errors["fx"] == got

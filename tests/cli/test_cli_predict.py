@@ -143,3 +143,18 @@ def test_absurd_poses_are_refused(runner, cli, tmp_path):
     ok = runner.invoke(cli, ["predict", "100", "100", "--intrinsics", str(cam), "--from", "1e17", "0", "--to", "-80",
                              "0"])  # 1e17 deg is -80 deg exactly: no move
     assert ok.exit_code == 0 and yaml.safe_load(ok.stdout)["u_to"] == pytest.approx(100.0, abs=1e-9)
+
+
+def test_model_standard_errors_give_the_uncertainty(runner, cli):
+    # samples/ptz_model.yaml carries standard errors of its reference intrinsics (fx 0.8, ox 0.6, oy 0.5 px)
+    model = str(ROOT / "samples" / "ptz_model.yaml")
+    c = yaml.safe_load(runner.invoke(cli, ["center", "639.5", "359.5", "--intrinsics", model, "--tilt", "-45"]).stdout)
+    # the principal point's ray moves with ox, oy alone: at tilt -45 its pan error is sigma_ox / (fx cos 45)
+    assert c["pan_se_deg"] == pytest.approx(np.degrees(0.6 / 1436.0 / np.cos(np.radians(45))), rel=1e-3)
+    assert c["tilt_se_deg"] == pytest.approx(np.degrees(0.5 / 1436.0), rel=1e-3)
+    p = yaml.safe_load(runner.invoke(cli, ["predict", "1000", "100", "--intrinsics", model, "--from", "0", "-20",
+                                           "--to", "10", "-20"]).stdout)
+    assert 0 < p["u_to_se_px"] < 1 and 0 < p["v_to_se_px"] < 1
+    # at a zoom whose table steps carry no errors: no uncertainty columns (nothing is made up)
+    z = yaml.safe_load(runner.invoke(cli, ["center", "700", "300", "--intrinsics", model, "--zoom", "0.3"]).stdout)
+    assert "pan_se_deg" not in z
