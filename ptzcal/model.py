@@ -29,11 +29,13 @@ True
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
-from .errors import InputError
+from .errors import InputError, PtzcalWarning
 from .geometry.camera import (  # the distortion table and its check live with Intrinsics (one home)
     DISTORTION_MODELS,
     Intrinsics,
@@ -52,6 +54,22 @@ SCHEMA_VERSION = 1
 MAX_PIXEL_VALUE = 1e9  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels
 MIN_FOCAL_PX = 1e-6  # |fx|, |fy| in pixels
 SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
+MAX_ZOOM = 1e9  # |zoom value| (device zoom units: 0..1, 0..65535, focal length in mm x 100, ...)
+#: an extrapolated focal length must stay within this factor of the zoom table's focal range (and keep its sign)
+EXTRAPOLATION_FOCAL_FACTOR = 2.0
+
+
+def finite_number(v, key: str) -> float:
+    """``v`` as a float: InputError (naming ``key``) unless a finite real number (not a bool, a string, 10**400)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.floating, np.integer)):
+        raise InputError(f"must be a number, got {v!r:.40}", key=key)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond the float64 range
+        raise InputError(f"must be finite, got an integer of {len(str(abs(v)))} digits", key=key) from None
+    if not np.isfinite(f):
+        raise InputError(f"must be finite, got {v!r}", key=key)
+    return f
 
 
 def check_camera_values(values: dict, prefix: str = "") -> None:
@@ -99,11 +117,11 @@ class UnitMapping:
 
     def __post_init__(self):
         for name in ("scale_deg_per_unit", "offset_deg"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(v):
-                raise InputError(f"{name} must be a finite number, got {v!r}", key=name)
-            object.__setattr__(self, name, float(v))
+            object.__setattr__(self, name, finite_number(getattr(self, name), name))
+        if self.rms_deg is not None:
+            object.__setattr__(self, "rms_deg", finite_number(self.rms_deg, "rms_deg"))
+            if self.rms_deg < 0:
+                raise InputError(f"must be >= 0, got {self.rms_deg!r}", key="rms_deg")
         if self.scale_deg_per_unit <= 0:
             raise InputError(f"must be > 0 (put the sign in 'direction: -1'), got {self.scale_deg_per_unit}",
                              key="scale_deg_per_unit")
@@ -230,6 +248,14 @@ def _numeric_list(v) -> bool:
 ZOOM_QUANTITIES = ("fx", "fy", "ox", "oy", "skew")
 
 
+def check_zoom_value(zoom) -> None:
+    """InputError (key ``zoom``) unless ``zoom`` is a finite number of at most :data:`MAX_ZOOM` in magnitude."""
+    if isinstance(zoom, bool) or not isinstance(zoom, (int, float, np.floating, np.integer)) \
+            or not abs(zoom) <= MAX_ZOOM:
+        raise InputError(f"zoom must be a finite number of at most {MAX_ZOOM:g} in magnitude, got {zoom!r}",
+                         key="zoom")
+
+
 @dataclass(frozen=True)
 class ZoomStep:
     """The intrinsics at one zoom value (pixels). ``distortion`` None means "the model's distortion".
@@ -250,13 +276,11 @@ class ZoomStep:
 
     def __post_init__(self):
         for name in ("zoom", *ZOOM_QUANTITIES):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(v):
-                raise InputError(f"must be a finite number, got {v!r}", key=name)
-            object.__setattr__(self, name, float(v))
-        if self.fx == 0 or self.fy == 0:
-            raise InputError(f"focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}", key="fx")
+            object.__setattr__(self, name, finite_number(getattr(self, name), name))
+        check_zoom_value(self.zoom)
+        for name in ("fx", "fy"):
+            if getattr(self, name) == 0:
+                raise InputError("must be non-zero", key=name)
         check_camera_values({q: getattr(self, q) for q in ZOOM_QUANTITIES})
         if self.distortion is not None:
             object.__setattr__(self, "distortion", tuple(float(c) for c in self.distortion))
@@ -319,10 +343,6 @@ class PTZModel:
                                  key=f"ptz.zoom[{bad}].{q}")
         fx_steps = np.diff([s.fx for s in steps])
         if (fx_steps > 0).any() and (fx_steps < 0).any():  # real zoom lenses: fx monotone in zoom
-            import warnings
-
-            from .errors import PtzcalWarning
-
             where = f"{self.source}: " if self.source else ""
             warnings.warn(f"{where}ptz.zoom: fx rises and falls with zoom ({', '.join(f'{s.fx:g}' for s in steps)} "
                           f"px at zoom {', '.join(f'{s.zoom:g}' for s in steps)}); interpolation follows the steps, "
@@ -395,8 +415,6 @@ class PTZModel:
         if len(zt) == 1:
             out = np.broadcast_to(values[0], z.shape + values.shape[1:]).copy()
         else:
-            from scipy.interpolate import PchipInterpolator
-
             try:
                 with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # checked just below
                     out = PchipInterpolator(zt, values, axis=0, extrapolate=True)(np.clip(z, lo, hi)
@@ -407,10 +425,31 @@ class PTZModel:
                 raise InputError(f"the zoom table cannot be interpolated at zoom {float(z.flat[0]):g}: its steps are "
                                  "too close together or its values too large for a finite result",
                                  source=self.source, key="ptz.zoom")
+            if outside.any():
+                self._check_extrapolated_focal(z, out)
         res = {q: out[..., i] for i, q in enumerate(ZOOM_QUANTITIES)}
         res["distortion"] = out[..., len(ZOOM_QUANTITIES):]
         res["distortion_model"] = model
         return res
+
+    def _check_extrapolated_focal(self, z: np.ndarray, out: np.ndarray) -> None:
+        """Refuse an extrapolated focal length that crossed zero or left the table's focal range by more than a
+        factor of :data:`EXTRAPOLATION_FOCAL_FACTOR` (the end cubic, continued, says nothing about the lens there)."""
+        for i, q in enumerate(("fx", "fy")):
+            table = np.array([getattr(s, q) for s in self.zoom_table])
+            sign = 1.0 if table[0] > 0 else -1.0
+            lo, hi = np.abs(table).min() / EXTRAPOLATION_FOCAL_FACTOR, np.abs(table).max() * EXTRAPOLATION_FOCAL_FACTOR
+            signed = out[..., i] * sign
+            bad = ~((signed >= lo) & (signed <= hi))
+            if bad.any():
+                k = np.argwhere(bad)[0]
+                v, zk = float(out[..., i][tuple(k)]), float(z[tuple(k)] if z.ndim else z)
+                how = "through zero" if signed[tuple(k)] <= 0 else "far beyond the table's range"
+                raise InputError(f"extrapolated to zoom {zk:g}, {q} is {v:g} px: {how} ({q} "
+                                 f"{np.abs(table).min():g}..{np.abs(table).max():g} px over zoom "
+                                 f"{self.zoom_table[0].zoom:g}..{self.zoom_table[-1].zoom:g}; extrapolation is "
+                                 f"refused beyond a factor of {EXTRAPOLATION_FOCAL_FACTOR:g}): measure a zoom step "
+                                 "there", source=self.source, key="ptz.zoom")
 
     def intrinsics_at(self, zoom=None, extrapolate: bool = False) -> Intrinsics:
         """The pinhole intrinsics at ``zoom`` (None: the reference intrinsics).
@@ -440,11 +479,18 @@ class PTZModel:
             raise InputError(f"at zoom {float(zoom):g}: {exc.reason}", source=self.source) from None
 
     def with_zoom_step(self, step: ZoomStep, replace_existing: bool = False) -> PTZModel:
-        """A copy with ``step`` added (or replacing the step at the same zoom if ``replace_existing``)."""
+        """A copy with ``step`` added (or replacing the step at the same zoom if ``replace_existing``); an InputError
+        with key ``zoom`` blames the step's zoom value."""
         others = [s for s in self.zoom_table if s.zoom != step.zoom]
         if len(others) != len(self.zoom_table) and not replace_existing:
             raise InputError(f"the model already has a zoom step at {step.zoom:g} (use --replace)",
                              source=self.source, key="ptz.zoom")
+        zooms = sorted(s.zoom for s in others)
+        span = max([abs(step.zoom)] + [abs(z) for z in zooms])
+        if len(zooms) > 1 and not np.diff(zooms).min() > 1e-9 * span:  # the old steps were fine without it
+            raise InputError(f"zoom {step.zoom:g} is so far from the table's zoom values {zooms[0]:g}..{zooms[-1]:g} "
+                             "that their steps are too close together, relative to it, to interpolate between",
+                             key="zoom")
         return replace(self, zoom_table=tuple(others) + (step,))
 
     def with_units(self, axis: str, mapping: UnitMapping) -> PTZModel:

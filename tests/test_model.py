@@ -253,3 +253,34 @@ def test_unit_mapping_from_fit_keeps_the_fit():
 def test_continuous_axis_has_no_angle_limits():
     assert _continuous().range_deg is None  # every angle is reachable: center must not refuse -1 deg
     assert UnitMapping(scale_deg_per_unit=0.01, range=(0.0, 35999.0)).range_deg == pytest.approx((0.0, 359.99))
+
+
+# ---------------------------------------------------------------------------------------------------
+# extrapolation that drives a focal length through zero or far beyond the table is refused (issue 12)
+
+def test_extrapolation_through_zero_is_refused():
+    # a table whose end cubic bends down: continued far past the table, fx goes through zero
+    m = PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1, 2, 3], [1400, 3000, 4000, 4100]))
+    assert 2050 < m.intrinsics_at(3.2, extrapolate=True).fx < 8200  # a little past the end: fine
+    with pytest.raises(InputError, match="through zero|far beyond") as exc:
+        m.intrinsics_at(60.0, extrapolate=True)
+    assert exc.value.key == "ptz.zoom"
+
+
+def test_extrapolation_far_beyond_the_table_is_refused():
+    m = PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1], [1400, 4000]))
+    assert m.intrinsics_at(1.5, extrapolate=True).fx == pytest.approx(5300.0)  # linear: within twice the range
+    with pytest.raises(InputError, match="far beyond the table's range"):
+        m.intrinsics_at(10.0, extrapolate=True)
+    with pytest.raises(InputError, match="through zero|far beyond"):  # the other end
+        m.evaluate(np.array([0.5, -1.0]), extrapolate=True)
+
+
+def test_zoom_value_limit_and_far_step_blamed_on_its_zoom():
+    with pytest.raises(InputError, match="at most") as exc:
+        ZoomStep(1e300, 1000, 1000, 320, 240)
+    assert exc.value.key == "zoom"
+    m = PTZModel(image_width=1280, image_height=720, zoom_table=_table([0, 1], [1400, 4000]))
+    with pytest.raises(InputError, match="so far from the table") as exc:
+        m.with_zoom_step(ZoomStep(1e9, 5000, 5000, 639.5, 359.5))
+    assert exc.value.key == "zoom"

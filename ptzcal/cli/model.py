@@ -103,12 +103,24 @@ def add_zoom(model_file, result, zoom, replace, output, fmt):
     Example:
       ptzcal model add-zoom model.yaml pan_z3.yaml --zoom 3
     """
+    from ..errors import InputError
     from ..io.camera_files import load_model, zoom_step_from_result
     from ..io.text import read_mapping, source_name
+    from ..model import check_zoom_value
 
+    try:
+        check_zoom_value(zoom)
+    except InputError as exc:
+        raise InputError(f"--zoom: {exc.reason}") from None
     base = load_model(model_file)
     step = zoom_step_from_result(read_mapping(result), source_name(result), zoom, base)
-    _write_model(base.with_zoom_step(step, replace_existing=replace), output or model_file, fmt, edits=model_file)
+    try:
+        new = base.with_zoom_step(step, replace_existing=replace)
+    except InputError as exc:
+        if exc.key != "zoom":
+            raise
+        raise InputError(f"--zoom: {exc.reason}") from None
+    _write_model(new, output or model_file, fmt, edits=model_file)
 
 
 @model.command(name="fit-units")

@@ -224,6 +224,11 @@ class RotationFit:
                 out["consistency_residual_deg"] = float(np.degrees(self.consistency_residual))
                 out["consistency_standard_error_deg"] = _deg(self.consistency_se)
         out["intrinsics"] = self.intrinsics.as_dict()
+        if self.intrinsics.image_size is not None:  # what `model add-zoom` checks against the model's image size
+            out["image_width"], out["image_height"] = self.intrinsics.image_size
+        if self.intrinsics.distortion:  # the lens the matches were undistorted through (kept by `model add-zoom`)
+            out["distortion"] = {"model": self.intrinsics.distortion_model,
+                                 "coefficients": list(self.intrinsics.distortion)}
         return out
 
 

@@ -20,6 +20,7 @@ PyYAML cannot read OpenCV's header and tag by itself: :func:`parse_opencv_yaml` 
 from __future__ import annotations
 
 import re
+from datetime import datetime, timezone
 
 import numpy as np
 
@@ -32,8 +33,10 @@ from ..model import (
     PTZModel,
     UnitMapping,
     ZoomStep,
+    finite_number,
     model_from_intrinsics,
 )
+from .atomic import write_text
 from .output import dumps, to_builtin
 from .text import count_value, get_array, integer_value, parse_mapping, read_text, source_name
 
@@ -314,15 +317,12 @@ _STEP_KEYS = ("zoom", "fx", "fy", "ox", "oy", "skew", "distortion")
 
 
 def _number(value, key: str, source: str, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"must be a number, got {value!r:.40}", source=source, key=key)
+    """``value`` as a finite float (:func:`ptzcal.model.finite_number`, the one number check), > 0 or >= 0 when
+    asked; InputError naming ``source`` and ``key``."""
     try:
-        v = float(value)
-    except OverflowError:  # an integer beyond the float64 range, e.g. 10**400
-        raise InputError(f"must be finite, got an integer of {len(str(abs(value)))} digits", source=source,
-                         key=key) from None
-    if not np.isfinite(v):
-        raise InputError(f"must be finite, got {value!r}", source=source, key=key)
+        v = finite_number(value, key)
+    except InputError as exc:
+        raise exc.with_source(source) from None
     if positive and v <= 0:
         raise InputError(f"must be > 0, got {value!r}", source=source, key=key)
     if nonneg and v < 0:
@@ -383,6 +383,8 @@ UNIT_KEYS = ("scale_deg_per_unit", "offset_deg", "direction", "range", "standard
 
 
 def _units(value, key: str, source: str) -> UnitMapping | None:
+    """A ``ptz.pan`` / ``ptz.tilt`` block: its keys checked here, its values by :class:`UnitMapping` (the error names
+    the file and ``key.<field>``)."""
     if value is None:
         return None
     d = _mapping(value, key, source)
@@ -394,40 +396,20 @@ def _units(value, key: str, source: str) -> UnitMapping | None:
         raise InputError("only pan turns without end: a tilt axis cannot be continuous", source=source,
                          key=f"{key}.continuous")
     _require(d, ["scale_deg_per_unit"], key, source)
-    scale = _number(d["scale_deg_per_unit"], f"{key}.scale_deg_per_unit", source)
-    if scale <= 0:
-        raise InputError(f"must be > 0 (the sign goes in 'direction: -1'), got {d['scale_deg_per_unit']!r}",
-                         source=source, key=f"{key}.scale_deg_per_unit")
-    offset = _number(d.get("offset_deg", 0.0), f"{key}.offset_deg", source)
-    direction = d.get("direction", 1)
-    if isinstance(direction, bool) or not isinstance(direction, (int, float)) or direction not in (1, -1):
-        raise InputError(f"must be 1 or -1, got {direction!r}", source=source, key=f"{key}.direction")
-    rng = d.get("range")
-    if rng is not None:
-        if not isinstance(rng, list) or len(rng) != 2:
-            raise InputError(f"must be [min, max], got {rng!r}", source=source, key=f"{key}.range")
-        lo, hi = (_number(v, f"{key}.range[{i}]", source) for i, v in enumerate(rng))
-        if not lo < hi:
-            raise InputError(f"must be [min, max] with min < max, got {rng!r}", source=source, key=f"{key}.range")
-        rng = (lo, hi)
-    rms = d.get("rms_deg")
     try:
-        return UnitMapping(scale_deg_per_unit=scale, offset_deg=offset, direction=int(direction), range=rng,
+        return UnitMapping(scale_deg_per_unit=d["scale_deg_per_unit"], offset_deg=d.get("offset_deg", 0.0),
+                           direction=d.get("direction", 1), range=d.get("range"), rms_deg=d.get("rms_deg"),
                            standard_errors=_errors_block(d.get("standard_errors"), f"{key}.standard_errors", source),
-                           rms_deg=None if rms is None else _number(rms, f"{key}.rms_deg", source, nonneg=True),
                            continuous=d.get("continuous", False))
-    except InputError as exc:  # the dataclass's own checks (continuous, range span): name the file and the key
+    except InputError as exc:  # the dataclass validates each value once: name the file and the key
         raise InputError(exc.reason, source=source, key=f"{key}.{exc.key}" if exc.key else key) from None
 
 
 def _zoom_step(value, key: str, source: str) -> ZoomStep:
+    """A ``ptz.zoom`` step: its keys checked here, its values by :class:`ZoomStep` (the error names the file and
+    ``key.<field>``)."""
     d = _mapping(value, key, source)
     _require(d, ["zoom", "fx", "fy", "ox", "oy"], key, source)
-    nums = {n: _number(d[n], f"{key}.{n}", source) for n in ("zoom", "fx", "fy", "ox", "oy") }
-    nums["skew"] = _number(d.get("skew", 0.0), f"{key}.skew", source)
-    for n in ("fx", "fy"):
-        if nums[n] == 0:
-            raise InputError("must be non-zero", source=source, key=f"{key}.{n}")
     model, coeffs = (None, None)
     if d.get("distortion") is not None:
         model, coeffs = _distortion(d["distortion"], f"{key}.distortion", source)
@@ -436,7 +418,8 @@ def _zoom_step(value, key: str, source: str) -> ZoomStep:
         extra["standard_errors"] = _errors_block(extra["standard_errors"], f"{key}.standard_errors", source)
     if extra.get("reprojection_rms_px") is not None:
         _number(extra["reprojection_rms_px"], f"{key}.reprojection_rms_px", source, nonneg=True)
-    return _step(key, source, distortion_model=model, distortion=coeffs, extra=extra, **nums)
+    return _step(key, source, zoom=d["zoom"], fx=d["fx"], fy=d["fy"], ox=d["ox"], oy=d["oy"], skew=d.get("skew", 0.0),
+                 distortion_model=model, distortion=coeffs, extra=extra)
 
 
 def _step(key: str, source: str, **kw) -> ZoomStep:
@@ -693,47 +676,102 @@ def dumps_ros(model_or_intrinsics, zoom=None, extrapolate: bool = False) -> str:
 
 def write_model(path, model: PTZModel) -> None:
     """Write ``model`` as a ptzcal model file, atomically."""
-    from .atomic import write_text
-
     write_text(path, dumps_ptzcal(model))
 
 
 def provenance(command: str, inputs) -> dict:
     """A ``provenance`` block: command line, input files, UTC creation time, ptzcal version."""
-    from datetime import datetime, timezone
-
     return {"command": command, "inputs": [str(i) for i in inputs],
             "created": datetime.now(timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
             "ptzcal_version": __version__}
 
 
+def _is_pan_result(data: dict) -> bool:
+    """A ``ptzcal pan`` result: ``focal_px`` with the rotation fit's keys (it also holds its ``intrinsics``)."""
+    if "focal_px" not in data:
+        return False
+    return ("intrinsics" not in data and "camera_matrix" not in data) or any(
+        k in data for k in ("pan_deg", "images", "inliers", "focal_estimated"))
+
+
+def _pan_result_step(data: dict, source: str, zoom: float, base: PTZModel) -> ZoomStep:
+    """The zoom step of a pan result: fx = fy = focal_px; principal point: the result's estimated
+    ``principal_point``, else the model's, else the result's camera, else the model's image centre; distortion: the
+    result camera's (the focal length was fitted through it), else the model's. The image size the result states
+    (``image_width`` / ``image_height``) must be the model's; its standard errors of focal_px (and of the principal
+    point when estimated) become the step's, and ``rms_px`` its ``reprojection_rms_px``."""
+    f = _number(data["focal_px"], "focal_px", source, positive=True)
+    cam = _pan_camera(data, source, base)
+    pp = data.get("principal_point")
+    if pp is not None:
+        if not isinstance(pp, list) or len(pp) != 2:
+            raise InputError(f"must be [u, v], got {pp!r}", source=source, key="principal_point")
+        ox, oy = (_number(v, f"principal_point[{i}]", source) for i, v in enumerate(pp))
+    elif base.intrinsics is not None:
+        ox, oy = base.intrinsics.ox, base.intrinsics.oy
+    elif cam is not None:
+        ox, oy = cam.ox, cam.oy
+    elif base.image_width is not None and base.image_height is not None:
+        ox, oy = (base.image_width - 1) / 2.0, (base.image_height - 1) / 2.0
+    else:
+        raise InputError("the pan result has no principal_point and the model no image size", source=source)
+    extra = {"standard_errors": _pan_errors(data, source, pp is not None)}
+    if not extra["standard_errors"]:
+        del extra["standard_errors"]
+    if data.get("rms_px") is not None:
+        extra["reprojection_rms_px"] = _number(data["rms_px"], "rms_px", source, nonneg=True)
+    extra["provenance"] = {"from": source, "kind": "pan result"}
+    dist = cam.distortion if cam is not None and cam.distortion else None
+    return _step("focal_px", source, zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra,
+                 distortion_model=cam.distortion_model if dist else None, distortion=dist)
+
+
+def _pan_camera(data: dict, source: str, base: PTZModel) -> Intrinsics | None:
+    """The camera a pan result states (its ``intrinsics``, image size, distortion), checked against the model's
+    image size: a result for other images is refused naming both sizes."""
+    w, h = _image_size(data, source)
+    cam = None
+    if isinstance(data.get("intrinsics"), dict):
+        block = data["intrinsics"]
+        _require(block, ["fx", "fy", "ox", "oy"], "intrinsics", source)
+        vals = {k: _number(block.get(k, 0.0), f"intrinsics.{k}", source) for k in ("fx", "fy", "ox", "oy", "skew")}
+        model, coeffs = _distortion(data.get("distortion"), "distortion", source)
+        try:
+            cam = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
+        except InputError as exc:
+            raise InputError(exc.reason, source=source, key=exc.key or "intrinsics") from None
+    if w is not None and base.image_width is not None and (w, h) != (base.image_width, base.image_height):
+        raise InputError(f"the pan result is for {w}x{h} images, the model {base.source or ''} for "
+                         f"{base.image_width}x{base.image_height}: add it to a model of its image size",
+                         source=source, key="image_width")
+    if cam is not None and base.image_width is not None and not (
+            0 <= cam.ox <= base.image_width and 0 <= cam.oy <= base.image_height):
+        raise InputError(f"the pan result's principal point ({cam.ox:g}, {cam.oy:g}) is outside the model's "
+                         f"{base.image_width}x{base.image_height} image: a result for other images?", source=source,
+                         key="intrinsics")
+    return cam
+
+
+def _pan_errors(data: dict, source: str, center: bool) -> dict:
+    """The step's standard errors from a pan result: focal_px (as fx, fy) and, when the result estimated the
+    principal point, ox and oy; the result's pan/tilt/roll errors belong to its angles, not to the camera."""
+    ses = data.get("standard_errors")
+    ses = {} if ses is None else _mapping(ses, "standard_errors", source)
+    out = {}
+    if ses.get("focal_px") is not None:
+        out["fx"] = out["fy"] = _number(ses["focal_px"], "standard_errors.focal_px", source, nonneg=True)
+    for k in ("ox", "oy") if center else ():
+        if ses.get(k) is not None:
+            out[k] = _number(ses[k], f"standard_errors.{k}", source, nonneg=True)
+    return out
+
+
 def zoom_step_from_result(data: dict, source: str, zoom: float, base: PTZModel) -> ZoomStep:
     """The zoom step at ``zoom`` from a parsed result: a calibrate/decompose output or any camera file mapping, or a
-    pan result (fx = fy = focal_px; its principal_point, else the model ``base``'s, else its image centre).
-    Standard errors, reprojection RMS and the source are kept in the step's ``extra``. InputError names the key."""
-    if "focal_px" in data and "intrinsics" not in data and "camera_matrix" not in data:
-        f = _number(data["focal_px"], "focal_px", source, positive=True)
-        pp = data.get("principal_point")
-        if pp is not None:
-            if not isinstance(pp, list) or len(pp) != 2:
-                raise InputError(f"must be [u, v], got {pp!r}", source=source, key="principal_point")
-            ox, oy = (_number(v, f"principal_point[{i}]", source) for i, v in enumerate(pp))
-        elif base.intrinsics is not None:
-            ox, oy = base.intrinsics.ox, base.intrinsics.oy
-        elif base.image_width is not None and base.image_height is not None:
-            ox, oy = (base.image_width - 1) / 2.0, (base.image_height - 1) / 2.0
-        else:
-            raise InputError("the pan result has no principal_point and the model no image size", source=source)
-        ses = data.get("standard_errors")
-        ses = {} if ses is None else _mapping(ses, "standard_errors", source)
-        extra = {}
-        if ses.get("focal_px") is not None:
-            se = _number(ses["focal_px"], "standard_errors.focal_px", source, nonneg=True)
-            extra["standard_errors"] = {"fx": se, "fy": se}
-        if data.get("rms_px") is not None:
-            extra["reprojection_rms_px"] = _number(data["rms_px"], "rms_px", source, nonneg=True)
-        extra["provenance"] = {"from": source, "kind": "pan result"}
-        return _step("focal_px", source, zoom=zoom, fx=f, fy=f, ox=ox, oy=oy, extra=extra)
+    pan result (:func:`_pan_result_step`). The result's image size must be the model's. Standard errors,
+    reprojection RMS and the source are kept in the step's ``extra``. InputError names the key."""
+    if _is_pan_result(data):
+        return _pan_result_step(data, source, zoom, base)
     other = model_from_mapping(data, source)
     intr = other.intrinsics_at(None)
     if base.image_width is not None and intr.image_width is not None and \
@@ -745,9 +783,12 @@ def zoom_step_from_result(data: dict, source: str, zoom: float, base: PTZModel) 
         extra["standard_errors"] = _errors_block(other.standard_errors, "standard_errors", source)
     if other.reprojection_rms_px is not None:
         extra["reprojection_rms_px"] = float(np.float64(other.reprojection_rms_px))
-    dist = intr.distortion if intr.distortion else None
+    # the result's distortion, also an explicit "none" (a calibration without distortion); a result that says nothing
+    # about distortion (decompose output) takes the model's
+    explicit = any(data.get(k) is not None for k in ("distortion", *CAMERA_KEYS["distortion"]))
+    dist = intr.distortion if intr.distortion or explicit else None
     return _step("intrinsics", source, zoom=zoom, fx=intr.fx, fy=intr.fy, ox=intr.ox, oy=intr.oy, skew=intr.skew,
-                 distortion_model=intr.distortion_model if dist else None, distortion=dist, extra=extra)
+                 distortion_model=intr.distortion_model if dist is not None else None, distortion=dist, extra=extra)
 
 
 def angle_from_result(data: dict, key: str, source: str) -> float:

@@ -878,6 +878,20 @@ def _cases() -> list[Case]:
                                                    "tilt: {continuous: true, scale_deg_per_unit: 45.0")),
              ("export", "model.yaml", "-o", "out.yaml"), E, r"model\.yaml: key 'ptz\.tilt\.continuous'",
              "refuses: only pan turns without end"))
+    add(Case("add-zoom with an absurd zoom value", 12, files(MODEL, CAM),
+             ("model", "add-zoom", "model.yaml", "cam.yaml", "--zoom", "1e300", "-o", "out.yaml"), E,
+             r"--zoom: zoom must be a finite number of at most 1e\+09", "blames --zoom, not two other steps"))
+    add(Case("extrapolated zoom far beyond the table", 12, MODEL,
+             ("export", "model.yaml", "--zoom", "10", "--extrapolate", "-o", "out.yaml"), E,
+             r"model\.yaml: key 'ptz\.zoom': extrapolated to zoom 10, fx is .* far beyond the table's range",
+             "refuses: the focal length would leave the table's range far behind"))
+    add(Case("add-zoom from a pan result of other images", 11,
+             files(MODEL, text("pan.yaml", "pan_deg: 2.0\nfocal_px: 310.0\nrms_px: 0.2\nimage_width: 200\n"
+                                           "image_height: 150\n"
+                                           "intrinsics: {fx: 310.0, fy: 310.0, ox: 99.5, oy: 74.5}\n")),
+             ("model", "add-zoom", "model.yaml", "pan.yaml", "--zoom", "0.5", "-o", "out.yaml"), E,
+             r"pan\.yaml: key 'image_width': the pan result is for 200x150 images, the model .*for 200x200",
+             "refuses, naming both image sizes"))
 
     # ---------------- trust-aim: uncertainty through decompose, absurd angles, continuous heads (issues 11, 12)
     cov_yaml = "camera_matrix: " + str(_rig().P.tolist()) + "\ncamera_matrix_covariance: {}\n"
@@ -903,7 +917,6 @@ def _cases() -> list[Case]:
     add(Case("predict --to with tilt 100", 12, CAM, ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0",
                                                      "0", "--to", "0", "100", "-o", "out.yaml"), E,
              r"--to 100 deg is beyond the physical range", "refused: a tilt is within -90..90 deg"))
-
     # ---------------- synth (issues 2, 6)
     add(Case("synth rig with 5 points", 2, files(), ("synth", "rig", "--points", "5"), U, r"--points",
              "usage error: at least 6 points"))

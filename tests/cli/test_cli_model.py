@@ -152,3 +152,105 @@ def test_a_repeated_warning_is_printed_once(runner, cli, tmp_path):
     lines = r.stderr.splitlines()
     assert len(lines) == len(set(lines)) >= 1 and all(ln.startswith("ptzcal: warning: ") for ln in lines)
     assert f"{bad}: ptz.zoom: fx rises and falls" in lines[0]
+
+
+# ---------------------------------------------------------------------------------------------------
+# add-zoom from a real pan result (issue 11 item 5), distortion, --zoom blame (issue 12)
+
+def _pan_result(tmp_path, runner, cli, size=(1280, 720), focal=1436.0, name="pan.yaml"):
+    """A pan result as `ptzcal pan --matches` writes it (RotationFit.as_dict), from matches of a 2 deg pan."""
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.homography import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    w, h = size
+    cam = Intrinsics.from_focal(focal, w, h)
+    rng = np.random.default_rng(4)
+    x1 = rng.uniform([50, 50], [w - 50, h - 50], (80, 2))
+    x2 = transfer(rotation_homography(cam.K, relative_rotation(0, 0, np.radians(2.0), 0.0)), x1)
+    from ptzcal.geometry.rotation_fit import fit_rotation
+    from ptzcal.io.output import dumps
+
+    out = tmp_path / name
+    out.write_text(dumps(fit_rotation(x1, x2 + rng.normal(0, 0.2, x2.shape), image_size=(w, h)).as_dict(), "yaml"))
+    return out
+
+
+def test_add_zoom_from_pan_result_of_other_images_is_refused(runner, cli, model_file, tmp_path):
+    pan = _pan_result(tmp_path, runner, cli, size=(1280, 960))
+    before = model_file.read_text()
+    r = runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan), "--zoom", "0.5"])
+    assert r.exit_code == 1 and "1280x960" in r.stderr and "1280x720" in r.stderr and str(pan) in r.stderr
+    assert model_file.read_text() == before
+
+
+def test_add_zoom_from_pan_result_keeps_the_camera_errors_and_rms_only(runner, cli, model_file, tmp_path):
+    pan = _pan_result(tmp_path, runner, cli)
+    result = yaml.safe_load(pan.read_text())
+    r = runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan), "--zoom", "0.5"])
+    assert r.exit_code == 0, r.stderr
+    step = next(s for s in load_model(model_file).zoom_table if s.zoom == 0.5)
+    assert step.fx == result["focal_px"]
+    assert step.extra["standard_errors"] == {"fx": result["standard_errors"]["focal_px"],
+                                             "fy": result["standard_errors"]["focal_px"]}  # not pan_deg, tilt_deg
+    assert step.extra["reprojection_rms_px"] == result["rms_px"]
+
+
+def test_add_zoom_keeps_the_distortion_of_the_result(runner, cli, model_file, tmp_path):
+    cv = str(tmp_path / "cv.yaml")
+    fs = cv2.FileStorage(cv, cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("camera_matrix", np.array([[2000.0, 0, 640], [0, 2000, 360], [0, 0, 1]]))
+    fs.write("dist_coeffs", np.array([-0.265, 0.1, 0.0, 0.0, 0.0]))
+    fs.release()
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), cv, "--zoom", "0.5"]).exit_code == 0
+    step = next(s for s in load_model(model_file).zoom_table if s.zoom == 0.5)
+    assert step.distortion == (-0.265, 0.1, 0.0, 0.0, 0.0) and step.distortion_model == "plumb_bob"
+    none = tmp_path / "none.yaml"  # a calibration without distortion: an explicit none, not the model's
+    none.write_text("image_width: 1280\nimage_height: 720\nintrinsics: {fx: 3000, fy: 3000, ox: 640, oy: 360}\n"
+                    "distortion: {model: none, coefficients: []}\n")
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(none), "--zoom", "1"]).exit_code == 0
+    assert next(s for s in load_model(model_file).zoom_table if s.zoom == 1).distortion == ()
+
+
+@pytest.mark.parametrize("zoom", ["1e300", "1e12"])
+def test_add_zoom_with_an_absurd_zoom_blames_the_zoom(runner, cli, model_file, tmp_path, zoom):
+    two = tmp_path / "two.yaml"
+    for z, f in (("0", "1436"), ("1", "2000")):
+        cam = tmp_path / f"c{z}.yaml"
+        cam.write_text(f"image_width: 1280\nimage_height: 720\nintrinsics: {{fx: {f}, fy: {f}, ox: 640, oy: 360}}\n")
+        src = model_file if z == "0" else two
+        assert runner.invoke(cli, ["model", "add-zoom", str(src), str(cam), "--zoom", z, "-o", str(two)]).exit_code == 0
+    cam = tmp_path / "c9.yaml"
+    cam.write_text("image_width: 1280\nimage_height: 720\nintrinsics: {fx: 5000, fy: 5000, ox: 640, oy: 360}\n")
+    r = runner.invoke(cli, ["model", "add-zoom", str(two), str(cam), "--zoom", zoom])
+    assert r.exit_code == 1 and r.stderr.count("\n") == 1 and "--zoom" in r.stderr, r.stderr
+    assert "ptz.zoom[" not in r.stderr and str(cam) not in r.stderr  # not two other steps, not the result
+
+
+def test_add_zoom_far_but_sane_zoom_is_accepted(runner, cli, model_file, tmp_path):
+    cam = tmp_path / "c.yaml"
+    cam.write_text("image_width: 1280\nimage_height: 720\nintrinsics: {fx: 5000, fy: 5000, ox: 640, oy: 360}\n")
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(cam), "--zoom", "65535"]).exit_code == 0
+
+
+def test_add_zoom_from_pan_result_through_distortion_keeps_that_distortion(runner, cli, model_file, tmp_path):
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.rotation_fit import fit_rotation
+    from ptzcal.io.output import dumps
+
+    lens = Intrinsics(fx=1436.0, fy=1436.0, ox=639.5, oy=359.5, image_width=1280, image_height=720,
+                      distortion_model="plumb_bob", distortion=(-0.265, 0.05, 0.0, 0.0, 0.0))
+    rng = np.random.default_rng(8)
+    x1 = rng.uniform([100, 100], [1180, 620], (80, 2))
+    x2 = x1 + [60.0, 0.0] + rng.normal(0, 0.2, x1.shape)  # any matches: only the written keys matter here
+    pan = tmp_path / "pan.yaml"
+    try:
+        pan.write_text(dumps(fit_rotation(x1, x2, intrinsics=lens, estimate_focal=True).as_dict(), "yaml"))
+    except Exception as exc:  # noqa: BLE001 - the fit may refuse these matches; the keys are what is tested
+        pytest.skip(f"fit refused the matches: {exc}")
+    assert yaml.safe_load(pan.read_text())["distortion"]["coefficients"] == list(lens.distortion)
+    assert runner.invoke(cli, ["model", "add-zoom", str(model_file), str(pan), "--zoom", "0.5"]).exit_code == 0
+    step = next(s for s in load_model(model_file).zoom_table if s.zoom == 0.5)
+    assert step.distortion == lens.distortion and step.distortion_model == "plumb_bob"

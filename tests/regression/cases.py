@@ -71,8 +71,10 @@ CASES: list[Case] = [
     Case("model_show_yaml", ("model", "show", "sweep_model.yaml", "--format", "yaml")),
     Case("model_init", ("model", "init", "camera.yaml", "--name", "regression", "--zoom", "0", "-o",
                         "model_init.yaml"), produces=("model_init.yaml",)),
-    Case("model_add_zoom", ("model", "add-zoom", "model_init.yaml", "pan_matches_result.yaml", "--zoom", "1", "-o",
-                            "model_zoomed.yaml"), produces=("model_zoomed.yaml",)),
+    # a pan result of the sweep's 640x480 images (at its zoom 1, fx 1500) goes into the sweep's 640x480 model
+    # (model_init.yaml is 1280x960: add-zoom refuses a result for other images)
+    Case("model_add_zoom", ("model", "add-zoom", "sweep_model.yaml", "pan_matches_result.yaml", "--zoom", "1",
+                            "--replace", "-o", "model_zoomed.yaml"), produces=("model_zoomed.yaml",)),
     Case("model_fit_units_pan", ("model", "fit-units", "sweep_model.yaml", "--axis", "pan", "--pairs",
                                  "units_pan.txt", "--dry-run")),
     Case("model_fit_units_tilt", ("model", "fit-units", "sweep_model.yaml", "--axis", "tilt", "--pairs",

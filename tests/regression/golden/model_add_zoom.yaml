@@ -1,3 +1,3 @@
-# golden output of: ptzcal model add-zoom model_init.yaml pan_matches_result.yaml --zoom 1 -o model_zoomed.yaml
+# golden output of: ptzcal model add-zoom sweep_model.yaml pan_matches_result.yaml --zoom 1 --replace -o model_zoomed.yaml
 # regenerate with: python -m tests.regression.regenerate --only model_add_zoom
 {exit_code: 0, stdout: null}

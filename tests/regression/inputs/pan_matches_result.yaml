@@ -19,3 +19,5 @@ intrinsics:
   ox: 319.5
   oy: 239.5
   skew: 0.0
+image_width: 640
+image_height: 480
