@@ -145,23 +145,28 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
+def _pool_run_with_rows(manifest, out, rows: int = 2):
+    """Start ``fleet check`` on a pool of 2 workers; return the process once ``rows`` report rows are on disk
+    and both workers are up (their pids), or when it ended first."""
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "fleet", "check", manifest, "-o", str(out), "--workers",
+                             "2", "--no-progress"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers = [c for c in _children(proc.pid) if "spawn_main" in _cmdline(c)]  # not the resource tracker
+        if out.exists() and len(out.read_text().splitlines()) > rows and len(workers) >= 2:
+            return proc, workers
+        time.sleep(0.05)
+    return proc, []
+
+
 def test_a_worker_killed_mid_run_loses_nothing(fleet, tmp_path):
     """SIGKILL one pool worker once the first rows are in: its jobs run again, the report is complete and right."""
     d, paths, reference = fleet
     out = tmp_path / "report.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "fleet", "check", paths["manifest"], "-o", str(out),
-                             "--workers", "2", "--no-progress"], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
-    killed = None
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None and killed is None:
-        workers = [c for c in _children(proc.pid) if "spawn_main" in _cmdline(c)]  # not the resource tracker
-        if out.exists() and len(out.read_text().splitlines()) >= 3 and len(workers) >= 2:
-            killed = workers[-1]
-            os.kill(killed, signal.SIGKILL)
-        time.sleep(0.05)
+    proc, workers = _pool_run_with_rows(paths["manifest"], out)
+    assert workers, "the run ended before a worker could be killed"
+    os.kill(workers[-1], signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=300)
-    assert killed is not None, "the run ended before a worker could be killed"
     assert proc.returncode == 0, stderr.decode()
     assert _strip(by_key(read_csv(out))) == _strip(reference)
 
@@ -170,14 +175,7 @@ def test_interrupt_keeps_finished_rows_and_resume_completes(fleet, tmp_path):
     """^C mid-run: exit 130 soon, every row written so far is whole, and --resume finishes the report."""
     d, paths, reference = fleet
     out = tmp_path / "report.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "fleet", "check", paths["manifest"], "-o", str(out),
-                             "--workers", "2", "--no-progress"], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if out.exists() and len(out.read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.05)
+    proc, _ = _pool_run_with_rows(paths["manifest"], out)
     proc.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     _, stderr = proc.communicate(timeout=60)
