@@ -914,6 +914,14 @@ def _cases() -> list[Case]:
     add(Case("center --tilt 1e6", 12, CAM, ("center", "10", "20", "--intrinsics", "cam.yaml", "--tilt", "1e6", "-o",
                                             "out.yaml"), E, r"--tilt 1e\+06 deg is beyond the physical range",
              "refused: a tilt is within -90..90 deg (it answered a delta of -1000055 deg)"))
+    endless = ("ptzcal_model: 1\nimage_width: 200\nimage_height: 200\n"
+               "intrinsics: {fx: 300.0, fy: 300.0, ox: 99.5, oy: 99.5, skew: 0.0}\n"
+               "ptz:\n  pan: {scale_deg_per_unit: 0.01, range: [0, 35999], continuous: true}\n"
+               "  tilt: {scale_deg_per_unit: 0.01, range: [-9000, 9000]}\n")
+    add(Case("center --pan-range on a continuous head", 11, text("endless.yaml", endless),
+             ("center", "10", "20", "--intrinsics", "endless.yaml", "--pan-range", "-170", "170", "-o", "out.yaml"), E,
+             r"endless\.yaml: key 'ptz\.pan\.continuous': pan range .* contradicts",
+             "refused naming the key: a head that turns without end has no pan travel"))
     add(Case("predict --to with tilt 100", 12, CAM, ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0",
                                                      "0", "--to", "0", "100", "-o", "out.yaml"), E,
              r"--to 100 deg is beyond the physical range", "refused: a tilt is within -90..90 deg"))
