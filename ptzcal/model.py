@@ -315,8 +315,16 @@ class PTZModel:
     provenance: dict | None = None
     extra: dict = field(default_factory=dict)
     source: str | None = None
+    #: where the camera is in the world (:class:`ptzcal.geometry.world.Mount`, from ``ptzcal register``), or None
+    mount: object | None = None
 
     def __post_init__(self):
+        if self.mount is not None:
+            from .geometry.world import Mount
+
+            if not isinstance(self.mount, Mount):
+                raise InputError(f"mount must be a Mount, got {type(self.mount).__name__}", source=self.source,
+                                 key="mount")
         steps = tuple(sorted(self.zoom_table, key=lambda s: s.zoom))
         zooms = [s.zoom for s in steps]
         if len(set(zooms)) != len(zooms):

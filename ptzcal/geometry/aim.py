@@ -404,6 +404,25 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
         i = int(np.flatnonzero(lost)[0])
         raise EstimationError(f"pixel ({px[i, 0]:g}, {px[i, 1]:g}) at row {i} gives no direction ({int(lost.sum())} "
                               f"of {len(lost)} pixels): undistortion failed, is it far outside the image?")
+    return _limits(pan, tilt, pan_t, tilt_t, delta_pan, delta_tilt, tilt_range, pan_range, clamp)
+
+
+def aim_directions(d_base, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False, pan_range=None) -> AimResult:
+    """:func:`aim` for base-frame directions ``d_base`` (N, 3) instead of pixels (e.g. world points seen
+    through a mount, ``ptzcal center --world``): the pose ``pan_tilt_from_direction(d)``, with the same
+    wrapping and ranges."""
+    from .rotations import pan_tilt_from_direction
+
+    d = as_points(d_base, 3, "directions")
+    pan = _pose_for(pan, len(d), "pan")
+    tilt = _pose_for(tilt, len(d), "tilt")
+    pan_abs, tilt_t = pan_tilt_from_direction(d)
+    delta_pan = wrap_angle(pan_abs - pan)
+    return _limits(pan, tilt, _wrap_sum(pan, delta_pan), tilt_t, delta_pan, None, tilt_range, pan_range, clamp)
+
+
+def _limits(pan, tilt, pan_t, tilt_t, delta_pan, delta_tilt, tilt_range, pan_range, clamp) -> AimResult:
+    """The :class:`AimResult` of target poses under the tilt and pan ranges (see :func:`aim`)."""
     reachable = np.ones(tilt_t.shape, dtype=bool)
     t_rng, p_rng = _range(tilt_range, "tilt range"), _range(pan_range, "pan range")
     if t_rng is not None:

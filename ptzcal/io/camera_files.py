@@ -431,7 +431,7 @@ def _step(key: str, source: str, **kw) -> ZoomStep:
 
 
 _MODEL_KEYS = ("ptzcal_model", "camera_name", "image_width", "image_height", "image_size", "intrinsics",
-               "distortion", "ptz", "standard_errors", "reprojection_rms_px", "provenance")
+               "distortion", "ptz", "standard_errors", "reprojection_rms_px", "provenance", "mount")
 
 
 def _ptzcal_model(data: dict, source: str) -> PTZModel:
@@ -480,7 +480,7 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
                         standard_errors=_errors_block(data.get("standard_errors"), "standard_errors", source),
                         reprojection_rms_px=None if rms is None else _number(rms, "reprojection_rms_px", source,
                                                                               nonneg=True),
-                        provenance=prov, extra=extra, source=source)
+                        provenance=prov, extra=extra, source=source, mount=_mount(data, source))
     except InputError as exc:
         raise exc.with_source(source) from None
 
@@ -501,8 +501,15 @@ def model_from_mapping(data: dict, source: str) -> PTZModel:
         raise InputError(f"must be a string, got {name!r:.40}", source=source, key=prefix + "camera_name")
     rms_key, rms = _spelling(block, "rms_px", source, prefix)
     return PTZModel(camera_name=str(name), image_width=intr.image_width, image_height=intr.image_height,
-                    intrinsics=intr, source=source,
+                    intrinsics=intr, source=source, mount=_mount(data, source),
                     reprojection_rms_px=None if rms is None else _number(rms, prefix + rms_key, source, nonneg=True))
+
+
+def _mount(data: dict, source: str):
+    """The ``mount`` block (ptzcal register), validated by :func:`ptzcal.io.mount_file.mount_from_mapping`."""
+    from .mount_file import mount_from_mapping
+
+    return mount_from_mapping(data.get("mount"), source)
 
 
 def load_model(path) -> PTZModel:
@@ -577,6 +584,10 @@ def mapping_from_model(model_or_intrinsics, zoom=None, extrapolate: bool = False
         out["reprojection_rms_px"] = m.reprojection_rms_px
     if m.provenance:
         out["provenance"] = dict(m.provenance)
+    if m.mount is not None:
+        from .mount_file import mapping_from_mount
+
+        out["mount"] = mapping_from_mount(m.mount)
     out.update({k: v for k, v in m.extra.items() if k not in out and k != "zoom"})
     return to_builtin(out)
 
@@ -591,6 +602,13 @@ def _camera_at(model_or_intrinsics, zoom, extrapolate) -> tuple[PTZModel, Intrin
     if zoom is None and m.intrinsics is None and len(m.zoom_table) > 1:
         raise InputError("this format holds one camera and the model has a zoom table: give --zoom",
                          source=m.source)
+    if m.mount is not None:  # not silently dropped: these formats have no place for it
+        import warnings
+
+        from ..errors import PtzcalWarning
+
+        warnings.warn("the camera's mount (position and orientation in the world) is not written: OpenCV and ROS "
+                      "camera files have no place for it (the ptzcal format keeps it)", PtzcalWarning, stacklevel=3)
     return m, m.intrinsics_at(zoom, extrapolate=extrapolate)
 
 
