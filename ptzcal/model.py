@@ -294,6 +294,15 @@ class ZoomStep:
                    extra=dict(extra or {}))
 
 
+def _check_mount(mount, source) -> None:
+    """InputError unless ``mount`` is None or a :class:`ptzcal.geometry.world.Mount`."""
+    if mount is not None:
+        from .geometry.world import Mount
+
+        if not isinstance(mount, Mount):
+            raise InputError(f"mount must be a Mount, got {type(mount).__name__}", source=source, key="mount")
+
+
 @dataclass(frozen=True)
 class PTZModel:
     """One PTZ camera: image size, reference intrinsics, device units and a zoom table.
@@ -319,12 +328,7 @@ class PTZModel:
     mount: object | None = None
 
     def __post_init__(self):
-        if self.mount is not None:
-            from .geometry.world import Mount
-
-            if not isinstance(self.mount, Mount):
-                raise InputError(f"mount must be a Mount, got {type(self.mount).__name__}", source=self.source,
-                                 key="mount")
+        _check_mount(self.mount, self.source)
         steps = tuple(sorted(self.zoom_table, key=lambda s: s.zoom))
         zooms = [s.zoom for s in steps]
         if len(set(zooms)) != len(zooms):

@@ -124,11 +124,17 @@ def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None 
               help="Write the move sampled every --dt s (CSV; needs --max-rate, --max-accel and one pixel).")
 @click.option("--dt", type=FiniteFloat(minimum=0.0), default=0.02, show_default=True,
               help="Trajectory time step (seconds).")
+@click.option("--world", "world_xyz", nargs=3, type=FINITE, default=None, metavar="X Y Z",
+              help="Instead of U V: a world point (metres) to centre, through the camera file's mount (ptzcal "
+                   "register); adds world_x/y/z_m and range_m.")
+@click.option("--field-width", type=FiniteFloat(minimum=0.0), default=None, metavar="W",
+              help="With --world: pick the zoom from the zoom table at which the image is W metres across at the "
+                   "point (adds zoom, field_width_m).")
 @options.output
 @options.fmt(("yaml", "json", "csv"))
 def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_value, tilt_value, max_rate,
-           max_accel, tilt_range, pan_range, clamp, trajectory_file, dt, output, fmt):
-    """Pan/tilt that bring pixel U V to the image centre, exact at any tilt.
+           max_accel, tilt_range, pan_range, clamp, trajectory_file, dt, world_xyz, field_width, output, fmt):
+    """Pan/tilt that bring pixel U V (or the world point --world X Y Z) to the image centre, exact at any tilt.
 
     "Centre" is the principal point (ox, oy) of the intrinsics. Output (degrees): pan_deg, tilt_deg
     (the target pose), delta_pan_deg (wrapped to (-180, 180]: the shorter way round, unless the pan
@@ -140,6 +146,12 @@ def center(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_val
     from ..aiming import travel_deg
     from ..io.trajectory import write_trajectory_csv
 
+    if world_xyz is not None or field_width is not None:  # docs/world.md
+        from .center_world import center_world
+
+        return center_world(u, v, pixels_file, intrinsics_file, zoom, extrapolate, units, pan_value, tilt_value,
+                            max_rate, max_accel, tilt_range, pan_range, clamp, trajectory_file, dt, world_xyz,
+                            field_width, output, fmt)
     px, single, source = read_pixels(u, v, pixels_file)
     if (max_rate is None) != (max_accel is None):
         raise click.UsageError("--max-rate and --max-accel go together (the slew time needs both)")

@@ -36,6 +36,9 @@ COMMANDS = {
     "calibrate": "calibrate:calibrate",
     "model": "model:model",
     "fleet": "fleet:fleet",
+    "register": "register:register",
+    "locate": "locate:locate",
+    "footprint": "footprint:footprint",
 }
 
 HELP = {
@@ -49,6 +52,9 @@ HELP = {
     "calibrate": "Intrinsics and distortion from chessboard images or corner files; writes a model file.",
     "model": "Build and inspect PTZ model files: init, add-zoom, fit-units, show.",
     "fleet": "Drift checks of many cameras on a process pool or a Dask cluster: check, summary.",
+    "register": "The camera's mount (position, orientation in the world) from surveyed points at known poses.",
+    "locate": "Where a pixel is on the ground: world point, range and 1-sigma ellipse (needs a mount).",
+    "footprint": "The ground the image covers at a pose, as GeoJSON, with a top-view PNG (needs a mount).",
 }
 
 

@@ -1,0 +1,194 @@
+"""CLI of the world commands: register, locate, footprint, center --world (exit codes, outputs reread)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.world import Mount, aim_at_world, border_pixels, project
+from ptzcal.io.camera_files import load_model
+
+CAM = Intrinsics(fx=1500.0, fy=1500.0, ox=959.5, oy=539.5, image_width=1920, image_height=1080)
+TRUTH = Mount.from_angles([12.0, -7.0, 9.5], np.radians(35.0), np.radians(1.5), np.radians(-0.8))
+CAMERA_YAML = "intrinsics: {fx: 1500, fy: 1500, ox: 959.5, oy: 539.5, skew: 0}\nimage_width: 1920\nimage_height: 1080\n"
+
+
+def observations(rng, noise=0.0):
+    X = np.column_stack([rng.uniform(-40, 60, 12), rng.uniform(-30, 70, 12), rng.uniform(0, 3, 12)])
+    pan0, tilt0 = aim_at_world(TRUTH, X[:8])
+    pan, tilt, Xr = np.repeat(pan0, 12), np.repeat(tilt0, 12), np.tile(X, (8, 1))
+    p = project(CAM, TRUTH, pan, tilt, Xr)
+    k = p.in_view
+    uv = p.pixels[k] + rng.normal(0, noise, (k.sum(), 2)) if noise else p.pixels[k]
+    return np.column_stack([np.degrees(pan[k]), np.degrees(tilt[k]), uv, Xr[k]])
+
+
+@pytest.fixture
+def mounted(runner, cli, tmp_path, rng):
+    """A registered camera file (noise-free observations) in tmp_path."""
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML)
+    np.savetxt(tmp_path / "obs.txt", observations(rng), fmt="%.10f")
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "camera.yaml"),
+                            "-o", str(tmp_path / "mounted.yaml"), "--origin", "48.1", "11.5", "520"])
+    assert r.exit_code == 0, r.output
+    return tmp_path / "mounted.yaml"
+
+
+def test_register_writes_the_camera_file_with_its_mount(mounted, tmp_path):
+    m = load_model(mounted)
+    assert np.abs(m.mount.position - TRUTH.position).max() < 1e-3
+    assert np.allclose(m.mount.world_from_base, TRUTH.world_from_base, atol=1e-6)
+    assert m.intrinsics.fx == 1500 and m.mount.origin == (48.1, 11.5, 520.0)
+    data = yaml.safe_load(mounted.read_text())
+    assert set(data["mount"]) >= {"position", "orientation", "standard_errors", "rms_px", "covariance"}
+
+
+def test_register_reports_outliers_and_residuals(runner, cli, tmp_path, rng):
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML)
+    obs = observations(rng, noise=0.3)
+    obs[[2, 9], 2] += 60.0
+    np.savetxt(tmp_path / "obs.txt", obs, fmt="%.10f")
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "camera.yaml"),
+                            "-o", str(tmp_path / "m.yaml"), "--residuals", str(tmp_path / "res.csv")])
+    assert r.exit_code == 0, r.output
+    rep = yaml.safe_load(r.stdout)
+    assert rep["outlier_rows"] == [3, 10] and rep["inliers"] == len(obs) - 2
+    assert rep["rms_px"] < 1.0 and all(v > 0 for v in rep["standard_errors"].values())
+    res = np.loadtxt(tmp_path / "res.csv", delimiter=",", skiprows=1)
+    assert res.shape == (len(obs), 5) and res[[2, 9], 4].tolist() == [0, 0] and res[2, 3] > 50
+
+
+def test_register_from_one_camera_matrix(runner, cli, tmp_path):
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML)
+    pan, tilt = np.radians(20.0), np.radians(-12.0)
+    from ptzcal.geometry.world import world_from_camera
+
+    R = world_from_camera(TRUTH, pan, tilt).T
+    P = CAM.K @ np.hstack([R, -R @ TRUTH.position[:, None]])
+    centroid = TRUTH.position + R.T @ [0, 0, 20.0]
+    (tmp_path / "est.yaml").write_text(yaml.safe_dump({"camera_matrix": P.tolist(),
+                                                       "points_centroid": centroid.tolist()}))
+    r = runner.invoke(cli, ["register", "--camera-matrix", str(tmp_path / "est.yaml"), "--pan", "20", "--tilt", "-12",
+                            "--intrinsics", str(tmp_path / "camera.yaml"), "-o", str(tmp_path / "m.yaml")])
+    assert r.exit_code == 0, r.output
+    assert "no standard errors" in r.stderr
+    m = load_model(tmp_path / "m.yaml").mount
+    assert np.allclose(m.position, TRUTH.position, atol=1e-6)
+    assert np.allclose(m.world_from_base, TRUTH.world_from_base, atol=1e-9)
+
+
+def test_register_usage_errors(runner, cli, tmp_path):
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML)
+    r = runner.invoke(cli, ["register", "--intrinsics", str(tmp_path / "camera.yaml"), "-o", str(tmp_path / "m.yaml")])
+    assert r.exit_code == 2 and "OBSERVATIONS or --camera-matrix" in r.stderr
+    (tmp_path / "obs.txt").write_text("1 2 3 4 5 6\n")
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "camera.yaml"),
+                            "-o", str(tmp_path / "m.yaml")])
+    assert r.exit_code == 1 and "obs.txt" in r.stderr and not (tmp_path / "m.yaml").exists()
+
+
+def test_locate_returns_the_world_point(runner, cli, mounted):
+    m = load_model(mounted)
+    X = np.array([[30.0, 40.0, 0.0]])
+    pan, tilt = np.radians(10.0), np.radians(-15.0)
+    uv = project(CAM, m.mount, pan, tilt, X).pixels[0]
+    r = runner.invoke(cli, ["locate", repr(float(uv[0])), repr(float(uv[1])), "--intrinsics", str(mounted),
+                            "--pan", "10", "--tilt", "-15"])
+    assert r.exit_code == 0, r.output
+    out = yaml.safe_load(r.stdout)
+    assert np.allclose(out["world"], X[0], atol=1e-6)
+    assert np.isclose(out["range_m"], np.linalg.norm(X[0] - m.mount.position))
+    assert out["uncertainty"]["semi_major_m"] >= out["uncertainty"]["semi_minor_m"] > 0
+
+
+def test_locate_a_table_and_the_horizon(runner, cli, mounted, tmp_path):
+    (tmp_path / "px.txt").write_text("960 1000\n100 900\n")
+    r = runner.invoke(cli, ["locate", "--pixels", str(tmp_path / "px.txt"), "--intrinsics", str(mounted), "--pan", "0",
+                            "--tilt", "-20", "--format", "csv", "-o", str(tmp_path / "out.csv")])
+    assert r.exit_code == 0, r.output
+    rows = (tmp_path / "out.csv").read_text().splitlines()
+    assert rows[0].startswith("u,v,world_x_m") and len(rows) == 3
+    r = runner.invoke(cli, ["locate", "960", "100", "--intrinsics", str(mounted), "--pan", "0", "--tilt", "0"])
+    assert r.exit_code == 1 and "above the horizon" in r.stderr and "elevation" in r.stderr
+
+
+def test_locate_needs_a_mount(runner, cli, tmp_path):
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML)
+    r = runner.invoke(cli, ["locate", "1", "2", "--intrinsics", str(tmp_path / "camera.yaml"), "--pan", "0", "--tilt",
+                            "0"])
+    assert r.exit_code == 1 and "ptzcal register" in r.stderr
+
+
+def test_malformed_mount_is_refused(runner, cli, tmp_path):
+    (tmp_path / "m.yaml").write_text(CAMERA_YAML + "mount: {position: [1, 2], orientation: {heading_deg: 0}}\n")
+    r = runner.invoke(cli, ["locate", "1", "2", "--intrinsics", str(tmp_path / "m.yaml"), "--pan", "0", "--tilt", "0"])
+    assert r.exit_code == 1 and "m.yaml" in r.stderr and "mount.position" in r.stderr
+
+
+def test_footprint_geojson_in_metres_and_lonlat(runner, cli, mounted, tmp_path):
+    m = load_model(mounted)
+    (tmp_path / "t.txt").write_text("30 40 0\n-100 -100 0\n")
+    args = ["footprint", "--intrinsics", str(mounted), "--pan", "5", "--tilt", "-25", "--targets",
+            str(tmp_path / "t.txt"), "--plot", str(tmp_path / "fp.png")]
+    r = runner.invoke(cli, [*args, "--world-frame", "-o", str(tmp_path / "fp.json")])
+    assert r.exit_code == 0, r.output
+    gj = json.loads((tmp_path / "fp.json").read_text())
+    ring = np.array(gj["features"][0]["geometry"]["coordinates"][0])
+    assert np.allclose(ring[0], ring[-1]) and gj["features"][0]["properties"]["clipped"] is False
+    V = np.column_stack([ring[:-1], np.zeros(len(ring) - 1)])
+    uv = project(CAM, m.mount, np.radians(5), np.radians(-25), V).pixels
+    w, h = CAM.image_size
+    edge = np.min(np.abs(np.column_stack([uv[:, 0] + 0.5, uv[:, 0] - w + 0.5, uv[:, 1] + 0.5, uv[:, 1] - h + 0.5])), 1)
+    assert edge.max() < 1e-6
+    targets = [f["properties"] for f in gj["features"] if f["properties"].get("role") == "target"]
+    assert [t["in_view"] for t in targets] == [True, False]
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "fp.png"))
+    assert img is not None and img.shape == (800, 800, 3)
+    pytest.importorskip("pyproj")
+    r = runner.invoke(cli, args)
+    assert r.exit_code == 0, r.output
+    lonlat = np.array(json.loads(r.stdout)["features"][0]["geometry"]["coordinates"][0])
+    assert np.all(np.abs(lonlat[:, 0] - 11.5) < 0.01) and np.all(np.abs(lonlat[:, 1] - 48.1) < 0.01)
+
+
+def test_center_world_lands_on_the_principal_point(runner, cli, mounted):
+    m = load_model(mounted)
+    r = runner.invoke(cli, ["center", "--world", "30", "40", "0", "--intrinsics", str(mounted), "--pan", "3",
+                            "--tilt", "-2", "--max-rate", "100", "--max-accel", "100"])
+    assert r.exit_code == 0, r.output
+    out = yaml.safe_load(r.stdout)
+    uv = project(CAM, m.mount, np.radians(out["pan_deg"]), np.radians(out["tilt_deg"]), [[30, 40, 0]]).pixels
+    assert np.abs(uv - [CAM.ox, CAM.oy]).max() < 1e-9
+    assert np.isclose(out["delta_pan_deg"], out["pan_deg"] - 3) and out["slew_time_s"] > 0
+    assert np.isclose(out["range_m"], np.linalg.norm([30, 40, 0] - m.mount.position))
+
+
+def test_center_world_field_width_picks_the_zoom(runner, cli, mounted, tmp_path):
+    data = yaml.safe_load(mounted.read_text())
+    data.pop("intrinsics")
+    data["ptz"] = {"zoom": [{"zoom": 0, "fx": 1500, "fy": 1500, "ox": 959.5, "oy": 539.5},
+                            {"zoom": 1, "fx": 15000, "fy": 15000, "ox": 959.5, "oy": 539.5}]}
+    (tmp_path / "zoomed.yaml").write_text(yaml.safe_dump(data))
+    r = runner.invoke(cli, ["center", "--world", "30", "40", "0", "--intrinsics", str(tmp_path / "zoomed.yaml"),
+                            "--field-width", "10"])
+    assert r.exit_code == 0, r.output
+    out = yaml.safe_load(r.stdout)
+    fx = load_model(tmp_path / "zoomed.yaml").intrinsics_at(out["zoom"]).fx
+    assert np.isclose(out["range_m"] * 1920 / fx, 10.0, rtol=1e-4) and np.isclose(out["field_width_m"], 10, rtol=1e-4)
+    r = runner.invoke(cli, ["center", "--world", "30", "40", "0", "--intrinsics", str(tmp_path / "zoomed.yaml"),
+                            "--field-width", "1000"])
+    assert r.exit_code == 0 and "beyond the zoom table" in r.stderr
+    r = runner.invoke(cli, ["center", "10", "10", "--world", "30", "40", "0", "--intrinsics", str(mounted)])
+    assert r.exit_code == 2
+
+
+def test_border_pixels_helper_is_on_the_border():
+    uv = border_pixels(np.linspace(0, 4, 9), (10, 5))
+    assert np.all(np.isclose(uv[:, 0], -0.5) | np.isclose(uv[:, 0], 9.5) | np.isclose(uv[:, 1], -0.5)
+                   | np.isclose(uv[:, 1], 4.5))
