@@ -503,3 +503,37 @@ def footprint_geojson(fp: Footprint, model: PTZModel, pan: float, tilt: float, *
     if not geographic:
         out["crs_note"] = "world metres (x east, y north) of the mount's frame; no geographic origin"
     return out
+
+
+# ------------------------------------------------------------------------------------------------------ follow
+
+def follow_track(camera, track, max_rate, max_accel, *, dt: float = 0.02, start=(0.0, 0.0), zoom=None,
+                 ground_z: float = 0.0, tilt_range=None, extrapolate: bool = False):
+    """:func:`ptzcal.geometry.follow.follow` for a mounted camera and a track (M, 3 or 4) of rows ``t X Y [Z]``
+    (seconds, metres; Z defaults to ``ground_z``). Limits in rad/s and rad/s^2, the start pose in radians."""
+    from .geometry.follow import follow
+
+    model = mounted(camera)
+    T = np.asarray(track, dtype=np.float64)
+    if T.ndim != 2 or T.shape[1] not in (3, 4) or len(T) < 2:
+        raise InputError(f"a track needs at least two rows 't X Y [Z]' (3 or 4 columns), got shape {T.shape}")
+    X = T[:, 1:4] if T.shape[1] == 4 else np.column_stack([T[:, 1:3], np.full(len(T), float(ground_z))])
+    return follow(_camera_at(model, zoom, extrapolate), model.mount, T[:, 0], X, max_rate, max_accel, dt=dt,
+                  start=start, tilt_range=tilt_range)
+
+
+def follow_summary(r, tolerance_px: float = 1.0) -> dict:
+    """The summary ``ptzcal follow`` prints: when the target is first centred, how well it stays there, the limits
+    and the largest rate and acceleration used (degrees)."""
+    t0 = r.first_centred(tolerance_px)
+    after = r.t >= t0 if t0 is not None else np.zeros(len(r.t), bool)
+    acc = np.abs(np.diff(np.column_stack([r.pan_rate, r.tilt_rate]), axis=0)) / r.dt if len(r.t) > 1 else \
+        np.zeros((1, 2))
+    return {"steps": len(r.t), "dt_s": r.dt, "duration_s": float(r.t[-1] - r.t[0]),
+            "first_centred_s": None if t0 is None else float(t0 - r.t[0]), "centred_tolerance_px": tolerance_px,
+            "max_error_after_centred_px": float(r.error_px[after].max()) if after.any() else None,
+            "centred_fraction_after": float(np.mean(r.error_px[after] <= tolerance_px)) if after.any() else None,
+            "in_view_fraction": float(np.mean(r.in_view)),
+            "max_rate_deg_s": np.degrees(r.max_rate).tolist(), "max_accel_deg_s2": np.degrees(r.max_accel).tolist(),
+            "peak_rate_deg_s": np.degrees(np.abs([r.pan_rate, r.tilt_rate]).max(axis=1)).tolist(),
+            "peak_accel_deg_s2": np.degrees(acc.max(axis=0)).tolist()}

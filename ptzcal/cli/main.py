@@ -39,6 +39,7 @@ COMMANDS = {
     "register": "register:register",
     "locate": "locate:locate",
     "footprint": "footprint:footprint",
+    "follow": "follow:follow",
 }
 
 HELP = {
@@ -55,6 +56,7 @@ HELP = {
     "register": "The camera's mount (position, orientation in the world) from surveyed points at known poses.",
     "locate": "Where a pixel is on the ground: world point, range and 1-sigma ellipse (needs a mount).",
     "footprint": "The ground the image covers at a pose, as GeoJSON, with a top-view PNG (needs a mount).",
+    "follow": "Head commands that keep a moving ground target centred under rate/accel limits (needs a mount).",
 }
 
 
