@@ -967,6 +967,32 @@ def _cases() -> list[Case]:
     add(Case("synth fleet from an unreadable photo", 18, random_bytes("photo.png"),
              ("synth", "fleet", "2", "--photo", "photo.png", "-o", "fleet"), E, r"photo\.png: cannot read",
              "names the file: cannot read the photograph"))
+
+    # ---------------- the camera in its world (issue 15)
+    mounted = text("m.yaml", CAM_YAML.format(fx="300.0", fy="300.0")
+                   + "mount: {position: [0, 0, 10], orientation: {heading_deg: 0, elevation_deg: 0, roll_deg: 0}}\n")
+    add(Case("register observations with 6 columns", 15, files(CAM, text("obs.txt", "1 2 3 4 5 6\n")),
+             ("register", "obs.txt", "--intrinsics", "cam.yaml", "-o", "m.yaml"), E, r"obs\.txt:1: expected 7 or 8",
+             "names the file: rows are 'pan tilt u v X Y Z [zoom]'"))
+    add(Case("register with too few observations", 15, files(CAM, text("obs.txt", "0 0 99.5 99.5 0 10 0\n")),
+             ("register", "obs.txt", "--intrinsics", "cam.yaml", "-o", "m.yaml"), E, r"obs\.txt: .*at least 4",
+             "names the file: at least 4 observations"))
+    add(Case("malformed mount", 15, text("m.yaml", CAM_YAML.format(fx="300.0", fy="300.0")
+                                         + "mount: {position: [0, 0], orientation: {heading_deg: 0}}\n"),
+             ("locate", "99.5", "150", "--intrinsics", "m.yaml", "--pan", "0", "--tilt", "-30"), E,
+             r"m\.yaml: key 'mount\.position'", "names the file and the key mount.position"))
+    add(Case("locate without a mount", 15, CAM,
+             ("locate", "99.5", "150", "--intrinsics", "cam.yaml", "--pan", "0", "--tilt", "-30"), E,
+             r"cam\.yaml: key 'mount': .*ptzcal register", "says the camera file has no mount: run ptzcal register"))
+    add(Case("locate a pixel above the horizon", 15, mounted,
+             ("locate", "99.5", "10", "--intrinsics", "m.yaml", "--pan", "0", "--tilt", "0"), E,
+             r"above the horizon.*elevation", "says the ray looks above the horizon, with its elevation"))
+    add(Case("footprint looking at the sky", 15, mounted,
+             ("footprint", "--intrinsics", "m.yaml", "--pan", "0", "--tilt", "60", "--max-range", "100",
+              "-o", "fp.json"), E, r"no part of the plane", "says the image sees no ground within the range"))
+    add(Case("follow a track with one row", 15, files(mounted, text("track.txt", "0 1 20\n")),
+             ("follow", "track.txt", "--intrinsics", "m.yaml", "--max-rate", "60", "--max-accel", "80",
+              "-o", "f.csv"), E, r"track\.txt: .*two rows", "names the file: a track needs at least two rows"))
     return c
 
 
