@@ -6,6 +6,7 @@ Public API (radians inside; names ending in ``_deg`` are degrees)::
     ptzcal.decompose(M)                # intrinsics, R, T, camera centre, orientation
     ptzcal.Intrinsics(fx, fy, ox, oy)  # pinhole intrinsics
     ptzcal.load_intrinsics(path)       # any camera file ptzcal reads
+    ptzcal.register(obs, camera)       # the mount from surveyed points; then locate, aim_at_world, footprint, follow
 
 Names are imported lazily, so ``import ptzcal`` stays cheap.
 """
@@ -32,6 +33,14 @@ _LAZY = {
     "aim": "geometry.aim:aim",
     "predict": "geometry.aim:predict",
     "slew_time": "geometry.kinematics:slew_time",
+    "register": "world:register",
+    "locate": "world:locate",
+    "footprint": "world:footprint_of",
+    "aim_at_world": "world:aim_at_world",
+    "follow": "world:follow_track",
+    "Mount": "geometry.world:Mount",
+    "fit_mount": "geometry.mount_fit:fit_mount",
+    "project_world": "geometry.world:project",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -116,8 +116,6 @@ def follow(intrinsics, mount: Mount, t_track, world_track, max_rate, max_accel, 
 
     ``tilt_range`` (min, max) radians: the desired tilt is clipped to it (the target leaves the centre there).
     """
-    from .camera import Intrinsics  # noqa: F401 - the intrinsics are validated by project()
-
     dt = as_positive(dt, "time step dt", "seconds")
     v, a = _limits(max_rate, "max rate"), _limits(max_accel, "max acceleration")
     tt = as_finite(t_track, "track times")

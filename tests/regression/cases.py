@@ -89,6 +89,15 @@ CASES: list[Case] = [
     Case("fleet_check", ("fleet", "check", "fleet/manifest.csv", "-o", "fleet_report.csv", "--engine", "inprocess"),
          produces=("fleet_report.csv",)),
     Case("fleet_summary", ("fleet", "summary", "fleet_report.csv", "--threshold", "0.2")),
+    # ---- the camera in its world (world_obs.txt: 16 sightings of 6 surveyed points at 4 poses, 0.3 px noise;
+    # committed by hand, as in docs/world.md)
+    Case("register", ("register", "world_obs.txt", "--intrinsics", "world_camera.yaml", "--origin", "48.137",
+                      "11.575", "520", "-o", "world_mounted.yaml"), produces=("world_mounted.yaml",)),
+    Case("locate", ("locate", "1200", "800", "--intrinsics", "world_mounted.yaml", "--pan", "-10", "--tilt", "-20")),
+    Case("footprint", ("footprint", "--intrinsics", "world_mounted.yaml", "--pan", "-10", "--tilt", "-5",
+                       "--max-range", "200", "--samples", "6", "--world-frame", "--format", "yaml")),
+    Case("center_world", ("center", "--world", "30", "25", "0", "--intrinsics", "world_mounted.yaml", "--pan", "-10",
+                          "--tilt", "-20", "--max-rate", "100", "--max-accel", "100")),
     # ---- calibrate from Zhang's published corner files (real data, small)
     Case("calibrate_zhang", ("calibrate", *ZHANG, "--model-points", "{data}/zhang/Model.txt", "--image-size",
                              "640x480", "--dist-model", "k1k2"), needs_data=True),

@@ -42,6 +42,7 @@ cases:
   fleet_summary: *iterative
   pan_images_known_focal: *iterative
   calibrate_zhang: *iterative
+  register: *iterative  # scipy least squares (its step tolerance), from solvePnPRansac's start
   synth_pair:
     # rendered PNGs: the mean absolute difference of the 8-bit pixel values (bilinear warps may round
     # differently on another OpenCV build; a wrong homography moves it by tens of levels)
