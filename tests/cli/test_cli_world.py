@@ -192,3 +192,58 @@ def test_border_pixels_helper_is_on_the_border():
     uv = border_pixels(np.linspace(0, 4, 9), (10, 5))
     assert np.all(np.isclose(uv[:, 0], -0.5) | np.isclose(uv[:, 0], 9.5) | np.isclose(uv[:, 1], -0.5)
                    | np.isclose(uv[:, 1], 4.5))
+
+
+def test_register_device_units_and_a_zoom_column(runner, cli, tmp_path, rng):
+    """Rows in device units with an 8th zoom column: each row's intrinsics from the zoom table."""
+    model = {"image_width": 1920, "image_height": 1080,
+             "ptz": {"pan": {"scale_deg_per_unit": 180.0, "offset_deg": 2.0, "direction": -1},
+                     "tilt": {"scale_deg_per_unit": 90.0, "offset_deg": -1.0},
+                     "zoom": [{"zoom": 0, "fx": 1500, "fy": 1500, "ox": 959.5, "oy": 539.5},
+                              {"zoom": 1, "fx": 6000, "fy": 6000, "ox": 961.0, "oy": 538.0}]}}
+    (tmp_path / "model.yaml").write_text(yaml.safe_dump(model))
+    from ptzcal.io.camera_files import load_model as load
+
+    m = load(tmp_path / "model.yaml")
+    rows = []
+    for z in (0.0, 0.5, 1.0):
+        cam = m.intrinsics_at(z)
+        X = np.column_stack([rng.uniform(-40, 60, 12), rng.uniform(-30, 70, 12), rng.uniform(0, 3, 12)])
+        pan0, tilt0 = aim_at_world(TRUTH, X[:4])
+        for p, t in zip(pan0, tilt0, strict=True):  # four poses per zoom
+            pr = project(cam, TRUTH, p, t, X)
+            k = pr.in_view
+            dev_p = m.pan_units.device_from_deg(np.degrees(p))
+            dev_t = m.tilt_units.device_from_deg(np.degrees(t))
+            rows += [[dev_p, dev_t, *uv, *x, z] for uv, x in zip(pr.pixels[k], X[k], strict=True)]
+    np.savetxt(tmp_path / "obs.txt", np.array(rows), fmt="%.12g")
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "model.yaml"),
+                            "--units", "device", "-o", str(tmp_path / "m.yaml")])
+    assert r.exit_code == 0, r.output
+    got = load(tmp_path / "m.yaml")
+    assert np.abs(got.mount.position - TRUTH.position).max() < 1e-4 and len(got.zoom_table) == 2
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "model.yaml"),
+                            "--units", "device", "--zoom", "0", "-o", str(tmp_path / "m2.yaml")])
+    assert r.exit_code == 1 and "zoom column" in r.stderr
+
+
+def test_lonlat_without_pyproj_says_how_to_install(monkeypatch):
+    import sys
+
+    from ptzcal.errors import InputError
+    from ptzcal.world import lonlat_from_world
+
+    monkeypatch.setitem(sys.modules, "pyproj", None)
+    with pytest.raises(InputError, match=r"pip install 'ptzcal\[geo\]'"):
+        lonlat_from_world((48.0, 11.0, 500.0), [[0.0, 0.0, 0.0]])
+
+
+def test_lonlat_matches_a_small_offset():
+    pytest.importorskip("pyproj")
+    from ptzcal.world import lonlat_from_world
+
+    ll = lonlat_from_world((48.0, 11.0, 500.0), [[0.0, 0.0, 0.0], [0.0, 1000.0, 0.0], [1000.0, 0.0, 0.0]])
+    assert np.allclose(ll[0], [11.0, 48.0, 500.0], atol=1e-9)
+    assert ll[1, 1] > 48.0 and np.isclose(ll[1, 0], 11.0, atol=1e-9)  # north: latitude grows
+    assert ll[2, 0] > 11.0  # east: longitude grows
+    assert np.isclose((ll[1, 1] - 48.0) * 111_200, 1000, rtol=0.01)
