@@ -149,7 +149,15 @@ def register(observations, camera, *, units: str = "deg", zoom=None, threshold_p
         raise exc.with_source(source) if source else exc from None
     mount = _with_origin(fit.mount, origin)
     _warn_fit(fit, source)
+    _warn_replaced(model)
     return Registration(model=model.replace(mount=mount), fit=fit)
+
+
+def _warn_replaced(model: PTZModel) -> None:
+    if model.mount is not None:
+        old = np.round(model.mount.position, 3).tolist()
+        warnings.warn(f"{model.source or 'the camera'}: its mount (position {old} m) is replaced by the new "
+                      "registration", PtzcalWarning, stacklevel=3)
 
 
 def _observations(observations, model, units, zoom, source) -> Observations:
@@ -208,6 +216,7 @@ def register_from_camera_matrix(matrix, camera, pan: float, tilt: float, points=
     warnings.warn("a mount from one camera matrix has no standard errors (register from observations at several "
                   "poses for them)", PtzcalWarning, stacklevel=2)
     mount = _with_origin(mount_from_camera_matrix(d.rotation, d.camera_center, pan, tilt), origin)
+    _warn_replaced(model)
     return Registration(model=model.replace(mount=mount), fit=None)
 
 

@@ -247,3 +247,9 @@ def test_lonlat_matches_a_small_offset():
     assert ll[1, 1] > 48.0 and np.isclose(ll[1, 0], 11.0, atol=1e-9)  # north: latitude grows
     assert ll[2, 0] > 11.0  # east: longitude grows
     assert np.isclose((ll[1, 1] - 48.0) * 111_200, 1000, rtol=0.01)
+
+
+def test_registering_a_mounted_file_again_warns(runner, cli, mounted, tmp_path):
+    r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(mounted), "-o",
+                            str(tmp_path / "again.yaml")])
+    assert r.exit_code == 0 and "is replaced" in r.stderr
