@@ -96,6 +96,9 @@ CASES: list[Case] = [
     Case("locate", ("locate", "1200", "800", "--intrinsics", "world_mounted.yaml", "--pan", "-10", "--tilt", "-20")),
     Case("footprint", ("footprint", "--intrinsics", "world_mounted.yaml", "--pan", "-10", "--tilt", "-5",
                        "--max-range", "200", "--samples", "6", "--world-frame", "--format", "yaml")),
+    Case("follow", ("follow", "world_track.txt", "--intrinsics", "world_mounted.yaml", "--max-rate", "60,40",
+                    "--max-accel", "80,60", "--dt", "0.1", "--pan", "-40", "--tilt", "-10", "-o", "world_follow.csv"),
+         produces=("world_follow.csv",)),
     Case("center_world", ("center", "--world", "30", "25", "0", "--intrinsics", "world_mounted.yaml", "--pan", "-10",
                           "--tilt", "-20", "--max-rate", "100", "--max-accel", "100")),
     # ---- calibrate from Zhang's published corner files (real data, small)
