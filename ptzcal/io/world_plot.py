@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..drawing import _fmt, nice_ticks
 from .atomic import write_png
-from .plot import _fmt, nice_ticks
 
 _BLUE, _RED, _GREEN, _GREY, _BLACK = (200, 90, 20), (40, 40, 220), (40, 160, 40), (200, 200, 200), (0, 0, 0)
 
