@@ -43,6 +43,7 @@ from .geometry.camera import (  # the distortion table and its check live with I
     distortion_model_for,
 )
 from .geometry.validate import MAX_IMAGE_SIDE  # image width / height in pixels: one limit for model and geometry
+from .geometry.world import Mount
 
 __all__ = ["DISTORTION_MODELS", "MAX_IMAGE_SIDE", "PTZModel", "UnitMapping", "ZoomStep", "check_camera_values",
            "distortion_model_for", "model_from_intrinsics"]
@@ -296,11 +297,8 @@ class ZoomStep:
 
 def _check_mount(mount, source) -> None:
     """InputError unless ``mount`` is None or a :class:`ptzcal.geometry.world.Mount`."""
-    if mount is not None:
-        from .geometry.world import Mount
-
-        if not isinstance(mount, Mount):
-            raise InputError(f"mount must be a Mount, got {type(mount).__name__}", source=source, key="mount")
+    if mount is not None and not isinstance(mount, Mount):
+        raise InputError(f"mount must be a Mount, got {type(mount).__name__}", source=source, key="mount")
 
 
 @dataclass(frozen=True)

@@ -20,12 +20,13 @@ PyYAML cannot read OpenCV's header and tag by itself: :func:`parse_opencv_yaml` 
 from __future__ import annotations
 
 import re
+import warnings
 from datetime import datetime, timezone
 
 import numpy as np
 
 from .. import __version__
-from ..errors import InputError
+from ..errors import InputError, PtzcalWarning
 from ..geometry.camera import DISTORTION_MODELS, Intrinsics, distortion_model_for
 from ..model import (
     MAX_IMAGE_SIDE,
@@ -37,6 +38,7 @@ from ..model import (
     model_from_intrinsics,
 )
 from .atomic import write_text
+from .mount_file import mapping_from_mount, mount_from_mapping
 from .output import dumps, to_builtin
 from .text import count_value, get_array, integer_value, parse_mapping, read_text, source_name
 
@@ -507,8 +509,6 @@ def model_from_mapping(data: dict, source: str) -> PTZModel:
 
 def _mount(data: dict, source: str):
     """The ``mount`` block (ptzcal register), validated by :func:`ptzcal.io.mount_file.mount_from_mapping`."""
-    from .mount_file import mount_from_mapping
-
     return mount_from_mapping(data.get("mount"), source)
 
 
@@ -585,8 +585,6 @@ def mapping_from_model(model_or_intrinsics, zoom=None, extrapolate: bool = False
     if m.provenance:
         out["provenance"] = dict(m.provenance)
     if m.mount is not None:
-        from .mount_file import mapping_from_mount
-
         out["mount"] = mapping_from_mount(m.mount)
     out.update({k: v for k, v in m.extra.items() if k not in out and k != "zoom"})
     return to_builtin(out)
@@ -603,10 +601,6 @@ def _camera_at(model_or_intrinsics, zoom, extrapolate) -> tuple[PTZModel, Intrin
         raise InputError("this format holds one camera and the model has a zoom table: give --zoom",
                          source=m.source)
     if m.mount is not None:  # not silently dropped: these formats have no place for it
-        import warnings
-
-        from ..errors import PtzcalWarning
-
         warnings.warn("the camera's mount (position and orientation in the world) is not written: OpenCV and ROS "
                       "camera files have no place for it (the ptzcal format keeps it)", PtzcalWarning, stacklevel=3)
     return m, m.intrinsics_at(zoom, extrapolate=extrapolate)
