@@ -1,0 +1,281 @@
+"""Coarse-to-fine correspondences of a camera turning about its centre, and the Lucas-Kanade tracker they share.
+
+``ptzcal pan`` (default ``--features lk``) and ``ptzcal track`` both use this module:
+
+1. **Coarse**: ORB keypoints on images downscaled so that the longer side is at most ``COARSE_MAX_SIDE`` px,
+   Hamming nearest neighbours with Lowe's ratio test and a cross-check, and a robust homography
+   (``cv2.findHomography``, USAC MAGSAC) in full-resolution pixels (:func:`coarse_homography`).
+2. **Fine**: corners of image 1 at full resolution (``cv2.goodFeaturesToTrack``, spread over the frame),
+   image 2 warped into image 1's frame by the coarse homography (``W(x) = I2(H x)``), pyramidal Lucas-Kanade
+   (``cv2.calcOpticalFlowPyrLK``) from image 1 to W and back (forward-backward check), and the sub-pixel
+   match ``x2 = H (x1 + d)`` (:func:`refine_correspondences`). Warping first removes the local scale, shear and
+   rotation that a rotation of several degrees gives each LK window: the window then only translates by a
+   fraction of a pixel, the case LK solves without bias.
+
+The rotation fit on these correspondences is :func:`ptzcal.geometry.rotation_fit.fit_rotation`.
+
+Example
+-------
+>>> import numpy as np
+>>> from ptzcal.synth.pair import render_views
+>>> rng = np.random.default_rng(0)
+>>> img = (rng.random((240, 320)) * 255).astype(np.uint8)
+>>> import cv2
+>>> img = cv2.GaussianBlur(img, (0, 0), 2.0)
+>>> v1, v2, truth = render_views(img, np.radians(3.0), 0.0, 300.0)
+>>> m = match_coarse_to_fine(v1, v2)
+>>> len(m.pts1) > 50
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import EstimationError
+
+#: coarse step: longest image side (px) the ORB detection runs at, and its keypoint budget
+COARSE_MAX_SIDE = 640
+COARSE_FEATURES = 1200
+COARSE_RATIO = 0.8
+#: MAGSAC threshold of the coarse homography, in full-resolution pixels
+COARSE_THRESHOLD_PX = 3.0
+#: fewest coarse inliers for the coarse homography to be trusted (below: the caller falls back to SIFT)
+MIN_COARSE_INLIERS = 40
+#: fine step: corner budget, their spacing (px) and quality (fraction of the best corner's response)
+FINE_CORNERS = 2000
+FINE_MIN_DISTANCE_PX = 12
+FINE_QUALITY = 0.005
+#: Lucas-Kanade window (px), pyramid levels and the forward-backward limit (px)
+LK_WINDOW = 15
+LK_LEVELS = 2
+FB_MAX_PX = 0.1
+#: refinement passes of the fine step (see refine_correspondences)
+LK_PASSES = 3
+#: fewest fine correspondences accepted (below: the caller falls back to SIFT)
+MIN_FINE_MATCHES = 60
+
+
+@dataclass
+class Correspondences:
+    """Matched pixels of a pair: ``pts1``, ``pts2`` (N, 2) full-resolution pixels; ``H`` the homography used to
+    predict them (image 1 to image 2); ``coarse_pts1``, ``coarse_pts2`` the coarse matches (M, 2), full-resolution
+    pixels, with their MAGSAC inlier mask ``coarse_mask``; ``fb_px`` (N,) forward-backward errors."""
+
+    pts1: np.ndarray
+    pts2: np.ndarray
+    H: np.ndarray
+    coarse_pts1: np.ndarray
+    coarse_pts2: np.ndarray
+    coarse_mask: np.ndarray
+    fb_px: np.ndarray
+
+
+def downscale(gray: np.ndarray, max_side: int = COARSE_MAX_SIDE) -> tuple[np.ndarray, float]:
+    """``gray`` resized (INTER_AREA) so that its longer side is at most ``max_side``, and the factor s
+    (full-resolution pixel ``x_full = (x + 0.5) s - 0.5``); s = 1 and the image itself when already small."""
+    import cv2
+
+    h, w = gray.shape[:2]
+    if max(h, w) <= max_side:
+        return gray, 1.0
+    s = max(h, w) / max_side
+    small = cv2.resize(gray, (round(w / s), round(h / s)), interpolation=cv2.INTER_AREA)
+    return small, w / small.shape[1]
+
+
+def orb_features(gray: np.ndarray, max_features: int = COARSE_FEATURES, max_side: int = COARSE_MAX_SIDE):
+    """ORB keypoints of ``gray`` at reduced resolution: ``(points (N, 2) full-resolution px, descriptors (N, 32))``."""
+    import cv2
+
+    small, s = downscale(gray, max_side)
+    kps, desc = cv2.ORB_create(nfeatures=max_features, fastThreshold=10).detectAndCompute(small, None)
+    if desc is None or len(kps) < 2:
+        return np.zeros((0, 2)), np.zeros((0, 32), np.uint8)
+    pts = cv2.KeyPoint_convert(kps).astype(np.float64)
+    return (pts + 0.5) * s - 0.5, desc
+
+
+def match_binary(desc1: np.ndarray, desc2: np.ndarray, ratio: float = COARSE_RATIO) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``(i1, i2)`` of Hamming matches passing Lowe's ratio test and a cross-check (mutual nearest)."""
+    import cv2
+
+    if len(desc1) < 2 or len(desc2) < 2:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+    knn = bf.knnMatch(desc1, desc2, k=2)
+    fwd = np.array([(m[0].trainIdx, m[0].distance, m[1].distance) if len(m) == 2 else (-1, 0, 1) for m in knn])
+    back = np.array([m.trainIdx for m in bf.match(desc2, desc1)])
+    i1 = np.flatnonzero((fwd[:, 0] >= 0) & (fwd[:, 1] < ratio * fwd[:, 2]))
+    i2 = fwd[i1, 0].astype(np.intp)
+    mutual = back[i2] == i1
+    return i1[mutual], i2[mutual]
+
+
+def coarse_homography(gray1: np.ndarray, gray2: np.ndarray, max_side: int = COARSE_MAX_SIDE,
+                      max_features: int = COARSE_FEATURES):
+    """Robust homography (image 1 to image 2, full-resolution pixels) from ORB matches at reduced resolution.
+
+    Returns ``(H or None, pts1 (M, 2), pts2 (M, 2), inlier mask (M,))``; H is None when fewer than
+    ``MIN_COARSE_INLIERS`` matches agree on one (the caller then falls back to full-resolution SIFT).
+    """
+    import cv2
+
+    (p1, d1), (p2, d2) = (orb_features(g, max_features, max_side) for g in (gray1, gray2))
+    i1, i2 = match_binary(d1, d2)
+    x1, x2 = p1[i1], p2[i2]
+    mask = np.zeros(len(x1), bool)
+    if len(x1) < MIN_COARSE_INLIERS:
+        return None, x1, x2, mask
+    c = np.array([gray1.shape[1] - 1, gray1.shape[0] - 1]) / 2.0
+    try:
+        Hc, m = cv2.findHomography(x1 - c, x2 - c, cv2.USAC_MAGSAC, COARSE_THRESHOLD_PX, maxIters=5000,
+                                   confidence=0.9999)
+    except cv2.error:
+        return None, x1, x2, mask
+    if Hc is None or m is None or not np.all(np.isfinite(Hc)):
+        return None, x1, x2, mask
+    mask = m.ravel().astype(bool)
+    if mask.sum() < MIN_COARSE_INLIERS:
+        return None, x1, x2, mask
+    T = np.array([[1.0, 0, c[0]], [0, 1, c[1]], [0, 0, 1]])
+    H = T @ Hc @ np.linalg.inv(T)
+    return H / H[2, 2], x1, x2, mask
+
+
+def good_corners(gray: np.ndarray, max_corners: int = FINE_CORNERS, min_distance_px: float = FINE_MIN_DISTANCE_PX,
+                 quality: float = FINE_QUALITY, mask: np.ndarray | None = None) -> np.ndarray:
+    """Shi-Tomasi corners (N, 2) of ``gray`` (integer pixel positions, strongest first)."""
+    import cv2
+
+    c = cv2.goodFeaturesToTrack(gray, max_corners, quality, min_distance_px, mask=mask, blockSize=7)
+    return np.zeros((0, 2)) if c is None else c.reshape(-1, 2).astype(np.float64)
+
+
+def lk_track(gray1, gray2, pts1: np.ndarray, guess2: np.ndarray | None = None, levels: int = LK_LEVELS,
+             window: int = LK_WINDOW, fb_max_px: float = FB_MAX_PX):
+    """Forward-backward checked pyramidal Lucas-Kanade from image 1 to image 2.
+
+    ``gray1``, ``gray2``: uint8 images (OpenCV's Python binding takes no prebuilt pyramid); ``pts1`` (N, 2);
+    ``guess2`` (N, 2) predicted positions in image 2 (default ``pts1``). Returns
+    ``(pts2 (N, 2), ok (N,), fb_px (N,))`` where ``ok`` marks points tracked both ways whose backward track
+    returns within ``fb_max_px`` of ``pts1``.
+    """
+    import cv2
+
+    p1 = np.ascontiguousarray(pts1, np.float32).reshape(-1, 1, 2)
+    if len(p1) == 0:
+        return np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0)
+    g2 = p1.copy() if guess2 is None else np.ascontiguousarray(guess2, np.float32).reshape(-1, 1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 0.003)
+    kw = dict(winSize=(window, window), maxLevel=levels, criteria=crit, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, g2.copy(), **kw)
+    q1, st_b, _ = cv2.calcOpticalFlowPyrLK(gray2, gray1, p2, p1.copy(), **kw)
+    fb = np.linalg.norm((q1 - p1).reshape(-1, 2), axis=1).astype(np.float64)
+    ok = (st.ravel() == 1) & (st_b.ravel() == 1) & np.isfinite(fb) & (fb <= fb_max_px)
+    return p2.reshape(-1, 2).astype(np.float64), ok, fb
+
+
+def lk_forward(gray1, gray2, pts1: np.ndarray, window: int = LK_WINDOW):
+    """One-level Lucas-Kanade of ``pts1`` (N, 2) from image 1 to image 2 (a refinement of an already good
+    prediction): ``(pts2 (N, 2), ok (N,))``."""
+    import cv2
+
+    p1 = np.ascontiguousarray(pts1, np.float32).reshape(-1, 1, 2)
+    if len(p1) == 0:
+        return np.zeros((0, 2)), np.zeros(0, bool)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.001)
+    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, None, winSize=(window, window), maxLevel=0,
+                                         criteria=crit)
+    return p2.reshape(-1, 2).astype(np.float64), st.ravel() == 1
+
+
+def _transfer(H, pts):
+    xh = np.concatenate([pts, np.ones((len(pts), 1))], axis=1) @ np.asarray(H, dtype=np.float64).T
+    return xh[:, :2] / xh[:, 2:3]
+
+
+def corners_for_tracking(gray: np.ndarray, max_corners: int = FINE_CORNERS, max_side: int = COARSE_MAX_SIDE,
+                         min_distance_px: float = FINE_MIN_DISTANCE_PX) -> np.ndarray:
+    """Shi-Tomasi corners of ``gray`` detected at reduced resolution (4x cheaper at 1280x960), spread at least
+    ``min_distance_px`` full-resolution pixels apart, returned at whole full-resolution pixels (N, 2): image 1's
+    patch is then read without interpolation, and only image 2 is resampled."""
+    small, s = downscale(gray, max_side)
+    c = good_corners(small, max_corners, max(1.0, min_distance_px / s))
+    return np.rint((c + 0.5) * s - 0.5)
+
+
+def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,
+                           passes: int = LK_PASSES, margin_px: float = LK_WINDOW):
+    """Sub-pixel matches of image 1's corners in image 2, predicted by the homography ``H`` (image 1 to 2).
+
+    Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic), tracks the corners from image 1
+    to W by Lucas-Kanade and maps them back, ``x2 = H (x1 + d)``; the next pass predicts with the homography of
+    these matches (MAGSAC inliers of the first pass, least squares after). The first pass is pyramidal and
+    forward-backward checked (:func:`lk_track`); later passes track the kept corners forward at full resolution
+    only. Why several passes: Lucas-Kanade's bilinear interpolation biases a sub-pixel displacement d towards
+    whole pixels ("pixel locking", about 0.5 d here); with the coarse prediction d is a smooth field of a few
+    tenths of a pixel and that bias does not average out (0.02 px, 1e-3 deg of rotation, after one pass). Each
+    pass shrinks the displacement, and so the bias, by about half (its sign alternates); ``LK_PASSES`` = 3
+    leaves about 1e-3 px (0.02, 0.007, 0.001 px mean bias measured on a 1280x960 render).
+    Corners whose prediction falls within ``margin_px`` of image 2's border are dropped.
+    Returns ``(pts1, pts2, fb_px, H)``; ``fb_px`` is the first pass's forward-backward error.
+    """
+    import cv2
+
+    h, w = gray1.shape[:2]
+    x1 = corners_for_tracking(gray1) if corners1 is None else np.asarray(corners1, dtype=np.float64)
+    lim = np.array([gray2.shape[1] - 1 - margin_px, gray2.shape[0] - 1 - margin_px])
+    fb = np.zeros(len(x1))
+    for k in range(passes):
+        pred = _transfer(H, x1)
+        inside = np.all((pred >= margin_px) & (pred <= lim), axis=1)
+        x1, fb = x1[inside], fb[inside]
+        warped = cv2.warpPerspective(gray2, np.asarray(H, dtype=np.float64), (w, h),
+                                     flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+        if k == 0:
+            xw, ok, fb = lk_track(gray1, warped, x1)
+        else:
+            xw, ok = lk_forward(gray1, warped, x1)
+        x1, x2, fb = x1[ok], _transfer(H, xw[ok]), fb[ok]
+        if k + 1 == passes or len(x1) < MIN_FINE_MATCHES:
+            break
+        if k == 0:
+            Hn, m = cv2.findHomography(x1, x2, cv2.USAC_MAGSAC, 1.0, maxIters=2000, confidence=0.999)
+            if Hn is None or m is None or not np.all(np.isfinite(Hn)):
+                break
+            m = m.ravel().astype(bool)
+            x1, x2, fb = x1[m], x2[m], fb[m]
+        Hn, _ = cv2.findHomography(x1, x2, 0)
+        if Hn is None or not np.all(np.isfinite(Hn)):
+            break
+        H = Hn / Hn[2, 2]
+    return x1, x2, fb, H
+
+
+def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | None = None,
+                         strict: bool = False) -> Correspondences | None:
+    """Coarse ORB homography, then Lucas-Kanade correspondences at full resolution (module docstring).
+
+    Returns None when the coarse step finds fewer than ``MIN_COARSE_INLIERS`` consistent matches or the fine
+    step fewer than ``MIN_FINE_MATCHES`` (the caller falls back to full-resolution SIFT); with ``strict`` it
+    raises EstimationError instead.
+    """
+    H, c1, c2, cmask = coarse_homography(gray1, gray2)
+    if H is None:
+        if strict:
+            raise EstimationError(f"too few coarse matches ({int(cmask.sum())} consistent of {len(c1)})",
+                                  source=source)
+        return None
+    x1, x2, fb, H = refine_correspondences(gray1, gray2, H)
+    if len(x1) < MIN_FINE_MATCHES:
+        if strict:
+            raise EstimationError(f"too few Lucas-Kanade correspondences ({len(x1)})", source=source)
+        return None
+    return Correspondences(x1, x2, H, c1, c2, cmask, fb)
+
+
+__all__ = ["Correspondences", "coarse_homography", "good_corners", "lk_forward", "lk_track", "match_binary",
+           "match_coarse_to_fine", "orb_features", "refine_correspondences"]

@@ -1,0 +1,79 @@
+"""Coarse-to-fine correspondences (ptzcal.matching) on rendered pairs of a real photograph, with the true homography."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal import matching
+from ptzcal.errors import EstimationError
+from ptzcal.geometry.rotation_fit import transfer
+from tests.conftest import data_path
+
+W, H = 960, 720
+F = 900.0
+
+
+@pytest.fixture(scope="module")
+def pair():
+    """Both views of a head turning pan 6, tilt -2.5 deg from tilt 4 over a real photograph (f 900 px)."""
+    import cv2
+
+    from ptzcal.synth.pair import crop_resize, render_views
+
+    photo = crop_resize(cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")), cv2.IMREAD_GRAYSCALE), W, H)
+    v1, v2, truth = render_views(photo, np.radians(6.0), np.radians(-2.5), F, np.radians(4.0))
+    return v1, v2, np.asarray(truth["homography"])
+
+
+def test_coarse_homography_is_within_a_pixel(pair):
+    v1, v2, H_true = pair
+    H, x1, x2, mask = matching.coarse_homography(v1, v2)
+    assert H is not None and mask.sum() >= matching.MIN_COARSE_INLIERS
+    grid = np.stack(np.meshgrid(np.linspace(100, W - 100, 7), np.linspace(100, H - 100, 5)), -1).reshape(-1, 2)
+    assert np.max(np.linalg.norm(transfer(H, grid) - transfer(H_true, grid), axis=1)) < 1.5
+
+
+def test_fine_correspondences_are_sub_pixel_and_spread(pair):
+    v1, v2, H_true = pair
+    m = matching.match_coarse_to_fine(v1, v2)
+    assert m is not None and len(m.pts1) >= 300
+    err = np.linalg.norm(m.pts2 - transfer(H_true, m.pts1), axis=1)
+    # Lucas-Kanade after the warp: hundredths of a pixel (SIFT on the same pair: about 0.1 px)
+    assert np.median(err) < 0.03 and np.percentile(err, 99) < 0.2
+    assert np.all(m.fb_px <= matching.FB_MAX_PX)
+    # corners at whole pixels of image 1 (read without interpolation), spread over the frame
+    assert np.array_equal(m.pts1, np.rint(m.pts1))
+    assert np.ptp(m.pts1[:, 0]) > 0.7 * W and np.ptp(m.pts1[:, 1]) > 0.7 * H
+
+
+def test_second_pass_removes_the_pixel_locking_bias(pair):
+    # with the coarse homography alone, every window moves by a similar fraction of a pixel and LK's bilinear
+    # interpolation biases them alike; later passes (predicted by the previous pass's homography) shrink it
+    v1, v2, H_true = pair
+    H, *_ = matching.coarse_homography(v1, v2)
+    bias = []
+    for passes in (1, matching.LK_PASSES):
+        x1, x2, _, _ = matching.refine_correspondences(v1, v2, H, passes=passes)
+        bias.append(np.linalg.norm(np.mean(x2 - transfer(H_true, x1), axis=0)))
+    assert bias[1] < 0.25 * bias[0] and bias[1] < 0.004, bias
+
+
+def test_featureless_or_unrelated_images_give_none_or_refuse(pair):
+    v1, _, _ = pair
+    blank = np.full_like(v1, 128)
+    assert matching.match_coarse_to_fine(v1, blank) is None
+    with pytest.raises(EstimationError, match="too few coarse matches"):
+        matching.match_coarse_to_fine(v1, blank, strict=True, source="b.png")
+
+
+def test_lk_track_forward_backward_check_flags_lost_points(pair):
+    v1, _, _ = pair
+    rng = np.random.default_rng(4)
+    pts = rng.uniform([50, 50], [W - 50, H - 50], (200, 2))
+    shifted = np.roll(v1, (3, -2), axis=(0, 1))          # the whole image moved by (-2, +3) px
+    p2, ok, fb = matching.lk_track(v1, shifted, pts)
+    assert ok.mean() > 0.8
+    np.testing.assert_allclose(np.median(p2[ok] - pts[ok], axis=0), [-2.0, 3.0], atol=0.02)
+    noise = rng.integers(0, 255, v1.shape, dtype=np.uint8)  # nothing to track: most points fail the check
+    assert matching.lk_track(v1, noise, pts)[1].mean() < 0.2
