@@ -1,20 +1,32 @@
-"""Benchmark of ``ptzcal pan`` on rendered pairs of real photographs, against OpenCV's Stitcher.
+"""Benchmark of ``ptzcal pan``: default (coarse-to-fine) and ``--features sift`` against OpenCV's Stitcher.
 
-Pairs: 1280x960 centre crops of real photographs, seen by a virtual camera with f = 1100 px half-way
-between two poses a known pan and tilt apart; both views rendered from the crop with the exact
-``K R K^-1`` and the same Lanczos-4 interpolation (``ptzcal.synth.pair.render_views``; rendering only
-view 2 and comparing it with the original pixels biases every estimator: docs/pan.md). Accuracy against
-that truth: pan/tilt errors (degrees), the angle of ``R_est^T R_true``, and the focal error (%).
-OpenCV: ``cv2.Stitcher_create(cv2.Stitcher_PANORAMA)``, ``estimateTransform([img1, img2])``,
+Pairs: 1280x960 centre crops of four real photographs, each seen by a virtual camera with f = 1100 px half-way
+between two poses a known pan and tilt apart (4 moves: 16 pairs); both views rendered from the crop with the
+exact ``K R K^-1`` and the same Lanczos-4 interpolation (``ptzcal.synth.pair.render_views``). Accuracy against
+that truth: pan/tilt errors with K known (degrees), and self-calibrated: the angle of ``R_est^T R_true`` and the
+focal error (% of f). OpenCV: ``cv2.Stitcher_create(cv2.Stitcher_PANORAMA)``, ``estimateTransform``,
 ``cameras()``; its focal is in work-scale pixels, rescaled by ``workScale()``; its camera R is
-camera-to-panorama, so the relative rotation is ``R12 = R_2^T R_1``. Times are best of repeats,
-in the same run, on the same machine (best of 3).
+camera-to-panorama, so ``R12 = R_2^T R_1`` (benchmarks/stitcher_pair.py).
+
+Times, in the same run, interleaved pair by pair, best of 3 (``--quick``: 1):
+- in-process: the library call on images already in memory (``estimate_rotation``; the Stitcher's
+  ``estimateTransform``);
+- whole process: what a user runs, ``python -m ptzcal pan A.png B.png --tilt T --format json`` against
+  ``python benchmarks/stitcher_pair.py A.png B.png`` (interpreter start, imports, reading the PNGs included).
+Real pairs from ../shared/data (no truth): sf-pair and panorama-outdoor1 1-2 / 2-3 must be estimated and
+alcatraz refused (the camera moved), by both pipelines; the table shows what each returned and which path ran.
+The import check runs the default ``pan`` once under ``python -X importtime`` and counts scipy modules.
 
 Run: ``python -m benchmarks.bench_pan [--quick]``.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -22,41 +34,47 @@ import numpy as np
 
 from benchmarks.common import best_time, main
 
-DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT.parent / "shared" / "data"
 PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("alcatraz-pair", "alcatraz1.jpg"),
           ("panorama-outdoor1", "img2.jpg"), ("merton1", "images", "001.jpg")]
 MOVES = [(5.0, 0.0, 0.0), (-10.0, 3.0, 10.0), (2.0, -6.0, 0.0), (15.0, 5.0, -10.0)]  # pan, tilt, first tilt (deg)
+REAL = [("sf-pair", "San_Francisco_2315.jpg", "San_Francisco_2316.jpg", "estimated"),
+        ("panorama-outdoor1", "img1.jpg", "img2.jpg", "estimated"),
+        ("panorama-outdoor1", "img2.jpg", "img3.jpg", "estimated"),
+        ("alcatraz-pair", "alcatraz1.jpg", "alcatraz2.jpg", "refused")]
 F = 1100.0
 W, H = 1280, 960
+STITCHER = Path(__file__).resolve().parent / "stitcher_pair.py"
 
 
-def _pairs(quick: bool):
+def _pairs(quick: bool, folder: Path):
     import cv2
 
+    from ptzcal.io.images import read_image
     from ptzcal.synth.pair import crop_resize, render_views
 
     out = []
     photos = [p for p in PHOTOS if DATA.joinpath(*p).exists()]
     for k, parts in enumerate(photos[:2] if quick else photos):
         color = crop_resize(cv2.imread(str(DATA.joinpath(*parts))), W, H)
-        for pan, tilt, t1 in (MOVES[k % 2::2] if quick else MOVES):
+        for m, (pan, tilt, t1) in enumerate(MOVES[k % 2::2] if quick else MOVES):
             v1, v2, truth = render_views(color, np.radians(pan), np.radians(tilt), F, np.radians(t1))
+            files = [folder / f"{parts[0]}_{m}_{v}.png" for v in (1, 2)]
+            for f, v in zip(files, (v1, v2), strict=True):
+                cv2.imwrite(str(f), v)
+            # gray as the CLI reads the PNGs (cv2.imread's conversion differs from cvtColor in the last bit)
             out.append(dict(name=f"{parts[0]} pan {pan:+g} tilt {tilt:+g} from {t1:+g}", img1=v1, img2=v2,
-                            gray1=cv2.cvtColor(v1, cv2.COLOR_BGR2GRAY), gray2=cv2.cvtColor(v2, cv2.COLOR_BGR2GRAY),
-                            pan=pan, tilt=tilt, tilt1=np.radians(t1), R=truth["R12"]))
+                            gray1=read_image(files[0]), gray2=read_image(files[1]),
+                            files=files, pan=pan, tilt=tilt, tilt1_deg=t1, tilt1=np.radians(t1), R=truth["R12"]))
     return out
 
 
-def stitcher(img1, img2):
-    import cv2
+def _stitcher(img1, img2):
+    sys.path.insert(0, str(STITCHER.parent))
+    from stitcher_pair import stitcher_rotation
 
-    st = cv2.Stitcher_create(cv2.Stitcher_PANORAMA)
-    status = st.estimateTransform([img1, img2])
-    if status != cv2.Stitcher_OK:
-        return None
-    cams = st.cameras()
-    R1, R2 = (np.asarray(c.R, dtype=np.float64) for c in cams)
-    return {"R12": R2.T @ R1, "focal": float(cams[0].focal) / st.workScale()}
+    return stitcher_rotation(img1, img2)
 
 
 def _errors(p, R12, focal=None):
@@ -68,66 +86,173 @@ def _errors(p, R12, focal=None):
             "focal_pct": None if focal is None else abs(focal - F) / F * 100}
 
 
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def _run(argv) -> tuple[float, subprocess.CompletedProcess]:
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
+    return time.perf_counter() - t0, proc
+
+
+def _pan_argv(a, b, tilt_deg=0.0, features=None):
+    argv = [sys.executable, "-m", "ptzcal", "pan", str(a), str(b), "--tilt", repr(float(tilt_deg)), "--format", "json"]
+    return argv + (["--features", features] if features else [])
+
+
+def _whole(argvs: dict, rep: int) -> dict:
+    """Best whole-process time of each command line, the commands interleaved in each repeat."""
+    best = {k: np.inf for k in argvs}
+    last = {}
+    for _ in range(rep):
+        for k, argv in argvs.items():
+            dt, proc = _run(argv)
+            best[k] = min(best[k], dt)
+            last[k] = proc
+    return {k: (best[k], last[k]) for k in argvs}
+
+
+def _one_pair(p, rep):
+    from ptzcal.features import estimate_rotation
+
+    t = {}
+    t["known"], fk = best_time(estimate_rotation, p["gray1"], p["gray2"], focal_px=F, tilt1=p["tilt1"], repeat=rep)
+    t["default"], fd = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], repeat=rep)
+    t["sift"], fs = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], features="sift",
+                              repeat=rep)
+    t["stitcher"], cv = best_time(_stitcher, p["img1"], p["img2"], repeat=rep)
+    whole = _whole({"default": _pan_argv(*p["files"], p["tilt1_deg"]),
+                    "sift": _pan_argv(*p["files"], p["tilt1_deg"], "sift"),
+                    "stitcher": [sys.executable, str(STITCHER), *map(str, p["files"])]}, rep)
+    for k, (_, proc) in whole.items():
+        if proc.returncode != 0:
+            raise RuntimeError(f"{k} on {p['name']} failed: {proc.stderr.strip()[-300:]}")
+    cli = json.loads(whole["default"][1].stdout)
+    if abs(cli["pan_deg"] - fd.pan_deg) > 1e-9 or abs(cli["focal_px"] - fd.focal_px) > 1e-6:
+        raise RuntimeError(f"CLI and library disagree on {p['name']}: {cli['pan_deg']} vs {fd.pan_deg}")
+    e = {"known": _errors(p, fk.R12), "default": _errors(p, fd.R12, fd.focal_px),
+         "sift": _errors(p, fs.R12, fs.focal_px), "stitcher": _errors(p, cv["R12"], cv["focal"]) if cv else None}
+    return t, {k: v[0] for k, v in whole.items()}, e, fd
+
+
+def _real(rep: int) -> list:
+    rows = []
+    for folder, a, b, expect in REAL:
+        if not (DATA / folder / a).exists():
+            continue
+        fa, fb = DATA / folder / a, DATA / folder / b
+        whole = _whole({"default": _pan_argv(fa, fb) + ["--model", "full"],
+                        "sift": _pan_argv(fa, fb, 0.0, "sift") + ["--model", "full"],
+                        "stitcher": [sys.executable, str(STITCHER), str(fa), str(fb)]}, rep)
+        row = [f"{folder} {a} {b} (expect: {expect})"]
+        for k in ("default", "sift", "stitcher"):
+            dt, proc = whole[k]
+            row += [dt, _summary(k, proc)]
+        rows.append(row)
+    return rows
+
+
+def _summary(kind: str, proc) -> str:
+    from ptzcal.geometry.rotations import rotvec_from_rotation
+
+    if proc.returncode != 0:
+        return "refused: " + (proc.stderr.strip().splitlines() or ["?"])[-1][:90]
+    d = json.loads(proc.stdout)
+    if kind == "stitcher":
+        if d is None:
+            return "failed (status != OK)"
+        angle = np.degrees(np.linalg.norm(rotvec_from_rotation(np.asarray(d["R12"]))))
+        return f"angle {angle:.3f} deg, f {d['focal']:.1f} px"
+    angle = np.degrees(np.linalg.norm(np.radians([d["pan_deg"], d["tilt_deg"], d.get("roll_deg", 0.0)])))
+    path = d.get("features", "?")
+    return f"angle {angle:.3f} deg, f {d['focal_px']:.1f} px, {d['inliers']} inliers, RMS {d['rms_px']:.2f} px ({path})"
+
+
+def _scipy_imports(p) -> tuple[int, float]:
+    """scipy modules imported by one default ``pan`` run, and the total import time (s), from -X importtime."""
+    argv = [sys.executable, "-X", "importtime", *_pan_argv(*p["files"], p["tilt1_deg"])[1:]]
+    _, proc = _run(argv)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("import time:") and "|" in ln]
+    scipy = [ln for ln in lines if ln.split("|")[-1].strip().startswith("scipy")]
+    top = [ln for ln in lines if not ln.split("|")[-1].startswith("  ")]   # top-level imports (not nested)
+    total = sum(int(ln.split("|")[1]) for ln in top[1:]) / 1e6
+    return len(scipy), total
+
+
 def run(quick: bool = False) -> dict:
     import cv2
 
-    from ptzcal.features import detect, detect_all, estimate_rotation, match
-    from ptzcal.geometry.rotation_fit import fit_rotation
-
     cv2.setNumThreads(2)
-    pairs = _pairs(quick)
     rep = 1 if quick else 3  # best of 3 (benchmarks/common.py): the machine is shared with other jobs
-    acc, spd = [], []
-    worst = {"known": 0.0, "focal": 0.0, "time": 0.0, "better": True}
-    for p in pairs:
-        tk, fk = best_time(estimate_rotation, p["gray1"], p["gray2"], focal_px=F, tilt1=p["tilt1"], repeat=rep)
-        ts, fs = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], repeat=rep)
-        tf, ff = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], fast=True, repeat=rep)
-        tcv, cv = best_time(stitcher, p["img1"], p["img2"], repeat=rep)
-        ek, es, ef = _errors(p, fk.R12), _errors(p, fs.R12, fs.focal_px), _errors(p, ff.R12, ff.focal_px)
-        ec = _errors(p, cv["R12"], cv["focal"]) if cv else None
-        acc.append([p["name"], ek["pan"], ek["tilt"], es["pan"], es["tilt"], es["focal_pct"], ef["angle"],
-                    ef["focal_pct"], ec["angle"] if ec else "failed", ec["focal_pct"] if ec else "failed"])
-        spd.append([p["name"], tk, ts, tf, tcv, tcv / ts, fs.inliers])
-        worst["known"] = max(worst["known"], ek["pan"], ek["tilt"])
-        worst["focal"] = max(worst["focal"], es["focal_pct"])
-        worst["time"] = max(worst["time"], ts)
-        worst["better"] &= ec is None or (es["angle"] < ec["angle"] and es["focal_pct"] < ec["focal_pct"])
-    # what dominates the default path (one pair)
-    p = pairs[0]
-    t_det, f1 = best_time(detect, p["gray1"], repeat=rep)
-    t_both, (f1, f2) = best_time(detect_all, [p["gray1"], p["gray2"]], ["1", "2"], "sift", None, False, repeat=rep)
-    t_match, (x1, x2) = best_time(match, f1, f2, repeat=rep)
-    t0 = time.perf_counter()
-    fit_rotation(x1, x2, None, image_size=(W, H), tilt1=p["tilt1"])
-    t_fit = time.perf_counter() - t0
-    speed_ratio = float(np.median([r[5] for r in spd]))
+    with tempfile.TemporaryDirectory() as tmp:
+        pairs = _pairs(quick, Path(tmp))
+        acc, spd = [], []
+        for p in pairs:
+            t, whole, e, fd = _one_pair(p, rep)
+            ed, es, ec = e["default"], e["sift"], e["stitcher"]
+            acc.append([p["name"], e["known"]["pan"], e["known"]["tilt"], ed["angle"], ed["focal_pct"], es["angle"],
+                        es["focal_pct"], ec["angle"] if ec else "failed", ec["focal_pct"] if ec else "failed",
+                        ec["angle"] / ed["angle"] if ec else "-", ec["focal_pct"] / ed["focal_pct"] if ec else "-"])
+            spd.append([p["name"], whole["default"], whole["sift"], whole["stitcher"],
+                        whole["default"] / whole["stitcher"], t["default"], t["known"], t["sift"], t["stitcher"],
+                        fd.inliers])
+        n_scipy, import_s = _scipy_imports(pairs[0])
+    real = _real(1 if quick else 2)
+    return _result(acc, spd, real, n_scipy, import_s)
+
+
+def _result(acc, spd, real, n_scipy, import_s) -> dict:
+    col = np.array([[np.nan if isinstance(v, str) else v for v in r[1:]] for r in acc], dtype=float)
+    tim = np.array([r[1:] for r in spd], dtype=float)
+    known = float(np.nanmax(col[:, :2]))
+    focal = float(np.nanmax(col[:, 3]))
+    ratio_angle = float(np.nanmin(col[:, 8]))
+    ratio_focal = float(np.nanmin(col[:, 9]))
+    whole_ratio = tim[:, 3]
+    in_proc = tim[:, 4]
+    refusals_ok = all(("refused" in r[2]) == ("expect: refused" in r[0]) and ("refused" in r[4]) ==
+                      ("expect: refused" in r[0]) for r in real)
     return {
         "name": "pan",
         "tables": [
-            {"title": "Accuracy on rendered 1280x960 pairs (f 1100 px): absolute errors, degrees and % of f",
-             "columns": ["pair", "K known pan", "K known tilt", "self-cal pan", "self-cal tilt", "self-cal f %",
-                         "--fast angle", "--fast f %", "Stitcher angle", "Stitcher f %"],
+            {"title": "Accuracy on rendered 1280x960 pairs (f 1100 px): absolute errors, degrees and % of f; "
+                      "angle = rotation error, self-calibrated",
+             "columns": ["pair", "default, K known: pan", "tilt", "default: angle", "default: f %", "--features sift: "
+                         "angle", "sift: f %", "Stitcher angle", "Stitcher f %", "Stitcher / default (angle)",
+                         "(focal)"],
              "rows": acc},
-            {"title": "Time per pair (s, best of repeats; 2-core machine)",
-             "columns": ["pair", "K known", "self-cal (default)", "--fast", "Stitcher", "Stitcher / default",
-                         "inliers"], "rows": spd},
-            {"title": "Where the default path spends its time (one pair, s)",
-             "columns": ["detect SIFT (one image)", "detect both (2 threads)", "match (8000 x 8000)",
-                         "MAGSAC + fit + errors"],
-             "rows": [[t_det, t_both, t_match, t_fit]]},
+            {"title": "Time per pair (s, best of 3, the three interleaved; 2-core machine shared with other jobs)",
+             "columns": ["pair", "whole process: default", "--features sift", "Stitcher", "default / Stitcher",
+                         "in-process: default", "default, K known", "--features sift", "Stitcher", "inliers"],
+             "rows": spd},
+            {"title": "Real pairs (no truth; whole process, s, best of 2, --model full)",
+             "columns": ["pair", "default (s)", "default result", "--features sift (s)", "sift result",
+                         "Stitcher (s)", "Stitcher result"], "rows": real},
+            {"title": "Imports of one default pan run (python -X importtime)",
+             "columns": ["scipy modules imported", "all imports (s)"], "rows": [[n_scipy, import_s]]},
         ],
         "targets": [
-            {"what": "K known: max pan/tilt error (deg)", "target": "<= 0.01", "measured": worst["known"],
-             "met": worst["known"] <= 0.01},
-            {"what": "self-calibrated focal: max error (%)", "target": "<= 0.2", "measured": worst["focal"],
-             "met": worst["focal"] <= 0.2},
-            {"what": "more accurate than the Stitcher on every pair (angle and focal)", "target": "all pairs",
-             "measured": worst["better"], "met": bool(worst["better"])},
-            {"what": "default self-calibrated path, max time per pair (s)", "target": "<= 1.5",
-             "measured": worst["time"], "met": worst["time"] <= 1.5},
-            {"what": "Stitcher time / ptzcal default time (median)", "target": "reported", "measured": speed_ratio,
+            {"what": "whole process on a 1280x960 pair: default / Stitcher (median over pairs; max in brackets)",
+             "target": "<= 1.5 (goal < 1)",
+             "measured": f"{np.median(whole_ratio):.2f} ({np.max(whole_ratio):.2f})",
+             "met": bool(np.median(whole_ratio) <= 1.5)},
+            {"what": "in-process default, self-calibrated (median over pairs; max in brackets), s",
+             "target": "<= 0.2", "measured": f"{np.median(in_proc):.3f} ({np.max(in_proc):.3f})",
+             "met": bool(np.median(in_proc) <= 0.2)},
+            {"what": "K known: max pan/tilt error (deg)", "target": "<= 0.001", "measured": known,
+             "met": known <= 0.001},
+            {"what": "self-calibrated focal: max error (%)", "target": "<= 0.05", "measured": focal,
+             "met": focal <= 0.05},
+            {"what": "Stitcher rotation error / default's, worst pair", "target": ">= 30", "measured": ratio_angle,
+             "met": ratio_angle >= 30},
+            {"what": "Stitcher focal error / default's, worst pair", "target": "reported", "measured": ratio_focal,
              "met": True},
+            {"what": "real pairs: sf-pair, panorama-outdoor1 estimated, alcatraz refused (default and sift)",
+             "target": "all", "measured": refusals_ok, "met": refusals_ok},
+            {"what": "default pan imports no scipy module", "target": "0", "measured": n_scipy, "met": n_scipy == 0},
         ],
     }
 

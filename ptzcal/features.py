@@ -45,6 +45,10 @@ from .geometry.validate import as_choice, as_count, as_finite, as_image_size, as
 from .io.images import read_image
 
 FEATURES = ("sift", "orb", "akaze")
+#: what ``estimate_rotation(features=...)`` and ``pan --features`` take: ``lk`` (the default) is the coarse-to-fine
+#: pipeline of :mod:`ptzcal.matching` (ORB at 640 px, then Lucas-Kanade at full resolution; full-resolution SIFT when
+#: the coarse step finds too little), the others a detector at full resolution
+MATCHERS = ("lk", *FEATURES)
 #: default caps on the number of keypoints per image (the matching is quadratic in it)
 MAX_FEATURES = {"sift": 8000, "orb": 5000, "akaze": 5000}
 FAST_MAX_SIDE = 800          # --fast: detect on images downscaled so that the longer side is at most this
@@ -202,7 +206,7 @@ def _as_image(img, k: int):
 
 def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None,
                       focal_px: float | None = None, motion: str = "pan-tilt", tilt1: float = 0.0,
-                      estimate_center: bool = False, features: str = "sift", fast: bool = False,
+                      estimate_center: bool = False, features: str | None = None, fast: bool = False,
                       max_features: int | None = None, ratio: float = 0.8, image_size=None,
                       consistency: bool = True) -> RotationFit:
     """Rotation of a camera turning about its centre between two or more images (radians inside).
@@ -218,6 +222,11 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     Steps: read the images (one size), match every pair (or take ``pts1``, ``pts2``), resolve the
     intrinsics, fit (:func:`ptzcal.geometry.rotation_fit.fit_rotations`), check the consistency.
 
+    ``features`` (``MATCHERS``): ``lk`` (the default) matches coarse to fine (:mod:`ptzcal.matching`; SIFT at full
+    resolution for a pair where the coarse step finds too little), ``sift`` / ``orb`` / ``akaze`` detect at full
+    resolution (``fast``: on images downscaled to 800 px; ``fast`` alone means ``sift``). ``fit.features`` says
+    what matched each pair.
+
     Returns a :class:`ptzcal.geometry.rotation_fit.RotationFit`; ``fit.pan_deg`` is positive when the
     camera turned right, ``fit.tilt_deg`` when it turned up.
 
@@ -226,6 +235,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     >>> round(estimate_rotation(pts1=x, pts2=x + [0.0, 0.0], focal_px=800, image_size=(501, 501)).pan_deg, 9)
     0.0
     """
+    features = _resolve_features(features, fast)
     _check_choices(intrinsics, focal_px, motion, features, ratio)
     if image_size is not None:
         image_size = as_image_size(image_size)
@@ -241,7 +251,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     if pts1 is not None or pts2 is not None:
         pairs = _pairs_from_points(pts1, pts2, grays)
     else:
-        pairs = match_images(grays, names, features, max_features, fast, ratio)
+        pairs, how = _matched(grays, names, features, max_features, fast, ratio)
     if image_size is None:
         if intrinsics is None or intrinsics.image_size is None:
             raise InputError("image_size (width, height) is needed for matched points without images")
@@ -252,7 +262,29 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
                         estimate_center=estimate_center, source=source)
     if consistency and n_images > 2:
         _add_consistency(fit, pairs, names, intrinsics, estimate_focal, motion, tilt1)
+    if pts1 is None and pts2 is None:
+        fit.features = how
     return fit
+
+
+def _resolve_features(features, fast: bool) -> str:
+    """The default matcher: ``lk``, or ``sift`` with ``fast`` (the 800 px SIFT of earlier versions); ``lk`` has no
+    fast variant (its coarse step already runs at reduced resolution)."""
+    if features is None:
+        return "sift" if fast else "lk"
+    if features == "lk" and fast:
+        raise InputError("fast applies to the full-resolution detectors (sift, orb, akaze); the lk pipeline already "
+                         "detects at reduced resolution")
+    return features
+
+
+def _matched(grays, names, features, max_features, fast, ratio) -> tuple[list, str]:
+    """The pairs and what matched them: the detector's name, ``lk``, or ``lk (SIFT for images ...)``."""
+    fell_back: list[str] = []
+    pairs = match_images(grays, names, features, max_features, fast, ratio, fell_back=fell_back)
+    if features != "lk" or not fell_back:
+        return pairs, features
+    return pairs, f"lk (full-resolution SIFT for {'; '.join(fell_back)})"
 
 
 def _check_choices(intrinsics, focal_px, motion, features, ratio) -> None:
@@ -264,7 +296,7 @@ def _check_choices(intrinsics, focal_px, motion, features, ratio) -> None:
     if focal_px is not None:
         as_positive(focal_px, "focal_px", "pixels")
     as_choice(motion, MOTIONS, "motion")
-    as_choice(features, FEATURES, "features")
+    as_choice(features, MATCHERS, "features")
     if as_positive(ratio, "ratio") > 1:
         raise InputError(f"ratio must be in (0, 1], got {ratio}")
 
@@ -291,14 +323,21 @@ def _pairs_from_points(pts1, pts2, grays) -> list:
 
 
 def match_images(grays, names, features: str = "sift", max_features: int | None = None, fast: bool = False,
-                 ratio: float = 0.8) -> list:
+                 ratio: float = 0.8, fell_back: list | None = None) -> list:
     """Matched pixels ``(i, j, pts_i, pts_j)`` of every consecutive pair, and of pairs further apart that match well.
 
     A consecutive pair with fewer than ``MIN_MATCHES`` matches is refused (EstimationError naming the images);
     a pair further apart joins only with at least ``4 MIN_MATCHES`` matches (the images may not overlap).
+    ``features="lk"``: coarse-to-fine (:func:`ptzcal.matching.match_images`), SIFT for the pairs it cannot do (their
+    names are appended to ``fell_back``).
     """
     if len(grays) < 2:
         raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
+    if features == "lk":
+        pairs, fell = _match_coarse_to_fine(grays, names, max_features, ratio)
+        if fell_back is not None:
+            fell_back.extend(fell)
+        return pairs
     feats = detect_all(grays, names, features, max_features, fast)
     n_images = len(grays)
     pairs = []
@@ -312,6 +351,22 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
                 raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
                                       "not overlap, or are featureless", source=where)
     return pairs
+
+
+def _match_coarse_to_fine(grays, names, max_features, ratio) -> tuple[list, list]:
+    """Coarse-to-fine pairs, full-resolution SIFT (detected once per image) for the pairs the coarse step cannot do;
+    returns ``(pairs, names of the pairs that fell back)``."""
+    from .matching import match_images as coarse_to_fine
+
+    sift: dict[int, Features] = {}
+
+    def fallback(i, j):
+        for k in (i, j):
+            if k not in sift:
+                sift[k] = detect(grays[k], "sift", max_features, False, names[k])
+        return match(sift[i], sift[j], ratio)
+
+    return coarse_to_fine(grays, names, fallback, MIN_MATCHES, 4 * MIN_MATCHES)
 
 
 def detect_all(grays, names, features: str = "sift", max_features: int | None = None,
@@ -393,5 +448,5 @@ def residual_vectors(fit: RotationFit, k: int = 0) -> tuple[np.ndarray, np.ndarr
     return distorted_pixels(cam, x_i), seen_j, distorted_pixels(cam, x_j + res) - seen_j
 
 
-__all__ = ["FEATURES", "Features", "detect", "detect_all", "estimate_rotation", "load_images", "match", "match_images",
-           "residual_vectors", "transfer"]
+__all__ = ["FEATURES", "MATCHERS", "Features", "detect", "detect_all", "estimate_rotation", "load_images", "match",
+           "match_images", "residual_vectors", "transfer"]

@@ -12,7 +12,8 @@
    rotation that a rotation of several degrees gives each LK window: the window then only translates by a
    fraction of a pixel, the case LK solves without bias.
 
-The rotation fit on these correspondences is :func:`ptzcal.geometry.rotation_fit.fit_rotation`.
+The rotation fit on these correspondences is :func:`ptzcal.geometry.rotation_fit.fit_rotation`;
+:func:`match_images` is what :func:`ptzcal.features.estimate_rotation` calls for ``features="lk"``.
 
 Example
 -------
@@ -43,7 +44,7 @@ COARSE_RATIO = 0.8
 #: MAGSAC threshold of the coarse homography, in full-resolution pixels
 COARSE_THRESHOLD_PX = 3.0
 #: fewest coarse inliers for the coarse homography to be trusted (below: the caller falls back to SIFT)
-MIN_COARSE_INLIERS = 40
+MIN_COARSE_INLIERS = 100
 #: fine step: corner budget, their spacing (px) and quality (fraction of the best corner's response)
 FINE_CORNERS = 2000
 FINE_MIN_DISTANCE_PX = 12
@@ -54,6 +55,8 @@ LK_LEVELS = 2
 FB_MAX_PX = 0.1
 #: refinement passes of the fine step (see refine_correspondences)
 LK_PASSES = 3
+#: full-resolution passes after the coarse-scale ones (match_coarse_to_fine)
+FINE_PASSES = 2
 #: fewest fine correspondences accepted (below: the caller falls back to SIFT)
 MIN_FINE_MATCHES = 60
 
@@ -99,19 +102,19 @@ def orb_features(gray: np.ndarray, max_features: int = COARSE_FEATURES, max_side
 
 
 def match_binary(desc1: np.ndarray, desc2: np.ndarray, ratio: float = COARSE_RATIO) -> tuple[np.ndarray, np.ndarray]:
-    """Indices ``(i1, i2)`` of Hamming matches passing Lowe's ratio test and a cross-check (mutual nearest)."""
+    """Indices ``(i1, i2)`` of Hamming nearest neighbours passing Lowe's ratio test (no cross-check: the robust
+    homography that follows rejects what is left, and a second brute-force pass would cost as much again)."""
     import cv2
 
     if len(desc1) < 2 or len(desc2) < 2:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
-    knn = bf.knnMatch(desc1, desc2, k=2)
+    knn = cv2.BFMatcher(cv2.NORM_HAMMING).knnMatch(desc1, desc2, k=2)
     fwd = np.array([(m[0].trainIdx, m[0].distance, m[1].distance) if len(m) == 2 else (-1, 0, 1) for m in knn])
-    back = np.array([m.trainIdx for m in bf.match(desc2, desc1)])
     i1 = np.flatnonzero((fwd[:, 0] >= 0) & (fwd[:, 1] < ratio * fwd[:, 2]))
     i2 = fwd[i1, 0].astype(np.intp)
-    mutual = back[i2] == i1
-    return i1[mutual], i2[mutual]
+    _, first = np.unique(i2, return_index=True)                       # one match per feature of image 2
+    i1 = np.sort(i1[first])
+    return i1, fwd[i1, 0].astype(np.intp)
 
 
 def coarse_homography(gray1: np.ndarray, gray2: np.ndarray, max_side: int = COARSE_MAX_SIDE,
@@ -121,9 +124,12 @@ def coarse_homography(gray1: np.ndarray, gray2: np.ndarray, max_side: int = COAR
     Returns ``(H or None, pts1 (M, 2), pts2 (M, 2), inlier mask (M,))``; H is None when fewer than
     ``MIN_COARSE_INLIERS`` matches agree on one (the caller then falls back to full-resolution SIFT).
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     import cv2
 
-    (p1, d1), (p2, d2) = (orb_features(g, max_features, max_side) for g in (gray1, gray2))
+    with ThreadPoolExecutor(max_workers=2) as pool:  # OpenCV releases the GIL: both images at once
+        (p1, d1), (p2, d2) = pool.map(lambda g: orb_features(g, max_features, max_side), (gray1, gray2))
     i1, i2 = match_binary(d1, d2)
     x1, x2 = p1[i1], p2[i2]
     mask = np.zeros(len(x1), bool)
@@ -178,16 +184,16 @@ def lk_track(gray1, gray2, pts1: np.ndarray, guess2: np.ndarray | None = None, l
     return p2.reshape(-1, 2).astype(np.float64), ok, fb
 
 
-def lk_forward(gray1, gray2, pts1: np.ndarray, window: int = LK_WINDOW):
-    """One-level Lucas-Kanade of ``pts1`` (N, 2) from image 1 to image 2 (a refinement of an already good
-    prediction): ``(pts2 (N, 2), ok (N,))``."""
+def lk_forward(gray1, gray2, pts1: np.ndarray, window: int = LK_WINDOW, levels: int = 0):
+    """Lucas-Kanade of ``pts1`` (N, 2) from image 1 to image 2 without the backward check (a refinement of an
+    already good prediction; ``levels`` 0: full resolution only): ``(pts2 (N, 2), ok (N,))``."""
     import cv2
 
     p1 = np.ascontiguousarray(pts1, np.float32).reshape(-1, 1, 2)
     if len(p1) == 0:
         return np.zeros((0, 2)), np.zeros(0, bool)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.001)
-    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, None, winSize=(window, window), maxLevel=0,
+    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, None, winSize=(window, window), maxLevel=levels,
                                          criteria=crit)
     return p2.reshape(-1, 2).astype(np.float64), st.ravel() == 1
 
@@ -208,7 +214,8 @@ def corners_for_tracking(gray: np.ndarray, max_corners: int = FINE_CORNERS, max_
 
 
 def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,
-                           passes: int = LK_PASSES, margin_px: float = LK_WINDOW):
+                           passes: int = LK_PASSES, margin_px: float = LK_WINDOW, levels: int = LK_LEVELS,
+                           fb_check: bool = True):
     """Sub-pixel matches of image 1's corners in image 2, predicted by the homography ``H`` (image 1 to 2).
 
     Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic), tracks the corners from image 1
@@ -220,8 +227,10 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
     tenths of a pixel and that bias does not average out (0.02 px, 1e-3 deg of rotation, after one pass). Each
     pass shrinks the displacement, and so the bias, by about half (its sign alternates); ``LK_PASSES`` = 3
     leaves about 1e-3 px (0.02, 0.007, 0.001 px mean bias measured on a 1280x960 render).
-    Corners whose prediction falls within ``margin_px`` of image 2's border are dropped.
-    Returns ``(pts1, pts2, fb_px, H)``; ``fb_px`` is the first pass's forward-backward error.
+    Corners whose prediction falls within ``margin_px`` of image 2's border are dropped. ``levels``: pyramid levels
+    of the first pass (a prediction within a few pixels, as in a video, needs fewer); ``fb_check`` False: no
+    backward tracking in the first pass either (the corners were checked already, at a coarser scale).
+    Returns ``(pts1, pts2, fb_px, H)``; ``fb_px`` is the first pass's forward-backward error (0 unchecked).
     """
     import cv2
 
@@ -235,14 +244,14 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
         x1, fb = x1[inside], fb[inside]
         warped = cv2.warpPerspective(gray2, np.asarray(H, dtype=np.float64), (w, h),
                                      flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
-        if k == 0:
-            xw, ok, fb = lk_track(gray1, warped, x1)
+        if k == 0 and fb_check:
+            xw, ok, fb = lk_track(gray1, warped, x1, levels=levels)
         else:
-            xw, ok = lk_forward(gray1, warped, x1)
+            xw, ok = lk_forward(gray1, warped, x1, levels=levels if k == 0 else 0)
         x1, x2, fb = x1[ok], _transfer(H, xw[ok]), fb[ok]
         if k + 1 == passes or len(x1) < MIN_FINE_MATCHES:
             break
-        if k == 0:
+        if k == 0 and fb_check:
             Hn, m = cv2.findHomography(x1, x2, cv2.USAC_MAGSAC, 1.0, maxIters=2000, confidence=0.999)
             if Hn is None or m is None or not np.all(np.isfinite(Hn)):
                 break
@@ -269,7 +278,7 @@ def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | Non
             raise EstimationError(f"too few coarse matches ({int(cmask.sum())} consistent of {len(c1)})",
                                   source=source)
         return None
-    x1, x2, fb, H = refine_correspondences(gray1, gray2, H)
+    x1, x2, fb, H = _refine_two_scales(gray1, gray2, H)
     if len(x1) < MIN_FINE_MATCHES:
         if strict:
             raise EstimationError(f"too few Lucas-Kanade correspondences ({len(x1)})", source=source)
@@ -277,5 +286,69 @@ def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | Non
     return Correspondences(x1, x2, H, c1, c2, cmask, fb)
 
 
-__all__ = ["Correspondences", "coarse_homography", "good_corners", "lk_forward", "lk_track", "match_binary",
-           "match_coarse_to_fine", "orb_features", "refine_correspondences"]
+def _refine_two_scales(gray1, gray2, H):
+    """:func:`refine_correspondences` first at the coarse scale (pyramidal, forward-backward checked: the search and
+    the outlier rejection, 4x cheaper there), then ``FINE_PASSES`` forward passes at full resolution."""
+    small1, s = downscale(gray1)
+    if s == 1.0:
+        return refine_correspondences(gray1, gray2, H)
+    small2, _ = downscale(gray2)
+    S = np.array([[s, 0.0, 0.5 * s - 0.5], [0.0, s, 0.5 * s - 0.5], [0.0, 0.0, 1.0]])  # small -> full pixels
+    Hs = np.linalg.inv(S) @ H @ S
+    corners = good_corners(small1, FINE_CORNERS, max(1.0, FINE_MIN_DISTANCE_PX / s))
+    y1, _, fb, Hs = refine_correspondences(small1, small2, Hs / Hs[2, 2], corners, passes=2,
+                                           margin_px=LK_WINDOW / s)
+    if len(y1) < MIN_FINE_MATCHES:
+        return y1, y1, fb, H
+    H = S @ Hs @ np.linalg.inv(S)
+    x1, x2, _, H = refine_correspondences(gray1, gray2, H / H[2, 2], np.rint((y1 + 0.5) * s - 0.5), passes=FINE_PASSES,
+                                          levels=0, fb_check=False)
+    return x1, x2, np.zeros(len(x1)), H
+
+
+def check_coarse_parallax(m: Correspondences, image_size, source: str | None = None) -> None:
+    """EstimationError when the coarse matches split into two homographies over the same part of the image.
+
+    The fine correspondences are predicted by one homography, so they cannot show parallax by themselves (Lucas-
+    Kanade either follows the predicted layer or loses the corner): the refusal of a moving camera is decided on
+    the coarse matches, which no prediction shaped (:func:`ptzcal.geometry.homography.check_parallax`).
+    """
+    from .geometry.homography import check_parallax
+
+    c = (np.asarray(image_size, dtype=np.float64) - 1) / 2
+    check_parallax(m.coarse_pts1, m.coarse_pts2, m.H, m.coarse_mask, c, COARSE_THRESHOLD_PX, source=source)
+
+
+def match_images(grays, names, fallback, min_matches: int, extra_min: int):
+    """Coarse-to-fine matches ``(i, j, pts_i, pts_j)`` of every consecutive pair of ``grays`` and of pairs further
+    apart with at least ``extra_min`` matches, and the names of the pairs that fell back.
+
+    ``fallback(i, j)`` returns the matches of a pair the coarse step could not handle (full-resolution SIFT in
+    :func:`ptzcal.features.match_images`). A consecutive pair with fewer than ``min_matches`` matches either way is
+    refused (EstimationError naming the images). Returns ``(pairs, fell_back)``.
+    """
+    n = len(grays)
+    pairs, fell_back = [], []
+    for i in range(n):
+        for j in range(i + 1, n):
+            where = names[0] if n == 2 else f"{names[i]} and {names[j]}"
+            m = match_coarse_to_fine(grays[i], grays[j])
+            if m is not None:
+                check_coarse_parallax(m, (grays[i].shape[1], grays[i].shape[0]), source=where)
+                p1, p2 = m.pts1, m.pts2
+            elif j == i + 1:  # images further apart may not overlap: no fallback for them
+                p1, p2 = fallback(i, j)
+                fell_back.append(where)
+            else:
+                continue
+            if j == i + 1 or len(p1) >= extra_min:
+                pairs.append((i, j, p1, p2))
+            if j == i + 1 and len(p1) < min_matches:
+                raise EstimationError(f"too few matches: {len(p1)} (need at least {min_matches}): the images do "
+                                      "not overlap, or are featureless", source=where)
+    return pairs, fell_back
+
+
+__all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "good_corners",
+           "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images", "orb_features",
+           "refine_correspondences"]

@@ -7,7 +7,7 @@ import pytest
 
 from ptzcal import matching
 from ptzcal.errors import EstimationError
-from ptzcal.geometry.rotation_fit import transfer
+from ptzcal.geometry.homography import transfer
 from tests.conftest import data_path
 
 W, H = 960, 720

@@ -26,12 +26,15 @@ from .options import FiniteFloat
                    "(--intrinsics MODEL).")
 @click.option("--estimate-center", is_flag=True,
               help="Also estimate the principal point (3+ images turning about two axes).")
-@click.option("--features", type=click.Choice(["sift", "orb", "akaze"]), default="sift", show_default=True)
+@click.option("--features", type=click.Choice(["lk", "sift", "orb", "akaze"]), default=None,
+              help="lk (default): ORB at 640 px for a homography, then Lucas-Kanade on corners at full resolution "
+                   "(falls back to SIFT when that finds too little); sift, orb, akaze: detect at full resolution.")
 @click.option("--max-features", type=click.IntRange(min=10), default=None,
               help="Keypoints per image (default 8000 SIFT, 5000 ORB/AKAZE; 2000 with --fast).")
 @click.option("--ratio", type=click.FloatRange(0.1, 1.0), default=0.8, show_default=True,
               help="Lowe's ratio test threshold.")
-@click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (at most 2000 keypoints).")
+@click.option("--fast", is_flag=True, help="With sift/orb/akaze (alone: sift): detect on images downscaled to 800 px "
+              "(at most 2000 keypoints).")
 @click.option("--matches", "matches_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
               help="Skip detection: matched pixels, rows 'u1 v1 u2 v2'.")
 @options.image_size("Image size for --matches without images (for the principal point), e.g. 1280x960.")

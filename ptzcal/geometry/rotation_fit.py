@@ -17,8 +17,8 @@ of stationary cameras").
 Pipeline on matched points: the checks and robust homography of :mod:`ptzcal.geometry.homography`
 (``cv2.findHomography`` with MAGSAC on coordinates centred at the principal point) for the inliers, an
 initial rotation (and focal length from a grid search on the orthogonality of ``K^-1 H K``), then
-``scipy.optimize.least_squares`` of the one-sided reprojection error in the second image with a soft-L1
-loss, a trimmed linear polish and standard errors ``sigma^2 (J^T J)^-1``.
+Levenberg-Marquardt (:mod:`ptzcal.geometry.small_lsq`, numpy) of the one-sided reprojection error in the second
+image with a soft-L1 loss, a trimmed linear polish and standard errors ``sigma^2 (J^T J)^-1``.
 
 Example
 -------
@@ -153,6 +153,7 @@ class RotationFit:
     consistency_residual: float | None = None
     consistency_se: float | None = None
     covariance: np.ndarray | None = field(default=None, repr=False)  # of the per-image angle parameters
+    features: str | None = None  # what matched the images (ptzcal.features.estimate_rotation), None for given matches
     #: the intrinsics whose lens distortion was removed from the matches before the fit (``pairs`` and
     #: ``residuals`` are in its ideal pinhole pixels, :func:`undistorted_pixels`); None without distortion
     undistorted_with: Intrinsics | None = field(default=None, repr=False)
@@ -229,6 +230,8 @@ class RotationFit:
         if self.intrinsics.distortion:  # the lens the matches were undistorted through (kept by `model add-zoom`)
             out["distortion"] = {"model": self.intrinsics.distortion_model,
                                  "coefficients": list(self.intrinsics.distortion)}
+        if self.features is not None:
+            out["features"] = self.features
         return out
 
 
@@ -550,7 +553,7 @@ class _Solution:
 
 def _solve(problem: _Problem, x0: np.ndarray, source) -> _Solution:
     """Soft-L1 robust fit, then a trimmed linear polish without gross rotation outliers (> 3 robust sigma)."""
-    from scipy.optimize import least_squares  # 0.5 s to import: loaded when a fit runs, not with the module
+    from .small_lsq import least_squares  # numpy LM: scipy.optimize costs 0.5 s to import (issue 16)
 
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         r0 = problem.residuals(x0)
@@ -736,9 +739,14 @@ def systematic_covariance(J, pts, pair_index, rms_px: float, degree: int = 2) ->
         A = np.zeros((2 * len(sel), m))
         A[0::2, :m // 2] = mono                                           # u component fields
         A[1::2, m // 2:] = mono                                           # v component fields
-        Q = np.linalg.qr(A)[0]
         rows = (2 * sel[:, None] + np.arange(2)).ravel()
-        G = Js[rows].T @ Q                                                # (p, m)
+        # G = J^T Q with A = Q R: Q = A L^-T where A^T A = L L^T, so G = (L^-1 A^T J)^T
+        # (R = L^T); a Cholesky of the 12x12 A^T A instead of a QR of A (17x faster, the same G G^T)
+        try:
+            L = np.linalg.cholesky(A.T @ A)
+            G = np.linalg.solve(L, A.T @ Js[rows]).T                      # (p, m)
+        except np.linalg.LinAlgError:                                     # (nearly) dependent fields: the QR
+            G = Js[rows].T @ np.linalg.qr(A)[0]
         middle += rms_px ** 2 * len(sel) / m * (G @ G.T)
     return (JtJ_inv @ middle @ JtJ_inv) / np.outer(scale, scale)
 
