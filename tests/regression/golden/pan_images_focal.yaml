@@ -2,16 +2,17 @@
 # regenerate with: python -m tests.regression.regenerate --only pan_images_focal
 exit_code: 0
 stdout:
-  pan_deg: 3.9759925257426794
-  tilt_deg: 1.4907000671057191
-  focal_px: 261.8249852203881
+  pan_deg: 3.9997387092737955
+  tilt_deg: 1.49992008071537
+  focal_px: 259.9932145389252
   focal_estimated: true
   model: pan-tilt
   first_tilt_deg: 0.0
-  matches: 231
-  inliers: 229
-  rms_px: 0.10438488715233668
-  homography_rms_px: 0.10657368296684687
+  matches: 101
+  inliers: 101
+  rms_px: 0.04028869751051707
+  homography_rms_px: 0.03997046489469638
   pure_rotation: true
-  standard_errors: {pan_deg: 0.011741903419273864, tilt_deg: 0.004816789692888779, focal_px: 0.8437013813523846}
-  intrinsics: {fx: 261.8249852203881, fy: 261.8249852203881, ox: 119.5, oy: 89.5, skew: 0.0}
+  standard_errors: {pan_deg: 0.008199911420379317, tilt_deg: 0.0033586594065626086, focal_px: 0.5819525474238374}
+  intrinsics: {fx: 259.9932145389252, fy: 259.9932145389252, ox: 119.5, oy: 89.5, skew: 0.0}
+  features: lk
