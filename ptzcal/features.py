@@ -358,9 +358,11 @@ def _match_coarse_to_fine(grays, names, max_features, ratio) -> tuple[list, list
     returns ``(pairs, names of the pairs that fell back)``."""
     from .matching import match_images as coarse_to_fine
 
+    _check_detection_memory(grays, names, "lk", False)
     sift: dict[int, Features] = {}
 
     def fallback(i, j):
+        _check_detection_memory([grays[i], grays[j]], [names[i], names[j]], "sift", False)
         for k in (i, j):
             if k not in sift:
                 sift[k] = detect(grays[k], "sift", max_features, False, names[k])
@@ -382,8 +384,9 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
 
 
 #: peak memory of detection per image pixel, measured on 3200x2400 pairs (docs/reliability.md): SIFT doubles
-#: its base image and keeps float32 pyramids (about 196 bytes per pixel); ORB about 13
-DETECT_BYTES_PER_PIXEL = {"sift": 200, "akaze": 200, "orb": 16}
+#: its base image and keeps float32 pyramids (about 196 bytes per pixel); ORB about 13; the coarse-to-fine lk
+#: pipeline (ORB at 640 px, warps and Lucas-Kanade pyramids at full resolution) 4.5, measured the same way
+DETECT_BYTES_PER_PIXEL = {"sift": 200, "akaze": 200, "orb": 16, "lk": 8}
 
 
 def _check_detection_memory(grays, names, features, fast) -> None:

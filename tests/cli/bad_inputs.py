@@ -1080,7 +1080,7 @@ def _reliability_cases() -> list[Case]:
              r"/dev/zero: not a text file \(holds a NUL byte\)",
              "refused at the first MiB (its size says 0: it is read in chunks with a running count)"))
     add(Case("images too large for the memory available", 12, PAIR,
-             ("pan", "a.png", "b.png", "--focal", "300", "-o", "out.yaml"), E,
+             ("pan", "a.png", "b.png", "--focal", "300", "--features", "sift", "-o", "out.yaml"), E,
              r"sift feature detection on a\.png \(200x200\) and b\.png \(200x200\) would need about 16 MB of "
              r"memory, 10\.5 MB is available: give --fast", "refused before detecting, with the estimate (about 200 "
              "bytes per pixel for SIFT, two images at once) and what to do; PTZCAL_MEMORY_LIMIT caps the memory "
