@@ -187,8 +187,9 @@ def test_sigterm_during_pan_of_large_images_stops_within_a_second(tmp_path):
     big = cv2.normalize(big, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     cv2.imwrite(str(tmp_path / "a.png"), big)
     cv2.imwrite(str(tmp_path / "b.png"), render_pair(big, np.radians(2.0), 0.0, 2400.0)[0])
-    p = subprocess.Popen([*PTZCAL, "pan", "a.png", "b.png", "--focal", "2400", "-o", "out.yaml"], cwd=tmp_path,
-                         env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # --features sift: the full-resolution detection in the thread pool (the coarse-to-fine default is done in 2.5 s)
+    p = subprocess.Popen([*PTZCAL, "pan", "a.png", "b.png", "--focal", "2400", "--features", "sift", "-o", "out.yaml"],
+                         cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(2.5)  # start-up and reading done: detecting features
     assert p.poll() is None, p.stderr.read().decode()
     t0 = time.monotonic()
