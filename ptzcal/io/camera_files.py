@@ -287,10 +287,21 @@ def _image_size(data: dict, source: str, prefix: str = "") -> tuple[int | None, 
     return int(w), int(h)
 
 
+#: camera values at the top level of a ptzcal file, where they are not read (they belong in ``intrinsics`` or
+#: ``distortion``): refused naming the key rather than dropped
+MISPLACED_KEYS = ("fx", "fy", "ox", "oy", "cx", "cy", "skew", "k1", "k2", "k3", "k4", "k5", "k6", "p1", "p2",
+                  "coefficients")
+
+
 def _check_agrees_with_intrinsics(data: dict, intr: Intrinsics | None, source: str) -> None:
     """In a ptzcal file: OpenCV / ROS spellings of the camera matrix (3x3) and distortion next to ``intrinsics`` and
     ``distortion`` must say the same (within 1e-6 relative), else the file is refused naming both keys. A 3x4
-    ``camera_matrix`` is the projection matrix of ``estimate`` / ``decompose`` output, not K."""
+    ``camera_matrix`` is the projection matrix of ``estimate`` / ``decompose`` output, not K. A camera value at the
+    top level (:data:`MISPLACED_KEYS`) is refused naming it."""
+    misplaced = next((k for k in MISPLACED_KEYS if k in data), None)
+    if misplaced is not None:
+        raise InputError("is not read at the top level of a ptzcal file: put it in 'intrinsics' {fx, fy, ox, oy, "
+                         "skew} or 'distortion' {model, coefficients}", source=source, key=misplaced)
     for key in CAMERA_KEYS["camera_matrix"][:-1] + CAMERA_KEYS["distortion"]:
         if data.get(key) is None:
             continue

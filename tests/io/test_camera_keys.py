@@ -254,3 +254,8 @@ def test_the_key_table_is_in_the_docs():
     doc = (Path(__file__).resolve().parents[2] / "docs" / "model-file.md").read_text()
     for key in [k for keys in CAMERA_KEYS.values() for k in keys] + list(NOT_CAMERA_KEYS)[:5]:
         assert f"`{key}`" in doc, key
+
+
+@pytest.mark.parametrize("key", ["fx", "cx", "k1", "skew"])
+def test_ptzcal_file_with_a_camera_value_at_the_top_level_is_refused(tmp_path, key):
+    _refused(tmp_path, PTZCAL + f"{key}: 0.5\n", key, "not read at the top level")
