@@ -191,6 +191,20 @@ def test_interrupt_keeps_finished_rows_and_resume_completes(fleet, tmp_path):
     assert _strip(by_key(read_csv(out))) == _strip(reference)
 
 
+def _scheduler_address(sched_file: Path, timeout_s: float = 60.0) -> str:
+    """The address in the scheduler's file, once the file is there and whole (it is written, not renamed)."""
+    import json
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return json.loads(sched_file.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
 @contextlib.contextmanager
 def _dask_cluster(tmp_path, n_workers=2):
     """A real Dask cluster of separate processes: ``dask scheduler`` and ``dask worker``."""
@@ -200,16 +214,11 @@ def _dask_cluster(tmp_path, n_workers=2):
                                "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)], env=_env(),
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        deadline = time.monotonic() + 60
-        while not sched_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
+        address = _scheduler_address(sched_file)
         procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
                                        str(sched_file), "--nworkers", str(n_workers), "--nthreads", "1",
                                        "--no-dashboard"], env=_env(), stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
-        import json
-
-        address = json.loads(sched_file.read_text())["address"]
         from distributed import Client
 
         with Client(address, timeout="30s") as client:
