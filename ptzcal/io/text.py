@@ -18,7 +18,6 @@ recursion limit are refused; a text input file larger than :data:`MAX_TEXT_BYTES
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import re
@@ -392,20 +391,31 @@ def _fast_table(text: str, allowed) -> np.ndarray | None:
                 start += len(raw)
             break
         start += len(raw)
-    body = text[start:]
-    if _has_long_line(body, _MAX_FAST_LINE):  # numpy's reader needs ~15 bytes per character of one line
+    if _has_long_line(text, _MAX_FAST_LINE):  # numpy's reader needs ~15 bytes per character of one line
         return None
-    if "," in body or ";" in body:
-        body = body.translate(_TO_SPACE)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # loadtxt only warns on an empty input
-            arr = np.loadtxt(io.StringIO(body), dtype=np.float64, comments="#", ndmin=2)
+            lines = _lines(text, start, "," in text or ";" in text)
+            arr = np.loadtxt(lines, dtype=np.float64, comments="#", ndmin=2)
     except (ValueError, UserWarning):
         return None
     if arr.size == 0 or (allowed is not None and arr.shape[1] not in allowed):
         return None
     return arr
+
+
+def _lines(text: str, start: int, separators: bool):
+    """The lines of ``text`` from offset ``start``, one at a time (numpy's reader takes them as they come:
+    no copy of the whole text, where a StringIO held 4 bytes per character); commas and semicolons turned
+    into spaces when ``separators``."""
+    find, n = text.find, len(text)
+    while start < n:
+        end = find("\n", start)
+        end = n if end < 0 else end
+        line = text[start:end]
+        yield line.translate(_TO_SPACE) if separators else line
+        start = end + 1
 
 
 #: a line longer than this (characters) is left to the validating loop, whose memory does not grow with it
