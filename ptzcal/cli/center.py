@@ -98,9 +98,9 @@ def load_head(intrinsics_file, zoom=None, extrapolate=False, units="deg"):
 def emit_rows(columns: dict, single: bool, output, fmt: str, extra: dict | None = None) -> None:
     """Emit named columns (arrays (N,)) as one mapping (single pixel) or a list of N rows; ``extra``
     (scalars) is added to every row."""
-    from ..io.output import dumps_columns, emit_text
+    from ..io.output import emit_text, iter_columns
 
-    emit_text(dumps_columns(columns, fmt, extra, single), output)
+    emit_text(iter_columns(columns, fmt, extra, single), output)  # written a chunk of rows at a time
 
 
 @click.command(context_settings=CONTEXT)

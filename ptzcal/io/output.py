@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import yaml
 
-from .atomic import write_text
+from .atomic import atomic_path
 
 FORMATS = ("yaml", "json", "csv")
 
@@ -110,25 +110,50 @@ def dumps_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, s
     1.0,True
     2.0,False
     """
-    cols = builtin_columns(columns)
+    return "".join(iter_columns(columns, fmt, extra, single))
+
+
+#: rows converted and written at a time by :func:`iter_columns`
+CHUNK_ROWS = 4096
+
+
+def iter_columns(columns: dict, fmt: str = "yaml", extra: dict | None = None, single: bool = False,
+                 chunk_rows: int = CHUNK_ROWS):
+    """The text of :func:`dumps_columns` in pieces of ``chunk_rows`` rows (CSV, and YAML of plain columns),
+    so that a large table is written while it is converted: memory a few chunks, not the whole text and a
+    Python object per value. JSON and the other YAML tables come as one piece."""
     extra = to_builtin(dict(extra or {}))
     if single and fmt != "csv":  # one mapping: it lists the command's warnings, as emit's results do
         extra = with_warnings(extra)
-    n = len(next(iter(cols.values()))) if cols else 0
+    n = len(next(iter(columns.values()))) if columns else 0
+    chunks = (builtin_columns({k: np.asarray(c)[lo:lo + chunk_rows] for k, c in columns.items()})
+              for lo in range(0, max(n, 1), chunk_rows))
     if fmt == "csv":
-        buf = io.StringIO()
-        writer = csv.writer(buf, lineterminator="\n")  # None is written as an empty cell
-        writer.writerow([*cols, *extra])
-        rows = zip(*cols.values(), *(itertools.repeat(v, n) for v in extra.values()), strict=True)
-        writer.writerows(itertools.islice(rows, 1) if single else rows)
-        return buf.getvalue()
-    if fmt == "yaml" and not single:
-        text = _yaml_rows(cols, extra)
-        if text is not None:
-            return text
+        yield from _csv_rows(chunks, list(columns), extra, single)
+        return
+    if fmt == "yaml" and not single and _yaml_rows_apply(columns, extra):
+        yield from _yaml_rows(chunks, extra, n)
+        return
+    cols = builtin_columns(columns)
     keys = list(cols)
-    rows = [dict(zip(keys, vals, strict=True), **extra) for vals in zip(*cols.values(), strict=True)]
-    return dumps(rows[0] if single else rows, fmt, plain=True)
+    # a fresh copy of the scalars in each row: a list shared by all rows would be written as YAML aliases
+    rows = [dict(zip(keys, vals, strict=True), **to_builtin(extra)) for vals in zip(*cols.values(), strict=True)]
+    yield dumps(rows[0] if single else rows, fmt, plain=True)
+
+
+def _csv_rows(chunks, names: list[str], extra: dict, single: bool):
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")  # None is written as an empty cell
+    writer.writerow([*names, *extra])
+    for cols in chunks:
+        m = len(next(iter(cols.values()))) if cols else 0
+        rows = zip(*cols.values(), *(itertools.repeat(v, m) for v in extra.values()), strict=True)
+        writer.writerows(itertools.islice(rows, 1) if single else rows)
+        yield buf.getvalue()
+        buf.seek(0)
+        buf.truncate()
+        if single:
+            return
 
 
 _PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -148,44 +173,50 @@ def _yaml_scalar(v) -> str:
     return text.replace("e", ".0e", 1) if "." not in text and "e" in text else text
 
 
-def _yaml_rows(cols: dict[str, list], extra: dict) -> str | None:
-    """The YAML of the list of row mappings (the text :func:`dumps` gives) written row by row, without
-    PyYAML's node graph (which costs about 4 KB and 0.1 ms per row); None when a key or an extra value
-    is of a kind whose text this writer does not reproduce exactly (then PyYAML writes it)."""
-    keys = [*cols, *extra]
-    if not keys or any(not _PLAIN_KEY.fullmatch(k) or k.lower() in _RESERVED for k in keys):
-        return None
+def _yaml_rows_apply(columns: dict, extra: dict) -> bool:
+    """Whether :func:`_yaml_rows` reproduces PyYAML's text for these columns and scalars exactly: plain keys,
+    numeric or bool columns, no long string (PyYAML may fold it at another column inside a list item)."""
+    keys = [*columns, *extra]
+    if not columns or any(not _PLAIN_KEY.fullmatch(str(k)) or str(k).lower() in _RESERVED for k in keys):
+        return False
     if any(isinstance(v, str) and len(v) > 60 for v in extra.values()):
-        return None  # PyYAML may fold a long string at another column inside a list item
-    if any(not all(v is None or isinstance(v, (bool, int, float)) for v in col) for col in cols.values()):
-        return None
+        return False
+    return all(np.asarray(c).dtype.kind in "biuf" for c in columns.values())
+
+
+def _yaml_rows(chunks, extra: dict, n: int):
+    """The YAML of the list of row mappings (the text :func:`dumps` gives), a chunk of rows at a time,
+    without PyYAML's node graph (which cost about 4 KB and 0.1 ms per row)."""
+    if n == 0:
+        yield "[]\n"
+        return
     tail = ""
     if extra:  # the same scalars in every row: written once by PyYAML, indented as in a list item
         tail = "".join("  " + ln + "\n" for ln in dumps(extra, plain=True).splitlines())
-    names = list(cols)
-    first = f"- {names[0]}: " if names else None
-    rest = [f"  {k}: " for k in names[1:]]
-    columns = [[_yaml_scalar(v) for v in col] for col in cols.values()]
-    if not columns:  # only the extras: one row? dumps decides
-        return None
-    out = io.StringIO()
-    for vals in zip(*columns, strict=True):
-        out.write(first + vals[0] + "\n")
-        for prefix, v in zip(rest, vals[1:], strict=True):
-            out.write(prefix + v + "\n")
-        if tail:
-            out.write(tail)
-    text = out.getvalue()
-    return text if text else "[]\n"
+    for cols in chunks:
+        names = list(cols)
+        prefixes = [f"- {names[0]}: ", *(f"  {k}: " for k in names[1:])]
+        columns = [[_yaml_scalar(v) for v in col] for col in cols.values()]
+        out = []
+        for vals in zip(*columns, strict=True):
+            out.extend(p + v + "\n" for p, v in zip(prefixes, vals, strict=True))
+            if tail:
+                out.append(tail)
+        yield "".join(out)
 
 
-def emit_text(text: str, output: str | None = None, *, edits=None) -> None:
-    """Write ``text`` to ``output`` atomically, or to standard output when ``output`` is None/``-`` (the one
-    home of "stdout or a file"); ``edits``: the input file this write may replace (edited in place)."""
+def emit_text(text, output: str | None = None, *, edits=None) -> None:
+    """Write ``text`` (a str, or an iterable of str pieces written as they come, e.g. :func:`iter_columns`)
+    to ``output`` atomically, or to standard output when ``output`` is None/``-`` (the one home of "stdout
+    or a file"); ``edits``: the input file this write may replace (edited in place)."""
+    pieces = [text] if isinstance(text, str) else text
     if output in (None, "-"):
-        write_stdout(text)
-    else:
-        write_text(output, text, edits=edits)
+        for piece in pieces:
+            write_stdout(piece)
+        return
+    with atomic_path(output, edits=edits) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+        for piece in pieces:
+            fh.write(piece)
 
 
 def write_stdout(text: str) -> None:
