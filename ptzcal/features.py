@@ -384,9 +384,10 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
 
 
 #: peak memory of detection per image pixel, measured on 3200x2400 pairs (docs/reliability.md): SIFT doubles
-#: its base image and keeps float32 pyramids (about 196 bytes per pixel); ORB about 13; the coarse-to-fine lk
-#: pipeline (ORB at 640 px, warps and Lucas-Kanade pyramids at full resolution) 4.5, measured the same way
-DETECT_BYTES_PER_PIXEL = {"sift": 200, "akaze": 200, "orb": 16, "lk": 8}
+#: its base image and keeps float32 pyramids (about 196 bytes per pixel); AKAZE about 110; ORB about 13; the
+#: coarse-to-fine lk pipeline (ORB at 640 px, warps and Lucas-Kanade pyramids at full resolution) 4.5, measured
+#: the same way
+DETECT_BYTES_PER_PIXEL = {"sift": 200, "akaze": 120, "orb": 16, "lk": 8}
 
 
 def _check_detection_memory(grays, names, features, fast) -> None:
