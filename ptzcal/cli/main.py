@@ -129,6 +129,7 @@ class LazyGroup(click.Group):
                 failed = False
                 return result
             except PtzcalError as exc:
+                signals.set_phase("stopping")  # exit 1 follows: a signal held during a failed rename adds nothing
                 if debug:
                     raise
                 _error(ctx, str(exc))
