@@ -169,7 +169,7 @@ class Decomposition:
         def val(a):
             return float(a) if np.ndim(a) == 0 else a
 
-        out = {k: val(col[k]) for k in ("fx", "fy", "ox", "oy", "skew")}
+        out = {k: val(col[k]) for k in INTRINSIC_ERROR_NAMES}
         out.update({f"{k}_deg": val(np.degrees(col[k])) for k in ("pan", "tilt", "roll", "rot_x", "rot_y", "rot_z")})
         out["camera_center"] = np.stack([col["cx"], col["cy"], col["cz"]], axis=-1)
         out["translation"] = np.stack([col["tx"], col["ty"], col["tz"]], axis=-1)
@@ -225,8 +225,10 @@ class Decomposition:
             "sign_rule": self.sign_rule,
             "method": self.method,
         }
-        if self.covariance is not None:
-            out["standard_errors"] = self.standard_errors
+        if self.covariance is not None:  # the intrinsics' errors where a camera file keeps them (center/predict
+            se = self.standard_errors       # propagate them); the pose's beside them
+            out["standard_errors"] = {k: se[k] for k in INTRINSIC_ERROR_NAMES}
+            out["pose_standard_errors"] = {k: v for k, v in se.items() if k not in INTRINSIC_ERROR_NAMES}
         if self.frame != "opencv":
             out["frame"] = self.frame
         if self.image_width is not None:
@@ -566,6 +568,9 @@ def _result(out: dict, single: bool, cov_parts, **kw) -> Decomposition:
 #: radians (the orientation; ``rot_*`` small rotations about the camera axes, ``R -> R(rot) R``), world units
 COVARIANCE_NAMES = ("fx", "fy", "ox", "oy", "skew", "pan", "tilt", "roll", "rot_x", "rot_y", "rot_z",
                     "cx", "cy", "cz", "tx", "ty", "tz")
+#: the standard errors a camera file keeps under ``standard_errors`` (px); decompose writes the pose's as
+#: ``pose_standard_errors``
+INTRINSIC_ERROR_NAMES = ("fx", "fy", "ox", "oy", "skew")
 #: central-difference step along each principal direction of the covariance, in its standard deviations
 _STEP_SIGMA = 1e-3
 #: ... but at least this fraction of ||M|| (directions with a negligible variance still get a clean derivative)

@@ -183,11 +183,32 @@ def test_estimate_then_decompose_keeps_the_standard_errors(runner, cli, tmp_path
     assert np.shape(e["camera_matrix_covariance"]) == (12, 12)
     res = run(runner, cli, [str(tmp_path / "est.json")])
     assert res.exit_code == 0 and not res.stderr, res.stderr
-    se, ref = yaml.safe_load(res.stdout)["standard_errors"], e["standard_errors"]
-    for k in ("fx", "fy", "ox", "oy", "rot_x_deg", "rot_y_deg", "rot_z_deg"):
+    out, ref = yaml.safe_load(res.stdout), e["standard_errors"]
+    se, pose = out["standard_errors"], out["pose_standard_errors"]
+    assert set(se) == {"fx", "fy", "ox", "oy", "skew"}  # the intrinsics' errors, as a camera file keeps them
+    for k in ("fx", "fy", "ox", "oy"):
         assert se[k] == pytest.approx(ref[k], rel=1e-6), k
-    np.testing.assert_allclose(se["translation"], [ref["tx"], ref["ty"], ref["tz"]], rtol=1e-6)
-    assert all(se[k] > 0 for k in ("pan_deg", "tilt_deg", "roll_deg")) and min(se["camera_center"]) > 0
+    for k in ("rot_x_deg", "rot_y_deg", "rot_z_deg"):
+        assert pose[k] == pytest.approx(ref[k], rel=1e-6), k
+    np.testing.assert_allclose(pose["translation"], [ref["tx"], ref["ty"], ref["tz"]], rtol=1e-6)
+    assert all(pose[k] > 0 for k in ("pan_deg", "tilt_deg", "roll_deg")) and min(pose["camera_center"]) > 0
+
+
+def test_estimate_decompose_center_pipeline_carries_the_errors(runner, cli, tmp_path):
+    # README's pipeline: decompose's output "works as --intrinsics"; with estimate's covariance it once carried
+    # list-valued standard_errors (camera_center) and every center/predict on it was refused
+    est, cam = tmp_path / "est.yaml", tmp_path / "cam.yaml"
+    assert runner.invoke(cli, ["estimate", "samples/rig.txt", "-o", str(est)]).exit_code == 0
+    res = run(runner, cli, [str(est), "--image-size", "1280x960", "-o", str(cam)])
+    assert res.exit_code == 0, res.stderr
+    fx_se = yaml.safe_load(cam.read_text())["standard_errors"]["fx"]
+    res = runner.invoke(cli, ["center", "1000", "100", "--intrinsics", str(cam), "--tilt", "-20"])
+    assert res.exit_code == 0, res.stderr
+    c = yaml.safe_load(res.stdout)
+    assert 0 < c["pan_se_deg"] < 1 and 0 < c["tilt_se_deg"] < 1 and fx_se > 0
+    res = runner.invoke(cli, ["predict", "640", "360", "--intrinsics", str(cam), "--from", "0", "0", "--to", "10", "-5"])
+    assert res.exit_code == 0, res.stderr
+    assert yaml.safe_load(res.stdout)["u_to_se_px"] > 0
 
 
 def test_standard_errors_without_a_covariance_are_not_dropped_silently(runner, cli, tmp_path):
