@@ -206,7 +206,8 @@ def test_estimate_decompose_center_pipeline_carries_the_errors(runner, cli, tmp_
     assert res.exit_code == 0, res.stderr
     c = yaml.safe_load(res.stdout)
     assert 0 < c["pan_se_deg"] < 1 and 0 < c["tilt_se_deg"] < 1 and fx_se > 0
-    res = runner.invoke(cli, ["predict", "640", "360", "--intrinsics", str(cam), "--from", "0", "0", "--to", "10", "-5"])
+    res = runner.invoke(cli, ["predict", "640", "360", "--intrinsics", str(cam), "--from", "0", "0",
+                              "--to", "10", "-5"])
     assert res.exit_code == 0, res.stderr
     assert yaml.safe_load(res.stdout)["u_to_se_px"] > 0
 
