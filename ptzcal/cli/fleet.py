@@ -47,8 +47,9 @@ def check(manifest, output, threshold_deg, focal_px, features, fast, engine, wor
     if scheduler is not None and engine not in ("auto", "dask"):
         raise click.UsageError(f"--scheduler goes with --engine dask, not {engine}")
     jobs = read_manifest(manifest)
+    _check_focal_is_used(focal_px, jobs, manifest)
     settings = CheckSettings(threshold_deg=threshold_deg, focal_px=focal_px, features=features, fast=fast)
-    done = _done_keys(output, jobs, read_report) if resume else set()
+    done = _done_keys(output, jobs, read_report, threshold_deg) if resume else set()
     todo = sum(j.key not in done for j in jobs)
     with ReportWriter(output, resume=resume) as writer, options.progress_bar(todo, "checking", progress) as bar:
         counts = check_fleet(jobs, settings, writer=writer, skip=done, engine=engine, workers=workers,
@@ -63,13 +64,26 @@ def check(manifest, output, threshold_deg, focal_px, features, fast, engine, wor
     options.emit({"jobs": len(jobs), **counts, "report": output}, None, fmt)
 
 
-def _done_keys(output, jobs, read_report) -> set:
+def _check_focal_is_used(focal_px, jobs, manifest) -> None:
+    """--focal is for jobs without a model: refused when every job has one (it would change nothing)."""
+    if focal_px is not None and all(j.model for j in jobs):
+        from ..errors import InputError
+
+        raise InputError("--focal is given but every job has a model (the manifest's model column), whose focal "
+                         "length is used: remove --focal", source=manifest)
+
+
+def _done_keys(output, jobs, read_report, threshold_deg) -> set:
     import os
 
     if not os.path.exists(output):
         return set()
+    from ..io.fleet_files import check_report_threshold
+
     known = {j.key for j in jobs}
-    done = {(r["camera"], r["preset"]) for r in read_report(output)}
+    rows = read_report(output)
+    check_report_threshold(rows, threshold_deg, output)
+    done = {(r["camera"], r["preset"]) for r in rows}
     stray = done - known
     if stray:
         camera, preset = sorted(stray)[0]

@@ -23,6 +23,7 @@ import csv
 import io
 import math
 import os
+import re
 from dataclasses import dataclass
 
 from ..errors import InputError
@@ -251,6 +252,20 @@ def read_report(path) -> list[dict]:
     return [_report_row(r, source, k + 2) for k, r in enumerate(rows[1:]) if r]
 
 
+_THRESHOLD_IN_MESSAGE = re.compile(r"\bthreshold (\S+) deg\b")
+
+
+def check_report_threshold(rows: list[dict], threshold_deg: float, source: str) -> None:
+    """Refuse to resume a report whose ok/drifted rows were judged with another threshold (their message says
+    ``drift X deg <= threshold T deg``): the report would mix two thresholds without a word."""
+    want = f"{threshold_deg:g}"
+    for k, row in enumerate(rows):
+        m = _THRESHOLD_IN_MESSAGE.search(row.get("message") or "")
+        if row["status"] != "failed" and m and m.group(1) != want:
+            raise InputError(f"its rows were judged with --threshold {m.group(1)}, this run has --threshold {want}: "
+                             "resume with the same threshold (or start a new report)", source=source, line=k + 2)
+
+
 def _report_row(cells: list[str], source: str, line: int) -> dict:
     if len(cells) != len(REPORT_COLUMNS):
         raise InputError(f"expected {len(REPORT_COLUMNS)} cells, got {len(cells)}", source=source, line=line)
@@ -266,6 +281,9 @@ def _report_row(cells: list[str], source: str, line: int) -> dict:
             row[c] = int(row[c]) if c == "inliers" else float(row[c])
         except ValueError:
             raise InputError(f"column {c!r}: not a number: {row[c]!r}", source=source, line=line) from None
+        if not math.isfinite(row[c]):
+            raise InputError(f"column {c!r}: not a finite number: {cells[REPORT_COLUMNS.index(c)]!r}", source=source,
+                             line=line)
     row["message"] = row["message"] or None
     return row
 

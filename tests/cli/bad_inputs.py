@@ -993,6 +993,21 @@ def _cases() -> list[Case]:
     add(Case("follow a track with one row", 15, files(mounted, text("track.txt", "0 1 20\n")),
              ("follow", "track.txt", "--intrinsics", "m.yaml", "--max-rate", "60", "--max-accel", "80",
               "-o", "f.csv"), E, r"track\.txt: .*two rows", "names the file: a track needs at least two rows"))
+
+    # ---------------- review: fleet options and reports that were silently ignored or mixed (issue 18)
+    modelled = files(CAM, text("m.csv", "camera,preset,reference,current,model\ncam1,1,r.png,c.png,cam.yaml\n"))
+    add(Case("fleet check --focal when every job has a model", 18, modelled,
+             ("fleet", "check", "m.csv", "-o", "report.csv", "--focal", "300"), E,
+             r"m\.csv: --focal is given but every job has a model", "refuses: --focal would change nothing"))
+    judged = ("camera,preset,status,pan_deg,tilt_deg,zoom_ratio,pan_se_deg,tilt_se_deg,inliers,coverage,message\n"
+              "cam1,1,ok,0.01,0,,0.001,0.001,100,,drift 0.0100 deg <= threshold 0.1 deg\n")
+    add(Case("fleet check --resume with another threshold", 18, files(fleet_manifest, text("report.csv", judged)),
+             ("fleet", "check", "m.csv", "-o", "report.csv", "--resume", "--focal", "300", "--threshold", "0.5"), E,
+             r"report\.csv:2: .*--threshold 0\.1, this run has --threshold 0\.5",
+             "names the report and both thresholds: one report, one threshold"))
+    add(Case("fleet summary of a report with a NaN", 18, text("report.csv", judged.replace(",ok,0.01,", ",ok,nan,")),
+             ("fleet", "summary", "report.csv"), E, r"report\.csv:2: column 'pan_deg': not a finite number",
+             "names the report, the line and the column"))
     return c
 
 
