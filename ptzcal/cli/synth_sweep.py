@@ -60,66 +60,140 @@ def _floats(n=None):
               help="Focal length of --photo (square pixels, centred principal point); default: zoom-0 focal.")
 @click.option("--render", "render_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the rendered frames frame_<i>.png (needs --photo).")
+@click.option("--k1", "k1_range", default=None, callback=_floats(2), metavar="WIDE,TELE",
+              help="Radial distortion k1 of the default camera at zoom 0 and zoom 1 (linear in zoom; default none).")
+@click.option("--tilt-axis-error", "tilt_axis_error_deg", type=float, default=0.0, show_default=True, metavar="DEG",
+              help="The head's tilt axis leans this far towards the pan axis (docs/synth-sweep.md).")
+@click.option("--base-roll", "base_roll_deg", type=float, default=0.0, show_default=True, metavar="DEG",
+              help="The camera image rolled this far about the optical axis relative to the head.")
+@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=None, metavar="Q",
+              help="Pass every rendered frame through JPEG compression at quality Q (needs --photo).")
+@click.option("--occluders", "occluder_fraction", type=click.FloatRange(0, 1), default=0.0, show_default=True,
+              metavar="FRACTION", help="Paste moving textured boxes into this fraction of the rendered frames.")
 @options.output
 def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pan_range, tilt_range, commands_file,
           trajectory_file, model_file, model_out, matches_prefix, units_prefix, angle_noise,
-          photo_file, photo_focal, render_dir, output):
+          photo_file, photo_focal, render_dir, k1_range, tilt_axis_error_deg, base_roll_deg, jpeg_quality,
+          occluder_fraction, output):
     """A PTZ sweep: commanded (device pan, device tilt, zoom) per frame with the true angles and intrinsics.
 
-    Writes the truth (YAML, -o FILE or stdout): the true PTZ model (unit mappings, zoom table), one entry per
-    frame (device_pan, device_tilt, zoom, pan_deg, tilt_deg, intrinsics) and one per pair of consecutive
-    frames (pan_deg and tilt_deg from the first to the second, first_tilt_deg, matches, matches_file).
-    The same --seed gives the same data.
+    Writes the truth (YAML, -o FILE or stdout): the true PTZ model (unit mappings, zoom table with distortion),
+    the head's errors, one entry per frame (device_pan, device_tilt, zoom, pan_deg, tilt_deg, intrinsics,
+    distortion, base_from_camera) and one per pair of consecutive frames (pan_deg and tilt_deg from the first
+    to the second, first_tilt_deg, matches, matches_file). The same --seed gives the same data.
     """
+    from ..synth import sweep as sw
+
+    _check_usage(photo_file, render_dir, commands_file, trajectory_file, model_file, k1_range, jpeg_quality,
+                 occluder_fraction)
+    model = _true_model(model_file, image_size, focal_range, k1_range)
+    head = sw.HeadErrors(tilt_axis_error_deg, base_roll_deg)
+    s = sw.make_sweep(seed, n_frames=n_frames, n_points=n_points, noise_px=noise_px, model=model,
+                      commanded=_commanded(model, commands_file, trajectory_file, n_frames), pan_range_deg=pan_range,
+                      tilt_range_deg=tilt_range, zooms=zooms, head=head)
+    frames = s.frame_truth()
+    occluded = _render(s, frames, photo_file, photo_focal, render_dir, jpeg_quality, occluder_fraction, seed)
+    pairs = _pair_entries(s, matches_prefix)
+    if model_out:
+        from ..io.camera_files import write_model
+
+        write_model(model_out, model)
+    units = _unit_pair_files(s, units_prefix, angle_noise, seed)
+    from ..io.camera_files import mapping_from_model
+
+    truth = {"seed": seed, "noise_px": noise_px, "points_per_pair": n_points, "frames_count": s.n_frames,
+             "image_width": model.image_width, "image_height": model.image_height,
+             "model": mapping_from_model(model), **({"head_errors": head.as_dict()} if head != sw.HeadErrors() else {}),
+             "frames": frames, "pairs": pairs, **units}
+    if render_dir and (jpeg_quality or occluder_fraction):
+        truth["render"] = {"jpeg_quality": jpeg_quality, "occluded_frames": occluded}
+    options.emit(truth, output, "yaml")
+
+
+def _check_usage(photo_file, render_dir, commands_file, trajectory_file, model_file, k1_range, jpeg_quality,
+                 occluder_fraction) -> None:
+    """Usage errors (exit 2) for options that go together or contradict each other."""
+    if (photo_file is None) != (render_dir is None):
+        raise click.UsageError("--photo and --render go together")
+    if commands_file and trajectory_file:
+        raise click.UsageError("give --commands or --trajectory, not both")
+    if model_file and k1_range is not None:
+        raise click.UsageError("--k1 sets the default camera's distortion: with --model the zoom table's "
+                               "distortion is the truth")
+    if (jpeg_quality is not None or occluder_fraction) and render_dir is None:
+        raise click.UsageError("--jpeg-quality and --occluders act on rendered frames: give --photo and --render")
+
+
+def _true_model(model_file, image_size, focal_range, k1_range):
+    """The true camera: the --model file (checked for units and a zoom table) or the default camera."""
+    from ..errors import InputError
+    from ..io.camera_files import load_model
+    from ..synth import sweep as sw
+
+    if not model_file:
+        return sw.default_model(image_size, focal_range, k1_range=k1_range or (0.0, 0.0))
+    model = load_model(model_file)
+    if model.pan_units is None or model.tilt_units is None or not model.zoom_table:
+        raise InputError("a sweep model needs ptz.pan, ptz.tilt and a zoom table (ptz.zoom)", source=model_file)
+    return model
+
+
+def _commanded(model, commands_file, trajectory_file, n_frames):
+    """Rows (device_pan, device_tilt, zoom) from --commands or --trajectory, or None for the raster."""
+    if commands_file:
+        from ..errors import PtzcalError
+        from ..geometry.validate import as_points
+        from ..io.text import read_table, source_name
+
+        try:  # rows `device_pan device_tilt zoom`, finite (the file and row named, not the sweep's own check)
+            return as_points(read_table(commands_file, 3), 3, "commanded values (device_pan device_tilt zoom)",
+                             min_count=2)
+        except PtzcalError as exc:
+            raise exc.with_source(source_name(commands_file)) from None
+    if trajectory_file:
+        from ..io.trajectory import read_trajectory
+        from ..synth import sweep as sw
+
+        return sw.commanded_from_trajectory(model, *read_trajectory(trajectory_file), n_frames=n_frames)
+    return None
+
+
+def _render(s, frames, photo_file, photo_focal, render_dir, jpeg_quality, occluder_fraction, seed) -> list:
+    """Render the frames into render_dir (frame_<i>.png, named in ``frames``); returns the occluded frames."""
+    if not render_dir:
+        return []
     from pathlib import Path
 
     import numpy as np
 
     from ..errors import InputError
-    from ..io.atomic import write_png, write_text
-    from ..io.camera_files import load_model, mapping_from_model, write_model
-    from ..io.points import format_points_table
-    from ..io.text import read_table
+    from ..io.atomic import write_png
+    from ..io.images import read_image
     from ..synth import sweep as sw
 
-    if (photo_file is None) != (render_dir is None):
-        raise click.UsageError("--photo and --render go together")
-    if commands_file and trajectory_file:
-        raise click.UsageError("give --commands or --trajectory, not both")
-    model = load_model(model_file) if model_file else sw.default_model(image_size, focal_range)
-    if model_file and (model.pan_units is None or model.tilt_units is None or not model.zoom_table):
-        raise InputError("a sweep model needs ptz.pan, ptz.tilt and a zoom table (ptz.zoom)", source=model_file)
-    if commands_file:
-        from ..errors import PtzcalError
-        from ..geometry.validate import as_points
-        from ..io.text import source_name
+    photo = read_image(photo_file, gray=False)
+    if not Path(render_dir).is_dir():
+        raise InputError("folder does not exist", source=render_dir)
+    focal = photo_focal or s.intrinsics[0].fx
+    images = sw.render_frames(s, photo, focal)
+    occluded = sw.add_occluders(images, occluder_fraction, np.random.default_rng([seed, 2])) \
+        if occluder_fraction else []
+    for i, img in enumerate(images):
+        if jpeg_quality is not None:  # after the occluders: they are part of the scene the camera saw
+            img = sw.jpeg_roundtrip(img, jpeg_quality)
+        name = f"frame_{i:02d}.png"
+        write_png(Path(render_dir) / name, img)
+        frames[i]["image"] = str(Path(render_dir) / name)
+    return occluded
 
-        try:  # rows `device_pan device_tilt zoom`, finite (the file and row named, not the sweep's own check)
-            commanded = as_points(read_table(commands_file, 3), 3, "commanded values (device_pan device_tilt zoom)",
-                                  min_count=2)
-        except PtzcalError as exc:
-            raise exc.with_source(source_name(commands_file)) from None
-    elif trajectory_file:
-        from ..io.trajectory import read_trajectory
 
-        commanded = sw.commanded_from_trajectory(model, *read_trajectory(trajectory_file), n_frames=n_frames)
-    else:
-        commanded = None
-    s = sw.make_sweep(seed, n_frames=n_frames, n_points=n_points, noise_px=noise_px, model=model,
-                      commanded=commanded, pan_range_deg=pan_range, tilt_range_deg=tilt_range, zooms=zooms)
+def _pair_entries(s, matches_prefix) -> list[dict]:
+    """One truth entry per consecutive pair; with a prefix, its matches written to PREFIX_<i>_<j>.txt."""
+    import numpy as np
 
-    frames = s.frame_truth()
-    if render_dir:
-        from ..io.images import read_image
+    from ..io.atomic import write_text
+    from ..io.points import format_points_table
 
-        photo = read_image(photo_file, gray=False)
-        if not Path(render_dir).is_dir():
-            raise InputError("folder does not exist", source=render_dir)
-        focal = photo_focal or s.intrinsics[0].fx
-        for i, img in enumerate(sw.render_frames(s, photo, focal)):
-            name = f"frame_{i:02d}.png"
-            write_png(Path(render_dir) / name, img)
-            frames[i]["image"] = str(Path(render_dir) / name)
     pairs = []
     for p in s.pairs:
         entry = {"first": p.first, "second": p.second, "pan_deg": p.pan_deg, "tilt_deg": p.tilt_deg,
@@ -129,15 +203,21 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
             write_text(name, format_points_table(np.round(p.pts1, 6), np.round(p.pts2, 6), header="u1 v1 u2 v2"))
             entry["matches_file"] = name
         pairs.append(entry)
-    if model_out:
-        write_model(model_out, model)
+    return pairs
+
+
+def _unit_pair_files(s, units_prefix, angle_noise, seed) -> dict:
+    """With a prefix, PREFIX_pan.txt and PREFIX_tilt.txt (rows ``device deg``); their names for the truth."""
+    if not units_prefix:
+        return {}
+    import numpy as np
+
+    from ..io.atomic import write_text
+    from ..synth import sweep as sw
+
     units = {}
-    if units_prefix:
-        for axis, rows in sw.unit_pairs(s, angle_noise, np.random.default_rng([seed, 1])).items():
-            name = f"{units_prefix}_{axis}.txt"
-            write_text(name, "device deg\n" + "".join(f"{d:.10g} {a:.10g}\n" for d, a in rows))
-            units[f"{axis}_pairs_file"] = name
-    truth = {"seed": seed, "noise_px": noise_px, "points_per_pair": n_points, "frames_count": s.n_frames,
-             "image_width": model.image_width, "image_height": model.image_height,
-             "model": mapping_from_model(model), "frames": frames, "pairs": pairs, **units}
-    options.emit(truth, output, "yaml")
+    for axis, rows in sw.unit_pairs(s, angle_noise, np.random.default_rng([seed, 1])).items():
+        name = f"{units_prefix}_{axis}.txt"
+        write_text(name, "device deg\n" + "".join(f"{d:.10g} {a:.10g}\n" for d, a in rows))
+        units[f"{axis}_pairs_file"] = name
+    return units

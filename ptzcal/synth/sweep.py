@@ -1,18 +1,22 @@
 """A multi-image PTZ sweep with known truth (``ptzcal synth sweep``).
 
 A known PTZ camera (a :class:`ptzcal.model.PTZModel`: image size, pan/tilt device-unit mappings and a
-zoom table) is commanded through a list of ``(device pan, device tilt, zoom)``. For every frame the
-sweep records the commanded values, the true pan/tilt in degrees (``deg = offset + direction * scale *
-device``, docs/conventions.md "Device units") and the true intrinsics (the zoom table evaluated at the
-frame's zoom, PCHIP). Between consecutive frames it makes matched pixels of a pure rotation:
-``x2 ~ K2 R12 K1^-1 x1`` with ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)`` (:func:`ptzcal.geometry.rotations.relative_rotation`),
-kept where the ray lies in front of camera 2 and inside its image, with Gaussian pixel noise on both
-sides. Optionally it renders every frame from one photograph taken at pan = tilt = 0 by
-``cv2.warpPerspective`` with ``H = K_i B_i^T K_photo^-1``.
+zoom table, each step with its own distortion) on a head with known errors (a tilt axis not orthogonal to
+the pan axis, a base roll: :mod:`ptzcal.geometry.head`) is commanded through a list of
+``(device pan, device tilt, zoom)``. For every frame the sweep records the commanded values, the true
+pan/tilt in degrees (``deg = offset + direction * scale * device``, docs/conventions.md "Device units"),
+the true camera-to-base rotation ``B_i = Ry(ψ) Rz(δ) Rx(τ) Rz(ρ)`` and the true intrinsics (the zoom table
+evaluated at the frame's zoom, PCHIP, distortion included). Between consecutive frames it makes matched
+pixels of a pure rotation: a pixel of frame i is undistorted to its ray ``d_i``, turned into frame j by
+``R_ij = B_j^T B_i`` and projected with frame j's intrinsics and distortion (``x2 ~ K2 R12 K1^-1 x1`` without
+distortion), kept where the ray lies in front of camera j and inside its image, with Gaussian pixel noise
+on both sides. Optionally it renders every frame from one photograph taken at the base frame's origin pose
+(``B = I``), through the same rays (:func:`render_frames`), with JPEG compression and moving occluders.
 
 Default camera (a typical 1080p PTZ dome): 0.01 degree per device unit on both axes, pan offset
 2.5 degrees, tilt counting downwards (``direction = -1``), zoom 0..1 with the focal length growing
-geometrically from 1400 to 4200 px and the principal point drifting 3 px over the range.
+geometrically from 1400 to 4200 px, the principal point drifting 3 px over the range, and (with
+``k1_range``) the radial distortion k1 going from its wide to its tele value linearly in zoom.
 
 Example
 -------
@@ -26,13 +30,13 @@ True
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
-from ..geometry.rotations import base_from_camera, relative_rotation
+from ..geometry.head import head_rotation
 from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
 from .rig import point_count
@@ -40,6 +44,8 @@ from .rig import point_count
 #: at most this many frames and matches per pair (memory)
 MAX_FRAMES = 100_000
 MAX_POINTS = 1_000_000
+#: head errors beyond this (degrees) are not a head with small errors
+MAX_HEAD_ERROR_DEG = 10.0
 
 
 @dataclass
@@ -58,11 +64,36 @@ class SweepPair:
     first_tilt_deg: float
 
 
+@dataclass(frozen=True)
+class HeadErrors:
+    """The head's own errors in degrees (:mod:`ptzcal.geometry.head`): the tilt axis leaning
+    ``tilt_axis_error_deg`` towards the pan axis, the image rolled ``base_roll_deg`` relative to the head."""
+
+    tilt_axis_error_deg: float = 0.0
+    base_roll_deg: float = 0.0
+
+    def __post_init__(self):
+        for name in ("tilt_axis_error_deg", "base_roll_deg"):
+            v = as_finite(getattr(self, name), name.replace("_", " "))
+            if v.ndim or abs(float(v)) > MAX_HEAD_ERROR_DEG:
+                raise InputError(f"{name.replace('_', ' ')} must be one angle within +-{MAX_HEAD_ERROR_DEG:g} deg, "
+                                 f"got {getattr(self, name)!r}")
+            object.__setattr__(self, name, float(v))
+
+    def bases(self, pan_deg, tilt_deg) -> np.ndarray:
+        """Camera-to-base rotations (N, 3, 3) of the head at true angles (degrees)."""
+        return head_rotation(np.radians(pan_deg), np.radians(tilt_deg), np.radians(self.tilt_axis_error_deg),
+                             np.radians(self.base_roll_deg))
+
+    def as_dict(self) -> dict:
+        return {"tilt_axis_error_deg": self.tilt_axis_error_deg, "base_roll_deg": self.base_roll_deg}
+
+
 @dataclass
 class Sweep:
     """A PTZ sweep: the true model, commanded device values (N,), true angles (N,) in degrees, the true
-    intrinsics per frame (list of N :class:`Intrinsics`), the matched pairs of consecutive frames, and the
-    pixel noise (px)."""
+    intrinsics per frame (list of N :class:`Intrinsics`), the head's errors and the true camera-to-base
+    rotation of every frame (N, 3, 3), the matched pairs of consecutive frames, and the pixel noise (px)."""
 
     model: PTZModel
     device_pan: np.ndarray
@@ -73,6 +104,8 @@ class Sweep:
     intrinsics: list[Intrinsics]
     pairs: list[SweepPair]
     noise_px: float
+    head: HeadErrors = field(default_factory=HeadErrors)
+    bases: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -80,23 +113,42 @@ class Sweep:
 
     def frame_truth(self) -> list[dict]:
         """One mapping per frame: commanded device values and zoom, true pan/tilt (deg) and intrinsics."""
-        return [{"index": i, "device_pan": float(self.device_pan[i]), "device_tilt": float(self.device_tilt[i]),
-                 "zoom": float(self.zoom[i]), "pan_deg": float(self.pan_deg[i]), "tilt_deg": float(self.tilt_deg[i]),
-                 "intrinsics": self.intrinsics[i].as_dict()} for i in range(self.n_frames)]
+        out = []
+        for i in range(self.n_frames):
+            k = self.intrinsics[i]
+            row = {"index": i, "device_pan": float(self.device_pan[i]), "device_tilt": float(self.device_tilt[i]),
+                   "zoom": float(self.zoom[i]), "pan_deg": float(self.pan_deg[i]),
+                   "tilt_deg": float(self.tilt_deg[i]), "intrinsics": k.as_dict()}
+            if any(c != 0 for c in k.distortion):
+                row["distortion"] = {"model": k.distortion_model, "coefficients": list(k.distortion)}
+            if self.head != HeadErrors():
+                row["base_from_camera"] = self.bases[i].tolist()
+            out.append(row)
+        return out
 
 
 def default_model(image_size: tuple[int, int] = (1920, 1080), focal_range_px: tuple[float, float] = (1400.0, 4200.0),
-                  zoom_steps: int = 5) -> PTZModel:
-    """The default sweep camera (see the module docstring)."""
+                  zoom_steps: int = 5, k1_range: tuple[float, float] = (0.0, 0.0),
+                  center_drift_px: tuple[float, float] = (3.0, -2.0)) -> PTZModel:
+    """The default sweep camera (see the module docstring). ``k1_range``: radial distortion k1 at zoom 0 and
+    zoom 1 (linear in zoom, OpenCV plumb_bob with k2 = p1 = p2 = k3 = 0; none when both are 0);
+    ``center_drift_px``: principal-point shift (x, y) from the image centre at zoom 1 (linear in zoom)."""
     w, h = (int(v) for v in image_size)
     f0, f1 = (float(v) for v in focal_range_px)
     if not (0 < f0 <= f1) or zoom_steps < 1:
         raise InputError(f"focal range must be 0 < min <= max with >= 1 zoom step, got {focal_range_px}, {zoom_steps}")
+    k1_range, drift = as_finite(k1_range, "k1 range"), as_finite(center_drift_px, "principal-point drift")
+    if k1_range.shape != (2,) or np.abs(k1_range).max() > 1.0 or drift.shape != (2,) or np.abs(drift).max() > w:
+        raise InputError(f"k1 range must be two values within +-1 and the drift two pixel offsets, got "
+                         f"{tuple(k1_range.ravel())} and {tuple(drift.ravel())}")
     z = np.linspace(0.0, 1.0, int(zoom_steps)) if zoom_steps > 1 else np.zeros(1)
     f = f0 * (f1 / f0) ** z
-    ox, oy = (w - 1) / 2 + 3.0 * z, (h - 1) / 2 - 2.0 * z  # a small optical-axis drift with zoom
-    steps = tuple(ZoomStep(float(zi), float(fi), float(fi), float(xi), float(yi))
-                  for zi, fi, xi, yi in zip(z, f, ox, oy, strict=True))
+    ox, oy = (w - 1) / 2 + drift[0] * z, (h - 1) / 2 + drift[1] * z  # a small optical-axis drift with zoom
+    k1 = k1_range[0] + (k1_range[1] - k1_range[0]) * z
+    dist = [(float(k), 0.0, 0.0, 0.0, 0.0) if np.any(k1_range != 0) else None for k in k1]
+    steps = tuple(ZoomStep(float(zi), float(fi), float(fi), float(xi), float(yi),
+                           distortion_model="plumb_bob" if d else None, distortion=d)
+                  for zi, fi, xi, yi, d in zip(z, f, ox, oy, dist, strict=True))
     return PTZModel(camera_name="synthetic-ptz", image_width=w, image_height=h, zoom_table=steps,
                     pan_units=UnitMapping(scale_deg_per_unit=0.01, offset_deg=2.5, direction=1,
                                           range=(-17000.0, 17000.0)),
@@ -153,35 +205,95 @@ def commanded_from_trajectory(model: PTZModel, pan_deg, tilt_deg, focal_px, n_fr
                             zoom])
 
 
-def _pair(rng, i: int, k1: Intrinsics, k2: Intrinsics, pose1, pose2, n_points: int, noise_px: float) -> SweepPair:
-    """Matched pixels of a pure rotation from pose1 to pose2 (radians), vectorized over the points."""
+def _has_distortion(k: Intrinsics) -> bool:
+    return any(c != 0 for c in k.distortion)
+
+
+def _project(k: Intrinsics, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels (M, 2) of camera rays (M, 3) and a mask of those in front of the camera and inside the image."""
+    from ..geometry.aim import pixels_from_rays
+
+    w, h = k.image_size
+    front = rays[:, 2] > 1e-9 * np.linalg.norm(rays, axis=1)
+    x = np.full((len(rays), 2), -1.0)
+    if front.any():
+        d = rays[front]
+        if _has_distortion(k):  # the distortion polynomial folds far rays back: keep rays inside the image's cone
+            lim = _undistorted_radius(k)
+            r = np.hypot(d[:, 0], d[:, 1]) / d[:, 2]
+            ok = r <= lim
+            front[np.flatnonzero(front)[~ok]] = False
+            d = d[ok]
+        x[front] = pixels_from_rays(k, d) if len(d) else x[front]
+    inside = front & (x[:, 0] >= 0) & (x[:, 0] <= w - 1) & (x[:, 1] >= 0) & (x[:, 1] <= h - 1)
+    return x, inside
+
+
+def _undistorted_radius(k: Intrinsics) -> float:
+    """1.05 times the largest undistorted normalized radius of the image corners (the lens's field of view)."""
+    from ..geometry.aim import rays_from_pixels
+
+    w, h = k.image_size
+    corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [-0.5, h - 0.5], [w - 0.5, h - 0.5]])
+    return 1.05 * float(np.max(np.hypot(*rays_from_pixels(k, corners)[:, :2].T)))
+
+
+def _pair(rng, i: int, k1: Intrinsics, k2: Intrinsics, bases, n_points: int, noise_px: float,
+          true_deg) -> SweepPair:
+    """Matched pixels of a pure rotation from frame i to i + 1 (vectorized over the points): pixels of frame i,
+    their rays turned by ``R = B2^T B1`` and projected (with distortion) into frame i + 1."""
+    from ..geometry.aim import rays_from_pixels
+
     w1, h1 = k1.image_size
-    w2, h2 = k2.image_size
-    H = k2.K @ relative_rotation(pose1[0], pose1[1], pose2[0], pose2[1]) @ k1.K_inv
     m = 20 * int(n_points) + 50  # oversample; the overlap of two frames may be small
     x1 = rng.random((m, 2)) * [w1 - 1, h1 - 1]
-    p = np.column_stack([x1, np.ones(m)]) @ H.T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x2 = p[:, :2] / p[:, 2:]
-    ok = (p[:, 2] > 0) & (x2[:, 0] >= 0) & (x2[:, 0] <= w2 - 1) & (x2[:, 1] >= 0) & (x2[:, 1] <= h2 - 1)
+    R12 = bases[1].T @ bases[0]
+    x2, ok = _project(k2, rays_from_pixels(k1, x1) @ R12.T)
     keep = np.flatnonzero(ok)[: int(n_points)]
     c1, c2 = x1[keep], x2[keep]
     n1 = c1 + rng.normal(0.0, noise_px, c1.shape) if noise_px > 0 else c1.copy()
     n2 = c2 + rng.normal(0.0, noise_px, c2.shape) if noise_px > 0 else c2.copy()
-    return SweepPair(i, i + 1, n1, n2, c1, c2, float(np.degrees(pose2[0] - pose1[0])),
-                     float(np.degrees(pose2[1] - pose1[1])), float(np.degrees(pose1[1])))
+    (p1, t1), (p2, t2) = true_deg
+    return SweepPair(i, i + 1, n1, n2, c1, c2, float(p2 - p1), float(t2 - t1), float(t1))
+
+
+def _checked_commands(model: PTZModel, cmd) -> np.ndarray:
+    """The commanded rows (N, 3), refused (InputError naming the frame) outside the heads' ranges."""
+    cmd = as_finite(cmd, "commanded values")
+    if cmd.ndim != 2 or cmd.shape[1] != 3 or cmd.shape[0] < 2:
+        raise InputError(f"commanded values must have shape (N, 3) with N >= 2 and be finite, got {cmd.shape}")
+    if cmd.shape[0] > MAX_FRAMES:
+        raise InputError(f"a sweep has at most {MAX_FRAMES} frames, got {cmd.shape[0]}")
+    for axis, col in (("pan", 0), ("tilt", 1)):
+        units = getattr(model, f"{axis}_units")
+        bad = ~units.in_range(cmd[:, col])
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise InputError(f"frame {j}: device {axis} {cmd[j, col]:g} is outside the head's range {units.range}")
+    return cmd
+
+
+def _sweep_model(model: PTZModel | None, image_size) -> PTZModel:
+    if model is not None and not isinstance(model, PTZModel):
+        raise InputError(f"model must be a PTZModel, got {type(model).__name__}")
+    model = model if model is not None else default_model(image_size)
+    if model.pan_units is None or model.tilt_units is None or model.image_width is None:
+        raise InputError("a sweep model needs pan and tilt unit mappings and an image size")
+    return model
 
 
 def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: float = 0.5, *,
                model: PTZModel | None = None, commanded=None, pan_range_deg=(-20.0, 20.0),
-               tilt_range_deg=(-10.0, -2.0), zooms=(0.0,), image_size: tuple[int, int] = (1920, 1080)) -> Sweep:
+               tilt_range_deg=(-10.0, -2.0), zooms=(0.0,), image_size: tuple[int, int] = (1920, 1080),
+               head: HeadErrors | None = None) -> Sweep:
     """Make a sweep (see the module docstring).
 
     ``commanded``: rows ``(device pan, device tilt, zoom)`` (N, 3); when None a raster is made by
     :func:`commanded_raster` from ``n_frames``, the angle ranges (degrees) and ``zooms``. ``model``: the true
-    camera (default :func:`default_model` at ``image_size``). ``n_points`` matches per consecutive pair
-    (fewer when the frames overlap less), Gaussian ``noise_px`` on every matched pixel.
-    Raises InputError for commanded values outside the heads' ranges or zooms outside the zoom table.
+    camera (default :func:`default_model` at ``image_size``). ``head``: the head's errors (default none).
+    ``n_points`` matches per consecutive pair (fewer when the frames overlap less), Gaussian ``noise_px`` on
+    every matched pixel. Raises InputError for commanded values outside the heads' ranges or zooms outside the
+    zoom table.
     """
     rng = as_rng(rng_or_seed)
     noise = as_finite(noise_px, "noise")
@@ -189,29 +301,21 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
         raise InputError(f"noise must be >= 0 px, got {noise_px}")
     noise_px = float(noise)
     n_points = point_count(n_points, MAX_POINTS)
-    if model is not None and not isinstance(model, PTZModel):
-        raise InputError(f"model must be a PTZModel, got {type(model).__name__}")
-    model = model if model is not None else default_model(image_size)
-    if model.pan_units is None or model.tilt_units is None or model.image_width is None:
-        raise InputError("a sweep model needs pan and tilt unit mappings and an image size")
-    cmd = (commanded_raster(model, n_frames, pan_range_deg, tilt_range_deg, zooms) if commanded is None
-           else as_finite(commanded, "commanded values"))
-    if cmd.ndim != 2 or cmd.shape[1] != 3 or cmd.shape[0] < 2 or not np.all(np.isfinite(cmd)):
-        raise InputError(f"commanded values must have shape (N, 3) with N >= 2 and be finite, got {cmd.shape}")
-    for axis, col in (("pan", 0), ("tilt", 1)):
-        units = getattr(model, f"{axis}_units")
-        bad = ~units.in_range(cmd[:, col])
-        if bad.any():
-            j = int(np.flatnonzero(bad)[0])
-            raise InputError(f"frame {j}: device {axis} {cmd[j, col]:g} is outside the head's range {units.range}")
+    head = HeadErrors() if head is None else head
+    if not isinstance(head, HeadErrors):
+        raise InputError(f"head must be a HeadErrors, got {type(head).__name__}")
+    model = _sweep_model(model, image_size)
+    cmd = _checked_commands(model, commanded_raster(model, n_frames, pan_range_deg, tilt_range_deg, zooms)
+                            if commanded is None else commanded)
     pan_deg = model.pan_units.deg_from_device(cmd[:, 0])
     tilt_deg = model.tilt_units.deg_from_device(cmd[:, 1])
     intr = [model.intrinsics_at(float(z)) for z in cmd[:, 2]]  # one per frame (a few), not per point
-    poses = np.radians(np.column_stack([pan_deg, tilt_deg]))
-    pairs = [_pair(rng, i, intr[i], intr[i + 1], poses[i], poses[i + 1], n_points, noise_px)
+    bases = head.bases(pan_deg, tilt_deg)
+    pairs = [_pair(rng, i, intr[i], intr[i + 1], bases[i:i + 2], n_points, noise_px,
+                   ((pan_deg[i], tilt_deg[i]), (pan_deg[i + 1], tilt_deg[i + 1])))
              for i in range(cmd.shape[0] - 1)]
     return Sweep(model, cmd[:, 0].copy(), cmd[:, 1].copy(), cmd[:, 2].copy(), pan_deg, tilt_deg, intr, pairs,
-                 float(noise_px))
+                 float(noise_px), head, bases)
 
 
 def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str, np.ndarray]:
@@ -227,16 +331,92 @@ def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str,
     return out
 
 
-def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float) -> list[np.ndarray]:
-    """Render every frame of ``sweep`` from ``photo`` (an image taken at pan = tilt = 0 with square pixels,
-    focal ``photo_focal_px`` and its principal point at its centre): ``H_i = K_i B(ψ_i, τ_i)^T K_photo^-1``
-    maps photo pixels to frame pixels (``cv2.warpPerspective``, bilinear; outside the photo is black)."""
+def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float, jpeg_quality: int | None = None,
+                  interpolation: str = "linear") -> list[np.ndarray]:
+    """Render every frame of ``sweep`` from ``photo`` (an image taken at the base pose ``B = I`` with square
+    pixels, focal ``photo_focal_px`` and its principal point at its centre, no distortion).
+
+    Each frame pixel is undistorted to its ray ``d`` (frame intrinsics and distortion), turned into the photo's
+    frame by ``B_i d`` and projected into the photo; ``cv2.remap`` samples it there (bilinear or Lanczos-4;
+    outside the photo is black). Without distortion this is ``cv2.warpPerspective`` with
+    ``H = K_i B_i^T K_photo^-1``. ``jpeg_quality`` (1..100): each frame goes through JPEG compression at that
+    quality, as a camera's stream does.
+    """
     import cv2
 
+    if jpeg_quality is not None and not (isinstance(jpeg_quality, (int, np.integer)) and 1 <= jpeg_quality <= 100):
+        raise InputError(f"JPEG quality must be an integer 1..100, got {jpeg_quality!r}")
+    flags = {"linear": cv2.INTER_LINEAR, "lanczos": cv2.INTER_LANCZOS4}.get(interpolation)
+    if flags is None:
+        raise InputError(f"interpolation must be 'linear' or 'lanczos', got {interpolation!r}")
     ph, pw = photo.shape[:2]
     k0 = Intrinsics.from_focal(photo_focal_px, pw, ph)
     out = []
-    for k, p, t in zip(sweep.intrinsics, np.radians(sweep.pan_deg), np.radians(sweep.tilt_deg), strict=True):
-        H = k.K @ base_from_camera(p, t).T @ k0.K_inv
-        out.append(cv2.warpPerspective(photo, H / H[2, 2], k.image_size, flags=cv2.INTER_LINEAR))
+    for k, B in zip(sweep.intrinsics, sweep.bases, strict=True):
+        if _has_distortion(k):
+            img = cv2.remap(photo, *_photo_map(k, B, k0), flags, borderMode=cv2.BORDER_CONSTANT)
+        else:
+            H = k.K @ B.T @ k0.K_inv
+            img = cv2.warpPerspective(photo, H / H[2, 2], k.image_size, flags=flags)
+        out.append(jpeg_roundtrip(img, jpeg_quality) if jpeg_quality is not None else img)
+    return out
+
+
+def _photo_map(k: Intrinsics, B: np.ndarray, k0: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """``cv2.remap`` maps (H, W) float32: the photo pixel seen by every pixel of a frame with intrinsics ``k``
+    (distortion included) and camera-to-base rotation ``B``; -1 where the ray points away from the photo."""
+    from ..geometry.aim import rays_from_pixels
+
+    w, h = k.image_size
+    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    d = rays_from_pixels(k, np.column_stack([uu.ravel(), vv.ravel()])) @ B.T
+    p = d @ k0.K.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.where(p[:, 2:] > 1e-9, p[:, :2] / p[:, 2:], -1e6)
+    x = np.clip(x, -1e6, 1e6)  # float32 maps: keep far-away values finite (remap sees them as outside)
+    return x[:, 0].reshape(h, w).astype(np.float32), x[:, 1].reshape(h, w).astype(np.float32)
+
+
+def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
+    """``image`` encoded as JPEG at ``quality`` (1..100) and decoded again (``cv2.imencode`` / ``imdecode``)."""
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise InputError(f"JPEG encoding failed for an image of shape {image.shape}")
+    return cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+
+
+def add_occluders(frames: list[np.ndarray], fraction: float, rng_or_seed=0, size_fraction: float = 0.12
+                  ) -> list[dict]:
+    """Paste moving occluders (people, cars) into ``fraction`` of the frames, in place.
+
+    Each chosen frame gets two rectangles of random texture (high-contrast noise blobs, so they make features
+    that match between frames), each ``size_fraction`` of the image's shorter side to twice that, at random
+    positions that differ from frame to frame: features on them do not follow the camera's rotation.
+    Returns one ``{"frame": i, "boxes": [[x, y, w, h], ...]}`` per occluded frame.
+    """
+    import cv2
+
+    rng = as_rng(rng_or_seed)
+    frac = float(as_finite(fraction, "occluder fraction"))
+    if not 0 <= frac <= 1:
+        raise InputError(f"occluder fraction must be in [0, 1], got {fraction}")
+    n = len(frames)
+    chosen = np.sort(rng.choice(n, size=int(round(frac * n)), replace=False)) if n else np.zeros(0, int)
+    texture = rng.integers(0, 256, (64, 64), dtype=np.uint8)
+    out = []
+    for i in chosen:  # a handful of frames, two boxes each
+        img = frames[int(i)]
+        h, w = img.shape[:2]
+        boxes = []
+        for _ in range(2):
+            side = int(min(w, h) * size_fraction * (1 + rng.random()))
+            bw, bh = max(side, 4), max(int(side * (0.6 + rng.random())), 4)
+            x, y = int(rng.integers(0, max(w - bw, 1))), int(rng.integers(0, max(h - bh, 1)))
+            patch = cv2.resize(np.roll(texture, rng.integers(0, 64, 2), axis=(0, 1)), (bw, bh),
+                               interpolation=cv2.INTER_NEAREST)
+            img[y:y + bh, x:x + bw] = patch[..., None] if img.ndim == 3 else patch
+            boxes.append([x, y, bw, bh])
+        out.append({"frame": int(i), "boxes": boxes})
     return out

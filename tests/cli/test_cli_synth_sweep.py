@@ -71,3 +71,38 @@ def test_sweep_follows_a_recorded_trajectory(runner, cli, shared_data):
     truth = yaml.safe_load(res.stdout)
     assert abs(truth["frames"][0]["pan_deg"] - 32.766866) < 1e-9  # the first row of seq2.txt
     assert abs(truth["frames"][0]["intrinsics"]["fx"] - 1786.352292) < 1e-3
+
+
+def test_sweep_distortion_head_errors_jpeg_occluders(runner, cli, tmp_path):
+    import cv2
+
+    photo = tmp_path / "photo.png"
+    rng = np.random.default_rng(1)
+    cv2.imwrite(str(photo), cv2.GaussianBlur((rng.random((240, 320, 3)) * 255).astype(np.uint8), (0, 0), 1.5))
+    (tmp_path / "r").mkdir()
+    out, model = tmp_path / "t.yaml", tmp_path / "m.yaml"
+    res = runner.invoke(cli, ["synth", "sweep", "--frames", "5", "--size", "320x240", "--focal-range", "300,900",
+                              "--zoom", "0,1", "--k1", "-0.2,-0.02", "--tilt-axis-error", "0.3", "--base-roll",
+                              "-0.5", "--photo", str(photo), "--render", str(tmp_path / "r"), "--jpeg-quality", "70",
+                              "--occluders", "0.4", "--model-out", str(model), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    truth = yaml.safe_load(out.read_text())
+    assert truth["head_errors"] == {"tilt_axis_error_deg": 0.3, "base_roll_deg": -0.5}
+    assert truth["frames"][0]["distortion"]["coefficients"][0] == -0.2
+    assert truth["render"]["jpeg_quality"] == 70 and len(truth["render"]["occluded_frames"]) == 2
+    B = np.array(truth["frames"][1]["base_from_camera"])
+    np.testing.assert_allclose(B @ B.T, np.eye(3), atol=1e-12)
+    m = load_model(model)  # the model file carries the distortion of every zoom step
+    assert abs(m.intrinsics_at(1.0).distortion[0] + 0.02) < 1e-12
+    assert cv2.imread(truth["frames"][4]["image"]).shape == (240, 320, 3)
+
+
+def test_sweep_new_options_usage(runner, cli, tmp_path):
+    res = runner.invoke(cli, ["synth", "sweep", "--jpeg-quality", "50"])
+    assert res.exit_code == 2 and "--render" in res.stderr
+    m = tmp_path / "m.yaml"
+    assert runner.invoke(cli, ["synth", "sweep", "--model-out", str(m), "-o", str(tmp_path / "t.yaml")]).exit_code == 0
+    res = runner.invoke(cli, ["synth", "sweep", "--model", str(m), "--k1", "-0.1,0"])
+    assert res.exit_code == 2 and "--k1" in res.stderr
+    res = runner.invoke(cli, ["synth", "sweep", "--base-roll", "40"])
+    assert res.exit_code == 1 and "base roll" in res.stderr

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from ptzcal.errors import InputError
+from ptzcal.geometry.camera import Intrinsics
 from ptzcal.geometry.rotations import base_from_camera
 from ptzcal.io.trajectory import read_trajectory
-from ptzcal.synth.sweep import commanded_from_trajectory, default_model, make_sweep, render_frames
+from ptzcal.synth.sweep import HeadErrors, commanded_from_trajectory, default_model, make_sweep, render_frames
 
 
 def _base_rays(intr, pts, pan_deg, tilt_deg):
@@ -107,3 +108,103 @@ def test_rendered_frames_put_a_dot_where_the_rotation_says():
         g = img[..., 1].astype(float)
         got = np.array([(g * xx).sum(), (g * yy).sum()]) / g.sum()
         np.testing.assert_allclose(got, want, atol=0.3)  # centroid of a resampled blob: sub-pixel
+
+
+# ---------------------------------------------------------------- distortion, head errors, JPEG, occluders
+def _head_base_rays(intr, pts, B):
+    """Unit base-frame rays of (distorted) pixels: undistort with OpenCV, then B d."""
+    from ptzcal.geometry.aim import rays_from_pixels
+
+    d = rays_from_pixels(intr, pts) @ B.T
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_head_rotation_axes_are_the_documented_ones():
+    from ptzcal.geometry.head import head_rotation, tilt_axis_in_base
+    from ptzcal.geometry.rotations import rotation_from_rotvec
+
+    pan, tilt, delta, rho = 0.4, -0.3, np.radians(0.7), np.radians(-1.1)
+    B = head_rotation(pan, tilt, delta, rho)
+    # tilting turns about the leaning tilt axis Ry(pan) Rz(delta) x, whose y component is sin(delta)
+    axis = tilt_axis_in_base(pan, delta)
+    np.testing.assert_allclose(B @ head_rotation(pan, 0.0, delta, rho).T, rotation_from_rotvec(tilt * axis),
+                               atol=1e-14)
+    assert axis[1] == pytest.approx(np.sin(delta), abs=1e-15)
+    # panning turns about the base's vertical axis y, whatever the errors
+    np.testing.assert_allclose(B @ head_rotation(0.0, tilt, delta, rho).T, rotation_from_rotvec([0, pan, 0]),
+                               atol=1e-14)
+    # base roll: at pan = tilt = delta = 0 the camera's x axis turns towards its y axis (down) by rho
+    np.testing.assert_allclose(head_rotation(0.0, 0.0, 0.0, rho)[:, 0], [np.cos(rho), np.sin(rho), 0], atol=1e-15)
+
+
+def test_distorted_matches_with_head_errors_are_the_same_base_rays(rng):
+    m = default_model((1280, 720), (900.0, 3000.0), k1_range=(-0.15, -0.02))
+    head = HeadErrors(tilt_axis_error_deg=0.4, base_roll_deg=-0.6)
+    s = make_sweep(rng, n_points=80, noise_px=0.3, model=m, head=head, zooms=(0.0, 0.5, 1.0), n_frames=6,
+                   pan_range_deg=(-10, 10), tilt_range_deg=(-8, 0))
+    assert s.intrinsics[0].distortion[0] == pytest.approx(-0.15) and s.intrinsics[-1].distortion[0] == \
+        pytest.approx(-0.02)
+    for p in s.pairs:
+        assert p.pts1.shape[0] >= 30
+        r1 = _head_base_rays(s.intrinsics[p.first], p.pts1_clean, s.bases[p.first])
+        r2 = _head_base_rays(s.intrinsics[p.second], p.pts2_clean, s.bases[p.second])
+        np.testing.assert_allclose(r1, r2, atol=1e-9)  # OpenCV's iterative undistortion: ~1e-12 in the rays
+    # the distortion is really in the pixels: a pinhole homography leaves more than a pixel at the wide end
+    p = s.pairs[0]
+    H = s.intrinsics[1].K @ s.bases[1].T @ s.bases[0] @ s.intrinsics[0].K_inv
+    x = np.column_stack([p.pts1_clean, np.ones(len(p.pts1_clean))]) @ H.T
+    assert np.abs(x[:, :2] / x[:, 2:] - p.pts2_clean).max() > 1.0
+    truth = s.frame_truth()
+    assert truth[0]["distortion"]["coefficients"][0] == pytest.approx(-0.15)
+    np.testing.assert_allclose(truth[2]["base_from_camera"], s.bases[2], atol=0)
+
+
+def test_rendered_distorted_frame_puts_a_dot_where_the_rays_say():
+    from ptzcal.geometry.aim import pixels_from_rays
+
+    m = default_model((320, 240), (300.0, 600.0), k1_range=(-0.2, -0.05))
+    photo = np.zeros((240, 320, 3), np.uint8)
+    yy, xx = np.mgrid[0:240, 0:320]
+    photo[..., 1] = np.round(255 * np.exp(-((xx - 250.0) ** 2 + (yy - 60.0) ** 2) / (2 * 2.0**2))).astype(np.uint8)
+    head = HeadErrors(0.5, 1.0)
+    s = make_sweep(0, n_points=5, model=m, commanded=[[-250, 0, 0], [-150, -300, 0.5]], head=head)
+    ray = np.linalg.inv(Intrinsics.from_focal(300.0, 320, 240).K) @ [250.0, 60.0, 1.0]
+    for k, img, B in zip(s.intrinsics, render_frames(s, photo, photo_focal_px=300.0), s.bases, strict=True):
+        want = pixels_from_rays(k, (B.T @ ray)[None])[0]
+        g = img[..., 1].astype(float)
+        got = np.array([(g * xx).sum(), (g * yy).sum()]) / g.sum()
+        np.testing.assert_allclose(got, want, atol=0.3)  # centroid of a resampled, slightly stretched blob
+
+
+def test_jpeg_and_occluders():
+    from ptzcal.synth.sweep import add_occluders, jpeg_roundtrip
+
+    rng = np.random.default_rng(5)
+    img = cv2_blur(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8))
+    j = jpeg_roundtrip(img, 60)
+    err = np.abs(j.astype(int) - img.astype(int))
+    assert j.shape == img.shape and 0 < err.mean() < 8  # lossy, but the same picture
+    frames = [img.copy() for _ in range(10)]
+    occ = add_occluders(frames, 0.2, 3)
+    assert len(occ) == 2 and all(len(o["boxes"]) == 2 for o in occ)
+    changed = [i for i in range(10) if np.any(frames[i] != img)]
+    assert changed == [o["frame"] for o in occ]
+    a, b = occ[0]["boxes"][0], occ[1]["boxes"][0]
+    assert a[:2] != b[:2]  # the occluders move between frames
+    with pytest.raises(InputError, match="quality"):
+        render_frames(make_sweep(0, n_frames=2, n_points=3), img, 1400.0, jpeg_quality=0)
+
+
+def cv2_blur(img):
+    import cv2
+
+    return cv2.GaussianBlur(img, (0, 0), 2.0)
+
+
+def test_head_errors_are_validated():
+    with pytest.raises(InputError, match="tilt axis error"):
+        HeadErrors(tilt_axis_error_deg=float("nan"))
+    with pytest.raises(InputError, match="base roll"):
+        HeadErrors(base_roll_deg=45.0)
+    with pytest.raises(InputError, match="k1 range"):
+        default_model(k1_range=(0.0, 3.0))

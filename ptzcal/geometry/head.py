@@ -1,0 +1,49 @@
+"""A pan-tilt head with its own errors: a tilt axis not orthogonal to the pan axis, and a base roll.
+
+The ideal head (docs/conventions.md) is ``B(ψ, τ) = Ry(ψ) Rx(τ)`` (camera-to-base). A real head has
+
+- a **tilt-axis error** δ: the tilt axis, in the panned frame, is ``Rz(δ) [1, 0, 0]`` instead of the
+  x axis, so it leans by δ towards the pan axis (``cos(angle between the axes) = sin δ``);
+- a **base roll** ρ: the camera image is rolled by ρ about the optical axis relative to the head, so that
+  at tilt 0 a pan moves the scene along image lines tilted by ρ (what a base mounted off level about the
+  line of sight looks like in the camera's own images; positive ρ turns the image x axis towards the
+  image y axis, as ptzcal's roll).
+
+``B(ψ, τ; δ, ρ) = Ry(ψ) Rz(δ) Rx(τ) Rz(ρ)``; with δ = ρ = 0 it is the ideal head. Both errors are
+visible in images of a sweep that pans at several tilts (relative rotations ``B_j^T B_i`` depend on
+them). A rotation of the whole base relative to gravity is not: it cancels in every ``B_j^T B_i``.
+
+Example
+-------
+>>> import numpy as np
+>>> from ptzcal.geometry.rotations import Rx, Ry
+>>> bool(np.allclose(head_rotation(0.3, -0.1), Ry(0.3) @ Rx(-0.1)))
+True
+>>> axis = tilt_axis_in_base(0.0, np.radians(0.5))  # leans 0.5 deg towards the pan axis (+y)
+>>> round(float(np.degrees(np.arcsin(axis[1]))), 9)
+0.5
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .rotations import Rx, Ry, Rz
+
+
+def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
+    """Camera-to-base rotation ``Ry(ψ) Rz(δ) Rx(τ) Rz(ρ)`` of a head with errors (radians, broadcast);
+    (..., 3, 3). ``d_base = head_rotation(...) @ d_cam``."""
+    return Ry(pan) @ Rz(tilt_axis_error) @ Rx(tilt) @ Rz(base_roll)
+
+
+def tilt_axis_in_base(pan, tilt_axis_error) -> np.ndarray:
+    """Unit direction (..., 3) of the tilt axis in the base frame: ``Ry(ψ) Rz(δ) [1, 0, 0]``."""
+    return (Ry(pan) @ Rz(tilt_axis_error))[..., :, 0]
+
+
+def relative_head_rotation(pose1, pose2, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
+    """``R12 = B2^T B1`` (camera-1 rays to camera-2 rays) for poses ``(pan, tilt)`` in radians."""
+    B1 = head_rotation(pose1[0], pose1[1], tilt_axis_error, base_roll)
+    B2 = head_rotation(pose2[0], pose2[1], tilt_axis_error, base_roll)
+    return np.swapaxes(B2, -1, -2) @ B1
