@@ -12,8 +12,13 @@ from .options import FiniteFloat
 @click.command()
 @click.argument("images", nargs=-1, type=click.Path(dir_okay=False))
 @options.intrinsics
-@options.zoom
+@click.option("--zoom", "zoom", default=None, metavar="Z[,Z2,...]",
+              help="Zoom value(s): intrinsics interpolated from the model file's zoom table; one value per image "
+                   "for images taken at different zooms (the focal lengths are then known, or with --zoom-changed "
+                   "estimated from there).")
 @options.extrapolate
+@click.option("--zoom-changed", is_flag=True,
+              help="The zoom differs between the images: estimate a focal length per image (docs/pan.md).")
 @click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length in pixels (square pixels, principal point at the image centre).")
 @click.option("--model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt", show_default=True,
@@ -42,8 +47,8 @@ from .options import FiniteFloat
               help="Write a PNG of the two images, inlier matches and magnified residuals.")
 @options.output
 @options.fmt()
-def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_value, units, estimate_center, features,
-        max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
+def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, model, tilt_value, units, estimate_center,
+        features, max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
     """How far the camera turned between IMAGE1 and IMAGE2 [IMAGE3 ...].
 
     pan_deg > 0: the camera turned right; tilt_deg > 0: it turned up; roll_deg (--model full) > 0:
@@ -51,11 +56,20 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_value,
     relative to the first image, whose absolute tilt is --tilt. With neither --intrinsics nor
     --focal the focal length is estimated with the rotation (square pixels, principal point at the
     image centre). Exit 1 when the rotation model does not explain the matches (the camera moved).
+    With --zoom-changed (or one --zoom value per image) every image has its own focal length: the
+    `images:` list holds focal_px per image with its standard error.
     """
     from ..errors import PtzcalError
     from ..features import estimate_rotation
     from ..geometry.rotation_fit import IntrinsicsSizeError
     from ..io.text import source_name
+
+    zooms = _zoom_values(zoom)
+    if zoom_changed or (zooms is not None and len(zooms) > 1):
+        return _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_px, model, tilt_value,
+                         units, estimate_center, features, max_features, ratio, fast, matches_file, image_size,
+                         draw_file, output, fmt)
+    zoom = zooms[0] if zooms else None
 
     if intrinsics_file and focal_px is not None:
         raise click.UsageError("give --intrinsics or --focal, not both")
@@ -81,6 +95,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, focal_px, model, tilt_value,
     except PtzcalError as exc:
         if exc.source is None and source is not None:
             exc.with_source(source)
+        _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio)
         raise
     result = fit.as_dict()
     if draw_file:
@@ -131,3 +146,100 @@ def _draw(fit, images, draw_file):
     picture = draw_matches(read_image(images[0], gray=False), read_image(images[1], gray=False), p1, p2, res,
                            title=title)
     write_png(draw_file, picture)
+
+
+def _zoom_values(zoom):
+    """``--zoom Z[,Z2,...]`` as a tuple of floats (None when absent); a usage error for anything else."""
+    if zoom is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in str(zoom).split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected a zoom value or comma-separated values, got {zoom!r}",
+                                 param_hint="--zoom") from None
+    if not all(np.isfinite(vals)):
+        raise click.BadParameter(f"zoom values must be finite, got {zoom!r}", param_hint="--zoom")
+    return vals
+
+
+def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_px, model, tilt_value, units,
+              estimate_center, features, max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
+    """``pan --zoom-changed`` / ``pan --zoom Z1,Z2,...``: a focal length per image (ptzcal.zoom_pan)."""
+    from ..zoom_pan import estimate_zoom_rotation
+
+    n = 2 if matches_file else len(images)
+    if focal_px is not None:
+        raise click.UsageError("--focal gives one focal length for every image: it contradicts --zoom-changed and "
+                               "one --zoom value per image")
+    if estimate_center:
+        raise click.UsageError("--estimate-center is not available with a focal length per image (the principal "
+                               "points come from the image centre, --intrinsics or the model's zoom table)")
+    if draw_file:
+        raise click.UsageError("--draw is not available with a focal length per image")
+    if matches_file is None and n < 2:
+        raise click.UsageError(f"need at least two images (or --matches FILE), got {n}")
+    if zooms is not None and (intrinsics_file is None or len(zooms) != n):
+        raise click.UsageError(f"--zoom with a focal length per image needs --intrinsics MODEL and one zoom value per "
+                               f"image ({n}), got {len(zooms)}" if intrinsics_file else
+                               "--zoom needs --intrinsics MODEL (a model file with a zoom table)")
+    cam = ptz = None
+    if intrinsics_file:
+        from ..io.camera_files import load_model
+
+        loaded = load_model(intrinsics_file)
+        if zooms is not None:
+            ptz = loaded
+        else:
+            cam = loaded.intrinsics_at(None, extrapolate=extrapolate)
+    tilt_deg = tilt_value
+    if units == "device":  # through the model's tilt mapping, as without a zoom change
+        if not intrinsics_file or loaded.tilt_units is None:
+            raise click.UsageError("--units device needs --intrinsics MODEL (a PTZ model file with a ptz.tilt mapping)")
+        tilt_deg = float(loaded.tilt_units.deg_from_device(tilt_value))
+    pts1 = pts2 = None
+    if matches_file:
+        from ..io.images import read_matches
+
+        pts1, pts2 = read_matches(matches_file)
+        if image_size is None and not intrinsics_file:
+            raise click.UsageError("--matches without images needs --image-size WxH (or --intrinsics)")
+        if image_size is None:
+            image_size = (ptz or loaded).image_width, (ptz or loaded).image_height
+    source = matches_file or (images[0] if len(images) == 2 else None)
+    try:
+        fit = estimate_zoom_rotation(*([] if matches_file else images), pts1=pts1, pts2=pts2, intrinsics=cam,
+                                     model=ptz, zooms=zooms, zoom_changed=zoom_changed, motion=model,
+                                     tilt1=np.radians(tilt_deg), features=features, fast=fast,
+                                     max_features=max_features, ratio=ratio, image_size=image_size,
+                                     extrapolate=extrapolate)
+    except Exception as exc:
+        from ..errors import PtzcalError
+
+        if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
+            exc.with_source(source)
+        raise
+    options.emit(fit.as_dict(), output, fmt)
+
+
+def _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio) -> None:
+    """A single-focal pair that the rotation model refused, but that fits with a focal length per image: say so
+    in the refusal (the focal length was free: with --focal or --intrinsics the user fixed it)."""
+    from ..errors import EstimationError
+
+    if not isinstance(exc, EstimationError) or "rotation model leaves" not in exc.reason or intr is not None \
+            or focal_px is not None:
+        return
+    from ..zoom_pan import _load, match_all, zoom_hint
+
+    if pts1 is None:
+        if len(images) != 2:
+            return
+        grays, names = _load(images)
+        _, _, pts1, pts2 = match_all(grays, names, features, ratio=ratio)[0]
+        image_size = (grays[0].shape[1], grays[0].shape[0])
+    if image_size is None:
+        return
+    hint = zoom_hint(pts1, pts2, image_size)
+    if hint:
+        exc.reason = f"{exc.reason}; {hint}"
+        exc.args = (str(exc),)

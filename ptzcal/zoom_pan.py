@@ -1,0 +1,163 @@
+"""Zoom-aware ``ptzcal pan``: the rotation between images whose zoom differs, and a focal length per image.
+
+Pipeline: features and matches of every pair of images (:mod:`ptzcal.features`), each image's intrinsics
+(principal point, distortion, and the focal length when known) from :func:`per_image_intrinsics`, the matched
+pixels undistorted to ideal pinhole pixels, then :func:`ptzcal.geometry.zoom_pair.fit_zoom_rotations`
+(closed-form focal lengths from each pair's homography, least squares of the symmetric transfer error,
+standard errors). :func:`zoom_hint` tells a failed single-focal fit whether a focal length per image fits.
+
+Example
+-------
+>>> import numpy as np
+>>> from ptzcal.geometry.rotations import relative_rotation
+>>> from ptzcal.geometry.rotation_fit import transfer
+>>> K1, K2 = (np.array([[f, 0, 319.5], [0, f, 239.5], [0, 0, 1]]) for f in (500.0, 900.0))
+>>> x1 = np.random.default_rng(0).uniform([100, 80], [540, 400], (200, 2))
+>>> x2 = transfer(K2 @ relative_rotation(0, 0, np.radians(4), np.radians(2)) @ np.linalg.inv(K1), x1)
+>>> fit = estimate_zoom_rotation(pts1=x1, pts2=x2, image_size=(640, 480))
+>>> [round(float(f), 3) for f in fit.focals_px], round(fit.pan_deg, 6)
+([500.0, 900.0], 4.0)
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .errors import EstimationError, InputError, PtzcalError
+from .geometry.camera import Intrinsics
+from .geometry.rotation_fit import MIN_MATCHES
+from .geometry.validate import as_choice, as_image_size
+from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, undistort_to_pinhole
+
+#: a single-focal failure is blamed on the zoom when the two focal lengths differ by more than this fraction
+ZOOM_HINT_MIN_RATIO = 0.01
+
+
+def per_image_intrinsics(n_images: int, image_size, intrinsics=None, model=None, zooms=None,
+                         zoom_changed: bool = True, extrapolate: bool = False) -> tuple[list[Intrinsics], bool]:
+    """Each image's intrinsics and whether their focal lengths are known.
+
+    - ``model`` (a :class:`ptzcal.model.PTZModel` with a zoom table) and ``zooms`` (one zoom reading per image):
+      the model at each reading (principal point, distortion, focal length). The focal lengths are known
+      unless ``zoom_changed`` (then they are estimated, starting from the closed form; the distortion is
+      removed with the model's focal length at that zoom).
+    - ``intrinsics`` (one :class:`Intrinsics`): its principal point for every image; the focal lengths are
+      estimated. Its distortion belongs to one zoom: refused (InputError) when the zoom changed.
+    - neither: principal point at the image centre, no distortion, focal lengths estimated.
+    """
+    w, h = as_image_size(image_size)
+    if model is not None:
+        zooms = np.asarray(zooms if zooms is not None else [], dtype=np.float64).ravel()
+        if zooms.size != n_images:
+            raise InputError(f"give one zoom reading per image: {n_images} images, {zooms.size} zoom values (--zoom "
+                             "Z1,Z2,...)")
+        cams = [model.intrinsics_at(float(z), extrapolate=extrapolate) for z in zooms]
+        for z, k in zip(zooms, cams, strict=True):
+            if k.image_size is not None and k.image_size != (w, h):
+                raise InputError(f"the model is for {k.image_size[0]}x{k.image_size[1]} images, the images are "
+                                 f"{w}x{h} (zoom {z:g})", source=model.source)
+        return cams, not zoom_changed
+    if intrinsics is not None:
+        if any(c != 0 for c in intrinsics.distortion):
+            raise InputError("the intrinsics' distortion belongs to one zoom and the zoom changed between the images: "
+                             "give a model file with a zoom table and the zoom readings (--zoom Z1,Z2,...), or "
+                             "undistorted images", source=getattr(intrinsics, "source", None))
+        return [intrinsics.replace(image_width=w, image_height=h)] * n_images, False
+    return [Intrinsics.from_focal(float(max(w, h)), w, h)] * n_images, False
+
+
+def _load(images):
+    """Gray uint8 arrays and names of images given as paths or arrays (gray or BGR)."""
+    import cv2
+
+    from .io.images import read_image
+
+    grays, names = [], []
+    for k, img in enumerate(images):
+        if isinstance(img, (str, os.PathLike)):
+            grays.append(read_image(img))
+            names.append(os.fspath(img))
+            continue
+        arr = np.asarray(img)
+        if arr.dtype != np.uint8 or arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (3, 4)):
+            raise InputError(f"image {k + 1} must be a path or a uint8 (H, W) / (H, W, 3) array, got "
+                             f"{arr.dtype} {arr.shape}")
+        grays.append(cv2.cvtColor(arr, cv2.COLOR_BGR2GRAY if arr.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+                     if arr.ndim == 3 else arr)
+        names.append(f"image {k + 1}")
+    sizes = {g.shape for g in grays}
+    if len(sizes) > 1:
+        raise InputError("images must all have the same size: " + ", ".join(
+            f"{n} is {g.shape[1]}x{g.shape[0]}" for n, g in zip(names, grays, strict=True)))
+    return grays, names
+
+
+def match_all(grays, names, features="sift", max_features=None, fast=False, ratio=0.8) -> list[tuple]:
+    """Matched pixels ``(i, j, pts_i, pts_j)`` of consecutive images and of other pairs that match well."""
+    from .features import detect, match
+
+    feats = [detect(g, features, max_features, fast, n) for g, n in zip(grays, names, strict=True)]
+    pairs = []
+    for i in range(len(grays)):
+        for j in range(i + 1, len(grays)):
+            p1, p2 = match(feats[i], feats[j], ratio)
+            if j == i + 1 and len(p1) < MIN_MATCHES:
+                raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do not "
+                                      "overlap, or are featureless", source=f"{names[i]} and {names[j]}")
+            if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
+                pairs.append((i, j, p1, p2))
+    return pairs
+
+
+def estimate_zoom_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None, model=None,
+                           zooms=None, zoom_changed: bool = True, motion: str = "pan-tilt", tilt1: float = 0.0,
+                           features: str = "sift", fast: bool = False, max_features: int | None = None,
+                           ratio: float = 0.8, image_size=None, extrapolate: bool = False) -> ZoomRotationFit:
+    """Rotation of a turning, zooming camera between two or more images, with a focal length per image.
+
+    ``images``: paths or arrays; or matched pixels ``pts1``, ``pts2`` (N, 2) of one pair with ``image_size``.
+    Intrinsics per image: see :func:`per_image_intrinsics` (``model`` + ``zooms``, or ``intrinsics``, or
+    neither). ``motion``: ``pan`` / ``pan-tilt`` / ``full``; ``tilt1``: absolute tilt of the first image
+    (radians). Returns a :class:`ptzcal.geometry.zoom_pair.ZoomRotationFit` (``fit.focals_px``,
+    ``fit.pan_deg`` positive when the camera turned right).
+    """
+    as_choice(motion, MOTIONS, "motion")
+    if pts1 is not None or pts2 is not None:
+        if pts1 is None or pts2 is None or images:
+            raise InputError("give matched points pts1 and pts2 of one pair (and no images), or images")
+        if image_size is None:
+            raise InputError("image_size (width, height) is needed for matched points without images")
+        pairs, n_images, names = [(0, 1, pts1, pts2)], 2, []
+    else:
+        if len(images) < 2:
+            raise InputError(f"need at least two images (or pts1 and pts2), got {len(images)}")
+        grays, names = _load(images)
+        image_size = (grays[0].shape[1], grays[0].shape[0])
+        pairs, n_images = match_all(grays, names, features, max_features, fast, ratio), len(grays)
+    cams, known = per_image_intrinsics(n_images, image_size, intrinsics, model, zooms, zoom_changed, extrapolate)
+    ideal = [(i, j, undistort_to_pinhole(cams[i], p1), undistort_to_pinhole(cams[j], p2)) for i, j, p1, p2 in pairs]
+    centers = np.array([[k.ox, k.oy] for k in cams])
+    source = names[0] if n_images == 2 and names else None
+    return fit_zoom_rotations(ideal, n_images, centers, model=motion, tilt1=tilt1,
+                              focals_px=[k.fx for k in cams] if known else None, source=source)
+
+
+def zoom_hint(pts1, pts2, image_size) -> str | None:
+    """When a single-focal rotation fit of one pair failed: a sentence saying that two focal lengths fit, or None.
+
+    The zoom-aware fit (a full rotation, so that neither a wrong first tilt nor a roll hides a zoom) must pass
+    its own pure-rotation check and give focal lengths that differ by more than ``ZOOM_HINT_MIN_RATIO`` and
+    3 standard errors.
+    """
+    try:
+        fit = estimate_zoom_rotation(pts1=pts1, pts2=pts2, image_size=image_size, motion="full")
+    except PtzcalError:
+        return None
+    (a, b) = fit.images[:2]
+    diff = abs(b.focal_px - a.focal_px)
+    if diff <= ZOOM_HINT_MIN_RATIO * min(a.focal_px, b.focal_px) or diff <= 3 * np.hypot(a.focal_se, b.focal_se):
+        return None
+    return (f"a focal length per image fits ({a.focal_px:.0f} and {b.focal_px:.0f} px, {fit.rms_px:.2f} px RMS): "
+            "the zoom changed between the images; use --zoom-changed")

@@ -1,0 +1,68 @@
+"""``ptzcal pan --zoom-changed`` and ``pan --intrinsics MODEL --zoom Z1,Z2`` through the CLI, against sweep truth."""
+
+from __future__ import annotations
+
+import yaml
+
+
+def _sweep(runner, cli, tmp_path, *extra):
+    out, model = tmp_path / "truth.yaml", tmp_path / "model.yaml"
+    res = runner.invoke(cli, ["synth", "sweep", "--seed", "4", "--frames", "2", "--zoom", "0,0.5", "--points", "300",
+                              "--noise", "0.2", "--size", "1280x720", "--focal-range", "900,2700",
+                              "--pan-range", "0,4", "--tilt-range", "-6,-4", "--matches", str(tmp_path / "m"),
+                              "--model-out", str(model), "-o", str(out), *extra])
+    assert res.exit_code == 0, res.output
+    return yaml.safe_load(out.read_text()), str(tmp_path / "m_00_01.txt"), str(model)
+
+
+def test_zoom_changed_outputs_a_focal_per_image(runner, cli, tmp_path):
+    truth, matches, _ = _sweep(runner, cli, tmp_path)
+    out = tmp_path / "fit.yaml"
+    res = runner.invoke(cli, ["pan", "--matches", matches, "--image-size", "1280x720", "--zoom-changed", "--tilt",
+                              str(truth["frames"][0]["tilt_deg"]), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    fit = yaml.safe_load(out.read_text())
+    assert fit["zoom_changed"] and fit["focal_estimated"] and len(fit["images"]) == 2
+    for row, frame in zip(fit["images"], truth["frames"], strict=True):
+        # the principal point drifts 1.5 px at zoom 0.5 (the fit assumes the image centre): 4 SE + 0.3 %
+        assert abs(row["focal_px"] - frame["intrinsics"]["fx"]) < 4 * row["focal_px_se"] + 3e-3 * row["focal_px"]
+    # the unmodelled 1.5 px principal-point drift turns the view by about 1.5 / 1560 rad = 0.055 deg
+    assert abs(fit["pan_deg"] - truth["pairs"][0]["pan_deg"]) < 0.08
+    # with the model's principal points (and distortion) at the zoom readings, the focal lengths still estimated
+    res = runner.invoke(cli, ["pan", "--matches", matches, "--intrinsics", str(tmp_path / "model.yaml"), "--zoom",
+                              "0,0.5", "--zoom-changed", "--tilt", str(truth["frames"][0]["tilt_deg"])])
+    assert res.exit_code == 0, res.output
+    fit = yaml.safe_load(res.stdout)
+    for row, frame in zip(fit["images"], truth["frames"], strict=True):
+        assert abs(row["focal_px"] - frame["intrinsics"]["fx"]) < 4 * row["focal_px_se"]
+        assert row["principal_point"] == [frame["intrinsics"]["ox"], frame["intrinsics"]["oy"]]
+    assert abs(fit["pan_deg"] - truth["pairs"][0]["pan_deg"]) < 4 * fit["standard_errors"]["pan_deg"]
+
+
+def test_known_zoom_readings_use_the_model(runner, cli, tmp_path):
+    truth, matches, model = _sweep(runner, cli, tmp_path)
+    res = runner.invoke(cli, ["pan", "--matches", matches, "--intrinsics", model, "--zoom", "0,0.5", "--tilt",
+                              str(truth["frames"][0]["tilt_deg"])])
+    assert res.exit_code == 0, res.output
+    fit = yaml.safe_load(res.stdout)
+    assert fit["focal_estimated"] is False
+    assert [r["focal_px"] for r in fit["images"]] == [f["intrinsics"]["fx"] for f in truth["frames"]]
+    assert abs(fit["pan_deg"] - truth["pairs"][0]["pan_deg"]) < 2e-3
+    assert abs(fit["tilt_deg"] - truth["pairs"][0]["tilt_deg"]) < 2e-3
+
+
+def test_one_focal_refusal_names_the_zoom(runner, cli, tmp_path):
+    _, matches, _ = _sweep(runner, cli, tmp_path)
+    res = runner.invoke(cli, ["pan", "--matches", matches, "--image-size", "1280x720"])
+    assert res.exit_code == 1 and "rotation model leaves" in res.stderr and "--zoom-changed" in res.stderr
+
+
+def test_zoom_usage_errors(runner, cli, tmp_path):
+    _, matches, model = _sweep(runner, cli, tmp_path)
+    base = ["pan", "--matches", matches, "--image-size", "1280x720"]
+    for extra, what in ((["--zoom-changed", "--focal", "900"], "--focal"),
+                        (["--zoom", "0,0.5"], "--intrinsics"),
+                        (["--intrinsics", model, "--zoom", "0,0.5,1"], "one zoom value per image"),
+                        (["--zoom", "a,b", "--intrinsics", model], "zoom")):
+        res = runner.invoke(cli, base + extra)
+        assert res.exit_code == 2 and what in res.stderr, (extra, res.stderr)
