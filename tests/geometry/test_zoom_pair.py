@@ -124,7 +124,11 @@ def test_refusals(rng):
 
 
 def test_zoom_hint(rng):
+    import re
+
     x1, x2, _ = _pair(rng, 1100.0, 1650.0, 3.0, 1.0, n=300, noise=0.3)
-    assert "1100 and 1650 px" in zoom_hint(x1, x2, (W, H_))
+    hint = zoom_hint(x1, x2, (W, H_))
+    f1, f2 = (float(v) for v in re.search(r"fits \((\d+) and (\d+) px", hint).groups())
+    assert abs(f1 / 1100.0 - 1) < 0.01 and abs(f2 / 1650.0 - 1) < 0.01 and "--zoom-changed" in hint
     x1, x2, _ = _pair(rng, 1100.0, 1100.0, 3.0, 1.0, n=300, noise=0.3)
     assert zoom_hint(x1, x2, (W, H_)) is None  # one focal length: no zoom to blame
