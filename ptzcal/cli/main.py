@@ -40,6 +40,7 @@ COMMANDS = {
     "locate": "locate:locate",
     "footprint": "footprint:footprint",
     "follow": "follow:follow",
+    "selfcal": "selfcal:selfcal",
 }
 
 HELP = {
@@ -57,6 +58,7 @@ HELP = {
     "locate": "Where a pixel is on the ground: world point, range and 1-sigma ellipse (needs a mount).",
     "footprint": "The ground the image covers at a pose, as GeoJSON, with a top-view PNG (needs a mount).",
     "follow": "Head commands that keep a moving ground target centred under rate/accel limits (needs a mount).",
+    "selfcal": "Calibrate the whole zoom range without a target, from a sweep of frames and head readings.",
 }
 
 

@@ -70,11 +70,17 @@ def _floats(n=None):
               help="Pass every rendered frame through JPEG compression at quality Q (needs --photo).")
 @click.option("--occluders", "occluder_fraction", type=click.FloatRange(0, 1), default=0.0, show_default=True,
               metavar="FRACTION", help="Paste moving textured boxes into this fraction of the rendered frames.")
+@click.option("--grid", default=None, metavar="COLSxROWS",
+              help="Instead of the raster: at each --zoom value a grid of COLS pans by ROWS tilts around the middle of "
+                   "--tilt-range, 0.3 field of view apart, in snake order (a self-calibration sweep).")
+@click.option("--readings", "readings_out", type=click.Path(dir_okay=False), default=None,
+              help="Write the readings table of the rendered frames (`file pan_device tilt_device zoom_device`, the "
+                   "input of `ptzcal selfcal`).")
 @options.output
 def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pan_range, tilt_range, commands_file,
           trajectory_file, model_file, model_out, matches_prefix, units_prefix, angle_noise,
           photo_file, photo_focal, render_dir, k1_range, tilt_axis_error_deg, base_roll_deg, jpeg_quality,
-          occluder_fraction, output):
+          occluder_fraction, grid, readings_out, output):
     """A PTZ sweep: commanded (device pan, device tilt, zoom) per frame with the true angles and intrinsics.
 
     Writes the truth (YAML, -o FILE or stdout): the true PTZ model (unit mappings, zoom table with distortion),
@@ -86,11 +92,16 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
 
     _check_usage(photo_file, render_dir, commands_file, trajectory_file, model_file, k1_range, jpeg_quality,
                  occluder_fraction)
+    if grid and (commands_file or trajectory_file):
+        raise click.UsageError("--grid replaces the raster: not with --commands or --trajectory")
+    if readings_out and not render_dir:
+        raise click.UsageError("--readings lists the rendered frames: give --photo and --render")
     model = _true_model(model_file, image_size, focal_range, k1_range)
     head = sw.HeadErrors(tilt_axis_error_deg, base_roll_deg)
+    commanded = _grid(model, grid, zooms, tilt_range) if grid else _commanded(model, commands_file, trajectory_file,
+                                                                            n_frames)
     s = sw.make_sweep(seed, n_frames=n_frames, n_points=n_points, noise_px=noise_px, model=model,
-                      commanded=_commanded(model, commands_file, trajectory_file, n_frames), pan_range_deg=pan_range,
-                      tilt_range_deg=tilt_range, zooms=zooms, head=head)
+                      commanded=commanded, pan_range_deg=pan_range, tilt_range_deg=tilt_range, zooms=zooms, head=head)
     frames = s.frame_truth()
     occluded = _render(s, frames, photo_file, photo_focal, render_dir, jpeg_quality, occluder_fraction, seed)
     pairs = _pair_entries(s, matches_prefix)
@@ -99,6 +110,11 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
 
         write_model(model_out, model)
     units = _unit_pair_files(s, units_prefix, angle_noise, seed)
+    if readings_out:
+        from ..io.atomic import write_text
+
+        write_text(readings_out, "file pan_device tilt_device zoom_device\n" + "".join(
+            f"{f['image']} {f['device_pan']:.10g} {f['device_tilt']:.10g} {f['zoom']:.10g}\n" for f in frames))
     from ..io.camera_files import mapping_from_model
 
     truth = {"seed": seed, "noise_px": noise_px, "points_per_pair": n_points, "frames_count": s.n_frames,
@@ -108,6 +124,23 @@ def sweep(seed, n_frames, n_points, noise_px, image_size, focal_range, zooms, pa
     if render_dir and (jpeg_quality or occluder_fraction):
         truth["render"] = {"jpeg_quality": jpeg_quality, "occluded_frames": occluded}
     options.emit(truth, output, "yaml")
+
+
+def _grid(model, grid, zooms, tilt_range):
+    """Commanded rows of ``--grid COLSxROWS`` (whole device units)."""
+    import re
+
+    import numpy as np
+
+    from ..synth import sweep as sw
+
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", grid)
+    if not m or min(int(m.group(1)), int(m.group(2))) < 1 or int(m.group(1)) * int(m.group(2)) * len(zooms) < 2:
+        raise click.BadParameter(f"expected COLSxROWS (e.g. 4x3) making at least 2 frames, got {grid!r}",
+                                 param_hint="--grid")
+    cmd = sw.commanded_grid(model, zooms, int(m.group(1)), int(m.group(2)), float(np.mean(tilt_range)))
+    cmd[:, :2] = np.round(cmd[:, :2])
+    return cmd
 
 
 def _check_usage(photo_file, render_dir, commands_file, trajectory_file, model_file, k1_range, jpeg_quality,

@@ -181,6 +181,39 @@ def commanded_raster(model: PTZModel, n_frames: int, pan_range_deg=(-20.0, 20.0)
                             np.round(model.tilt_units.device_from_deg(tilt)), zooms[block]])
 
 
+def commanded_grid(model: PTZModel, zooms, cols: int = 4, rows: int = 3, tilt_center_deg: float = -10.0,
+                   spacing: float = 0.3) -> np.ndarray:
+    """Commanded rows ``(device pan, device tilt, zoom)`` of a self-calibration sweep: at each zoom a grid of
+    ``cols`` pans by ``rows`` tilts around pan 0 and ``tilt_center_deg``, ``spacing`` of the field of view
+    apart (so neighbours overlap), visited in snake order (rows alternate direction)."""
+    out = []
+    for z in as_finite(zooms, "zooms").ravel():  # a handful of zoom steps
+        k = model.intrinsics_at(float(z))
+        w, h = k.image_size
+        fov_h, fov_v = (np.degrees(2 * np.arctan(side / 2 / k.fx)) for side in (w, h))
+        pans = (np.arange(cols) - (cols - 1) / 2) * spacing * fov_h
+        tilts = tilt_center_deg + (np.arange(rows) - (rows - 1) / 2) * spacing * fov_v
+        for r, t in enumerate(tilts):
+            for p in (pans if r % 2 == 0 else pans[::-1]):
+                out.append([float(model.pan_units.device_from_deg(p)), float(model.tilt_units.device_from_deg(t)),
+                            float(z)])
+    return np.array(out)
+
+
+def overlapping_pairs(model: PTZModel, commanded, head: HeadErrors | None = None, fraction: float = 0.6) -> list:
+    """Frame pairs ``(i, j)``, i < j, whose optical axes are less than ``fraction`` of the narrower vertical field
+    of view apart (they overlap): the pairs a sweep's matching finds."""
+    cmd = as_finite(commanded, "commanded values")
+    head = head or HeadErrors()
+    B = head.bases(model.pan_units.deg_from_device(cmd[:, 0]), model.tilt_units.deg_from_device(cmd[:, 1]))
+    axes = B[:, :, 2]
+    ev = model.evaluate(cmd[:, 2])
+    fov = 2 * np.arctan(model.image_height / 2 / ev["fx"])
+    ang = np.arccos(np.clip(axes @ axes.T, -1, 1))
+    i, j = np.nonzero(np.triu(ang < fraction * np.minimum(fov[:, None], fov[None, :]), 1))
+    return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
 def commanded_from_trajectory(model: PTZModel, pan_deg, tilt_deg, focal_px, n_frames: int | None = None) -> np.ndarray:
     """Commanded rows for a recorded trajectory (true pan, tilt in degrees and focal length in px per frame,
     e.g. ``../shared/data/ptz-basketball/seq1.txt``): device values from the unit mappings (not rounded, so the
@@ -239,9 +272,9 @@ def _undistorted_radius(k: Intrinsics) -> float:
 
 
 def _pair(rng, i: int, k1: Intrinsics, k2: Intrinsics, bases, n_points: int, noise_px: float,
-          true_deg) -> SweepPair:
-    """Matched pixels of a pure rotation from frame i to i + 1 (vectorized over the points): pixels of frame i,
-    their rays turned by ``R = B2^T B1`` and projected (with distortion) into frame i + 1."""
+          true_deg, j: int | None = None) -> SweepPair:
+    """Matched pixels of a pure rotation from frame i to frame j (default i + 1; vectorized over the points):
+    pixels of frame i, their rays turned by ``R = B2^T B1`` and projected (with distortion) into frame j."""
     from ..geometry.aim import rays_from_pixels
 
     w1, h1 = k1.image_size
@@ -254,7 +287,7 @@ def _pair(rng, i: int, k1: Intrinsics, k2: Intrinsics, bases, n_points: int, noi
     n1 = c1 + rng.normal(0.0, noise_px, c1.shape) if noise_px > 0 else c1.copy()
     n2 = c2 + rng.normal(0.0, noise_px, c2.shape) if noise_px > 0 else c2.copy()
     (p1, t1), (p2, t2) = true_deg
-    return SweepPair(i, i + 1, n1, n2, c1, c2, float(p2 - p1), float(t2 - t1), float(t1))
+    return SweepPair(i, i + 1 if j is None else j, n1, n2, c1, c2, float(p2 - p1), float(t2 - t1), float(t1))
 
 
 def _checked_commands(model: PTZModel, cmd) -> np.ndarray:
@@ -285,15 +318,16 @@ def _sweep_model(model: PTZModel | None, image_size) -> PTZModel:
 def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: float = 0.5, *,
                model: PTZModel | None = None, commanded=None, pan_range_deg=(-20.0, 20.0),
                tilt_range_deg=(-10.0, -2.0), zooms=(0.0,), image_size: tuple[int, int] = (1920, 1080),
-               head: HeadErrors | None = None) -> Sweep:
+               head: HeadErrors | None = None, pairs=None) -> Sweep:
     """Make a sweep (see the module docstring).
 
     ``commanded``: rows ``(device pan, device tilt, zoom)`` (N, 3); when None a raster is made by
     :func:`commanded_raster` from ``n_frames``, the angle ranges (degrees) and ``zooms``. ``model``: the true
     camera (default :func:`default_model` at ``image_size``). ``head``: the head's errors (default none).
     ``n_points`` matches per consecutive pair (fewer when the frames overlap less), Gaussian ``noise_px`` on
-    every matched pixel. Raises InputError for commanded values outside the heads' ranges or zooms outside the
-    zoom table.
+    every matched pixel. ``pairs``: the frame pairs ``(i, j)`` to match (default the consecutive ones; a pair
+    whose frames do not overlap gets no matches). Raises InputError for commanded values outside the heads'
+    ranges or zooms outside the zoom table.
     """
     rng = as_rng(rng_or_seed)
     noise = as_finite(noise_px, "noise")
@@ -311,9 +345,12 @@ def make_sweep(rng_or_seed=0, n_frames: int = 8, n_points: int = 60, noise_px: f
     tilt_deg = model.tilt_units.deg_from_device(cmd[:, 1])
     intr = [model.intrinsics_at(float(z)) for z in cmd[:, 2]]  # one per frame (a few), not per point
     bases = head.bases(pan_deg, tilt_deg)
-    pairs = [_pair(rng, i, intr[i], intr[i + 1], bases[i:i + 2], n_points, noise_px,
-                   ((pan_deg[i], tilt_deg[i]), (pan_deg[i + 1], tilt_deg[i + 1])))
-             for i in range(cmd.shape[0] - 1)]
+    n = cmd.shape[0]
+    which = [(i, i + 1) for i in range(n - 1)] if pairs is None else [(int(i), int(j)) for i, j in pairs]
+    if any(not (0 <= i < n and 0 <= j < n and i != j) for i, j in which):
+        raise InputError(f"pairs must be (i, j) frame indices 0..{n - 1} with i != j, got {pairs!r:.80}")
+    pairs = [_pair(rng, i, intr[i], intr[j], bases[[i, j]], n_points, noise_px,
+                   ((pan_deg[i], tilt_deg[i]), (pan_deg[j], tilt_deg[j])), j) for i, j in which]
     return Sweep(model, cmd[:, 0].copy(), cmd[:, 1].copy(), cmd[:, 2].copy(), pan_deg, tilt_deg, intr, pairs,
                  float(noise_px), head, bases)
 
@@ -369,7 +406,18 @@ def _photo_map(k: Intrinsics, B: np.ndarray, k0: Intrinsics) -> tuple[np.ndarray
 
     w, h = k.image_size
     uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    d = rays_from_pixels(k, np.column_stack([uu.ravel(), vv.ravel()])) @ B.T
+    px = np.column_stack([uu.ravel(), vv.ravel()])
+    c = np.asarray(k.distortion, dtype=np.float64)
+    if c.size == 5 and not np.any(c[2:]) and k.skew == 0:  # radial k1, k2 only: vectorized Newton, as exact
+        xy = (px - [k.ox, k.oy]) / [k.fx, k.fy]
+        rd = np.hypot(xy[:, 0], xy[:, 1])
+        r = rd.copy()
+        for _ in range(8):  # r (1 + k1 r^2 + k2 r^4) = rd
+            r = r - (r * (1 + c[0] * r**2 + c[1] * r**4) - rd) / (1 + 3 * c[0] * r**2 + 5 * c[1] * r**4)
+        xy = xy * np.where(rd > 0, r / np.where(rd > 0, rd, 1), 1)[:, None]
+        d = np.column_stack([xy, np.ones(len(xy))]) @ B.T
+    else:
+        d = rays_from_pixels(k, px) @ B.T
     p = d @ k0.K.T
     with np.errstate(divide="ignore", invalid="ignore"):
         x = np.where(p[:, 2:] > 1e-9, p[:, :2] / p[:, 2:], -1e6)

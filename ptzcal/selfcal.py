@@ -1,0 +1,296 @@
+"""``ptzcal selfcal``: calibrate a PTZ camera over its whole zoom range from a sweep of its own frames.
+
+Pipeline (docs/selfcal.md): the readings table (``file pan tilt zoom`` per frame, device units or degrees);
+features of every frame and matches of the pairs within ``window`` frames of each other in the order given;
+per pair a MAGSAC homography (inliers, the parallax check) and, for the start, the closed-form focal
+lengths (:func:`ptzcal.geometry.zoom_pair.focals_from_homography`); chained rotations regressed on the
+readings for the unit mappings; then the joint robust fit of :mod:`ptzcal.geometry.selfcal` with standard
+errors, a cross-validation on held-out frames, and a ptzcal model file.
+
+Example
+-------
+>>> from ptzcal.synth.sweep import make_sweep, default_model
+>>> m = default_model((640, 480), (500.0, 1000.0), zoom_steps=2)
+>>> cmd = [[p, t, z] for z in (0.0, 1.0) for t in (300, 900) for p in (-400, 0, 400)]
+>>> s = make_sweep(0, n_points=80, noise_px=0.2, model=m, commanded=cmd,
+...                pairs=[(i, j) for i in range(12) for j in range(i + 1, 12)])
+>>> res = calibrate_matches([(p.first, p.second, p.pts1, p.pts2) for p in s.pairs if len(p.pts1) >= 20],
+...                         s.device_pan, s.device_tilt, s.zoom, (640, 480), distortion=False, holdout=0)
+>>> [round(float(f)) for f in res.fit.focal_px]
+[500, 1000]
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import DegenerateDataError, EstimationError, InputError, PtzcalError
+from .geometry.rotation_fit import MIN_MATCHES
+from .geometry.selfcal import Observations, SelfcalFit, fit_selfcal, initial_guess, residuals_per_match
+
+#: a pair is used when it keeps at least this many MAGSAC inliers
+MIN_PAIR_INLIERS = 4 * MIN_MATCHES
+#: default: frames within this many places of each other in the order given are matched
+WINDOW = 8
+#: default fraction of frames held out for the cross-validation
+HOLDOUT = 0.2
+
+
+# ------------------------------------------------------------------------------------ readings
+def read_readings(path, units: str = "device") -> dict[str, tuple[float, float, float]]:
+    """The readings table: one line per frame, ``file pan tilt zoom`` (whitespace or commas; ``#`` comments and
+    one header line allowed). Returns ``{file: (pan, tilt, zoom)}``. InputError names the file and line."""
+    from .io.text import read_text, source_name
+
+    if units not in ("device", "deg"):
+        raise InputError(f"units must be 'device' or 'deg', got {units!r}")
+    text, src = read_text(path), source_name(path)
+    out: dict[str, tuple[float, float, float]] = {}
+    first = True
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].replace(",", " ").split()
+        if not line:
+            continue
+        if len(line) != 4:
+            raise InputError(f"expected 4 columns (file pan tilt zoom), got {len(line)}", source=src, line=n)
+        header, first = first, False
+        try:
+            vals = tuple(float(v) for v in line[1:])
+        except ValueError:
+            if header:
+                continue  # a header line
+            raise InputError(f"pan, tilt and zoom must be numbers, got {' '.join(line[1:])!r}", source=src,
+                             line=n) from None
+        if not all(np.isfinite(vals)):
+            raise InputError(f"pan, tilt and zoom must be finite, got {' '.join(line[1:])}", source=src, line=n)
+        if line[0] in out:
+            raise InputError(f"frame {line[0]!r} appears twice", source=src, line=n)
+        out[line[0]] = vals
+    if len(out) < 3:
+        raise InputError(f"a sweep needs readings of at least 3 frames, got {len(out)}", source=src)
+    return out
+
+
+def readings_for(frames, readings: dict, source: str | None = None) -> np.ndarray:
+    """(N, 3) readings of ``frames`` (paths), found by the path as given or its file name. InputError names the
+    frames without readings."""
+    rows, missing = [], []
+    for f in frames:
+        key = os.fspath(f)
+        r = readings.get(key, readings.get(os.path.basename(key)))
+        if r is None:
+            missing.append(key)
+        rows.append(r)
+    if missing:
+        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        raise InputError(f"no readings for {', '.join(missing[:3])}{more}", source=source)
+    return np.asarray(rows, dtype=np.float64)
+
+
+# ------------------------------------------------------------------------------------ matching
+def match_sweep(frames, window: int = WINDOW, features: str = "sift", max_features: int | None = 3000,
+                fast: bool = False, ratio: float = 0.8, progress=None) -> tuple[list, list, tuple[int, int]]:
+    """Inlier matches ``(i, j, pts_i, pts_j)`` of the overlapping pairs of a sweep, the rejected pairs
+    ``(i, j, reason)`` and the image size. Every pair within ``window`` places is matched; a pair is kept when
+    MAGSAC leaves at least ``MIN_PAIR_INLIERS`` inliers and it passes the parallax check."""
+    from .features import detect, match
+    from .geometry.zoom_pair import _zoom_homography
+    from .zoom_pan import _load
+
+    grays, names = _load(frames)
+    w, h = grays[0].shape[1], grays[0].shape[0]
+    feats = []
+    for k, (g, n) in enumerate(zip(grays, names, strict=True)):  # one detection per frame
+        feats.append(detect(g, features, max_features, fast, n))
+        if progress:
+            progress("features", k + 1, len(grays))
+    cands = [(i, j) for i in range(len(grays)) for j in range(i + 1, min(len(grays), i + window + 1))]
+    pairs, rejected = [], []
+    c = np.array([(w - 1) / 2, (h - 1) / 2])
+    for k, (i, j) in enumerate(cands):  # one robust homography per candidate pair
+        p1, p2 = match(feats[i], feats[j], ratio)
+        if progress:
+            progress("matches", k + 1, len(cands))
+        if len(p1) < MIN_PAIR_INLIERS:
+            continue  # no overlap: not a rejection
+        try:
+            _, mask = _zoom_homography(p1, p2, c, c, None)
+        except PtzcalError as exc:
+            rejected.append((i, j, exc.reason))
+            continue
+        if mask.sum() >= MIN_PAIR_INLIERS:
+            pairs.append((i, j, p1[mask], p2[mask]))
+    return pairs, rejected, (w, h)
+
+
+# ------------------------------------------------------------------------------------ the result
+@dataclass
+class SelfcalResult:
+    """A self-calibration: the joint fit, the cross-validation, the pairs used and rejected."""
+
+    fit: SelfcalFit
+    cross_validation: dict | None
+    pairs_used: int
+    pairs_rejected: list = field(default_factory=list)
+    units: str = "device"
+
+    def model(self, camera_name: str = "camera", provenance: dict | None = None):
+        """The ptzcal model (:class:`ptzcal.model.PTZModel`): a zoom step per zoom reading, the unit mappings,
+        the head's errors and the cross-validation under ``selfcal`` (informational)."""
+        from .model import PTZModel, UnitMapping, ZoomStep
+
+        f, fse = self.fit.focal_px, self.fit.focal_se_px
+        pp, k1, ppse, k1se = self.fit.step_values()
+        steps = []
+        for s, z in enumerate(self.fit.obs.steps):
+            se = {"fx": float(fse[s]), "fy": float(fse[s]), "ox": float(ppse[s, 0]), "oy": float(ppse[s, 1])}
+            dist = None
+            if self.fit.layout.distortion:
+                dist = (float(k1[s]), 0.0, 0.0, 0.0, 0.0)
+                se["k1"] = float(k1se[s])
+            steps.append(ZoomStep(float(z), float(f[s]), float(f[s]), float(pp[s, 0]), float(pp[s, 1]),
+                                  distortion_model="plumb_bob" if dist else None, distortion=dist,
+                                  extra={"standard_errors": se}))
+        fit = self.fit
+        pan = UnitMapping(scale_deg_per_unit=float(np.degrees(fit.pan_scale)), offset_deg=0.0,
+                          direction=fit.directions[0],
+                          standard_errors={"scale_deg_per_unit": float(np.degrees(fit.se("pan_scale")))})
+        tilt = UnitMapping(scale_deg_per_unit=float(np.degrees(fit.tilt_scale)),
+                           offset_deg=float(np.degrees(fit.tilt_offset)), direction=fit.directions[1],
+                           standard_errors={"scale_deg_per_unit": float(np.degrees(fit.se("tilt_scale"))),
+                                            "offset_deg": float(np.degrees(fit.se("tilt_offset")))})
+        w, h = fit.obs.image_size
+        return PTZModel(camera_name=camera_name, image_width=w, image_height=h, zoom_table=tuple(steps),
+                        pan_units=pan, tilt_units=tilt, reprojection_rms_px=fit.rms_px, provenance=provenance,
+                        extra={"selfcal": self.summary()})
+
+    def summary(self) -> dict:
+        """Head errors, gauge, fit statistics and cross-validation (degrees and pixels)."""
+        fit = self.fit
+        out = {"method": "joint robust fit of a sweep (docs/selfcal.md)",
+               "readings_units": self.units,
+               "pan_offset_gauge": "fixed at 0 deg: a common pan offset is not observable from images",
+               "head_errors": {"tilt_axis_error_deg": float(np.degrees(fit.tilt_axis_error)),
+                               "tilt_axis_error_deg_se": float(np.degrees(fit.se("tilt_axis_error"))),
+                               "base_roll_deg": float(np.degrees(fit.base_roll)),
+                               "base_roll_deg_se": float(np.degrees(fit.se("base_roll"))),
+                               "note": "informational: center and predict model the ideal head"},
+               "frames": int(fit.obs.pan.size), "pairs": self.pairs_used, "pairs_rejected": len(self.pairs_rejected),
+               "matches": fit.matches, "inliers": fit.inliers, "rms_px": fit.rms_px, "noise_px": fit.sigma_px,
+               "distortion": "k1 (polynomial in zoom)" if fit.layout.distortion else "none"}
+        if self.cross_validation is not None:
+            out["cross_validation"] = self.cross_validation
+        return out
+
+
+# ------------------------------------------------------------------------------------ the calibration
+def calibrate_matches(pairs, pan, tilt, zoom, image_size, *, distortion: bool = True, holdout: float = HOLDOUT,
+                      rejected=(), units: str = "device", progress=None) -> SelfcalResult:
+    """Self-calibrate from inlier matches ``(i, j, pts_i, pts_j)`` and the readings (N,) of every frame.
+
+    ``units``: ``device`` or ``deg`` (the readings in degrees: the fitted scale is then a correction near 1).
+    ``holdout``: the fraction of frames held out for the cross-validation (0: none)."""
+    obs = Observations.from_pairs(pairs, pan, tilt, zoom, image_size)
+    fit = fit_selfcal(obs, initial_guess(obs), distortion=distortion, progress=progress)
+    cv = cross_validate(pairs, pan, tilt, zoom, image_size, distortion, holdout) if holdout else None
+    return SelfcalResult(fit, cv, len(pairs), list(rejected), units)
+
+
+def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout: float) -> dict:
+    """Hold out every ``round(1 / holdout)``-th frame, fit on the pairs of the others, and predict the matches of
+    each held-out frame from its readings: the aiming error (px, RMS of the transfer error into the held-out frame,
+    and degrees, px / f) per zoom step. The measured matches carry the pixel noise of both frames: ``model_px``
+    removes the noise the fit estimates, propagated through each match's transfer (``sqrt(max(rms^2 - E|noise|^2,
+    0))``): an estimate of the model's own aiming error."""
+    n = np.asarray(pan).size
+    every = max(2, int(round(1 / holdout)))
+    held = np.zeros(n, bool)
+    held[every // 2::every] = True
+    train = [p for p in pairs if not (held[p[0]] or held[p[1]])]
+    test = [p for p in pairs if held[p[0]] != held[p[1]]]
+    if not train or not test:
+        raise DegenerateDataError("the cross-validation has no training or no held-out pairs: use more frames, or "
+                                  "--holdout 0")
+    obs_train = Observations.from_pairs(train, pan, tilt, zoom, image_size)
+    fit = fit_selfcal(obs_train, initial_guess(obs_train), distortion=distortion)
+    obs_test = Observations.from_pairs(test, pan, tilt, zoom, image_size)
+    from .geometry.selfcal import _point_jacobians
+
+    r = residuals_per_match(fit.layout, fit.x, obs_test, fit.directions)
+    into_fj = held[obs_test.fj]
+    into_held = np.where(into_fj[:, None], r[:, :2], r[:, 2:])      # the error in the held-out frame
+    G = _point_jacobians(fit.layout, fit.x, obs_test, fit.directions)
+    S = G @ np.swapaxes(G, 1, 2)                                    # residual covariance per match / sigma^2
+    noise_sq = fit.sigma_px ** 2 * np.where(into_fj, S[:, 0, 0] + S[:, 1, 1], S[:, 2, 2] + S[:, 3, 3])
+    frame = np.where(into_fj, obs_test.fj, obs_test.fi)
+    f = fit.focal_px[obs_test.step[frame]]
+    rows = []
+    for s, z in enumerate(obs_test.steps):
+        sel = obs_test.step[frame] == s
+        if not sel.any():
+            continue
+        e2 = float(np.mean(np.sum(into_held[sel] ** 2, axis=1)))
+        model_px = float(np.sqrt(max(e2 - float(np.mean(noise_sq[sel])), 0.0)))
+        rows.append({"zoom": float(z), "matches": int(sel.sum()), "rms_px": float(np.sqrt(e2)), "model_px": model_px,
+                     "rms_deg": float(np.degrees(np.sqrt(e2) / np.mean(f[sel]))),
+                     "model_deg": float(np.degrees(model_px / np.mean(f[sel])))})
+    return {"held_out_frames": [int(k) for k in np.flatnonzero(held)], "training_pairs": len(train),
+            "held_out_pairs": len(test), "per_zoom": rows}
+
+
+def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int = WINDOW, features: str = "sift",
+                    max_features: int | None = 3000, fast: bool = False, ratio: float = 0.8,
+                    distortion: bool = True, holdout: float = HOLDOUT, progress=None) -> SelfcalResult:
+    """Self-calibrate from frames (paths) and their readings table (:func:`read_readings`)."""
+    from .io.text import source_name
+
+    if len(frames) < 3:
+        raise InputError(f"a sweep needs at least 3 frames, got {len(frames)}")
+    rows = readings_for(frames, read_readings(readings_file, units), source_name(readings_file))
+    pairs, rejected, size = match_sweep(frames, window, features, max_features, fast, ratio, progress)
+    if not pairs:
+        raise EstimationError("no two frames overlap (no pair keeps enough inlier matches): a sweep needs "
+                              "overlapping frames")
+    return calibrate_matches(pairs, rows[:, 0], rows[:, 1], rows[:, 2], size, distortion=distortion, holdout=holdout,
+                             rejected=rejected, units=units)
+
+
+def plot_selfcal(result: SelfcalResult, path) -> None:
+    """A PNG for a person: focal length against zoom with its standard-error band (x 3), k1 against zoom, and the
+    histogram of the residual lengths."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io.atomic import write_bytes
+
+    fit = result.fit
+    z, f, fse = fit.obs.steps, fit.focal_px, fit.focal_se_px
+    _, k1, _, k1se = fit.step_values()
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax[0].plot(z, f, "o-", color="C0")
+    ax[0].fill_between(z, f - 3 * fse, f + 3 * fse, color="C0", alpha=0.25, label="+- 3 SE")
+    ax[0].set(xlabel="zoom reading", ylabel="focal length (px)", title="focal length", yscale="log")
+    twin = ax[0].twinx()  # the band is often thinner than the line: its width in percent on the right
+    twin.plot(z, 100 * fse / f, "s--", color="C3", label="standard error (%)")
+    twin.set_ylabel("standard error of f (%)", color="C3")
+    twin.set_ylim(0, max(1e-3, 1.5 * float(np.max(100 * fse / f))))
+    ax[0].legend(loc="upper left")
+    twin.legend(loc="lower right")
+    ax[1].errorbar(z, k1, yerr=3 * k1se, fmt="o-", color="C1", capsize=3)
+    ax[1].set(xlabel="zoom reading", ylabel="k1", title="radial distortion k1 (+- 3 SE)")
+    r = np.hypot(fit.residuals[:, 0], fit.residuals[:, 1])
+    ax[2].hist(r, bins=50, color="C2")
+    ax[2].set(xlabel="forward transfer residual (px)", ylabel="matches",
+              title=f"residuals: RMS {fit.rms_px:.2f} px, {fit.inliers} of {fit.matches} matches")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_bytes(path, buf.getvalue())

@@ -1,0 +1,69 @@
+"""``ptzcal selfcal`` through the CLI on frames rendered from a real photograph: model file, plot, reruns by the
+other commands, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory, ):
+    import cv2
+
+    from tests.conftest import data_path
+
+    from ptzcal.synth.sweep import HeadErrors, commanded_grid, default_model, make_sweep, render_frames
+
+    photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
+    d = tmp_path_factory.mktemp("selfcal")
+    m = default_model((480, 360), (420.0, 700.0), zoom_steps=2, k1_range=(-0.08, -0.03))
+    head = HeadErrors(0.3, -0.2)
+    cmd = commanded_grid(m, [0.0, 1.0], cols=3, rows=2, tilt_center_deg=-5.0, spacing=0.3)
+    cmd[:, :2] = np.round(cmd[:, :2])
+    s = make_sweep(0, n_points=1, model=m, commanded=cmd, head=head)
+    lines = ["file pan_device tilt_device zoom_device"]
+    for i, img in enumerate(render_frames(s, photo, photo_focal_px=1000.0, jpeg_quality=92)):
+        cv2.imwrite(str(d / f"f{i:02d}.png"), img)
+        lines.append(f"f{i:02d}.png {cmd[i, 0]:g} {cmd[i, 1]:g} {cmd[i, 2]:g}")
+    (d / "readings.txt").write_text("\n".join(lines) + "\n")
+    return d, m, s
+
+
+def test_selfcal_writes_a_model_the_other_commands_read(runner, cli, rendered):
+    d, m, s = rendered
+    frames = sorted(str(p) for p in d.glob("f*.png"))
+    model, plot, report = d / "model.yaml", d / "plot.png", d / "report.yaml"
+    res = runner.invoke(cli, ["selfcal", *frames, "--readings", str(d / "readings.txt"), "-o", str(model),
+                              "--plot", str(plot), "--report", str(report), "--holdout", "0", "--window", "12"])
+    assert res.exit_code == 0, res.output
+    from ptzcal.io.camera_files import load_model
+
+    fit = load_model(model)
+    for z in (0.0, 1.0):  # SIFT on 480x360 JPEG renders: 1 % (the synthetic-match tests hold the tight targets)
+        assert abs(fit.intrinsics_at(z).fx / m.intrinsics_at(z).fx - 1) < 0.01
+    assert abs(fit.pan_units.scale_deg_per_unit - 0.01) < 1e-4 and fit.tilt_units.direction == -1
+    summary = yaml.safe_load(report.read_text())
+    assert abs(summary["head_errors"]["tilt_axis_error_deg"] - 0.3) < 0.1
+    import cv2
+
+    assert cv2.imread(str(plot)).shape[1] > 600
+    for cmd in (["model", "show", str(model)], ["center", "--intrinsics", str(model), "--zoom", "0.5", "100", "80"],
+                ["export", str(model), "--format", "opencv", "--zoom", "1"]):
+        r = runner.invoke(cli, cmd)
+        assert r.exit_code == 0, (cmd, r.output)
+
+
+def test_selfcal_bad_inputs(runner, cli, rendered, tmp_path):
+    d, _, _ = rendered
+    frames = sorted(str(p) for p in d.glob("f*.png"))
+    out = tmp_path / "m.yaml"
+    bad = tmp_path / "r.txt"
+    bad.write_text("f00.png 0 0 0\nf01.png 1 1 0\nf02.png 2 2 0\n")
+    res = runner.invoke(cli, ["selfcal", *frames, "--readings", str(bad), "-o", str(out)])
+    assert res.exit_code == 1 and "no readings for" in res.stderr and "r.txt" in res.stderr and not out.exists()
+    res = runner.invoke(cli, ["selfcal", frames[0], "--readings", str(bad), "-o", str(out)])
+    assert res.exit_code == 2
+    res = runner.invoke(cli, ["selfcal", *frames])
+    assert res.exit_code == 2 and "--readings" in res.stderr
