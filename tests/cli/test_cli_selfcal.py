@@ -9,12 +9,11 @@ import yaml
 
 
 @pytest.fixture(scope="module")
-def rendered(tmp_path_factory, ):
+def rendered(tmp_path_factory):
     import cv2
 
-    from tests.conftest import data_path
-
     from ptzcal.synth.sweep import HeadErrors, commanded_grid, default_model, make_sweep, render_frames
+    from tests.conftest import data_path
 
     photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
     d = tmp_path_factory.mktemp("selfcal")

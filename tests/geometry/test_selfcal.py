@@ -13,7 +13,10 @@ from ptzcal.synth.sweep import HeadErrors, commanded_grid, default_model, make_s
 SIZE = (640, 480)
 
 
-def _sweep(seed=0, noise=0.3, points=25, head=HeadErrors(0.3, -0.2), zooms=(0.0, 0.5, 1.0)):
+HEAD = HeadErrors(0.3, -0.2)
+
+
+def _sweep(seed=0, noise=0.3, points=25, head=HEAD, zooms=(0.0, 0.5, 1.0)):
     m = default_model(SIZE, (500.0, 1250.0), zoom_steps=3, k1_range=(-0.1, -0.02))
     cmd = commanded_grid(m, zooms, cols=4, rows=3, tilt_center_deg=-8.0, spacing=0.3)
     cmd[:, :2] = np.round(cmd[:, :2])

@@ -15,6 +15,7 @@ from .harness import Case
 SWEEP_MATCHES = ("sweep_00_01.txt", "sweep_01_02.txt", "sweep_02_03.txt")
 FLEET = tuple(f"fleet/{n}" for n in ("manifest.csv", "truth.csv", "camera.yaml", "cam001_1_reference.png",
                                      "cam002_1_reference.png", "cam002_1_current.png"))
+SELFCAL_FRAMES = tuple(f"frame_{i:02d}.png" for i in range(12))
 ZHANG = tuple(a for i in range(1, 6) for a in ("--corners", f"{{data}}/zhang/data{i}.txt"))
 
 CASES: list[Case] = [
@@ -35,6 +36,13 @@ CASES: list[Case] = [
                         "--focal", "260", "--image-size", "240x180", "-o", "pair.png", "--first", "pair_view1.png",
                         "--truth", "pair_truth.yaml"), produces=("pair.png", "pair_view1.png", "pair_truth.yaml"),
          needs_data=True),
+    Case("synth_sweep_selfcal", ("synth", "sweep", "--grid", "3x2", "--zoom", "0,1", "--size", "200x150",
+                                 "--focal-range", "175,290", "--k1", "-0.08,-0.03", "--tilt-axis-error", "0.3",
+                                 "--base-roll", "-0.2", "--tilt-range", "-6,-4", "--photo",
+                                 "{data}/sf-pair/San_Francisco_2315.jpg", "--photo-focal", "420", "--jpeg-quality",
+                                 "92", "--render", ".", "--readings", "selfcal_readings.txt", "-o",
+                                 "selfcal_truth.yaml"),
+         produces=("selfcal_readings.txt", "selfcal_truth.yaml") + SELFCAL_FRAMES, needs_data=True),
     # ---- estimate (rig.txt: 40 points, 0.5 px noise)
     Case("estimate", ("estimate", "rig.txt", "-o", "estimate.yaml"), produces=("estimate.yaml",)),
     Case("estimate_no_refine", ("estimate", "rig.txt", "--no-refine")),
@@ -61,6 +69,9 @@ CASES: list[Case] = [
                                 "-o", "pan_matches_result.yaml"), produces=("pan_matches_result.yaml",)),
     Case("pan_matches_full", ("pan", "--matches", "sweep_00_01.txt", "--intrinsics", "sweep_model.yaml", "--zoom",
                               "0", "--model", "full", "--tilt", "-8")),
+    # ---- selfcal on the 12 rendered 200x150 frames (two zoom steps)
+    Case("selfcal", ("selfcal", *SELFCAL_FRAMES, "--readings", "selfcal_readings.txt", "-o", "selfcal_model.yaml",
+                     "--holdout", "0", "--window", "12", "--max-features", "800"), produces=("selfcal_model.yaml",)),
     # ---- aiming
     Case("center", ("center", "1100", "150", "--intrinsics", "camera.yaml", "--pan", "10", "--tilt", "15")),
     Case("center_model_zoom", ("center", "600", "50", "--intrinsics", "sweep_model.yaml", "--zoom", "0.5",

@@ -43,6 +43,14 @@ cases:
   pan_images_known_focal: *iterative
   calibrate_zhang: *iterative
   register: *iterative  # scipy least squares (its step tolerance), from solvePnPRansac's start
+  synth_sweep_selfcal:
+    # rendered PNGs (remap, bilinear, JPEG): mean absolute difference of the 8-bit values, as synth_pair
+    keys:
+      "*.mean_abs_diff": {abs: 0.5}
+  selfcal:
+    # scipy least_squares (trf) with a finite-difference Jacobian stops within ~1e-8 of its own step; 1e-5
+    # relative is still below 1/100 of every standard error it reports (focal 0.2 %, axis errors 0.01 deg)
+    default: {abs: 1.0e-6, rel: 1.0e-5}
   synth_pair:
     # rendered PNGs: the mean absolute difference of the 8-bit pixel values (bilinear warps may round
     # differently on another OpenCV build; a wrong homography moves it by tens of levels)

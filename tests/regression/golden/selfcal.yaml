@@ -1,0 +1,17 @@
+# golden output of: ptzcal selfcal frame_00.png frame_01.png frame_02.png frame_03.png frame_04.png frame_05.png frame_06.png frame_07.png frame_08.png frame_09.png frame_10.png frame_11.png --readings selfcal_readings.txt -o selfcal_model.yaml --holdout 0 --window 12 --max-features 800
+# regenerate with: python -m tests.regression.regenerate --only selfcal
+exit_code: 0
+stdout:
+  method: joint robust fit of a sweep (docs/selfcal.md)
+  readings_units: device
+  pan_offset_gauge: 'fixed at 0 deg: a common pan offset is not observable from images'
+  head_errors: {tilt_axis_error_deg: 0.28297240992204553, tilt_axis_error_deg_se: 0.00956788041724299, base_roll_deg: -0.1822431876269019,
+    base_roll_deg_se: 0.008434831062181746, note: 'informational: center and predict model the ideal head'}
+  frames: 12
+  pairs: 42
+  pairs_rejected: 0
+  matches: 2287
+  inliers: 2285
+  rms_px: 0.333376467453363
+  noise_px: 0.1613499612156366
+  distortion: k1 (polynomial in zoom)
