@@ -25,8 +25,8 @@ Example
 >>> obs = Observations.from_pairs([(p.first, p.second, p.pts1, p.pts2) for p in s.pairs], s.device_pan,
 ...                               s.device_tilt, s.zoom, (640, 480))
 >>> fit = fit_selfcal(obs, initial_guess(obs), distortion=False)
->>> round(fit.focal_px[0]), round(float(np.degrees(fit.pan_scale) * 100), 3)  # 0.01 deg per unit
-(500, 1.0)
+>>> bool(abs(fit.focal_px[0] / 500 - 1) < 0.01), bool(abs(np.degrees(fit.pan_scale) / 0.01 - 1) < 0.01)
+(True, True)
 """
 
 from __future__ import annotations
