@@ -13,10 +13,10 @@ from . import options
               help="Table of the head's readings, one line per frame: `file pan tilt zoom`.")
 @click.option("--units", type=click.Choice(["device", "deg"]), default="device", show_default=True,
               help="Pan and tilt readings in device units, or in degrees (the fit then corrects their scale).")
-@click.option("-o", "--output", "model_out", required=True, type=click.Path(dir_okay=False),
+@click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False),
               callback=options.check_output, help="The ptzcal model file to write.")
 @click.option("--report", "report_out", type=click.Path(dir_okay=False, allow_dash=True), default=None,
-              help="Also write the fit summary (head errors, cross-validation) here (default: standard output).")
+              help="Write the fit summary (head errors, cross-validation; --format) here (default: standard output).")
 @click.option("--plot", "plot_file", type=click.Path(dir_okay=False), default=None,
               help="PNG: focal length against zoom with its standard-error band, k1 against zoom, residuals.")
 @click.option("--no-distortion", is_flag=True, help="Fit a pinhole camera (no radial distortion).")
@@ -29,8 +29,9 @@ from . import options
               help="Keypoints per frame.")
 @click.option("--camera-name", default="camera", show_default=True, help="camera_name of the model file.")
 @click.option("--progress/--no-progress", default=None, help="Progress on stderr (default: when a terminal).")
-def selfcal(frames, readings_file, units, model_out, report_out, plot_file, no_distortion, holdout, window, features,
-            max_features, camera_name, progress):
+@options.fmt()
+def selfcal(frames, readings_file, units, output, report_out, plot_file, no_distortion, holdout, window, features,
+            max_features, camera_name, progress, fmt):
     """Calibrate the whole camera from FRAMES (a sweep: pan, tilt and zoom moving) and their readings.
 
     One joint robust fit over every overlapping pair: focal length, principal point and k1 per zoom step,
@@ -50,10 +51,10 @@ def selfcal(frames, readings_file, units, model_out, report_out, plot_file, no_d
                              max_features=max_features, distortion=not no_distortion, holdout=holdout,
                              progress=_reporter() if show else None)
     model = result.model(camera_name, provenance("ptzcal selfcal", [*frames, readings_file]))
-    write_model(model_out, model)
+    write_model(output, model)
     if plot_file:
         plot_selfcal(result, plot_file)
-    options.emit(result.summary(), report_out, "yaml")
+    options.emit(result.summary(), report_out, fmt)  # --format: of the report (the model file is ptzcal YAML)
 
 
 def _reporter():

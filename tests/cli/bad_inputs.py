@@ -1008,6 +1008,19 @@ def _cases() -> list[Case]:
     add(Case("fleet summary of a report with a NaN", 18, text("report.csv", judged.replace(",ok,0.01,", ",ok,nan,")),
              ("fleet", "summary", "report.csv"), E, r"report\.csv:2: column 'pan_deg': not a finite number",
              "names the report, the line and the column"))
+
+    # ---------------- selfcal (issue 14)
+    frames = files(image("a.png", texture), image("b.png", _view2()), image("c.png", lambda: texture(seed=2)))
+    add(Case("selfcal frame without readings", 14, files(frames, text("r.txt", "a.png 0 0 0\nb.png 300 0 0\n"
+                                                                             "x.png 0 100 0\n")),
+             ("selfcal", "a.png", "b.png", "c.png", "--readings", "r.txt", "-o", "out.yaml"), E,
+             r"r\.txt: no readings for c\.png", "names the readings file and the frame without a line"))
+    add(Case("selfcal readings with a word for a number", 14, files(frames, text("r.txt", "a.png 0 0 0\n"
+                                                                                        "b.png 300 up 0\n")),
+             ("selfcal", "a.png", "b.png", "c.png", "--readings", "r.txt", "-o", "out.yaml"), E,
+             r"r\.txt:2: pan, tilt and zoom must be numbers", "names the file and the line"))
+    add(Case("selfcal of a single frame", 14, frames, ("selfcal", "a.png", "--readings", "r.txt", "-o", "out.yaml"),
+             U, r"at least 3 frames", "usage error: a sweep needs at least 3 frames"))
     return c
 
 
