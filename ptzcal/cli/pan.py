@@ -167,6 +167,8 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
     """``pan --zoom-changed`` / ``pan --zoom Z1,Z2,...``: a focal length per image (ptzcal.zoom_pan)."""
     from ..zoom_pan import estimate_zoom_rotation
 
+    # the coarse-to-fine lk pipeline assumes one focal length: a zoom change is matched with a detector
+    features = features if features in ("sift", "orb", "akaze") else "sift"
     n = 2 if matches_file else len(images)
     if focal_px is not None:
         raise click.UsageError("--focal gives one focal length for every image: it contradicts --zoom-changed and "
@@ -235,7 +237,8 @@ def _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features
         if len(images) != 2:
             return
         grays, names = _load(images)
-        _, _, pts1, pts2 = match_all(grays, names, features, ratio=ratio)[0]
+        det = features if features in ("sift", "orb", "akaze") else "sift"  # lk assumes one focal length
+        _, _, pts1, pts2 = match_all(grays, names, det, ratio=ratio)[0]
         image_size = (grays[0].shape[1], grays[0].shape[0])
     if image_size is None:
         return
