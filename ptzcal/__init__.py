@@ -41,6 +41,7 @@ _LAZY = {
     "Mount": "geometry.world:Mount",
     "fit_mount": "geometry.mount_fit:fit_mount",
     "project_world": "geometry.world:project",
+    "track": "track:track",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -41,6 +41,7 @@ COMMANDS = {
     "footprint": "footprint:footprint",
     "follow": "follow:follow",
     "selfcal": "selfcal:selfcal",
+    "track": "track:track",
 }
 
 HELP = {
@@ -59,6 +60,7 @@ HELP = {
     "footprint": "The ground the image covers at a pose, as GeoJSON, with a top-view PNG (needs a mount).",
     "follow": "Head commands that keep a moving ground target centred under rate/accel limits (needs a mount).",
     "selfcal": "Calibrate the whole zoom range without a target, from a sweep of frames and head readings.",
+    "track": "Pan, tilt, roll and focal length in every frame of a video (keyframes, relocalization).",
 }
 
 

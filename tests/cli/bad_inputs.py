@@ -934,6 +934,21 @@ def _cases() -> list[Case]:
     add(Case("synth pair with zero focal length", 6, image("photo.png", texture),
              ("synth", "pair", "photo.png", "--pan", "3", "--focal", "0", "-o", "v2.png"), E, r"focal",
              "says the focal length must be positive"))
+    # ---------------- track / synth video (issue 17)
+    add(Case("video that is not a video", 17, random_bytes("v.mp4"),
+             ("track", "v.mp4", "--focal", "300", "-o", "t.csv"), E, r"v\.mp4: cannot read as a video",
+             "names the file; no CSV is written"))
+    add(Case("track without the first frame's focal length", 17, PAIR, ("track", "a.png", "b.png", "-o", "t.csv"), U,
+             r"--focal", "usage error: --intrinsics FILE or --focal PX is needed"))
+    add(Case("frames of different sizes", 17, files(image("a.png", texture), image("b.png", lambda: texture(100))),
+             ("track", "a.png", "b.png", "--focal", "300", "-o", "t.csv"), E,
+             r"frame 1 is 100x100, the first was 200x200", "names the frame and both sizes"))
+    add(Case("synth video from an unreadable photo", 17, random_bytes("photo.png"),
+             ("synth", "video", "photo.png", "-o", "v.mp4", "--truth", "t.csv", "--frames", "3", "--size", "64x48"), E,
+             r"photo\.png", "names the file; no video or truth is written"))
+    add(Case("synth video cut that is not a range", 17, image("photo.png", texture),
+             ("synth", "video", "photo.png", "-o", "v.mp4", "--truth", "t.csv", "--cut", "5-9"), U, r"FIRST:LAST",
+             "usage error naming the expected form"))
     add(Case("synth pair -o naming the photo", 7, image("photo.png", texture),
              ("synth", "pair", "photo.png", "--pan", "3", "--focal", "300", "-o", "photo.png"), E,
              r"overwrite.*photo\.png|photo\.png.*overwrite", "refuses to overwrite its input"))

@@ -1,0 +1,61 @@
+"""``ptzcal track``: pan, tilt, roll and focal length of a PTZ camera in every frame of a video."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from . import options
+from .options import FiniteFloat
+
+
+@click.command()
+@click.argument("video", nargs=-1, required=True, type=click.Path(dir_okay=True))
+@options.intrinsics
+@options.zoom
+@options.extrapolate
+@click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
+              help="Focal length of the first frame in pixels (square pixels, principal point at the image centre).")
+@click.option("--start-pan", "start_pan_deg", type=FiniteFloat(), default=0.0, show_default=True,
+              help="The head's pan at the first frame (degrees); angles are relative to the first frame without it.")
+@click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=0.0, show_default=True,
+              help="The head's tilt at the first frame (degrees, positive up).")
+@click.option("--fps", type=FiniteFloat(minimum=0.0), default=None,
+              help="Frame rate for time_s (default: the video's; 30 for image files).")
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True,
+              callback=options.check_output, help="The per-frame CSV.")
+@click.option("--summary", "summary_out", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+              callback=options.check_output, help="Write the summary there instead of standard output.")
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
+              help="PNG of pan, tilt and focal length against time.")
+@click.option("--draw", "draw_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
+              help="Overlay video (MPEG-4): tracked points and the pan/tilt grid of the estimated pose.")
+@click.option("--quiet", is_flag=True, help="No progress bar (it is off anyway when stderr is not a terminal).")
+@options.fmt()
+def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, start_tilt_deg, fps, output,
+          summary_out, plot_out, draw_out, quiet, fmt):
+    """Pan, tilt, roll and focal length in every frame of VIDEO.
+
+    VIDEO: a video file OpenCV reads, a folder or a glob of frames, or several frame files. The first frame's
+    focal length comes from --intrinsics (at --zoom for a PTZ model) or --focal. Angles are relative to the
+    first frame unless --start-pan/--start-tilt give the head's pose there; pan_deg > 0 turned right,
+    tilt_deg > 0 up. Each CSV row: frame, time_s, pan_deg, tilt_deg, roll_deg, focal_px, their standard errors,
+    inliers, rms_px and status (tracked, keyframe, lost: no estimate, relocalized). The summary (YAML or JSON)
+    counts the statuses and gives the speed.
+    """
+    from ..track import TrackOutputs, run_track
+
+    if (intrinsics_file is None) == (focal_px is None):
+        raise click.UsageError("give the first frame's focal length: --intrinsics FILE or --focal PX (one of them)")
+    intr = None
+    if intrinsics_file:
+        from ..io.camera_files import load_intrinsics
+
+        intr = load_intrinsics(intrinsics_file, zoom=zoom, extrapolate=extrapolate)
+    source = video[0] if len(video) == 1 else list(video)
+    show = not quiet and sys.stderr.isatty()
+    summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg,
+                        start_tilt_deg=start_tilt_deg, fps=fps, progress=show,
+                        outputs=TrackOutputs(csv=output, plot=plot_out, draw=draw_out))
+    options.emit(summary, summary_out, fmt)

@@ -1,0 +1,106 @@
+"""``ptzcal synth video`` and ``ptzcal track`` through the CLI: a short rendered video (a few seconds) tracked end to
+end and compared with its truth (the video regression case CI runs), the pictures, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from ptzcal.io.track_csv import read_track_csv
+from tests.conftest import data_path
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory):
+    from click.testing import CliRunner
+
+    from ptzcal.cli.main import cli
+
+    d = tmp_path_factory.mktemp("video")
+    photo = data_path("sf-pair", "San_Francisco_2315.jpg")
+    res = CliRunner().invoke(cli, ["synth", "video", str(photo), "-o", str(d / "v.mp4"), "--truth", str(d / "t.csv"),
+                                   "--frames", "60", "--size", "400x224", "--focal", "360", "--pan-amplitude", "5",
+                                   "--tilt-amplitude", "1.5", "--occluders", "0.1", "--cut", "40:44", "--seed", "2",
+                                   "--format", "json"])
+    assert res.exit_code == 0, res.output
+    return d, json.loads(res.stdout)
+
+
+def test_synth_video_writes_the_video_and_its_truth(video):
+    import cv2
+
+    d, summary = video
+    truth = read_track_csv(d / "t.csv")
+    assert summary["frames"] == 60 and len(truth) == 60 and summary["cuts"] == [[40, 44]]
+    assert truth[0]["pan_deg"] == 0.0 and truth[0]["tilt_deg"] == -5.0 and truth[0]["focal_px"] == 360.0
+    assert [r["status"] for r in truth[39:46]] == ["truth"] + ["lost"] * 5 + ["truth"]
+    cap = cv2.VideoCapture(str(d / "v.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 60 and int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)) == 400
+    cap.release()
+
+
+def test_track_the_video_against_its_truth(runner, cli, video):
+    import cv2
+
+    d, _ = video
+    out = d / "track.csv"
+    res = runner.invoke(cli, ["track", str(d / "v.mp4"), "--focal", "360", "--start-tilt", "-5", "-o", str(out),
+                              "--plot", str(d / "plot.png"), "--draw", str(d / "overlay.mp4")])
+    assert res.exit_code == 0, res.output
+    summary = yaml.safe_load(res.stdout)
+    rows, truth = read_track_csv(out), read_track_csv(d / "t.csv")
+    assert summary["frames"] == len(rows) == 60 and summary["statuses"]["lost"] == 5
+    status = [r["status"] for r in rows]
+    assert status[40:45] == ["lost"] * 5 and "lost" not in status[:40] + status[46:]
+    good = [k for k, s in enumerate(status) if s != "lost"]
+    err = [max(abs(rows[k]["pan_deg"] - truth[k]["pan_deg"]), abs(rows[k]["tilt_deg"] - truth[k]["tilt_deg"]))
+           for k in good]
+    ferr = [abs(rows[k]["focal_px"] / truth[k]["focal_px"] - 1) for k in good]
+    # MPEG-4 at 400x224 and f 360 px: a pixel is 0.16 deg; the issue's targets still hold
+    assert np.median(err) <= 0.02 and max(err) <= 0.1 and np.median(ferr) <= 0.003, (np.median(err), max(err))
+    assert np.isnan(rows[42]["pan_deg"]) and rows[42]["inliers"] == 0
+    plot = cv2.imread(str(d / "plot.png"))
+    assert plot is not None and plot.shape[1] == 1200
+    cap = cv2.VideoCapture(str(d / "overlay.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 60
+    cap.release()
+
+
+def test_track_frames_given_as_files(runner, cli, video, tmp_path):
+    import cv2
+
+    d, _ = video
+    cap = cv2.VideoCapture(str(d / "v.mp4"))
+    for k in range(5):
+        cv2.imwrite(str(tmp_path / f"frame{k}.png"), cap.read()[1])
+    cap.release()
+    files = [str(tmp_path / f"frame{k}.png") for k in range(5)]
+    res = runner.invoke(cli, ["track", *files, "--focal", "360", "-o", str(tmp_path / "a.csv"), "--fps", "10",
+                              "--format", "json", "--quiet"])
+    assert res.exit_code == 0, res.output
+    rows = read_track_csv(tmp_path / "a.csv")
+    assert [r["time_s"] for r in rows] == [0.0, 0.1, 0.2, 0.3, 0.4]
+    assert json.loads(res.stdout)["statuses"]["lost"] == 0
+
+
+def test_bad_input(runner, cli, video, tmp_path):
+    d, _ = video
+    out = tmp_path / "t.csv"
+    res = runner.invoke(cli, ["track", str(d / "v.mp4"), "-o", str(out)])
+    assert res.exit_code == 2 and "--focal" in res.stderr
+    bad = tmp_path / "bad.mp4"
+    bad.write_text("not a video")
+    res = runner.invoke(cli, ["track", str(bad), "--focal", "300", "-o", str(out)])
+    assert res.exit_code == 1 and "bad.mp4" in res.stderr and "cannot read as a video" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+    res = runner.invoke(cli, ["track", str(tmp_path / "none*.png"), "--focal", "300", "-o", str(out)])
+    assert res.exit_code == 1 and "no frames match" in res.stderr
+    res = runner.invoke(cli, ["synth", "video", str(tmp_path / "missing.jpg"), "-o", str(tmp_path / "v.mp4"),
+                              "--truth", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and "missing.jpg" in res.stderr and not (tmp_path / "v.mp4").exists()
+    res = runner.invoke(cli, ["synth", "video", str(d / "t.csv"), "-o", str(tmp_path / "v.mp4"), "--truth",
+                              str(tmp_path / "t.csv"), "--cut", "5-9"])
+    assert res.exit_code == 2 and "FIRST:LAST" in res.stderr

@@ -1,0 +1,151 @@
+"""ptzcal.track on rendered videos of a real photograph (ptzcal.synth.video): accuracy against the truth, occluders,
+cuts, keyframes and loop closure, the frame sources and the refusals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.errors import InputError
+from ptzcal.synth.video import generated_trajectory, render_video, truth_rows
+from ptzcal.track import Tracker, track
+from tests.conftest import data_path
+
+SIZE = (480, 270)
+F0 = 420.0
+
+
+@pytest.fixture(scope="module")
+def photo():
+    import cv2
+
+    return cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
+
+
+def _trajectory(n=90, seed=3):
+    return generated_trajectory(n, pan_amplitude_deg=6.0, tilt_amplitude_deg=2.0, focal0_px=F0, zoom_ratio=1.3,
+                                seed=seed)
+
+
+def _errors(results, traj):
+    pan = np.array([r.pan_deg for r in results]) - traj["pan_deg"]
+    tilt = np.array([r.tilt_deg for r in results]) - traj["tilt_deg"]
+    focal = np.array([r.focal_px for r in results]) / traj["focal_px"] - 1
+    return pan, tilt, focal
+
+
+@pytest.fixture(scope="module")
+def clean(photo):
+    traj = _trajectory()
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90)]
+    results = list(track(frames, focal_px=F0, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
+    return traj, frames, results
+
+
+def test_every_frame_within_the_targets(clean):
+    traj, _, results = clean
+    pan, tilt, focal = _errors(results, traj)
+    err = np.maximum(np.abs(pan), np.abs(tilt))
+    # issue 17's targets: per-frame median <= 0.02 deg, worst <= 0.1 deg, focal median <= 0.3 %
+    assert np.median(err) <= 0.02 and err.max() <= 0.1, (np.median(err), err.max())
+    assert np.median(np.abs(focal)) <= 0.003
+    assert results[0].status == "keyframe" and all(r.status in ("tracked", "keyframe", "relocalized") for r in results)
+    assert all(abs(r.roll_deg) < 0.1 for r in results)
+
+
+def test_the_trajectory_returns_to_the_start_without_drift(clean):
+    traj, _, results = clean
+    pan, tilt, _ = _errors(results, traj)
+    assert abs(traj["pan_deg"][-1] - traj["pan_deg"][0]) < 1e-9          # the generated path comes back
+    assert max(abs(pan[-1]), abs(tilt[-1])) <= 0.05
+
+
+def test_standard_errors_are_of_the_size_of_the_errors(clean):
+    traj, _, results = clean
+    pan, tilt, _ = _errors(results, traj)
+    z = np.concatenate([pan[1:] / [r.pan_se_deg for r in results[1:]], tilt[1:] / [r.tilt_se_deg for r in results[1:]]])
+    rms = float(np.sqrt(np.mean(z ** 2)))
+    assert 0.2 < rms < 3.0, rms
+
+
+def test_moving_occluders_do_not_move_the_estimate_beyond_its_standard_errors(photo, clean):
+    traj, _, results = clean
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90, occluded=0.2, seed=5)]
+    occluded = list(track(frames, focal_px=F0, start_pan_deg=traj["pan_deg"][0],
+                          start_tilt_deg=traj["tilt_deg"][0]))
+    assert all(r.status != "lost" for r in occluded)
+    d = np.array([[a.pan_deg - b.pan_deg, a.tilt_deg - b.tilt_deg] for a, b in zip(occluded, results, strict=True)])
+    se = np.array([[np.hypot(a.pan_se_deg, b.pan_se_deg), np.hypot(a.tilt_se_deg, b.tilt_se_deg)]
+                   for a, b in zip(occluded, results, strict=True)])
+    z = np.abs(d[1:]) / se[1:]
+    assert np.median(z) < 1.5 and np.mean(z < 3) > 0.95, (np.median(z), np.mean(z < 3))
+    pan, tilt, _ = _errors(occluded, traj)
+    assert np.max(np.maximum(np.abs(pan), np.abs(tilt))) <= 0.1
+
+
+def test_a_cut_is_lost_and_tracking_resumes_by_relocalization(photo):
+    traj = _trajectory(70, seed=4)
+    cut = (30, 38)
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90, cuts=(cut,))]
+    results = list(track(frames, focal_px=F0, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
+    status = [r.status for r in results]
+    assert all(status[k] == "lost" for k in range(cut[0], cut[1] + 1)), status[cut[0]:cut[1] + 1]
+    assert "lost" not in status[:cut[0]] and "lost" not in status[cut[1] + 2:]
+    assert status[cut[1] + 1] in ("relocalized", "lost") and "relocalized" in status[cut[1] + 1:cut[1] + 3]
+    lost = results[cut[0]]
+    assert np.isnan(lost.pan_deg) and lost.inliers == 0 and lost.keyframe == -1
+    pan, tilt, _ = _errors(results, traj)
+    ok = np.array([s != "lost" for s in status])
+    assert np.max(np.maximum(np.abs(pan[ok]), np.abs(tilt[ok]))) <= 0.1
+    truth = truth_rows(traj, (cut,))
+    assert [t["status"] == "lost" for t in truth] == [k in range(cut[0], cut[1] + 1) for k in range(70)]
+
+
+def test_coming_back_reuses_the_first_keyframe(photo):
+    # out 25 deg and back: the return is fitted against keyframe 0 again (loop closure), not a new keyframe chain
+    n = 80
+    u = np.linspace(0, 1, n)
+    traj = {"time_s": u * n / 30, "pan_deg": 25 * np.sin(np.pi * u) ** 2, "tilt_deg": np.full(n, -3.0),
+            "focal_px": np.full(n, F0)}
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90)]
+    results = list(track(frames, focal_px=F0, start_tilt_deg=-3.0))
+    assert results[-1].keyframe == 0 and any(r.keyframe > 0 for r in results)
+    assert "relocalized" in [r.status for r in results]
+    pan, tilt, _ = _errors(results, traj)
+    assert max(abs(pan[-1]), abs(tilt[-1])) <= 0.01
+
+
+def test_frame_files_glob_and_list(tmp_path, clean):
+    import cv2
+
+    traj, frames, results = clean
+    for k, f in enumerate(frames[:6]):
+        cv2.imwrite(str(tmp_path / f"f{k:03d}.png"), f)
+    by_glob = list(track(str(tmp_path / "f*.png"), focal_px=F0, start_pan_deg=traj["pan_deg"][0],
+                         start_tilt_deg=traj["tilt_deg"][0]))
+    by_list = list(track(sorted(tmp_path.glob("f*.png")), focal_px=F0, start_pan_deg=traj["pan_deg"][0],
+                         start_tilt_deg=traj["tilt_deg"][0]))
+    assert len(by_glob) == len(by_list) == 6
+    for a, b in zip(by_glob, results[:6], strict=False):  # PNG is lossless: the same frames, the same answer
+        assert a.pan_deg == pytest.approx(b.pan_deg, abs=1e-9) and a.focal_px == pytest.approx(b.focal_px, rel=1e-9)
+    assert [r.time_s for r in by_list][:2] == [0.0, 1 / 30]
+
+
+def test_refusals(tmp_path, clean):
+    _, frames, _ = clean
+    with pytest.raises(InputError, match="focal"):
+        list(track(frames[:2]))
+    with pytest.raises(InputError, match="not found"):
+        list(track(str(tmp_path / "missing.mp4"), focal_px=F0))
+    bad = tmp_path / "bad.mp4"
+    bad.write_text("not a video")
+    with pytest.raises(InputError, match="cannot read as a video"):
+        list(track(str(bad), focal_px=F0))
+    with pytest.raises(InputError, match="no frames match"):
+        list(track(str(tmp_path / "*.png"), focal_px=F0))
+    tracker = Tracker(F0)
+    tracker.push(frames[0])
+    with pytest.raises(InputError, match="frame 1 is 240x135, the first was 480x270"):
+        tracker.push(frames[1][::2, ::2].copy())
+    with pytest.raises(InputError, match="must be a uint8 image"):
+        tracker.push(frames[1].astype(np.float32))
