@@ -93,6 +93,13 @@ CASES: list[Case] = [
     Case("export_opencv", ("export", "sweep_model.yaml", "--format", "opencv", "--zoom", "0.5")),
     Case("export_ros", ("export", "camera.yaml", "--format", "ros")),
     Case("export_json", ("export", "sweep_model.yaml", "--format", "json")),
+    # ---- video (issue 17): a tiny rendered video (its truth CSV compared; the MPEG-4 bytes are not), and the tracker
+    # on the rendered pair as a two-frame video (PNG frames: pan 4, tilt 1.5 at f 260)
+    Case("synth_video", ("synth", "video", "pair_view1.png", "-o", "video.mp4", "--truth", "video_truth.csv",
+                         "--frames", "8", "--size", "96x64", "--focal", "90", "--pan-amplitude", "2", "--seed", "1",
+                         "--format", "json"), produces=("video_truth.csv",)),
+    Case("track", ("track", "pair_view1.png", "pair.png", "--focal", "260", "-o", "track.csv", "--quiet",
+                   "--format", "json"), produces=("track.csv",)),
     # ---- fleet: a two-camera synthetic fleet (one current frame missing), checked in-process and summarized
     Case("synth_fleet", ("synth", "fleet", "2", "--presets", "1", "--photo", "pair_view1.png", "--size", "160x120",
                          "--focal", "170", "--broken", "1", "--drifted", "0.5", "--seed", "3", "-o", "fleet"),

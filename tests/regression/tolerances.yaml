@@ -14,6 +14,7 @@ default: {abs: 1.0e-9, rel: 1.0e-7}
 ignore:
   - "*time_s*"
   - "*seconds*"
+  - "*frames_per_second"  # ptzcal track's speed (a time)
   - "*.created"
   - "*provenance.ptzcal_version"
   - "*provenance.version"
