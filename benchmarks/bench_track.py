@@ -171,8 +171,10 @@ def _result(rows_acc, rows_speed, acc, occ, quick) -> dict:
              "columns": ["median |difference| / SE", "fraction of frames within 3 SE"], "rows": [list(occ)]},
         ],
         "targets": [
-            {"what": "per-frame pan/tilt error, median (deg)", "target": "<= 0.02", "measured": med, "met": med <= 0.02},
-            {"what": "per-frame pan/tilt error, worst (deg)", "target": "<= 0.1", "measured": worst, "met": worst <= 0.1},
+            {"what": "per-frame pan/tilt error, median (deg)", "target": "<= 0.02", "measured": med,
+             "met": med <= 0.02},
+            {"what": "per-frame pan/tilt error, worst (deg)", "target": "<= 0.1", "measured": worst,
+             "met": worst <= 0.1},
             {"what": "per-frame focal error, median (%)", "target": "<= 0.3", "measured": fmed, "met": fmed <= 0.3},
             {"what": "drift: error at the last frame of the path that returns to its start (deg)",
              "target": "<= 0.05", "measured": drift, "met": drift <= 0.05},
