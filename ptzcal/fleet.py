@@ -30,6 +30,7 @@ from concurrent import futures as cf
 from dataclasses import dataclass
 
 from .errors import InputError, PtzcalError
+from .io.camera_files import load_model
 from .io.fleet_files import FleetJob, is_url
 
 MAX_ATTEMPTS = 3  # a job is run at most this many times when its worker process dies
@@ -80,9 +81,8 @@ def check_job(job: FleetJob, settings: CheckSettings) -> dict:
 
 def _estimate(job: FleetJob, settings: CheckSettings):
     from .features import estimate_rotation
-    from .io.camera_files import load_intrinsics
 
-    intrinsics = load_intrinsics(job.model, zoom=job.zoom) if job.model else None
+    intrinsics = _model_intrinsics(job) if job.model else None
     if intrinsics is None and settings.focal_px is None:
         raise InputError("no model for this camera: give a model column in the manifest (a camera or PTZ model "
                          "file) or --focal", source=job.where or None)
@@ -95,6 +95,16 @@ def _estimate(job: FleetJob, settings: CheckSettings):
                                      fast=settings.fast)
         except PtzcalError as exc:
             raise _renamed(exc, {ref: job.reference, cur: job.current}) from None
+
+
+def _model_intrinsics(job: FleetJob):
+    """The job's camera from its model; a model with a zoom table needs the preset's zoom (the reference
+    intrinsics would be taken at any zoom without a word, and the drift scaled by the focal ratio)."""
+    model = load_model(job.model)
+    if model.zoom_table and job.zoom is None:
+        raise InputError(f"{job.model} has a zoom table: give the preset's zoom in the manifest's zoom column",
+                         source=job.where or None)
+    return model.intrinsics_at(job.zoom)
 
 
 def _local(ref: str, folder: str, k: int) -> str:

@@ -80,6 +80,28 @@ def test_a_job_never_raises(tmp_path):
     assert row["status"] == "failed" and "--focal" in row["message"]
 
 
+def test_a_model_with_a_zoom_table_needs_the_zoom(fleet_dir, inprocess_rows, tmp_path):
+    # the reference intrinsics were taken without a word for a preset at any zoom; the same camera at zoom 0 of
+    # a table whose zoom 0 is the camera gives the same row
+    import dataclasses
+
+    import yaml
+
+    _, paths = fleet_dir
+    rows = by_key(inprocess_rows)
+    job = next(j for j in read_manifest(paths["manifest"]) if j.model and rows[j.key]["status"] != "failed")
+    ref = rows[job.key]
+    data = yaml.safe_load(open(job.model).read())
+    i = data["intrinsics"]
+    data["ptz"] = {"zoom": [{"zoom": 0.0, **i}, {"zoom": 1.0, **i, "fx": 2 * i["fx"], "fy": 2 * i["fy"]}]}
+    zoomed = tmp_path / "zoomed.yaml"
+    zoomed.write_text(yaml.safe_dump(data))
+    row = check_job(dataclasses.replace(job, model=str(zoomed)), CheckSettings())
+    assert row["status"] == "failed" and "has a zoom table" in row["message"] and "zoom column" in row["message"]
+    row = check_job(dataclasses.replace(job, model=str(zoomed), zoom=0.0), CheckSettings())
+    assert row["status"] == ref["status"] and row["pan_deg"] == pytest.approx(ref["pan_deg"], abs=1e-9)
+
+
 def test_threshold_judges_drift():
     job = FleetJob("c", "1", "r", "c")
     from ptzcal.fleet import _row
