@@ -148,6 +148,14 @@ def test_unreadable_input_is_exit_1_like_a_missing_file(rig, runner, cli, monkey
 # ----- signals (default run: they are the cases that catch a regression of the handlers)
 
 
+def _only_python_start_up(err: str) -> bool:
+    """A traceback all of whose frames are Python's own start-up (site, runpy finding the module: ``<frozen
+    ...>``), i.e. the signal landed before ptzcal's first line could install its handlers. Under load the
+    window is wide enough to be hit (a SIGINT in runpy's find_spec, seen at load average 15)."""
+    frames = re.findall(r'^\s*File "([^"]+)"', err, re.M)
+    return bool(frames) and all(f.startswith("<frozen ") for f in frames)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_at_any_moment_tells_the_truth(rig, signum):
     """The signal sent from 0 to 0.6 s after the start: the process ends by the signal (before Python ran
@@ -163,7 +171,7 @@ def test_a_signal_at_any_moment_tells_the_truth(rig, signum):
         _, err = p.communicate(timeout=TIMEOUT_S)
         err = err.decode()
         written = out.exists()
-        assert "Traceback" not in err or "init_import_site" in err, err  # the latter: Python's own start-up
+        assert "Traceback" not in err or "init_import_site" in err or _only_python_start_up(err), err
         if p.returncode == 0:  # finished before the signal
             assert written and err == "", err
         elif p.returncode == 128 + signum:
