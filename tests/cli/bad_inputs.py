@@ -3,8 +3,8 @@
 :mod:`tests.cli.test_bad_inputs` runs each record through click's CliRunner and as a subprocess
 (``python -m ptzcal``) and checks the exit code, the one stderr line, that no output file is left
 behind and that the inputs are unchanged. ``python -m tests.cli.bad_inputs`` prints the table as
-Markdown: the README's ``## Errors`` section holds exactly that text between the ``bad-inputs``
-markers (a test checks it).
+Markdown: docs/errors.md holds exactly that text between the ``bad-inputs`` markers (a test checks
+it; the issue numbers stay here, the page does not show them).
 
 Each record's ``make`` writes its input files into a folder (the command runs with that folder as
 its working directory, so ``argv`` names files relative to it). Inputs are small and synthetic
@@ -1146,13 +1146,13 @@ def _cell(s: str) -> str:
 
 
 def markdown(cases: list[Case] | None = None) -> str:
-    """The table for the README: one row per case, grouped by command."""
+    """The table for docs/errors.md: one row per case, grouped by command."""
     cases = CASES if cases is None else cases
-    lines = ["| bad input | issue | command | exit | what the user gets |",
-             "|---|---|---|---|---|"]
+    lines = ["| bad input | command | exit | what the user gets |",
+             "|---|---|---|---|"]
     for c in cases:
         gets = c.gets if not c.xfail else f"{c.gets}. **Not yet** (a known bug, the test is an xfail): {c.xfail}"
-        lines.append(f"| {_cell(c.name)} | {c.issue} | `{_cell(c.command)}` | {c.exit_code} | {_cell(gets)} |")
+        lines.append(f"| {_cell(c.name)} | `{_cell(c.command)}` | {c.exit_code} | {_cell(gets)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -5,7 +5,7 @@ For each case: the exit code; stderr is one ``ptzcal: error:`` line (exit 1), cl
 folder holds exactly the inputs plus the case's outputs afterwards (no output file, no temporary file
 left by a failed run); the inputs are unchanged (except a model edited in place). The subprocess runs
 go concurrently (a module fixture) and are checked one test per case. Also: SIGTERM to a running
-command leaves no file behind, and the README holds the generated table.
+command leaves no file behind, and docs/errors.md holds the generated table.
 """
 
 from __future__ import annotations
@@ -254,13 +254,12 @@ def test_sigterm_says_so(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rig.txt"]
 
 
-def test_readme_holds_the_generated_table():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_errors_page_holds_the_generated_table():
+    text = (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
     m = re.search(r"<!-- bad-inputs:start -->\n(.*?)<!-- bad-inputs:end -->", text, re.S)
-    assert m, "README.md lacks the <!-- bad-inputs:start --> ... <!-- bad-inputs:end --> markers"
-    assert m.group(1) == markdown(), "README table is stale: paste `python -m tests.cli.bad_inputs` between the markers"
-    errors = text.index("## Errors")
-    assert errors < m.start() < text.index("## Development")
+    assert m, "docs/errors.md lacks the <!-- bad-inputs:start --> ... <!-- bad-inputs:end --> markers"
+    assert m.group(1) == markdown(), ("docs/errors.md table is stale: paste `python -m tests.cli.bad_inputs` "
+                                      "between the markers")
 
 
 def test_table_covers_every_command():
