@@ -109,6 +109,14 @@ class LazyGroup(click.Group):
             return _harden(getattr(module, attr))
         return super().get_command(ctx, name)
 
+    def resolve_command(self, ctx, args):
+        name, command, rest = super().resolve_command(ctx, args)
+        if command is not None and ctx.parent is None:  # once, from the root: it walks into subgroups itself
+            from .options import refuse_repeated
+
+            refuse_repeated(ctx, command, rest, name)
+        return name, command, rest
+
     def format_commands(self, ctx, formatter):
         # list lazy commands with their one-line help without importing them
         rows = [(name, self.lazy_help.get(name, "")) for name in self.list_commands(ctx)]

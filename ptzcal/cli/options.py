@@ -127,3 +127,30 @@ def progress_bar(length: int, label: str, show: bool | None = None):
     return click.progressbar(length=max(int(length), 0), label=label, file=sys.stderr,
                              hidden=not (tty if show is None else show and tty),
                              item_show_func=lambda item: None if item is None else str(item))
+
+
+def refuse_repeated(ctx: click.Context, command: click.Command, args: list[str], name: str) -> None:
+    """Usage error (exit 2) when ``args`` give a single-value option of ``command`` more than once.
+
+    Click keeps the last of ``--image A --image B`` without a word; ptzcal refuses it, and a flag pair given
+    both ways (``--refine --no-refine``) too. Options declared ``multiple=True`` (``--corners``) or as counts
+    may repeat. Subcommands of a group (``model add-zoom``) are checked the same way. Other usage errors are
+    left to click's own parse, which reports them with the same message as without this check.
+    """
+    sub = click.Context(command, info_name=name, parent=ctx, resilient_parsing=True)
+    try:
+        _, rest, order = command.make_parser(sub).parse_args(args=list(args))
+    except click.UsageError:
+        return
+    seen: dict[str, int] = {}
+    for param in order:
+        if isinstance(param, click.Option) and not (param.multiple or param.count or param.is_eager):
+            seen[param.name] = seen.get(param.name, 0) + 1
+            if seen[param.name] == 2:
+                spellings = "/".join(param.opts + param.secondary_opts)
+                raise click.UsageError(f"option {spellings} given more than once; it takes one value (the last "
+                                       "would silently win)", ctx=click.Context(command, info_name=name, parent=ctx))
+    if isinstance(command, click.Group) and rest:
+        sub_name, sub_command, sub_args = command.resolve_command(sub, rest)
+        if sub_command is not None:
+            refuse_repeated(sub, sub_command, sub_args, sub_name)

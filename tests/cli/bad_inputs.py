@@ -1036,6 +1036,12 @@ def _cases() -> list[Case]:
              r"r\.txt:2: pan, tilt and zoom must be numbers", "names the file and the line"))
     add(Case("selfcal of a single frame", 14, frames, ("selfcal", "a.png", "--readings", "r.txt", "-o", "out.yaml"),
              U, r"at least 3 frames", "usage error: a sweep needs at least 3 frames"))
+
+    # ---------------- trust-estimate: estimate, calibrate, the shared options (issue 11)
+    add(Case("a single-value option given twice", 11, RIG,
+             ("estimate", "--world", "rig.txt", "--image", "rig.txt", "--image", "rig.txt"), U,
+             r"option --image given more than once", "usage error: --image given more than once (click would "
+             "silently keep the last)"))
     return c
 
 
