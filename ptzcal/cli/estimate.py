@@ -21,10 +21,13 @@ from . import options
 @click.option("--ransac", "ransac_px", type=click.FloatRange(min=0, min_open=True), default=None, metavar="PX",
               help="Robust estimation: RANSAC over 6-point samples with this inlier threshold (px).")
 @click.option("--with-points", is_flag=True, help="Embed the world and image points in the output.")
+@click.option("--residuals", is_flag=True,
+              help="Also write residuals_px: each point's reprojection error (px), in input order.")
 @options.seed
 @options.output
 @options.fmt()
-def estimate(points, world_file, image_file, method, refine, free_skew, ransac_px, with_points, seed, output, fmt):
+def estimate(points, world_file, image_file, method, refine, free_skew, ransac_px, with_points, residuals, seed, output,
+             fmt):
     """Estimate the camera matrix P = K [R | T] from >= 6 non-coplanar 3D-2D correspondences.
 
     POINTS is a file of rows `X Y Z u v` (whitespace or commas, optional header, # comments; `-` for
@@ -51,5 +54,5 @@ def estimate(points, world_file, image_file, method, refine, free_skew, ransac_p
                               ransac_px=ransac_px, rng=seed)
     except PtzcalError as exc:
         raise exc.with_source(source) from None
-    out = result.as_dict(world, image) if with_points else result.as_dict()
+    out = result.as_dict(world, image, residuals=residuals) if with_points else result.as_dict(residuals=residuals)
     options.emit(out, output, fmt)

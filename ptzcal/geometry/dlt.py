@@ -32,11 +32,13 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import special
+from scipy.optimize import least_squares
 
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
 from .rotations import rotation_from_rotvec
-from .validate import as_choice, as_count, as_matrix, as_points, as_positive, as_rng
+from .validate import as_choice, as_count, as_finite, as_matrix, as_points, as_positive, as_rng
 
 #: image points closer together than this (px, from their centroid) cannot determine a camera
 MIN_IMAGE_SPAN_PX = 1e-9
@@ -49,6 +51,17 @@ MIN_POINTS = 6
 PLANAR_TOL = 1e-6
 #: |a34| / RMS point depth under which the pinv method (a34 = 1) is declared unreliable
 A34_WARN = 0.05
+#: level of the F test of zero skew against free skew (:func:`zero_skew_test`): the false-alarm rate on a
+#: camera whose skew is zero
+SKEW_TEST_LEVEL = 0.05
+#: reprojection errors below this (px) are rounding, not pixel noise: the noise-model tests (zero skew, a
+#: stand-out point) say nothing about a fit this exact
+EXACT_FIT_PX = 1e-6
+#: how many of the largest reprojection errors a result lists (``worst_points``)
+WORST_POINTS = 5
+#: family-wise false-alarm rate of the stand-out point warning, and the fewest inliers it needs
+STAND_OUT_LEVEL = 0.01
+STAND_OUT_MIN_POINTS = 12
 
 
 # --------------------------------------------------------------------------------------------------
@@ -422,6 +435,7 @@ class _Model:
         self.u0 = world @ R0.T  # R0 X, (N, 3)
         self.names = ["fx", "fy", "ox", "oy"] + (["skew"] if free_skew else []) + \
             ["rot_x", "rot_y", "rot_z", "tx", "ty", "tz"]
+        self.residual_count = 2 * world.shape[0]
 
     def split(self, p):
         k = 5 if self.free_skew else 4
@@ -631,6 +645,7 @@ class CameraEstimate:
     camera_matrix_covariance: np.ndarray | None = None
     ransac_px: float | None = None
     free_skew: bool = False
+    zero_skew_test: dict | None = None
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -641,8 +656,9 @@ class CameraEstimate:
     def outlier_indices(self) -> np.ndarray:
         return np.flatnonzero(~self.inliers)
 
-    def as_dict(self, world=None, image=None) -> dict:
-        """The CLI output mapping (see docs/estimate.md); ``world``/``image`` embed the points if given."""
+    def as_dict(self, world=None, image=None, residuals: bool = False) -> dict:
+        """The CLI output mapping (see docs/estimate.md); ``world``/``image`` embed the points if given,
+        ``residuals`` each point's reprojection error (``residuals_px``, input order)."""
         out = {
             "camera_matrix": self.camera_matrix,
             "method": self.method,
@@ -661,8 +677,13 @@ class CameraEstimate:
             out["standard_errors"] = self.standard_errors
             if self.camera_matrix_covariance is not None:
                 out["camera_matrix_covariance"] = self.camera_matrix_covariance
+        if self.zero_skew_test is not None:
+            out["zero_skew_test"] = self.zero_skew_test
+        out["worst_points"] = worst_points(self.residuals_px, self.inliers)
         if self.warnings:
             out["warnings"] = list(self.warnings)
+        if residuals:
+            out["residuals_px"] = self.residuals_px
         if world is not None and image is not None:
             out["world"] = np.asarray(world)
             out["image"] = np.asarray(image)
@@ -670,7 +691,8 @@ class CameraEstimate:
 
 
 def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: bool = False,
-             ransac_px: float | None = None, *, rng=None, max_iterations: int = 200) -> CameraEstimate:
+             ransac_px: float | None = None, *, rng=None, max_iterations: int = 200,
+             skew_test_level: float = SKEW_TEST_LEVEL) -> CameraEstimate:
     """Estimate the 3 x 4 camera matrix from N >= 6 non-coplanar correspondences.
 
     ``world`` (N, 3) world points, ``image`` (N, 2) pixels (u right, v down). ``method``: ``"dlt"``
@@ -680,50 +702,123 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     estimate under Gaussian pixel noise, with standard errors. ``ransac_px``: RANSAC inlier threshold
     (px) over 6-point samples; the estimate is then computed on the inliers (``rng`` seeds it).
 
+    The zero-skew refinement is tested against the free-skew one (:func:`zero_skew_test`, an F test at
+    ``skew_test_level``): a PtzcalWarning says when the points contradict zero skew. A point whose residual
+    stands out from the others (:func:`worst_points`) is named in a warning too.
+
     >>> from ptzcal.synth.rig import make_rig
     >>> rig = make_rig(7, n_points=60, noise_px=0.3)
     >>> est = estimate(rig.world, rig.image)
     >>> bool(abs(est.intrinsics.fx - rig.K[0, 0]) < 5 * est.standard_errors["fx"])
     True
     """
-    as_choice(method, METHODS, "method")
-    if ransac_px is not None:
-        ransac_px = as_positive(ransac_px, "RANSAC threshold", "pixels")
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
-        raise InputError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    _check_estimate_args(method, ransac_px, max_iterations, skew_test_level)
     world, image = check_correspondences(world, image)
-    n = world.shape[0]
+    mask, W, I = _select_inliers(world, image, ransac_px, rng)
     notes: list[str] = []
-    if ransac_px is not None:
-        mask = ransac_inliers(world, image, float(ransac_px), rng=rng)
-    else:
-        mask = np.ones(n, dtype=bool)
-    W, I = world, image
-    if ransac_px is not None:
-        W, I = check_correspondences(world[mask], image[mask])  # the inliers alone must still determine the camera
-
-    P_dlt = dlt_normalized(W, I, check=False)
-    if method == "pinv":
-        P = dlt_pinv(W, I, check=False)
-        depth = W @ P_dlt[2, :3] + P_dlt[2, 3]
-        rel = abs(P_dlt[2, 3]) / np.sqrt(np.mean(depth ** 2))
-        if rel < A34_WARN:
-            msg = (f"pinv fixes a34 = 1, but the world origin lies near the camera's principal plane "
-                   f"(its depth is {rel:.2g} of the points' RMS depth, so the true a34 is near 0): the pinv "
-                   "estimate is unreliable; use --method dlt")
-            notes.append(msg)
-            warnings.warn(msg, PtzcalWarning, stacklevel=2)
-    else:
-        P = P_dlt
-
-    result = dict(method=method, points=n, inliers=mask, ransac_px=None if ransac_px is None else float(ransac_px),
+    P = _linear_estimate(W, I, method, notes)
+    result = dict(method=method, points=world.shape[0], inliers=mask,
+                  ransac_px=None if ransac_px is None else float(ransac_px),
                   points_centroid=W.mean(axis=0), free_skew=free_skew, warnings=notes)
     if not refine:
         return _finish(P, world, image, mask, refined=False, **result)
+    fit = _refine(W, I, P, free_skew, max_iterations, method, notes)
+    if not free_skew:
+        test = result["zero_skew_test"] = _try_zero_skew_test(fit, max_iterations, skew_test_level, notes)
+        if test is not None and not test["fits"]:
+            _warn(notes, _skew_message(test))
+    return _finish(fit.camera_matrix, world, image, mask, refined=True, fit=fit, **fit.result_fields(), **result)
 
-    # iterate in world coordinates centred on the points: with a world origin far away (UTM: 1e6 m) the
-    # translation and the rotation are otherwise nearly collinear and LM loses digits (0.03 px of fx at 5e6)
-    c = result["points_centroid"]
+
+def _check_estimate_args(method, ransac_px, max_iterations, skew_test_level) -> None:
+    as_choice(method, METHODS, "method")
+    if ransac_px is not None:
+        as_positive(ransac_px, "ransac_px", "pixels")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
+        raise InputError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    level = as_finite(skew_test_level, "skew_test_level")
+    if level.ndim or not 0 < float(level) < 1:
+        raise InputError(f"skew_test_level must be a number in (0, 1), got {skew_test_level!r}")
+
+
+def _warn(notes: list[str], msg: str) -> None:
+    notes.append(msg)
+    warnings.warn(msg, PtzcalWarning, stacklevel=3)
+
+
+def _select_inliers(world, image, ransac_px, rng):
+    """(mask, inlier world, inlier image): all points, or RANSAC's inliers (which must still determine P)."""
+    if ransac_px is None:
+        return np.ones(world.shape[0], dtype=bool), world, image
+    mask = ransac_inliers(world, image, float(ransac_px), rng=rng)
+    W, I = check_correspondences(world[mask], image[mask])
+    return mask, W, I
+
+
+def _linear_estimate(W, I, method: str, notes: list[str]) -> np.ndarray:
+    """The normalized DLT, or the pinv DLT with a warning when the world origin is near the principal plane."""
+    P_dlt = dlt_normalized(W, I, check=False)
+    if method != "pinv":
+        return P_dlt
+    P = dlt_pinv(W, I, check=False)
+    depth = W @ P_dlt[2, :3] + P_dlt[2, 3]
+    rel = abs(P_dlt[2, 3]) / np.sqrt(np.mean(depth ** 2))
+    if rel < A34_WARN:
+        _warn(notes, f"pinv fixes a34 = 1, but the world origin lies near the camera's principal plane "
+                     f"(its depth is {rel:.2g} of the points' RMS depth, so the true a34 is near 0): the pinv "
+                     "estimate is unreliable; use method='dlt' (ptzcal estimate --method dlt)")
+    return P
+
+
+@dataclass
+class _Fit:
+    """A refined camera in world coordinates centred on the points (``c``): the model, its optimum and
+    covariance there, and the same camera and covariance in the given world coordinates."""
+
+    model: _Model
+    p: np.ndarray
+    ssr: float
+    centroid: np.ndarray
+    K: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+    covariance: np.ndarray
+    standard_errors: dict
+
+    @property
+    def dof(self) -> int:
+        return self.model.residual_count - self.p.size
+
+    @property
+    def camera_matrix(self) -> np.ndarray:
+        return self.K @ np.hstack([self.R, self.T[:, None]])
+
+    def standardized_squared_errors(self) -> np.ndarray:
+        """Per point ``e_u^2 / (1 - h_u) + e_v^2 / (1 - h_v)`` (px^2), h the leverages of the fit."""
+        r = self.model.residuals(self.p)
+        J = self.model.jacobian(self.p)
+        h = np.einsum("ij,ij->i", J @ np.linalg.pinv(J.T @ J), J)
+        e2 = r * r / np.clip(1.0 - h, 1e-12, None)
+        n = r.size // 2
+        return e2[:n] + e2[n:]
+
+    def result_fields(self) -> dict:
+        K = self.K
+        # ||P[2, :3]|| = 1 already: _finish rescales by +-1 only, which leaves the covariance of P as it is
+        JP = camera_matrix_jacobian(K, self.R, self.T, self.model.free_skew)
+        return dict(standard_errors=self.standard_errors, rotation=self.R, translation=self.T,
+                    intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1]),
+                    covariance=self.covariance, covariance_names=self.model.names,
+                    camera_matrix_covariance=JP @ self.covariance @ JP.T)
+
+
+def _refine(W, I, P, free_skew: bool, max_iterations: int, method: str, notes: list[str]) -> _Fit:
+    """Levenberg-Marquardt from the linear estimate ``P`` (zero skew unless ``free_skew``), with covariance.
+
+    It iterates in world coordinates centred on the points: with a world origin far away (UTM: 1e6 m) the
+    translation and the rotation are otherwise nearly collinear and LM loses digits (0.03 px of fx at 5e6).
+    """
+    c = W.mean(axis=0)
     P_c = P.copy()
     P_c[:, 3] += P[:, :3] @ c
     K0, R0, T0 = krt_from_camera_matrix(P_c, np.zeros(3))
@@ -731,9 +826,20 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     if not free_skew:
         K0 = K0.copy()
         K0[0, 1] = 0.0
-    p0 = model.pack(K0, np.zeros(3), T0)
-    from scipy.optimize import least_squares
+    sol = _solve(model, model.pack(K0, np.zeros(3), T0), max_iterations)
+    p = sol.x
+    if p[0] * K0[0, 0] <= 0 or p[1] * K0[1, 1] <= 0:
+        raise EstimationError(f"the refinement drove a focal length through zero (fx {K0[0, 0]:.4g} -> {p[0]:.4g} px, "
+                              f"fy {K0[1, 1]:.4g} -> {p[1]:.4g} px): the data do not fit a pinhole camera")
+    if sol.status == 0:
+        _warn(notes, f"the refinement stopped at its evaluation limit ({sol.nfev} evaluations) before converging: "
+                     f"the {method} start may be poor" + ("; use method='dlt'" if method == "pinv" else ""))
+    K, R, T_c = model.camera(p)
+    return _fit_at(W - c, I, K, R, T_c, c, free_skew)
 
+
+def _solve(model: _Model, p0: np.ndarray, max_iterations: int):
+    """scipy's LM on the model's residuals with its analytic Jacobian; EstimationError when it fails."""
     if not np.all(np.isfinite(p0)):
         raise EstimationError("the linear estimate gives no finite camera to refine: the data do not fit a pinhole "
                               "camera")
@@ -743,26 +849,22 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
                                 max_nfev=max_iterations * (len(p0) + 1))
         except ValueError as exc:  # scipy refuses non-finite residuals at the start
             raise EstimationError(f"the refinement failed ({exc})") from None
-    p = sol.x
-    if not np.all(np.isfinite(p)) or sol.status < 0:
+    if not np.all(np.isfinite(sol.x)) or sol.status < 0:
         raise EstimationError(f"the refinement failed ({sol.message})")
-    if p[0] * K0[0, 0] <= 0 or p[1] * K0[1, 1] <= 0:
-        raise EstimationError(f"the refinement drove a focal length through zero (fx {K0[0, 0]:.4g} -> {p[0]:.4g} px, "
-                              f"fy {K0[1, 1]:.4g} -> {p[1]:.4g} px): the data do not fit a pinhole camera")
-    if sol.status == 0:
-        msg = (f"the refinement stopped at its evaluation limit ({sol.nfev} evaluations) before converging: "
-               f"the {method} start may be poor" + ("; use --method dlt" if method == "pinv" else ""))
-        notes.append(msg)
-        warnings.warn(msg, PtzcalWarning, stacklevel=2)
-    K, R, T_c = model.camera(p)
-    # re-linearize at the optimum (v = 0) so the rotation errors are about the final camera axes, still in
-    # the centred frame (well conditioned)
-    m_opt = _Model(W - c, I, R, free_skew)
+    return sol
+
+
+def _fit_at(Wc, I, K, R, T_c, c, free_skew: bool) -> _Fit:
+    """The covariance ``sigma^2 (J^T J)^-1``, ``sigma^2 = SSR / (2n - p)``, re-linearized at the optimum
+    (v = 0, so the rotation errors are about the final camera axes) in the centred frame, and carried back
+    to the given world coordinates: ``T = T_c - R c``, so dT/dT_c = I and dT/dv = [R c]_x."""
+    m_opt = _Model(Wc, I, R, free_skew)
     p_opt = m_opt.pack(K, np.zeros(3), T_c)
     r = m_opt.residuals(p_opt)
     J = m_opt.jacobian(p_opt)
-    dof = 2 * W.shape[0] - len(p_opt)
-    sigma2 = float(r @ r) / dof if dof > 0 else float("nan")
+    ssr = float(r @ r)
+    dof = m_opt.residual_count - len(p_opt)
+    sigma2 = ssr / dof if dof > 0 else float("nan")
     try:
         cov = sigma2 * np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
@@ -770,27 +872,64 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0)):
         raise EstimationError("the refined camera's covariance is not finite and positive: the parameters are not "
                               "determined by the points")
-    # back to the given world coordinates: T = T_c - R(v) R c, so dT/dT_c = I and dT/dv = [R c]_x (R(v) = I + [v]_x)
-    T = T_c - R @ c
     A = np.eye(len(p_opt))
     k = len(p_opt) - 6
     A[k + 3:, k:k + 3] = _skew_matrix(R @ c)
     cov = A @ cov @ A.T
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
-    names = m_opt.names
     std = {}
-    for name, val in zip(names, se, strict=True):
+    for name, val in zip(m_opt.names, se, strict=True):
         if name.startswith("rot_"):
             std[name + "_deg"] = float(np.degrees(val))
         else:
             std[name] = float(val)
     std["sigma_px"] = float(np.sqrt(sigma2))
-    Pr = K @ np.hstack([R, T[:, None]])
-    JP = camera_matrix_jacobian(K, R, T, free_skew)  # ||P[2, :3]|| = 1 already: _finish rescales by +-1 only
-    intr = Intrinsics(fx=K[0, 0], fy=K[1, 1], ox=K[0, 2], oy=K[1, 2], skew=K[0, 1])
-    return _finish(Pr, world, image, mask, refined=True, standard_errors=std, intrinsics=intr, rotation=R,
-                   translation=T, covariance=cov, covariance_names=names, camera_matrix_covariance=JP @ cov @ JP.T,
-                   **result)
+    return _Fit(m_opt, p_opt, ssr, c, K, R, T_c - R @ c, cov, std)
+
+
+def zero_skew_test(fit: _Fit, max_iterations: int = 200, level: float = SKEW_TEST_LEVEL) -> dict:
+    """Does zero skew fit? The F test of the zero-skew refinement against the free-skew one.
+
+    Under i.i.d. Gaussian pixel noise (the model of the standard errors), with residual sums of squares
+    SSR0 (zero skew, p parameters) and SSR1 (free skew, p + 1), ``F = (SSR0 - SSR1) / (SSR1 / (2n - p - 1))``
+    follows F(1, 2n - p - 1) when the true skew is zero (exactly for a linear model, to first order here;
+    Seber and Wild, *Nonlinear Regression*, 5.3). The free fit starts from the zero-skew optimum. Returns
+    ``skew_px`` (the free fit's skew), ``rms_px`` and ``rms_free_skew_px`` (per point, Euclidean),
+    ``f_statistic``, ``p_value``, ``level`` and ``fits`` (``p_value >= level``).
+    """
+    model = fit.model
+    free = _Model(model.world, model.image, fit.R, True)
+    K, _, T_c = model.camera(fit.p)
+    sol = _solve(free, free.pack(K, np.zeros(3), T_c), max_iterations)
+    ssr1 = min(float(sol.fun @ sol.fun), fit.ssr)  # LM from the nested optimum cannot end higher
+    dof1 = free.residual_count - len(free.names)
+    drop = fit.ssr - ssr1
+    n = model.world.shape[0]
+    if dof1 <= 0 or drop <= 1e-12 * fit.ssr or fit.ssr <= n * EXACT_FIT_PX ** 2:
+        f_stat, p_value = 0.0, 1.0
+    elif ssr1 <= 1e-300:
+        f_stat, p_value = float("inf"), 0.0
+    else:
+        f_stat = drop / (ssr1 / dof1)
+        p_value = float(special.fdtrc(1, dof1, f_stat))
+    return {"skew_px": float(free.split(sol.x)[4]), "rms_px": float(np.sqrt(fit.ssr / n)),
+            "rms_free_skew_px": float(np.sqrt(ssr1 / n)), "f_statistic": float(f_stat), "p_value": p_value,
+            "level": float(level), "fits": bool(p_value >= level)}
+
+
+def _try_zero_skew_test(fit: _Fit, max_iterations: int, level: float, notes: list[str]) -> dict | None:
+    try:
+        return zero_skew_test(fit, max_iterations, level)
+    except EstimationError as exc:  # the zero-skew estimate stands; say that it was not checked
+        _warn(notes, f"zero skew was not tested: the free-skew fit failed ({exc})")
+        return None
+
+
+def _skew_message(test: dict) -> str:
+    return (f"zero skew does not fit these points: the free-skew fit has skew {test['skew_px']:.3g} px and lowers "
+            f"the RMS from {test['rms_px']:.3f} to {test['rms_free_skew_px']:.3f} px (F test p = "
+            f"{test['p_value']:.2g} < {test['level']:g} under Gaussian pixel noise); estimate with free_skew=True "
+            "(ptzcal estimate --free-skew)")
 
 
 def _finish(P, world, image, mask, **kw) -> CameraEstimate:
@@ -806,6 +945,55 @@ def _finish(P, world, image, mask, **kw) -> CameraEstimate:
     if not np.isfinite(rms):
         raise EstimationError(f"the estimated camera misses the points by up to {float(r_in.max()):.3g} px: the data "
                               "do not fit a pinhole camera")
+    note = _stand_out_note(res, mask, kw.pop("fit", None))
+    if note:
+        _warn(kw["warnings"], note)
     return CameraEstimate(camera_matrix=P, refined=kw.pop("refined"), residuals_px=res,
                           rms_px=rms, max_px=float(r_in.max()), **kw)
+
+
+def worst_points(residuals_px, inliers=None, count: int = WORST_POINTS) -> list[dict]:
+    """The ``count`` inliers with the largest reprojection errors, largest first, as
+    ``{"index": row (0-based, input order), "residual_px": error}``: where to look for a mis-clicked point.
+
+    >>> worst_points(np.array([0.1, 3.0, 0.2]), count=2)
+    [{'index': 1, 'residual_px': 3.0}, {'index': 2, 'residual_px': 0.2}]
+    """
+    r = np.asarray(residuals_px, dtype=np.float64)
+    rows = np.arange(r.size) if inliers is None else np.flatnonzero(inliers)
+    k = min(count, rows.size)
+    top = rows[np.argpartition(-r[rows], k - 1)[:k]] if k else rows[:0]
+    top = top[np.argsort(-r[top], kind="stable")]
+    return [{"index": int(i), "residual_px": float(r[i])} for i in top]
+
+
+def _stand_out_note(res: np.ndarray, mask: np.ndarray, fit: _Fit | None = None) -> str | None:
+    """A warning when the worst inlier is far outside the others' spread: the outlier test of the externally
+    studentized residual (Cook and Weisberg, *Residuals and Influence in Regression*, 2.2), for 2D points.
+
+    Each inlier's statistic is ``t_i = e_u^2 / (1 - h_u) + e_v^2 / (1 - h_v)`` with the leverages h (the
+    diagonal of the hat matrix ``J (J^T J)^-1 J^T`` of a refined fit; 0 without refinement), so that the
+    points the fit leans on are not under-rated. The noise variance without the point is ``s_i^2 = (SSR -
+    t_i) / (d - 2)`` (d = 2n - parameters), and under Gaussian pixel noise ``t_i / (2 s_i^2)`` follows F(2,
+    d - 2). The worst point is flagged when its p-value is below ``STAND_OUT_LEVEL / n`` (Bonferroni).
+    """
+    rows = np.flatnonzero(mask)
+    n = rows.size
+    params = 11 if fit is None else fit.p.size
+    d = 2 * n - params
+    if n < STAND_OUT_MIN_POINTS or d <= 4:
+        return None
+    stat = res[rows] ** 2 if fit is None else fit.standardized_squared_errors()
+    ssr = float(res[rows] @ res[rows])
+    worst = int(np.argmax(stat))
+    s2 = (ssr - float(stat[worst])) / (d - 2)
+    if not s2 > 0:
+        return None
+    ratio = float(stat[worst]) / s2
+    if res[rows[worst]] <= EXACT_FIT_PX or special.fdtrc(2, d - 2, ratio / 2) >= STAND_OUT_LEVEL / n:
+        return None
+    return (f"point {int(rows[worst])} (0-based row) is {res[rows[worst]]:.3g} px off, "
+            f"{np.sqrt(ratio):.1f} times the other points' noise ({np.sqrt(s2):.2g} px per "
+            "coordinate): a mis-clicked or mismatched point? Check it, remove it, or estimate robustly with "
+            "ransac_px (ptzcal estimate --ransac PX); worst_points lists the largest errors")
 

@@ -163,3 +163,36 @@ def test_estimate_pipes_into_decompose(runner, cli, rig_files):
     d = yaml.safe_load(dec.stdout)
     assert d["sign_rule"] == "points"
     np.testing.assert_allclose(d["camera_center"], truth["camera_center"], atol=0.05)
+
+
+def test_estimate_names_the_worst_points_and_writes_residuals_on_request(runner, cli, rig_files, tmp_path):
+    pts, _ = rig_files
+    rows = pts.read_text().splitlines()
+    cells = rows[1 + 13].split()  # point 13 (0-based; the file has a header line) clicked 10 px off
+    cells[3] = str(float(cells[3]) + 10.0)
+    rows[1 + 13] = " ".join(cells)
+    bad = tmp_path / "clicked.txt"
+    bad.write_text("\n".join(rows) + "\n")
+    res = runner.invoke(cli, ["estimate", str(bad), "--residuals"])
+    assert res.exit_code == 0, res.stderr
+    assert re.search(r"ptzcal: warning: point 13 \(0-based row\) is [\d.]+ px off", res.stderr), res.stderr
+    data = yaml.safe_load(res.stdout)
+    assert data["worst_points"][0]["index"] == 13 and len(data["residuals_px"]) == 60
+    assert data["residuals_px"][13] == pytest.approx(data["worst_points"][0]["residual_px"])
+    assert data["residuals_px"][13] == pytest.approx(data["max_px"])
+    plain = yaml.safe_load(runner.invoke(cli, ["estimate", str(pts)]).stdout)
+    assert "residuals_px" not in plain and len(plain["worst_points"]) == 5
+
+
+def test_estimate_warns_when_zero_skew_does_not_fit(runner, cli, tmp_path):
+    from ptzcal.synth.rig import make_rig
+
+    rig = make_rig(21, n_points=20, noise_px=0.75, skew=7.7)
+    pts = tmp_path / "skewed.txt"
+    np.savetxt(pts, np.hstack([rig.world, rig.image]))
+    res = runner.invoke(cli, ["estimate", str(pts)])
+    assert res.exit_code == 0 and "zero skew does not fit" in res.stderr and "--free-skew" in res.stderr
+    data = yaml.safe_load(res.stdout)
+    assert data["zero_skew_test"]["fits"] is False and any("--free-skew" in w for w in data["warnings"])
+    res = runner.invoke(cli, ["estimate", str(pts), "--free-skew"])
+    assert res.exit_code == 0 and res.stderr == "" and "zero_skew_test" not in yaml.safe_load(res.stdout)

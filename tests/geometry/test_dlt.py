@@ -289,3 +289,86 @@ def test_krt_split_with_and_without_points():
     rig0 = make_rig(6, n_points=30, noise_px=0.0, a34_zero=True)
     K, R, T = dlt.krt_from_camera_matrix(rig0.P)
     np.testing.assert_allclose(R, rig0.R, atol=1e-9)
+
+
+# ---- is zero skew right? (issue 11 item 3) and which point is off (issue 11)
+
+
+def _quiet_estimate(world, image, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PtzcalWarning)
+        return dlt.estimate(world, image, **kw)
+
+
+def test_zero_skew_on_a_skewed_camera_warns_naming_free_skew():
+    """A 20-point rig whose camera has 7.7 px of skew, like the course data set of issue 11 (DLT RMS 0.868 px,
+    zero-skew refinement 0.974 px): the F test rejects zero skew and the warning names --free-skew."""
+    rig = make_rig(21, n_points=20, noise_px=0.75, skew=7.7)
+    assert _quiet_estimate(rig.world, rig.image, refine=False).rms_px == pytest.approx(0.868, abs=0.01)
+    with pytest.warns(PtzcalWarning, match=r"zero skew does not fit.*free_skew=True.*--free-skew"):
+        est = dlt.estimate(rig.world, rig.image)
+    assert est.rms_px == pytest.approx(0.974, abs=0.01)
+    t = est.zero_skew_test
+    assert not t["fits"] and t["p_value"] < 0.05 and t["rms_free_skew_px"] < 0.87
+    assert any("--free-skew" in w for w in est.as_dict()["warnings"])
+    assert est.as_dict()["zero_skew_test"]["fits"] is False
+    # the free-skew fit it recommends: no test, no warning, the skew within 3 standard errors of the truth
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PtzcalWarning)
+        free = dlt.estimate(rig.world, rig.image, free_skew=True)
+    assert free.zero_skew_test is None and "zero_skew_test" not in free.as_dict()
+    assert abs(free.intrinsics.skew - 7.7) < 3 * free.standard_errors["skew"]
+
+
+def test_zero_skew_test_false_alarm_rate_is_near_its_level():
+    """On zero-skew cameras the p-values are about uniform: the warning rate at level 0.05 over 100 seeded
+    20-point rigs is near 5% (measured over 400 rigs each: 4.75% at 20 points, 4.0% at 60, 5.25% at 300)."""
+    p = np.array([_quiet_estimate(*(lambda r: (r.world, r.image))(make_rig(s, n_points=20, noise_px=0.5)))
+                  .zero_skew_test["p_value"] for s in range(100)])
+    assert 0.01 <= np.mean(p < 0.05) <= 0.12
+    assert 0.4 < p.mean() < 0.6 and 0.15 < np.mean(p < 0.25) < 0.35
+
+
+def test_zero_skew_test_on_exact_data():
+    rig = make_rig(3, n_points=30, noise_px=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PtzcalWarning)  # rounding is not evidence against zero skew
+        assert dlt.estimate(rig.world, rig.image).zero_skew_test["fits"]
+    rig = make_rig(3, n_points=30, noise_px=0.0, skew=2.0)
+    assert not _quiet_estimate(rig.world, rig.image).zero_skew_test["fits"]
+
+
+def test_zero_skew_test_level_is_checked():
+    rig = make_rig(3, n_points=30, noise_px=0.5)
+    with pytest.raises(InputError, match="skew_test_level"):
+        dlt.estimate(rig.world, rig.image, skew_test_level=1.5)
+    assert _quiet_estimate(rig.world, rig.image, skew_test_level=1e-9).zero_skew_test["level"] == 1e-9
+
+
+def test_a_mis_clicked_point_is_named():
+    rig = make_rig(4, n_points=20, noise_px=0.5)
+    image = rig.image.copy()
+    image[7, 0] += 8.0  # one point clicked 8 px to the right
+    with pytest.warns(PtzcalWarning, match=r"point 7 \(0-based row\) is .* px off.*--ransac"):
+        est = dlt.estimate(rig.world, image)
+    worst = est.as_dict()["worst_points"]
+    assert worst[0]["index"] == 7 and len(worst) == dlt.WORST_POINTS
+    assert [w["residual_px"] for w in worst] == sorted((w["residual_px"] for w in worst), reverse=True)
+    assert worst[0]["residual_px"] == pytest.approx(est.residuals_px[7])
+
+
+def test_stand_out_false_alarm_rate_is_low():
+    """No mis-click: the warning (Bonferroni level 1%) fires on at most a few of 100 seeded rigs (measured
+    over 300: 1.7% at 12 points, 0.7% at 20, 1.0% at 60)."""
+    rate = np.mean([any("mis-clicked" in w for w in _quiet_estimate(r.world, r.image).warnings)
+                    for r in (make_rig(s, n_points=20, noise_px=0.5) for s in range(100))])
+    assert rate <= 0.04
+
+
+def test_worst_points_with_ransac_are_inliers_only():
+    rig = make_rig(5, n_points=60, noise_px=0.3, outlier_fraction=0.1)
+    est = _quiet_estimate(rig.world, rig.image, ransac_px=3.0, rng=1)
+    worst = est.as_dict()["worst_points"]
+    assert all(est.inliers[w["index"]] for w in worst)
+    assert est.as_dict(residuals=True)["residuals_px"].shape == (60,)
+    assert "residuals_px" not in est.as_dict()

@@ -10,8 +10,15 @@ stdout:
   refined: false
   points: 30
   inliers: 30
-  rms_px: 1.4914805199261776
-  max_px: 4.310301184558113
+  rms_px: 1.49148051992617
+  max_px: 4.310301184558005
   points_centroid: [-1.1462008165666666, -2.1265205471, -1.1860457502199997]
+  worst_points:
+  - {index: 24, residual_px: 4.310301184558005}
+  - {index: 8, residual_px: 3.607611644855622}
+  - {index: 26, residual_px: 2.4584881556549902}
+  - {index: 19, residual_px: 1.9015319767630525}
+  - {index: 23, residual_px: 1.8150652305160768}
   warnings: ['pinv fixes a34 = 1, but the world origin lies near the camera''s principal plane (its depth is 0.0047 of the
-      points'' RMS depth, so the true a34 is near 0): the pinv estimate is unreliable; use --method dlt']
+      points'' RMS depth, so the true a34 is near 0): the pinv estimate is unreliable; use method=''dlt'' (ptzcal estimate
+      --method dlt)']
