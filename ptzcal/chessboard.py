@@ -27,11 +27,20 @@ import numpy as np
 from .errors import DegenerateDataError, EstimationError, InputError
 from .geometry.camera import Intrinsics, distortion_model_for
 from .geometry.validate import as_choice, as_float_array, as_image_size
+from .io.images import read_image
+from .io.text import read_table
+from .model import ZoomStep, model_from_intrinsics
 
-_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
+# OpenCV is imported in the functions that call it: ``ptzcal calibrate --help`` reads DIST_MODELS from here and
+# starts without loading OpenCV (tests/cli/test_cli_startup.py)
+
+_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 #: square sizes accepted by :func:`parse_length` (metres), inner corners per side by :func:`parse_board`
 SQUARE_LIMITS_M = (1e-9, 1e6)
 MAX_BOARD_CORNERS = 1000
+#: OpenCV calibrates in float32: model points (target units) and image points (px) beyond these are refused
+MAX_MODEL_POINT = 1e30
+MAX_PIXEL = 1e9
 
 #: dist_model -> (calibrateCamera flags as names, coefficients kept)
 DIST_MODELS = {
@@ -46,11 +55,18 @@ _STD_NAMES = ("fx", "fy", "ox", "oy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", 
 
 
 def parse_length(text: str) -> float:
-    """A length in metres from ``25mm``, ``2.5cm``, ``0.025m`` or a plain number (metres)."""
+    """A length in metres from ``25mm``, ``2.5cm`` or ``0.025m``.
+
+    A number without a unit is refused: ``25`` could be millimetres (the usual size of a printed square)
+    or metres, and the extrinsics would be 1000 times off.
+    """
     m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(mm|cm|m)?\s*", str(text))
     if not m:
-        raise InputError(f"square size must be a number with an optional unit mm, cm or m, got {text!r:.40}")
-    value = float(m.group(1)) * _UNITS[m.group(2) or ""]
+        raise InputError(f"square size must be a number with a unit mm, cm or m (e.g. 25mm), got {text!r:.40}")
+    if not m.group(2):
+        raise InputError(f"square size {text.strip()!r} has no unit: give {m.group(1)}mm, {m.group(1)}cm or "
+                         f"{m.group(1)}m (the unit of the extrinsics; the intrinsics do not depend on it)")
+    value = float(m.group(1)) * _UNITS[m.group(2)]
     if value <= 0:
         raise InputError(f"square size must be > 0, got {text!r}")
     if not SQUARE_LIMITS_M[0] <= value <= SQUARE_LIMITS_M[1]:  # 1e400 is inf, 1e-320mm a subnormal
@@ -158,9 +174,37 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
     import cv2
 
     w, h = as_image_size(image_size)
+    as_choice(dist_model, tuple(DIST_MODELS), "dist_model")
+    obj, img = _opencv_views(object_points, image_points)
+    K0 = np.array([[1.0, 0, (w - 1) / 2], [0, 1.0, (h - 1) / 2], [0, 0, 1]])
+    try:
+        rms, K, dist, rvecs, tvecs, std_in, _std_ex, per_view = cv2.calibrateCameraExtended(
+            obj, img, (w, h), K0, None, flags=_opencv_flags(dist_model, fix_aspect, fix_principal_point))
+    except cv2.error as exc:
+        raise EstimationError(f"OpenCV calibration failed: {str(exc).strip().splitlines()[-1]}") from None
+    dist = np.asarray(dist, dtype=np.float64).ravel()
+    std = np.asarray(std_in, dtype=np.float64).ravel()
+    ncoef = DIST_MODELS[dist_model][1]
+    _check_opencv_result(K, dist, rms, std[: 4 + ncoef])
+    # OpenCV's order: fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6, ...; only the estimated terms are kept
+    ses = {n: float(std[i]) for i, n in enumerate(_STD_NAMES[: 4 + ncoef]) if i < std.size}
+    if fix_aspect:  # fx = a * fy with a fixed: fx's error follows fy's
+        ses["fx"] = ses["fy"] * K[0, 0] / K[1, 1]
+    # the coefficients the model estimates; k1 / k1k2 are written as plumb_bob with zeros (the same camera)
+    coeffs = () if ncoef == 0 else tuple(dist[:ncoef]) + (0.0,) * (5 - ncoef if ncoef < 4 else 0)
+    intr = Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=distortion_model_for(len(coeffs)),
+                             distortion=coeffs)
+    return Calibration(intrinsics=intr, standard_errors=ses, rms_px=float(rms),
+                       per_view_rms_px=np.asarray(per_view, dtype=np.float64).ravel(), views=len(img),
+                       points=int(sum(o.shape[0] for o in obj)), dist_model=dist_model,
+                       rotation_vectors=np.asarray(rvecs, dtype=np.float64).reshape(-1, 3),
+                       translations=np.asarray(tvecs, dtype=np.float64).reshape(-1, 3))
 
-    as_choice(dist_model, tuple(DIST_MODELS), "distortion model")
-    for what, v in (("model points", object_points), ("image points", image_points)):
+
+def _opencv_views(object_points, image_points) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The views as OpenCV's float32 arrays, each checked: (N, 3) model and (N, 2) image points, N >= 4,
+    finite, within float32's reach."""
+    for what, v in (("object_points", object_points), ("image_points", image_points)):
         try:
             ok = not isinstance(v, (str, bytes, dict)) and len(v) >= 0
         except TypeError:
@@ -179,48 +223,36 @@ def calibrate(object_points, image_points, image_size: tuple[int, int], dist_mod
                              f"got {o.shape} and {i.shape}")
         if not (np.all(np.isfinite(o)) and np.all(np.isfinite(i))):
             raise InputError(f"view {v}: points must be finite")
-        if np.abs(o).max() > 1e30 or np.abs(i).max() > 1e9:  # OpenCV works in float32
-            raise InputError(f"view {v}: model points must be within 1e30 and image points within 1e9 px, got "
-                             f"{np.abs(o).max():g} and {np.abs(i).max():g}")
+        if np.abs(o).max() > MAX_MODEL_POINT or np.abs(i).max() > MAX_PIXEL:  # OpenCV works in float32
+            raise InputError(f"view {v}: model points must be within {MAX_MODEL_POINT:g} and image points within "
+                             f"{MAX_PIXEL:g} px, got {np.abs(o).max():g} and {np.abs(i).max():g}")
         obj.append(o.astype(np.float32))
         img.append(i.astype(np.float32).reshape(-1, 1, 2))
-    names, ncoef = DIST_MODELS[dist_model]
+    return obj, img
+
+
+def _opencv_flags(dist_model: str, fix_aspect: bool, fix_principal_point: bool) -> int:
+    import cv2
+
     flags = 0
-    for n in names:
-        flags |= getattr(cv2, n)
+    for name in DIST_MODELS[dist_model][0]:
+        flags |= getattr(cv2, name)
     if fix_aspect:
         flags |= cv2.CALIB_FIX_ASPECT_RATIO
     if fix_principal_point:
         flags |= cv2.CALIB_FIX_PRINCIPAL_POINT
-    K0 = np.array([[1.0, 0, (w - 1) / 2], [0, 1.0, (h - 1) / 2], [0, 0, 1]])
-    try:
-        rms, K, dist, rvecs, tvecs, std_in, _std_ex, per_view = cv2.calibrateCameraExtended(
-            obj, img, (w, h), K0, None, flags=flags)
-    except cv2.error as exc:
-        raise EstimationError(f"OpenCV calibration failed: {str(exc).strip().splitlines()[-1]}") from None
-    dist = np.asarray(dist, dtype=np.float64).ravel()
-    std = np.asarray(std_in, dtype=np.float64).ravel()
+    return flags
+
+
+def _check_opencv_result(K, dist, rms, std) -> None:
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist)) and np.isfinite(rms)):
         raise EstimationError("OpenCV calibration returned non-finite values (too few or degenerate views?)")
     if not (K[0, 0] > 0 and K[1, 1] > 0):
         raise EstimationError(f"OpenCV calibration returned focal lengths fx={K[0, 0]:.4g}, fy={K[1, 1]:.4g} px (not "
                               "positive): the views do not determine the camera (degenerate or inconsistent corners)")
-    if not np.all(np.isfinite(std[: 4 + ncoef])):
+    if not np.all(np.isfinite(std)):
         raise EstimationError("OpenCV calibration returned non-finite standard errors: the views do not determine "
                               "the intrinsics (add views at different angles)")
-    # OpenCV's order: fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6, ...; only the estimated terms are kept
-    ses = {n: float(std[i]) for i, n in enumerate(_STD_NAMES[: 4 + ncoef]) if i < std.size}
-    if fix_aspect:  # fx = a * fy with a fixed: fx's error follows fy's
-        ses["fx"] = ses["fy"] * K[0, 0] / K[1, 1]
-    # the coefficients the model estimates; k1 / k1k2 are written as plumb_bob with zeros (the same camera)
-    coeffs = () if ncoef == 0 else tuple(dist[:ncoef]) + (0.0,) * (5 - ncoef if ncoef < 4 else 0)
-    model = distortion_model_for(len(coeffs))
-    intr = Intrinsics.from_K(K, image_width=w, image_height=h, distortion_model=model, distortion=coeffs)
-    return Calibration(intrinsics=intr, standard_errors=ses, rms_px=float(rms),
-                       per_view_rms_px=np.asarray(per_view, dtype=np.float64).ravel(), views=len(img),
-                       points=int(sum(o.shape[0] for o in obj)), dist_model=dist_model,
-                       rotation_vectors=np.asarray(rvecs, dtype=np.float64).reshape(-1, 3),
-                       translations=np.asarray(tvecs, dtype=np.float64).reshape(-1, 3))
 
 
 def corners_from_rows(table: np.ndarray, dims: int = 2) -> np.ndarray:
@@ -237,3 +269,182 @@ def corners_from_rows(table: np.ndarray, dims: int = 2) -> np.ndarray:
         row = int(np.argwhere(bad)[0][0])
         raise InputError(f"row {row} (0-based data row) holds a non-finite value ({table[row][bad[row]][0]})")
     return table.reshape(-1, dims)
+
+
+# --------------------------------------------------------------------------------------------------
+# the pipeline: image files (or corner files) -> views -> calibration -> model
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class BoardViews:
+    """Views of a planar target ready for :func:`calibrate`: the source of each view (image or corner file),
+    its model points (N, 3) and pixels (N, 2), the image size, the images whose board was not found, and
+    what the calibration block of the output records (``info``)."""
+
+    names: list[str]
+    object_points: list[np.ndarray]
+    image_points: list[np.ndarray]
+    image_size: tuple[int, int] | None
+    not_found: list[str] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+    board: tuple[int, int] | None = None
+
+
+@dataclass
+class BoardCalibration:
+    """Result of :func:`calibrate_images` / :func:`calibrate_corner_files`: the views and the calibration."""
+
+    views: BoardViews
+    calibration: Calibration
+
+    def calibration_block(self) -> dict:
+        """The ``calibration`` block of the output: the inputs' description, views, points, per-image RMS."""
+        cal = self.calibration
+        return {**self.views.info, "views": cal.views, "points": cal.points,
+                "per_image": [{"file": n, "rms_px": float(r)} for n, r in zip(self.views.names, cal.per_view_rms_px,
+                                                                               strict=True)]}
+
+    def reprojected(self, view: int) -> np.ndarray:
+        """The calibrated camera's projection (N, 2) px of view ``view``'s model points."""
+        import cv2
+
+        cal, intr = self.calibration, self.calibration.intrinsics
+        dist = np.asarray(intr.distortion, dtype=np.float64)
+        proj, _ = cv2.projectPoints(self.views.object_points[view], cal.rotation_vectors[view],
+                                    cal.translations[view], intr.K, dist if dist.size else None)
+        return proj.reshape(-1, 2)
+
+    def drawings(self):
+        """Yield ``(image file, picture)`` for every image: the detected corners with the reprojection errors
+        (x20) and a caption (its RMS and worst error), or "board not found". Each image is read again when its
+        picture is made (no image is kept in memory)."""
+        from .drawing import draw_corners  # (drawing imports OpenCV at its top: not at calibrate --help)
+
+        for k, f in enumerate(self.views.names):
+            c, proj = self.views.image_points[k], self.reprojected(k)
+            err = np.linalg.norm(proj - c, axis=1)
+            caption = (f"{_basename(f)}: {len(c)} corners, RMS {self.calibration.per_view_rms_px[k]:.2f} px, "
+                       f"worst {err.max():.2f} px (magenta: error x20)")
+            yield f, draw_corners(read_image(f), self.views.board, c, proj, caption)
+        for f in self.views.not_found:
+            yield f, draw_corners(read_image(f), self.views.board, None, caption=_basename(f))
+
+    def as_model(self, camera_name: str = "camera", zoom: float | None = None, provenance: dict | None = None):
+        """A new :class:`ptzcal.model.PTZModel` holding the intrinsics (and, with ``zoom``, one zoom step)."""
+        cal = self.calibration
+        steps = () if zoom is None else (self.zoom_step(zoom, provenance),)
+        return model_from_intrinsics(cal.intrinsics, camera_name=camera_name, zoom_table=steps,
+                                     standard_errors=cal.standard_errors, reprojection_rms_px=cal.rms_px,
+                                     provenance=provenance, extra={"calibration": self.calibration_block()})
+
+    def zoom_step(self, zoom: float, provenance: dict | None = None):
+        """The calibration as a :class:`ptzcal.model.ZoomStep` at ``zoom``."""
+        cal = self.calibration
+        return ZoomStep.from_intrinsics(zoom, cal.intrinsics, extra={
+            "standard_errors": cal.standard_errors, "reprojection_rms_px": cal.rms_px,
+            "calibration": self.calibration_block(), "provenance": provenance})
+
+    def add_to(self, model, zoom: float, replace_existing: bool = False, provenance: dict | None = None):
+        """``model`` with this calibration as its zoom step ``zoom``; InputError when the model is for another
+        image size (naming both), or already has that step and not ``replace_existing``."""
+        size = self.calibration.intrinsics.image_width, self.calibration.intrinsics.image_height
+        if model.image_width is not None and (model.image_width, model.image_height) != size:
+            raise InputError(f"the model is for {model.image_width}x{model.image_height} images, these are "
+                             f"{size[0]}x{size[1]}", source=model.source, key="image_width")
+        return model.with_zoom_step(self.zoom_step(zoom, provenance), replace_existing=replace_existing)
+
+
+def _basename(path) -> str:
+    return str(path).replace("\\", "/").rsplit("/", 1)[-1]
+
+
+def detect_boards(image_files, board: tuple[int, int], square_m: float | None = None, detector: str = "classic",
+                  on_image=None) -> BoardViews:
+    """Find the chessboard in each image file (one at a time, in order).
+
+    ``board`` (cols, rows) counts inner corners; ``square_m`` is the side of a square in metres (None: the
+    extrinsics are in squares; the intrinsics do not depend on it). ``on_image(k, path, found)`` is called after
+    each image (a progress report). InputError names an image whose size differs from the first's.
+    """
+    cols, rows = board
+    model = board_points(cols, rows, 1.0 if square_m is None else square_m)
+    views = BoardViews([], [], [], None, board=(cols, rows),
+                       info={"chessboard": f"{cols}x{rows}", "square_size_m": square_m, "detector": detector})
+    for k, f in enumerate(image_files, start=1):
+        gray = read_image(f)
+        size = (gray.shape[1], gray.shape[0])
+        if views.image_size is None:
+            views.image_size = size
+        elif size != views.image_size:
+            raise InputError(f"image is {size[0]}x{size[1]}, the first image is {views.image_size[0]}x"
+                             f"{views.image_size[1]}", source=str(f))
+        corners = detect_corners(gray, (cols, rows), detector)
+        if corners is None:
+            views.not_found.append(str(f))
+        else:
+            views.names.append(str(f))
+            views.object_points.append(model)
+            views.image_points.append(corners)
+        if on_image is not None:
+            on_image(k, f, corners is not None)
+    views.info["not_found"] = list(views.not_found)
+    return views
+
+
+def calibrate_images(image_files, board: tuple[int, int], square_m: float | None = None, detector: str = "classic",
+                     dist_model: str = "k1k2p1p2k3", fix_aspect: bool = False, on_image=None) -> BoardCalibration:
+    """Chessboard calibration of image files: :func:`detect_boards`, then :func:`calibrate` on the views found.
+
+    DegenerateDataError when fewer than 2 boards are found, saying how many and that ``board`` counts inner
+    corners (a board of 10 x 7 squares has 9 x 6 inner corners).
+
+    Example: ``calibrate_images(sorted(glob("left*.jpg")), (9, 6), square_m=0.025).calibration.intrinsics``.
+    """
+    as_choice(dist_model, tuple(DIST_MODELS), "dist_model")
+    views = detect_boards(image_files, board, square_m, detector, on_image)
+    views.info = {"dist_model": dist_model, **views.info}
+    if len(views.image_points) < 2:
+        cols, rows = views.board
+        raise DegenerateDataError(
+            f"the {cols}x{rows} board was found in {len(views.image_points)} of {len(image_files)} images; "
+            f"calibration needs at least 2 views. The size counts inner corners (where four squares meet): a "
+            f"board of {cols + 1}x{rows + 1} squares is {cols}x{rows}; check it, and try detector='sb' (--detector sb)")
+    return BoardCalibration(views, calibrate(views.object_points, views.image_points, views.image_size,
+                                             dist_model=dist_model, fix_aspect=fix_aspect))
+
+
+def load_corner_views(corner_files, model_points_file, image_size: tuple[int, int]) -> BoardViews:
+    """Views from corner files (rows of x y pairs, as Zhang's data1.txt) and one target file (rows of x y
+    pairs, Z = 0, or x y z), in the same order. InputError names a file whose corner count differs."""
+    table = read_table(model_points_file)
+    model = _points_in(table, model_points_file, 3 if table.shape[1] == 3 else 2)
+    if model.shape[1] == 2:
+        model = np.hstack([model, np.zeros((model.shape[0], 1))])
+    views = BoardViews([], [], [], as_image_size(image_size),
+                       info={"model_points": str(model_points_file), "corner_files": len(corner_files)})
+    for f in corner_files:
+        pts = _points_in(read_table(f), f, 2)
+        if pts.shape[0] != model.shape[0]:
+            raise InputError(f"holds {pts.shape[0]} corners but {model_points_file} holds {model.shape[0]} "
+                             "target points (same order expected)", source=str(f))
+        views.names.append(str(f))
+        views.object_points.append(model)
+        views.image_points.append(pts)
+    return views
+
+
+def _points_in(table, path, dims: int) -> np.ndarray:
+    try:
+        return corners_from_rows(table, dims)
+    except InputError as exc:
+        raise exc.with_source(str(path)) from None
+
+
+def calibrate_corner_files(corner_files, model_points_file, image_size: tuple[int, int],
+                           dist_model: str = "k1k2p1p2k3", fix_aspect: bool = False) -> BoardCalibration:
+    """Planar calibration from corner files (:func:`load_corner_views`), e.g. Zhang's data1..5.txt."""
+    as_choice(dist_model, tuple(DIST_MODELS), "dist_model")
+    views = load_corner_views(corner_files, model_points_file, image_size)
+    views.info = {"dist_model": dist_model, **views.info}
+    return BoardCalibration(views, calibrate(views.object_points, views.image_points, views.image_size,
+                                             dist_model=dist_model, fix_aspect=fix_aspect))

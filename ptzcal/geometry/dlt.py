@@ -1,4 +1,4 @@
-"""The 3x4 camera matrix from 3D points and their pixels: DLT, refinement, RANSAC (design.md section 2).
+"""The 3x4 camera matrix from 3D points and their pixels: DLT, refinement, RANSAC (docs/estimate.md).
 
 Model: ``s [u v 1]^T = P [X Y Z 1]^T`` with ``P = K [R | T]`` (OpenCV frame, ``X_cam = R X + T``).
 Each correspondence gives two linear equations in the 12 entries of P::
@@ -37,6 +37,7 @@ from scipy.optimize import least_squares
 
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
+from .decompose import decompose
 from .rotations import rotation_from_rotvec
 from .validate import as_choice, as_count, as_finite, as_matrix, as_points, as_positive, as_rng
 
@@ -193,30 +194,17 @@ def _normalized_columns(world: np.ndarray, U: np.ndarray) -> np.ndarray:
     return Xt
 
 
-def normal_matrix(Xt: np.ndarray, un: np.ndarray, vn: np.ndarray) -> np.ndarray:
-    """``A^T A`` (12 x 12) of the homogeneous DLT system, without building the 2n x 12 matrix A.
-
-    With rows ``[Xh, 0, -u Xh]`` and ``[0, Xh, -v Xh]`` of A, and ``S_w = sum_i w_i Xh_i Xh_i^T``::
-
-        A^T A = [[S_1,   0,    -S_u      ],
-                 [0,     S_1,  -S_v      ],
-                 [-S_u, -S_v,  S_(u2+v2) ]]
-
-    ``Xt`` (4, N) homogeneous (normalized) world points as columns, ``un``, ``vn`` (N,) normalized
-    pixels. One (16 x N)(N x 4) product: O(64 N) flops, memory-bound.
-    """
-    B = np.concatenate([Xt, Xt * un, Xt * vn, Xt * (un * un + vn * vn)])
-    S = B @ Xt.T  # rows 0-3: S_1, 4-7: S_u, 8-11: S_v, 12-15: S_(u2+v2)
-    S1, Su, Sv, Sr = S[0:4], S[4:8], S[8:12], S[12:16]
-    Z = np.zeros((4, 4))
-    return np.block([[S1, Z, -Su], [Z, S1, -Sv], [-Su, -Sv, Sr]])
-
-
 BLOCK = 1 << 15  # points per block: the block's temporaries stay in cache
 
 
 def _normalized_normal_matrix(world: np.ndarray, image: np.ndarray):
-    """``A_n^T A_n`` of the Hartley-normalized system and the normalizations (T, U), in two passes.
+    """``A_n^T A_n`` of the Hartley-normalized system and the normalizations (T, U), in two passes, A never built.
+
+    With rows ``[Xh, 0, -u Xh]`` and ``[0, Xh, -v Xh]`` of A and ``S_w = sum_i w_i Xh_i Xh_i^T``::
+
+        A^T A = [[S_1,   0,    -S_u      ],
+                 [0,     S_1,  -S_v      ],
+                 [-S_u, -S_v,  S_(u2+v2) ]]
 
     Pass 1: centroids. Pass 2 (blocks of :data:`BLOCK` points): mean distances and the moment sums of
     the *centred* points. Hartley's scale factors are applied afterwards, exactly, to the 12 x 12 result
@@ -258,7 +246,7 @@ def dlt_normalized(world, image, *, check: bool = True) -> np.ndarray:
     """Normalized homogeneous DLT (Hartley): the 3 x 4 camera matrix, scaled by :func:`normalize_camera_matrix`.
 
     ``P = T^-1 P_n U`` where ``P_n`` minimizes ``||A_n p||`` with ``||p|| = 1`` for the normalized points:
-    the eigenvector of the smallest eigenvalue of ``A_n^T A_n`` (:func:`normal_matrix`). Raises
+    the eigenvector of the smallest eigenvalue of ``A_n^T A_n`` (:func:`_normalized_normal_matrix`). Raises
     DegenerateDataError when the system is rank deficient (more than one null vector).
 
     >>> from ptzcal.synth.rig import make_rig
@@ -392,8 +380,6 @@ def krt_from_camera_matrix(P, points=None) -> tuple[np.ndarray, np.ndarray, np.n
     :func:`normalize_camera_matrix` leaves it): the point ``C + P[2, :3]`` on the optical axis, whose depth
     is ``||P[2, :3]||^2 > 0``, is declared in front. Mirrored image axes come out as fy < 0 with a proper R.
     """
-    from .decompose import decompose
-
     P = as_matrix(P, (3, 4), "camera matrix")
     if points is None:
         try:

@@ -48,6 +48,7 @@ class _Session:
     force: bool = False  # --force: a write-protected target may be replaced
     held: list = field(default_factory=list)  # descriptors of the text inputs, open until the session ends
     read_as: dict = field(default_factory=dict)  # absolute path of each file read -> its identity then
+    created_folders: list = field(default_factory=list)  # folders made for outputs: removed on failure if empty
 
 
 _SESSION: contextvars.ContextVar[_Session | None] = contextvars.ContextVar("ptzcal_output_session", default=None)
@@ -130,6 +131,9 @@ def output_session():
         except BaseException:
             _SESSION.reset(token)
             _discard(session)
+            for folder in reversed(session.created_folders):  # only if still empty: rmdir refuses otherwise
+                with contextlib.suppress(OSError):
+                    os.rmdir(folder)
             raise
         _SESSION.reset(token)
         try:
@@ -240,6 +244,25 @@ def _check_unchanged(target: Path, as_read: tuple, name: str = "") -> None:
     if st is None or _identity(st) != as_read:
         raise InputError(f"{name or target} was changed by another program while this command ran; nothing written "
                          "(run the command again to apply it to the new content)")
+
+
+def make_output_folder(path) -> None:
+    """Create the folder ``path`` for output files (``--draw DIR``) unless it exists. Its parent must exist (as
+    for ``-o``); a file of that name is an InputError. Inside an :func:`output_session` a folder made here is
+    removed again when the command fails (if nothing else was put in it)."""
+    folder = Path(path)
+    if folder.is_dir():
+        return
+    parent = folder.parent if str(folder.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot create folder {folder}: folder {parent} does not exist")
+    try:
+        folder.mkdir()
+    except OSError as exc:
+        raise InputError(f"cannot create folder {folder}: {exc.strerror}") from None
+    session = _SESSION.get()
+    if session is not None:
+        session.created_folders.append(str(folder))
 
 
 def _commit(staged: _Staged, target: Path) -> None:

@@ -1042,6 +1042,17 @@ def _cases() -> list[Case]:
              ("estimate", "--world", "rig.txt", "--image", "rig.txt", "--image", "rig.txt"), U,
              r"option --image given more than once", "usage error: --image given more than once (click would "
              "silently keep the last)"))
+    add(Case("calibrate --square without a unit", 11, files(flat_png("c1.png"), flat_png("c2.png")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--square", "25", "-o", "out.yaml"), E,
+             r"square size '25' has no unit: give 25mm, 25cm or 25m", "says to give the unit: 25mm, 25cm or 25m"))
+    add(Case("calibrate --model on a missing file", 11, files(flat_png("c1.png"), flat_png("c2.png")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--zoom", "1", "--model", "ptz.yaml"), E,
+             r"ptz\.yaml: model file not found: make it first with `ptzcal model init`",
+             "names the file and says to make it with ptzcal model init"))
+    add(Case("calibrate --draw into a new folder, then no board", 11, files(flat_png("c1.png"), flat_png("c2.png")),
+             ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--draw", "drawn", "-o", "out.yaml"), E,
+             r"found in 0 of 2 images.*counts inner corners",
+             "says the size counts inner corners; the folder --draw created is removed again"))
     return c
 
 

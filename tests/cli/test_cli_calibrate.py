@@ -179,3 +179,38 @@ def test_draw_refuses_images_that_would_draw_over_each_other(runner, cli, shared
                             "--chessboard", "9x6", "--draw", str(tmp_path / "draw")])
     assert r.exit_code == 2 and "--draw needs distinct image names: 'a' appears 2 times" in r.stderr
     assert list((tmp_path / "draw").iterdir()) == []
+
+
+# ---- rough edges of the first day (issue 11), on rendered boards (no real data needed)
+
+
+def test_draw_creates_its_folder_and_a_failed_run_removes_it(runner, cli, tmp_path):
+    from tests.test_chessboard import rendered_boards
+
+    paths = rendered_boards(tmp_path, n=4)
+    draw = tmp_path / "corners"
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--square", "25mm", "--draw", f"{draw}/",
+                            "-o", str(tmp_path / "cam.yaml")])
+    assert r.exit_code == 0, r.stderr
+    assert sorted(p.name for p in draw.iterdir()) == [f"view{k}_corners.png" for k in range(4)]
+    again = tmp_path / "again"
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "8x6", "--draw", str(again)])
+    assert r.exit_code == 1 and "inner corners" in r.stderr and not again.exists()
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--draw", str(tmp_path / "no" / "dir")])
+    assert r.exit_code == 1 and "does not exist" in r.stderr
+
+
+def test_square_without_unit_and_missing_model_file(runner, cli, tmp_path):
+    from tests.test_chessboard import rendered_boards
+
+    paths = rendered_boards(tmp_path, n=2)
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--square", "25"])
+    assert r.exit_code == 1 and "'25' has no unit: give 25mm" in r.stderr
+    missing = tmp_path / "ptz.yaml"
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--zoom", "1", "--model", str(missing)])
+    assert r.exit_code == 1 and str(missing) in r.stderr and "ptzcal model init" in r.stderr
+    assert not missing.exists()
+    # without --square the extrinsics are in squares, and the output says so by a null square size
+    r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--dist-model", "k1"])
+    assert r.exit_code == 0, r.stderr
+    assert yaml.safe_load(r.stdout)["calibration"]["square_size_m"] is None

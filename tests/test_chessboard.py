@@ -94,3 +94,64 @@ def test_drawn_marks_scale_with_the_image():
     # measured 1.9x the area OpenCV's own marks cover there, and 0.35x the small image's fraction
     assert coloured_fraction(ours_big) > 1.5 * coloured_fraction(opencv_big)
     assert coloured_fraction(ours_big) > 0.25 * coloured_fraction(ours_small)
+
+
+# ---- the pipeline on image files: rendered views of a drawn board with a known camera
+
+TRUE_K = np.array([[700.0, 0, 322.0], [0, 700.0, 236.0], [0, 0, 1]])
+
+
+def rendered_boards(folder, n=6, seed=5, size=(640, 480)):
+    """``n`` PNG views of :func:`drawn_board` (9x6 inner corners, 25 mm squares) seen by TRUE_K without
+    distortion, the board tilted up to ~25 degrees about its centre 0.45 m in front; returns the paths."""
+    rng = np.random.default_rng(seed)
+    board = drawn_board()
+    # board pixel -> board metres: corner (i, j) at pixel 99.5 + 40 i (see the test above), 0.025 m per 40 px
+    A = np.array([[0.025 / 40, 0, -99.5 * 0.025 / 40], [0, 0.025 / 40, -99.5 * 0.025 / 40], [0, 0, 1]])
+    centre = np.array([4 * 0.025, 2.5 * 0.025, 0.0])
+    paths = []
+    for k in range(n):
+        R = cv2.Rodrigues(rng.uniform(-0.45, 0.45, 3) * np.array([1, 1, 0.3]))[0]
+        t = np.array([0.0, 0.0, 0.45]) + rng.normal(0, 0.01, 3) - R @ centre
+        H = TRUE_K @ np.column_stack([R[:, 0], R[:, 1], t]) @ A
+        img = cv2.warpPerspective(board, H, size, flags=cv2.INTER_LINEAR, borderValue=255)
+        path = folder / f"view{k}.png"
+        cv2.imwrite(str(path), cv2.GaussianBlur(img, (3, 3), 0.7))
+        paths.append(str(path))
+    return paths
+
+
+def test_calibrate_images_recovers_the_rendering_camera(tmp_path):
+    from ptzcal.chessboard import calibrate_images
+
+    paths = rendered_boards(tmp_path)
+    seen = []
+    res = calibrate_images(paths, (9, 6), square_m=0.025, dist_model="k1k2",
+                           on_image=lambda k, p, found: seen.append((k, p, found)))
+    assert seen == [(k + 1, p, True) for k, p in enumerate(paths)]
+    got, se = res.calibration.intrinsics, res.calibration.standard_errors
+    for name, true in (("fx", 700.0), ("fy", 700.0), ("ox", 322.0), ("oy", 236.0)):
+        assert abs(getattr(got, name) - true) < max(4 * se[name], 0.005 * 700), (name, getattr(got, name), se[name])
+    assert res.calibration.rms_px < 0.2  # rendered corners: interpolation error only
+    block = res.calibration_block()
+    assert block["chessboard"] == "9x6" and block["square_size_m"] == 0.025 and block["views"] == 6
+    assert [p["file"] for p in block["per_image"]] == paths and block["not_found"] == []
+    drawn = list(res.drawings())
+    assert [f for f, _ in drawn] == paths and drawn[0][1].shape == (480, 640, 3)
+    model = res.as_model("cam", zoom=2.0)
+    assert model.zoom_table[0].zoom == 2.0 and model.intrinsics.fx == got.fx and model.image_width == 640
+
+
+def test_no_board_found_says_the_size_counts_inner_corners(tmp_path):
+    from ptzcal.chessboard import calibrate_images
+    from ptzcal.errors import DegenerateDataError
+
+    paths = rendered_boards(tmp_path, n=2)
+    with pytest.raises(DegenerateDataError, match=r"found in 0 of 2 images.*inner corners.*11x8 squares is 10x7"):
+        calibrate_images(paths, (10, 7))  # the board has 10 x 7 squares, 9 x 6 inner corners
+
+
+def test_a_square_size_needs_its_unit():
+    assert parse_length("25mm") == pytest.approx(0.025) and parse_length("0.025 m") == pytest.approx(0.025)
+    with pytest.raises(PtzcalError, match=r"'25' has no unit: give 25mm, 25cm or 25m"):
+        parse_length("25")
