@@ -26,6 +26,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError
 from .geometry.camera import Intrinsics, distortion_model_for
+from .geometry.limits import MAX_PIXEL_PX
 from .geometry.validate import as_choice, as_float_array, as_image_size
 from .io.images import read_image
 from .io.text import read_table
@@ -40,7 +41,7 @@ SQUARE_LIMITS_M = (1e-9, 1e6)
 MAX_BOARD_CORNERS = 1000
 #: OpenCV calibrates in float32: model points (target units) and image points (px) beyond these are refused
 MAX_MODEL_POINT = 1e30
-MAX_PIXEL = 1e9
+MAX_PIXEL = MAX_PIXEL_PX
 
 #: dist_model -> (calibrateCamera flags as names, coefficients kept)
 DIST_MODELS = {
@@ -64,8 +65,9 @@ def parse_length(text: str) -> float:
     if not m:
         raise InputError(f"square size must be a number with a unit mm, cm or m (e.g. 25mm), got {text!r:.40}")
     if not m.group(2):
-        raise InputError(f"square size {text.strip()!r} has no unit: give {m.group(1)}mm, {m.group(1)}cm or "
-                         f"{m.group(1)}m (the unit of the extrinsics; the intrinsics do not depend on it)")
+        raise InputError(f"square size must be given with its unit: {text.strip()!r} has no unit; give "
+                         f"{m.group(1)}mm, {m.group(1)}cm or {m.group(1)}m (the unit of the extrinsics; the intrinsics "
+                         "do not depend on it)")
     value = float(m.group(1)) * _UNITS[m.group(2)]
     if value <= 0:
         raise InputError(f"square size must be > 0, got {text!r}")

@@ -42,6 +42,7 @@ from .geometry.camera import (  # the distortion table and its check live with I
     check_distortion,
     distortion_model_for,
 )
+from .geometry.limits import MAX_PIXEL_PX, MIN_FOCAL_PX
 from .geometry.validate import MAX_IMAGE_SIDE  # image width / height in pixels: one limit for model and geometry
 from .geometry.world import Mount
 
@@ -52,8 +53,7 @@ SCHEMA_VERSION = 1
 
 #: limits on what a camera model may hold: beyond them the numbers are a broken file, and they overflow or lose
 #: all precision downstream (1 / 5e-324 is inf; a 1e308 principal point squares to inf)
-MAX_PIXEL_VALUE = 1e9  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels
-MIN_FOCAL_PX = 1e-6  # |fx|, |fy| in pixels
+MAX_PIXEL_VALUE = MAX_PIXEL_PX  # |fx|, |fy|, |ox|, |oy|, |skew| in pixels (geometry/limits.py)
 SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
 MAX_ZOOM = 1e9  # |zoom value| (device zoom units: 0..1, 0..65535, focal length in mm x 100, ...)
 #: an extrapolated focal length must stay within this factor of the zoom table's focal range (and keep its sign)

@@ -153,5 +153,5 @@ def test_no_board_found_says_the_size_counts_inner_corners(tmp_path):
 
 def test_a_square_size_needs_its_unit():
     assert parse_length("25mm") == pytest.approx(0.025) and parse_length("0.025 m") == pytest.approx(0.025)
-    with pytest.raises(PtzcalError, match=r"'25' has no unit: give 25mm, 25cm or 25m"):
+    with pytest.raises(PtzcalError, match=r"'25' has no unit; give 25mm, 25cm or 25m"):
         parse_length("25")

@@ -41,6 +41,7 @@ import numpy as np
 from ..errors import EstimationError, InputError
 from .camera import Intrinsics
 from .homography import rotation_homography
+from .limits import MAX_PIXEL_PX
 from .rotations import as_tilt, pose_angles, relative_rotation, wrap_angle
 from .validate import as_finite, as_float_array, as_image_size, as_points
 
@@ -67,7 +68,7 @@ def _pose_for(a, n: int, name: str) -> np.ndarray:
 
 
 #: pixels farther than this from the origin are refused: squares of their rays would overflow float64
-_MAX_PIXEL = 1e9
+_MAX_PIXEL = MAX_PIXEL_PX  # (geometry/limits.py)
 
 
 def _pixels(pixels) -> np.ndarray:

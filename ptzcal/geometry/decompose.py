@@ -61,6 +61,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError, PtzcalWarning
 from .camera import Intrinsics
+from .limits import MAX_WORLD_UNITS
 from .rotations import rotvec_from_rotation
 from .validate import as_choice, as_float_array, as_image_size, as_matrix, check_finite
 
@@ -472,7 +473,8 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
 
 
 def _check_points(points, n: int):
-    """The points that choose the sign: (K, 3) shared or (N, K, 3) per matrix, finite, within 1e100; or None."""
+    """The points that choose the sign: (K, 3) shared or (N, K, 3) per matrix, finite, within MAX_WORLD_UNITS;
+    or None."""
     if points is None:
         return None
     points = as_float_array(points, "points")
@@ -484,9 +486,9 @@ def _check_points(points, n: int):
         raise InputError(f"points must have shape (K, 3) or (N, K, 3) with N = {n} matrices, "
                          f"got {tuple(points.shape)}")
     check_finite(points.reshape(-1, 3), "points")
-    if points.size and np.abs(points).max() > 1e100:
-        raise InputError(f"points must be within 1e100 world units, got {np.abs(points).max():g}: give them in a "
-                         "larger unit")
+    if points.size and np.abs(points).max() > MAX_WORLD_UNITS:
+        raise InputError(f"points must be within {MAX_WORLD_UNITS:g} world units, got {np.abs(points).max():g}: "
+                         "give them in a larger unit")
     return points
 
 

@@ -38,13 +38,14 @@ from scipy.optimize import least_squares
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
 from .decompose import decompose
+from .limits import MAX_PIXEL_PX, MAX_WORLD_UNITS, MIN_WORLD_SPAN
 from .rotations import rotation_from_rotvec
 from .validate import as_choice, as_count, as_finite, as_matrix, as_points, as_positive, as_rng
 
 #: image points closer together than this (px, from their centroid) cannot determine a camera
 MIN_IMAGE_SPAN_PX = 1e-9
-#: pixel coordinates beyond this magnitude are refused (their squares would overflow the moment sums)
-MAX_PIXEL = 1e100
+#: pixel coordinates beyond this magnitude are refused (one limit for every module: geometry/limits.py)
+MAX_PIXEL = MAX_PIXEL_PX
 
 METHODS = ("dlt", "pinv")
 MIN_POINTS = 6
@@ -98,13 +99,13 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
                                   "system is rank deficient (the points do not determine the camera)")
     centred = world - _mean_rows(world)
     span = float(np.abs(centred).max())
-    if not 1e-100 <= span <= 1e100:  # squares of the coordinates would under- or overflow float64
-        raise InputError(f"world points span {span:.3g} units: give them in a unit where they span 1e-100 to "
-                         "1e100")
-    if np.abs(world).max() > 1e100:
-        i = int(np.flatnonzero(np.abs(world).max(axis=1) > 1e100)[0])
+    if not MIN_WORLD_SPAN <= span <= MAX_WORLD_UNITS:  # squares of the coordinates would under- or overflow
+        raise InputError(f"world points span {span:.3g} units: give them in a unit where they span "
+                         f"{MIN_WORLD_SPAN:g} to {MAX_WORLD_UNITS:g}")
+    if np.abs(world).max() > MAX_WORLD_UNITS:
+        i = int(np.flatnonzero(np.abs(world).max(axis=1) > MAX_WORLD_UNITS)[0])
         raise InputError(f"world point at row {i} is {world[i].tolist()}: give world points in a unit where they are "
-                         "within 1e100")
+                         f"within {MAX_WORLD_UNITS:g}")
     # singular values of the centred points from the 3 x 3 scatter matrix (cheap for large N)
     s = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
     if s[1] <= PLANAR_TOL * s[0]:

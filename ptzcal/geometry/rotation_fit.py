@@ -52,6 +52,7 @@ from .homography import (
     robust_homography,
     transfer,
 )
+from .limits import MAX_FOCAL_PX, MAX_PIXEL_PX, MIN_FOCAL_PX
 from .rotations import Rx, Ry, base_from_camera, nearest_rotation, pan_tilt_from_direction, rotvec_from_rotation
 from .validate import as_choice, as_count, as_finite, as_image_size, as_matrix, as_points, as_positive
 
@@ -66,8 +67,8 @@ LOSS_SCALE_PX = 1.5
 #: rendered real photographs of benchmarks/bench_rotation_sweep.py (SIFT, 1280x960).
 SYSTEMATIC_PX = 0.01
 #: focal lengths (px) a rotation fit accepts, and the largest pixel coordinate of a match
-FOCAL_RANGE_PX = (1e-6, 1e9)
-MAX_PIXEL = 1e9
+FOCAL_RANGE_PX = (MIN_FOCAL_PX, MAX_FOCAL_PX)  # (geometry/limits.py)
+MAX_PIXEL = MAX_PIXEL_PX
 
 
 # ----------------------------------------------------------------------------------------- the model

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from .limits import MAX_IMAGE_SIDE_PX
 
 
 def as_points(a, dim: int, name: str, min_count: int = 1) -> np.ndarray:
@@ -151,7 +152,7 @@ def check_finite(arr: np.ndarray, name: str) -> None:
 
 
 #: the largest image side (px) :func:`as_image_size` accepts
-MAX_IMAGE_SIDE = 10 ** 9
+MAX_IMAGE_SIDE = MAX_IMAGE_SIDE_PX  # (geometry/limits.py)
 
 
 def as_image_size(size, name: str = "image size") -> tuple[int, int]:

@@ -28,6 +28,7 @@ import numpy as np
 from .. import __version__
 from ..errors import InputError, PtzcalWarning
 from ..geometry.camera import DISTORTION_MODELS, Intrinsics, distortion_model_for
+from ..geometry.limits import MAX_ANGLE_DEG
 from ..model import (
     MAX_IMAGE_SIDE,
     SCHEMA_VERSION,
@@ -827,4 +828,3 @@ def angle_from_result(data: dict, key: str, source: str) -> float:
 
 
 #: an angle read from a result file beyond this (degrees) is a broken file (a head turns a few times at most)
-MAX_ANGLE_DEG = 1e6

@@ -22,13 +22,13 @@ import io
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.limits import MAX_ANGLE_DEG
 from ..geometry.rotations import MAX_TILT_DEG, wrap_deg
 from ..model import MAX_PIXEL_VALUE, MIN_FOCAL_PX
 from .atomic import write_text
 from .text import read_text, source_name
 
 #: a pan or tilt beyond this (degrees) is a broken row, not a camera
-MAX_ANGLE_DEG = 1e6
 
 
 def _floats(cells):

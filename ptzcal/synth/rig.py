@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.limits import MAX_PIXEL_PX
 from ..geometry.rotations import Rz
 from ..geometry.validate import as_count, as_finite, as_image_size, as_rng
 
@@ -126,9 +127,10 @@ def make_rig(rng_or_seed=0, n_points: int = 60, noise_px: float = 0.5, outlier_f
                                              (skew, "skew"), (outlier_fraction, "outlier fraction")))
     if not (0.0 <= outlier_fraction < 1.0):
         raise InputError(f"outlier fraction must be in [0, 1), got {outlier_fraction}")
-    if not (focal_px * aspect <= 1e9 and focal_px <= 1e9 and abs(skew) <= 1e9 and noise_px <= 1e9):
-        raise InputError(f"focal length, fy = aspect x focal, skew and noise must be at most 1e9 px, got focal "
-                         f"{focal_px:g}, aspect {aspect:g}, skew {skew:g}, noise {noise_px:g}")
+    if not (focal_px * aspect <= MAX_PIXEL_PX and focal_px <= MAX_PIXEL_PX and abs(skew) <= MAX_PIXEL_PX
+            and noise_px <= MAX_PIXEL_PX):
+        raise InputError(f"focal length, fy = aspect x focal, skew and noise must be at most {MAX_PIXEL_PX:g} px, "
+                         f"got focal {focal_px:g}, aspect {aspect:g}, skew {skew:g}, noise {noise_px:g}")
     if not noise_px >= 0 or not focal_px > 0 or not aspect > 0:
         raise InputError(f"noise must be >= 0 and focal, aspect > 0, got noise {noise_px}, focal {focal_px}, "
                          f"aspect {aspect}")

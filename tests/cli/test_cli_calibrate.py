@@ -205,7 +205,7 @@ def test_square_without_unit_and_missing_model_file(runner, cli, tmp_path):
 
     paths = rendered_boards(tmp_path, n=2)
     r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--square", "25"])
-    assert r.exit_code == 1 and "'25' has no unit: give 25mm" in r.stderr
+    assert r.exit_code == 1 and "'25' has no unit; give 25mm" in r.stderr
     missing = tmp_path / "ptz.yaml"
     r = runner.invoke(cli, ["calibrate", *paths, "--chessboard", "9x6", "--zoom", "1", "--model", str(missing)])
     assert r.exit_code == 1 and str(missing) in r.stderr and "ptzcal model init" in r.stderr
