@@ -1044,7 +1044,8 @@ def _cases() -> list[Case]:
              "silently keep the last)"))
     add(Case("calibrate --square without a unit", 11, files(flat_png("c1.png"), flat_png("c2.png")),
              ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--square", "25", "-o", "out.yaml"), E,
-             r"square size must be given with its unit: '25' has no unit; give 25mm, 25cm or 25m", "says to give the unit: 25mm, 25cm or 25m"))
+             r"square size must be given with its unit: '25' has no unit; give 25mm, 25cm or 25m",
+             "says to give the unit: 25mm, 25cm or 25m"))
     add(Case("calibrate --model on a missing file", 11, files(flat_png("c1.png"), flat_png("c2.png")),
              ("calibrate", "c1.png", "c2.png", "--chessboard", "9x6", "--zoom", "1", "--model", "ptz.yaml"), E,
              r"ptz\.yaml: model file not found: make it first with `ptzcal model init`",
