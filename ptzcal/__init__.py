@@ -30,6 +30,7 @@ _LAZY = {
     "estimate": "geometry.dlt:estimate",
     "decompose": "geometry.decompose:decompose",
     "estimate_rotation": "features:estimate_rotation",
+    "calibrate_images": "chessboard:calibrate_images",
     "aim": "geometry.aim:aim",
     "predict": "geometry.aim:predict",
     "slew_time": "geometry.kinematics:slew_time",
