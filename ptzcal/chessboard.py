@@ -317,9 +317,9 @@ class BoardCalibration:
         return proj.reshape(-1, 2)
 
     def drawings(self):
-        """Yield ``(image file, picture)`` for every image: the detected corners with the reprojection errors
-        (x20) and a caption (its RMS and worst error), or "board not found". Each image is read again when its
-        picture is made (no image is kept in memory)."""
+        """Yield ``(image file, picture)`` for every image whose board was found: the detected corners with the
+        reprojection errors (x20) and a caption (its RMS and worst error). Each image is read again when its
+        picture is made (no image is kept in memory); :func:`draw_not_found` draws the others."""
         from .drawing import draw_corners  # (drawing imports OpenCV at its top: not at calibrate --help)
 
         for k, f in enumerate(self.views.names):
@@ -328,8 +328,6 @@ class BoardCalibration:
             caption = (f"{_basename(f)}: {len(c)} corners, RMS {self.calibration.per_view_rms_px[k]:.2f} px, "
                        f"worst {err.max():.2f} px (magenta: error x20)")
             yield f, draw_corners(read_image(f), self.views.board, c, proj, caption)
-        for f in self.views.not_found:
-            yield f, draw_corners(read_image(f), self.views.board, None, caption=_basename(f))
 
     def as_model(self, camera_name: str = "camera", zoom: float | None = None, provenance: dict | None = None):
         """A new :class:`ptzcal.model.PTZModel` holding the intrinsics (and, with ``zoom``, one zoom step)."""
@@ -356,6 +354,13 @@ class BoardCalibration:
         return model.with_zoom_step(self.zoom_step(zoom, provenance), replace_existing=replace_existing)
 
 
+def draw_not_found(gray: np.ndarray, board: tuple[int, int], image_file) -> np.ndarray:
+    """The picture of an image whose board was not found: the image with a red "board not found" caption."""
+    from .drawing import draw_corners
+
+    return draw_corners(gray, board, None, caption=_basename(image_file))
+
+
 def _basename(path) -> str:
     return str(path).replace("\\", "/").rsplit("/", 1)[-1]
 
@@ -365,8 +370,9 @@ def detect_boards(image_files, board: tuple[int, int], square_m: float | None = 
     """Find the chessboard in each image file (one at a time, in order).
 
     ``board`` (cols, rows) counts inner corners; ``square_m`` is the side of a square in metres (None: the
-    extrinsics are in squares; the intrinsics do not depend on it). ``on_image(k, path, found)`` is called after
-    each image (a progress report). InputError names an image whose size differs from the first's.
+    extrinsics are in squares; the intrinsics do not depend on it). ``on_image(k, path, gray, corners)`` is called
+    after each image (k from 1; corners None when the board was not found): a progress report, or a drawing while
+    the image is in memory. InputError names an image whose size differs from the first's.
     """
     cols, rows = board
     model = board_points(cols, rows, 1.0 if square_m is None else square_m)
@@ -388,7 +394,7 @@ def detect_boards(image_files, board: tuple[int, int], square_m: float | None = 
             views.object_points.append(model)
             views.image_points.append(corners)
         if on_image is not None:
-            on_image(k, f, corners is not None)
+            on_image(k, f, gray, corners)
     views.info["not_found"] = list(views.not_found)
     return views
 

@@ -127,7 +127,7 @@ def test_calibrate_images_recovers_the_rendering_camera(tmp_path):
     paths = rendered_boards(tmp_path)
     seen = []
     res = calibrate_images(paths, (9, 6), square_m=0.025, dist_model="k1k2",
-                           on_image=lambda k, p, found: seen.append((k, p, found)))
+                           on_image=lambda k, p, gray, corners: seen.append((k, p, corners is not None)))
     assert seen == [(k + 1, p, True) for k, p in enumerate(paths)]
     got, se = res.calibration.intrinsics, res.calibration.standard_errors
     for name, true in (("fx", 700.0), ("fy", 700.0), ("ox", 322.0), ("oy", 236.0)):

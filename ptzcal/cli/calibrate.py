@@ -69,7 +69,7 @@ def calibrate(images, board, square, detector, dist_model, fix_aspect, corner_fi
         square_m = None if square is None else parse_length(square)
         if draw_dir:
             make_output_folder(draw_dir)
-        with _progress_reporter(images, progress) as on_image:
+        with _progress_reporter(images, progress, draw_dir, (cols, rows)) as on_image:
             result = calibrate_images(images, (cols, rows), square_m, detector, dist_model, fix_aspect, on_image)
     else:
         result = calibrate_corner_files(corner_files, model_points, image_size, dist_model, fix_aspect)
@@ -113,9 +113,11 @@ def _load_base_model(model_file):
 
 class _progress_reporter:  # noqa: N801 - a context manager used like a function
     """A progress bar on stderr (a terminal), one line per image (``--progress`` into a file or pipe), or
-    nothing; yields the ``on_image(k, path, found)`` callback of :func:`ptzcal.chessboard.detect_boards`."""
+    nothing, and the --draw picture of each image whose board was not found (staged at once, while the image is
+    in memory); yields the ``on_image`` callback of :func:`ptzcal.chessboard.detect_boards`."""
 
-    def __init__(self, images, progress):
+    def __init__(self, images, progress, draw_dir, board):
+        self.draw_dir, self.board = draw_dir, board
         tty = sys.stderr.isatty()
         self.show, self.tty, self.total = (progress if progress is not None else tty), tty, len(images)
         self.bar = click.progressbar(length=self.total, label="detecting corners", file=sys.stderr,
@@ -128,7 +130,13 @@ class _progress_reporter:  # noqa: N801 - a context manager used like a function
     def __exit__(self, *exc):
         return self.bar.__exit__(*exc)
 
-    def on_image(self, k, path, found) -> None:
+    def on_image(self, k, path, gray, corners) -> None:
+        from ..chessboard import draw_not_found
+        from ..io.atomic import write_png
+
+        found = corners is not None
+        if self.draw_dir and not found:
+            write_png(_drawn_name(self.draw_dir, path), draw_not_found(gray, self.board, path))
         self.bar.update(1, current_item=os.path.basename(path))
         if self.show and not self.tty:  # --progress into a log: one line per image
             click.echo(f"detecting corners {k}/{self.total}: {path}: {'found' if found else 'not found'}", err=True)
