@@ -3,7 +3,7 @@
 All angles are radians. Conventions: ``docs/conventions.md``. Timing the move (slew time, the head's
 state-space model, sampled trajectories) lives in :mod:`ptzcal.geometry.kinematics`.
 
-Aim (design section 5). For a pixel ``(u, v)`` seen from head pose ``(ψ, τ)``::
+Aim (docs/aiming.md). For a pixel ``(u, v)`` seen from head pose ``(ψ, τ)``::
 
     d_cam  = K^-1 [u, v, 1]^T
     d_base = B(ψ, τ) d_cam                      B = Ry(ψ) Rx(τ)   (rotations.base_from_camera)

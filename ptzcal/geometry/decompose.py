@@ -1,6 +1,6 @@
 """Decompose a 3x4 camera matrix into intrinsics, rotation, translation, camera centre and orientation.
 
-The model (design.md section 3, OpenCV frame, ``X_cam = R X_world + T``)::
+The model (docs/decompose.md; Trucco and Verri 6.3, OpenCV frame, ``X_cam = R X_world + T``)::
 
     M = gamma * K [R | T],   K = [[fx, skew, ox], [0, fy, oy], [0, 0, 1]]
 
@@ -423,7 +423,7 @@ def decompose(M, method: str = "trucco", world_up: str = "z", points=None, image
     ----------
     M : array (3, 4) or (N, 3, 4)
         Camera matrix/matrices ``~ K [R | T]``, any non-zero scale and sign.
-    method : "trucco" (zero skew, design.md section 3) or "rq" (RQ of M[:, :3], recovers skew).
+    method : "trucco" (zero skew, docs/decompose.md) or "rq" (RQ of M[:, :3], recovers skew).
     world_up : "z" (default), "-z", "y", "-y", "x" or "-x": the world axis pointing up, for pan/tilt/roll.
     points : array (K, 3) or (3,) (shared by a stack) or (N, K, 3), optional
         World points known to be in front of the camera (the calibration points, or their centroid): they

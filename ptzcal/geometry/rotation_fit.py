@@ -1,4 +1,4 @@
-"""The pure-rotation homography model of a PTZ camera and its fits (design section 4).
+"""The pure-rotation homography model of a PTZ camera and its fits (docs/pan.md).
 
 A camera that turns about its optical centre maps pixels by ``x2 ~ K R12 K^-1 x1`` with
 ``R12 = B2^T B1`` (:func:`ptzcal.geometry.rotations.relative_rotation`). Each image k has a head pose

@@ -1,7 +1,7 @@
 """Rendered rotation pairs: a real photograph as view 1, and view 2 of the same camera turned by a known
 pan and tilt, rendered with ``cv2.warpPerspective`` and the exact homography ``H = K R12 K^-1``.
 
-``R12 = relative_rotation(0, τ1, ψ, τ1 + τ)`` (design section 1) with ``K`` from the focal length,
+``R12 = relative_rotation(0, τ1, ψ, τ1 + τ)`` (docs/conventions.md) with ``K`` from the focal length,
 square pixels and the principal point at the image centre. Pixels of view 2 with no source are black.
 
 :func:`render_views` is the fairer test for an estimator: BOTH views are rendered from the photograph by

@@ -18,7 +18,7 @@ def run(runner, cli, args, **kw):
 
 
 def test_sign_pan_right_moves_scene_left(runner, cli, tmp_path):
-    # design section 1: after panning +10 deg with f = 1000, the old centre is at u = ox - 176.3
+    # docs/conventions.md: after panning +10 deg with f = 1000, the old centre is at u = ox - 176.3
     cam = write_camera(tmp_path)
     out = tmp_path / "p.yaml"
     res = run(runner, cli, [str(OX), str(OY), "--intrinsics", cam, "--from", "0", "0", "--to", "10", "0",

@@ -48,7 +48,7 @@ def test_target_lands_on_principal_point(cam, pose, fracs):
     np.testing.assert_allclose(wrap_angle(pose[0] + r.delta_pan - r.pan), 0, atol=1e-12)
     np.testing.assert_allclose(pose[1] + r.delta_tilt, r.tilt, atol=1e-12)
     assert np.all(r.delta_pan > -np.pi) and np.all(r.delta_pan <= np.pi)
-    # and the fast path equals design section 5 written out: pan_tilt_from_direction(B(pan, tilt) d_cam)
+    # and the fast path equals docs/aiming.md written out: pan_tilt_from_direction(B(pan, tilt) d_cam)
     ref_pan, ref_tilt = pan_tilt_from_direction(rays_from_pixels(cam.K, px) @ base_from_camera(*pose).T)
     np.testing.assert_allclose(wrap_angle(r.pan - ref_pan), 0, atol=1e-12)
     np.testing.assert_allclose(r.tilt, ref_tilt, atol=1e-12)
@@ -82,7 +82,7 @@ def test_sign_pixel_above_centre_needs_positive_tilt():
 
 
 def test_aim_at_tilt_differs_from_shortcut_by_about_half_a_degree():
-    # design section 5: the shortcut atan((u - ox) / fx) is wrong by about half a degree at 15 deg of tilt
+    # docs/aiming.md: the shortcut atan((u - ox) / fx) is wrong by about half a degree at 15 deg of tilt
     # near the image corner. That holds for a narrow lens: 1920x1080, f = 6000 px (18 deg wide).
     cam = Intrinsics.from_focal(6000.0, 1920, 1080)
     corner = [[1919.0, 0.0]]
@@ -147,7 +147,7 @@ def test_bad_input_is_named():
 
 
 def test_predict_sign_and_in_view():
-    # pan +10 deg: the old centre moves to u = ox - 176.3 (design section 1), still in view
+    # pan +10 deg: the old centre moves to u = ox - 176.3 (docs/conventions.md), still in view
     r = predict(CAM0, [[640.0, 360.0]], (0, 0), (np.radians(10), 0))
     np.testing.assert_allclose(r.pixels, [[640 - 176.327, 360.0]], atol=1e-3)
     assert r.in_view.tolist() == [True] and r.in_front.tolist() == [True]

@@ -1,4 +1,4 @@
-"""Decomposition of camera matrices (design.md section 3): round trips, signs, handedness, orientation, real data."""
+"""Decomposition of camera matrices (docs/decompose.md): round trips, signs, handedness, orientation, real data."""
 
 from __future__ import annotations
 

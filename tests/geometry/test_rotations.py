@@ -27,7 +27,7 @@ def project(K, d):
 
 
 def test_sign_pan_right_moves_scene_left():
-    # design section 1: after panning +10 deg with f = 1000, the old centre point is at u = ox - 176.3
+    # docs/conventions.md: after panning +10 deg with f = 1000, the old centre point is at u = ox - 176.3
     K = np.array([[1000.0, 0, 640], [0, 1000, 480], [0, 0, 1]])
     R12 = relative_rotation(0.0, 0.0, np.radians(10), 0.0)
     u, v = project(K, R12 @ np.array([0, 0, 1.0]))
