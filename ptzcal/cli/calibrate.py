@@ -34,7 +34,7 @@ from . import options
 @options.image_size("WIDTHxHEIGHT of the images the corner files come from.")
 @click.option("--draw", "draw_dir", type=click.Path(file_okay=False), default=None,
               help="Write each image with its detected corners to this folder (PNG; created if missing).")
-@click.option("--progress/--no-progress", default=None, help="Progress bar on stderr (default: when a terminal).")
+@options.progress
 @click.option("--zoom", type=float, default=None, help="Zoom value of these images: adds a zoom step.")
 @click.option("--model", "model_file", type=click.Path(dir_okay=False), default=None,
               help="Add the result as zoom step --zoom to this model file (in place unless -o; "
@@ -118,10 +118,9 @@ class _progress_reporter:  # noqa: N801 - a context manager used like a function
 
     def __init__(self, images, progress, draw_dir, board):
         self.draw_dir, self.board = draw_dir, board
-        tty = sys.stderr.isatty()
-        self.show, self.tty, self.total = (progress if progress is not None else tty), tty, len(images)
-        self.bar = click.progressbar(length=self.total, label="detecting corners", file=sys.stderr,
-                                     hidden=not (self.show and tty))
+        self.tty, self.total = sys.stderr.isatty(), len(images)
+        self.show = progress if progress is not None else self.tty
+        self.bar = options.progress_bar(self.total, "detecting corners", self.show)
 
     def __enter__(self):
         self.bar.__enter__()
@@ -137,7 +136,7 @@ class _progress_reporter:  # noqa: N801 - a context manager used like a function
         found = corners is not None
         if self.draw_dir and not found:
             write_png(_drawn_name(self.draw_dir, path), draw_not_found(gray, self.board, path))
-        self.bar.update(1, current_item=os.path.basename(path))
+        self.bar.update(1, os.path.basename(path))
         if self.show and not self.tty:  # --progress into a log: one line per image
             click.echo(f"detecting corners {k}/{self.total}: {path}: {'found' if found else 'not found'}", err=True)
 
@@ -151,17 +150,13 @@ def _write(result, base, model_file, zoom, replace, camera_name, prov, output, f
     on stdout."""
     from ..io.atomic import write_text
     from ..io.camera_files import dumps_ptzcal
-    from ..io.output import dumps, to_builtin
+    from ..io.output import dumps, emit_text, to_builtin
 
     if base is not None:
         updated = result.add_to(base, zoom, replace_existing=replace, provenance=prov)
         write_text(output if output not in (None, "-") else model_file, dumps_ptzcal(updated), edits=model_file)
         step = result.zoom_step(zoom, prov)
-        click.echo(dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.calibration.intrinsics.as_dict(),
-                                                   **step.extra}}), fmt), nl=False)
+        emit_text(dumps(to_builtin({"zoom_step": {"zoom": step.zoom, **result.calibration.intrinsics.as_dict(),
+                                                  **step.extra}}), fmt))
         return
-    text = dumps_ptzcal(result.as_model(camera_name, zoom, prov), fmt=fmt)
-    if output in (None, "-"):
-        click.echo(text, nl=False)
-    else:
-        write_text(output, text)
+    emit_text(dumps_ptzcal(result.as_model(camera_name, zoom, prov), fmt=fmt), output)

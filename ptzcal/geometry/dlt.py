@@ -61,8 +61,9 @@ SKEW_TEST_LEVEL = 0.05
 EXACT_FIT_PX = 1e-6
 #: how many of the largest reprojection errors a result lists (``worst_points``)
 WORST_POINTS = 5
-#: family-wise false-alarm rate of the stand-out point warning, and the fewest inliers it needs
-STAND_OUT_LEVEL = 0.01
+#: family-wise false-alarm rate of the stand-out point warning (a warning, so rare on clean data: 0 of 300
+#: clean 20-point rigs), and the fewest inliers it needs
+STAND_OUT_LEVEL = 0.001
 STAND_OUT_MIN_POINTS = 12
 
 

@@ -358,11 +358,11 @@ def test_a_mis_clicked_point_is_named():
 
 
 def test_stand_out_false_alarm_rate_is_low():
-    """No mis-click: the warning (Bonferroni level 1%) fires on at most a few of 100 seeded rigs (measured
-    over 300: 1.7% at 12 points, 0.7% at 20, 1.0% at 60)."""
+    """No mis-click: the warning (Bonferroni level 0.1%) fires on at most a few of 100 seeded rigs (measured
+    over 300: 0.7% at 12 points, none at 20 and 60)."""
     rate = np.mean([any("mis-clicked" in w for w in _quiet_estimate(r.world, r.image).warnings)
                     for r in (make_rig(s, n_points=20, noise_px=0.5) for s in range(100))])
-    assert rate <= 0.04
+    assert rate <= 0.02
 
 
 def test_worst_points_with_ransac_are_inliers_only():
