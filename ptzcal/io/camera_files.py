@@ -381,13 +381,17 @@ def _distortion(value, key: str, source: str) -> tuple[str, tuple[float, ...]]:
 
 
 def _errors_block(value, key: str, source: str) -> dict | None:
-    """A ``standard_errors`` mapping: name -> non-negative number (or null)."""
+    """A ``standard_errors`` mapping: name -> non-negative number (or null), or a list of them for a vector
+    (``camera_center``, ``translation`` of a decompose output: one error per coordinate)."""
     if value is None:
         return None
     d = _mapping(value, key, source)
     out = {}
     for name, v in d.items():
-        out[str(name)] = None if v is None else _number(v, f"{key}.{name}", source, nonneg=True)
+        if isinstance(v, (list, tuple)):
+            out[str(name)] = [_number(x, f"{key}.{name}[{k}]", source, nonneg=True) for k, x in enumerate(v)]
+        else:
+            out[str(name)] = None if v is None else _number(v, f"{key}.{name}", source, nonneg=True)
     return out
 
 

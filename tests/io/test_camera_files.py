@@ -352,3 +352,17 @@ def test_opencv_export_refuses_what_filestorage_cannot_hold(tmp_path, camera, na
         dumps_opencv(m)
     assert exc.value.key == "camera_name"
     assert yaml.safe_load(dumps_ros(m))["camera_name"] == name  # YAML escapes them
+
+
+def test_a_decompose_output_with_vector_standard_errors_is_an_intrinsics_file(tmp_path):
+    """decompose writes standard errors of the centre and translation as 3-lists: the reader takes them
+    (each coordinate's error checked), so that its output works as --intrinsics (README, docs/decompose.md)."""
+    path = tmp_path / "cam.yaml"
+    path.write_text("intrinsics: {fx: 1000.0, fy: 1000.0, ox: 640.0, oy: 480.0, skew: 0.0}\n"
+                    "image_width: 1280\nimage_height: 960\n"
+                    "standard_errors: {fx: 4.6, camera_center: [0.006, 0.0056, 0.0084]}\n")
+    m = load_model(path)
+    assert m.intrinsics.fx == 1000.0 and m.standard_errors["camera_center"] == [0.006, 0.0056, 0.0084]
+    path.write_text(path.read_text().replace("0.0056", "-1"))
+    with pytest.raises(InputError, match=r"standard_errors\.camera_center\[1\]"):
+        load_model(path)
