@@ -49,6 +49,7 @@ class _Session:
     held: list = field(default_factory=list)  # descriptors of the text inputs, open until the session ends
     read_as: dict = field(default_factory=dict)  # absolute path of each file read -> its identity then
     created_folders: list = field(default_factory=list)  # folders made for outputs: removed on failure if empty
+    temporaries: set = field(default_factory=set)  # temporary files made and not yet renamed: deleted on failure
 
 
 _SESSION: contextvars.ContextVar[_Session | None] = contextvars.ContextVar("ptzcal_output_session", default=None)
@@ -59,9 +60,9 @@ def discard_live_sessions() -> None:
     """Delete the staged files of every open session (the CLI's signal watchdog, from another thread, when the
     main thread could not unwind)."""
     for session in list(_LIVE):
-        for staged in list(session.staged.values()):
+        for tmp in [s.tmp for s in list(session.staged.values())] + list(session.temporaries):
             with contextlib.suppress(OSError):
-                os.unlink(staged.tmp)
+                os.unlink(tmp)
 
 
 def _stat(path) -> os.stat_result | None:
@@ -145,10 +146,11 @@ def output_session():
 
 
 def _discard(session: _Session) -> None:
-    for staged in session.staged.values():
+    for tmp in [s.tmp for s in session.staged.values()] + list(session.temporaries):
         with contextlib.suppress(OSError):
-            os.unlink(staged.tmp)
+            os.unlink(tmp)
     session.staged.clear()
+    session.temporaries.clear()
     for fd in session.held:
         with contextlib.suppress(OSError):
             os.close(fd)
@@ -307,6 +309,9 @@ def _temporary(target: Path, folder: Path) -> str:
         fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=folder)
     except UnicodeDecodeError:  # the cut fell inside a multi-byte character
         fd, tmp = tempfile.mkstemp(prefix=".ptzcal.", suffix=suffix, dir=folder)
+    session = _SESSION.get()
+    if session is not None:  # at once: a signal before the caller's try block must not leave it behind
+        session.temporaries.add(tmp)
     os.close(fd)
     return tmp
 
