@@ -13,7 +13,8 @@ The convention (written for authors in docs/testing.md, "Examples in the docs"):
 - A command exits 0 unless its line ends with ``# exit N``. ``ptzcal`` runs in-process through click's
   CliRunner (``python -m ptzcal`` too); ``pip install ...`` is skipped (the test runs from the checkout) and
   ``pytest`` is skipped (it is this suite); other programs (``cp``, ``ls``) run as subprocesses.
-  ``|``, ``&&``, ``> FILE``, ``< FILE``, ``2> FILE``, ``NAME=value`` prefixes and globs are understood.
+  ``|``, ``&&``, ``> FILE``, ``< FILE``, ``2> FILE``, ``<<'EOF'`` here-documents, ``NAME=value`` prefixes and
+  globs are understood.
 - ``<!-- docs-test: skip REASON -->`` on the line before a block skips it (the reason is required);
   a block whose commands name ``../shared/data`` is skipped when the data is absent (CI).
 - ``<!-- docs-test: setup`` ... ``-->`` holds ``$ `` commands that run at that place but are hidden
@@ -44,7 +45,7 @@ REFUSED_TAGS = {"", "sh", "bash", "shell", "zsh"}
 _FENCE = re.compile(r"^```([\w+-]*)[ \t]*$")
 _SKIP = re.compile(r"^<!--\s*docs-test:\s*skip\b(.*?)-->\s*$")
 _SETUP = re.compile(r"^<!--\s*docs-test:\s*setup\s*$")
-_EXIT = re.compile(r"#\s*exit\s+(\d+)\s*$")
+_EXIT = re.compile(r"#\s*exit\s+(\d+)\b")
 
 
 @dataclass
@@ -54,13 +55,24 @@ class Block:
     path: Path
     line: int
     tag: str
-    commands: list[tuple[int, str]] = field(default_factory=list)  # (line number, command)
+    commands: list[tuple[int, str, str | None]] = field(default_factory=list)  # (line number, command, heredoc)
     skip: str | None = None
 
 
-def _commands(lines: list[str], first_line: int) -> list[tuple[int, str]]:
-    out, pending, start = [], None, 0
+_HEREDOC = re.compile(r"<<-?\s*(['\"]?)(\w+)\1")
+
+
+def _commands(lines: list[str], first_line: int) -> list[tuple[int, str, str | None]]:
+    out, pending, start, heredoc = [], None, 0, None
     for k, raw in enumerate(lines):
+        if heredoc is not None:  # the lines of a here-document, up to its end word
+            tag, body = heredoc
+            if raw.strip() == tag:
+                out[-1] = (*out[-1][:2], "".join(line + "\n" for line in body))
+                heredoc = None
+            else:
+                body.append(raw)
+            continue
         if pending is not None:
             pending += " " + raw.strip()
         elif raw.startswith("$ "):
@@ -70,7 +82,9 @@ def _commands(lines: list[str], first_line: int) -> list[tuple[int, str]]:
         if pending.endswith("\\"):
             pending = pending[:-1].rstrip()
             continue
-        out.append((start, pending))
+        m = _HEREDOC.search(pending)
+        out.append((start, pending[:m.start()] + pending[m.end():] if m else pending, None))
+        heredoc = (m.group(2), []) if m else None
         pending = None
     return out
 
@@ -169,8 +183,9 @@ def _invoke(argv: list[str], stdin: bytes | None, env: dict, cwd: Path) -> tuple
     return proc.returncode, proc.stdout, proc.stderr.decode(errors="replace")
 
 
-def run_command(command: str, cwd: Path) -> list[str]:
-    """Run one documented command line in ``cwd``; return the problems found (empty when it ran as promised)."""
+def run_command(command: str, cwd: Path, heredoc: str | None = None) -> list[str]:
+    """Run one documented command line in ``cwd`` (``heredoc``: the standard input its ``<<EOF`` gave); return
+    the problems found (empty when it ran as promised)."""
     m = _EXIT.search(command)
     expected = int(m.group(1)) if m else 0
     tokens = shlex.split(command, comments=True)
@@ -178,7 +193,7 @@ def run_command(command: str, cwd: Path) -> list[str]:
     for argv in _split(tokens, "&&"):
         if not argv or argv[0] == "pytest" or argv[:2] == ["pip", "install"]:
             continue
-        stdin = None
+        stdin, heredoc = (None if heredoc is None else heredoc.encode()), None
         stages = [list(g) for g in _split(argv, "|")]
         for k, stage in enumerate(stages):
             env, args, src, dst, err_dst = _stage(stage)
@@ -223,11 +238,11 @@ def run_document(path: Path, cwd: Path) -> tuple[int, list[str], list[str]]:
             if block.skip is not None:
                 skipped.append(f"{where}: {block.skip}")
                 continue
-            if not SHARED.exists() and any("../shared/data" in c for _, c in block.commands):
+            if not SHARED.exists() and any("../shared/data" in c for _, c, _ in block.commands):
                 skipped.append(f"{where}: needs ../shared/data")
                 continue
-            for line, command in block.commands:
-                found = run_command(command, cwd)
+            for line, command, heredoc in block.commands:
+                found = run_command(command, cwd, heredoc)
                 ran += 1
                 problems += [f"{path.name}:{line}: {p}" for p in found]
                 if found:
@@ -263,7 +278,7 @@ def test_quick_start_is_the_ci_command():
     in_section = [b for b in parse(ROOT / "README.md") if start < b.line < end]
     fences = sum(line.startswith("```") for line in lines[start:end])
     assert fences == 2 and len(in_section) == 1, "## Quick start must hold exactly one code block"
-    commands = [c for _, c in in_section[0].commands]
+    commands = [c for _, c, _ in in_section[0].commands]
     assert len(commands) == 2, commands
     assert commands[0].startswith("pip install ") and "ptzcal" in commands[0] and "samples/" in commands[0]
     assert commands[1] == "pip install '.[test]' && pytest"
@@ -284,14 +299,17 @@ def test_runner_reports_a_failing_command(tmp_path, photo_png):
 
 def test_runner_pipes_redirects_exit_codes_and_setup(tmp_path, photo_png):
     doc = tmp_path / "doc.md"
-    doc.write_text("<!-- docs-test: setup\n$ cp samples/rig.txt r.txt\n-->\n\n```console\n"
+    doc.write_text("<!-- docs-test: setup\n$ cat > r.txt <<'EOF'\n" + (ROOT / "samples" / "rig.txt").read_text()
+                   + "EOF\n-->\n\n```console\n"
                    "$ ptzcal estimate r.txt \\\n    | ptzcal decompose - > dec.yaml\n"
                    "fx: 1000.1\n$ ptzcal decompose missing.yaml  # exit 1\n```\n\n"
                    "<!-- docs-test: skip needs a camera on the network -->\n```console\n$ ptzcal nonsense\n```\n",
                    encoding="utf-8")
     cwd = run_folder(tmp_path, photo_png)
     ran, problems, skipped = run_document(doc, cwd)
-    assert (ran, problems) == (3, []) and skipped == ["doc.md:13: needs a camera on the network"]
+    skip_line = 14 + len((ROOT / "samples" / "rig.txt").read_text().splitlines())  # after the here-document
+    assert (ran, problems) == (3, []) and skipped == [f"doc.md:{skip_line}: needs a camera on the network"]
+    assert (cwd / "r.txt").read_text() == (ROOT / "samples" / "rig.txt").read_text()
     assert "camera_center" in (cwd / "dec.yaml").read_text()
 
 
