@@ -30,10 +30,10 @@ from .geometry.limits import MAX_PIXEL_PX
 from .geometry.validate import as_choice, as_float_array, as_image_size
 from .io.images import read_image
 from .io.text import read_table
-from .model import ZoomStep, model_from_intrinsics
 
-# OpenCV is imported in the functions that call it: ``ptzcal calibrate --help`` reads DIST_MODELS from here and
-# starts without loading OpenCV (tests/cli/test_cli_startup.py)
+# OpenCV, and the model (which imports the world geometry and OpenCV), are imported in the functions that use
+# them: ``ptzcal calibrate --help`` reads DIST_MODELS from here and starts without loading OpenCV or SciPy
+# (tests/cli/test_cli_startup.py)
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 #: square sizes accepted by :func:`parse_length` (metres), inner corners per side by :func:`parse_board`
@@ -331,6 +331,8 @@ class BoardCalibration:
 
     def as_model(self, camera_name: str = "camera", zoom: float | None = None, provenance: dict | None = None):
         """A new :class:`ptzcal.model.PTZModel` holding the intrinsics (and, with ``zoom``, one zoom step)."""
+        from .model import model_from_intrinsics
+
         cal = self.calibration
         steps = () if zoom is None else (self.zoom_step(zoom, provenance),)
         return model_from_intrinsics(cal.intrinsics, camera_name=camera_name, zoom_table=steps,
@@ -339,6 +341,8 @@ class BoardCalibration:
 
     def zoom_step(self, zoom: float, provenance: dict | None = None):
         """The calibration as a :class:`ptzcal.model.ZoomStep` at ``zoom``."""
+        from .model import ZoomStep
+
         cal = self.calibration
         return ZoomStep.from_intrinsics(zoom, cal.intrinsics, extra={
             "standard_errors": cal.standard_errors, "reprojection_rms_px": cal.rms_px,
