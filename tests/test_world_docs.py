@@ -20,10 +20,21 @@ def blocks(kind: str) -> list[str]:
     return re.findall(rf"```{kind}\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)
 
 
+def shell_script() -> str:
+    """The console blocks as one bash script (docs/testing.md's convention: ``$ `` lines are commands, the
+    rest here-document lines; ``# exit N (note)`` marks a refusal, run as ``|| echo "note"``)."""
+    lines = []
+    for line in "".join(blocks("console")).splitlines():
+        line = line[2:] if line.startswith("$ ") else line
+        m = re.match(r"^(.*?)\s*#\s*exit\s+\d+\s*\((.*)\)\s*$", line)
+        lines.append(f'{m.group(1)} || echo "{m.group(2)}"' if m else line)
+    return "\n".join(lines) + "\n"
+
+
 def test_world_doc_examples_run(tmp_path):
     pytest.importorskip("pyproj")  # the example registers a geographic origin and writes longitude/latitude
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    script = f'set -e\nptzcal() {{ "{sys.executable}" -m ptzcal "$@"; }}\n' + "\n".join(blocks("sh"))
+    script = f'set -e\nptzcal() {{ "{sys.executable}" -m ptzcal "$@"; }}\n' + shell_script()
     r = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "refused: above the horizon" in r.stdout
