@@ -128,8 +128,36 @@ def exit_now_if_threads_linger(code: int) -> None:
 
 
 def main(argv=None):
-    """The ``ptzcal`` console script: the handlers first, then the CLI (:func:`ptzcal.cli.main.main`)."""
+    """The ``ptzcal`` console script: the handlers first, then the CLI (:func:`ptzcal.cli.main.main`), then the
+    end of the process without Python's finalization (:func:`end`)."""
     install()
     from .main import main as run
 
-    return run(argv)
+    try:
+        run(argv)
+        code = 0
+    except SystemExit as exc:
+        code = exit_code(exc.code)
+    end(code)
+
+
+def exit_code(code) -> int:
+    """The exit status of ``SystemExit(code)``, as Python computes it (a message is printed, status 1)."""
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code & 0xFF
+    _say(str(code))
+    return 1
+
+
+def end(code: int) -> None:
+    """Flush the standard streams and end the process with ``code``, without Python's finalization: that
+    resets the signal handlers to the defaults, so a ^C or SIGTERM in the process's last milliseconds killed
+    it silently (exit -15, no line) after its output was written."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(code)
