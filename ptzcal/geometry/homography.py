@@ -197,3 +197,46 @@ def focal_grid_search(H, center, image_width: float, lo: float = 0.2, hi: float 
     if not (np.isfinite(f) and f > 0):
         raise EstimationError("the focal grid search found no focal length that makes the homography a rotation")
     return f
+
+
+# ------------------------------------------------------------------------------ coverage of the image
+#: the image grid (cells per side) over which the matches' coverage is counted and their errors are grouped
+COVERAGE_GRID = 8
+
+
+def image_cells(pts, image_size, grid: int = COVERAGE_GRID) -> np.ndarray:
+    """Cell index (N,) of each pixel (N, 2) in a ``grid`` x ``grid`` division of the image (row-major, 0-based).
+
+    ``image_size`` (width, height); pixels outside the image are counted in the nearest border cell.
+
+    >>> image_cells([[0.0, 0.0], [639.0, 479.0], [330.0, 10.0]], (640, 480), grid=2).tolist()
+    [0, 3, 1]
+    """
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    w, h = image_size
+    col = np.clip(np.floor((pts[:, 0] + 0.5) * grid / w), 0, grid - 1).astype(np.intp)
+    row = np.clip(np.floor((pts[:, 1] + 0.5) * grid / h), 0, grid - 1).astype(np.intp)
+    return row * grid + col
+
+
+def inlier_coverage(pts, image_size, grid: int = COVERAGE_GRID) -> tuple[float, float]:
+    """How much of the image the matched pixels (N, 2) cover: ``(cells_fraction, hull_fraction)``.
+
+    ``cells_fraction``: the fraction of the ``grid`` x ``grid`` cells of the image holding at least one point;
+    ``hull_fraction``: the area of the points' convex hull (``cv2.convexHull``) over the image's area. Matches
+    bunched on one object (a tree, a building) cover little: their errors are correlated, and they constrain
+    the rotation (and the focal length) less than their number suggests.
+
+    >>> inlier_coverage([[0.0, 0.0], [639.0, 0.0], [639.0, 479.0], [0.0, 479.0]], (640, 480), grid=2)
+    (1.0, 0.996...)
+    """
+    import cv2
+
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    w, h = image_size
+    if not len(pts):
+        return 0.0, 0.0
+    cells = len(np.unique(image_cells(pts, image_size, grid))) / grid ** 2
+    hull = cv2.convexHull(pts.astype(np.float32)) if len(pts) >= 3 else None
+    area = float(cv2.contourArea(hull)) if hull is not None else 0.0
+    return float(cells), area / (w * h)

@@ -37,18 +37,22 @@ Example
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalError
+from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalError, PtzcalWarning
 from .aim import pixels_from_rays, rays_from_pixels
 from .camera import Intrinsics
 from .homography import (
+    COVERAGE_GRID,
     MIN_MATCHES,
     check_parallax,
     check_spread,
     focal_grid_search,
+    image_cells,
+    inlier_coverage,
     robust_homography,
     transfer,
 )
@@ -158,6 +162,10 @@ class RotationFit:
     #: the intrinsics whose lens distortion was removed from the matches before the fit (``pairs`` and
     #: ``residuals`` are in its ideal pinhole pixels, :func:`undistorted_pixels`); None without distortion
     undistorted_with: Intrinsics | None = field(default=None, repr=False)
+    #: the poorest pair's coverage of the image by its inliers: cells_fraction, hull_fraction (None: no image size)
+    coverage: dict | None = None
+    #: largest factor by which the cluster-robust errors raised a standard error (1: none)
+    standard_error_factor: float = 1.0
 
     @property
     def R12(self) -> np.ndarray:
@@ -215,7 +223,10 @@ class RotationFit:
             out["principal_point"] = [self.intrinsics.ox, self.intrinsics.oy]
         out.update(model=self.motion, first_tilt_deg=float(np.degrees(self.tilt1)), matches=self.matches,
                    inliers=self.inliers, rms_px=self.rms_px, homography_rms_px=self.homography_rms_px,
-                   pure_rotation=self.pure_rotation, standard_errors=shared_se)
+                   pure_rotation=self.pure_rotation, standard_errors=shared_se,
+                   standard_error_factor=self.standard_error_factor)
+        if self.coverage is not None:
+            out["inlier_coverage"] = dict(self.coverage)
         if len(self.images) > 2:
             rows = []
             for im in self.images[1:]:
@@ -279,7 +290,7 @@ class MatchedPair:
 
 def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size=None, motion: str = "pan-tilt",
                  tilt1: float = 0.0, estimate_focal: bool | None = None, systematic_px: float = SYSTEMATIC_PX,
-                 source: str | None = None) -> RotationFit:
+                 spatial_errors: bool = True, source: str | None = None) -> RotationFit:
     """Fit the rotation (and focal length when K is unknown) between two images from matches.
 
     ``pts1``, ``pts2``: matched pixels (N, 2), N >= 8. ``intrinsics``: known K; with None, the focal
@@ -288,13 +299,14 @@ def fit_rotation(pts1, pts2, intrinsics: Intrinsics | None = None, *, image_size
     See :func:`fit_rotations` for the N-image version and the errors raised.
     """
     return fit_rotations([(0, 1, pts1, pts2)], 2, intrinsics, image_size=image_size, motion=motion, tilt1=tilt1,
-                         estimate_focal=estimate_focal, systematic_px=systematic_px, source=source)
+                         estimate_focal=estimate_focal, systematic_px=systematic_px, spatial_errors=spatial_errors,
+                         source=source)
 
 
 def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *, image_size=None,
                   motion: str = "pan-tilt", tilt1: float = 0.0, estimate_focal: bool | None = None,
                   estimate_center: bool = False, systematic_px: float = SYSTEMATIC_PX,
-                  source: str | None = None) -> RotationFit:
+                  spatial_errors: bool = True, source: str | None = None) -> RotationFit:
     """Jointly fit every image's rotation relative to image 0 and the shared intrinsics.
 
     ``pairs``: list of ``(i, j, pts_i, pts_j)`` matched pixels between images i < j (each (N, 2));
@@ -307,7 +319,11 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
 
     Standard errors: ``sigma^2 (J^T J)^-1`` (independent errors, sigma from the residuals with 2n - p
     degrees of freedom) plus the propagated effect of a smooth systematic error field of RMS
-    ``systematic_px`` in each pair's matches (:func:`systematic_covariance`; 0 turns it off).
+    ``systematic_px`` in each pair's matches (:func:`systematic_covariance`; 0 turns it off); with
+    ``spatial_errors`` (default) each variance is raised to its cluster-robust value over 8 x 8 image cells when
+    that is larger (:func:`cluster_robust_covariance`: matches on one object share their errors; the factor is
+    ``standard_error_factor``). ``coverage``: the poorest pair's share of the image cells and area covered by
+    its inliers; a PtzcalWarning when below ``POOR_CELLS_FRACTION`` or ``POOR_HULL_FRACTION``.
 
     Raises InputError (bad shapes, unknown motion), EstimationError (too few matches, the rotation model
     does not fit: "rotation model leaves 27.3 px RMS ..."), DegenerateDataError (focal or principal
@@ -316,7 +332,7 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
     try:
         return _fit_rotations(pairs, n_images, intrinsics, image_size=image_size, motion=motion, tilt1=tilt1,
                               estimate_focal=estimate_focal, estimate_center=estimate_center,
-                              systematic_px=systematic_px, source=source)
+                              systematic_px=systematic_px, spatial_errors=spatial_errors, source=source)
     except PtzcalError:
         raise
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:  # a singular K or non-finite step
@@ -325,7 +341,7 @@ def fit_rotations(pairs, n_images: int, intrinsics: Intrinsics | None = None, *,
 
 
 def _fit_rotations(pairs, n_images, intrinsics, *, image_size, motion, tilt1, estimate_focal, estimate_center,
-                   systematic_px, source) -> RotationFit:
+                   systematic_px, spatial_errors, source) -> RotationFit:
     as_choice(motion, MOTIONS, "motion")
     n_images = as_count(n_images, "number of images", 2)
     tilt1 = _scalar_angle(tilt1, "tilt1 (the first image's tilt)")
@@ -340,8 +356,32 @@ def _fit_rotations(pairs, n_images, intrinsics, *, image_size, motion, tilt1, es
     x0 = _initial_guess(problem, source)
     solved = _solve(problem, x0, source)
     rms_px, homography_rms_px = _check_pure_rotation(problem, solved.x, source)
-    cov = _covariance_of(problem, solved, systematic_px, source)
-    return _result(problem, solved.x, cov, rms_px, homography_rms_px, intrinsics)
+    cov, factor = _covariance_of(problem, solved, systematic_px, spatial_errors, source)
+    fit = _result(problem, solved.x, cov, rms_px, homography_rms_px, intrinsics)
+    fit.standard_error_factor = float(factor.max())
+    fit.coverage = _coverage(prepared, intrinsics.image_size, source)
+    return fit
+
+
+#: the inliers of a pair cover the image poorly below these fractions (of grid cells, of the area in their hull)
+POOR_CELLS_FRACTION, POOR_HULL_FRACTION = 0.25, 0.15
+
+
+def _coverage(prepared: list[MatchedPair], image_size, source) -> dict | None:
+    """The poorest coverage of the image by any pair's inliers (in its first image), warning when it is poor."""
+    if image_size is None:
+        return None
+    covers = [inlier_coverage(p.inliers_i, image_size) for p in prepared]
+    k = int(np.argmin([c[0] for c in covers]))
+    cells, hull = covers[k]
+    if cells < POOR_CELLS_FRACTION or hull < POOR_HULL_FRACTION:
+        where = source or prepared[k].where or f"images {prepared[k].i + 1}-{prepared[k].j + 1}"
+        warnings.warn(f"{where}: the inliers cover {cells:.0%} of the image's {COVERAGE_GRID}x{COVERAGE_GRID} cells "
+                      f"and {hull:.0%} of its area: they sit on one part of the scene, whose errors are shared, so "
+                      "the standard errors come from the scatter between image cells; for a firmer answer use "
+                      "images whose overlap has texture spread over the frame (a wider overlap, or a turn towards "
+                      "the texture)", PtzcalWarning, stacklevel=4)
+    return {"cells_fraction": float(cells), "hull_fraction": float(hull)}
 
 
 def _check_systematic(systematic_px) -> float:
@@ -603,8 +643,11 @@ def _check_pure_rotation(problem: _Problem, x: np.ndarray, source) -> tuple[floa
 
 
 # ---- step 5: the covariance
-def _covariance_of(problem: _Problem, solved: _Solution, systematic_px: float, source) -> np.ndarray:
-    """``sigma^2 (J^T J)^-1`` of the polished fit plus the systematic floor (:func:`systematic_covariance`)."""
+def _covariance_of(problem: _Problem, solved: _Solution, systematic_px: float, spatial: bool,
+                   source) -> tuple[np.ndarray, np.ndarray]:
+    """``sigma^2 (J^T J)^-1`` of the polished fit plus the systematic floor (:func:`systematic_covariance`), with
+    each parameter's variance raised to its cluster-robust one over image cells when that is larger
+    (:func:`cluster_robust_covariance`, ``spatial``). Returns the covariance and each standard error's factor."""
     J = solved.jac
     dof = max(J.shape[0] - J.shape[1], 1)
     sigma2 = float(np.sum(solved.fun ** 2) / dof)
@@ -620,7 +663,51 @@ def _covariance_of(problem: _Problem, solved: _Solution, systematic_px: float, s
     if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0)):
         raise EstimationError("the standard errors of the rotation fit are not finite: the matches do not determine "
                               "the parameters", source=source)
-    return cov
+    if not spatial:
+        return cov, np.ones(len(cov))
+    clusters = problem.pair_of_point[keep] * (4 * COVERAGE_GRID ** 2) + _cells(problem, keep)
+    factor = np.sqrt(np.maximum(1.0, np.diag(cluster_robust_covariance(J, solved.fun, clusters)) /
+                                np.maximum(np.diag(cov), 1e-300)))
+    return cov * np.outer(factor, factor), factor
+
+
+def _cells(problem: _Problem, keep: np.ndarray) -> np.ndarray:
+    """The image cell of each kept point (in its pair's first image), on the ``COVERAGE_GRID`` grid, or twice as
+    fine when fewer than 10 cells hold points (the errors of so few groups are not estimable)."""
+    size = problem.intrinsics.image_size
+    pts = problem.x_i[keep]
+    if size is None:  # no image size: the points' bounding box
+        lo = pts.min(axis=0)
+        pts, size = pts - lo, tuple(np.maximum(np.ptp(pts, axis=0), 1.0) + 1.0)
+    cells = image_cells(pts, size)
+    if len(np.unique(cells)) < 10:
+        cells = image_cells(pts, size, 2 * COVERAGE_GRID)
+    return cells
+
+
+def cluster_robust_covariance(J, residuals, clusters) -> np.ndarray:
+    """Parameter covariance of a least-squares fit whose errors are correlated within clusters of points.
+
+    The sandwich ``(J^T J)^-1 [G / (G - 1) sum_g (J_g^T r_g)(J_g^T r_g)^T] (J^T J)^-1`` over the G clusters
+    (Liang and Zeger 1986; the linearised equivalent of a block bootstrap that resamples whole clusters).
+    ptzcal's clusters are image cells: neighbouring matches share their errors (a parallax layer, a lens
+    distortion residue, a moving branch), which independent-error formulas count as independent evidence.
+
+    ``J``: (2n, p) Jacobian of the residuals (u, v of each point interleaved); ``residuals`` (2n,);
+    ``clusters`` (n,) a label per point. Returns (p, p).
+    """
+    J = np.asarray(J, dtype=np.float64)
+    r = np.asarray(residuals, dtype=np.float64)
+    scale = np.linalg.norm(J, axis=0)
+    scale = np.where(scale == 0, 1.0, scale)
+    Js = J / scale
+    bread = np.linalg.inv(Js.T @ Js)
+    labels, index = np.unique(np.repeat(np.asarray(clusters), 2), return_inverse=True)
+    score = np.zeros((len(labels), J.shape[1]))
+    np.add.at(score, index, Js * r[:, None])                                 # J_g^T r_g of every cluster
+    G = len(labels)
+    meat = score.T @ score * (G / max(G - 1, 1))
+    return bread @ meat @ bread / np.outer(scale, scale)
 
 
 def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float, homography_rms_px: float,

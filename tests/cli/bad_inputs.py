@@ -925,6 +925,27 @@ def _cases() -> list[Case]:
     add(Case("predict --to with tilt 100", 12, CAM, ("predict", "10", "20", "--intrinsics", "cam.yaml", "--from", "0",
                                                      "0", "--to", "0", "100", "-o", "out.yaml"), E,
              r"--to 100 deg is beyond the physical range", "refused: a tilt is within -90..90 deg"))
+
+
+    # ---------------- pan: camera files, units and sizes (issues 11, 12; trust-pan)
+    add(Case("pan intrinsics for another image size", 12,
+             files(PAIR, text("cam.yaml", CAM_YAML.format(fx="300.0", fy="300.0").replace("200", "400"))),
+             ("pan", "a.png", "b.png", "--intrinsics", "cam.yaml", "-o", "out.yaml"), E,
+             r"cam\.yaml: the intrinsics are for 400x400 images, but the images are 200x200",
+             "refused naming the camera file and both sizes (not blamed on a moving camera)"))
+    add(Case("pan --tilt outside the device range", 11, files(MATCH, MODEL),
+             ("pan", "--matches", "m.txt", "--intrinsics", "model.yaml", "--zoom", "0", "--units", "device",
+              "--tilt", "5", "-o", "out.yaml"), E,
+             r"model\.yaml: key 'ptz\.tilt\.range': --tilt: device tilt 5 is outside the head's device range",
+             "names the model file, the key and the range"))
+    add(Case("pan --units device without a model file", 11, MATCH,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200x200", "--units", "device",
+              "--tilt", "0.5"), U, r"--units device needs --intrinsics",
+             "usage error: device units need the model file"))
+    add(Case("pan --image-size as two numbers", 11, MATCH,
+             ("pan", "--matches", "m.txt", "--focal", "300", "--image-size", "200", "200"), U,
+             r"expected WIDTHxHEIGHT", "usage error: the size is WxH, as in every command"))
+
     # ---------------- synth (issues 2, 6)
     add(Case("synth rig with 5 points", 2, files(), ("synth", "rig", "--points", "5"), U, r"--points",
              "usage error: at least 6 points"))

@@ -230,3 +230,18 @@ def test_pan_honours_the_distortion_of_the_intrinsics(runner, cli, tmp_path, rng
     assert res.exit_code == 0, res.output
     r = yaml.safe_load(res.stdout)
     assert f"{r['pan_deg']:.6f}" == "5.000000" and abs(r["tilt_deg"]) < 1e-6
+
+
+def test_three_real_images_the_joint_fit_stands_and_coverage_is_reported(runner, cli, shared_data, tmp_path):
+    # panorama-outdoor1 with the default features: images 1 and 3 share 102 matches that no homography explains;
+    # the optional 1-3 check used to throw the joint fit away ("too few inlier matches: 6 of 102")
+    d = shared_data("panorama-outdoor1")
+    out = tmp_path / "pan.yaml"
+    res = runner.invoke(cli, ["pan", *[str(d / f"img{k}.jpg") for k in (1, 2, 3)], "--model", "full", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    r = yaml.safe_load(out.read_text())
+    assert 1250 < r["focal_px"] < 1350 and len(r["images"]) == 2 and "consistency_residual_deg" not in r
+    assert f"{d / 'img1.jpg'} and {d / 'img3.jpg'} do not overlap enough; the joint fit stands" in res.stderr
+    # the inliers of 1-2 sit on a small part of the image: reported, warned, and the errors grown accordingly
+    assert r["inlier_coverage"]["cells_fraction"] < 0.25 and "the inliers cover" in res.stderr
+    assert r["standard_error_factor"] > 1.5

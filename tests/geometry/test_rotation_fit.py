@@ -229,7 +229,7 @@ def test_systematic_floor_matches_the_scatter_of_smooth_error_fields(rng):
         field = mono @ rng.normal(size=(6, 2))
         x2 = x2 + field * 0.05 / np.sqrt(np.mean(np.sum(field ** 2, axis=1)))
         fit = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.05)
-        iid = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.0)
+        iid = fit_rotation(x1, x2, None, image_size=(W, H), systematic_px=0.0, spatial_errors=False)
         z.append((fit.focal_px - 1100.0) / fit.standard_errors["focal_px"])
         z_iid.append((iid.focal_px - 1100.0) / iid.standard_errors["focal_px"])
     assert 0.6 < np.std(z) < 1.4, np.std(z)
@@ -372,3 +372,64 @@ def test_intrinsics_for_another_image_size_are_refused(rng):
         estimate_rotation(pts1=x, pts2=x + [3.0, 0.0], intrinsics=cam, image_size=(400, 300))
     with pytest.raises(IntrinsicsSizeError, match="800x600 images, but the images are 400x300"):
         fit_rotation(x, x + [3.0, 0.0], cam, image_size=(400, 300))
+
+
+# ---- spatially correlated errors and coverage (issue 11 item 6)
+def _clumped_matches(rng, R, n_clumps=24, per_clump=12, shared_px=0.3, noise_px=0.05, cam=CAM):
+    """Matches bunched in small clumps, each clump displaced by one shared random offset (a parallax layer, a
+    moving branch) plus a little independent noise: independent-error formulas count 12 points per clump."""
+    centres = rng.uniform([60, 60], [W - 60, H - 60], (n_clumps, 2))
+    x1 = (centres[:, None, :] + rng.normal(0, 8.0, (n_clumps, per_clump, 2))).reshape(-1, 2)
+    x2 = transfer(rotation_homography(cam.K, R), x1)
+    shared = np.repeat(rng.normal(0, shared_px, (n_clumps, 2)), per_clump, axis=0)
+    return x1, x2 + shared + rng.normal(0, noise_px, x2.shape)
+
+
+def test_standard_errors_stay_honest_when_errors_are_shared_within_image_cells(rng):
+    # the cluster-robust errors over image cells match the scatter; independent-error ones are ~3x too small
+    R = relative_rotation(0.0, 0.0, np.radians(4.0), np.radians(1.5))
+    z, z_iid, factor = [], [], []
+    for _ in range(40):
+        x1, x2 = _clumped_matches(rng, R)
+        fit = fit_rotation(x1, x2, None, image_size=(W, H))
+        iid = fit_rotation(x1, x2, None, image_size=(W, H), spatial_errors=False)
+        z.append([(fit.pan_deg - 4.0) / np.degrees(fit.images[1].pan_se),
+                  (fit.focal_px - 1100.0) / fit.standard_errors["focal_px"]])
+        z_iid.append([(iid.pan_deg - 4.0) / np.degrees(iid.images[1].pan_se),
+                      (iid.focal_px - 1100.0) / iid.standard_errors["focal_px"]])
+        factor.append(fit.standard_error_factor)
+    scatter, scatter_iid = np.std(z, axis=0), np.std(z_iid, axis=0)
+    assert np.all((scatter > 0.6) & (scatter < 1.5)), scatter
+    assert np.all(scatter_iid > 2.0), scatter_iid
+    assert np.median(factor) > 2.0
+
+
+def test_independent_errors_are_not_inflated(rng):
+    # spread matches with independent noise: the cluster-robust errors change little (no gross conservatism)
+    R = relative_rotation(0.0, 0.0, np.radians(5.0), np.radians(2.0))
+    factors = []
+    for _ in range(20):
+        x1, x2 = matches(rng, R, n=300, noise=0.2, outliers=0.0)
+        factors.append(fit_rotation(x1, x2, None, image_size=(W, H)).standard_error_factor)
+    assert np.median(factors) < 1.25 and max(factors) < 1.8, factors
+
+
+def test_coverage_is_reported_and_poor_coverage_warns(rng):
+    import warnings
+
+    from ptzcal.errors import PtzcalWarning
+
+    R = relative_rotation(0.0, 0.0, np.radians(3.0), 0.0)
+    x1, x2 = matches(rng, R, n=300, noise=0.2, outliers=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # spread matches: no warning
+        fit = fit_rotation(x1, x2, CAM)
+    assert fit.coverage["cells_fraction"] > 0.8 and fit.coverage["hull_fraction"] > 0.6
+    d = fit.as_dict()
+    assert d["inlier_coverage"] == fit.coverage and d["standard_error_factor"] == fit.standard_error_factor
+    # every match on one "tree" in a corner of the image: reported, and a warning that says what to do
+    tree = rng.uniform([900, 100], [1100, 400], (200, 2))
+    with pytest.warns(PtzcalWarning, match=r"m\.txt: the inliers cover \d+% of the image's 8x8 cells and \d+% of its "
+                                           r"area.*texture spread over the frame"):
+        fit = fit_rotation(tree, transfer(rotation_homography(CAM.K, R), tree), CAM, source="m.txt")
+    assert fit.coverage["cells_fraction"] == 8 / 64 and 0.04 < fit.coverage["hull_fraction"] < 200 * 300 / (W * H)

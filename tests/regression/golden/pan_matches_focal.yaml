@@ -14,4 +14,6 @@ stdout:
   homography_rms_px: 0.5505254697673818
   pure_rotation: true
   standard_errors: {pan_deg: 0.09286656400815749, tilt_deg: 0.03107010902365333, focal_px: 23.551477445459078}
+  standard_error_factor: 1.0
+  inlier_coverage: {cells_fraction: 0.53125, hull_fraction: 0.5735642017479659}
   intrinsics: {fx: 1499.4233171561607, fy: 1499.4233171561607, ox: 319.5, oy: 239.5, skew: 0.0}

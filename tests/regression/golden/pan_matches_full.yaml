@@ -15,4 +15,6 @@ stdout:
   homography_rms_px: 0.6010369953996634
   pure_rotation: true
   standard_errors: {pan_deg: 0.005780372991126339, tilt_deg: 0.006089084214602195, roll_deg: 0.015034977421544587}
+  standard_error_factor: 1.0
+  inlier_coverage: {cells_fraction: 0.5625, hull_fraction: 0.688802807041489}
   intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}

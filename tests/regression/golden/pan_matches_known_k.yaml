@@ -14,4 +14,6 @@ stdout:
   homography_rms_px: 0.6010369953996634
   pure_rotation: true
   standard_errors: {pan_deg: 0.005748219903710299, tilt_deg: 0.006061731183487718}
+  standard_error_factor: 1.0
+  inlier_coverage: {cells_fraction: 0.5625, hull_fraction: 0.688802807041489}
   intrinsics: {fx: 500.0, fy: 500.0, ox: 319.5, oy: 239.5, skew: 0.0}

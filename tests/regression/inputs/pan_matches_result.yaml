@@ -13,6 +13,10 @@ standard_errors:
   pan_deg: 0.09286656400815749
   tilt_deg: 0.03107010902365333
   focal_px: 23.551477445459078
+standard_error_factor: 1.0
+inlier_coverage:
+  cells_fraction: 0.53125
+  hull_fraction: 0.5735642017479659
 intrinsics:
   fx: 1499.4233171561607
   fy: 1499.4233171561607
