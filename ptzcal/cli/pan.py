@@ -21,8 +21,9 @@ from .options import FiniteFloat
               help="The zoom differs between the images: estimate a focal length per image (docs/pan.md).")
 @click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length in pixels (square pixels, principal point at the image centre).")
-@click.option("--model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt", show_default=True,
-              help="pan: 1 dof; pan-tilt: 2 dof; full: pan, tilt and roll.")
+@click.option("--motion", "--model", "model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt",
+              show_default=True, help="The head motion fitted: pan (1 dof), pan-tilt (2 dof), full (pan, tilt and "
+                                      "roll). --model is its old spelling.")
 @click.option("--tilt", "tilt_value", type=FiniteFloat(), default=0.0, show_default=True,
               help="Absolute tilt of the first image in degrees, or device units with --units device (the relative "
                    "rotation depends on it).")
@@ -51,7 +52,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
         features, max_features, ratio, fast, matches_file, image_size, draw_file, output, fmt):
     """How far the camera turned between IMAGE1 and IMAGE2 [IMAGE3 ...].
 
-    pan_deg > 0: the camera turned right; tilt_deg > 0: it turned up; roll_deg (--model full) > 0:
+    pan_deg > 0: the camera turned right; tilt_deg > 0: it turned up; roll_deg (--motion full) > 0:
     the image x axis turned towards the image y axis (clockwise seen from behind the camera). All
     relative to the first image, whose absolute tilt is --tilt. With neither --intrinsics nor
     --focal the focal length is estimated with the rotation (square pixels, principal point at the

@@ -636,7 +636,8 @@ def _check_pure_rotation(problem: _Problem, x: np.ndarray, source) -> tuple[floa
                                      weights=[p.n_inliers for p in prepared])))
     if not rms <= 1.5 * rms_h + 1.0:
         motion = problem.motion
-        hint = "" if motion == "full" else f" (or the camera rolled: the {motion} model has no roll; try --model full)"
+        hint = "" if motion == "full" else \
+            f" (or the camera rolled: the {motion} motion has no roll; fit the full motion)"
         raise EstimationError(f"rotation model leaves {rms:.1f} px RMS (a free homography leaves {rms_h:.1f} px): "
                               f"the camera moved, or the scene is too close{hint}", source=source)
     return rms, rms_h

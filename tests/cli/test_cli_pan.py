@@ -237,7 +237,7 @@ def test_three_real_images_the_joint_fit_stands_and_coverage_is_reported(runner,
     # the optional 1-3 check used to throw the joint fit away ("too few inlier matches: 6 of 102")
     d = shared_data("panorama-outdoor1")
     out = tmp_path / "pan.yaml"
-    res = runner.invoke(cli, ["pan", *[str(d / f"img{k}.jpg") for k in (1, 2, 3)], "--model", "full", "-o", str(out)])
+    res = runner.invoke(cli, ["pan", *[str(d / f"img{k}.jpg") for k in (1, 2, 3)], "--motion", "full", "-o", str(out)])
     assert res.exit_code == 0, res.output
     r = yaml.safe_load(out.read_text())
     assert 1250 < r["focal_px"] < 1350 and len(r["images"]) == 2 and "consistency_residual_deg" not in r
