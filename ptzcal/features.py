@@ -425,8 +425,10 @@ def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, est
         # each pair fit starts from the jointly estimated absolute tilt of its first image
         t = [tilt1 + fit.images[k].tilt for k in (a, b, a)]
         try:
-            fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
-                    for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
+            with warnings.catch_warnings():  # the joint fit has reported the pairs' coverage once
+                warnings.simplefilter("ignore", PtzcalWarning)
+                fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
+                        for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
         except (EstimationError, DegenerateDataError) as exc:
             skipped.append(f"the pair fits of {names[a]}, {names[b]} and {names[c]} failed ({exc})")
             continue

@@ -221,3 +221,23 @@ def test_a_failing_optional_check_does_not_undo_the_joint_fit(monkeypatch, rng):
         fit = features.estimate_rotation(gray, gray, gray, focal_px=800.0)
     assert abs(fit.images[1].pan - np.radians(3)) < 1e-9 and abs(fit.images[2].pan - np.radians(6)) < 1e-9
     assert fit.consistency_residual is None and [(p.i, p.j) for p in fit.pairs] == [(0, 1), (1, 2)]
+
+
+def test_poor_coverage_warns_once_for_a_joint_fit_and_its_checks(monkeypatch, rng):
+    from ptzcal import features
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.homography import rotation_homography, transfer
+    from ptzcal.geometry.rotations import relative_rotation
+
+    cam = Intrinsics.from_focal(800.0, W, H)
+    R = [relative_rotation(0, 0, np.radians(p), 0) for p in (0.0, 1.0, 2.0)]
+    tree = rng.uniform([400, 50], [560, 200], (120, 2))
+    pairs = [(i, j, tree, transfer(rotation_homography(cam.K, R[j] @ R[i].T), tree) + rng.normal(0, 0.1, tree.shape))
+             for i, j in ((0, 1), (1, 2), (0, 2))]
+    monkeypatch.setattr(features, "match_images", lambda *a, **k: pairs)
+    gray = np.zeros((H, W), np.uint8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = features.estimate_rotation(gray, gray, gray, focal_px=800.0)
+    assert fit.consistency_residual is not None
+    assert sum("the inliers cover" in str(w.message) for w in caught) == 1
