@@ -7,6 +7,6 @@ stdout:
   drifted: 1
   failed: 1
   skipped: 0
-  seconds: 1.8021653710002283
+  seconds: 1.6626241840003786
   report: fleet_report.csv
   warnings: ['1 of 2 jobs failed: their reasons are in the report''s message column']
