@@ -13,6 +13,10 @@ stdout:
   rms_px: 0.04028869751051707
   homography_rms_px: 0.03997046489469638
   pure_rotation: true
-  standard_errors: {pan_deg: 0.008199911420379317, tilt_deg: 0.0033586594065626086, focal_px: 0.5819525474238374}
+  standard_errors: {pan_deg: 0.008601708331302443, tilt_deg: 0.003456100958826523, focal_px: 0.6069822083259807}
+  standard_error_factor: 1.0490001526022021
+  inlier_coverage: {cells_fraction: 0.625, hull_fraction: 0.5124305555555555}
   intrinsics: {fx: 259.9932145389252, fy: 259.9932145389252, ox: 119.5, oy: 89.5, skew: 0.0}
+  image_width: 240
+  image_height: 180
   features: lk

@@ -14,5 +14,9 @@ stdout:
   homography_rms_px: 0.03997046489469638
   pure_rotation: true
   standard_errors: {pan_deg: 0.0008530123973172488, tilt_deg: 0.0008740523996580563}
+  standard_error_factor: 1.0
+  inlier_coverage: {cells_fraction: 0.625, hull_fraction: 0.5124305555555555}
   intrinsics: {fx: 260.0, fy: 260.0, ox: 119.5, oy: 89.5, skew: 0.0}
+  image_width: 240
+  image_height: 180
   features: lk
