@@ -42,7 +42,8 @@ URL_TIMEOUT_S = 60.0
 class CheckSettings:
     """How each job is estimated and judged: ``threshold_deg``, the drift beyond which a preset has
     ``drifted`` (the angle between the two optical axes, degrees); ``focal_px`` for jobs without a model
-    (square pixels, principal point at the image centre); ``features`` and ``fast`` as for ``ptzcal pan``."""
+    (square pixels, principal point at the image centre); ``features`` and ``fast`` as for ``ptzcal pan`` (the
+    default here is SIFT at full resolution, the accuracy-first detector; ``lk`` is pan's faster default)."""
 
     threshold_deg: float = 0.1
     focal_px: float | None = None
@@ -55,7 +56,9 @@ class CheckSettings:
         as_positive(self.threshold_deg, "threshold_deg", "degrees")
         if self.focal_px is not None:
             as_positive(self.focal_px, "focal_px", "pixels")
-        as_choice(self.features, ("sift", "orb", "akaze"), "features")
+        from .features import MATCHERS
+
+        as_choice(self.features, MATCHERS, "features")
 
 
 # ------------------------------------------------------------------------------------------------- one job

@@ -21,7 +21,8 @@ def fleet():
               help="Drift (degrees between the two optical axes) beyond which a preset has drifted.")
 @click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length in pixels for jobs without a model (square pixels, centred principal point).")
-@click.option("--features", type=click.Choice(["sift", "orb", "akaze"]), default="sift", show_default=True)
+@click.option("--features", type=click.Choice(["lk", "sift", "orb", "akaze"]), default="sift", show_default=True,
+              help="As for ptzcal pan; SIFT at full resolution by default here (lk: pan's faster coarse-to-fine).")
 @click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px.")
 @click.option("--engine", type=click.Choice(["auto", "inprocess", "pool", "dask"]), default="auto",
               show_default=True,
