@@ -7,9 +7,12 @@ JPEG quality 90 and sensor noise on every frame, plus broken jobs (missing, corr
 Measured in one run on the same jobs:
 - accuracy: each drift error (degrees) and its ratio to the reported standard error;
 - the in-process time of every job (the work itself);
-- the process pool with 1 and 2 workers on the jobs twice over (N and 2N jobs): the per-job overhead of the
-  engine is ``(wall(2N) - wall(N)) / N`` minus the mean in-process job time (start-up cancels out);
-  throughput scaling is ``wall(1 worker) / wall(2 workers)`` on 2N jobs;
+- the engine's own cost per job: the pool (1 worker) and Dask (1 worker) on N and 2N jobs that fail at once
+  (missing files: the same path through check_job, no image work): ``(wall(2N) - wall(N)) / N`` (start-up
+  cancels out);
+- throughput scaling: the process pool with 1 and 2 workers on the real jobs twice over (2N jobs),
+  ``wall(1 worker) / wall(2 workers)``. A job's SIFT runs the two images on two threads, so one worker already
+  uses more than one core at times: 2 workers on 2 cores cannot double it;
 - Dask: a LocalCluster of 2 worker processes on the same 2N jobs (results compared with in-process).
 
 Run: ``python -m benchmarks.bench_fleet [--quick]``.
@@ -65,6 +68,18 @@ def _accuracy(rows, truth) -> tuple[float, float, int, int]:
     return max(errs), max(zs), failed_right, broken
 
 
+def _overhead(engine: str, n: int) -> float:
+    """Seconds the engine adds per job: jobs that fail at once (missing images), N and 2N of them, 1 worker."""
+    from ptzcal.fleet import CheckSettings
+    from ptzcal.io.fleet_files import FleetJob
+
+    settings = CheckSettings(focal_px=1000.0)
+    jobs = [FleetJob(f"t{k}", "1", "missing_reference.png", "missing_current.png") for k in range(2 * n)]
+    w_n, _ = _wall(jobs[:n], settings, engine=engine, workers=1)
+    w_2n, _ = _wall(jobs, settings, engine=engine, workers=1)
+    return (w_2n - w_n) / n
+
+
 def _doubled(jobs):
     return jobs + [dataclasses.replace(j, preset=f"{j.preset}#2") for j in jobs]
 
@@ -83,14 +98,15 @@ def run(quick: bool = False) -> dict:
             t_in.append(time.perf_counter() - t0)
         job_s = sum(t_in) / len(t_in)
         both = _doubled(jobs)
-        w1_n, _ = _wall(jobs, settings, engine="pool", workers=1)
         w1_2n, rows_1 = _wall(both, settings, engine="pool", workers=1)
         w2_2n, rows_2 = _wall(both, settings, engine="pool", workers=2)
-        overhead = (w1_2n - w1_n) / len(jobs) - job_s
+        n_trivial = 40 if quick else 200
+        overhead = _overhead("pool", n_trivial)
         try:
             wd_2n, rows_d = _wall(both, settings, engine="dask", workers=2)
+            overhead_dask = _overhead("dask", n_trivial)
         except Exception as exc:  # noqa: BLE001 - dask is an optional extra
-            wd_2n, rows_d = math.nan, None
+            wd_2n, rows_d, overhead_dask = math.nan, None, math.nan
             print(f"dask not measured: {exc}")
     key = lambda r: (r["camera"], r["preset"])  # noqa: E731
     same_pool = sorted(rows_2, key=key) == sorted(rows_1, key=key)
@@ -116,8 +132,10 @@ def run(quick: bool = False) -> dict:
          "measured": f"{failed_right} of {broken}", "met": failed_right == broken},
         {"what": "throughput, 2 workers vs 1 (2-core machine)", "target": ">= 1.7x", "measured": f"{scaling:.2f}x",
          "met": scaling >= 1.7},
-        {"what": "engine overhead per job (process pool)", "target": "<= 50 ms", "measured": f"{overhead * 1e3:.0f} ms",
+        {"what": "engine overhead per job (process pool)", "target": "<= 50 ms", "measured": f"{overhead * 1e3:.1f} ms",
          "met": overhead <= 0.05},
+        {"what": "engine overhead per job (Dask LocalCluster)", "target": "<= 50 ms",
+         "measured": f"{overhead_dask * 1e3:.1f} ms", "met": overhead_dask <= 0.05},
         {"what": "identical reports: in-process, pool (1 and 2 workers), Dask", "target": "identical",
          "measured": f"pool {'same' if same_pool and same_inproc else 'DIFFERENT'}, dask "
                      f"{'same' if same_dask else 'DIFFERENT or not run'}",
