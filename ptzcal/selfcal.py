@@ -263,8 +263,11 @@ def plot_selfcal(result: SelfcalResult, path) -> None:
     histogram of the residual lengths."""
     import io
 
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        raise InputError(f"cannot draw {path}: --plot needs matplotlib, which is not installed "
+                         "(pip install 'ptzcal[plot]')") from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

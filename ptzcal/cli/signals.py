@@ -119,12 +119,7 @@ def exit_now_if_threads_linger(code: int) -> None:
     """End the process with ``code`` at once when worker threads (OpenCV calls in a pool) are still running:
     the interpreter would wait for them (tens of seconds for a large image) before exiting."""
     if threading.active_count() > 1:
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (AttributeError, OSError, ValueError):
-                pass
-        os._exit(code)
+        end(code)
 
 
 def main(argv=None):

@@ -66,3 +66,16 @@ def test_selfcal_bad_inputs(runner, cli, rendered, tmp_path):
     assert res.exit_code == 2
     res = runner.invoke(cli, ["selfcal", *frames])
     assert res.exit_code == 2 and "--readings" in res.stderr
+
+
+def test_plot_without_matplotlib_is_one_clear_error(tmp_path, monkeypatch):
+    """--plot needs matplotlib (an optional extra): without it the one error line says so, not an internal error."""
+    import sys
+
+    from ptzcal.errors import InputError
+    from ptzcal.selfcal import plot_selfcal
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
+    with pytest.raises(InputError, match=r"--plot needs matplotlib.*ptzcal\[plot\]"):
+        plot_selfcal(None, tmp_path / "p.png")
+    assert not (tmp_path / "p.png").exists()
