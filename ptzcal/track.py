@@ -442,9 +442,14 @@ def open_frames(source) -> tuple[Iterator[np.ndarray], float, int | None, str]:
 def _video(path: str):
     import cv2
 
-    cap = cv2.VideoCapture(path)
-    if not cap.isOpened():
-        raise InputError("cannot read as a video (OpenCV's VideoCapture opened nothing)", source=path)
+    from .io.images import native_stderr
+
+    with native_stderr() as said:  # FFmpeg prints its own line ("moov atom not found") on fd 2
+        cap = cv2.VideoCapture(path)
+        opened = cap.isOpened()
+    if not opened:
+        detail = f": {said[0]}" if said else ""
+        raise InputError(f"cannot read as a video (OpenCV's VideoCapture opened nothing{detail})", source=path)
     fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
     count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) or None
 

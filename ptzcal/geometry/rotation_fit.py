@@ -780,9 +780,15 @@ def _K(intrinsics: Intrinsics, f, c) -> np.ndarray:
 def _chain_rotations(prepared, n_images: int, K, source) -> np.ndarray:
     """Initial R_1k for every image: nearest rotation to K^-1 H K per pair, chained from image 0."""
     Kinv = np.linalg.inv(K)
-    R = [None] * n_images
+    return chain_rotations({(p.i, p.j): nearest_rotation(Kinv @ p.homography @ K) for p in prepared}, n_images,
+                           source)
+
+
+def chain_rotations(edges: dict, n_images: int, source=None) -> np.ndarray:
+    """Rotations R_0k (n_images, 3, 3) of every image from pairwise ones, ``edges[(i, j)] = R_ij`` (camera-i rays
+    to camera-j rays), chained breadth-first from image 0; EstimationError naming the images no pair reaches."""
+    R: list = [None] * n_images
     R[0] = np.eye(3)
-    edges = {(p.i, p.j): nearest_rotation(Kinv @ p.homography @ K) for p in prepared}
     changed = True
     while changed:  # breadth-first over the (tiny) image graph
         changed = False

@@ -40,6 +40,7 @@ from .head import head_rotation
 from .rotation_fit import (
     LOSS_SCALE_PX,
     MIN_MATCHES,
+    chain_rotations,
     check_parallax,
     check_spread,
     head_angles_from_rotation,
@@ -295,22 +296,8 @@ def _initial_focals(prepared, centers, n_images: int, source) -> np.ndarray:
 
 def _initial_rotations(prepared, Ks, n_images: int, source) -> np.ndarray:
     """R_0k for every image: nearest rotation to K_j^-1 H K_i per pair, chained from image 0."""
-    R: list = [None] * n_images
-    R[0] = np.eye(3)
-    edges = {(p["i"], p["j"]): nearest_rotation(np.linalg.inv(Ks[p["j"]]) @ p["H"] @ Ks[p["i"]]) for p in prepared}
-    changed = True
-    while changed:  # breadth-first over the (tiny) image graph
-        changed = False
-        for (i, j), Rij in edges.items():
-            if R[i] is not None and R[j] is None:
-                R[j], changed = Rij @ R[i], True
-            elif R[j] is not None and R[i] is None:
-                R[i], changed = Rij.T @ R[j], True
-    missing = [k + 1 for k in range(n_images) if R[k] is None]
-    if missing:
-        raise EstimationError(f"image(s) {', '.join(map(str, missing))} share no matches with the others",
-                              source=source)
-    return np.asarray(R)
+    return chain_rotations({(p["i"], p["j"]): nearest_rotation(np.linalg.inv(Ks[p["j"]]) @ p["H"] @ Ks[p["i"]])
+                            for p in prepared}, n_images, source)
 
 
 class _Problem:
