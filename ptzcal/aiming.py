@@ -140,6 +140,19 @@ class CenterResult:
                 f"{'is' if single else 'are'} outside the head's range ({ranges})")
 
 
+def start_and_travel(head: Head, pan, tilt, units, names, pan_range_deg, tilt_range_deg, clamp, max_rate_deg,
+                     max_accel_deg):
+    """The current pose in degrees (:func:`pose_deg`) and the travel ranges (:func:`travel_deg`), after the checks
+    every aiming command shares: ``clamp`` needs a range, a slew time needs both limits."""
+    pan_deg, tilt_deg = pose_deg(head, pan, tilt, units, names)
+    pan_rng, tilt_rng = travel_deg(head, pan_range_deg, tilt_range_deg)
+    if clamp and pan_rng is None and tilt_rng is None:
+        raise InputError("clamp needs a tilt or pan range (given, or in the model file)")
+    if (max_rate_deg is None) != (max_accel_deg is None):
+        raise InputError("the slew time needs both the rate and the acceleration limits")
+    return pan_deg, tilt_deg, pan_rng, tilt_rng
+
+
 def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_range_deg=None, pan_range_deg=None,
            clamp: bool = False, max_rate_deg=None, max_accel_deg=None, trajectory_dt=None,
            names=("pan", "tilt"), pixels_source: str | None = None) -> CenterResult:
@@ -153,12 +166,8 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     about the pixels name them (their file). A head with ``standard_errors`` (from the model file) adds the
     standard errors of the target pose, ``pan_se_deg`` and ``tilt_se_deg`` (:func:`propagate_intrinsics_errors`).
     """
-    pan_deg, tilt_deg = pose_deg(head, pan, tilt, units, names)
-    pan_rng, tilt_rng = travel_deg(head, pan_range_deg, tilt_range_deg)
-    if clamp and pan_rng is None and tilt_rng is None:
-        raise InputError("clamp needs a tilt or pan range (given, or in the model file)")
-    if (max_rate_deg is None) != (max_accel_deg is None):
-        raise InputError("the slew time needs both the rate and the acceleration limits")
+    pan_deg, tilt_deg, pan_rng, tilt_rng = start_and_travel(head, pan, tilt, units, names, pan_range_deg,
+                                                            tilt_range_deg, clamp, max_rate_deg, max_accel_deg)
     if trajectory_dt is not None and (max_rate_deg is None or len(pixels) != 1):
         raise InputError("a trajectory needs the rate and acceleration limits and a single pixel")
     pan0, tilt0 = np.radians(pan_deg), np.radians(tilt_deg)

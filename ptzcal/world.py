@@ -346,7 +346,7 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
     ``field_width_m``: choose the zoom (:func:`zoom_for_field_width`, the first point's distance) instead of
     ``zoom``; a warning when the zoom table cannot reach it.
     """
-    from .aiming import CenterResult, pose_deg, travel_deg
+    from .aiming import CenterResult, start_and_travel
     from .geometry.aim import pan_in_travel
     from .geometry.kinematics import plan_move, slew_time
     from .geometry.validate import as_points
@@ -364,12 +364,8 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
         zoom = float(z[0])
         cols.update(zoom=np.full(len(X), zoom), field_width_m=rng * reached[0] / rng[0])
     head = model.head_at(zoom, extrapolate=extrapolate)
-    pan_deg, tilt_deg = pose_deg(head, pan, tilt, units, names)
-    pan_rng, tilt_rng = travel_deg(head, pan_range_deg, tilt_range_deg)
-    if clamp and pan_rng is None and tilt_rng is None:
-        raise InputError("clamp needs a tilt or pan range (given, or in the model file)")
-    if (max_rate_deg is None) != (max_accel_deg is None):
-        raise InputError("the slew time needs both the rate and the acceleration limits")
+    pan_deg, tilt_deg, pan_rng, tilt_rng = start_and_travel(head, pan, tilt, units, names, pan_range_deg,
+                                                            tilt_range_deg, clamp, max_rate_deg, max_accel_deg)
     pan0, tilt0 = np.radians(pan_deg), np.radians(tilt_deg)
     t_rng = None if tilt_rng is None else np.radians(tilt_rng)
     p_rng = None if pan_rng is None else np.radians(pan_rng)
