@@ -191,12 +191,13 @@ def test_sigterm_during_pan_of_large_images_stops_within_a_second(tmp_path):
     from ptzcal.synth.pair import render_pair
 
     rng = np.random.default_rng(4)
-    big = cv2.GaussianBlur(rng.uniform(0, 255, (1800, 2400)).astype(np.float32), (0, 0), 2.0)
+    # 3200x2400: the SIFT run takes about 5 s on an idle machine (2400x1800 finished in 3 s, before the signal)
+    big = cv2.GaussianBlur(rng.uniform(0, 255, (2400, 3200)).astype(np.float32), (0, 0), 2.0)
     big = cv2.normalize(big, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     cv2.imwrite(str(tmp_path / "a.png"), big)
-    cv2.imwrite(str(tmp_path / "b.png"), render_pair(big, np.radians(2.0), 0.0, 2400.0)[0])
+    cv2.imwrite(str(tmp_path / "b.png"), render_pair(big, np.radians(2.0), 0.0, 3200.0)[0])
     # --features sift: the full-resolution detection in the thread pool (the coarse-to-fine default is done in 2.5 s)
-    p = subprocess.Popen([*PTZCAL, "pan", "a.png", "b.png", "--focal", "2400", "--features", "sift", "-o", "out.yaml"],
+    p = subprocess.Popen([*PTZCAL, "pan", "a.png", "b.png", "--focal", "3200", "--features", "sift", "-o", "out.yaml"],
                          cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(2.5)  # start-up and reading done: detecting features
     assert p.poll() is None, p.stderr.read().decode()
