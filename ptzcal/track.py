@@ -59,6 +59,12 @@ KEYFRAME_ZOOM = 1.25
 #: corners per keyframe, and the relocalization budget (keyframes tried per lost frame)
 KEYFRAME_CORNERS = 500
 RELOCALIZE_TRIES = 3
+#: a relocalization is accepted with this many inliers at least and an inlier RMS of at most this (working px):
+#: a wrong ORB homography (another scene during a cut) leaves about MIN_INLIERS inliers at 4-5 px, a right one
+#: tenths of a pixel. The bar is lower than a tracked frame's keyframe bar (3 MIN_INLIERS): after a cut the camera
+#: may have moved to the edge of every keyframe, and a new keyframe is made at once from the relocalized frame.
+RELOCALIZE_MIN_INLIERS = 40
+RELOCALIZE_MAX_RMS_PX = 1.0
 #: frames between two looks for a better anchored keyframe (loop closure) while tracking
 LOOP_CHECK_FRAMES = 10
 #: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes per frame
@@ -269,11 +275,14 @@ class Tracker:
             for H in self._orb_homographies(kf, pts, desc):
                 B0, f0 = self._pose_from_homography(kf, H)
                 fit = self._fit(kf, gray, B0, f0, H)
-                if fit is not None and fit["inliers"] >= 3 * MIN_INLIERS:
-                    self.current = kf
-                    self.history = [(fit["B"], fit["f"])]
-                    return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"],
-                                        "relocalized", kf, fit["pts"])
+                if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS or fit["rms"] > RELOCALIZE_MAX_RMS_PX:
+                    continue
+                self.current = kf
+                self.history = []
+                if self._needs_keyframe(kf, fit):                  # at the edge of kf: track on from this frame
+                    kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["var"])
+                return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"],
+                                    "relocalized", kf, fit["pts"])
         return None
 
     def _orb_homographies(self, kf: Keyframe, pts, desc, tries: int = 3):

@@ -101,6 +101,24 @@ def test_a_cut_is_lost_and_tracking_resumes_by_relocalization(photo):
     assert [t["status"] == "lost" for t in truth] == [k in range(cut[0], cut[1] + 1) for k in range(70)]
 
 
+def test_after_a_cut_at_the_edge_of_every_keyframe_tracking_resumes_at_once(photo):
+    # panning and zooming in through a 15-frame cut with occluders: the first frame after the cut shares only about
+    # 60 trackable corners with the last keyframe (fewer than a keyframe needs). It is relocalized against it, a new
+    # keyframe is made there, and tracking goes on (it stayed lost to the end when relocalization asked for 90).
+    n, cut = 60, (25, 39)
+    u = np.linspace(0, 1, n)
+    traj = {"time_s": u * n / 30, "pan_deg": 24 * u, "tilt_deg": np.full(n, -3.0), "focal_px": F0 * 1.6 ** u}
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90, cuts=(cut,), occluded=0.2, seed=2)]
+    results = list(track(frames, focal_px=F0, start_tilt_deg=-3.0))
+    status = [r.status for r in results]
+    assert [k for k, s in enumerate(status) if s == "lost"] == list(range(cut[0], cut[1] + 1)), status
+    back = results[cut[1] + 1]
+    assert back.status == "relocalized" and back.keyframe == max(r.keyframe for r in results[:cut[0]]) + 1
+    pan, tilt, _ = _errors(results, traj)
+    err = np.maximum(np.abs(pan), np.abs(tilt))
+    assert err[cut[1] + 1] <= 0.02 and np.max(err[cut[1] + 1:]) <= 0.1, err[cut[1] + 1:]
+
+
 def test_coming_back_reuses_the_first_keyframe(photo):
     # out 25 deg and back: the return is fitted against keyframe 0 again (loop closure), not a new keyframe chain
     n = 80
