@@ -323,13 +323,14 @@ def _pairs_from_points(pts1, pts2, grays) -> list:
 
 
 def match_images(grays, names, features: str = "sift", max_features: int | None = None, fast: bool = False,
-                 ratio: float = 0.8, fell_back: list | None = None) -> list:
+                 ratio: float = 0.8, fell_back: list | None = None, threads: int = 2) -> list:
     """Matched pixels ``(i, j, pts_i, pts_j)`` of every consecutive pair, and of pairs further apart that match well.
 
     A consecutive pair with fewer than ``MIN_MATCHES`` matches is refused (EstimationError naming the images);
     a pair further apart joins only with at least ``4 MIN_MATCHES`` matches (the images may not overlap).
     ``features="lk"``: coarse-to-fine (:func:`ptzcal.matching.match_images`), SIFT for the pairs it cannot do (their
-    names are appended to ``fell_back``).
+    names are appended to ``fell_back``). ``threads``: images detected at once (1 in a fleet worker, whose
+    neighbours use the other cores).
     """
     if len(grays) < 2:
         raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
@@ -338,7 +339,7 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
         if fell_back is not None:
             fell_back.extend(fell)
         return pairs
-    feats = detect_all(grays, names, features, max_features, fast)
+    feats = detect_all(grays, names, features, max_features, fast, threads)
     n_images = len(grays)
     pairs = []
     for i in range(n_images):
@@ -372,11 +373,11 @@ def _match_coarse_to_fine(grays, names, max_features, ratio) -> tuple[list, list
 
 
 def detect_all(grays, names, features: str = "sift", max_features: int | None = None,
-               fast: bool = False) -> list[Features]:
-    """:func:`detect` on every image, two at a time: OpenCV releases the GIL, and SIFT's own threading
+               fast: bool = False, threads: int = 2) -> list[Features]:
+    """:func:`detect` on every image, ``threads`` at a time: OpenCV releases the GIL, and SIFT's own threading
     keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
     _check_detection_memory(grays, names, features, fast)
-    pool = ThreadPoolExecutor(max_workers=min(2, len(grays)))
+    pool = ThreadPoolExecutor(max_workers=max(1, min(threads, len(grays))))
     try:
         return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
     finally:  # on ^C / SIGTERM the main thread goes at once: it does not wait for the OpenCV calls to end

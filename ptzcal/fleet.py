@@ -30,7 +30,6 @@ from concurrent import futures as cf
 from dataclasses import dataclass
 
 from .errors import InputError, PtzcalError
-from .io.camera_files import load_model
 from .io.fleet_files import FleetJob, is_url
 
 MAX_ATTEMPTS = 3  # a job is run at most this many times when its worker process dies
@@ -41,49 +40,78 @@ URL_TIMEOUT_S = 60.0
 @dataclass(frozen=True)
 class CheckSettings:
     """How each job is estimated and judged: ``threshold_deg``, the drift beyond which a preset has
-    ``drifted`` (the angle between the two optical axes, degrees); ``focal_px`` for jobs without a model
-    (square pixels, principal point at the image centre); ``features`` and ``fast`` as for ``ptzcal pan`` (the
-    default here is SIFT at full resolution, the accuracy-first detector; ``lk`` is pan's faster default)."""
+    ``drifted`` (the angle between the two optical axes, degrees); ``zoom_threshold_percent``, the change of
+    focal length (per cent of the reference's) beyond which it has drifted too; ``focal_px`` for jobs without a
+    model (square pixels, principal point at the image centre); ``features`` and ``fast`` as for ``ptzcal pan``
+    (the default here is SIFT at full resolution: pan's faster ``lk`` gave standard errors too small by up to 2x
+    on some scenes, docs/fleet.md "Which features")."""
 
     threshold_deg: float = 0.1
     focal_px: float | None = None
     features: str = "sift"
     fast: bool = False
+    zoom_threshold_percent: float = 0.5
 
     def __post_init__(self):
         from .geometry.validate import as_choice, as_positive
 
         as_positive(self.threshold_deg, "threshold_deg", "degrees")
+        as_positive(self.zoom_threshold_percent, "zoom_threshold_percent", "per cent")
         if self.focal_px is not None:
             as_positive(self.focal_px, "focal_px", "pixels")
         from .features import MATCHERS
 
         as_choice(self.features, MATCHERS, "features")
+        if self.fast and self.features == "lk":
+            raise InputError("fast applies to the full-resolution detectors (sift, orb, akaze); the lk pipeline "
+                             "already detects at reduced resolution")
 
 
 # ------------------------------------------------------------------------------------------------- one job
-def check_job(job: FleetJob, settings: CheckSettings) -> dict:
+def check_job(job: FleetJob, settings: CheckSettings, threads: int = 1) -> dict:
     """The report row of one job (a mapping of :data:`ptzcal.io.fleet_files.REPORT_COLUMNS`); never raises
-    for bad data: a failure is a row with ``status: failed`` and the reason in ``message``."""
+    for bad data: a failure is a row with ``status: failed`` and the reason in ``message``.
+
+    ``threads``: images of the pair detected at once (the in-process engine uses 2; a pool or Dask worker 1, its
+    neighbours using the other cores). OpenCV runs on one thread with a fixed RANSAC seed either way: the row is
+    the same whatever the engine.
+    """
     import cv2
 
-    threads = cv2.getNumThreads()
+    cv_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # the same arithmetic in every engine (and workers do not fight over the cores)
     cv2.setRNGSeed(0)  # a reproducible RANSAC: the same manifest gives the same report on any engine
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            fit = _estimate(job, settings)
+            measured = _estimate(job, settings, threads)
         said = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
-        return _row(job, fit.as_dict(), said, settings.threshold_deg)
+        return _row(job, measured, said, settings)
     except Exception as exc:  # noqa: BLE001 - one job's failure, whatever it is, must not end the batch
         return failed_row(job, _reason(exc))
     finally:
-        cv2.setNumThreads(threads)
+        cv2.setNumThreads(cv_threads)
 
 
-def _estimate(job: FleetJob, settings: CheckSettings):
-    from .features import estimate_rotation
+@dataclass
+class _Measured:
+    """What one job measured: angles and standard errors (degrees), the zoom ratio (None: not determined, and
+    why), the inliers and their coverage of the image (fraction of its 8x8 cells), and notes for the message."""
+
+    pan_deg: float
+    tilt_deg: float
+    pan_se_deg: float
+    tilt_se_deg: float
+    zoom_ratio: float | None
+    zoom_ratio_se: float | None
+    inliers: int
+    coverage: float | None
+    notes: list
+
+
+def _estimate(job: FleetJob, settings: CheckSettings, threads: int = 1) -> _Measured:
+    from .features import load_images
+    from .geometry.rotation_fit import resolve_intrinsics
 
     intrinsics = _model_intrinsics(job) if job.model else None
     if intrinsics is None and settings.focal_px is None:
@@ -92,17 +120,70 @@ def _estimate(job: FleetJob, settings: CheckSettings):
     with tempfile.TemporaryDirectory(prefix="ptzcal-fleet-") as tmp:
         ref, cur = (_local(ref, tmp, k) for k, ref in enumerate((job.reference, job.current)))
         try:
-            return estimate_rotation(ref, cur, intrinsics=intrinsics,
-                                     focal_px=None if intrinsics is not None else settings.focal_px,
-                                     tilt1=math.radians(job.preset_tilt_deg), features=settings.features,
-                                     fast=settings.fast)
+            grays, names = load_images([ref, cur])
+            size = (grays[0].shape[1], grays[0].shape[0])
+            intrinsics, _ = resolve_intrinsics(intrinsics, None if intrinsics is not None else settings.focal_px,
+                                               size)
+            return _measure(grays, names, intrinsics, math.radians(job.preset_tilt_deg), settings, threads)
         except PtzcalError as exc:
             raise _renamed(exc, {ref: job.reference, cur: job.current}) from None
+
+
+def _measure(grays, names, intrinsics, tilt1: float, settings: CheckSettings, threads: int) -> _Measured:
+    """Matches, then the rotation with the zoom ratio free (reference focal length fixed); when the zoom did not
+    change measurably (the ratio within 3 standard errors of 1, or not determined) the angles come from the
+    fixed-focal rotation fit on the same inliers (one parameter fewer), as ``ptzcal pan`` would give them."""
+    import cv2
+
+    from .errors import DegenerateDataError, EstimationError
+    from .features import match_images
+    from .geometry.rotation_fit import fit_rotations, prepare_pairs
+    from .geometry.zoom_ratio import fit_zoom_ratio
+
+    fell_back: list[str] = []
+    pairs = match_images(grays, names, settings.features, None, settings.fast, fell_back=fell_back, threads=threads)
+    notes = ["matched by full-resolution SIFT (the coarse-to-fine step found too little)"] if fell_back else []
+    source = names[0]
+    pinhole = intrinsics.replace(distortion_model="none", distortion=())
+    cv2.setRNGSeed(0)  # the same inliers for both fits
+    prepared = prepare_pairs(pairs, intrinsics, source)[0]
+    try:
+        zoom = fit_zoom_ratio(prepared, pinhole, tilt1=tilt1, source=source)
+    except (EstimationError, DegenerateDataError) as exc:
+        zoom, why = None, f"{exc}"
+    else:
+        why = None if zoom.determined else (f"the matches determine it only to +-{zoom.ratio_se:.3g} (they cover "
+                                            f"{zoom.coverage['cells_fraction']:.0%} of the image)")
+    if zoom is not None and zoom.determined and abs(zoom.ratio - 1.0) > 3.0 * zoom.ratio_se:
+        return _from_zoom_fit(zoom, notes)
+    cv2.setRNGSeed(0)
+    fit = fit_rotations(pairs, 2, intrinsics, motion="pan-tilt", tilt1=tilt1, estimate_focal=False, source=source)
+    ok = zoom is not None and zoom.determined
+    if not ok:
+        notes.append(f"zoom ratio not determined: {why}")
+    se = fit.images[1]
+    return _Measured(fit.pan_deg, fit.tilt_deg, math.degrees(se.pan_se), math.degrees(se.tilt_se),
+                     zoom.ratio if ok else None, zoom.ratio_se if ok else None, fit.inliers,
+                     fit.coverage["cells_fraction"] if fit.coverage else None, notes)
+
+
+def _from_zoom_fit(zoom, notes: list) -> _Measured:
+    from .geometry.rotation_fit import POOR_CELLS_FRACTION, POOR_HULL_FRACTION
+
+    notes.append("the zoom changed: the angles come from the fit with the zoom ratio free")
+    cells, hull = zoom.coverage["cells_fraction"], zoom.coverage["hull_fraction"]
+    if cells < POOR_CELLS_FRACTION or hull < POOR_HULL_FRACTION:
+        notes.append(f"the inliers cover {cells:.0%} of the image's cells and {hull:.0%} of its area: the standard "
+                     "errors come from the scatter between image cells")
+    return _Measured(zoom.pan_deg, zoom.tilt_deg, math.degrees(zoom.pan_se), math.degrees(zoom.tilt_se), zoom.ratio,
+                     zoom.ratio_se, zoom.inliers, cells, notes)
 
 
 def _model_intrinsics(job: FleetJob):
     """The job's camera from its model; a model with a zoom table needs the preset's zoom (the reference
     intrinsics would be taken at any zoom without a word, and the drift scaled by the focal ratio)."""
+    from .io.camera_files import load_model
+
     model = load_model(job.model)
     if model.zoom_table and job.zoom is None:
         raise InputError(f"{job.model} has a zoom table: give the preset's zoom in the manifest's zoom column",
@@ -143,21 +224,22 @@ def _reason(exc: BaseException) -> str:
     return f"internal error ({type(exc).__name__}: {exc}): this is a bug, please report it"
 
 
-def _row(job: FleetJob, d: dict, said: list[str], threshold_deg: float) -> dict:
-    se = d.get("standard_errors") or {}
-    drift = math.hypot(d["pan_deg"], d["tilt_deg"])
-    drifted = drift > threshold_deg
-    message = [f"drift {drift:.4f} deg {'>' if drifted else '<='} threshold {threshold_deg:g} deg"]
-    return {"camera": job.camera, "preset": job.preset, "status": "drifted" if drifted else "ok",
-            "pan_deg": d["pan_deg"], "tilt_deg": d["tilt_deg"], "zoom_ratio": d.get("zoom_ratio"),
-            "pan_se_deg": se.get("pan_deg"), "tilt_se_deg": se.get("tilt_deg"), "inliers": d.get("inliers"),
-            "coverage": _coverage(d.get("coverage")), "message": "; ".join(message + said)}
-
-
-def _coverage(value):
-    if isinstance(value, dict):
-        value = value.get("fraction", value.get("cells"))
-    return float(value) if isinstance(value, (int, float)) else None
+def _row(job: FleetJob, m: _Measured, said: list[str], settings: CheckSettings) -> dict:
+    """The report row: drifted when the angle between the optical axes is beyond ``threshold_deg`` or the zoom
+    changed by more than ``zoom_threshold_percent``; the message says both judgements."""
+    drift = math.hypot(m.pan_deg, m.tilt_deg)
+    turned = drift > settings.threshold_deg
+    message = [f"drift {drift:.4f} deg {'>' if turned else '<='} threshold {settings.threshold_deg:g} deg"]
+    zoomed = False
+    if m.zoom_ratio is not None:
+        change = 100.0 * (m.zoom_ratio - 1.0)
+        zoomed = abs(change) > settings.zoom_threshold_percent
+        message.append(f"zoom {change:+.2f} % (ratio {m.zoom_ratio:.6f} +- {m.zoom_ratio_se:.2g}) "
+                       f"{'>' if zoomed else '<='} zoom threshold {settings.zoom_threshold_percent:g} %")
+    return {"camera": job.camera, "preset": job.preset, "status": "drifted" if turned or zoomed else "ok",
+            "pan_deg": m.pan_deg, "tilt_deg": m.tilt_deg, "zoom_ratio": m.zoom_ratio, "pan_se_deg": m.pan_se_deg,
+            "tilt_se_deg": m.tilt_se_deg, "inliers": m.inliers, "coverage": m.coverage,
+            "message": "; ".join(message + m.notes + said)}
 
 
 def failed_row(job: FleetJob, reason: str) -> dict:
@@ -167,13 +249,14 @@ def failed_row(job: FleetJob, reason: str) -> dict:
 
 # ------------------------------------------------------------------------------------------------- engines
 class _InProcess:
-    """Runs each job when it is submitted (the future is already done): for one job, and for debugging."""
+    """Runs each job when it is submitted (the future is already done): for one job, and for debugging. The two
+    images of a pair are detected at once (on a pool, each worker detects one after the other)."""
 
     window = 1
 
     def submit(self, job, settings):
         f = cf.Future()
-        f.set_result(check_job(job, settings))
+        f.set_result(check_job(job, settings, threads=2))
         return f
 
     def wait(self, pending):
@@ -186,14 +269,9 @@ class _InProcess:
         pass
 
 
-def _init_pool_worker():
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # ^C is the parent's: it stops the pool
-
-
 class _Pool:
-    """A local process pool (spawned workers: no OpenCV threads inherited through fork)."""
+    """A local process pool (spawned workers: no OpenCV threads inherited through fork), each worker on one thread
+    (:mod:`ptzcal.fleet_worker`)."""
 
     def __init__(self, workers: int):
         self.workers = workers
@@ -204,8 +282,10 @@ class _Pool:
     def _new(self):
         import multiprocessing
 
+        from .fleet_worker import init_pool_worker
+
         return cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_init_pool_worker)
+                                      initializer=init_pool_worker)
 
     def submit(self, job, settings):
         if self._broken:  # a worker died: every job it had in flight is run again on a new pool

@@ -104,12 +104,21 @@ def test_a_model_with_a_zoom_table_needs_the_zoom(fleet_dir, inprocess_rows, tmp
 
 def test_threshold_judges_drift():
     job = FleetJob("c", "1", "r", "c")
-    from ptzcal.fleet import _row
+    from ptzcal.fleet import _Measured, _row
 
-    d = {"pan_deg": 0.06, "tilt_deg": 0.08, "standard_errors": {"pan_deg": 0.001, "tilt_deg": 0.001}}
-    assert _row(job, d, [], 0.1)["status"] == "ok"  # hypot(0.06, 0.08) = 0.1: not beyond
-    assert _row(job, d, [], 0.0999)["status"] == "drifted"
-    assert "warning text" in _row(job, d, ["warning text"], 0.1)["message"]
+    def measured(ratio=None):
+        return _Measured(0.06, 0.08, 0.001, 0.001, ratio, None if ratio is None else 1e-5, 100, 0.9, [])
+
+    assert _row(job, measured(), [], CheckSettings(threshold_deg=0.1))["status"] == "ok"  # hypot = 0.1: not beyond
+    assert _row(job, measured(), [], CheckSettings(threshold_deg=0.0999))["status"] == "drifted"
+    assert "warning text" in _row(job, measured(), ["warning text"], CheckSettings())["message"]
+    # the zoom judged against its own threshold (per cent of the reference focal length), both ways
+    row = _row(job, measured(1.004), [], CheckSettings(threshold_deg=0.2))
+    assert row["status"] == "ok" and row["zoom_ratio"] == 1.004 and "zoom +0.40 %" in row["message"]
+    row = _row(job, measured(0.994), [], CheckSettings(threshold_deg=0.2))
+    assert row["status"] == "drifted" and "zoom -0.60 % (ratio 0.994000 +- 1e-05) > zoom threshold 0.5 %" in \
+        row["message"]
+    assert _row(job, measured(0.994), [], CheckSettings(threshold_deg=0.2, zoom_threshold_percent=1))["status"] == "ok"
 
 
 class _Dying:
@@ -221,3 +230,113 @@ def test_make_fleet_truth_and_arguments():
         make_fleet(photo, 2, broken=3)
     with pytest.raises(InputError, match="drifted_fraction"):
         make_fleet(photo, 2, drifted_fraction=1.5)
+
+
+# ------------------------------------------------------------------------------------------------ zoom ratio
+@pytest.fixture(scope="module")
+def zoomed_fleet(tmp_path_factory):
+    """4 cameras x 2 presets (320x240, f 330 px): 2 cameras drifted (0.2..2 deg), 2 others zoomed by 1..3 %."""
+    from ptzcal.io.fleet_files import write_synth_fleet
+    from ptzcal.io.images import read_image
+
+    from .fleet_helpers import PHOTO
+
+    fleet = make_fleet(read_image(PHOTO, gray=False), 4, seed=11, size=(320, 240), focal_px=330.0,
+                       drifted_fraction=0.5, zoomed_fraction=0.5)
+    paths = write_synth_fleet(tmp_path_factory.mktemp("zoomed"), fleet)
+    return read_manifest(paths["manifest"]), {(t["camera"], t["preset"]): t for t in fleet.truth()}
+
+
+def test_zoom_ratio_and_drift_found_within_tolerance_and_3_se(zoomed_fleet):
+    """Every zoom ratio within 3e-4 (0.03 % of the focal length; 1.5e-4 measured) and 3 SE of the truth, zoomed
+    or not; every drift within 0.01 deg and 3 SE, also of the zoomed cameras (their angles come from the fit with
+    the ratio free); a zoom change of 1 % or more is judged drifted against the 0.5 % zoom threshold."""
+    from ptzcal.fleet import _estimate, _row
+
+    jobs, truth = zoomed_fleet
+    settings = CheckSettings()
+    zoomed = 0
+    for job in jobs:
+        t, m = truth[job.key], _estimate(job, settings)
+        assert m.zoom_ratio is not None, (job.key, m.notes)
+        err = m.zoom_ratio - t["zoom_ratio"]
+        assert abs(err) < 3e-4 and abs(err) < 3 * m.zoom_ratio_se, (job.key, err, m.zoom_ratio_se)
+        for axis in ("pan", "tilt"):
+            e = getattr(m, f"{axis}_deg") - t[f"{axis}_deg"]
+            assert abs(e) < 0.01 and abs(e) < 3 * getattr(m, f"{axis}_se_deg"), (job.key, axis, e)
+        row = _row(job, m, [], settings)
+        if t["zoom_ratio"] != 1.0:
+            zoomed += 1
+            assert row["status"] == "drifted" and "> zoom threshold 0.5 %" in row["message"], row
+            assert "the angles come from the fit with the zoom ratio free" in row["message"]
+        else:
+            assert row["status"] == ("drifted" if t["drifted"] else "ok")
+            assert "<= zoom threshold 0.5 %" in row["message"]
+    assert zoomed == 4
+
+
+def test_the_zoom_ratio_without_a_model_and_a_wrong_focal(zoomed_fleet):
+    """No model and --focal 10 % too long: the ratio (a magnification) is still found within 3e-4."""
+    import dataclasses
+
+    from ptzcal.fleet import _estimate
+
+    jobs, truth = zoomed_fleet
+    job = next(j for j in jobs if truth[j.key]["zoom_ratio"] != 1.0)
+    m = _estimate(dataclasses.replace(job, model=None), CheckSettings(focal_px=363.0))
+    assert m.zoom_ratio == pytest.approx(truth[job.key]["zoom_ratio"], abs=3e-4)
+
+
+def test_an_undetermined_zoom_ratio_is_left_empty_with_the_reason(zoomed_fleet, monkeypatch):
+    """With the bar for a determined ratio below any standard error, the ratio cell is empty, the message says
+    why, and the angles come from the fixed-focal fit (as for a camera whose matches do not fix the zoom)."""
+    import ptzcal.geometry.zoom_ratio as zoom_ratio
+
+    jobs, truth = zoomed_fleet
+    job = next(j for j in jobs if truth[j.key]["zoom_ratio"] == 1.0)
+    monkeypatch.setattr(zoom_ratio, "MAX_RATIO_SE", 1e-12)
+    row = check_job(job, CheckSettings())
+    assert row["status"] != "failed" and row["zoom_ratio"] is None
+    assert "zoom ratio not determined: the matches determine it only to +-" in row["message"]
+    assert abs(row["pan_deg"] - truth[job.key]["pan_deg"]) < 0.01
+
+
+def test_make_fleet_zoom_truth():
+    photo = np.random.default_rng(0).integers(0, 255, (200, 260), dtype=np.uint8)
+    f = make_fleet(photo, 10, seed=4, size=(120, 90), focal_px=100.0, zoomed_fraction=0.4, max_zoom_change=0.02,
+                   presets=1)
+    ratios = np.array([t["zoom_ratio"] for t in f.truth()])
+    changed = np.abs(ratios - 1.0)
+    assert np.sum(changed > 0) == 4 and np.all((changed == 0) | ((changed >= 0.01) & (changed <= 0.02)))
+    plain = make_fleet(photo, 10, seed=4, size=(120, 90), focal_px=100.0, presets=1)
+    assert all(t["zoom_ratio"] == 1.0 for t in plain.truth())
+    with pytest.raises(InputError, match="max_zoom_change"):
+        make_fleet(photo, 2, zoomed_fraction=0.5, max_zoom_change=0.9)
+    with pytest.raises(InputError, match="zoomed_fraction"):
+        make_fleet(photo, 2, zoomed_fraction=-0.1)
+
+
+def test_pool_workers_run_their_libraries_on_one_thread():
+    """Each pool worker sets the thread variables of OpenBLAS / OpenMP / MKL to 1 (docs/fleet.md "Throughput")."""
+    from ptzcal.fleet import _Pool
+    from ptzcal.fleet_worker import THREAD_VARIABLES, worker_threads
+
+    pool = _Pool(1)
+    try:
+        got = pool._pool.submit(worker_threads).result(timeout=120)
+    finally:
+        pool.close()
+    assert got["variables"] == {name: "1" for name in THREAD_VARIABLES}
+
+
+def test_the_worker_start_module_imports_no_numeric_library():
+    """ptzcal.fleet_worker is what a spawned pool worker imports first: it must not load numpy or OpenCV (their
+    thread counts are read when they load)."""
+    import subprocess
+    import sys
+
+    code = "import sys, ptzcal.fleet_worker; print(sorted({'numpy', 'cv2', 'scipy'} & set(sys.modules)))"
+    from .fleet_helpers import ROOT
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "[]"

@@ -21,9 +21,13 @@ def fleet():
               help="Drift (degrees between the two optical axes) beyond which a preset has drifted.")
 @click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length in pixels for jobs without a model (square pixels, centred principal point).")
+@click.option("--zoom-threshold", "zoom_threshold_percent", type=FiniteFloat(minimum=0.0), default=0.5,
+              show_default=True, help="Change of the focal length (per cent of the reference's) beyond which a "
+              "preset has drifted too.")
 @click.option("--features", type=click.Choice(["lk", "sift", "orb", "akaze"]), default="sift", show_default=True,
-              help="As for ptzcal pan; SIFT at full resolution by default here (lk: pan's faster coarse-to-fine).")
-@click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px.")
+              help="As for ptzcal pan; SIFT at full resolution by default here, whose standard errors held on every "
+              "scene measured (lk, pan's default, is 2 to 5 times faster: docs/fleet.md).")
+@click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (with sift, orb or akaze).")
 @click.option("--engine", type=click.Choice(["auto", "inprocess", "pool", "dask"]), default="auto",
               show_default=True,
               help="auto: dask with --scheduler, in-process for one job, else a local process pool.")
@@ -34,8 +38,8 @@ def fleet():
 @click.option("--resume", is_flag=True, help="Continue an existing report: skip the jobs already in it.")
 @options.progress
 @options.fmt()
-def check(manifest, output, threshold_deg, focal_px, features, fast, engine, workers, scheduler, resume, progress,
-          fmt):
+def check(manifest, output, threshold_deg, zoom_threshold_percent, focal_px, features, fast, engine, workers,
+          scheduler, resume, progress, fmt):
     """Compare each preset's current frame with its reference (MANIFEST: CSV or YAML of jobs).
 
     Each job's row (status ok, drifted or failed with the reason) is appended to the report as soon as it
@@ -49,8 +53,12 @@ def check(manifest, output, threshold_deg, focal_px, features, fast, engine, wor
         raise click.UsageError(f"--scheduler goes with --engine dask, not {engine}")
     jobs = read_manifest(manifest)
     _check_focal_is_used(focal_px, jobs, manifest)
-    settings = CheckSettings(threshold_deg=threshold_deg, focal_px=focal_px, features=features, fast=fast)
-    done = _done_keys(output, jobs, read_report, threshold_deg) if resume else set()
+    if fast and features == "lk":
+        raise click.UsageError("--fast goes with --features sift, orb or akaze (lk already detects at reduced "
+                               "resolution)")
+    settings = CheckSettings(threshold_deg=threshold_deg, focal_px=focal_px, features=features, fast=fast,
+                             zoom_threshold_percent=zoom_threshold_percent)
+    done = _done_keys(output, jobs, read_report, settings) if resume else set()
     todo = sum(j.key not in done for j in jobs)
     with ReportWriter(output, resume=resume) as writer, options.progress_bar(todo, "checking", progress) as bar:
         counts = check_fleet(jobs, settings, writer=writer, skip=done, engine=engine, workers=workers,
@@ -74,7 +82,7 @@ def _check_focal_is_used(focal_px, jobs, manifest) -> None:
                          "length is used: remove --focal", source=manifest)
 
 
-def _done_keys(output, jobs, read_report, threshold_deg) -> set:
+def _done_keys(output, jobs, read_report, settings) -> set:
     import os
 
     if not os.path.exists(output):
@@ -83,7 +91,7 @@ def _done_keys(output, jobs, read_report, threshold_deg) -> set:
 
     known = {j.key for j in jobs}
     rows = read_report(output)
-    check_report_threshold(rows, threshold_deg, output)
+    check_report_threshold(rows, settings.threshold_deg, output, settings.zoom_threshold_percent)
     done = {(r["camera"], r["preset"]) for r in rows}
     stray = done - known
     if stray:

@@ -252,18 +252,26 @@ def read_report(path) -> list[dict]:
     return [_report_row(r, source, k + 2) for k, r in enumerate(rows[1:]) if r]
 
 
-_THRESHOLD_IN_MESSAGE = re.compile(r"\bthreshold (\S+) deg\b")
+_THRESHOLD_IN_MESSAGE = re.compile(r"(?<!zoom )\bthreshold (\S+) deg\b")
+_ZOOM_THRESHOLD_IN_MESSAGE = re.compile(r"\bzoom threshold (\S+) %")
 
 
-def check_report_threshold(rows: list[dict], threshold_deg: float, source: str) -> None:
+def check_report_threshold(rows: list[dict], threshold_deg: float, source: str,
+                           zoom_threshold_percent: float | None = None) -> None:
     """Refuse to resume a report whose ok/drifted rows were judged with another threshold (their message says
-    ``drift X deg <= threshold T deg``): the report would mix two thresholds without a word."""
-    want = f"{threshold_deg:g}"
+    ``drift X deg <= threshold T deg`` and ``... <= zoom threshold Z %``): the report would mix two thresholds
+    without a word."""
+    checks = [(_THRESHOLD_IN_MESSAGE, f"{threshold_deg:g}", "--threshold")]
+    if zoom_threshold_percent is not None:
+        checks.append((_ZOOM_THRESHOLD_IN_MESSAGE, f"{zoom_threshold_percent:g}", "--zoom-threshold"))
     for k, row in enumerate(rows):
-        m = _THRESHOLD_IN_MESSAGE.search(row.get("message") or "")
-        if row["status"] != "failed" and m and m.group(1) != want:
-            raise InputError(f"its rows were judged with --threshold {m.group(1)}, this run has --threshold {want}: "
-                             "resume with the same threshold (or start a new report)", source=source, line=k + 2)
+        if row["status"] == "failed":
+            continue
+        for pattern, want, option in checks:
+            m = pattern.search(row.get("message") or "")
+            if m and m.group(1) != want:
+                raise InputError(f"its rows were judged with {option} {m.group(1)}, this run has {option} {want}: "
+                                 "resume with the same threshold (or start a new report)", source=source, line=k + 2)
 
 
 def _report_row(cells: list[str], source: str, line: int) -> dict:

@@ -68,6 +68,81 @@ def test_synth_fleet_writes_manifest_truth_and_frames(runner, tmp_path):
     assert present == 6 - sum(t["broken"] == "missing" for t in truth)
 
 
+def test_the_report_has_zoom_ratio_and_coverage(fleet):
+    """Every measured row has its zoom ratio (this fleet did not zoom: within 3e-4 of 1) and its inliers' coverage
+    of the image (fraction of the 8x8 cells); failed rows leave both empty."""
+    _, _, rows = fleet
+    for key, r in rows.items():
+        if r["status"] == "failed":
+            assert r["zoom_ratio"] == r["coverage"] == "", key
+            continue
+        assert abs(float(r["zoom_ratio"]) - 1.0) < 3e-4, (key, r["zoom_ratio"])
+        assert 0.5 <= float(r["coverage"]) <= 1.0, (key, r["coverage"])
+        assert "zoom threshold 0.5 %" in r["message"]
+
+
+def _blanked(src: Path, dst: Path, keep_from: float) -> str:
+    """A copy of a frame whose columns left of ``keep_from`` (a fraction of the width) are flat grey."""
+    import cv2
+
+    img = cv2.imread(str(src), cv2.IMREAD_UNCHANGED)
+    img[:, : int(keep_from * img.shape[1])] = 128
+    cv2.imwrite(str(dst), img)
+    return str(dst)
+
+
+def test_matches_on_part_of_the_image_report_a_lower_coverage(fleet, runner, tmp_path):
+    """The same pair, and the same pair with the left 60 % of both frames featureless: the coverage column drops
+    from most of the image to at most the 4 of 8 cell columns that keep texture."""
+    d, paths, rows = fleet
+    jobs = read_csv(paths["manifest"])
+    job = next(j for j in jobs if rows[(j["camera"], j["preset"])]["status"] != "failed")
+    part = [_blanked(d / job[k], tmp_path / f"part_{k}.png", 0.6) for k in ("reference", "current")]
+    model = str(d / job["model"])
+    lines = ["camera,preset,reference,current,model,preset_tilt_deg",
+             f"full,1,{d / job['reference']},{d / job['current']},{model},{job['preset_tilt_deg']}",
+             f"part,1,{part[0]},{part[1]},{model},{job['preset_tilt_deg']}"]
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "report.csv"
+    r = runner.invoke(cli, ["fleet", "check", str(manifest), "-o", str(out), "--engine", "inprocess"])
+    assert r.exit_code == 0, r.output
+    got = {row["camera"]: row for row in read_csv(out)}
+    assert got["part"]["status"] != "failed", got["part"]["message"]
+    full, part_cover = float(got["full"]["coverage"]), float(got["part"]["coverage"])
+    assert full >= 0.75 and part_cover <= 0.5, (full, part_cover)
+
+
+def test_a_zoomed_synthetic_fleet_end_to_end(runner, tmp_path):
+    """synth fleet --zoomed writes the true zoom ratio; check finds every ratio within 3e-4 of it and judges the
+    zoomed presets drifted; --resume with another --zoom-threshold is refused."""
+    out = tmp_path / "f"
+    r = runner.invoke(cli, ["synth", "fleet", "3", "--photo", str(PHOTO), "-o", str(out), "--size", "320x240",
+                            "--focal", "330", "--zoomed", "0.67", "--drifted", "0", "--seed", "2"])
+    assert r.exit_code == 0, r.output
+    truth = by_key(read_csv(out / "truth.csv"))
+    assert sum(float(t["zoom_ratio"]) != 1.0 for t in truth.values()) == 4
+    report = tmp_path / "report.csv"
+    r = runner.invoke(cli, ["fleet", "check", str(out / "manifest.csv"), "-o", str(report), "--engine", "inprocess"])
+    assert r.exit_code == 0, r.output
+    rows = by_key(read_csv(report))
+    assert rows.keys() == truth.keys()
+    for key, t in truth.items():
+        ratio = float(t["zoom_ratio"])
+        assert abs(float(rows[key]["zoom_ratio"]) - ratio) < 3e-4, (key, rows[key])
+        assert rows[key]["status"] == ("drifted" if ratio != 1.0 else "ok"), rows[key]
+    r = runner.invoke(cli, ["fleet", "check", str(out / "manifest.csv"), "-o", str(report), "--resume",
+                            "--zoom-threshold", "2"])
+    assert r.exit_code == 1 and "--zoom-threshold 0.5" in r.stderr and "--zoom-threshold 2" in r.stderr
+
+
+def test_fast_with_lk_is_a_usage_error(fleet, runner, tmp_path):
+    _, paths, _ = fleet
+    r = runner.invoke(cli, ["fleet", "check", paths["manifest"], "-o", str(tmp_path / "r.csv"), "--features", "lk",
+                            "--fast"])
+    assert r.exit_code == 2 and "--fast" in r.stderr and not (tmp_path / "r.csv").exists()
+
+
 def test_an_existing_report_is_refused_and_kept(fleet, runner):
     d, paths, _ = fleet
     before = (d / "report.csv").read_bytes()
