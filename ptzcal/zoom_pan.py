@@ -25,12 +25,18 @@ import os
 
 import numpy as np
 
-from .errors import EstimationError, InputError, PtzcalError
+from .errors import EstimationError, InputError, PtzcalError, PtzcalWarning
 from .geometry.camera import Intrinsics
 from .geometry.rotation_fit import MIN_MATCHES
 from .geometry.validate import as_choice, as_image_size
 from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, undistort_to_pinhole
 
+#: RMS (px) of the smooth systematic error field assumed in Lucas-Kanade correspondences of a zoomed pair (the
+#: floor of the standard errors, :func:`ptzcal.geometry.rotation_fit.systematic_covariance`), calibrated by Monte
+#: Carlo on the rendered real photographs of benchmarks/bench_zoom_pair.py: with 0.001 px the focal lengths' scatter
+#: at 10x was 1.34 times their standard errors (30 trials); with it 1.1-1.2 at 10x and 0.6-0.9 at 1x-2x
+#: (docs/pan.md)
+LK_SYSTEMATIC_PX = 0.002
 #: a single-focal failure is blamed on the zoom when the two focal lengths differ by more than this fraction
 ZOOM_HINT_MIN_RATIO = 0.01
 
@@ -111,37 +117,125 @@ def match_all(grays, names, features="sift", max_features=None, fast=False, rati
     return pairs
 
 
+def pinhole_image(gray: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
+    """``gray`` resampled (``cv2.remap``, bicubic) to the ideal pinhole image of the same K: the pixel ``x`` of the
+    result shows what :func:`ptzcal.geometry.zoom_pair.undistort_to_pinhole` maps to ``x``. The image itself when
+    the intrinsics carry no distortion."""
+    if not any(c != 0 for c in intrinsics.distortion):
+        return gray
+    import cv2
+
+    h, w = gray.shape[:2]
+    mx, my = cv2.initUndistortRectifyMap(intrinsics.K, np.asarray(intrinsics.distortion, dtype=np.float64), None,
+                                         intrinsics.K, (w, h), cv2.CV_32FC1)
+    return cv2.remap(gray, mx, my, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)
+
+
+def refine_pair(gray_i: np.ndarray, gray_j: np.ndarray, ideal_i, ideal_j, center_i, center_j, source=None):
+    """Lucas-Kanade correspondences of a pair whose zoom differs, predicted by the homography of its detector matches.
+
+    ``gray_i``, ``gray_j``: pinhole images (:func:`pinhole_image`); ``ideal_i``, ``ideal_j`` (N, 2): their
+    detector matches in ideal pixels; ``center_i``, ``center_j``: principal points. The homography and the parallax
+    check (the camera moved) come from the detector matches
+    (:func:`ptzcal.geometry.zoom_pair.zoom_homography`); then the corners of the zoomed-in image are tracked
+    into the zoomed-out one warped onto it by that homography (:func:`ptzcal.matching.refine_correspondences`:
+    the warp absorbs the zoom, the rotation and the perspective, and it enlarges the zoomed-out image, so nothing
+    is aliased; every corner of the zoomed-in image lies in the other). Returns ``(pts_i, pts_j, noise)`` with
+    ``noise`` the variance shares (0 for the image whose corners are exact whole pixels), or None when fewer than
+    ``ptzcal.matching.MIN_FINE_MATCHES`` corners are tracked.
+    """
+    from .geometry.zoom_pair import magnification, zoom_homography
+    from .matching import MIN_FINE_MATCHES, refine_correspondences
+
+    H, _ = zoom_homography(ideal_i, ideal_j, center_i, center_j, source)
+    if magnification(H, center_i) > 1.0:            # image j is the zoomed-in one: its corners
+        xj, xi, _, _ = refine_correspondences(gray_j, gray_i, np.linalg.inv(H))
+        noise = (1.0, 0.0)
+    else:
+        xi, xj, _, _ = refine_correspondences(gray_i, gray_j, H)
+        noise = (0.0, 1.0)
+    if len(xi) < MIN_FINE_MATCHES:
+        return None
+    return xi, xj, noise
+
+
+def _refine_all(grays, cams, ideal, names):
+    """:func:`refine_pair` for every pair (detector matches kept, equal noise, where it tracks too few corners):
+    ``(pairs, noise, features)`` with ``features`` ``lk`` or ``lk (SIFT for ...)``."""
+    pinhole = [pinhole_image(g, k) for g, k in zip(grays, cams, strict=True)]
+    pairs, noise, kept = [], [], []
+    for i, j, p1, p2 in ideal:
+        where = names[0] if len(grays) == 2 else f"{names[i]} and {names[j]}"
+        fine = refine_pair(pinhole[i], pinhole[j], p1, p2, (cams[i].ox, cams[i].oy), (cams[j].ox, cams[j].oy),
+                           where)
+        if fine is None:
+            pairs.append((i, j, p1, p2))
+            noise.append((1.0, 1.0))
+            kept.append(where)
+        else:
+            pairs.append((i, j, fine[0], fine[1]))
+            noise.append(fine[2])
+    return pairs, noise, "lk" if not kept else f"lk (detector matches for {'; '.join(kept)})"
+
+
 def estimate_zoom_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | None = None, model=None,
                            zooms=None, zoom_changed: bool = True, motion: str = "pan-tilt", tilt1: float = 0.0,
-                           features: str = "sift", fast: bool = False, max_features: int | None = None,
+                           features: str | None = None, fast: bool = False, max_features: int | None = None,
                            ratio: float = 0.8, image_size=None, extrapolate: bool = False) -> ZoomRotationFit:
     """Rotation of a turning, zooming camera between two or more images, with a focal length per image.
 
     ``images``: paths or arrays; or matched pixels ``pts1``, ``pts2`` (N, 2) of one pair with ``image_size``.
     Intrinsics per image: see :func:`per_image_intrinsics` (``model`` + ``zooms``, or ``intrinsics``, or
     neither). ``motion``: ``pan`` / ``pan-tilt`` / ``full``; ``tilt1``: absolute tilt of the first image
-    (radians). Returns a :class:`ptzcal.geometry.zoom_pair.ZoomRotationFit` (``fit.focals_px``,
-    ``fit.pan_deg`` positive when the camera turned right).
+    (radians). ``features``: ``lk`` (the default; ``sift`` with ``fast``): SIFT matches for each pair's
+    homography and parallax check, then Lucas-Kanade at full resolution (:func:`refine_pair`); ``sift``, ``orb``,
+    ``akaze``: the detector's matches. Returns a :class:`ptzcal.geometry.zoom_pair.ZoomRotationFit`
+    (``fit.focals_px``, ``fit.pan_deg`` positive when the camera turned right, ``fit.features``).
     """
+    from .features import FEATURES, _resolve_features
+
     as_choice(motion, MOTIONS, "motion")
+    features = _resolve_features(features, fast)
+    as_choice(features, ("lk", *FEATURES), "features")
     if pts1 is not None or pts2 is not None:
         if pts1 is None or pts2 is None or images:
             raise InputError("give matched points pts1 and pts2 of one pair (and no images), or images")
         if image_size is None:
             raise InputError("image_size (width, height) is needed for matched points without images")
-        pairs, n_images, names = [(0, 1, pts1, pts2)], 2, []
+        pairs, n_images, names, grays = [(0, 1, pts1, pts2)], 2, [], None
     else:
         if len(images) < 2:
             raise InputError(f"need at least two images (or pts1 and pts2), got {len(images)}")
         grays, names = _load(images)
         image_size = (grays[0].shape[1], grays[0].shape[0])
-        pairs, n_images = match_all(grays, names, features, max_features, fast, ratio), len(grays)
+        detector = "sift" if features == "lk" else features
+        pairs, n_images = match_all(grays, names, detector, max_features, fast, ratio), len(grays)
     cams, known = per_image_intrinsics(n_images, image_size, intrinsics, model, zooms, zoom_changed, extrapolate)
     ideal = [(i, j, undistort_to_pinhole(cams[i], p1), undistort_to_pinhole(cams[j], p2)) for i, j, p1, p2 in pairs]
+    noise, how = None, "matches" if grays is None else features
+    if grays is not None and features == "lk":
+        ideal, noise, how = _refine_all(grays, cams, ideal, names)
     centers = np.array([[k.ox, k.oy] for k in cams])
     source = names[0] if n_images == 2 and names else None
-    return fit_zoom_rotations(ideal, n_images, centers, model=motion, tilt1=tilt1,
-                              focals_px=[k.fx for k in cams] if known else None, source=source)
+    try:
+        fit = fit_zoom_rotations(ideal, n_images, centers, model=motion, tilt1=tilt1,
+                                 focals_px=[k.fx for k in cams] if known else None, noise=noise,
+                                 systematic_px=LK_SYSTEMATIC_PX if noise is not None else 0.0, source=source)
+    except EstimationError as exc:
+        _add_distortion_hint(exc, cams)
+        raise
+    fit.features = how
+    return fit
+
+
+def _add_distortion_hint(exc: EstimationError, cams) -> None:
+    """A refusal as "the camera moved" of images taken as free of distortion: name the lens as a possible cause."""
+    if "the camera moved" not in exc.reason or any(any(c != 0 for c in k.distortion) for k in cams):
+        return
+    exc.reason = (f"{exc.reason}; or the lens distorts (no distortion was given, so the images were taken as "
+                  "pinhole images): give a model file with the distortion and the zoom readings (--intrinsics MODEL "
+                  "--zoom Z1,Z2 --zoom-changed), or undistorted images")
+    exc.args = (str(exc),)
 
 
 def zoom_hint(pts1, pts2, image_size) -> str | None:
@@ -151,8 +245,12 @@ def zoom_hint(pts1, pts2, image_size) -> str | None:
     its own pure-rotation check and give focal lengths that differ by more than ``ZOOM_HINT_MIN_RATIO`` and
     3 standard errors.
     """
+    import warnings
+
     try:
-        fit = estimate_zoom_rotation(pts1=pts1, pts2=pts2, image_size=image_size, motion="full")
+        with warnings.catch_warnings():  # a hint inside another refusal: its own warnings do not apply
+            warnings.simplefilter("ignore", PtzcalWarning)
+            fit = estimate_zoom_rotation(pts1=pts1, pts2=pts2, image_size=image_size, motion="full")
     except PtzcalError:
         return None
     (a, b) = fit.images[:2]

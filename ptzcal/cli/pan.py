@@ -168,8 +168,7 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
     """``pan --zoom-changed`` / ``pan --zoom Z1,Z2,...``: a focal length per image (ptzcal.zoom_pan)."""
     from ..zoom_pan import estimate_zoom_rotation
 
-    # the coarse-to-fine lk pipeline assumes one focal length: a zoom change is matched with a detector
-    features = features if features in ("sift", "orb", "akaze") else "sift"
+    # lk (the default): SIFT for each pair's homography, then Lucas-Kanade on the warped pair (ptzcal.zoom_pan)
     n = 2 if matches_file else len(images)
     if focal_px is not None:
         raise click.UsageError("--focal gives one focal length for every image: it contradicts --zoom-changed and "

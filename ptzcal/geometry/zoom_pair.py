@@ -30,21 +30,29 @@ Example
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DegenerateDataError, EstimationError, InputError
+from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
 from .head import head_rotation
+from .homography import COVERAGE_GRID
 from .rotation_fit import (
+    _NPAR,
     LOSS_SCALE_PX,
     MIN_MATCHES,
+    MOTIONS,
+    ImageRotation,
+    _angles_from_params,
     chain_rotations,
     check_parallax,
     check_spread,
+    cluster_robust_covariance,
     head_angles_from_rotation,
     robust_homography,
+    systematic_covariance,
     transfer,
 )
 from .rotations import nearest_rotation
@@ -52,6 +60,11 @@ from .validate import as_choice, as_finite, as_points
 
 #: a focal length whose standard error exceeds this fraction of it is not determined by the data
 MAX_FOCAL_RELATIVE_SE = 0.25
+#: a fit whose RMS exceeds FACTOR * rms_h + SLACK px (a free homography's rms_h) but passes the pure-rotation check
+#: warns: the model misses something the matches resolve (with Lucas-Kanade matches, a principal point 5 px off)
+MISFIT_FACTOR, MISFIT_SLACK_PX = 1.5, 0.05
+#: beyond this relative standard error an estimated focal length comes with a warning (the zoom ratio is firmer)
+FOCAL_WARN_RELATIVE_SE = 0.001
 #: a pure rotation may not fit much worse than a free homography: rms <= FACTOR * rms_h + SLACK px
 PURE_ROTATION_FACTOR, PURE_ROTATION_SLACK_PX = 1.5, 1.0
 
@@ -104,20 +117,15 @@ def undistort_to_pinhole(intrinsics: Intrinsics, pts) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------ result
-@dataclass
-class ZoomImage:
-    """One image of a zoom-aware fit: pose relative to image 0 (radians), focal length (px), standard errors."""
+@dataclass(kw_only=True)
+class ZoomImage(ImageRotation):
+    """One image of a zoom-aware fit: an :class:`ImageRotation` (pose relative to the first image, radians, and
+    standard errors) with its focal length ``focal_px`` and standard error ``focal_se`` (px)."""
 
-    index: int
-    pan: float
-    tilt: float
-    roll: float
     focal_px: float
-    R_0k: np.ndarray
-    pan_se: float | None = None
-    tilt_se: float | None = None
-    roll_se: float | None = None
     focal_se: float | None = None
+    focal_ratio: float = 1.0
+    focal_ratio_se: float | None = None
 
 
 @dataclass
@@ -141,6 +149,7 @@ class ZoomRotationFit:
     covariance: np.ndarray | None = field(default=None, repr=False)
     pairs: list = field(default_factory=list, repr=False)
     residuals: list = field(default_factory=list, repr=False)
+    features: str | None = None
 
     @property
     def pan_deg(self) -> float:
@@ -168,6 +177,10 @@ class ZoomRotationFit:
             row = {"image": im.index + 1, "focal_px": im.focal_px}
             if self.focal_estimated:
                 row["focal_px_se"] = im.focal_se
+            if im.index > 0:
+                row["focal_ratio"] = im.focal_ratio
+                if self.focal_estimated:
+                    row["focal_ratio_se"] = im.focal_ratio_se
             row["principal_point"] = [float(c) for c in self.centers[im.index]]
             if im.index > 0:
                 row.update(_angles(im, self.model))
@@ -175,6 +188,8 @@ class ZoomRotationFit:
         out.update(model=self.model, zoom_changed=True, focal_estimated=self.focal_estimated,
                    first_tilt_deg=float(np.degrees(self.tilt1)), matches=self.matches, inliers=self.inliers,
                    rms_px=self.rms_px, homography_rms_px=self.homography_rms_px, pure_rotation=True, images=rows)
+        if self.features is not None:
+            out["features"] = self.features
         return out
 
 
@@ -191,60 +206,61 @@ def _angles(im: ZoomImage, model: str) -> dict:
 
 
 # ------------------------------------------------------------------------------------ the fit
-#: the motions of ``ptzcal pan`` (degrees of freedom per image after the first: pan; pan, tilt; pan, tilt, roll)
-MOTIONS = ("pan", "pan-tilt", "full")
-_NPAR = {"pan": 1, "pan-tilt": 2, "full": 3}
-
-
-def _angles_from_params(theta: np.ndarray, model: str, tilt1: float, n_images: int):
-    """Absolute (ψ, τ, ρ) per image (n_images,) from the per-image parameters (n - 1, k) of ``model``."""
-    t = np.asarray(theta, dtype=np.float64).reshape(n_images - 1, _NPAR[model])
-    zero = np.zeros(1)
-    psi = np.concatenate([zero, t[:, 0]])
-    dtau = np.concatenate([zero, t[:, 1]]) if t.shape[1] > 1 else np.zeros(n_images)
-    rho = np.concatenate([zero, t[:, 2]]) if t.shape[1] > 2 else np.zeros(n_images)
-    return psi, tilt1 + dtau, rho
-
-
 def _bases(psi, tau, rho) -> np.ndarray:
     """Camera-to-base rotations ``Ry(ψ) Rx(τ) Rz(ρ)`` (n, 3, 3)."""
     return head_rotation(psi, tau, 0.0, rho)
 
 
-def _prepare_pairs(pairs, centers, source) -> list[dict]:
-    """Robust homography (MAGSAC), spread and parallax checks per pair; the inlier mask and the free fit."""
+def _prepare_pairs(pairs, centers, source, noise=None) -> list[dict]:
+    """Robust homography (MAGSAC), spread and parallax checks per pair; the inlier mask, the free fit and the
+    pair's noise shares ``(w_i, w_j)`` (:func:`fit_zoom_rotations`)."""
     prepared = []
-    for i, j, p1, p2 in pairs:
+    noise = [(1.0, 1.0)] * len(pairs) if noise is None else list(noise)
+    if len(noise) != len(pairs) or any(len(w) != 2 or min(w) < 0 or max(w) <= 0 for w in noise):
+        raise InputError(f"noise must give two variance shares >= 0 (not both 0) per pair, got {noise!r}")
+    for (i, j, p1, p2), w in zip(pairs, noise, strict=True):
         p1, p2 = as_points(p1, 2, f"image {i + 1} points", 0), as_points(p2, 2, f"image {j + 1} points", 0)
         check_spread(p1, i + 1, source)
         check_spread(p2, j + 1, source)
-        H, mask = _zoom_homography(p1, p2, centers[i], centers[j], source)
+        H, mask = zoom_homography(p1, p2, centers[i], centers[j], source)
         fwd = transfer(H, p1[mask]) - p2[mask]
         bwd = transfer(np.linalg.inv(H), p2[mask]) - p1[mask]
         prepared.append({"i": i, "j": j, "pts1": p1, "pts2": p2, "mask": mask, "H": H,
-                         "sq_h": float(np.sum(fwd ** 2) + np.sum(bwd ** 2)), "n": int(mask.sum())})
+                         "sq_h": float((w[1] > 0) * np.sum(fwd ** 2) + (w[0] > 0) * np.sum(bwd ** 2)),
+                         "halves": int(mask.sum()) * ((w[1] > 0) + (w[0] > 0)), "n": int(mask.sum()),
+                         "noise": (float(w[0]), float(w[1]))})
     return prepared
 
 
-def _zoom_homography(p1, p2, c1, c2, source):
-    """MAGSAC homography (image 1 to image 2) and inliers, with the threshold applied in the zoomed-out image.
+def magnification(H, center) -> float:
+    """``|det|`` of the Jacobian of the homography ``H`` at the pixel ``center`` (2,): above 1 when H's target image
+    is the zoomed-in one (areas grow by this factor from image 1 to image 2)."""
+    x = np.array([center[0], center[1], 1.0])
+    p = H @ x
+    jac = (H[:2, :2] - np.outer(p[:2] / p[2], H[2, :2])) / p[2]
+    return float(abs(np.linalg.det(jac)))
+
+
+def zoom_homography(p1, p2, c1, c2, source=None):
+    """MAGSAC homography (image 1 to image 2) and inliers, with the threshold applied in the zoomed-out image,
+    and the parallax check (the camera moved) in the same direction; ``c1``, ``c2`` the principal points.
 
     A robust threshold in pixels of the zoomed-in image would cut the tails of the noise (the transfer magnifies
     image 1's noise by the zoom ratio) and bias the residuals and standard errors: when image 2 is magnified
-    relative to image 1 (``|det|`` of H's Jacobian at the principal point above 1), the homography is found from
-    image 2 to image 1 and inverted. The parallax check runs in the same direction.
+    relative to image 1 (:func:`magnification` above 1), the homography is found from image 2 to image 1 and
+    inverted.
     """
     H, mask, _ = robust_homography(p1, p2, c1, source=source)
-    x = np.array([c1[0], c1[1], 1.0])
-    p = H @ x
-    jac = (H[:2, :2] - np.outer(p[:2] / p[2], H[2, :2])) / p[2]
-    if abs(np.linalg.det(jac)) <= 1.0:
+    if magnification(H, c1) <= 1.0:
         check_parallax(p1, p2, H, mask, c1, source=source)
         return H, mask
     Hb, mask, _ = robust_homography(p2, p1, c2, source=source)
     check_parallax(p2, p1, Hb, mask, c2, source=source)
     H = np.linalg.inv(Hb)
     return H / np.cbrt(np.linalg.det(H)), mask
+
+
+_zoom_homography = zoom_homography  # the name ptzcal.selfcal imports
 
 
 def focals_by_search(H, center_i, center_j, scale_px: float, n: int = 81) -> tuple[float, float]:
@@ -312,6 +328,13 @@ class _Problem:
         counts = [p["n"] for p in prepared]
         self.pi = np.repeat([p["i"] for p in prepared], counts)
         self.pj = np.repeat([p["j"] for p in prepared], counts)
+        self.noise = np.repeat([p["noise"] for p in prepared], counts, axis=0)    # (N, 2) variance shares
+        self.pair = np.repeat(np.arange(len(prepared)), counts)
+        # the residuals used per match (x, y forward in image j, then backward in image i): when one image's
+        # points are exact, the residual in that image only repeats the other's error (-D e): dropped
+        self.rows = np.ones((len(self.X1), 4))
+        self.rows[self.noise[:, 0] == 0, 2:] = 0.0
+        self.rows[self.noise[:, 1] == 0, :2] = 0.0
         self.n_rot = _NPAR[model] * (n_images - 1)
 
     def Ks(self, x) -> np.ndarray:
@@ -335,19 +358,27 @@ class _Problem:
         Hji = H[self.pi[sel], self.pj[sel]]
         fwd = transfer(Hij, self.X1[sel]) - self.X2[sel]
         bwd = transfer(Hji, self.X2[sel]) - self.X1[sel]
-        return np.concatenate([fwd, bwd], axis=1).ravel()
+        return (np.concatenate([fwd, bwd], axis=1) * self.rows[sel]).ravel()
 
 
 def fit_zoom_rotations(pairs, n_images: int, centers, *, model: str = "pan-tilt", tilt1: float = 0.0,
-                       focals_px=None, source: str | None = None) -> ZoomRotationFit:
+                       focals_px=None, noise=None, systematic_px: float = 0.0,
+                       source: str | None = None) -> ZoomRotationFit:
     """Rotations and a focal length per image from matched ideal pixels of a turning, zooming camera.
 
     ``pairs``: list of ``(i, j, pts_i, pts_j)`` with ``0 <= i < j < n_images`` and pixels (N, 2) already free of
     distortion (:func:`undistort_to_pinhole`); ``centers`` (n_images, 2): the principal point of every image;
     ``model``: ``pan`` / ``pan-tilt`` / ``full`` (angles relative to image 0, whose absolute tilt is ``tilt1``,
     radians); ``focals_px`` (n_images,): known focal lengths (then only the rotations are fitted), or None to
-    estimate them. Returns a :class:`ZoomRotationFit`. EstimationError when the rotation model does not explain
-    the matches (the camera moved), DegenerateDataError when the focal lengths are not determined.
+    estimate them; ``noise``: per pair the shares ``(w_i, w_j)`` of the pixel noise variance in image i and in
+    image j (default ``(1, 1)``: detector matches, equal noise in both; ``(0, 1)``: image i's points are exact,
+    as the corners Lucas-Kanade tracks from image i, and the whole error lies in image j), used by the standard
+    errors (the residual in an exact image is dropped: the fit is then one-sided, maximum likelihood);
+    ``systematic_px``: RMS of a smooth systematic error field in each image of each pair, a floor of the standard
+    errors that does not average down with more matches (0: none). Returns a :class:`ZoomRotationFit`.
+    EstimationError when the rotation model does not explain the matches (the camera moved), DegenerateDataError
+    when the focal lengths are not determined; a PtzcalWarning when an estimated focal length's standard error
+    exceeds ``FOCAL_WARN_RELATIVE_SE`` (the ratios ``focal_ratio`` are then the firmer result).
     """
     as_choice(model, MOTIONS, "model")
     centers = as_finite(centers, "principal points")
@@ -358,9 +389,10 @@ def fit_zoom_rotations(pairs, n_images: int, centers, *, model: str = "pan-tilt"
         known = as_finite(focals_px, "focal lengths").ravel()
         if known.shape != (n_images,) or not np.all(known > 0):
             raise InputError(f"focal lengths must be {n_images} positive numbers (px), got {focals_px!r}")
-    prepared = _prepare_pairs(pairs, centers, source)
+    prepared = _prepare_pairs(pairs, centers, source, noise)
     f0 = known if known is not None else _initial_focals(prepared, centers, n_images, source)
     prob = _Problem(prepared, centers, model, float(tilt1), n_images, known)
+    prob.systematic_px = float(systematic_px)
     K0 = prob.Ks(np.concatenate([np.zeros(prob.n_rot), f0]))
     R0 = _initial_rotations(prepared, K0, n_images, source)
     theta0 = np.array([head_angles_from_rotation(R, float(tilt1)) for R in R0[1:]])[:, :_NPAR[model]].ravel()
@@ -398,15 +430,22 @@ def _solve(prob: _Problem, x0, source):
 def _result(prob: _Problem, prepared, x, keep, polish, source) -> ZoomRotationFit:
     """Pure-rotation check, standard errors and the result object."""
     all_r = prob.residuals(x).reshape(-1, 4)
-    n_in = len(all_r)
-    rms = float(np.sqrt(np.sum(all_r ** 2) / (2 * n_in)))
-    rms_h = float(np.sqrt(sum(p["sq_h"] for p in prepared) / (2 * n_in)))
+    halves = sum(p["halves"] for p in prepared)                  # residual vectors used (2 per match, or 1)
+    rms = float(np.sqrt(np.sum(all_r ** 2) / halves))
+    rms_h = float(np.sqrt(sum(p["sq_h"] for p in prepared) / halves))
     limit = PURE_ROTATION_FACTOR * rms_h + PURE_ROTATION_SLACK_PX
     if rms > limit:
         hint = "" if prob.model == "full" else f" (or the camera rolled: the {prob.model} model has no roll)"
         raise EstimationError(f"rotation model with a focal length per image leaves {rms:.1f} px RMS (a free "
                               f"homography leaves {rms_h:.1f} px): the camera moved, or the scene is too close{hint}",
                               source=source)
+    if rms > MISFIT_FACTOR * rms_h + MISFIT_SLACK_PX:
+        where = f"{source}: " if source else ""
+        warnings.warn(f"{where}the rotation model leaves {rms:.3f} px RMS where a free homography leaves "
+                      f"{rms_h:.3f} px: something it assumes is off by more than the matches' noise (the principal "
+                      "points, the image centres unless given; lens distortion; a roll: --motion full), and the "
+                      "standard errors do not include it: give the camera's principal points and distortion "
+                      "(--intrinsics MODEL --zoom Z1,Z2)", PtzcalWarning, stacklevel=3)
     cov = _covariance(polish, prob, x, keep, source)
     se = np.sqrt(np.diag(cov))
     psi, tau, rho = _angles_from_params(x[:prob.n_rot], prob.model, prob.tilt1, prob.n)
@@ -414,12 +453,16 @@ def _result(prob: _Problem, prepared, x, keep, polish, source) -> ZoomRotationFi
     R0k = np.swapaxes(B, 1, 2) @ B[0]
     f = prob.Ks(x)[:, 0, 0]
     k = _NPAR[prob.model]
+    ratio, ratio_se = _focal_ratios(cov, f, prob.n_rot, prob.focals_known is None)
     images = []
     for m in range(prob.n):
         s = se[(m - 1) * k:m * k] if m else np.zeros(k)
         fse = float(se[prob.n_rot + m]) if prob.focals_known is None else None
-        images.append(ZoomImage(m, float(psi[m]), float(tau[m] - prob.tilt1), float(rho[m]), float(f[m]), R0k[m],
-                                float(s[0]), float(s[1]) if k > 1 else None, float(s[2]) if k > 2 else None, fse))
+        images.append(ZoomImage(m, float(psi[m]), float(tau[m] - prob.tilt1), float(rho[m]), R0k[m], float(s[0]),
+                                float(s[1]) if k > 1 else None, float(s[2]) if k > 2 else None, focal_px=float(f[m]),
+                                focal_se=fse, focal_ratio=float(ratio[m]), focal_ratio_se=ratio_se[m]))
+    if prob.focals_known is None:
+        _warn_if_loose(images, source)
     counts = [p["n"] for p in prepared]
     return ZoomRotationFit(model=prob.model, tilt1=prob.tilt1, images=images, centers=prob.centers,
                            focal_estimated=prob.focals_known is None,
@@ -428,11 +471,67 @@ def _result(prob: _Problem, prepared, x, keep, polish, source) -> ZoomRotationFi
                            residuals=np.split(all_r, np.cumsum(counts)[:-1]))
 
 
+def _focal_ratios(cov, f, n_rot: int, estimated: bool):
+    """``f_k / f_0`` per image and its standard error (first order: ``var(log r) = var(log f_k) + var(log f_0) -
+    2 cov(log f_k, log f_0)``; None for image 0 and for known focal lengths)."""
+    ratio = f / f[0]
+    if not estimated:
+        return ratio, [None] * len(f)
+    c = cov[n_rot:, n_rot:] / np.outer(f, f)                       # covariance of log f
+    var = np.diag(c) + c[0, 0] - 2 * c[:, 0]
+    return ratio, [None] + [float(ratio[m] * np.sqrt(max(var[m], 0.0))) for m in range(1, len(f))]
+
+
+def _warn_if_loose(images, source) -> None:
+    """PtzcalWarning when an estimated focal length's standard error exceeds ``FOCAL_WARN_RELATIVE_SE``: at a narrow
+    field of view one pair pins the zoom ratio far better than the focal lengths themselves."""
+    loose = [im for im in images if im.focal_se > FOCAL_WARN_RELATIVE_SE * im.focal_px]
+    if not loose:
+        return
+    im = max(loose, key=lambda m: m.focal_se / m.focal_px)
+    last = images[-1]
+    where = f"{source}: " if source else ""
+    warnings.warn(f"{where}the focal length of image {im.index + 1} is only determined to "
+                  f"{100 * im.focal_se / im.focal_px:.2g} % ({im.focal_px:.0f} +- {im.focal_se:.0f} px), the zoom "
+                  f"ratio far better (f{last.index + 1}/f1 = {last.focal_ratio:.6f} +- {last.focal_ratio_se:.2g}): "
+                  "at a narrow field of view (or a small turn) one pair does not pin the focal lengths themselves; use "
+                  "focal_ratio, give one image's focal length (a model file: --intrinsics MODEL --zoom Z1,Z2), or add "
+                  "a pair at a wider zoom", PtzcalWarning, stacklevel=4)
+
+
 def _transfer_jacobian(H, pts) -> np.ndarray:
     """d pi(H [x, 1]) / dx (n, 2, 2) for per-point homographies H (n, 3, 3) at pixels pts (n, 2)."""
     p = np.einsum("nij,nj->ni", H, np.column_stack([pts, np.ones(len(pts))]))
     proj = p[:, :2] / p[:, 2:]
     return (H[:, :2, :2] - proj[:, :, None] * H[:, 2:3, :2]) / p[:, 2, None, None]
+
+
+def _systematic_and_clustered(cov, J, r, prob: _Problem, sel) -> np.ndarray:
+    """``cov`` plus the floor of a smooth systematic error field of ``prob.systematic_px`` RMS in every image of every
+    pair (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`: it does not average down with more matches),
+    each variance then raised to its cluster-robust value over ``COVERAGE_GRID`` x ``COVERAGE_GRID`` cells of each
+    image when larger (:func:`ptzcal.geometry.rotation_fit.cluster_robust_covariance`), as the single-focal fit.
+
+    ``J`` (4n, p), ``r`` (4n,): the polished fit's Jacobian and residuals of the matches ``sel`` (n,), four rows
+    each (forward in image j, then backward in image i); the rows of a dropped residual are zero."""
+    n = len(sel)
+    pts = np.stack([prob.X2[sel], prob.X1[sel]], axis=1).reshape(2 * n, 2)   # where each residual half is measured
+    used = prob.rows[sel][:, ::2].ravel() > 0
+    labels = (2 * prob.pair[sel][:, None] + np.arange(2)).ravel()[used]      # one field per pair and image
+    Jp = J.reshape(2 * n, 2, -1)[used].reshape(-1, J.shape[1])
+    rp = r.reshape(2 * n, 2)[used].ravel()
+    pts = pts[used]
+    if prob.systematic_px > 0:
+        cov = cov + systematic_covariance(Jp, pts, labels, prob.systematic_px)
+    cells = np.zeros(len(pts), np.intp)
+    for lab in np.unique(labels):  # a few pairs and images, not points
+        m = labels == lab
+        lo, hi = pts[m].min(0), pts[m].max(0)
+        ij = np.minimum((COVERAGE_GRID * (pts[m] - lo) / np.maximum(hi - lo, 1e-9)).astype(np.intp), COVERAGE_GRID - 1)
+        cells[m] = lab * COVERAGE_GRID ** 2 + ij[:, 0] * COVERAGE_GRID + ij[:, 1]
+    clustered = cluster_robust_covariance(Jp, rp, cells)
+    factor = np.sqrt(np.maximum(1.0, np.diag(clustered) / np.maximum(np.diag(cov), 1e-300)))
+    return cov * np.outer(factor, factor)
 
 
 def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
@@ -453,9 +552,14 @@ def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
     n = len(sel)
     G = np.zeros((n, 4, 4))
     G[:, :2, :2], G[:, :2, 2:], G[:, 2:, :2], G[:, 2:, 2:] = -Dij, np.eye(2), np.eye(2), -Dji
+    w = np.repeat(prob.noise[sel], 2, axis=1)                     # (n, 4): variance share of x_i, y_i, x_j, y_j
+    G[:, :, :2] *= np.sqrt(w[:, None, :2])
+    G[:, :, 2:] *= np.sqrt(w[:, None, 2:])
     S = G @ np.swapaxes(G, 1, 2)                                   # (n, 4, 4) per-match residual covariance / sigma^2
+    S *= prob.rows[sel][:, :, None] * prob.rows[sel][:, None, :]   # of the residuals used
     r = polish.fun
-    dof_factor = max(1.0 - x.size / (4.0 * n), 1e-3)           # 4 noise components per match, x.size fitted
+    n_noise = 2.0 * np.count_nonzero(prob.noise[sel])             # noise components: 4 per match, 2 if one is exact
+    dof_factor = max(1.0 - x.size / n_noise, 1e-3)                # x.size parameters fitted
     sigma2 = float(r @ r) / max(float(np.trace(S, axis1=1, axis2=2).sum()) * dof_factor, 1e-300)
     scale = np.linalg.norm(J, axis=0)
     scale = np.where(scale == 0, 1.0, scale)
@@ -468,6 +572,7 @@ def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
     Jb = Js.reshape(n, 4, -1)
     meat = np.einsum("nap,nab,nbq->pq", Jb, S, Jb)
     cov = sigma2 * (bread @ meat @ bread) / np.outer(scale, scale)
+    cov = _systematic_and_clustered(cov, J, r, prob, sel)
     if prob.focals_known is None:
         f = x[prob.n_rot:]
         fse = np.sqrt(np.diag(cov)[prob.n_rot:])

@@ -132,3 +132,34 @@ def test_zoom_hint(rng):
     assert abs(f1 / 1100.0 - 1) < 0.01 and abs(f2 / 1650.0 - 1) < 0.01 and "--zoom-changed" in hint
     x1, x2, _ = _pair(rng, 1100.0, 1100.0, 3.0, 1.0, n=300, noise=0.3)
     assert zoom_hint(x1, x2, (W, H_)) is None  # one focal length: no zoom to blame
+
+
+def test_one_sided_noise_and_the_focal_ratio_standard_errors_match_monte_carlo():
+    """Lucas-Kanade matches: image 1's corners exact, the error in image 2 only (``noise=[(0, 1)]``); the fit is
+    then one-sided and its standard errors (focal lengths, their ratio, pan) match the scatter."""
+    rng = np.random.default_rng(8)
+    est, se = [], []
+    for _ in range(60):
+        x1, x2, _ = _pair(rng, 1100.0, 1650.0, 4.0, 2.0, n=150, noise=0.0)
+        x2 = x2 + rng.normal(0, 0.05, x2.shape)
+        fit = fit_zoom_rotations([(0, 1, x1, x2)], 2, [[639.5, 479.5]] * 2, noise=[(0.0, 1.0)])
+        a, b = fit.images
+        est.append([a.focal_px, b.focal_px, b.focal_ratio, b.pan])
+        se.append([a.focal_se, b.focal_se, b.focal_ratio_se, b.pan_se])
+    ratio = np.std(est, axis=0) / np.mean(se, axis=0)
+    # 60 trials: the sample std is within about +-25 % of sigma (3 sigma of its own sampling error ~ 9 %)
+    assert np.all((ratio > 0.75) & (ratio < 1.33)), ratio
+    assert abs(np.mean(est, axis=0)[2] - 1.5) < 3 * np.mean(se, axis=0)[2] / np.sqrt(60)
+    # the ratio is far firmer than either focal length (the scale they share is what the data pin least)
+    assert np.mean(se, axis=0)[2] < 0.2 * np.mean(se, axis=0)[1] / 1650.0
+    with pytest.raises(InputError, match="variance shares"):
+        fit_zoom_rotations([(0, 1, x1, x2)], 2, [[639.5, 479.5]] * 2, noise=[(0.0, 0.0)])
+
+
+def test_a_narrow_field_of_view_warns_with_the_ratio(rng):
+    from ptzcal.errors import PtzcalWarning
+
+    x1, x2, _ = _pair(rng, 9000.0, 13500.0, 1.5, 0.6, n=300, noise=0.05)
+    with pytest.warns(PtzcalWarning, match=r"only determined to .* %.*f2/f1 = 1\.(5|49)"):
+        fit = fit_zoom_rotations([(0, 1, x1, x2)], 2, [[639.5, 479.5]] * 2)
+    assert fit.as_dict()["images"][1]["focal_ratio"] == pytest.approx(1.5, abs=4 * fit.images[1].focal_ratio_se)
