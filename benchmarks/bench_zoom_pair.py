@@ -76,8 +76,8 @@ def render_pair(photo, zoom: float, rng=None, noise_gray: float = 0.0):
     return s, model, frames
 
 
-#: Monte Carlo: trials (quick, full) at these zooms, on the first photograph
-MC_TRIALS = (6, 20)
+#: Monte Carlo: trials (quick, full) at these zooms (quick: the last only), on the first photograph
+MC_TRIALS = (4, 20)
 MC_ZOOMS = (2.0, 10.0)
 MATCHERS = ("lk", "sift")
 
@@ -166,8 +166,9 @@ def _monte_carlo(photo_parts, zooms, trials: int) -> tuple[list, float]:
 
 def run(quick: bool = False) -> dict:
     photos = [p for p in PHOTOS if DATA.joinpath(*p).exists()][: 1 if quick else None]
-    rows, w = _accuracy(photos, (1.0, 5.0) if quick else ZOOMS)
-    mc_rows, mc_worst = _monte_carlo(photos[0], MC_ZOOMS, MC_TRIALS[0 if quick else 1]) if photos else ([], 1.0)
+    rows, w = _accuracy(photos, (1.0, 10.0) if quick else ZOOMS)
+    mc_zooms, trials = (MC_ZOOMS[-1:], MC_TRIALS[0]) if quick else (MC_ZOOMS, MC_TRIALS[1])
+    mc_rows, mc_worst = _monte_carlo(photos[0], mc_zooms, trials) if photos else ([], 1.0)
     median_t = float(np.median(w["time"])) if w["time"] else float("nan")
     return {"name": "zoom_pair",
             "tables": [{"title": "pan --zoom-changed on rendered pairs of real photographs (960x720, zoom x1.5 "
