@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError, PtzcalError
 from .geometry.rotation_fit import MIN_MATCHES
-from .geometry.selfcal import Observations, SelfcalFit, fit_selfcal, initial_guess, residuals_per_match
+from .geometry.selfcal import Observations, SelfcalFit, fit_selfcal, initial_guess, residuals_and_jacobian
 
 #: a pair is used when it keeps at least this many MAGSAC inliers
 MIN_PAIR_INLIERS = 4 * MIN_MATCHES
@@ -217,12 +217,9 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
     obs_train = Observations.from_pairs(train, pan, tilt, zoom, image_size)
     fit = fit_selfcal(obs_train, initial_guess(obs_train), distortion=distortion)
     obs_test = Observations.from_pairs(test, pan, tilt, zoom, image_size)
-    from .geometry.selfcal import _point_jacobians
-
-    r = residuals_per_match(fit.layout, fit.x, obs_test, fit.directions)
+    r, _, G = residuals_and_jacobian(fit.layout, fit.x, obs_test, fit.directions)
     into_fj = held[obs_test.fj]
     into_held = np.where(into_fj[:, None], r[:, :2], r[:, 2:])      # the error in the held-out frame
-    G = _point_jacobians(fit.layout, fit.x, obs_test, fit.directions)
     S = G @ np.swapaxes(G, 1, 2)                                    # residual covariance per match / sigma^2
     noise_sq = fit.sigma_px ** 2 * np.where(into_fj, S[:, 0, 0] + S[:, 1, 1], S[:, 2, 2] + S[:, 3, 3])
     frame = np.where(into_fj, obs_test.fj, obs_test.fi)

@@ -47,3 +47,31 @@ def relative_head_rotation(pose1, pose2, tilt_axis_error=0.0, base_roll=0.0) -> 
     B1 = head_rotation(pose1[0], pose1[1], tilt_axis_error, base_roll)
     B2 = head_rotation(pose2[0], pose2[1], tilt_axis_error, base_roll)
     return np.swapaxes(B2, -1, -2) @ B1
+
+
+def _generator(rot) -> np.ndarray:
+    """The generator K of an elementary rotation, ``R(a) = exp(a K)``: ``(R(pi/2) - R(-pi/2)) / 2`` exactly."""
+    return (rot(np.pi / 2) - rot(-np.pi / 2)) / 2
+
+
+def head_rotation_derivatives(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The head rotation ``B`` (N, 3, 3) of :func:`head_rotation` and its derivatives (N, 4, 3, 3) with respect to
+    (pan ψ, tilt τ, tilt-axis error δ, base roll ρ), radians; ``pan`` and ``tilt`` (N,), the errors scalars.
+
+    Each factor is ``exp(a K)``, so ``d/da exp(a K) = exp(a K) K`` (K from :func:`_generator`, exact).
+
+    >>> import numpy as np
+    >>> B, dB = head_rotation_derivatives(np.array([0.3]), np.array([-0.2]), 0.01, -0.02)
+    >>> h = 1e-6
+    >>> num = (head_rotation(0.3, -0.2 + h, 0.01, -0.02) - head_rotation(0.3, -0.2 - h, 0.01, -0.02)) / (2 * h)
+    >>> bool(np.allclose(dB[0, 1], num, atol=1e-9))
+    True
+    """
+    pan, tilt = np.atleast_1d(np.asarray(pan, dtype=np.float64)), np.atleast_1d(np.asarray(tilt, dtype=np.float64))
+    Kx, Ky, Kz = _generator(Rx), _generator(Ry), _generator(Rz)
+    P, T = Ry(pan), Rx(tilt)
+    D, Q = Rz(tilt_axis_error), Rz(base_roll)
+    PD, TQ = P @ D, T @ Q
+    B = PD @ TQ
+    dB = np.stack([Ky @ B, PD @ T @ Kx @ Q, P @ D @ Kz @ TQ, B @ Kz], axis=1)
+    return B, dB

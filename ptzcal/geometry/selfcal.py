@@ -11,7 +11,8 @@ coordinates) as a polynomial of degree ``min(2, steps - 1)``.
 
 Residuals: for every inlier match of every overlapping pair, the symmetric transfer error in pixels: a pixel
 of frame i undistorted, turned by ``R_ij = B_j^T B_i``, distorted and projected into frame j, and the
-reverse. Vectorized over all matches (no loop over points); ``scipy.optimize.least_squares`` with a soft-L1
+reverse. Vectorized over all matches (no loop over points), with its analytic Jacobian
+(:func:`residuals_and_jacobian`); Levenberg-Marquardt on the normal equations (:func:`_solve`) with a soft-L1
 loss, then a trimmed linear polish. Standard errors: the sandwich ``(J^T J)^-1 J^T Sigma J (J^T J)^-1`` with
 each match's 4x4 residual covariance from the derivatives with respect to its own pixels (noise of equal sigma
 on both images), sigma^2 from the residuals.
@@ -36,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError
-from .head import head_rotation
+from .head import head_rotation, head_rotation_derivatives
 from .rotations import Rx, pan_tilt_from_direction
 from .validate import as_finite, as_image_size
 
@@ -181,17 +182,115 @@ def _transfer(xa, fa, ca, ka, fb, cb, kb, R) -> np.ndarray:
     return m * fb[:, None] + cb
 
 
+def _pair_rotations(layout: Layout, x, obs: Observations, directions, jacobian: bool = False):
+    """``R_ij = B_j^T B_i`` per match (M, 3, 3), computed once per pair of frames; with ``jacobian`` also its
+    derivatives (M, 5, 3, 3) with respect to (pan_scale, tilt_scale, tilt_offset, tilt_axis_error, base_roll)."""
+    *_, sp, st, t0, delta, rho = layout.split(x)
+    n = obs.pan.size
+    pairs, inverse = np.unique(obs.fi * n + obs.fj, return_inverse=True)
+    i, j = pairs // n, pairs % n
+    psi = directions[0] * sp * obs.pan
+    tau = t0 + directions[1] * st * obs.tilt
+    if not jacobian:
+        B = head_rotation(psi, tau, delta, rho)
+        return (np.swapaxes(B[j], 1, 2) @ B[i])[inverse], None
+    B, dB_angles = head_rotation_derivatives(psi, tau, delta, rho)  # d/d(psi, tau, delta, rho)
+    dB = np.stack([dB_angles[:, 0] * (directions[0] * obs.pan)[:, None, None],
+                   dB_angles[:, 1] * (directions[1] * obs.tilt)[:, None, None],
+                   dB_angles[:, 1], dB_angles[:, 2], dB_angles[:, 3]], axis=1)
+    Bj_T = np.swapaxes(B[j], 1, 2)
+    R = Bj_T @ B[i]
+    dR = np.swapaxes(dB[j], 2, 3) @ B[i][:, None] + Bj_T[:, None] @ dB[i]
+    return R[inverse], dR[inverse]
+
+
+def _transfer_jacobian(xa, fa, ca, ka, fb, cb, kb, R, dR) -> dict:
+    """The transfer of :func:`_transfer` and its derivatives, per match: ``out`` (M, 2) and, each (M, 2, ...):
+    ``log_fa``, ``ka``, ``log_fb``, ``kb`` (M, 2); ``ca``, ``xa`` (M, 2, 2) (d out / d cb is the identity);
+    ``head`` (M, 2, 5) through ``dR`` (M, 5, 3, 3).
+
+    Chain: ``n_d = (x_a - c_a) / f_a``; ``u`` solves ``u (1 + k_a |u|^2) = n_d`` (so ``du/dn_d = D^-1`` with
+    ``D = (1 + k_a |u|^2) I + 2 k_a u u^T`` and ``du/dk_a = -D^-1 u |u|^2``); ``p = R [u, 1]``;
+    ``m = p_xy / p_z``; ``out = f_b m (1 + k_b |m|^2) + c_b``."""
+    nd = (xa - ca) / fa[:, None]
+    u = undistort_normalized(nd, ka)
+    uu = np.sum(u * u, axis=1)
+    eye = np.eye(2)
+    D = (1 + ka * uu)[:, None, None] * eye + 2 * ka[:, None, None] * u[:, :, None] * u[:, None, :]
+    det = D[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * D[:, 1, 0]
+    Dinv = np.stack([np.stack([D[:, 1, 1], -D[:, 0, 1]], -1), np.stack([-D[:, 1, 0], D[:, 0, 0]], -1)], -2)
+    Dinv /= det[:, None, None]
+    v = np.column_stack([u, np.ones(len(u))])
+    p = np.einsum("mij,mj->mi", R, v)
+    z = np.where(np.abs(p[:, 2]) < 1e-12, 1e-12, p[:, 2])
+    m = p[:, :2] / z[:, None]
+    mm = np.sum(m * m, axis=1)
+    md = m * (1 + kb * mm)[:, None]
+    dm_dp = np.zeros((len(m), 2, 3))
+    dm_dp[:, 0, 0] = dm_dp[:, 1, 1] = 1 / z
+    dm_dp[:, :, 2] = -m / z[:, None]
+    E = (1 + kb * mm)[:, None, None] * eye + 2 * kb[:, None, None] * m[:, :, None] * m[:, None, :]
+    dout_dp = fb[:, None, None] * (E @ dm_dp)
+    dout_du = dout_dp @ R[:, :, :2]
+    dout_dnd = dout_du @ Dinv
+    return {"out": md * fb[:, None] + cb,
+            "log_fa": -np.einsum("mij,mj->mi", dout_dnd, nd),
+            "ca": -dout_dnd / fa[:, None, None],
+            "xa": dout_dnd / fa[:, None, None],
+            "ka": -np.einsum("mij,mj->mi", dout_dnd, u) * uu[:, None],
+            "head": np.einsum("mij,mkj->mik", dout_dp, np.einsum("mkjl,ml->mkj", dR, v)),
+            "log_fb": md * fb[:, None],
+            "kb": m * (mm * fb)[:, None]}
+
+
 def residuals_per_match(layout: Layout, x, obs: Observations, directions, X1=None, X2=None) -> np.ndarray:
     """(M, 4): forward (frame j) and backward (frame i) transfer errors of every match, pixels."""
     X1 = obs.X1 if X1 is None else X1
     X2 = obs.X2 if X2 is None else X2
     f, c, k1 = frame_intrinsics(layout, x, obs)
-    B = frame_bases(layout, x, obs, directions)
+    Rij, _ = _pair_rotations(layout, x, obs, directions)
     i, j = obs.fi, obs.fj
-    Rij = np.swapaxes(B[j], 1, 2) @ B[i]
     fwd = _transfer(X1, f[i], c[i], k1[i], f[j], c[j], k1[j], Rij) - X2
     bwd = _transfer(X2, f[j], c[j], k1[j], f[i], c[i], k1[i], np.swapaxes(Rij, 1, 2)) - X1
     return np.concatenate([fwd, bwd], axis=1)
+
+
+def _jacobian_side(t: dict, step_a, step_b, zn_a, zn_b, n_steps: int, powers: dict, distortion: bool):
+    """The Jacobian (M, 2, P) of one transfer direction (a to b) from :func:`_transfer_jacobian`'s derivatives,
+    columns in :class:`Layout` order: log f per step (one-hot by the frames' steps), the principal-point and k1
+    polynomial coefficients (powers of the normalized zoom), the five head parameters."""
+    one_a, one_b = np.eye(n_steps)[step_a], np.eye(n_steps)[step_b]
+    blocks = [t["log_fa"][:, :, None] * one_a[:, None, :] + t["log_fb"][:, :, None] * one_b[:, None, :]]
+    Va, Vb = zn_a[:, None] ** powers["pp"], zn_b[:, None] ** powers["pp"]
+    for axis in (0, 1):  # ox then oy coefficients; d out / d c_b is the identity
+        blocks.append(t["ca"][:, :, axis, None] * Va[:, None, :] + np.eye(2)[axis][None, :, None] * Vb[:, None, :])
+    if distortion:
+        Wa, Wb = zn_a[:, None] ** powers["k1"], zn_b[:, None] ** powers["k1"]
+        blocks.append(t["ka"][:, :, None] * Wa[:, None, :] + t["kb"][:, :, None] * Wb[:, None, :])
+    blocks.append(t["head"])
+    return np.concatenate(blocks, axis=2)
+
+
+def residuals_and_jacobian(layout: Layout, x, obs: Observations, directions):
+    """The residuals (M, 4) of :func:`residuals_per_match`, their Jacobian (M, 4, P) with respect to the
+    parameters x (P,) and (M, 4, 4) with respect to each match's own pixels ``(x1, y1, x2, y2)``, analytic
+    (:func:`_transfer_jacobian`) and vectorized over the matches."""
+    f, c, k1 = frame_intrinsics(layout, x, obs)
+    R, dR = _pair_rotations(layout, x, obs, directions, jacobian=True)
+    i, j = obs.fi, obs.fj
+    fwd = _transfer_jacobian(obs.X1, f[i], c[i], k1[i], f[j], c[j], k1[j], R, dR)
+    bwd = _transfer_jacobian(obs.X2, f[j], c[j], k1[j], f[i], c[i], k1[i], np.swapaxes(R, 1, 2),
+                             np.swapaxes(dR, 2, 3))
+    zn, S = obs.zoom_normalized, layout.n_steps
+    powers = {"pp": np.arange(layout.pp_degree + 1), "k1": np.arange(layout.k1_degree + 1)}
+    J = np.concatenate([_jacobian_side(t, obs.step[a], obs.step[b], zn[a], zn[b], S, powers, layout.distortion)
+                        for t, a, b in ((fwd, i, j), (bwd, j, i))], axis=1)
+    M = len(i)
+    G = np.zeros((M, 4, 4))
+    G[:, 0:2, 0:2], G[:, 2:4, 2:4] = fwd["xa"], bwd["xa"]
+    G[:, 0:2, 2:4] = G[:, 2:4, 0:2] = -np.eye(2)
+    r = np.concatenate([fwd["out"] - obs.X2, bwd["out"] - obs.X1], axis=1)
+    return r, J, G
 
 
 # ------------------------------------------------------------------------------------ the start
@@ -381,8 +480,6 @@ def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progre
 
     EstimationError when the fit does not converge to finite values, DegenerateDataError when the data do not
     determine every parameter (``sigma^2 (J^T J)`` singular)."""
-    from scipy.optimize import least_squares
-
     _check_spread(obs)
     layout = layout_for(obs, distortion)
     directions = (1 if start.pan_slope > 0 else -1, 1 if start.tilt_slope > 0 else -1)
@@ -391,15 +488,10 @@ def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progre
     k = layout.index("pan_scale")
     x0[k:k + 3] = abs(start.pan_slope), abs(start.tilt_slope), start.tilt_offset
 
-    def fun(x, sel=slice(None)):
-        return residuals_per_match(layout, x, obs if isinstance(sel, slice) else obs_sel[0], directions).ravel()
-
-    obs_sel = [obs]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        if not np.all(np.isfinite(fun(x0))):
+        if not np.all(np.isfinite(residuals_per_match(layout, x0, obs, directions))):
             raise EstimationError("the start gives no finite prediction: the matches do not describe a turning camera")
-        robust = least_squares(fun, x0, loss="soft_l1", f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf",
-                               max_nfev=200)
+        robust = _solve(layout, obs, directions, x0, loss="soft_l1", max_nfev=200)
         if progress:
             progress("fitting", 1, 2)
         r = robust.fun.reshape(-1, 4)
@@ -407,19 +499,99 @@ def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progre
         scale = max(1.4826 * np.median(norm), 0.05)
         keep = norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
         kept = obs.subset(keep)
-        obs_sel[0] = kept
-        polish = least_squares(lambda x: residuals_per_match(layout, x, kept, directions).ravel(), robust.x,
-                               x_scale="jac", method="trf", max_nfev=100)
+        polish = _solve(layout, kept, directions, robust.x, loss="linear", max_nfev=100)
     if progress:
         progress("fitting", 2, 2)
     x = polish.x
     if not np.all(np.isfinite(x)):
         raise EstimationError("the self-calibration diverged (non-finite parameters)")
-    cov, sigma = _covariance(layout, x, kept, directions, polish.jac)
-    res = residuals_per_match(layout, x, kept, directions)
+    res, J, G = residuals_and_jacobian(layout, x, kept, directions)
+    cov, sigma = _covariance(layout, x, res, J, G)
     rms = float(np.sqrt(np.sum(res ** 2) / (2 * len(res))))
     return SelfcalFit(layout, x, directions, cov, kept, rms, int(keep.sum()), len(keep), sigma, res,
                       (robust.nfev, polish.nfev))
+
+
+@dataclass
+class _Solution:
+    x: np.ndarray
+    fun: np.ndarray
+    nfev: int
+    converged: bool
+
+
+def _solve(layout, obs, directions, x0, loss: str, max_nfev: int) -> _Solution:
+    """Minimize ``sum rho(r^2)`` (``loss`` ``linear`` or scipy's ``soft_l1`` at ``LOSS_SCALE_PX``) over the
+    residuals of ``obs`` by Levenberg-Marquardt on the normal equations with the analytic Jacobian.
+
+    With a dozen parameters and 10^5 residuals, ``J^T W J`` (P x P) costs a few milliseconds where the SVD or QR
+    of ``J`` that ``scipy.optimize.least_squares`` does at each step costs a tenth of a second; the robust loss
+    enters as iteratively reweighted least squares (``W = rho'(r^2)``), whose fixed point is the minimum of the
+    robust cost. Steps are accepted when the cost drops (damping ``lambda diag(J^T W J)``, Marquardt); the fit
+    stops when the cost changes by less than 1e-10 of itself or the scaled step is below 1e-10."""
+    P = len(layout.names)
+
+    def fun(x):
+        return residuals_per_match(layout, x, obs, directions).ravel()
+
+    def fun_jac(x):
+        r, J, _ = residuals_and_jacobian(layout, x, obs, directions)
+        return r.ravel(), J.reshape(-1, P)
+
+    x = np.asarray(x0, dtype=np.float64).copy()
+    r, J = fun_jac(x)
+    cost, nfev, lam = _robust_cost(r, loss), 1, 1e-3
+    while nfev < max_nfev:
+        w = _robust_weights(r, loss)
+        H = (J * w[:, None]).T @ J
+        g = J.T @ (w * r)
+        diag = np.where(np.diag(H) > 0, np.diag(H), 1.0)
+        step = _damped_step(H, g, diag, x, fun, cost, lam, loss, max_nfev - nfev)
+        nfev += step["nfev"]
+        if step["x"] is None:  # no step lowers the cost: a minimum to working precision
+            return _Solution(x, r, nfev, True)
+        small = np.sqrt(np.sum(diag * step["dx"] ** 2)) < 1e-10 * (1e-10 + np.sqrt(np.sum(diag * x ** 2)))
+        flat = cost - step["cost"] < 1e-10 * cost
+        x, cost, lam = step["x"], step["cost"], max(step["lam"] / 3, 1e-12)
+        r, J = fun_jac(x)
+        if small or flat:
+            return _Solution(x, r, nfev, True)
+    return _Solution(x, r, nfev, False)
+
+
+def _damped_step(H, g, diag, x, fun, cost, lam, loss, budget) -> dict:
+    """The Levenberg-Marquardt step from x: ``(H + lam diag) dx = -g``, raising lam (x 4) until the cost drops.
+    Returns the new ``x`` (None when none within ``budget`` evaluations or lam 1e10 does), ``dx``, ``cost``,
+    ``lam`` and ``nfev``."""
+    nfev = 0
+    while nfev < budget and lam < 1e10:
+        try:
+            dx = np.linalg.solve(H + lam * np.diag(diag), -g)
+        except np.linalg.LinAlgError:
+            lam *= 4
+            continue
+        r = fun(x + dx)
+        nfev += 1
+        c = _robust_cost(r, loss) if np.all(np.isfinite(r)) else np.inf
+        if c < cost:
+            return {"x": x + dx, "dx": dx, "cost": c, "lam": lam, "nfev": nfev}
+        lam *= 4
+    return {"x": None, "nfev": nfev}
+
+
+def _robust_cost(r, loss: str) -> float:
+    """``sum rho(r^2)``: ``r^2`` (linear) or ``2 s^2 (sqrt(1 + r^2 / s^2) - 1)`` (soft-L1 at s = LOSS_SCALE_PX)."""
+    if loss == "linear":
+        return float(r @ r)
+    z = (r / LOSS_SCALE_PX) ** 2
+    return float(2 * LOSS_SCALE_PX ** 2 * np.sum(np.sqrt(1 + z) - 1))
+
+
+def _robust_weights(r, loss: str) -> np.ndarray:
+    """``rho'(r^2)`` per residual: 1 (linear) or ``1 / sqrt(1 + r^2 / s^2)`` (soft-L1)."""
+    if loss == "linear":
+        return np.ones_like(r)
+    return 1 / np.sqrt(1 + (r / LOSS_SCALE_PX) ** 2)
 
 
 def _check_spread(obs: Observations) -> None:
@@ -429,28 +601,13 @@ def _check_spread(obs: Observations) -> None:
                                   "head's errors need a sweep that pans at two tilts or more")
 
 
-def _point_jacobians(layout, x, obs, directions, h: float = 1e-3) -> np.ndarray:
-    """d r / d (x1, y1, x2, y2) per match (M, 4, 4) by central differences: each match's residual depends only on
-    its own pixels, so one evaluation per pixel coordinate serves every match."""
-    cols = []
-    for which in (0, 1):
-        for c in (0, 1):
-            d = np.zeros_like(obs.X1)
-            d[:, c] = h
-            a = (obs.X1 + d, obs.X2) if which == 0 else (obs.X1, obs.X2 + d)
-            b = (obs.X1 - d, obs.X2) if which == 0 else (obs.X1, obs.X2 - d)
-            cols.append((residuals_per_match(layout, x, obs, directions, *a)
-                         - residuals_per_match(layout, x, obs, directions, *b)) / (2 * h))
-    return np.stack(cols, axis=2)
-
-
-def _covariance(layout, x, obs, directions, J) -> tuple[np.ndarray, float]:
-    """Sandwich covariance of the parameters (see the module docstring) and the pixel noise sigma (px)."""
-    J = np.asarray(J.toarray() if hasattr(J, "toarray") else J)
-    G = _point_jacobians(layout, x, obs, directions)
+def _covariance(layout, x, res, J, G) -> tuple[np.ndarray, float]:
+    """Sandwich covariance of the parameters (see the module docstring) and the pixel noise sigma (px) from the
+    residuals (M, 4), their Jacobian (M, 4, P) and their derivatives (M, 4, 4) with respect to the pixels."""
     S = G @ np.swapaxes(G, 1, 2)
-    r = residuals_per_match(layout, x, obs, directions).ravel()
+    r = res.ravel()
     n = len(G)
+    J = J.reshape(4 * n, -1)
     dof = max(1.0 - x.size / (4.0 * n), 1e-3)
     sigma2 = float(r @ r) / max(float(np.trace(S, axis1=1, axis2=2).sum()) * dof, 1e-300)
     scale = np.linalg.norm(J, axis=0)

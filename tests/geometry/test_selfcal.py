@@ -119,3 +119,66 @@ def test_refusals(tmp_path):
     assert r["b.png"] == (3.0, 4.0, 0.0)
     with pytest.raises(InputError, match="no readings for d.png"):
         readings_for(["x/a.png", "d.png"], r)
+
+
+def _obs_and_x(seed=2):
+    from ptzcal.geometry.selfcal import Observations, layout_for
+
+    m, s, pairs = _sweep(seed=seed, points=20)
+    obs = Observations.from_pairs(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE)
+    layout = layout_for(obs, True)
+    rng = np.random.default_rng(seed)
+    x = np.zeros(len(layout.names))
+    x[:3] = np.log([500.0, 800.0, 1250.0]) + rng.normal(0, 0.01, 3)
+    k = layout.index("pan_scale")
+    x[3:k] = rng.normal(0, 1, k - 3) * [3, 1, 3, 1, 0.05, 0.02, 0.01]  # pp (px) and k1 coefficients
+    x[k:] = np.radians([0.0101, 0.0099, -8.0, 0.3, -0.2])
+    return obs, layout, x
+
+
+def _central_difference(fn, x, h):
+    """d fn / d x[..., k] for each k of the last axis of x."""
+    cols = []
+    for k in range(x.shape[-1]):
+        d = np.zeros_like(x)
+        d[..., k] = h[k]
+        cols.append((fn(x + d) - fn(x - d)) / (2 * h[k]))
+    return np.stack(cols, axis=-1)
+
+
+def test_analytic_jacobians_match_central_differences():
+    from ptzcal.geometry.selfcal import residuals_and_jacobian, residuals_per_match
+
+    obs, layout, x = _obs_and_x()
+    d = (1, -1)
+    r, J, G = residuals_and_jacobian(layout, x, obs, d)
+    np.testing.assert_allclose(r, residuals_per_match(layout, x, obs, d), atol=1e-9)
+    h = np.maximum(np.abs(x), 1e-3) * 1e-6
+    Jn = _central_difference(lambda v: residuals_per_match(layout, v, obs, d), x, h)
+    scale = np.abs(Jn).max(axis=(0, 1))  # per parameter
+    assert np.all(np.abs(J - Jn).max(axis=(0, 1)) < 1e-6 * scale), layout.names
+    X = np.concatenate([obs.X1, obs.X2], axis=1)
+    Gn = _central_difference(lambda v: residuals_per_match(layout, x, obs, d, v[:, :2], v[:, 2:]), X,
+                             np.full(4, 1e-4))
+    np.testing.assert_allclose(G, Gn, atol=1e-7)
+
+
+def test_levenberg_marquardt_reaches_scipys_least_squares_minimum():
+    """The solver of the fit against scipy.optimize.least_squares (trust region, same soft-L1 loss) from the same
+    start: the same minimum to a thousandth of a standard error."""
+    from scipy.optimize import least_squares
+
+    from ptzcal.geometry.selfcal import LOSS_SCALE_PX, _solve, residuals_and_jacobian, residuals_per_match
+
+    obs, layout, x = _obs_and_x(seed=3)
+    d = (1, -1)
+    P = x.size
+    for loss in ("soft_l1", "linear"):
+        ours = _solve(layout, obs, d, x, loss, 200)
+        ref = least_squares(lambda v: residuals_per_match(layout, v, obs, d).ravel(), x, loss=loss,
+                            jac=lambda v: residuals_and_jacobian(layout, v, obs, d)[1].reshape(-1, P),
+                            f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf", xtol=1e-12, ftol=1e-12)
+        J = residuals_and_jacobian(layout, ref.x, obs, d)[1].reshape(-1, P)
+        se = np.sqrt(np.diag(np.linalg.inv(J.T @ J))) * 0.3  # 0.3 px noise
+        assert ours.converged
+        assert np.all(np.abs(ours.x - ref.x) < 1e-3 * se), (loss, layout.names)

@@ -49,7 +49,7 @@ cases:
     keys:
       "*.mean_abs_diff": {abs: 0.5}
   selfcal:
-    # scipy least_squares (trf) with a finite-difference Jacobian stops within ~1e-8 of its own step; 1e-5
+    # Levenberg-Marquardt with the analytic Jacobian stops when the cost changes by < 1e-10 of itself; 1e-5
     # relative is still below 1/100 of every standard error it reports (focal 0.2 %, axis errors 0.01 deg)
     default: {abs: 1.0e-6, rel: 1.0e-5}
   synth_pair:

@@ -5,13 +5,13 @@ stdout:
   method: joint robust fit of a sweep (docs/selfcal.md)
   readings_units: device
   pan_offset_gauge: 'fixed at 0 deg: a common pan offset is not observable from images'
-  head_errors: {tilt_axis_error_deg: 0.28297240992204553, tilt_axis_error_deg_se: 0.00956788041724299, base_roll_deg: -0.1822431876269019,
-    base_roll_deg_se: 0.008434831062181746, note: 'informational: center and predict model the ideal head'}
+  head_errors: {tilt_axis_error_deg: 0.2829724149280452, tilt_axis_error_deg_se: 0.009567880305157804, base_roll_deg: -0.18224321069490465,
+    base_roll_deg_se: 0.008434831067333849, note: 'informational: center and predict model the ideal head'}
   frames: 12
   pairs: 42
   pairs_rejected: 0
   matches: 2287
   inliers: 2285
-  rms_px: 0.333376467453363
-  noise_px: 0.1613499612156366
+  rms_px: 0.33337646745326244
+  noise_px: 0.1613499612014454
   distortion: k1 (polynomial in zoom)
