@@ -413,12 +413,15 @@ def _photo_map(k: Intrinsics, B: np.ndarray, k0: Intrinsics) -> tuple[np.ndarray
         rd = np.hypot(xy[:, 0], xy[:, 1])
         r = rd.copy()
         for _ in range(8):  # r (1 + k1 r^2 + k2 r^4) = rd
-            r = r - (r * (1 + c[0] * r**2 + c[1] * r**4) - rd) / (1 + 3 * c[0] * r**2 + 5 * c[1] * r**4)
+            r2 = r * r
+            r = r - (r * (1 + r2 * (c[0] + c[1] * r2)) - rd) / (1 + r2 * (3 * c[0] + 5 * c[1] * r2))
         xy = xy * np.where(rd > 0, r / np.where(rd > 0, rd, 1), 1)[:, None]
-        d = np.column_stack([xy, np.ones(len(xy))]) @ B.T
+        d = xy[:, :1] * B[:, 0] + xy[:, 1:] * B[:, 1] + B[:, 2]  # [x, y, 1] B^T without a (threaded) BLAS call
     else:
-        d = rays_from_pixels(k, px) @ B.T
-    p = d @ k0.K.T
+        rays = rays_from_pixels(k, px)
+        d = rays[:, :1] * B[:, 0] + rays[:, 1:2] * B[:, 1] + rays[:, 2:] * B[:, 2]
+    K0 = k0.K
+    p = d[:, :1] * K0[:, 0] + d[:, 1:2] * K0[:, 1] + d[:, 2:] * K0[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         x = np.where(p[:, 2:] > 1e-9, p[:, :2] / p[:, 2:], -1e6)
     x = np.clip(x, -1e6, 1e6)  # float32 maps: keep far-away values finite (remap sees them as outside)
