@@ -6,20 +6,24 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   ``B`` (camera-to-base rotation) and focal length, and (when needed) ORB descriptors. Every frame is fitted
   against the current keyframe, not the previous frame, so errors do not accumulate from frame to frame.
 - **Prediction.** The pose and focal of the next frame are predicted by the last motion (constant angular rate
-  and zoom rate); the keyframe-to-frame homography ``K_t B_t^T B_k K_k^-1`` of that prediction starts
-  :func:`ptzcal.matching.refine_correspondences` (pyramidal, forward-backward checked Lucas-Kanade; MAGSAC on
-  the first pass removes what moves on its own: players, cars, people).
-- **Fit.** Rotation (3 parameters about the prediction) and the frame's focal length (zoom) by
-  Levenberg-Marquardt with a soft-L1 loss (:mod:`ptzcal.geometry.small_lsq`) on ``x_t - pi(K_t B_t^T B_k K_k^-1
-  x_k)``; standard errors ``sigma^2 (J^T J)^-1`` propagated to pan, tilt, roll and focal, plus the keyframe's own.
+  and zoom rate); the keyframe-to-frame homography ``K_t B_t^T B_k K_k^-1`` of that prediction starts the
+  Lucas-Kanade matching. What moves on its own (players, cars, people) is removed by the patch residual of
+  Lucas-Kanade and by the robust fit (or by forward-backward checks and MAGSAC in the careful passes).
+- **Fit.** Rotation (3 parameters about the prediction) and the frame's focal length (zoom) by Gauss-Newton
+  with an analytic Jacobian on ``x_t - pi(K_t B_t^T B_k K_k^-1 x_k)``, reweighted by a soft-L1 loss, then on the
+  inliers; standard errors ``sigma^2 (J^T J)^-1`` propagated to pan, tilt, roll and focal, plus the keyframe's own.
+  An ordinary frame is matched by two forward Lucas-Kanade passes against the keyframe (the frame warped by the
+  prediction, then by the first pass's pose: :meth:`Tracker._fit_fast`); a keyframe, a loop closure and a
+  relocalization by the careful, forward-backward checked passes of :func:`ptzcal.matching.refine_correspondences`.
+- **Decoding** runs in a reader thread a few frames ahead (:func:`_read_ahead`), on the second core.
 - **New keyframe** when fewer than ``KEYFRAME_FRACTION`` of the keyframe's corners are still tracked or the zoom
   changed by more than ``KEYFRAME_ZOOM``; before creating one, an **earlier keyframe** that sees the same
   directions at a similar zoom is tried first (loop closure: the estimate goes back to that keyframe's pose
   instead of drifting on; status ``relocalized``).
-- **Lost and relocalized.** A frame with fewer than ``MIN_INLIERS`` inliers (a cut, a fade to black, the lens
-  covered) is reported ``lost`` with no pose, never as a jump. The following frames are matched by ORB
-  descriptors against the keyframes (nearest pose first); when one matches, tracking resumes from it
-  (``relocalized``).
+- **Lost and relocalized.** A frame with fewer than ``MIN_INLIERS`` inliers or an inlier RMS above
+  ``MAX_RMS_PX`` (a cut, a fade to black, the lens covered) is reported ``lost`` with no pose, never as a jump.
+  The following frames are matched by ORB descriptors against the keyframes (nearest pose first); when one
+  matches, tracking resumes from it (``relocalized``; a new keyframe there when the old one is barely in view).
 
 Angles are relative to the first frame, or absolute from ``start_pan_deg`` / ``start_tilt_deg`` (the head's
 readings at the first frame): ``pan`` about the base's vertical axis (positive right), ``tilt`` up, ``roll`` about
@@ -49,7 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .geometry.rotations import base_from_camera, nearest_rotation, pan_tilt_from_direction, rotation_from_rotvec
+from .geometry.rotations import base_from_camera, nearest_rotation
 
 #: fewest inlier correspondences for a frame to count as tracked
 MIN_INLIERS = 30
@@ -59,17 +63,34 @@ KEYFRAME_ZOOM = 1.25
 #: corners per keyframe, and the relocalization budget (keyframes tried per lost frame)
 KEYFRAME_CORNERS = 500
 RELOCALIZE_TRIES = 3
-#: a relocalization is accepted with this many inliers at least and an inlier RMS of at most this (working px):
-#: a wrong ORB homography (another scene during a cut) leaves about MIN_INLIERS inliers at 4-5 px, a right one
-#: tenths of a pixel. The bar is lower than a tracked frame's keyframe bar (3 MIN_INLIERS): after a cut the camera
-#: may have moved to the edge of every keyframe, and a new keyframe is made at once from the relocalized frame.
+#: a fit is accepted only when its inliers' RMS residual is at most this (working px): a right fit leaves tenths
+#: of a pixel, a wrong one (another scene during a cut, a wrong ORB homography) several pixels, whatever its
+#: inlier count (the inlier threshold follows the residuals' own spread)
+MAX_RMS_PX = 1.0
+#: a relocalization is accepted with this many inliers at least: a wrong ORB homography leaves about MIN_INLIERS
+#: at 4-5 px. The bar is lower than a tracked frame's keyframe bar (3 MIN_INLIERS): after a cut the camera may
+#: have moved to the edge of every keyframe, and a new keyframe is made at once from the relocalized frame.
 RELOCALIZE_MIN_INLIERS = 40
-RELOCALIZE_MAX_RMS_PX = 1.0
 #: frames between two looks for a better anchored keyframe (loop closure) while tracking
 LOOP_CHECK_FRAMES = 10
-#: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes per frame
+#: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes of a careful fit (keyframes, loop closure,
+#: relocalization: their pose anchors the frames after them)
 LOSS_SCALE_PX = 0.5
 PASSES = 2
+#: an ordinary frame is matched by one forward Lucas-Kanade pass against its keyframe warped by the prediction
+#: (bilinear warp, ``FAST_WINDOW`` px window, ``FAST_ITERATIONS`` iterations at most); its outliers are removed
+#: by the robust fit, not by a backward pass
+FAST_WINDOW = 11
+FAST_ITERATIONS = 10
+FAST_EPS_PX = 0.01
+#: points whose Lucas-Kanade patch residual (mean absolute gray difference) exceeds this multiple of the median are
+#: dropped: half-occluded corners, moving edges and JPEG-damaged patches (worst frame error 0.013 -> 0.003 deg)
+LK_ERROR_CUT = 1.5
+#: the per-point noise of the fit is taken as at least this (px): the Lucas-Kanade stopping step. Two identical
+#: frames match with zero residuals, which would claim a zero standard error
+SIGMA_FLOOR_PX = FAST_EPS_PX
+#: Gauss-Newton iterations of the per-frame rotation + focal fit: robust (reweighted), then on the inliers
+ROBUST_ITERATIONS, INLIER_ITERATIONS = 8, 3
 #: pyramid levels of the first Lucas-Kanade pass when tracking (the prediction is within a few pixels) and when
 #: relocalizing (an ORB homography, within a few pixels too, but of a frame further away)
 TRACK_LEVELS, RELOCALIZE_LEVELS = 1, 2
@@ -77,6 +98,8 @@ TRACK_LEVELS, RELOCALIZE_LEVELS = 1, 2
 #: and the per-frame error (a few 1e-4 deg) stays far below what a video needs
 WORK_MAX_SIDE = 640
 STATUSES = ("tracked", "keyframe", "lost", "relocalized")
+#: video frames decoded ahead of the tracker by the reader thread
+READ_AHEAD = 8
 
 
 @dataclass
@@ -121,12 +144,12 @@ class Keyframe:
 
 
 def angles_from_base(B: np.ndarray) -> tuple[float, float, float]:
-    """Pan, tilt, roll (radians) of a camera-to-base rotation ``B = Ry(pan) Rx(tilt) Rz(roll)``."""
-    from .geometry.rotations import Rx, Ry
-
-    pan, tilt = pan_tilt_from_direction(B[:, 2])
-    M = (Ry(pan) @ Rx(tilt)).T @ B
-    return float(pan), float(tilt), float(np.arctan2(M[1, 0], M[0, 0]))
+    """Pan, tilt, roll (radians) of a camera-to-base rotation ``B = Ry(pan) Rx(tilt) Rz(roll)``: column 2 of B is
+    ``(cos tilt sin pan, -sin tilt, cos tilt cos pan)`` (pan and tilt of the optical axis, as
+    :func:`ptzcal.geometry.rotations.pan_tilt_from_direction`), row 1 ``(cos tilt sin roll, cos tilt cos roll,
+    -sin tilt)``."""
+    return (float(np.arctan2(B[0, 2], B[2, 2])), float(np.arctan2(-B[1, 2], np.hypot(B[0, 2], B[2, 2]))),
+            float(np.arctan2(B[1, 0], B[1, 1])))
 
 
 def _K(f: float, c: np.ndarray) -> np.ndarray:
@@ -206,7 +229,9 @@ class Tracker:
 
     def _track(self, gray, k, t) -> FrameResult | None:
         B_pred, f_pred = self._predict()
-        fit = self._fit(self.current, gray, B_pred, f_pred)
+        fit = self._fit(self.current, gray, B_pred, f_pred, fast=True)
+        if fit is None:
+            fit = self._fit(self.current, gray, B_pred, f_pred)      # a jerk the fast pass could not follow
         if fit is None:
             return None
         status = "tracked"
@@ -220,6 +245,7 @@ class Tracker:
                 self.current = kf
                 needs = False
         if needs:
+            fit = self._fit(kf, gray, fit["B"], fit["f"]) or fit            # the new keyframe's pose: careful
             kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["var"])
             status = "keyframe"
         return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"], status, kf,
@@ -235,7 +261,7 @@ class Tracker:
 
     def _visible_fraction(self, kf: Keyframe, B, f) -> float:
         H = _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        x = np.c_[kf.corners, np.ones(len(kf.corners))] @ H.T
+        x = _homogeneous(kf.corners) @ H.T
         with np.errstate(divide="ignore", invalid="ignore"):
             u = x[:, :2] / x[:, 2:3]
         w, h = self.work_size
@@ -275,7 +301,7 @@ class Tracker:
             for H in self._orb_homographies(kf, pts, desc):
                 B0, f0 = self._pose_from_homography(kf, H)
                 fit = self._fit(kf, gray, B0, f0, H)
-                if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS or fit["rms"] > RELOCALIZE_MAX_RMS_PX:
+                if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS:
                     continue
                 self.current = kf
                 self.history = []
@@ -318,20 +344,44 @@ class Tracker:
             R = -R
         return kf.B @ R.T, f
 
-    def _fit(self, kf: Keyframe, gray, B_pred, f_pred, H=None) -> dict | None:
-        """Lucas-Kanade correspondences keyframe -> frame from the predicted pose, then the rotation + focal fit."""
+    def _fit(self, kf: Keyframe, gray, B_pred, f_pred, H=None, fast: bool = False) -> dict | None:
+        """Lucas-Kanade correspondences keyframe -> frame from the predicted pose (or the homography ``H``), then
+        the rotation + focal fit. ``fast``: one forward pass (:func:`_lk_one_pass`); otherwise
+        :func:`ptzcal.matching.refine_correspondences` (``PASSES`` passes, forward-backward checked, MAGSAC)."""
         from . import matching
 
         Kk = _K(kf.focal_px, self.cw)
         predicted = H is None
         if H is None:
             H = _K(f_pred, self.cw) @ B_pred.T @ kf.B @ np.linalg.inv(Kk)
-        levels = TRACK_LEVELS if predicted else RELOCALIZE_LEVELS
-        x1, x2, _, _ = matching.refine_correspondences(kf.gray, gray, H / H[2, 2], kf.corners, passes=PASSES,
-                                                       levels=levels)
+        H = H / H[2, 2]
+        if fast:
+            return self._fit_fast(kf, gray, H, B_pred, f_pred)
+        else:
+            levels = TRACK_LEVELS if predicted else RELOCALIZE_LEVELS
+            x1, x2, _, _ = matching.refine_correspondences(kf.gray, gray, H, kf.corners, passes=PASSES,
+                                                           levels=levels)
         if len(x1) < MIN_INLIERS:
             return None
         return _fit_pose(kf, x1, x2, B_pred, f_pred, self.cw)
+
+    def _fit_fast(self, kf: Keyframe, gray, H, B_pred, f_pred) -> dict | None:
+        """Two forward Lucas-Kanade passes (:func:`_lk_one_pass`): the first from the prediction, the second from
+        the pose the first gave, on its inliers. The second pass starts within a few hundredths of a pixel, where
+        Lucas-Kanade's bias towards whole-pixel displacements ("pixel locking", see
+        :func:`ptzcal.matching.refine_correspondences`) vanishes: one pass leaves errors 2-3x larger and the
+        standard errors too small for them."""
+        x1, x2 = _lk_one_pass(kf.gray, gray, H, kf.corners, TRACK_LEVELS)
+        if len(x1) < MIN_INLIERS:
+            return None
+        fit = _fit_pose(kf, x1, x2, B_pred, f_pred, self.cw)
+        if fit is None:
+            return None
+        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        x1, x2 = _lk_one_pass(kf.gray, gray, H / H[2, 2], fit["pts1"], 0)
+        if len(x1) < MIN_INLIERS:
+            return None
+        return _fit_pose(kf, x1, x2, fit["B"], fit["f"], self.cw)
 
     def _new_keyframe(self, gray, k, B, f, var) -> Keyframe:
         from . import matching
@@ -353,63 +403,133 @@ class Tracker:
                            f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts)
 
 
+def _lk_one_pass(gray1, gray2, H, corners1, levels: int):
+    """Image 1's corners (N, 2) matched in image 2 by one forward Lucas-Kanade pass against image 2 warped into
+    image 1 by the homography ``H`` (1 to 2; bilinear): ``(x1, x2)`` of the points tracked, corners predicted within
+    a window of the border dropped. The displacement left to find is the prediction's error (a few tenths of a
+    pixel in a video), so ``levels`` 1 (or 0) pyramid levels and a few iterations do."""
+    import cv2
+
+    h, w = gray1.shape[:2]
+    xh = _homogeneous(corners1) @ H.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pred = xh[:, :2] / xh[:, 2:3]
+    m = FAST_WINDOW
+    inside = (xh[:, 2] > 0) & np.all((pred >= m) & (pred <= [gray2.shape[1] - 1 - m, gray2.shape[0] - 1 - m]), axis=1)
+    x1 = corners1[inside]
+    if len(x1) < MIN_INLIERS:
+        return x1, x1
+    warped = cv2.warpPerspective(gray2, H, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                 borderMode=cv2.BORDER_REPLICATE)
+    p1 = np.ascontiguousarray(x1, np.float32).reshape(-1, 1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, FAST_ITERATIONS, FAST_EPS_PX)
+    pw, st, err = cv2.calcOpticalFlowPyrLK(gray1, warped, p1, p1.copy(), winSize=(FAST_WINDOW, FAST_WINDOW),
+                                         maxLevel=levels, criteria=crit, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    ok = st.ravel() == 1
+    if ok.sum() > MIN_INLIERS:
+        e = err.ravel()
+        ok &= e <= LK_ERROR_CUT * np.median(e[ok])
+    xw = pw.reshape(-1, 2)[ok].astype(np.float64)
+    yh = _homogeneous(xw) @ H.T
+    return x1[ok], yh[:, :2] / yh[:, 2:3]
+
+
+
 def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
     """Rotation (about ``B_pred``) and focal (about ``f_pred``) of a frame from keyframe matches; variances of
-    (pan, tilt, roll, log f) including the keyframe's."""
-    from .geometry.small_lsq import least_squares
+    (pan, tilt, roll, log f) including the keyframe's.
 
+    Gauss-Newton on ``x2 - (f q_xy / q_z + c)``, ``q = B^T d`` the keyframe rays ``d = B_k K_k^-1 x1`` in the
+    frame's camera: first reweighted by the soft-L1 loss of each point's residual norm (scale ``LOSS_SCALE_PX``,
+    ``ROBUST_ITERATIONS``), then plain on the points within 3 robust sigmas (``INLIER_ITERATIONS``); the
+    covariance ``sigma^2 (J^T J)^-1`` of (rotation vector about B, log f) at the solution.
+    """
     Kk_inv = np.linalg.inv(_K(kf.focal_px, c))
-    rays = np.c_[x1, np.ones(len(x1))] @ Kk_inv.T @ kf.B.T           # keyframe rays in the base frame (N, 3)
-
-    def pose(p):
-        return B_pred @ _rodrigues(p[:3]), f_pred * np.exp(p[3])
-
-    def residuals(p, sel=slice(None)):
-        B, f = pose(p)
-        r = rays[sel] @ B                                               # camera-t rays (B^T d per row)
-        return (f * r[:, :2] / r[:, 2:3] + c - x2[sel]).ravel()
-
+    rays = _homogeneous(x1) @ (kf.B @ Kk_inv).T          # keyframe rays in the base frame (N, 3)
     with np.errstate(all="ignore"):
-        robust = least_squares(residuals, np.zeros(4), loss="soft_l1", f_scale=LOSS_SCALE_PX)
-        res = robust.fun.reshape(-1, 2)
+        B, f, res, _ = _gauss_newton(rays, x2, B_pred, f_pred, c, ROBUST_ITERATIONS, robust=True)
         norm = np.hypot(res[:, 0], res[:, 1])
         keep = norm <= max(3.0 * 1.4826 * np.median(norm), 3 * LOSS_SCALE_PX)
         if keep.sum() < MIN_INLIERS:
             return None
-        sol = least_squares(residuals, robust.x, kwargs={"sel": keep})
-    if not np.all(np.isfinite(sol.x)):
+        B, f, res, J = _gauss_newton(rays[keep], x2[keep], B, f, c, INLIER_ITERATIONS)
+    r = res.ravel()
+    rms = float(np.sqrt(np.mean(r ** 2) * 2))
+    if not (np.isfinite(rms) and rms <= MAX_RMS_PX and np.isfinite(f) and np.all(np.isfinite(B))):
         return None
-    J = sol.jac
-    dof = max(J.shape[0] - 4, 1)
-    sigma2 = float(sol.fun @ sol.fun / dof)
+    dof = max(r.size - 4, 1)
     try:
-        cov = np.linalg.inv(J.T @ J) * sigma2
+        cov = np.linalg.inv(J.T @ J) * max(float(r @ r / dof), SIGMA_FLOOR_PX ** 2)
     except np.linalg.LinAlgError:
         return None
-    B, f = pose(sol.x)
-    var = _angle_variances(B_pred, sol.x, cov) + kf.var
+    var = _angle_variances(B, cov) + kf.var
     return {"B": B, "f": float(f), "var": var, "inliers": int(keep.sum()),
-            "rms": float(np.sqrt(np.mean(sol.fun ** 2) * 2)), "pts": x2[keep]}
+            "rms": rms, "pts": x2[keep], "pts1": x1[keep]}
+
+
+def _gauss_newton(rays, x2, B, f, c, iterations: int, robust: bool = False):
+    """``iterations`` Gauss-Newton steps of the rotation ``B <- B R(w)`` and ``log f`` (see :func:`_fit_pose`);
+    returns ``(B, f, residuals (N, 2), Jacobian (2N, 4))`` at the last pose. The Jacobian of the pixel
+    ``f (u, v) + c`` (``u = q_x / q_z``, ``v = q_y / q_z``) in (w, log f) is
+    ``f [[u v, -(1 + u^2), v, u], [1 + v^2, -u v, -u, v]]``."""
+    for it in range(iterations + 1):
+        q = rays @ B
+        u, v = q[:, 0] / q[:, 2], q[:, 1] / q[:, 2]
+        res = np.empty((len(u), 2))
+        res[:, 0], res[:, 1] = f * u + c[0] - x2[:, 0], f * v + c[1] - x2[:, 1]
+        J = np.empty((len(u), 2, 4))
+        J[:, 0, 0], J[:, 0, 1], J[:, 0, 2], J[:, 0, 3] = u * v, -(1 + u * u), v, u
+        J[:, 1, 0], J[:, 1, 1], J[:, 1, 2], J[:, 1, 3] = 1 + v * v, -u * v, -u, v
+        J = (J * f).reshape(-1, 4)
+        if it == iterations:
+            break
+        r = res.ravel()
+        if robust:
+            w = np.repeat(1.0 / np.sqrt(1.0 + (res[:, 0] ** 2 + res[:, 1] ** 2) / LOSS_SCALE_PX ** 2), 2)
+            A, g = J.T @ (J * w[:, None]), J.T @ (w * r)
+        else:
+            A, g = J.T @ J, J.T @ r
+        try:
+            step = -np.linalg.solve(A, g)
+        except np.linalg.LinAlgError:
+            break
+        B, f = B @ _rodrigues(step[:3]), f * float(np.exp(step[3]))
+        if float(step @ step) < 1e-18:
+            iterations = it + 1                                   # converged: residuals and Jacobian once more
+    return B, f, res, J
 
 
 def _rodrigues(r: np.ndarray) -> np.ndarray:
-    """Rotation matrix of one rotation vector (the inner loop of the per-frame fit; rotation_from_rotvec validates
-    and batches, which costs more than the maths here)."""
-    t = float(np.sqrt(r @ r))
-    a = np.sinc(t / np.pi)
-    b = 0.5 * np.sinc(t / (2 * np.pi)) ** 2
-    X = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-    return np.cos(t) * np.eye(3) + a * X + b * np.outer(r, r)
+    """Rotation matrix of one rotation vector, ``cos t I + sin(t)/t [r]x + (1 - cos t)/t^2 r r^T`` (the inner loop
+    of the per-frame fit; rotation_from_rotvec validates and batches, which costs more than the maths here)."""
+    x, y, z = float(r[0]), float(r[1]), float(r[2])
+    t2 = x * x + y * y + z * z
+    if t2 < 1e-12:                                                   # series: exact to rounding for the small steps
+        a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 - t2 / 2.0
+    else:
+        t = np.sqrt(t2)
+        a, b, c = np.sin(t) / t, (1.0 - np.cos(t)) / t2, np.cos(t)
+    return np.array([[c + b * x * x, b * x * y - a * z, b * x * z + a * y],
+                     [b * x * y + a * z, c + b * y * y, b * y * z - a * x],
+                     [b * x * z - a * y, b * y * z + a * x, c + b * z * z]])
 
 
-def _angle_variances(B_pred, p, cov) -> np.ndarray:
-    """Variances of (pan, tilt, roll, log f) from the covariance of (rotation vector, log f) (numerical Jacobian)."""
-    a0 = np.array(angles_from_base(B_pred @ rotation_from_rotvec(p[:3])))
-    J = np.zeros((3, 3))
+def _homogeneous(x: np.ndarray) -> np.ndarray:
+    """Pixels (N, 2) as homogeneous rows (N, 3)."""
+    out = np.ones((len(x), 3))
+    out[:, :2] = x
+    return out
+
+
+def _angle_variances(B, cov) -> np.ndarray:
+    """Variances of (pan, tilt, roll, log f) from the covariance of (rotation vector about B, log f) (numerical
+    Jacobian of the angles of ``B R(w)``)."""
+    a0 = np.array(angles_from_base(B))
+    J = np.empty((3, 3))
     for i in range(3):
-        q = p[:3].copy()
-        q[i] += 1e-7
-        J[:, i] = (np.array(angles_from_base(B_pred @ rotation_from_rotvec(q))) - a0) / 1e-7
+        w = np.zeros(3)
+        w[i] = 1e-7
+        J[:, i] = (np.array(angles_from_base(B @ _rodrigues(w))) - a0) / 1e-7
     c3 = J @ cov[:3, :3] @ J.T
     return np.array([c3[0, 0], c3[1, 1], c3[2, 2], cov[3, 3]])
 
@@ -461,19 +581,51 @@ def _video(path: str):
         raise InputError(f"cannot read as a video (OpenCV's VideoCapture opened nothing{detail})", source=path)
     fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
     count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) or None
+    return _read_ahead(cap), float(fps if np.isfinite(fps) and fps > 0 else 30.0), count, path
 
-    def frames():
+
+def _read_ahead(cap, depth: int = READ_AHEAD):
+    """The frames of an opened ``cv2.VideoCapture``, decoded by a thread ``depth`` frames ahead of the consumer:
+    OpenCV releases the GIL while it decodes, so decoding runs on the second core while the tracker works.
+    Closing the generator (or an error in the consumer) stops the thread and releases the capture."""
+    import queue
+    import threading
+
+    frames: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                frames.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def reader():
         try:
-            while True:
+            while not stop.is_set():
                 ok, frame = cap.read()
-                if not ok:
-                    return
-                yield frame
+                if not ok or not put(frame):
+                    break
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
+            put(exc)
         finally:
-            cap.release()
+            put(end)
 
-    first = frames()
-    return first, float(fps if np.isfinite(fps) and fps > 0 else 30.0), count, path
+    thread = threading.Thread(target=reader, name="ptzcal-video-reader", daemon=True)
+    thread.start()
+    try:
+        while (item := frames.get()) is not end:
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        thread.join()
+        cap.release()
 
 
 def _image_files(files, name):

@@ -167,3 +167,45 @@ def test_refusals(tmp_path, clean):
         tracker.push(frames[1][::2, ::2].copy())
     with pytest.raises(InputError, match="must be a uint8 image"):
         tracker.push(frames[1].astype(np.float32))
+
+
+class _FakeCapture:
+    """A cv2.VideoCapture stand-in: ``n`` frames, then the end (or an error at frame ``fail``)."""
+
+    def __init__(self, n, fail=None):
+        self.n, self.fail, self.read_count, self.released = n, fail, 0, False
+
+    def read(self):
+        if self.read_count == self.fail:
+            raise RuntimeError("decoder broke")
+        if self.read_count >= self.n:
+            return False, None
+        self.read_count += 1
+        return True, np.full((4, 4), self.read_count, np.uint8)
+
+    def release(self):
+        self.released = True
+
+
+def test_video_frames_are_read_ahead_by_a_thread_in_order_and_released():
+    import threading
+
+    from ptzcal.track import READ_AHEAD, _read_ahead
+
+    cap = _FakeCapture(50)
+    assert [int(f[0, 0]) for f in _read_ahead(cap)] == list(range(1, 51)) and cap.released
+    cap = _FakeCapture(10_000)
+    frames = _read_ahead(cap)
+    assert int(next(frames)[0, 0]) == 1
+    frames.close()                                   # the consumer stops early: the thread stops and releases
+    assert cap.released and cap.read_count <= READ_AHEAD + 2
+    assert not any(t.name == "ptzcal-video-reader" for t in threading.enumerate())
+    with pytest.raises(RuntimeError, match="decoder broke"):
+        list(_read_ahead(_FakeCapture(10, fail=3)))
+
+
+def test_identical_frames_do_not_claim_a_zero_standard_error(clean):
+    _, frames, _ = clean
+    out = list(track([frames[0], frames[0].copy()], focal_px=F0))
+    assert abs(out[1].pan_deg) < 1e-6 and out[1].rms_px < 1e-6      # a perfect match ...
+    assert out[1].pan_se_deg > 1e-5 and out[1].focal_se_px > 1e-4    # ... still measured to LK's precision only

@@ -6,8 +6,8 @@ stdout:
   frames: 2
   statuses: {tracked: 0, keyframe: 2, lost: 0, relocalized: 0}
   keyframes: 2
-  frames_per_second: 19.70746262180172
-  median_rms_px: 0.08327273254240523
-  median_inliers: 95.0
-  last: {frame: 1, pan_deg: 4.007217123699058, tilt_deg: 1.4985018156144732, roll_deg: 0.013253161113887687, focal_px: 260.0172440514324}
+  frames_per_second: 13.428387697544148
+  median_rms_px: 0.026925057205140487
+  median_inliers: 121.5
+  last: {frame: 1, pan_deg: 4.00085968542574, tilt_deg: 1.4998262106592024, roll_deg: 0.0034376476662389822, focal_px: 259.99207242061493}
   outputs: {csv: track.csv}
