@@ -340,3 +340,20 @@ def test_the_worker_start_module_imports_no_numeric_library():
 
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_dask_workers_run_their_libraries_on_one_thread():
+    """Dask's nanny sets OMP / MKL / OPENBLAS threads to 1 in every worker it starts (its default
+    ``distributed.nanny.pre-spawn-environ``): what the fleet relies on there (docs/fleet.md "Throughput")."""
+    pytest.importorskip("distributed")
+    from ptzcal.fleet import _Dask
+    from ptzcal.fleet_worker import worker_threads
+
+    eng = _Dask(None, 1)
+    try:
+        got = list(eng.client.run(worker_threads).values())
+    finally:
+        eng.close()
+    assert len(got) == 1
+    assert {k: got[0]["variables"][k] for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")} == \
+        {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}

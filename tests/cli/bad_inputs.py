@@ -1041,6 +1041,17 @@ def _cases() -> list[Case]:
              ("fleet", "check", "m.csv", "-o", "report.csv", "--resume", "--focal", "300", "--threshold", "0.5"), E,
              r"report\.csv:2: .*--threshold 0\.1, this run has --threshold 0\.5",
              "names the report and both thresholds: one report, one threshold"))
+    add(Case("fleet check --resume with another zoom threshold", 18,
+             files(fleet_manifest, text("report.csv", judged.replace(
+                 "threshold 0.1 deg\n", "threshold 0.1 deg; zoom +0.00 % (ratio 1.000010 +- 2e-05) <= zoom threshold "
+                 "0.5 %\n"))),
+             ("fleet", "check", "m.csv", "-o", "report.csv", "--resume", "--focal", "300", "--zoom-threshold", "1"), E,
+             r"report\.csv:2: .*--zoom-threshold 0\.5, this run has --zoom-threshold 1",
+             "names the report and both zoom thresholds"))
+    add(Case("fleet check --fast with the lk features", 18, fleet_manifest,
+             ("fleet", "check", "m.csv", "-o", "report.csv", "--focal", "300", "--features", "lk", "--fast"), U,
+             r"--fast goes with --features sift, orb or akaze",
+             "usage error: lk already detects at reduced resolution"))
     add(Case("fleet summary of a report with a NaN", 18, text("report.csv", judged.replace(",ok,0.01,", ",ok,nan,")),
              ("fleet", "summary", "report.csv"), E, r"report\.csv:2: column 'pan_deg': not a finite number",
              "names the report, the line and the column"))
