@@ -26,7 +26,7 @@ def fleet():
               "preset has drifted too.")
 @click.option("--features", type=click.Choice(["lk", "sift", "orb", "akaze"]), default="sift", show_default=True,
               help="As for ptzcal pan; SIFT at full resolution by default here, whose standard errors held on every "
-              "scene measured (lk, pan's default, is 2 to 5 times faster: docs/fleet.md).")
+              "scene measured (lk, pan's default, is 3 to 4 times faster: docs/fleet.md).")
 @click.option("--fast", is_flag=True, help="Detect on images downscaled to 800 px (with sift, orb or akaze).")
 @click.option("--engine", type=click.Choice(["auto", "inprocess", "pool", "dask"]), default="auto",
               show_default=True,
