@@ -357,3 +357,35 @@ def test_dask_workers_run_their_libraries_on_one_thread():
     assert len(got) == 1
     assert {k: got[0]["variables"][k] for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")} == \
         {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def test_openblas_threads_set_at_run_time_when_numpy_loaded_first():
+    """In a process that loaded numpy before the pool's initializer ran, the initializer sets OpenBLAS's thread
+    count through its own setter: read back through its getter (Linux with numpy's OpenBLAS only)."""
+    import subprocess
+    import sys
+
+    from .fleet_helpers import ROOT
+
+    code = """
+import ctypes, os, numpy
+from ptzcal.fleet_worker import init_pool_worker, limit_openblas_threads
+maps = {l.split()[-1] for l in open('/proc/self/maps') if len(l.split()) >= 6}
+libs = [p for p in maps if 'openblas' in os.path.basename(p).lower() and '.so' in os.path.basename(p)]
+if not libs:
+    print('no openblas'); raise SystemExit
+lib = ctypes.CDLL(libs[0])
+get = next(getattr(lib, n) for n in ('scipy_openblas_get_num_threads64_', 'scipy_openblas_get_num_threads',
+                                      'openblas_get_num_threads64_', 'openblas_get_num_threads') if hasattr(lib, n))
+limit_openblas_threads(2)
+before = get()
+init_pool_worker()
+print(before, get())
+"""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc/self/maps")
+    env = {k: v for k, v in __import__("os").environ.items() if not k.endswith("_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env, check=True)
+    if out.stdout.strip() == "no openblas":
+        pytest.skip("numpy is not linked to OpenBLAS here")
+    assert out.stdout.split() == ["2", "1"], out.stdout
