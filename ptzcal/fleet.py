@@ -170,7 +170,8 @@ def _measure(grays, names, intrinsics, tilt1: float, settings: CheckSettings, th
 def _from_zoom_fit(zoom, notes: list) -> _Measured:
     from .geometry.rotation_fit import POOR_CELLS_FRACTION, POOR_HULL_FRACTION
 
-    notes.append("the zoom changed: the angles come from the fit with the zoom ratio free")
+    notes.append("the zoom ratio differs from 1 by more than 3 standard errors: the angles come from the fit with the "
+                 "zoom ratio free")
     cells, hull = zoom.coverage["cells_fraction"], zoom.coverage["hull_fraction"]
     if cells < POOR_CELLS_FRACTION or hull < POOR_HULL_FRACTION:
         notes.append(f"the inliers cover {cells:.0%} of the image's cells and {hull:.0%} of its area: the standard "
