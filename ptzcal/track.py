@@ -45,6 +45,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import os
 from collections.abc import Callable, Iterator
@@ -100,6 +101,17 @@ WORK_MAX_SIDE = 640
 STATUSES = ("tracked", "keyframe", "lost", "relocalized")
 #: video frames decoded ahead of the tracker by the reader thread
 READ_AHEAD = 8
+#: self-calibration of the first focal length (no focal given): frames looked at at most, every how many frames
+#: the pair (0, k) is fitted, the relative standard error that ends the search at once, and the largest accepted
+#: when frame 0 leaves the view or the frames run out (a focal error e changes every angle by about e times the
+#: angle turned: 0.05 % is 0.01 deg after 20 deg)
+SELFCAL_MAX_FRAMES = 150
+SELFCAL_EVERY = 5
+SELFCAL_RELATIVE_SE = 0.0005
+SELFCAL_MAX_RELATIVE_SE = 0.005
+#: ... and a pair is only fitted when frame k has turned at least this far from frame 0 (a smaller rotation shows
+#: no focal length, whatever a fit's standard error says: two identical frames fit any focal with zero residuals)
+SELFCAL_MIN_ROTATION_DEG = 1.0
 
 
 @dataclass
@@ -164,10 +176,11 @@ class Tracker:
     """
 
     def __init__(self, focal_px: float, principal_point=None, start_pan_deg: float = 0.0,
-                 start_tilt_deg: float = 0.0, fps: float = 30.0):
+                 start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0):
         from .geometry.validate import as_finite, as_positive
 
         self.f0 = as_positive(focal_px, "focal_px", "pixels")
+        self.var0 = np.array([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
         self.c = None if principal_point is None else np.asarray(as_finite(principal_point, "principal point"), float)
         self.s = None                                           # full-resolution pixels per working pixel
         self.cw = None                                          # principal point in working pixels
@@ -188,8 +201,8 @@ class Tracker:
         k, self.n = self.n, self.n + 1
         t = k / self.fps if time_s is None else float(time_s)
         if self.current is None:
-            kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, np.zeros(4))
-            return self._result(k, t, kf.B, kf.focal_px, np.zeros(4), len(kf.corners), 0.0, "keyframe", kf)
+            kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.var0)
+            return self._result(k, t, kf.B, kf.focal_px, self.var0, len(kf.corners), 0.0, "keyframe", kf)
         out = self._track(gray, k, t) if self.lost_run == 0 else None
         if out is None:
             out = self._relocalize(gray, k, t)
@@ -546,10 +559,10 @@ def _gray(image, k: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------------------ frame sources
-def open_frames(source) -> tuple[Iterator[np.ndarray], float, int | None, str]:
+def open_frames(source, gray: bool = False) -> tuple[Iterator[np.ndarray], float, int | None, str]:
     """Frames of a video file (anything ``cv2.VideoCapture`` reads), a glob pattern or a list of image files, or an
     iterable of arrays. Returns ``(frames, fps, frame count or None, name)``; InputError naming the source when it
-    cannot be read."""
+    cannot be read. ``gray``: a video's frames are converted to gray by the reader thread (as the tracker would)."""
     if isinstance(source, (str, os.PathLike)) and not any(ch in os.fspath(source) for ch in "*?["):
         path = os.fspath(source)
         if not os.path.exists(path):
@@ -557,7 +570,7 @@ def open_frames(source) -> tuple[Iterator[np.ndarray], float, int | None, str]:
         if os.path.isdir(path):
             files = sorted(glob.glob(os.path.join(path, "*")))
             return _image_files(files, path)
-        return _video(path)
+        return _video(path, gray)
     if isinstance(source, (str, os.PathLike)):
         files = sorted(glob.glob(os.fspath(source)))
         if not files:
@@ -568,7 +581,7 @@ def open_frames(source) -> tuple[Iterator[np.ndarray], float, int | None, str]:
     return iter(source), 30.0, len(source) if hasattr(source, "__len__") else None, "frames"
 
 
-def _video(path: str):
+def _video(path: str, gray: bool = False):
     import cv2
 
     from .io.images import native_stderr
@@ -581,15 +594,18 @@ def _video(path: str):
         raise InputError(f"cannot read as a video (OpenCV's VideoCapture opened nothing{detail})", source=path)
     fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
     count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) or None
-    return _read_ahead(cap), float(fps if np.isfinite(fps) and fps > 0 else 30.0), count, path
+    return _read_ahead(cap, gray=gray), float(fps if np.isfinite(fps) and fps > 0 else 30.0), count, path
 
 
-def _read_ahead(cap, depth: int = READ_AHEAD):
+def _read_ahead(cap, depth: int = READ_AHEAD, gray: bool = False):
     """The frames of an opened ``cv2.VideoCapture``, decoded by a thread ``depth`` frames ahead of the consumer:
-    OpenCV releases the GIL while it decodes, so decoding runs on the second core while the tracker works.
-    Closing the generator (or an error in the consumer) stops the thread and releases the capture."""
+    OpenCV releases the GIL while it decodes, so decoding (and with ``gray`` the conversion to gray) runs on the
+    second core while the tracker works. Closing the generator (or an error in the consumer) stops the thread and
+    releases the capture."""
     import queue
     import threading
+
+    import cv2
 
     frames: queue.Queue = queue.Queue(maxsize=depth)
     stop = threading.Event()
@@ -608,6 +624,8 @@ def _read_ahead(cap, depth: int = READ_AHEAD):
         try:
             while not stop.is_set():
                 ok, frame = cap.read()
+                if ok and gray and frame.ndim == 3:
+                    frame = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
                 if not ok or not put(frame):
                     break
         except BaseException as exc:  # noqa: BLE001 - handed to the consumer, raised there
@@ -648,14 +666,154 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
 
     Focal length of the first frame: ``focal_px`` (square pixels, principal point at the image centre) or
     ``intrinsics`` (an :class:`ptzcal.geometry.camera.Intrinsics`: fx and the principal point are used; a
-    distorted lens is refused, undistort first). One of the two is required: a rotating camera's focal length is
-    not observable until it has turned, and a stream cannot wait.
+    distorted lens is refused, undistort first). With neither, it is self-calibrated from the first frames
+    (:func:`self_calibrate_first_focal`: the frames are held, or a file reread, until the camera has turned
+    enough; DegenerateDataError when it does not within ``SELFCAL_MAX_FRAMES``).
     """
-    focal_px, c = _first_focal(focal_px, intrinsics)
-    frames, source_fps, _, _ = open_frames(frames_or_path)
-    tracker = Tracker(focal_px, c, start_pan_deg, start_tilt_deg, fps or source_fps)
-    for frame in frames:
+    start = _start(frames_or_path, focal_px, intrinsics, gray=True)
+    tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
+                      start.focal_se_px)
+    for frame in start.frames:
         yield tracker.push(frame)
+
+
+@dataclass
+class FocalSelfCalibration:
+    """The first frame's focal length self-calibrated from its rotation to a later frame ``frame`` (``rotation_deg``
+    away): ``focal_px`` and its standard error ``focal_se_px`` (full-resolution pixels)."""
+
+    focal_px: float
+    focal_se_px: float
+    frame: int
+    rotation_deg: float
+
+
+def self_calibrate_first_focal(frames, principal_point=None, max_frames: int = SELFCAL_MAX_FRAMES,
+                               keep: bool = True) -> tuple[FocalSelfCalibration, list]:
+    """Focal length of the first of ``frames`` (an iterable of images) from the camera's rotation in the next ones.
+
+    Frame 0's corners are followed by Lucas-Kanade into every later frame (each predicted by the previous
+    frame's homography: :func:`ptzcal.matching.refine_correspondences`); every ``SELFCAL_EVERY`` frames the pair
+    (0, k) is fitted by :func:`ptzcal.geometry.zoom_pair.fit_zoom_rotations` (rotation and a focal length per
+    image, so a zoom in the first frames does no harm); the search ends once frame 0's focal length has a
+    relative standard error below ``SELFCAL_RELATIVE_SE``, else when frame 0 leaves the view or after
+    ``max_frames``, with the best fit if its relative standard error is below ``SELFCAL_MAX_RELATIVE_SE``.
+    Returns the result and the frames consumed (empty unless ``keep``). DegenerateDataError otherwise: the camera
+    did not turn enough to show its focal length.
+    """
+    from .errors import DegenerateDataError
+
+    follow, best, seen, tried = _FrameZeroFollower(principal_point), None, [], 0
+    for k, frame in enumerate(frames):
+        if keep:
+            seen.append(frame)
+        if k >= max_frames or not follow.push(_gray(frame, k)):
+            break
+        if k % SELFCAL_EVERY or k == 0:
+            continue
+        best, tried = _better(best, follow.fit(k)), k
+        if best is not None and best.focal_se_px <= SELFCAL_RELATIVE_SE * best.focal_px:
+            return best, seen
+    if follow.matched > tried:                                   # the stream ended between two looks
+        best = _better(best, follow.fit(follow.matched))
+    if best is not None and best.focal_se_px <= SELFCAL_MAX_RELATIVE_SE * best.focal_px:
+        return best, seen
+    got = (f"; the best, from frame {best.frame} ({best.rotation_deg:.2f} deg away), was {best.focal_px:.1f} +- "
+           f"{best.focal_se_px:.1f} px") if best else ""
+    raise DegenerateDataError(f"the first frame's focal length could not be self-calibrated: the camera did not turn "
+                              f"enough while the first frame was in view ({follow.matched + 1} frames looked at; a "
+                              f"relative standard error of {SELFCAL_MAX_RELATIVE_SE:.1%} at most is needed{got}); "
+                              "give --focal or --intrinsics")
+
+
+def _better(a, b):
+    """The self-calibration with the smaller standard error (either may be None)."""
+    return a if b is None or (a is not None and a.focal_se_px <= b.focal_se_px) else b
+
+
+class _FrameZeroFollower:
+    """Frame 0's corners followed into each later frame (working resolution), for the self-calibration."""
+
+    def __init__(self, principal_point):
+        self.c = principal_point
+        self.g0 = None
+        self.H = np.eye(3)
+        self.matched = 0                                               # the last frame matched to frame 0
+
+    def push(self, gray) -> bool:
+        """Match the frame; False when frame 0 is out of view."""
+        import cv2
+
+        from . import matching
+
+        if self.g0 is None:
+            self.g0, self.s = matching.downscale(gray, WORK_MAX_SIDE)
+            c = (np.array([gray.shape[1] - 1, gray.shape[0] - 1]) / 2.0 if self.c is None else np.asarray(self.c))
+            self.cw = (c + 0.5) / self.s - 0.5
+            self.corners = matching.corners_for_tracking(self.g0, KEYFRAME_CORNERS)
+            return True
+        small = gray if self.s == 1.0 else cv2.resize(gray, self.g0.shape[::-1], interpolation=cv2.INTER_AREA)
+        x1, x2, _, H = matching.refine_correspondences(self.g0, small, self.H, self.corners, passes=PASSES,
+                                                       levels=RELOCALIZE_LEVELS)
+        if len(x1) < 3 * MIN_INLIERS:
+            return False
+        self.x1, self.x2, self.H = x1, x2, H
+        self.matched += 1
+        return True
+
+    def fit(self, k: int) -> FocalSelfCalibration | None:
+        import warnings
+
+        from .errors import DegenerateDataError, EstimationError, PtzcalWarning
+        from .geometry.zoom_pair import fit_zoom_rotations
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PtzcalWarning)
+                fit = fit_zoom_rotations([(0, 1, self.x1, self.x2)], 2, [self.cw, self.cw], model="full",
+                                         noise=[(0.0, 1.0)])
+        except (DegenerateDataError, EstimationError):
+            return None
+        im = fit.images[0]
+        if im.focal_se is None or not np.isfinite(im.focal_se):
+            return None
+        R = fit.images[1].R_1k
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+        if angle < SELFCAL_MIN_ROTATION_DEG:
+            return None
+        return FocalSelfCalibration(float(im.focal_px * self.s), float(im.focal_se * self.s), k, angle)
+
+
+@dataclass
+class _Start:
+    frames: Iterator
+    fps: float
+    count: int | None
+    name: str
+    focal_px: float
+    focal_se_px: float
+    center: tuple | None
+    selfcal: FocalSelfCalibration | None = None
+
+
+def _start(source, focal_px, intrinsics, gray: bool) -> _Start:
+    """The frames of ``source`` and the first frame's focal length: given, or self-calibrated (a file source is
+    opened twice, anything else is held in memory up to the calibrating frame)."""
+    import itertools
+
+    frames, fps, count, name = open_frames(source, gray=gray)
+    if focal_px is not None or intrinsics is not None:
+        f, c = _first_focal(focal_px, intrinsics)
+        return _Start(frames, fps, count, name, f, 0.0, c)
+    rereadable = isinstance(source, (str, os.PathLike)) or (
+        isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
+    cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
+    if rereadable:
+        frames.close() if hasattr(frames, "close") else None
+        frames = open_frames(source, gray=gray)[0]
+    else:
+        frames = itertools.chain(seen, frames)
+    return _Start(frames, fps, count, name, cal.focal_px, cal.focal_se_px, None, cal)
 
 
 @dataclass
@@ -682,14 +840,13 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
 
     if progress is True:
         progress = _stderr_bar
-    frames, source_fps, count, name = open_frames(source)
-    fps = fps or source_fps
-    focal_px, c = _first_focal(focal_px, intrinsics)
-    tracker = Tracker(focal_px, c, start_pan_deg, start_tilt_deg, fps)
-    rows, results, writer = [], [], None
     t0 = time.perf_counter()
+    start = _start(source, focal_px, intrinsics, gray=not outputs.draw)
+    fps, count, name = fps or start.fps, start.count, start.name
+    tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px)
+    rows, results, writer = [], [], None
     try:
-        for k, frame in enumerate(frames):
+        for k, frame in enumerate(start.frames):
             r = tracker.push(frame)
             rows.append(r.row())
             if outputs.plot or outputs.draw:
@@ -714,12 +871,15 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         write_png(outputs.plot, plot_track(rows))
     if writer is not None:
         _commit_video(writer[1], outputs.draw)
-    return _summary(rows, tracker, elapsed, name, outputs)
+    summary = _summary(rows, tracker, elapsed, name, outputs)
+    if start.selfcal is not None:
+        summary["first_focal_self_calibrated"] = dataclasses.asdict(start.selfcal)
+    return summary
 
 
 def _first_focal(focal_px, intrinsics):
-    if (focal_px is None) == (intrinsics is None):
-        raise InputError("track needs the first frame's focal length: give focal_px or intrinsics (one of them)")
+    if focal_px is not None and intrinsics is not None:
+        raise InputError("give the first frame's focal length once: focal_px or intrinsics, not both")
     if intrinsics is None:
         return focal_px, None
     if getattr(intrinsics, "distortion", None) and any(float(d) != 0 for d in intrinsics.distortion):
@@ -791,5 +951,5 @@ def _stderr_bar(done: int, count: int | None) -> None:
     sys.stderr.flush()
 
 
-__all__ = ["FrameResult", "MIN_INLIERS", "STATUSES", "TrackOutputs", "Tracker", "angles_from_base", "open_frames",
-           "run_track", "track"]
+__all__ = ["FocalSelfCalibration", "FrameResult", "MIN_INLIERS", "STATUSES", "TrackOutputs", "Tracker",
+           "angles_from_base", "open_frames", "run_track", "self_calibrate_first_focal", "track"]

@@ -151,8 +151,8 @@ def test_frame_files_glob_and_list(tmp_path, clean):
 
 def test_refusals(tmp_path, clean):
     _, frames, _ = clean
-    with pytest.raises(InputError, match="focal"):
-        list(track(frames[:2]))
+    with pytest.raises(InputError, match="not both"):
+        list(track(frames[:2], focal_px=F0, intrinsics=object()))
     with pytest.raises(InputError, match="not found"):
         list(track(str(tmp_path / "missing.mp4"), focal_px=F0))
     bad = tmp_path / "bad.mp4"
@@ -209,3 +209,29 @@ def test_identical_frames_do_not_claim_a_zero_standard_error(clean):
     out = list(track([frames[0], frames[0].copy()], focal_px=F0))
     assert abs(out[1].pan_deg) < 1e-6 and out[1].rms_px < 1e-6      # a perfect match ...
     assert out[1].pan_se_deg > 1e-5 and out[1].focal_se_px > 1e-4    # ... still measured to LK's precision only
+
+
+def test_the_first_focal_is_self_calibrated_when_not_given(clean):
+    from ptzcal.track import SELFCAL_RELATIVE_SE, self_calibrate_first_focal
+
+    traj, frames, _ = clean
+    cal, held = self_calibrate_first_focal(iter(frames))
+    assert len(held) == cal.frame + 1 and cal.rotation_deg > 1
+    assert cal.focal_se_px <= SELFCAL_RELATIVE_SE * cal.focal_px
+    assert abs(cal.focal_px - F0) <= max(3 * cal.focal_se_px, 1e-4 * F0), (cal, F0)
+    results = list(track(frames, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
+    assert len(results) == len(frames) and results[0].focal_px == cal.focal_px
+    assert results[0].focal_se_px == pytest.approx(cal.focal_se_px)
+    pan, tilt, focal = _errors(results, traj)
+    err = np.maximum(np.abs(pan), np.abs(tilt))
+    # issue 17's targets hold with the self-calibrated focal length too
+    assert np.median(err) <= 0.02 and err.max() <= 0.1, (np.median(err), err.max())
+    assert np.median(np.abs(focal)) <= 0.003
+
+
+def test_a_camera_that_does_not_turn_cannot_self_calibrate(clean):
+    from ptzcal.errors import DegenerateDataError
+
+    _, frames, _ = clean
+    with pytest.raises(DegenerateDataError, match="did not turn enough.*give --focal or --intrinsics"):
+        list(track([frames[0]] * 12))

@@ -38,7 +38,9 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     """Pan, tilt, roll and focal length in every frame of VIDEO.
 
     VIDEO: a video file OpenCV reads, a folder or a glob of frames, or several frame files. The first frame's
-    focal length comes from --intrinsics (at --zoom for a PTZ model) or --focal. Angles are relative to the
+    focal length comes from --intrinsics (at --zoom for a PTZ model) or --focal; without either it is
+    self-calibrated from the camera's rotation in the first frames (at most 150; an error when it did not turn
+    enough). Angles are relative to the
     first frame unless --start-pan/--start-tilt give the head's pose there; pan_deg > 0 turned right,
     tilt_deg > 0 up. Each CSV row: frame, time_s, pan_deg, tilt_deg, roll_deg, focal_px, their standard errors,
     inliers, rms_px and status (tracked, keyframe, lost: no estimate, relocalized). The summary (YAML or JSON)
@@ -46,8 +48,8 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     """
     from ..track import TrackOutputs, run_track
 
-    if (intrinsics_file is None) == (focal_px is None):
-        raise click.UsageError("give the first frame's focal length: --intrinsics FILE or --focal PX (one of them)")
+    if intrinsics_file is not None and focal_px is not None:
+        raise click.UsageError("give the first frame's focal length once: --intrinsics FILE or --focal PX, not both")
     intr = None
     if intrinsics_file:
         from ..io.camera_files import load_intrinsics

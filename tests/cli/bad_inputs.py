@@ -959,8 +959,12 @@ def _cases() -> list[Case]:
     add(Case("video that is not a video", 17, random_bytes("v.mp4"),
              ("track", "v.mp4", "--focal", "300", "-o", "t.csv"), E, r"v\.mp4: cannot read as a video",
              "names the file; no CSV is written"))
-    add(Case("track without the first frame's focal length", 17, PAIR, ("track", "a.png", "b.png", "-o", "t.csv"), U,
-             r"--focal", "usage error: --intrinsics FILE or --focal PX is needed"))
+    add(Case("track a camera that does not turn, without a focal length", 17,
+             files(image("a.png", texture), image("b.png", texture)), ("track", "a.png", "b.png", "-o", "t.csv"), E,
+             r"could not be self-calibrated.*give --focal", "the focal length is not observable: says what to give"))
+    add(Case("track with both --focal and --intrinsics", 17, PAIR,
+             ("track", "a.png", "b.png", "--focal", "300", "--intrinsics", "a.png", "-o", "t.csv"), U,
+             r"--focal PX, not both", "usage error: one source of the focal length"))
     add(Case("frames of different sizes", 17, files(image("a.png", texture), image("b.png", lambda: texture(100))),
              ("track", "a.png", "b.png", "--focal", "300", "-o", "t.csv"), E,
              r"frame 1 is 100x100, the first was 200x200", "names the frame and both sizes"))

@@ -89,8 +89,9 @@ def test_track_frames_given_as_files(runner, cli, video, tmp_path):
 def test_bad_input(runner, cli, video, tmp_path):
     d, _ = video
     out = tmp_path / "t.csv"
-    res = runner.invoke(cli, ["track", str(d / "v.mp4"), "-o", str(out)])
-    assert res.exit_code == 2 and "--focal" in res.stderr
+    res = runner.invoke(cli, ["track", str(d / "v.mp4"), "--focal", "360", "--intrinsics", str(d / "t.csv"),
+                              "-o", str(out)])
+    assert res.exit_code == 2 and "not both" in res.stderr
     bad = tmp_path / "bad.mp4"
     bad.write_text("not a video")
     res = runner.invoke(cli, ["track", str(bad), "--focal", "300", "-o", str(out)])
@@ -104,3 +105,20 @@ def test_bad_input(runner, cli, video, tmp_path):
     res = runner.invoke(cli, ["synth", "video", str(d / "t.csv"), "-o", str(tmp_path / "v.mp4"), "--truth",
                               str(tmp_path / "t.csv"), "--cut", "5-9"])
     assert res.exit_code == 2 and "FIRST:LAST" in res.stderr
+
+
+def test_track_self_calibrates_the_first_focal_without_focal_or_intrinsics(runner, cli, tmp_path):
+    # the camera turns several degrees before it zooms much (the fixture's video zooms 1.4x in 10 frames while it
+    # turns 1 deg: frame 0 leaves the view before its focal length shows, and track says so)
+    photo, v, out = data_path("sf-pair", "San_Francisco_2315.jpg"), tmp_path / "v.mp4", tmp_path / "t.csv"
+    res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(v), "--truth", str(tmp_path / "truth.csv"),
+                              "--frames", "40", "--size", "400x224", "--focal", "360", "--zoom-ratio", "1.1",
+                              "--pan-amplitude", "8", "--seed", "2"])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(cli, ["track", str(v), "--start-tilt", "-5", "-o", str(out), "--format", "json"])
+    assert res.exit_code == 0, res.output
+    cal = json.loads(res.stdout)["first_focal_self_calibrated"]
+    assert abs(cal["focal_px"] - 360.0) <= max(3 * cal["focal_se_px"], 0.05) and 0 < cal["frame"] < 40, cal
+    rows, truth = read_track_csv(out), read_track_csv(tmp_path / "truth.csv")
+    assert rows[0]["focal_px"] == pytest.approx(cal["focal_px"]) and len(rows) == 40
+    assert max(abs(r["pan_deg"] - t["pan_deg"]) for r, t in zip(rows, truth, strict=True)) <= 0.1
