@@ -42,16 +42,6 @@ def _layer(path: Path) -> str:
 
 FILES = sorted(PACKAGE.rglob("*.py"))
 
-#: known violations, reported and not fixed yet (strict xfail: the test says so when one is fixed)
-KNOWN = {"io/world_plot.py": "imports ptzcal.drawing, a layer above io: a picture drawn in io/ (it belongs with "
-                             "drawing.py, which itself writes through io.atomic)"}
-
-
-def _param(p: Path):
-    rel = str(p.relative_to(PACKAGE))
-    marks = [pytest.mark.xfail(reason=KNOWN[rel], strict=True)] if rel in KNOWN else []
-    return pytest.param(p, id=rel, marks=marks)
-
 
 def violations(path: Path, imports) -> list[str]:
     """The imports of ``path`` (from :func:`_ptzcal_imports`) that reach above its layer."""
@@ -60,7 +50,8 @@ def violations(path: Path, imports) -> list[str]:
             if top == "ptzcal" and mod and not any(mod == a or mod.startswith(a + ".") for a in allowed if a)]
 
 
-@pytest.mark.parametrize("path", [_param(p) for p in FILES if _layer(p) in ALLOWED])
+@pytest.mark.parametrize("path", [p for p in FILES if _layer(p) in ALLOWED],
+                         ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_a_layer_imports_only_the_layers_below(path):
     bad = violations(path, _ptzcal_imports(path))
     assert not bad, bad

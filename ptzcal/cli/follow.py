@@ -95,8 +95,8 @@ def _csv(r) -> str:
 
 
 def _plot(path, r, tolerance_px) -> None:
+    from ..drawing import plot_series_png
     from ..geometry.rotations import wrap_deg
-    from ..io.world_plot import plot_series_png
 
     blue, red, green, grey = (200, 90, 20), (40, 40, 220), (40, 160, 40), (150, 150, 150)
     err = np.where(r.in_view, r.error_px, np.nan)

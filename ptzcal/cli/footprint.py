@@ -70,7 +70,7 @@ def _read_targets(path, ground_z):
 
 
 def _plot(path, fp, model, pan, tilt, zoom, targets, pan_value, tilt_value):
-    from ..io.world_plot import plot_footprint_png
+    from ..drawing import plot_footprint_png
     from ..world import targets_in_view
 
     seen = None if targets is None else targets_in_view(model, targets, pan, tilt, zoom=zoom)[0]
