@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import special
-from scipy.optimize import least_squares
 
 from ..errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .camera import Intrinsics
@@ -401,14 +400,22 @@ def _skew_matrix(x: np.ndarray) -> np.ndarray:
                      np.stack([-x[..., 1], x[..., 0], z], -1)], -2)
 
 
-def _rotvec_jacobian(v: np.ndarray, R: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """d(R(v) u)/dv (N, 3, 3) for points u (N, 3), Gallego and Yezzi (2015), eq. (8):
-    ``-R [u]_x (v v^T + (R^T - I)[v]_x) / |v|^2``; at v = 0 it is ``-[u]_x``."""
+def _rotvec_g(v: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """G (3 x 3) of Gallego and Yezzi (2015), eq. (8): ``d(R(v) u)/dv = -R [u]_x G`` with
+    ``G = (v v^T + (R^T - I)[v]_x) / |v|^2`` for R = R(v); at v = 0 it is I."""
     th2 = float(v @ v)
     if th2 < 1e-20:
-        return -_skew_matrix(u)
-    G = (np.outer(v, v) + (R.T - np.eye(3)) @ _skew_matrix(v)) / th2
-    return -np.einsum("ij,njk,kl->nil", R, _skew_matrix(u), G)
+        return np.eye(3)
+    return (np.outer(v, v) + (R.T - np.eye(3)) @ _skew_matrix(v)) / th2
+
+
+def _rotate_rows(points: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``points @ R.T`` for (N, 3) points as three matrix-vector products (numpy runs the thin (N x 3)(3 x 3)
+    product several times slower)."""
+    out = np.empty_like(points)
+    for k in range(3):  # three rows of R, not a loop over points
+        np.matmul(points, R[k], out=out[:, k])
+    return out
 
 
 class _Model:
@@ -420,7 +427,7 @@ class _Model:
 
     def __init__(self, world: np.ndarray, image: np.ndarray, R0: np.ndarray, free_skew: bool):
         self.world, self.image, self.R0, self.free_skew = world, image, R0, free_skew
-        self.u0 = world @ R0.T  # R0 X, (N, 3)
+        self.u0 = _rotate_rows(world, R0)  # R0 X, (N, 3)
         self.names = ["fx", "fy", "ox", "oy"] + (["skew"] if free_skew else []) + \
             ["rot_x", "rot_y", "rot_z", "tx", "ty", "tz"]
         self.residual_count = 2 * world.shape[0]
@@ -442,33 +449,69 @@ class _Model:
         return K, R, T
 
     def residuals(self, p):
-        fx, fy, ox, oy, s, v, T = self.split(p)
-        Xc = self.u0 @ rotation_from_rotvec(v).T + T
-        x, y = Xc[:, 0] / Xc[:, 2], Xc[:, 1] / Xc[:, 2]
-        return np.concatenate([fx * x + s * y + ox - self.image[:, 0], fy * y + oy - self.image[:, 1]])
+        """All u residuals, then all v residuals (px), shape (2N,)."""
+        return self._block(p, slice(None), jacobian=False)[0]
 
     def jacobian(self, p):
+        """d residuals / d p (2N x p), rows in the order of :meth:`residuals`."""
+        return self._block(p, slice(None))[1].T
+
+    def blocks(self, p, jacobian: bool = True):
+        """``(rows, r, J^T)`` for consecutive blocks of :data:`BLOCK` points (``r`` the block's u residuals,
+        then its v residuals, (2k,); ``J^T`` (p, 2k)): what a sum over the points needs, with memory bounded
+        by the block (the 2N x p Jacobian is never built)."""
+        n = self.world.shape[0]
+        for a in range(0, n, BLOCK):  # a loop over blocks, each fully vectorized
+            rows = slice(a, min(a + BLOCK, n))
+            yield (rows, *self._block(p, rows, jacobian))
+
+    def normal_equations(self, p) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(J^T J, J^T r, r^T r)`` at ``p``, accumulated over blocks of points."""
+        k = p.size
+        JtJ, Jtr, ssr = np.zeros((k, k)), np.zeros(k), 0.0
+        for _, r, Jt in self.blocks(p):
+            JtJ += Jt @ Jt.T
+            Jtr += Jt @ r
+            ssr += float(r @ r)
+        return JtJ, Jtr, ssr
+
+    def _block(self, p, rows, jacobian: bool = True):
+        """Residuals (u of the points ``rows``, then v) and, with ``jacobian``, the transposed Jacobian (p, 2k).
+
+        ``X_c = R(v) u0 + T``; ``d X_c / dv = -[R(v) u0]_x M`` with ``M = R(v) G`` and G of Gallego and Yezzi
+        (2015), eq. (8) (:func:`_rotvec_g`; ``R [a]_x = [R a]_x R``), so a pixel row ``a = d u / d X_c``
+        gives ``d u / dv = ((R(v) u0) x a)^T M``: cross products, no (N, 3, 3) stacks.
+        """
         fx, fy, ox, oy, s, v, T = self.split(p)
         Rv = rotation_from_rotvec(v)
-        Xc = self.u0 @ Rv.T + T
-        iz = 1.0 / Xc[:, 2]
-        x, y = Xc[:, 0] * iz, Xc[:, 1] * iz
+        w = _rotate_rows(self.u0[rows], Rv)  # R(v) R0 X
+        iz = 1.0 / (w[:, 2] + T[2])
+        x, y = (w[:, 0] + T[0]) * iz, (w[:, 1] + T[1]) * iz
         n = x.size
-        one, zero = np.ones(n), np.zeros(n)
-        # d(x, y)/dXc, (N, 2, 3)
-        dxy = np.zeros((n, 2, 3))
-        dxy[:, 0, 0] = iz
-        dxy[:, 0, 2] = -x * iz
-        dxy[:, 1, 1] = iz
-        dxy[:, 1, 2] = -y * iz
-        A = np.array([[fx, s], [0.0, fy]])
-        duv = np.einsum("ij,njk->nik", A, dxy)  # d(u, v)/dXc, (N, 2, 3)
-        dv = np.einsum("nik,nkl->nil", duv, _rotvec_jacobian(v, Rv, self.u0))
-        cols_u = [x, zero, one, zero] + ([y] if self.free_skew else [])
-        cols_v = [zero, y, zero, one] + ([zero] if self.free_skew else [])
-        Ju = np.column_stack(cols_u + [dv[:, 0, :], duv[:, 0, :]])
-        Jv = np.column_stack(cols_v + [dv[:, 1, :], duv[:, 1, :]])
-        return np.vstack([Ju, Jv])
+        r = np.empty(2 * n)
+        r[:n] = fx * x + s * y + ox - self.image[rows, 0]
+        r[n:] = fy * y + oy - self.image[rows, 1]
+        if not jacobian:
+            return r, None
+        k = 5 if self.free_skew else 4
+        Jt = np.zeros((k + 6, 2 * n))  # rows: parameters; columns: the block's u residuals, then its v residuals
+        Jt[0, :n], Jt[1, n:], Jt[2, :n], Jt[3, n:] = x, y, 1.0, 1.0
+        if self.free_skew:
+            Jt[4, :n] = y
+        # d u / d X_c = iz [fx, s, -(fx x + s y)] and d v / d X_c = iz [0, fy, -fy y]; their cross products with w
+        a2, b2 = -(fx * x + s * y), -fy * y
+        w0, w1, w2 = w[:, 0], w[:, 1], w[:, 2]
+        cu = np.stack([w1 * a2 - w2 * s, w2 * fx - w0 * a2, w0 * s - w1 * fx]) * iz  # (3, n)
+        cv = np.stack([w1 * b2 - w2 * fy, -w0 * b2, w0 * fy]) * iz
+        Mt = (Rv @ _rotvec_g(v, Rv)).T
+        Jt[k:k + 3, :n] = Mt @ cu
+        Jt[k:k + 3, n:] = Mt @ cv
+        Jt[k + 3, :n] = fx * iz
+        Jt[k + 4, :n] = s * iz
+        Jt[k + 5, :n] = a2 * iz
+        Jt[k + 4, n:] = fy * iz
+        Jt[k + 5, n:] = b2 * iz
+        return r, Jt
 
 
 def projection_jacobian(K, R, T, world, free_skew: bool = False) -> tuple[np.ndarray, list[str]]:
@@ -783,12 +826,15 @@ class _Fit:
 
     def standardized_squared_errors(self) -> np.ndarray:
         """Per point ``e_u^2 / (1 - h_u) + e_v^2 / (1 - h_v)`` (px^2), h the leverages of the fit."""
-        r = self.model.residuals(self.p)
-        J = self.model.jacobian(self.p)
-        h = np.einsum("ij,ij->i", J @ np.linalg.pinv(J.T @ J), J)
-        e2 = r * r / np.clip(1.0 - h, 1e-12, None)
-        n = r.size // 2
-        return e2[:n] + e2[n:]
+        JtJ, _, _ = self.model.normal_equations(self.p)
+        M = np.linalg.pinv(JtJ)
+        out = np.empty(self.model.world.shape[0])
+        for rows, r, Jt in self.model.blocks(self.p):
+            h = np.einsum("ij,ij->j", M @ Jt, Jt)
+            e2 = r * r / np.clip(1.0 - h, 1e-12, None)
+            k = e2.size // 2
+            out[rows] = e2[:k] + e2[k:]
+        return out
 
     def result_fields(self) -> dict:
         K = self.K
@@ -826,20 +872,80 @@ def _refine(W, I, P, free_skew: bool, max_iterations: int, method: str, notes: l
     return _fit_at(W - c, I, K, R, T_c, c, free_skew)
 
 
-def _solve(model: _Model, p0: np.ndarray, max_iterations: int):
-    """scipy's LM on the model's residuals with its analytic Jacobian; EstimationError when it fails."""
+#: Levenberg-Marquardt stops when a step moves the scaled parameters by less than LM_XTOL of them, when the
+#: relative decrease of the sum of squares (actual and predicted) is below LM_FTOL, or when the gradient's
+#: cosine with every Jacobian column is below LM_GTOL: MINPACK's three tests, tighter than scipy's 1e-8 (at 12
+#: noisy points scipy's default ended 2.5e-6 from the optimum in fx; these end within 1e-9)
+LM_XTOL = 1e-12
+LM_FTOL = 1e-15
+LM_GTOL = 1e-12
+
+
+@dataclass
+class _Solution:
+    """Levenberg-Marquardt's end: parameters, sum of squares (px^2), status (0: evaluation limit reached,
+    1: converged) and the number of passes over the points."""
+
+    x: np.ndarray
+    ssr: float
+    status: int
+    nfev: int
+
+
+def _solve(model: _Model, p0: np.ndarray, max_iterations: int) -> _Solution:
+    """Levenberg-Marquardt on the model's reprojection errors; EstimationError when it fails.
+
+    Each step solves ``(J^T J + mu D^2) d = -J^T r`` with the normal equations accumulated over blocks of points
+    (:meth:`_Model.normal_equations`: memory is the block's, not 2N x p), D the running maximum of the column
+    norms of J (MINPACK's scaling, scipy's ``x_scale="jac"``) and Nielsen's update of the damping mu
+    (Madsen, Nielsen and Tingleff, *Methods for non-linear least squares problems*, 2004, 3.2).
+    """
     if not np.all(np.isfinite(p0)):
         raise EstimationError("the linear estimate gives no finite camera to refine: the data do not fit a pinhole "
                               "camera")
+    max_nfev = max_iterations * (len(p0) + 1)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a trial step may put points at depth 0
+        A, g, ssr = model.normal_equations(p0)
+        if not (np.isfinite(ssr) and np.isfinite(A).all()):
+            raise EstimationError("the refinement failed (the residuals are not finite at the linear estimate)")
+        return _lm_steps(model, p0, A, g, ssr, max_nfev)
+
+
+def _lm_steps(model: _Model, p: np.ndarray, A, g, ssr: float, max_nfev: int) -> _Solution:
+    """The iterations of :func:`_solve` from ``p`` with its normal equations ``(A, g, ssr)``."""
+    D = np.sqrt(np.diag(A))
+    D[D == 0] = 1.0
+    mu, nu, nfev = 1e-9, 2.0, 1
+    while nfev < max_nfev:
+        if ssr == 0 or np.max(np.abs(g) / D) <= LM_GTOL * np.sqrt(ssr):
+            return _Solution(p, ssr, 1, nfev)
         try:
-            sol = least_squares(model.residuals, p0, jac=model.jacobian, method="lm", x_scale="jac",
-                                max_nfev=max_iterations * (len(p0) + 1))
-        except ValueError as exc:  # scipy refuses non-finite residuals at the start
-            raise EstimationError(f"the refinement failed ({exc})") from None
-    if not np.all(np.isfinite(sol.x)) or sol.status < 0:
-        raise EstimationError(f"the refinement failed ({sol.message})")
-    return sol
+            step = np.linalg.solve(A + mu * np.diag(D * D), -g)
+        except np.linalg.LinAlgError:
+            step = np.full_like(p, np.nan)
+        if not np.isfinite(step).all():
+            raise EstimationError("the refinement failed (its normal equations are singular)")
+        trial = p + step
+        A_t, g_t, ssr_t = model.normal_equations(trial)
+        nfev += 1
+        predicted = float(mu * step @ (D * D * step) - g @ step)
+        actual = ssr - ssr_t if np.isfinite(ssr_t) and np.isfinite(A_t).all() else -np.inf
+        small_step = np.linalg.norm(D * step) <= LM_XTOL * (np.linalg.norm(D * p) + LM_XTOL)
+        if actual > 0:
+            rho = actual / predicted if predicted > 0 else 1.0
+            small_change = actual <= LM_FTOL * ssr and predicted <= LM_FTOL * ssr
+            p, A, g, ssr = trial, A_t, g_t, ssr_t
+            D = np.maximum(D, np.sqrt(np.diag(A)))
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            nu = 2.0
+            if small_step or small_change:
+                return _Solution(p, ssr, 1, nfev)
+        else:
+            if small_step:
+                return _Solution(p, ssr, 1, nfev)
+            mu *= nu
+            nu *= 2.0
+    return _Solution(p, ssr, 0, nfev)
 
 
 def _fit_at(Wc, I, K, R, T_c, c, free_skew: bool) -> _Fit:
@@ -848,13 +954,11 @@ def _fit_at(Wc, I, K, R, T_c, c, free_skew: bool) -> _Fit:
     to the given world coordinates: ``T = T_c - R c``, so dT/dT_c = I and dT/dv = [R c]_x."""
     m_opt = _Model(Wc, I, R, free_skew)
     p_opt = m_opt.pack(K, np.zeros(3), T_c)
-    r = m_opt.residuals(p_opt)
-    J = m_opt.jacobian(p_opt)
-    ssr = float(r @ r)
+    JtJ, _, ssr = m_opt.normal_equations(p_opt)
     dof = m_opt.residual_count - len(p_opt)
     sigma2 = ssr / dof if dof > 0 else float("nan")
     try:
-        cov = sigma2 * np.linalg.inv(J.T @ J)
+        cov = sigma2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError:
         raise EstimationError("the refined camera's Jacobian is singular: parameters not determined") from None
     if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0)):
@@ -889,7 +993,7 @@ def zero_skew_test(fit: _Fit, max_iterations: int = 200, level: float = SKEW_TES
     free = _Model(model.world, model.image, fit.R, True)
     K, _, T_c = model.camera(fit.p)
     sol = _solve(free, free.pack(K, np.zeros(3), T_c), max_iterations)
-    ssr1 = min(float(sol.fun @ sol.fun), fit.ssr)  # LM from the nested optimum cannot end higher
+    ssr1 = min(sol.ssr, fit.ssr)  # LM from the nested optimum cannot end higher
     dof1 = free.residual_count - len(free.names)
     drop = fit.ssr - ssr1
     n = model.world.shape[0]
