@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .kinematics import simulate_head
+from .kinematics import Trajectory, simulate_head
 from .rotations import wrap_angle
 from .validate import as_finite, as_points, as_positive
 from .world import Mount, aim_at_world, image_jacobian, project
@@ -39,21 +39,15 @@ MAX_STEPS = 2_000_000
 
 
 @dataclass(frozen=True)
-class FollowResult:
-    """The head and the target over time (arrays (n,), radians, rad/s, pixels).
-
-    ``pan`` is unwrapped; ``inputs`` (n, 2) u(k) in [-1, 1]; ``target`` (n, 3) world metres; ``pixels`` (n, 2) the
+class FollowResult(Trajectory):
+    """The head and the target over time: the head's :class:`~ptzcal.geometry.kinematics.Trajectory` (``t``,
+    ``pan`` unwrapped, ``tilt``, ``pan_rate``, ``tilt_rate``, ``inputs`` (n, 2) u(k) in [-1, 1], ``dt``; arrays
+    (n,), radians, rad/s) and the target's view of it: ``target`` (n, 3) world metres; ``pixels`` (n, 2) the
     target's pixel (NaN behind the camera), ``pixel_velocity`` (n, 2) px/s from the image Jacobian (target velocity
     and head rates), ``in_view`` (n,), ``error_px`` (n,) distance from the principal point, ``desired_pan``,
-    ``desired_tilt`` the centring pose.
+    ``desired_tilt`` the centring pose, and the limits ``max_rate``, ``max_accel`` (pan, tilt).
     """
 
-    t: np.ndarray
-    pan: np.ndarray
-    tilt: np.ndarray
-    pan_rate: np.ndarray
-    tilt_rate: np.ndarray
-    inputs: np.ndarray
     target: np.ndarray
     pixels: np.ndarray
     pixel_velocity: np.ndarray
@@ -63,7 +57,6 @@ class FollowResult:
     desired_tilt: np.ndarray
     max_rate: np.ndarray
     max_accel: np.ndarray
-    dt: float
 
     def first_centred(self, tolerance_px: float = 1.0) -> float | None:
         """The first time (s) the target is within ``tolerance_px`` of the principal point, or None."""

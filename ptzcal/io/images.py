@@ -338,33 +338,33 @@ def _tiff_orientation(tiff: bytes, fh=None) -> int | None:
 
 
 def _png_orientation(fh) -> int | None:
-    """The orientation in a PNG's ``eXIf`` chunk (chunks are walked by their lengths up to IEND)."""
-    fh.seek(8)
-    for _ in range(_MAX_SEGMENTS):
-        head = fh.read(8)
-        if len(head) < 8:
-            return None
-        length, kind = struct.unpack(">I4s", head)
-        if kind == b"eXIf":
-            return _tiff_orientation(fh.read(min(length, _EXIF_MAX_BYTES)))
-        if kind == b"IEND":
-            return None
-        fh.seek(length + 4, os.SEEK_CUR)  # the data and its CRC
-    return None
+    """The orientation in a PNG's ``eXIf`` chunk (chunks: length, kind, data, CRC; walked up to IEND)."""
+    return _chunk_orientation(fh, 8, ">I4s", b"eXIf", b"IEND", lambda length: length + 4)
 
 
 def _webp_orientation(fh) -> int | None:
-    """The orientation in a WebP's ``EXIF`` chunk (RIFF chunks walked by their lengths)."""
-    fh.seek(12)
+    """The orientation in a WebP's ``EXIF`` chunk (RIFF chunks: kind, length, data padded to an even length)."""
+    return _chunk_orientation(fh, 12, "<4sI", b"EXIF", None, lambda length: length + (length & 1), b"Exif\x00\x00")
+
+
+def _chunk_orientation(fh, start: int, head_format: str, exif_kind: bytes, end_kind: bytes | None, skip,
+                       prefix: bytes = b"") -> int | None:
+    """The orientation in the EXIF chunk of a chunked file (PNG, RIFF): chunks from offset ``start``, each an
+    8-byte head (``head_format``: a length and a kind, in either order) and ``skip(length)`` bytes to the next;
+    the walk ends at ``end_kind``, the file's end or :data:`_MAX_SEGMENTS` chunks. ``prefix`` is dropped from
+    the chunk's data."""
+    fh.seek(start)
     for _ in range(_MAX_SEGMENTS):
         head = fh.read(8)
         if len(head) < 8:
             return None
-        kind, length = struct.unpack("<4sI", head)
-        if kind == b"EXIF":
-            body = fh.read(min(length, _EXIF_MAX_BYTES))
-            return _tiff_orientation(body.removeprefix(b"Exif\x00\x00"))
-        fh.seek(length + (length & 1), os.SEEK_CUR)  # chunks are padded to an even length
+        a, b = struct.unpack(head_format, head)
+        length, kind = (a, b) if isinstance(a, int) else (b, a)
+        if kind == exif_kind:
+            return _tiff_orientation(fh.read(min(length, _EXIF_MAX_BYTES)).removeprefix(prefix))
+        if kind == end_kind:
+            return None
+        fh.seek(skip(length), os.SEEK_CUR)
     return None
 
 

@@ -126,21 +126,29 @@ class OpenCVLoader(SafeUniqueLoader):
 
 
 def _construct_opencv_matrix(loader, node):
+    m, data, channels = _matrix_fields(loader, node)
+    rows, cols = count_value(m.get("rows")), count_value(m.get("cols"))
+    if rows is None or cols is None or data is None or channels is None:
+        _refuse(node, "opencv-matrix needs rows and cols (integers >= 0), dt (e.g. d, f, 2f) and data (finite "
+                "numbers)")
+    if data.size != rows * cols * channels:
+        each = f" of {channels} channels" if channels > 1 else ""
+        _refuse(node, f"opencv-matrix has {data.size} values for {rows}x{cols}{each}")
+    return data.reshape((rows, cols, channels) if channels > 1 else (rows, cols))
+
+
+def _matrix_fields(loader, node):
+    """``(mapping, data or None, channels or None)`` of an OpenCV matrix node."""
     m = loader.construct_mapping(node, deep=True)
-    rows, cols, channels = count_value(m.get("rows")), count_value(m.get("cols")), _channels(m.get("dt", "d"))
     try:
         data = get_array(m, "data", None, "")
     except InputError:
         data = None
-    if rows is None or cols is None or data is None or channels is None:
-        raise yaml.constructor.ConstructorError(
-            None, None, "opencv-matrix needs rows and cols (integers >= 0), dt (e.g. d, f, 2f) and data (finite "
-            "numbers)", node.start_mark)
-    if data.size != rows * cols * channels:
-        each = f" of {channels} channels" if channels > 1 else ""
-        raise yaml.constructor.ConstructorError(
-            None, None, f"opencv-matrix has {data.size} values for {rows}x{cols}{each}", node.start_mark)
-    return data.reshape((rows, cols, channels) if channels > 1 else (rows, cols))
+    return m, data, _channels(m.get("dt", "d"))
+
+
+def _refuse(node, message: str):
+    raise yaml.constructor.ConstructorError(None, None, message, node.start_mark)
 
 
 def _channels(dt) -> int | None:
@@ -164,20 +172,14 @@ def count_value(v) -> int | None:
 
 def _construct_opencv_nd_matrix(loader, node):
     """``!!opencv-nd-matrix`` (sizes, dt, data), as cv2.FileStorage writes 1-D and n-D arrays."""
-    m = loader.construct_mapping(node, deep=True)
-    sizes, channels = m.get("sizes"), _channels(m.get("dt", "d"))
+    m, data, channels = _matrix_fields(loader, node)
+    sizes = m.get("sizes")
     dims = [count_value(v) for v in sizes] if isinstance(sizes, list) and sizes else None
-    try:
-        data = get_array(m, "data", None, "")
-    except InputError:
-        data = None
     if dims is None or None in dims or channels is None or data is None:
-        raise yaml.constructor.ConstructorError(
-            None, None, "opencv-nd-matrix needs sizes (integers >= 0), dt and data (finite numbers)", node.start_mark)
+        _refuse(node, "opencv-nd-matrix needs sizes (integers >= 0), dt and data (finite numbers)")
     shape = (*dims, channels) if channels > 1 else tuple(dims)
     if data.size != int(np.prod(shape)):
-        raise yaml.constructor.ConstructorError(
-            None, None, f"opencv-nd-matrix has {data.size} values for sizes {dims}", node.start_mark)
+        _refuse(node, f"opencv-nd-matrix has {data.size} values for sizes {dims}")
     return data.reshape(shape)
 
 

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tests.camera_texts import ros_camera_info
+
 Make = Callable[[Path], None]
 
 
@@ -201,31 +203,11 @@ def opencv(name: str = "cv.yaml", rows: int = 3, data: str = "300., 0., 99.5, 0.
     return text(name, body)
 
 
-ROS_YAML = """image_width: 200
-image_height: 200
-camera_name: cam
-camera_matrix:
-  rows: 3
-  cols: 3
-  data: [{data}]
-distortion_model: plumb_bob
-distortion_coefficients:
-  rows: 1
-  cols: 5
-  data: [0, 0, 0, 0, 0]
-rectification_matrix:
-  rows: 3
-  cols: 3
-  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
-projection_matrix:
-  rows: 3
-  cols: 4
-  data: [300, 0, 99.5, 0, 0, 300, 99.5, 0, 0, 0, 1, 0]
-"""
 
 
 def ros(name: str = "ros.yaml", data: str = "300, 0, 99.5, 0, 300, 99.5, 0, 0, 1") -> Make:
-    return text(name, ROS_YAML.format(data=data))
+    return text(name, ros_camera_info(200, 200, "cam", data, "0, 0, 0, 0, 0",
+                                      "300, 0, 99.5, 0, 0, 300, 99.5, 0, 0, 0, 1, 0"))
 
 
 MODEL_YAML = """ptzcal_model: 1

@@ -11,6 +11,7 @@ import yaml
 
 from ptzcal.errors import InputError
 from ptzcal.io.camera_files import CAMERA_KEYS, NOT_CAMERA_KEYS, load_intrinsics, load_model
+from tests.camera_texts import ros_camera_info
 
 K = np.array([[812.5, 0.0, 321.25], [0.0, 809.75, 238.5], [0.0, 0.0, 1.0]])
 DIST5 = np.array([-0.265, 0.08, 0.001, -0.0005, 0.01])
@@ -123,27 +124,9 @@ roi:
   do_rectify: false
 """
 
-ROS_PARSERS = """image_width: 640
-image_height: 480
-camera_name: dome_1
-camera_matrix:
-  rows: 3
-  cols: 3
-  data: [812.5, 0, 321.25, 0, 809.75, 238.5, 0, 0, 1]
-distortion_model: plumb_bob
-distortion_coefficients:
-  rows: 1
-  cols: 5
-  data: [-0.265, 0.08, 0.001, -0.0005, 0.01]
-rectification_matrix:
-  rows: 3
-  cols: 3
-  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
-projection_matrix:
-  rows: 3
-  cols: 4
-  data: [812.5, 0, 321.25, 0, 0, 809.75, 238.5, 0, 0, 0, 1, 0]
-"""
+ROS_PARSERS = ros_camera_info(640, 480, "dome_1", "812.5, 0, 321.25, 0, 809.75, 238.5, 0, 0, 1",
+                              "-0.265, 0.08, 0.001, -0.0005, 0.01",
+                              "812.5, 0, 321.25, 0, 0, 809.75, 238.5, 0, 0, 0, 1, 0")
 
 KALIBR = """cam0:
   cam_overlaps: []
