@@ -41,8 +41,12 @@ from .errors import EstimationError
 COARSE_MAX_SIDE = 640
 COARSE_FEATURES = 1200
 COARSE_RATIO = 0.8
-#: MAGSAC threshold of the coarse homography, in full-resolution pixels
+#: MAGSAC threshold of the coarse homography, in full-resolution pixels, and at least this many pixels of the
+#: downscaled image: ORB places its keypoints to about a pixel of the image it runs on, so a fixed 3 px was a
+#: quarter of one at 40 megapixels (downscaled 12x) and rejected most true matches (the pair fell back to SIFT,
+#: 9.3 GB); up to 3200 px (5x) the threshold is the 3 px it was
 COARSE_THRESHOLD_PX = 3.0
+COARSE_THRESHOLD_SMALL_PX = 0.6
 #: fewest coarse inliers for the coarse homography to be trusted (below: the caller falls back to SIFT)
 MIN_COARSE_INLIERS = 100
 #: fine step: corner budget, their spacing (px) and quality (fraction of the best corner's response)
@@ -136,9 +140,9 @@ def coarse_homography(gray1: np.ndarray, gray2: np.ndarray, max_side: int = COAR
     if len(x1) < MIN_COARSE_INLIERS:
         return None, x1, x2, mask
     c = np.array([gray1.shape[1] - 1, gray1.shape[0] - 1]) / 2.0
+    threshold_px = max(COARSE_THRESHOLD_PX, COARSE_THRESHOLD_SMALL_PX * max(gray1.shape[:2]) / max_side)
     try:
-        Hc, m = cv2.findHomography(x1 - c, x2 - c, cv2.USAC_MAGSAC, COARSE_THRESHOLD_PX, maxIters=5000,
-                                   confidence=0.9999)
+        Hc, m = cv2.findHomography(x1 - c, x2 - c, cv2.USAC_MAGSAC, threshold_px, maxIters=5000, confidence=0.9999)
     except cv2.error:
         return None, x1, x2, mask
     if Hc is None or m is None or not np.all(np.isfinite(Hc)):

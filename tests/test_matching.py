@@ -77,3 +77,23 @@ def test_lk_track_forward_backward_check_flags_lost_points(pair):
     np.testing.assert_allclose(np.median(p2[ok] - pts[ok], axis=0), [-2.0, 3.0], atol=0.02)
     noise = rng.integers(0, 255, v1.shape, dtype=np.uint8)  # nothing to track: most points fail the check
     assert matching.lk_track(v1, noise, pts)[1].mean() < 0.2
+
+
+@pytest.mark.slow
+def test_coarse_homography_of_a_40_megapixel_pair():
+    """At 7744x5168 the ORB step runs 12x downscaled: its MAGSAC threshold follows the downscale (a fixed 3 px
+    rejected most true matches there, 64 of 729 kept, and the pair fell back to full-resolution SIFT, 9.3 GB).
+    The coarse homography is within 1.5 px of the downscaled image, as at 1280 px above."""
+    import cv2
+
+    from ptzcal.synth.pair import crop_resize, render_views
+
+    w, h, f = 7744, 5168, 7000.0
+    photo = crop_resize(cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")), cv2.IMREAD_GRAYSCALE), w, h)
+    v1, v2, truth = render_views(photo, np.radians(3.0), np.radians(1.0), f, 0.0)
+    H, x1, x2, mask = matching.coarse_homography(v1, v2)
+    assert H is not None and mask.sum() >= matching.MIN_COARSE_INLIERS, (mask.sum(), len(mask))
+    s = max(w, h) / matching.COARSE_MAX_SIDE
+    grid = np.stack(np.meshgrid(np.linspace(500, w - 1500, 7), np.linspace(500, h - 500, 5)), -1).reshape(-1, 2)
+    err = np.linalg.norm(transfer(H, grid) - transfer(np.asarray(truth["homography"]), grid), axis=1)
+    assert np.max(err) < 1.5 * s, (np.max(err), s)
