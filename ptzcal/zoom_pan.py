@@ -100,21 +100,54 @@ def _load(images):
     return grays, names
 
 
+def _pairs_of(names, matcher) -> list[tuple]:
+    """``(i, j, pts_i, pts_j)`` of consecutive images and of other pairs that match well; ``matcher(i, j)`` gives a
+    pair's matched pixels, or None for a pair it cannot match (refused when consecutive)."""
+    pairs = []
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            m = matcher(i, j)
+            n = 0 if m is None else len(m[0])
+            if j == i + 1 and n < MIN_MATCHES:
+                raise EstimationError(f"too few matches: {n} (need at least {MIN_MATCHES}): the images do not "
+                                      "overlap, or are featureless", source=f"{names[i]} and {names[j]}")
+            if j == i + 1 or n >= 4 * MIN_MATCHES:
+                pairs.append((i, j, *m))
+    return pairs
+
+
 def match_all(grays, names, features="sift", max_features=None, fast=False, ratio=0.8) -> list[tuple]:
     """Matched pixels ``(i, j, pts_i, pts_j)`` of consecutive images and of other pairs that match well."""
     from .features import detect, match
 
     feats = [detect(g, features, max_features, fast, n) for g, n in zip(grays, names, strict=True)]
-    pairs = []
-    for i in range(len(grays)):
-        for j in range(i + 1, len(grays)):
-            p1, p2 = match(feats[i], feats[j], ratio)
-            if j == i + 1 and len(p1) < MIN_MATCHES:
-                raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do not "
-                                      "overlap, or are featureless", source=f"{names[i]} and {names[j]}")
-            if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
-                pairs.append((i, j, p1, p2))
-    return pairs
+    return _pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio))
+
+
+def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list]:
+    """The matches that give each pair's homography (and its parallax check) in the lk pipeline: ORB at reduced
+    resolution (:func:`ptzcal.matching.coarse_homography`; all its matches, the parallax check needs the ones that
+    do not fit), full-resolution SIFT for a consecutive pair it cannot do. Returns ``(pairs, names of the pairs
+    that used SIFT)``."""
+    from .features import detect, match
+    from .matching import coarse_homography
+
+    feats: dict = {}
+    fell_back: list[str] = []
+
+    def matcher(i, j):
+        H, p1, p2, _ = coarse_homography(grays[i], grays[j])
+        if H is not None:
+            return p1, p2
+        if j != i + 1:  # images further apart may not overlap: no fallback for them
+            return None
+        for k in (i, j):
+            if k not in feats:
+                feats[k] = detect(grays[k], "sift", max_features, False, names[k])
+        fell_back.append(names[0] if len(grays) == 2 else f"{names[i]} and {names[j]}")
+        return match(feats[i], feats[j], ratio)
+
+    return _pairs_of(names, matcher), fell_back
 
 
 def pinhole_image(gray: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
@@ -187,8 +220,9 @@ def estimate_zoom_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics
     ``images``: paths or arrays; or matched pixels ``pts1``, ``pts2`` (N, 2) of one pair with ``image_size``.
     Intrinsics per image: see :func:`per_image_intrinsics` (``model`` + ``zooms``, or ``intrinsics``, or
     neither). ``motion``: ``pan`` / ``pan-tilt`` / ``full``; ``tilt1``: absolute tilt of the first image
-    (radians). ``features``: ``lk`` (the default; ``sift`` with ``fast``): SIFT matches for each pair's
-    homography and parallax check, then Lucas-Kanade at full resolution (:func:`refine_pair`); ``sift``, ``orb``,
+    (radians). ``features``: ``lk`` (the default; ``sift`` with ``fast``): ORB matches at reduced resolution
+    (:func:`coarse_pairs`, full-resolution SIFT where they do not suffice) for each pair's homography and parallax
+    check, then Lucas-Kanade at full resolution (:func:`refine_pair`); ``sift``, ``orb``,
     ``akaze``: the detector's matches. Returns a :class:`ptzcal.geometry.zoom_pair.ZoomRotationFit`
     (``fit.focals_px``, ``fit.pan_deg`` positive when the camera turned right, ``fit.features``).
     """
@@ -208,13 +242,17 @@ def estimate_zoom_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics
             raise InputError(f"need at least two images (or pts1 and pts2), got {len(images)}")
         grays, names = _load(images)
         image_size = (grays[0].shape[1], grays[0].shape[0])
-        detector = "sift" if features == "lk" else features
-        pairs, n_images = match_all(grays, names, detector, max_features, fast, ratio), len(grays)
+        n_images, fell_back = len(grays), []
+        if features == "lk":
+            pairs, fell_back = coarse_pairs(grays, names, max_features, ratio)
+        else:
+            pairs = match_all(grays, names, features, max_features, fast, ratio)
     cams, known = per_image_intrinsics(n_images, image_size, intrinsics, model, zooms, zoom_changed, extrapolate)
     ideal = [(i, j, undistort_to_pinhole(cams[i], p1), undistort_to_pinhole(cams[j], p2)) for i, j, p1, p2 in pairs]
     noise, how = None, "matches" if grays is None else features
     if grays is not None and features == "lk":
         ideal, noise, how = _refine_all(grays, cams, ideal, names)
+        how += f" (full-resolution SIFT homography for {'; '.join(fell_back)})" if fell_back else ""
     centers = np.array([[k.ox, k.oy] for k in cams])
     source = names[0] if n_images == 2 and names else None
     try:

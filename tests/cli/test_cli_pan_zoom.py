@@ -86,7 +86,7 @@ def test_zoom_changed_images_are_matched_by_lucas_kanade(runner, cli, tmp_path, 
                               "--zoom-changed", "--tilt", repr(float(s.tilt_deg[0])), "-o", str(out)])
     assert res.exit_code == 0, res.output
     fit = yaml.safe_load(out.read_text())
-    assert fit["features"] == "lk" and not fit.get("warnings")
+    assert fit["features"].startswith("lk") and not fit.get("warnings")
     for row, k in zip(fit["images"], s.intrinsics, strict=True):
         # 4 SE and 0.02 % (measured 0.0005 %, SE 0.003 %)
         assert abs(row["focal_px"] - k.fx) < min(4 * row["focal_px_se"], 2e-4 * k.fx)
