@@ -4,18 +4,19 @@ Every frame k has device readings ``(p_k, t_k, z_k)``. Its head pose comes from 
 head's errors: ``ψ_k = σ_p s_p p_k`` (the pan offset is a gauge: a common pan turns every frame alike and
 cancels in every relative rotation, so it is fixed at 0), ``τ_k = τ_0 + σ_t s_t t_k`` (σ the direction ±1, s
 the scale), ``B_k = Ry(ψ_k) Rz(δ) Rx(τ_k) Rz(ρ)`` (:mod:`ptzcal.geometry.head`: δ the tilt axis leaning
-towards the pan axis, ρ the base roll). Its intrinsics come from its zoom step: square pixels, one focal
-length per zoom step (``log f`` free per step), the principal point as a polynomial in the normalized zoom
-(degree ``min(1, steps - 1)``), radial distortion ``k1`` (OpenCV's ``r_d = r (1 + k1 r^2)`` on normalized
-coordinates) as a polynomial of degree ``min(2, steps - 1)``.
+towards the pan axis, ρ the base roll). Its intrinsics come from its zoom step: one focal length per zoom step
+(``log f`` free per step), square pixels (or, with ``aspect``, one ratio ``fy / fx`` for the sensor), the
+principal point as a polynomial in the normalized zoom (degree ``min(1, steps - 1)``), radial distortion ``k1``
+(OpenCV's ``r_d = r (1 + k1 r^2 + k2 r^4)`` on normalized coordinates) as a polynomial of degree
+``min(2, steps - 1)``, and ``k2`` (degree ``min(1, steps - 1)``) when the data support it (a Wald test).
 
 Residuals: for every inlier match of every overlapping pair, the symmetric transfer error in pixels: a pixel
 of frame i undistorted, turned by ``R_ij = B_j^T B_i``, distorted and projected into frame j, and the
 reverse. Vectorized over all matches (no loop over points), with its analytic Jacobian
 (:func:`residuals_and_jacobian`); Levenberg-Marquardt on the normal equations (:func:`_solve`) with a soft-L1
-loss, then a trimmed linear polish. Standard errors: the sandwich ``(J^T J)^-1 J^T Sigma J (J^T J)^-1`` with
-each match's 4x4 residual covariance from the derivatives with respect to its own pixels (noise of equal sigma
-on both images), sigma^2 from the residuals.
+loss, then a trimmed linear polish. Standard errors: the sandwich ``(J^T J)^-1 M (J^T J)^-1`` with the noise on
+the detections (a keypoint matched in several pairs carries one error into all of them, :func:`_covariance`),
+sigma^2 from the residuals.
 
 Example
 -------
@@ -68,6 +69,7 @@ class Observations:
     step: np.ndarray
     image_size: tuple[int, int]
     pair_index: np.ndarray = field(default=None, repr=False)
+    detection: np.ndarray = field(default=None, repr=False)
 
     @classmethod
     def from_pairs(cls, pairs, pan, tilt, zoom, image_size) -> Observations:
@@ -87,12 +89,13 @@ class Observations:
         fj = np.repeat([p[1] for p in pairs], counts).astype(int)
         steps, step = np.unique(zoom, return_inverse=True)
         return cls(X1, X2, fi, fj, pan, tilt, zoom, steps, step, as_image_size(image_size),
-                   np.repeat(np.arange(len(pairs)), counts))
+                   np.repeat(np.arange(len(pairs)), counts), detections(fi, X1, fj, X2))
 
     def subset(self, keep) -> Observations:
         """The matches where ``keep`` (M,) is True (same frames and readings)."""
         return Observations(self.X1[keep], self.X2[keep], self.fi[keep], self.fj[keep], self.pan, self.tilt,
-                            self.zoom, self.steps, self.step, self.image_size, self.pair_index[keep])
+                            self.zoom, self.steps, self.step, self.image_size, self.pair_index[keep],
+                            self.detection[keep])
 
     @property
     def zoom_normalized(self) -> np.ndarray:
@@ -106,15 +109,29 @@ class Observations:
         return np.array([(w - 1) / 2.0, (h - 1) / 2.0])
 
 
+def detections(fi, X1, fj, X2) -> np.ndarray:
+    """(M, 2) detection ids of both ends of every match: the same pixel of the same frame is the same detection,
+    whatever pair it was matched in (a keypoint detected once per frame and matched to several neighbours carries
+    the same localization error into every one of those matches)."""
+    keys = np.concatenate([np.column_stack([fi, X1]), np.column_stack([fj, X2])])
+    _, ids = np.unique(keys, axis=0, return_inverse=True)
+    return ids.reshape(2, -1).T
+
+
 # ------------------------------------------------------------------------------------ the parameters
 @dataclass
 class Layout:
-    """Where each parameter lives in the vector x, for S zoom steps and the polynomial degrees."""
+    """Where each parameter lives in the vector x, for S zoom steps and the polynomial degrees: log f per step,
+    the principal point (ox, oy polynomials), k1 (with ``distortion``) and k2 (with ``k2``) polynomials, the log
+    pixel aspect ratio ``log(fy / fx)`` (one for the sensor, with ``aspect``), then the five head parameters."""
 
     n_steps: int
     pp_degree: int
     k1_degree: int
     distortion: bool
+    k2: bool = False
+    aspect: bool = False
+    k2_degree: int = 0
 
     @property
     def names(self) -> list[str]:
@@ -122,22 +139,33 @@ class Layout:
         out += [f"ox[{d}]" for d in range(self.pp_degree + 1)] + [f"oy[{d}]" for d in range(self.pp_degree + 1)]
         if self.distortion:
             out += [f"k1[{d}]" for d in range(self.k1_degree + 1)]
-        return out + ["pan_scale", "tilt_scale", "tilt_offset", "tilt_axis_error", "base_roll"]
+        if self.distortion and self.k2:
+            out += [f"k2[{d}]" for d in range(self.k2_degree + 1)]
+        if self.aspect:
+            out.append("log_aspect")
+        return out + list(HEAD_NAMES)
 
     def index(self, name: str) -> int:
         return self.names.index(name)
 
-    def split(self, x):
-        """(log f (S,), ox coeffs, oy coeffs, k1 coeffs, pan_scale, tilt_scale, tilt_offset, delta, rho)."""
-        S, d, e = self.n_steps, self.pp_degree + 1, self.k1_degree + 1
-        k = S
-        ox, oy = x[k:k + d], x[k + d:k + 2 * d]
-        k += 2 * d
-        if self.distortion:
-            k1, k = x[k:k + e], k + e
-        else:
-            k1 = np.zeros(1)
-        return (x[:S], ox, oy, k1, *x[k:k + 5])
+    def split(self, x) -> dict:
+        """The parameter groups of x: ``log_f`` (S,), ``ox``, ``oy``, ``k1``, ``k2`` (polynomial coefficients;
+        zeros when not fitted), ``log_aspect`` (0 when square) and the head's five scalars by name."""
+        names = self.names
+        x = np.asarray(x)
+
+        def group(prefix):
+            idx = [k for k, n in enumerate(names) if n.startswith(prefix + "[")]
+            return x[idx] if idx else np.zeros(1)
+
+        out = {"log_f": x[:self.n_steps], "ox": group("ox"), "oy": group("oy"), "k1": group("k1"),
+               "k2": group("k2"), "log_aspect": x[names.index("log_aspect")] if self.aspect else 0.0}
+        out.update(zip(HEAD_NAMES, x[-5:], strict=True))
+        return out
+
+
+#: the head's parameters, last in x: unit scales (rad per device unit), tilt offset, tilt-axis error, base roll (rad)
+HEAD_NAMES = ("pan_scale", "tilt_scale", "tilt_offset", "tilt_axis_error", "base_roll")
 
 
 def _poly(coeffs, z):
@@ -145,56 +173,65 @@ def _poly(coeffs, z):
 
 
 def frame_intrinsics(layout: Layout, x, obs: Observations):
-    """Per frame: focal (N,), principal point (N, 2) and k1 (N,) from the parameters."""
-    logf, ox, oy, k1c, *_ = layout.split(x)
+    """Per frame: focal lengths ``(fx, fy)`` (N, 2), principal point (N, 2) and radial ``(k1, k2)`` (N, 2)."""
+    p = layout.split(x)
     zn = obs.zoom_normalized
-    f = np.exp(logf)[obs.step]
-    c = obs.center + np.column_stack([_poly(ox, zn), _poly(oy, zn)])
-    k1 = _poly(k1c, zn) if layout.distortion else np.zeros(len(zn))
-    return f, c, k1
+    f = np.exp(p["log_f"])[obs.step]
+    F = np.column_stack([f, f * np.exp(p["log_aspect"])])
+    c = obs.center + np.column_stack([_poly(p["ox"], zn), _poly(p["oy"], zn)])
+    K = np.zeros((len(zn), 2))
+    if layout.distortion:
+        K[:, 0] = _poly(p["k1"], zn)
+        if layout.k2:
+            K[:, 1] = _poly(p["k2"], zn)
+    return F, c, K
 
 
 def frame_bases(layout: Layout, x, obs: Observations, directions) -> np.ndarray:
     """Camera-to-base rotation (N, 3, 3) of every frame from its readings."""
-    *_, sp, st, t0, delta, rho = layout.split(x)
-    psi = directions[0] * sp * obs.pan
-    tau = t0 + directions[1] * st * obs.tilt
-    return head_rotation(psi, tau, delta, rho)
+    p = layout.split(x)
+    psi = directions[0] * p["pan_scale"] * obs.pan
+    tau = p["tilt_offset"] + directions[1] * p["tilt_scale"] * obs.tilt
+    return head_rotation(psi, tau, p["tilt_axis_error"], p["base_roll"])
 
 
-def undistort_normalized(xy, k1) -> np.ndarray:
-    """Undistorted normalized coordinates (M, 2) of distorted ones, radial ``r_d = r (1 + k1 r^2)`` (Newton)."""
+def undistort_normalized(xy, k1, k2=None) -> np.ndarray:
+    """Undistorted normalized coordinates (M, 2) of distorted ones, radial ``r_d = r (1 + k1 r^2 + k2 r^4)``
+    (Newton)."""
+    k2 = np.zeros_like(k1) if k2 is None else k2
     rd = np.hypot(xy[:, 0], xy[:, 1])
     r = rd.copy()
     for _ in range(UNDISTORT_ITERATIONS):  # a fixed handful of vectorized Newton steps
-        r = r - (r + k1 * r ** 3 - rd) / (1 + 3 * k1 * r ** 2)
+        r2 = r * r
+        r = r - (r * (1 + r2 * (k1 + k2 * r2)) - rd) / (1 + r2 * (3 * k1 + 5 * k2 * r2))
     scale = np.where(rd > 0, r / np.where(rd > 0, rd, 1.0), 1.0)
     return xy * scale[:, None]
 
 
-def _transfer(xa, fa, ca, ka, fb, cb, kb, R) -> np.ndarray:
-    """Pixels of frame a (M, 2) to frame b: undistort, turn by R (M, 3, 3), distort, project."""
-    n = undistort_normalized((xa - ca) / fa[:, None], ka)
+def _transfer(xa, Fa, ca, Ka, Fb, cb, Kb, R) -> np.ndarray:
+    """Pixels of frame a (M, 2) to frame b: undistort, turn by R (M, 3, 3), distort, project. ``F`` (M, 2) the
+    focal lengths (fx, fy), ``K`` (M, 2) the radial coefficients (k1, k2)."""
+    n = undistort_normalized((xa - ca) / Fa, Ka[:, 0], Ka[:, 1])
     d = np.einsum("mij,mj->mi", R, np.column_stack([n, np.ones(len(n))]))
     z = np.where(np.abs(d[:, 2]) < 1e-12, 1e-12, d[:, 2])
     m = d[:, :2] / z[:, None]
-    m = m * (1 + kb * np.sum(m * m, axis=1))[:, None]
-    return m * fb[:, None] + cb
+    mm = np.sum(m * m, axis=1)
+    return m * (1 + mm * (Kb[:, 0] + Kb[:, 1] * mm))[:, None] * Fb + cb
 
 
 def _pair_rotations(layout: Layout, x, obs: Observations, directions, jacobian: bool = False):
     """``R_ij = B_j^T B_i`` per match (M, 3, 3), computed once per pair of frames; with ``jacobian`` also its
     derivatives (M, 5, 3, 3) with respect to (pan_scale, tilt_scale, tilt_offset, tilt_axis_error, base_roll)."""
-    *_, sp, st, t0, delta, rho = layout.split(x)
+    p = layout.split(x)
     n = obs.pan.size
     pairs, inverse = np.unique(obs.fi * n + obs.fj, return_inverse=True)
     i, j = pairs // n, pairs % n
-    psi = directions[0] * sp * obs.pan
-    tau = t0 + directions[1] * st * obs.tilt
+    psi = directions[0] * p["pan_scale"] * obs.pan
+    tau = p["tilt_offset"] + directions[1] * p["tilt_scale"] * obs.tilt
     if not jacobian:
-        B = head_rotation(psi, tau, delta, rho)
+        B = head_rotation(psi, tau, p["tilt_axis_error"], p["base_roll"])
         return (np.swapaxes(B[j], 1, 2) @ B[i])[inverse], None
-    B, dB_angles = head_rotation_derivatives(psi, tau, delta, rho)  # d/d(psi, tau, delta, rho)
+    B, dB_angles = head_rotation_derivatives(psi, tau, p["tilt_axis_error"], p["base_roll"])  # d/d(psi, tau, ..)
     dB = np.stack([dB_angles[:, 0] * (directions[0] * obs.pan)[:, None, None],
                    dB_angles[:, 1] * (directions[1] * obs.tilt)[:, None, None],
                    dB_angles[:, 1], dB_angles[:, 2], dB_angles[:, 3]], axis=1)
@@ -204,19 +241,25 @@ def _pair_rotations(layout: Layout, x, obs: Observations, directions, jacobian: 
     return R[inverse], dR[inverse]
 
 
-def _transfer_jacobian(xa, fa, ca, ka, fb, cb, kb, R, dR) -> dict:
-    """The transfer of :func:`_transfer` and its derivatives, per match: ``out`` (M, 2) and, each (M, 2, ...):
-    ``log_fa``, ``ka``, ``log_fb``, ``kb`` (M, 2); ``ca``, ``xa`` (M, 2, 2) (d out / d cb is the identity);
-    ``head`` (M, 2, 5) through ``dR`` (M, 5, 3, 3).
+def _radial_derivative(v, k1, k2):
+    """``d/dv [v (1 + k1 |v|^2 + k2 |v|^4)] = (1 + k1 |v|^2 + k2 |v|^4) I + (2 k1 + 4 k2 |v|^2) v v^T`` (M, 2, 2)
+    and ``|v|^2`` (M,)."""
+    vv = np.sum(v * v, axis=1)
+    return ((1 + vv * (k1 + k2 * vv))[:, None, None] * np.eye(2)
+            + (2 * k1 + 4 * k2 * vv)[:, None, None] * v[:, :, None] * v[:, None, :]), vv
 
-    Chain: ``n_d = (x_a - c_a) / f_a``; ``u`` solves ``u (1 + k_a |u|^2) = n_d`` (so ``du/dn_d = D^-1`` with
-    ``D = (1 + k_a |u|^2) I + 2 k_a u u^T`` and ``du/dk_a = -D^-1 u |u|^2``); ``p = R [u, 1]``;
-    ``m = p_xy / p_z``; ``out = f_b m (1 + k_b |m|^2) + c_b``."""
-    nd = (xa - ca) / fa[:, None]
-    u = undistort_normalized(nd, ka)
-    uu = np.sum(u * u, axis=1)
-    eye = np.eye(2)
-    D = (1 + ka * uu)[:, None, None] * eye + 2 * ka[:, None, None] * u[:, :, None] * u[:, None, :]
+
+def _transfer_jacobian(xa, Fa, ca, Ka, Fb, cb, Kb, R, dR) -> dict:
+    """The transfer of :func:`_transfer` and its derivatives, per match: ``out`` (M, 2) and, each (M, 2, ...):
+    ``log_fa``, ``log_fb``, ``log_aspect`` (both sides), ``k1a``, ``k2a``, ``k1b``, ``k2b`` (M, 2); ``ca``, ``xa``
+    (M, 2, 2) (d out / d cb is the identity); ``head`` (M, 2, 5) through ``dR`` (M, 5, 3, 3).
+
+    Chain: ``n_d = (x_a - c_a) / F_a``; ``u`` solves ``u (1 + k1 |u|^2 + k2 |u|^4) = n_d`` (so ``du/dn_d = D^-1``
+    with D from :func:`_radial_derivative`, and ``du/dk1 = -D^-1 u |u|^2``, ``du/dk2 = -D^-1 u |u|^4``);
+    ``p = R [u, 1]``; ``m = p_xy / p_z``; ``out = F_b m (1 + k1_b |m|^2 + k2_b |m|^4) + c_b``."""
+    nd = (xa - ca) / Fa
+    u = undistort_normalized(nd, Ka[:, 0], Ka[:, 1])
+    D, uu = _radial_derivative(u, Ka[:, 0], Ka[:, 1])
     det = D[:, 0, 0] * D[:, 1, 1] - D[:, 0, 1] * D[:, 1, 0]
     Dinv = np.stack([np.stack([D[:, 1, 1], -D[:, 0, 1]], -1), np.stack([-D[:, 1, 0], D[:, 0, 0]], -1)], -2)
     Dinv /= det[:, None, None]
@@ -224,68 +267,80 @@ def _transfer_jacobian(xa, fa, ca, ka, fb, cb, kb, R, dR) -> dict:
     p = np.einsum("mij,mj->mi", R, v)
     z = np.where(np.abs(p[:, 2]) < 1e-12, 1e-12, p[:, 2])
     m = p[:, :2] / z[:, None]
-    mm = np.sum(m * m, axis=1)
-    md = m * (1 + kb * mm)[:, None]
+    E, mm = _radial_derivative(m, Kb[:, 0], Kb[:, 1])
+    md = m * (1 + mm * (Kb[:, 0] + Kb[:, 1] * mm))[:, None]
     dm_dp = np.zeros((len(m), 2, 3))
     dm_dp[:, 0, 0] = dm_dp[:, 1, 1] = 1 / z
     dm_dp[:, :, 2] = -m / z[:, None]
-    E = (1 + kb * mm)[:, None, None] * eye + 2 * kb[:, None, None] * m[:, :, None] * m[:, None, :]
-    dout_dp = fb[:, None, None] * (E @ dm_dp)
+    dout_dp = Fb[:, :, None] * (E @ dm_dp)
     dout_du = dout_dp @ R[:, :, :2]
     dout_dnd = dout_du @ Dinv
-    return {"out": md * fb[:, None] + cb,
+    du_dk = -np.einsum("mij,mj->mi", dout_dnd, u)  # d out / d k1_a per |u|^2
+    out_b = md * Fb
+    return {"out": out_b + cb,
             "log_fa": -np.einsum("mij,mj->mi", dout_dnd, nd),
-            "ca": -dout_dnd / fa[:, None, None],
-            "xa": dout_dnd / fa[:, None, None],
-            "ka": -np.einsum("mij,mj->mi", dout_dnd, u) * uu[:, None],
+            "log_aspect": -dout_dnd[:, :, 1] * nd[:, 1:] + out_b * [0.0, 1.0],
+            "ca": -dout_dnd / Fa[:, None, :],
+            "xa": dout_dnd / Fa[:, None, :],
+            "k1a": du_dk * uu[:, None], "k2a": du_dk * (uu * uu)[:, None],
             "head": np.einsum("mij,mkj->mik", dout_dp, np.einsum("mkjl,ml->mkj", dR, v)),
-            "log_fb": md * fb[:, None],
-            "kb": m * (mm * fb)[:, None]}
+            "log_fb": out_b,
+            "k1b": m * mm[:, None] * Fb, "k2b": m * (mm * mm)[:, None] * Fb}
 
 
 def residuals_per_match(layout: Layout, x, obs: Observations, directions, X1=None, X2=None) -> np.ndarray:
     """(M, 4): forward (frame j) and backward (frame i) transfer errors of every match, pixels."""
     X1 = obs.X1 if X1 is None else X1
     X2 = obs.X2 if X2 is None else X2
-    f, c, k1 = frame_intrinsics(layout, x, obs)
+    F, c, K = frame_intrinsics(layout, x, obs)
     Rij, _ = _pair_rotations(layout, x, obs, directions)
     i, j = obs.fi, obs.fj
-    fwd = _transfer(X1, f[i], c[i], k1[i], f[j], c[j], k1[j], Rij) - X2
-    bwd = _transfer(X2, f[j], c[j], k1[j], f[i], c[i], k1[i], np.swapaxes(Rij, 1, 2)) - X1
+    fwd = _transfer(X1, F[i], c[i], K[i], F[j], c[j], K[j], Rij) - X2
+    bwd = _transfer(X2, F[j], c[j], K[j], F[i], c[i], K[i], np.swapaxes(Rij, 1, 2)) - X1
     return np.concatenate([fwd, bwd], axis=1)
 
 
-def _jacobian_side(t: dict, step_a, step_b, zn_a, zn_b, n_steps: int, powers: dict, distortion: bool):
-    """The Jacobian (M, 2, P) of one transfer direction (a to b) from :func:`_transfer_jacobian`'s derivatives,
-    columns in :class:`Layout` order: log f per step (one-hot by the frames' steps), the principal-point and k1
-    polynomial coefficients (powers of the normalized zoom), the five head parameters."""
-    one_a, one_b = np.eye(n_steps)[step_a], np.eye(n_steps)[step_b]
-    blocks = [t["log_fa"][:, :, None] * one_a[:, None, :] + t["log_fb"][:, :, None] * one_b[:, None, :]]
-    Va, Vb = zn_a[:, None] ** powers["pp"], zn_b[:, None] ** powers["pp"]
+def _fill_jacobian(Jt, rows: slice, t: dict, step_a, step_b, zn_a, zn_b, layout: Layout) -> None:
+    """Write the Jacobian of one transfer direction (a to b; residual components ``rows``) into ``Jt`` (P, M, 4)
+    from :func:`_transfer_jacobian`'s derivatives, columns in :class:`Layout` order: log f per step (by the frames'
+    steps), the principal-point, k1 and k2 polynomial coefficients (powers of the normalized zoom), the log
+    aspect, the head."""
+    S, col = layout.n_steps, layout.n_steps
+    for s in range(S):  # a handful of zoom steps; vectorized over the matches
+        Jt[s, :, rows] = t["log_fa"] * (step_a == s)[:, None] + t["log_fb"] * (step_b == s)[:, None]
     for axis in (0, 1):  # ox then oy coefficients; d out / d c_b is the identity
-        blocks.append(t["ca"][:, :, axis, None] * Va[:, None, :] + np.eye(2)[axis][None, :, None] * Vb[:, None, :])
-    if distortion:
-        Wa, Wb = zn_a[:, None] ** powers["k1"], zn_b[:, None] ** powers["k1"]
-        blocks.append(t["ka"][:, :, None] * Wa[:, None, :] + t["kb"][:, :, None] * Wb[:, None, :])
-    blocks.append(t["head"])
-    return np.concatenate(blocks, axis=2)
+        for m in range(layout.pp_degree + 1):
+            Jt[col, :, rows] = t["ca"][:, :, axis] * (zn_a ** m)[:, None]
+            Jt[col, :, rows.start + axis] += zn_b ** m
+            col += 1
+    radial = [("k1", layout.k1_degree)] if layout.distortion else []
+    radial += [("k2", layout.k2_degree)] if layout.distortion and layout.k2 else []
+    for name, degree in radial:
+        for m in range(degree + 1):
+            Jt[col, :, rows] = t[name + "a"] * (zn_a ** m)[:, None] + t[name + "b"] * (zn_b ** m)[:, None]
+            col += 1
+    if layout.aspect:
+        Jt[col, :, rows] = t["log_aspect"]
+        col += 1
+    Jt[col:, :, rows] = np.moveaxis(t["head"], 2, 0)
 
 
 def residuals_and_jacobian(layout: Layout, x, obs: Observations, directions):
     """The residuals (M, 4) of :func:`residuals_per_match`, their Jacobian (M, 4, P) with respect to the
-    parameters x (P,) and (M, 4, 4) with respect to each match's own pixels ``(x1, y1, x2, y2)``, analytic
+    parameters x (P,) (a view of a (P, M, 4) array: ``np.moveaxis(J, 2, 0)`` is contiguous) and their
+    derivatives (M, 4, 4) with respect to each match's own pixels ``(x1, y1, x2, y2)``, analytic
     (:func:`_transfer_jacobian`) and vectorized over the matches."""
-    f, c, k1 = frame_intrinsics(layout, x, obs)
+    F, c, K = frame_intrinsics(layout, x, obs)
     R, dR = _pair_rotations(layout, x, obs, directions, jacobian=True)
     i, j = obs.fi, obs.fj
-    fwd = _transfer_jacobian(obs.X1, f[i], c[i], k1[i], f[j], c[j], k1[j], R, dR)
-    bwd = _transfer_jacobian(obs.X2, f[j], c[j], k1[j], f[i], c[i], k1[i], np.swapaxes(R, 1, 2),
+    fwd = _transfer_jacobian(obs.X1, F[i], c[i], K[i], F[j], c[j], K[j], R, dR)
+    bwd = _transfer_jacobian(obs.X2, F[j], c[j], K[j], F[i], c[i], K[i], np.swapaxes(R, 1, 2),
                              np.swapaxes(dR, 2, 3))
-    zn, S = obs.zoom_normalized, layout.n_steps
-    powers = {"pp": np.arange(layout.pp_degree + 1), "k1": np.arange(layout.k1_degree + 1)}
-    J = np.concatenate([_jacobian_side(t, obs.step[a], obs.step[b], zn[a], zn[b], S, powers, layout.distortion)
-                        for t, a, b in ((fwd, i, j), (bwd, j, i))], axis=1)
-    M = len(i)
+    zn, M = obs.zoom_normalized, len(i)
+    Jt = np.empty((len(layout.names), M, 4))  # parameter-major: each column written contiguously
+    for rows, t, a, b in ((slice(0, 2), fwd, i, j), (slice(2, 4), bwd, j, i)):
+        _fill_jacobian(Jt, rows, t, obs.step[a], obs.step[b], zn[a], zn[b], layout)
+    J = np.moveaxis(Jt, 0, 2)  # (M, 4, P) view
     G = np.zeros((M, 4, 4))
     G[:, 0:2, 0:2], G[:, 2:4, 2:4] = fwd["xa"], bwd["xa"]
     G[:, 0:2, 2:4] = G[:, 2:4, 0:2] = -np.eye(2)
@@ -409,79 +464,115 @@ class SelfcalFit:
     residuals: np.ndarray = field(repr=False, default=None)
     nfev: tuple = ()
 
+    k2_test: dict | None = None
+
     def _se(self, name: str) -> float:
         k = self.layout.index(name)
         return float(np.sqrt(self.covariance[k, k]))
 
     @property
+    def params(self) -> dict:
+        return self.layout.split(self.x)
+
+    @property
     def focal_px(self) -> np.ndarray:
-        return np.exp(self.layout.split(self.x)[0])
+        """fx per zoom step (px)."""
+        return np.exp(self.params["log_f"])
 
     @property
     def focal_se_px(self) -> np.ndarray:
         S = self.layout.n_steps
         return self.focal_px * np.sqrt(np.diag(self.covariance)[:S])
 
-    def step_values(self):
-        """Per zoom step: principal point (S, 2), k1 (S,), and their standard errors (S, 2), (S,)."""
+    @property
+    def aspect(self) -> float:
+        """fy / fx (1 with square pixels)."""
+        return float(np.exp(self.params["log_aspect"]))
+
+    def fy_px(self) -> tuple[np.ndarray, np.ndarray]:
+        """fy per zoom step and its standard error (px): ``fx`` itself with square pixels."""
+        if not self.layout.aspect:
+            return self.focal_px, self.focal_se_px
+        S, k = self.layout.n_steps, self.layout.index("log_aspect")
+        C = self.covariance
+        var = np.diag(C)[:S] + C[k, k] + 2 * C[:S, k]  # var(log fx + log a)
+        fy = self.focal_px * self.aspect
+        return fy, fy * np.sqrt(var)
+
+    def _step_polynomial(self, prefix: str) -> tuple[np.ndarray, np.ndarray]:
+        """Values and standard errors per zoom step (S,) of the polynomial in zoom with coefficients
+        ``prefix[0], prefix[1], ...`` (zeros when it is not fitted)."""
+        idx = [k for k, n in enumerate(self.layout.names) if n.startswith(prefix + "[")]
+        S = self.layout.n_steps
+        if not idx:
+            return np.zeros(S), np.zeros(S)
         zs = self.obs.steps
         zn = (zs - zs[0]) / (zs[-1] - zs[0]) if zs[-1] > zs[0] else np.zeros_like(zs)
-        _, ox, oy, k1c, *_ = self.layout.split(self.x)
-        d = self.layout.pp_degree + 1
-        V = np.column_stack([zn ** m for m in range(d)])
-        S = self.layout.n_steps
-        cov = self.covariance
-        pp = self.obs.center + np.column_stack([V @ ox, V @ oy])
-        se_x = np.sqrt(np.einsum("sa,ab,sb->s", V, cov[S:S + d, S:S + d], V))
-        se_y = np.sqrt(np.einsum("sa,ab,sb->s", V, cov[S + d:S + 2 * d, S + d:S + 2 * d], V))
-        if self.layout.distortion:
-            e = self.layout.k1_degree + 1
-            W = np.column_stack([zn ** m for m in range(e)])
-            k = S + 2 * d
-            k1 = W @ k1c
-            k1_se = np.sqrt(np.einsum("sa,ab,sb->s", W, cov[k:k + e, k:k + e], W))
-        else:
-            k1, k1_se = np.zeros(S), np.zeros(S)
-        return pp, k1, np.column_stack([se_x, se_y]), k1_se
+        V = np.column_stack([zn ** m for m in range(len(idx))])
+        C = self.covariance[np.ix_(idx, idx)]
+        return V @ self.x[idx], np.sqrt(np.einsum("sa,ab,sb->s", V, C, V))
+
+    def step_values(self):
+        """Per zoom step: principal point (S, 2), k1 (S,), and their standard errors (S, 2), (S,)."""
+        ox, ox_se = self._step_polynomial("ox")
+        oy, oy_se = self._step_polynomial("oy")
+        k1, k1_se = self._step_polynomial("k1")
+        return (self.obs.center + np.column_stack([ox, oy]), k1, np.column_stack([ox_se, oy_se]), k1_se)
+
+    def k2_values(self) -> tuple[np.ndarray, np.ndarray]:
+        """k2 per zoom step and its standard error (zeros when k2 is not fitted)."""
+        return self._step_polynomial("k2")
 
     @property
     def pan_scale(self) -> float:
-        return float(self.layout.split(self.x)[4])
+        return float(self.params["pan_scale"])
 
     @property
     def tilt_scale(self) -> float:
-        return float(self.layout.split(self.x)[5])
+        return float(self.params["tilt_scale"])
 
     @property
     def tilt_offset(self) -> float:
-        return float(self.layout.split(self.x)[6])
+        return float(self.params["tilt_offset"])
 
     @property
     def tilt_axis_error(self) -> float:
-        return float(self.layout.split(self.x)[7])
+        return float(self.params["tilt_axis_error"])
 
     @property
     def base_roll(self) -> float:
-        return float(self.layout.split(self.x)[8])
+        return float(self.params["base_roll"])
 
     def se(self, name: str) -> float:
         """Standard error of a named scalar parameter (``pan_scale``, ``tilt_offset``, ...), radians."""
         return self._se(name)
 
 
-def layout_for(obs: Observations, distortion: bool = True) -> Layout:
+def layout_for(obs: Observations, distortion: bool = True, k2: bool = False, aspect: bool = False) -> Layout:
+    """The parameters for the sweep's zoom steps: pp of degree <= 1, k1 <= 2 and k2 <= 1 in zoom."""
     S = len(obs.steps)
-    return Layout(S, min(1, S - 1), min(2, S - 1), bool(distortion))
+    return Layout(S, min(1, S - 1), min(2, S - 1), bool(distortion), bool(k2) and bool(distortion), bool(aspect),
+                  min(1, S - 1))
 
 
-def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progress=None) -> SelfcalFit:
+#: k2 is kept when its Wald test rejects k2 = 0 at this p-value
+K2_P_VALUE = 0.01
+
+
+def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progress=None, k2="auto",
+                aspect: bool = False) -> SelfcalFit:
     """The joint robust fit (module docstring) from a :class:`Start`. Returns a :class:`SelfcalFit`.
     ``progress(stage, done, total)`` is called after each stage when given.
 
+    ``k2``: ``"auto"`` (fit k2 when the data support it: :func:`_k2_decision`), True (always) or False (never);
+    only with ``distortion``. ``aspect``: fit one pixel aspect ratio fy / fx for every step (default square).
+
     EstimationError when the fit does not converge to finite values, DegenerateDataError when the data do not
     determine every parameter (``sigma^2 (J^T J)`` singular)."""
+    if k2 not in ("auto", True, False):
+        raise InputError(f"k2 must be 'auto', True or False, got {k2!r}")
     _check_spread(obs)
-    layout = layout_for(obs, distortion)
+    layout = layout_for(obs, distortion, k2=k2 is True, aspect=aspect)
     directions = (1 if start.pan_slope > 0 else -1, 1 if start.tilt_slope > 0 else -1)
     x0 = np.zeros(len(layout.names))
     x0[:layout.n_steps] = np.log(start.focal_px)
@@ -499,17 +590,52 @@ def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progre
         scale = max(1.4826 * np.median(norm), 0.05)
         keep = norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
         kept = obs.subset(keep)
-        polish = _solve(layout, kept, directions, robust.x, loss="linear", max_nfev=100)
+        fit = _polished(layout, kept, directions, robust.x, (int(keep.sum()), len(keep)), robust.nfev)
+        if k2 == "auto" and distortion:
+            fit = _k2_decision(fit)
     if progress:
         progress("fitting", 2, 2)
+    return fit
+
+
+def _polished(layout, kept, directions, x0, counts, nfev_robust) -> SelfcalFit:
+    """The linear polish on the kept matches from x0, its covariance and statistics."""
+    polish = _solve(layout, kept, directions, x0, loss="linear", max_nfev=100)
     x = polish.x
     if not np.all(np.isfinite(x)):
         raise EstimationError("the self-calibration diverged (non-finite parameters)")
     res, J, G = residuals_and_jacobian(layout, x, kept, directions)
-    cov, sigma = _covariance(layout, x, res, J, G)
+    cov, sigma = _covariance(layout, x, res, J, G, kept.detection)
     rms = float(np.sqrt(np.sum(res ** 2) / (2 * len(res))))
-    return SelfcalFit(layout, x, directions, cov, kept, rms, int(keep.sum()), len(keep), sigma, res,
-                      (robust.nfev, polish.nfev))
+    return SelfcalFit(layout, x, directions, cov, kept, rms, counts[0], counts[1], sigma, res,
+                      (nfev_robust, polish.nfev))
+
+
+def _k2_decision(fit: SelfcalFit) -> SelfcalFit:
+    """Refit with k2 (a polynomial in zoom) from ``fit`` on the same matches and keep it when the data support
+    it: the Wald test of k2 = 0 with the fit's own covariance (which counts shared detections),
+    ``F = k2^T C^-1 k2 / q`` against ``F(q, inf)`` (q coefficients; the residual degrees of freedom are 10^4 and
+    more), kept when p < ``K2_P_VALUE``. The decision is in ``k2_test`` of the fit returned."""
+    from scipy.stats import chi2
+
+    lo = fit.layout
+    hi = Layout(lo.n_steps, lo.pp_degree, lo.k1_degree, True, True, lo.aspect, lo.k2_degree)
+    x1 = np.zeros(len(hi.names))
+    x1[[hi.index(n) for n in lo.names]] = fit.x
+    try:
+        with_k2 = _polished(hi, fit.obs, fit.directions, x1, (fit.inliers, fit.matches), fit.nfev[0])
+    except (DegenerateDataError, EstimationError) as exc:
+        fit.k2_test = {"used": False, "reason": f"k2 not determined ({exc.reason})"}
+        return fit
+    idx = [hi.index(n) for n in hi.names if n.startswith("k2[")]
+    k2 = with_k2.x[idx]
+    wald = float(k2 @ np.linalg.solve(with_k2.covariance[np.ix_(idx, idx)], k2))
+    q = len(idx)
+    p = float(chi2.sf(wald, q))
+    test = {"used": p < K2_P_VALUE, "F": wald / q, "dof": q, "p_value": p, "threshold_p": K2_P_VALUE}
+    chosen = with_k2 if test["used"] else fit
+    chosen.k2_test = test
+    return chosen
 
 
 @dataclass
@@ -536,15 +662,15 @@ def _solve(layout, obs, directions, x0, loss: str, max_nfev: int) -> _Solution:
 
     def fun_jac(x):
         r, J, _ = residuals_and_jacobian(layout, x, obs, directions)
-        return r.ravel(), J.reshape(-1, P)
+        return r.ravel(), np.moveaxis(J, 2, 0).reshape(P, -1)  # J^T (P, 4M), no copy
 
     x = np.asarray(x0, dtype=np.float64).copy()
-    r, J = fun_jac(x)
+    r, Jt = fun_jac(x)
     cost, nfev, lam = _robust_cost(r, loss), 1, 1e-3
     while nfev < max_nfev:
         w = _robust_weights(r, loss)
-        H = (J * w[:, None]).T @ J
-        g = J.T @ (w * r)
+        H = (Jt * w) @ Jt.T
+        g = Jt @ (w * r)
         diag = np.where(np.diag(H) > 0, np.diag(H), 1.0)
         step = _damped_step(H, g, diag, x, fun, cost, lam, loss, max_nfev - nfev)
         nfev += step["nfev"]
@@ -553,7 +679,7 @@ def _solve(layout, obs, directions, x0, loss: str, max_nfev: int) -> _Solution:
         small = np.sqrt(np.sum(diag * step["dx"] ** 2)) < 1e-10 * (1e-10 + np.sqrt(np.sum(diag * x ** 2)))
         flat = cost - step["cost"] < 1e-10 * cost
         x, cost, lam = step["x"], step["cost"], max(step["lam"] / 3, 1e-12)
-        r, J = fun_jac(x)
+        r, Jt = fun_jac(x)
         if small or flat:
             return _Solution(x, r, nfev, True)
     return _Solution(x, r, nfev, False)
@@ -601,9 +727,14 @@ def _check_spread(obs: Observations) -> None:
                                   "head's errors need a sweep that pans at two tilts or more")
 
 
-def _covariance(layout, x, res, J, G) -> tuple[np.ndarray, float]:
-    """Sandwich covariance of the parameters (see the module docstring) and the pixel noise sigma (px) from the
-    residuals (M, 4), their Jacobian (M, 4, P) and their derivatives (M, 4, 4) with respect to the pixels."""
+def _covariance(layout, x, res, J, G, detection) -> tuple[np.ndarray, float]:
+    """Sandwich covariance of the parameters and the pixel noise sigma (px) from the residuals (M, 4), their
+    Jacobian (M, 4, P), their derivatives (M, 4, 4) with respect to the pixels and the detection ids (M, 2).
+
+    The noise is on the detections (sigma per coordinate, independent between detections), and a detection
+    matched in several pairs moves all of their residuals: ``r = sum_d G_d e_d``, so the meat is
+    ``sigma^2 sum_d A_d A_d^T`` with ``A_d = sum_{matches m of d} J_m^T G_{m,d}`` (P x 2). With every detection
+    in one match it is the per-match ``sum_m J_m^T G_m G_m^T J_m``."""
     S = G @ np.swapaxes(G, 1, 2)
     r = res.ravel()
     n = len(G)
@@ -620,6 +751,11 @@ def _covariance(layout, x, res, J, G) -> tuple[np.ndarray, float]:
         raise DegenerateDataError("the sweep does not determine every parameter (a near-singular fit): pan and tilt "
                                   "over a wider range, at several zoom steps, with overlapping frames")
     bread = np.linalg.inv(Js.T @ Js)
-    Jb = Js.reshape(n, 4, -1)
-    meat = np.einsum("nap,nab,nbq->pq", Jb, S, Jb)
+    JG = np.einsum("nap,nab->nbp", Js.reshape(n, 4, -1), G)           # (M, 4 pixel coordinates, P)
+    per_end = np.concatenate([JG[:, 0:2], JG[:, 2:4]])                 # (2M, 2, P): end 1 then end 2
+    ids = np.concatenate([detection[:, 0], detection[:, 1]])
+    order = np.argsort(ids, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(ids[order]) != 0])
+    A = np.add.reduceat(per_end[order], starts, axis=0)                # (D, 2, P) per detection
+    meat = np.einsum("dap,daq->pq", A, A)
     return sigma2 * (bread @ meat @ bread) / np.outer(scale, scale), float(np.sqrt(sigma2))

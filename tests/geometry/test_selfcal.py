@@ -126,12 +126,13 @@ def _obs_and_x(seed=2):
 
     m, s, pairs = _sweep(seed=seed, points=20)
     obs = Observations.from_pairs(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE)
-    layout = layout_for(obs, True)
+    layout = layout_for(obs, True, k2=True, aspect=True)
     rng = np.random.default_rng(seed)
     x = np.zeros(len(layout.names))
     x[:3] = np.log([500.0, 800.0, 1250.0]) + rng.normal(0, 0.01, 3)
     k = layout.index("pan_scale")
-    x[3:k] = rng.normal(0, 1, k - 3) * [3, 1, 3, 1, 0.05, 0.02, 0.01]  # pp (px) and k1 coefficients
+    # pp (px), k1, k2 coefficients and the log aspect
+    x[3:k] = rng.normal(0, 1, k - 3) * [3, 1, 3, 1, 0.05, 0.02, 0.01, 0.02, 0.01, 0.01]
     x[k:] = np.radians([0.0101, 0.0099, -8.0, 0.3, -0.2])
     return obs, layout, x
 
@@ -153,7 +154,7 @@ def test_analytic_jacobians_match_central_differences():
     d = (1, -1)
     r, J, G = residuals_and_jacobian(layout, x, obs, d)
     np.testing.assert_allclose(r, residuals_per_match(layout, x, obs, d), atol=1e-9)
-    h = np.maximum(np.abs(x), 1e-3) * 1e-6
+    h = np.maximum(np.abs(x), 1e-3) * 1e-4  # roundoff ~ 1e-12 / h, truncation ~ h^2
     Jn = _central_difference(lambda v: residuals_per_match(layout, v, obs, d), x, h)
     scale = np.abs(Jn).max(axis=(0, 1))  # per parameter
     assert np.all(np.abs(J - Jn).max(axis=(0, 1)) < 1e-6 * scale), layout.names
@@ -182,3 +183,114 @@ def test_levenberg_marquardt_reaches_scipys_least_squares_minimum():
         se = np.sqrt(np.diag(np.linalg.inv(J.T @ J))) * 0.3  # 0.3 px noise
         assert ours.converged
         assert np.all(np.abs(ours.x - ref.x) < 1e-3 * se), (loss, layout.names)
+
+
+def _tracked_sweep(rng, n_points=400, noise_px=0.5):
+    """A sweep whose matches share detections, as features detected once per frame and matched to every
+    overlapping neighbour: scene directions projected into each frame with noise per (frame, point), the pairs'
+    matches the points both frames see. Returns the model, the readings and the pairs."""
+    from ptzcal.synth.sweep import _project
+
+    m = default_model(SIZE, (500.0, 800.0), zoom_steps=2, k1_range=(-0.08, -0.03))
+    cmd = commanded_grid(m, [0.0, 1.0], cols=3, rows=3, tilt_center_deg=-5.0, spacing=0.3)
+    cmd[:, :2] = np.round(cmd[:, :2])
+    bases = HEAD.bases(m.pan_units.deg_from_device(cmd[:, 0]), m.tilt_units.deg_from_device(cmd[:, 1]))
+    ks = [m.intrinsics_at(z) for z in cmd[:, 2]]
+    k = rng.integers(0, len(cmd), n_points)
+    d = np.column_stack([rng.uniform(-0.5, 0.5, (n_points, 2)), np.ones(n_points)])
+    scene = np.einsum("nij,nj->ni", bases[k], d)  # directions in the base frame
+    seen = [_project(ki, scene @ B) for ki, B in zip(ks, bases, strict=True)]  # camera rays: B^T d
+    noisy = [x + rng.normal(0, noise_px, x.shape) for x, _ in seen]
+    pairs = []
+    for i, j in overlapping_pairs(m, cmd, HEAD):
+        both = seen[i][1] & seen[j][1]
+        if both.sum() >= 20:
+            pairs.append((i, j, noisy[i][both], noisy[j][both]))
+    return m, cmd, pairs
+
+
+def test_standard_errors_stay_honest_when_matches_share_detections():
+    """Monte Carlo (12 sweeps): a point seen in several frames enters several pairs with the same detection error.
+    The spread of the errors in units of the reported standard errors is 1 (0.65..1.35 for 12 trials, the z-scores
+    of focal lengths, unit scales and head errors pooled; 0.97 over 20); counting every match as independent (the
+    sandwich per match, as before) gives 1.61 on the same 20 sweeps."""
+    from ptzcal.geometry.selfcal import Observations, fit_selfcal, initial_guess
+
+    rng = np.random.default_rng(11)
+    z = []
+    for _ in range(12):
+        m, cmd, pairs = _tracked_sweep(rng)
+        obs = Observations.from_pairs(pairs, cmd[:, 0], cmd[:, 1], cmd[:, 2], SIZE)
+        assert np.mean(np.bincount(obs.detection.ravel())) > 2  # shared detections indeed
+        fit = fit_selfcal(obs, initial_guess(obs))
+        truth_f = np.array([m.intrinsics_at(s).fx for s in obs.steps])
+        z += list((fit.focal_px - truth_f) / fit.focal_se_px)
+        z += [(np.degrees(fit.pan_scale) - 0.01) / np.degrees(fit.se("pan_scale")),
+              (np.degrees(fit.tilt_scale) - 0.01) / np.degrees(fit.se("tilt_scale")),
+              (np.degrees(fit.tilt_axis_error) - 0.3) / np.degrees(fit.se("tilt_axis_error")),
+              (np.degrees(fit.base_roll) + 0.2) / np.degrees(fit.se("base_roll"))]
+    spread = float(np.sqrt(np.mean(np.square(z))))
+    assert 0.65 < spread < 1.35, spread
+
+
+def _sweep_of(model, seed=0):
+    cmd = commanded_grid(model, (0.0, 0.5, 1.0), cols=4, rows=3, tilt_center_deg=-8.0, spacing=0.3)
+    cmd[:, :2] = np.round(cmd[:, :2])
+    s = make_sweep(seed, n_points=25, noise_px=0.3, model=model, commanded=cmd, head=HEAD,
+                   pairs=overlapping_pairs(model, cmd, HEAD))
+    return s, [(p.first, p.second, p.pts1, p.pts2) for p in s.pairs if len(p.pts1) >= 20]
+
+
+def _lens_model(k2_wide: float, aspect: float):
+    """The tests' camera with k2 going linearly from ``k2_wide`` (zoom 0) to 0 (zoom 1) and fy = aspect fx."""
+    from ptzcal.model import PTZModel, ZoomStep
+
+    base = default_model(SIZE, (500.0, 1250.0), zoom_steps=3, k1_range=(-0.1, -0.02))
+    steps = tuple(ZoomStep(st.zoom, st.fx, st.fx * aspect, st.ox, st.oy, distortion_model="plumb_bob",
+                           distortion=(st.distortion[0], float(k2), 0.0, 0.0, 0.0))
+                  for st, k2 in zip(base.zoom_table, np.linspace(k2_wide, 0.0, 3), strict=True))
+    return PTZModel(camera_name="lens", image_width=SIZE[0], image_height=SIZE[1], zoom_table=steps,
+                    pan_units=base.pan_units, tilt_units=base.tilt_units)
+
+
+def test_k2_is_fitted_when_the_lens_has_it():
+    """k2 0.06 -> 0 over the zoom range: the Wald test keeps k2 (p < 0.01), every k2 within 3.5 SE and the wide
+    one within 0.005, focal lengths within 0.3 % and 3.5 SE; the model file carries k2 and its SE."""
+    m = _lens_model(0.06, 1.0)
+    s, pairs = _sweep_of(m)
+    res = calibrate_matches(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE, holdout=0)
+    fit = res.fit
+    assert fit.layout.k2 and fit.k2_test["used"] and fit.k2_test["p_value"] < 0.01
+    k2, k2se = fit.k2_values()
+    truth = np.array([st.distortion[1] for st in m.zoom_table])
+    assert abs(k2[0] - truth[0]) < 0.005 and np.all(np.abs(k2 - truth) < 3.5 * k2se), (k2, k2se)
+    tf = np.array([st.fx for st in m.zoom_table])
+    assert np.all(np.abs(fit.focal_px - tf) < 3e-3 * tf) and np.all(np.abs(fit.focal_px - tf) < 3.5 * fit.focal_se_px)
+    step = res.model().zoom_table[0]
+    assert step.distortion[1] == pytest.approx(k2[0]) and step.extra["standard_errors"]["k2"] > 0
+    assert "the data support it" in res.summary()["distortion"]
+
+
+def test_fy_different_from_fx_and_k2_left_out_when_the_data_do_not_support_it():
+    """fy = 1.02 fx and no k2: with the aspect option fy / fx within 0.002 and 3.5 SE, focal lengths within 0.3 %;
+    the Wald test leaves k2 out (k2 = 0 in the model file, and the report says why). Square pixels stay the
+    default: the fit without the option has no aspect parameter."""
+    m = _lens_model(0.0, 1.02)
+    s, pairs = _sweep_of(m, seed=1)
+    res = calibrate_matches(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE, holdout=0, aspect=True)
+    fit = res.fit
+    k = fit.layout.index("log_aspect")
+    se = fit.aspect * np.sqrt(fit.covariance[k, k])
+    assert abs(fit.aspect - 1.02) < 0.002 and abs(fit.aspect - 1.02) < 3.5 * se
+    tf = np.array([st.fx for st in m.zoom_table])
+    assert np.all(np.abs(fit.focal_px - tf) < 3e-3 * tf)
+    assert not fit.layout.k2 and not fit.k2_test["used"]
+    model = res.model()
+    assert all(st.distortion[1] == 0.0 for st in model.zoom_table)
+    assert all(st.fy == pytest.approx(1.02 * st.fx, rel=2e-3) for st in model.zoom_table)
+    assert "k2 = 0: the data do not support it" in res.summary()["distortion"]
+    assert "fy / fx" in res.summary()["pixels"]
+    from ptzcal.geometry.selfcal import Observations, layout_for
+
+    assert "log_aspect" not in layout_for(Observations.from_pairs(pairs, s.device_pan, s.device_tilt, s.zoom,
+                                                                  SIZE)).names

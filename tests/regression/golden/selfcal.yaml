@@ -5,13 +5,14 @@ stdout:
   method: joint robust fit of a sweep (docs/selfcal.md)
   readings_units: device
   pan_offset_gauge: 'fixed at 0 deg: a common pan offset is not observable from images'
-  head_errors: {tilt_axis_error_deg: 0.2829724149280452, tilt_axis_error_deg_se: 0.009567880305157804, base_roll_deg: -0.18224321069490465,
-    base_roll_deg_se: 0.008434831067333849, note: 'informational: center and predict model the ideal head'}
+  head_errors: {tilt_axis_error_deg: 0.2829724149280444, tilt_axis_error_deg_se: 0.017300627204337414, base_roll_deg: -0.18224321069490368,
+    base_roll_deg_se: 0.015517892722886895, note: 'informational: center and predict model the ideal head'}
   frames: 12
   pairs: 42
   pairs_rejected: 0
   matches: 2287
   inliers: 2285
-  rms_px: 0.33337646745326244
-  noise_px: 0.1613499612014454
-  distortion: k1 (polynomial in zoom)
+  rms_px: 0.3333764674532626
+  noise_px: 0.16134996120144549
+  distortion: 'k1 (polynomial in zoom); k2 = 0: the data do not support it (Wald F = 0.21 on 2 dof, p = 0.81 >= 0.01)'
+  pixels: square (fx = fy)
