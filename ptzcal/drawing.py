@@ -404,3 +404,85 @@ def render_series(t, panels, size: tuple[int, int] = (900, 700)) -> np.ndarray:
 def plot_series_png(path, t, panels, **kw) -> None:
     """:func:`render_series`, written atomically as a PNG."""
     write_png(path, render_series(t, panels, **kw))
+
+
+# ------------------------------------------------------------------------------- panels (selfcal --plot)
+def _panel_axes(img: np.ndarray, x_range, y_range, title: str, xlabel: str, ylabel: str):
+    """Frame, grid, ticks and labels of a plot filling ``img`` (drawn in place); returns ``to_px(x, y)`` (..., 2)."""
+    h, w = img.shape[:2]
+    left, right, top, bottom = 80, 20, 45, 55
+    (x0, x1), (y0, y1) = x_range, y_range
+    black, grey, font = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX
+
+    def to_px(x, y):
+        u = left + (np.asarray(x, float) - x0) / (x1 - x0) * (w - left - right)
+        v = h - bottom - (np.asarray(y, float) - y0) / (y1 - y0) * (h - top - bottom)
+        return np.stack([u, v], -1)
+
+    for t in nice_ticks(x0, x1, 5):
+        u = int(to_px(t, y0)[0])
+        if left <= u <= w - right:
+            cv2.line(img, (u, top), (u, h - bottom), grey, 1)
+            (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.42, 1)
+            cv2.putText(img, _fmt(t), (u - tw // 2, h - bottom + 20), font, 0.42, black, 1, cv2.LINE_AA)
+    for t in nice_ticks(y0, y1, 5):
+        v = int(to_px(x0, t)[1])
+        if top <= v <= h - bottom:
+            cv2.line(img, (left, v), (w - right, v), grey, 1)
+            (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.42, 1)
+            cv2.putText(img, _fmt(t), (left - 8 - tw, v + 5), font, 0.42, black, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
+    cv2.putText(img, title, (left, 26), font, 0.55, black, 1, cv2.LINE_AA)
+    (tw, _), _ = cv2.getTextSize(xlabel, font, 0.5, 1)
+    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - 12), font, 0.5, black, 1, cv2.LINE_AA)
+    cv2.putText(img, ylabel, (5, top - 6), font, 0.45, black, 1, cv2.LINE_AA)
+    return to_px
+
+
+def _padded(lo: float, hi: float, fraction: float = 0.06) -> tuple[float, float]:
+    pad = fraction * ((hi - lo) or abs(lo) or 1.0)
+    return lo - pad, hi + pad
+
+
+def render_error_bars(x, y, y_err, labels=None, title: str = "", xlabel: str = "", ylabel: str = "",
+                      colour=(200, 80, 0), size: tuple[int, int] = (520, 420)) -> np.ndarray:
+    """A BGR uint8 plot of points ``(x, y)`` joined by a line, each with a vertical error bar of half-length
+    ``y_err`` (capped) and an optional text label (``labels``, one per point) beside it."""
+    x, y, e = (np.asarray(a, dtype=np.float64).ravel() for a in (x, y, y_err))
+    w, h = size
+    img = np.full((h, w, 3), 255, np.uint8)
+    to_px = _panel_axes(img, _padded(x.min(), x.max()), _padded(float(np.min(y - e)), float(np.max(y + e))),
+                        title, xlabel, ylabel)
+    pts = to_px(x, y).round().astype(np.int32)
+    cv2.polylines(img, [pts.reshape(-1, 1, 2)], False, colour, 2, cv2.LINE_AA)
+    lo, hi = to_px(x, y - e).round().astype(int), to_px(x, y + e).round().astype(int)
+    for k, ((u, v), (_, va), (_, vb)) in enumerate(zip(pts, lo, hi, strict=True)):  # a handful of zoom steps
+        cv2.line(img, (int(u), int(va)), (int(u), int(vb)), colour, 1, cv2.LINE_AA)
+        for vv in (va, vb):
+            cv2.line(img, (int(u) - 5, int(vv)), (int(u) + 5, int(vv)), colour, 1, cv2.LINE_AA)
+        cv2.circle(img, (int(u), int(v)), 4, (0, 0, 200), -1, cv2.LINE_AA)
+        if labels is not None:  # right of the point, or left of it near the right edge
+            (tw, _), _ = cv2.getTextSize(str(labels[k]), cv2.FONT_HERSHEY_SIMPLEX, 0.38, 1)
+            at = int(u) + 7 if int(u) + 7 + tw < w - 22 else int(u) - 7 - tw
+            cv2.putText(img, str(labels[k]), (at, int(v) - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (60, 60, 60), 1,
+                        cv2.LINE_AA)
+    return img
+
+
+def render_histogram(values, bins: int = 40, title: str = "", xlabel: str = "", ylabel: str = "count",
+                     colour=(60, 160, 40), size: tuple[int, int] = (520, 420)) -> np.ndarray:
+    """A BGR uint8 histogram of ``values`` (``bins`` equal bins from 0, or the minimum when negative, to the
+    99.5th percentile; values beyond it counted in the last bin)."""
+    v = np.asarray(values, dtype=np.float64).ravel()
+    v = v[np.isfinite(v)]
+    w, h = size
+    img = np.full((h, w, 3), 255, np.uint8)
+    lo = min(0.0, float(v.min())) if v.size else 0.0
+    hi = float(np.percentile(v, 99.5)) if v.size else 1.0
+    hi = hi if hi > lo else lo + 1.0
+    counts, edges = np.histogram(np.clip(v, lo, hi), bins=bins, range=(lo, hi))
+    to_px = _panel_axes(img, (lo, hi), (0.0, max(1.0, counts.max() * 1.08)), title, xlabel, ylabel)
+    a, b = to_px(edges[:-1], np.zeros(bins)).round().astype(int), to_px(edges[1:], counts).round().astype(int)
+    for (u0, v0), (u1, v1) in zip(a, b, strict=True):  # tens of bars
+        cv2.rectangle(img, (int(u0), int(v1)), (max(int(u1) - 1, int(u0)), int(v0)), colour, -1)
+    return img

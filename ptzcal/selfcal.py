@@ -142,19 +142,23 @@ class SelfcalResult:
         the head's errors and the cross-validation under ``selfcal`` (informational)."""
         from .model import PTZModel, UnitMapping, ZoomStep
 
-        f, fse = self.fit.focal_px, self.fit.focal_se_px
-        pp, k1, ppse, k1se = self.fit.step_values()
+        fit = self.fit
+        f, fse = fit.focal_px, fit.focal_se_px
+        fy, fyse = fit.fy_px()
+        pp, k1, ppse, k1se = fit.step_values()
+        k2, k2se = fit.k2_values()
         steps = []
-        for s, z in enumerate(self.fit.obs.steps):
-            se = {"fx": float(fse[s]), "fy": float(fse[s]), "ox": float(ppse[s, 0]), "oy": float(ppse[s, 1])}
+        for s, z in enumerate(fit.obs.steps):
+            se = {"fx": float(fse[s]), "fy": float(fyse[s]), "ox": float(ppse[s, 0]), "oy": float(ppse[s, 1])}
             dist = None
-            if self.fit.layout.distortion:
-                dist = (float(k1[s]), 0.0, 0.0, 0.0, 0.0)
+            if fit.layout.distortion:  # k2 = 0 unless the data support it (the selfcal block says which)
+                dist = (float(k1[s]), float(k2[s]), 0.0, 0.0, 0.0)
                 se["k1"] = float(k1se[s])
-            steps.append(ZoomStep(float(z), float(f[s]), float(f[s]), float(pp[s, 0]), float(pp[s, 1]),
+                if fit.layout.k2:
+                    se["k2"] = float(k2se[s])
+            steps.append(ZoomStep(float(z), float(f[s]), float(fy[s]), float(pp[s, 0]), float(pp[s, 1]),
                                   distortion_model="plumb_bob" if dist else None, distortion=dist,
                                   extra={"standard_errors": se}))
-        fit = self.fit
         pan = UnitMapping(scale_deg_per_unit=float(np.degrees(fit.pan_scale)), offset_deg=0.0,
                           direction=fit.directions[0],
                           standard_errors={"scale_deg_per_unit": float(np.degrees(fit.se("pan_scale")))})
@@ -180,26 +184,54 @@ class SelfcalResult:
                                "note": "informational: center and predict model the ideal head"},
                "frames": int(fit.obs.pan.size), "pairs": self.pairs_used, "pairs_rejected": len(self.pairs_rejected),
                "matches": fit.matches, "inliers": fit.inliers, "rms_px": fit.rms_px, "noise_px": fit.sigma_px,
-               "distortion": "k1 (polynomial in zoom)" if fit.layout.distortion else "none"}
+               "distortion": _distortion_summary(fit), "pixels": _pixels_summary(fit)}
         if self.cross_validation is not None:
             out["cross_validation"] = self.cross_validation
         return out
 
 
+def _distortion_summary(fit) -> str:
+    """What the model's distortion is: none, k1 only (and why k2 is 0), or k1 and k2."""
+    if not fit.layout.distortion:
+        return "none"
+    t = fit.k2_test
+    if fit.layout.k2:
+        why = (f": the data support it (Wald F = {t['F']:.3g} on {t['dof']} dof, p = {t['p_value']:.2g})" if t
+               else ": fitted as asked")
+        return f"k1 and k2, polynomials in zoom{why}"
+    if t is None:
+        return "k1 (polynomial in zoom); k2 = 0 (not fitted, as asked)"
+    if "reason" in t:
+        return f"k1 (polynomial in zoom); k2 = 0: {t['reason']}"
+    return (f"k1 (polynomial in zoom); k2 = 0: the data do not support it (Wald F = {t['F']:.3g} on {t['dof']} dof, "
+            f"p = {t['p_value']:.2g} >= {t['threshold_p']:g})")
+
+
+def _pixels_summary(fit) -> str:
+    if not fit.layout.aspect:
+        return "square (fx = fy)"
+    k = fit.layout.index("log_aspect")
+    return f"fy / fx = {fit.aspect:.6f} +- {fit.aspect * np.sqrt(fit.covariance[k, k]):.2g} (one for every zoom step)"
+
+
 # ------------------------------------------------------------------------------------ the calibration
 def calibrate_matches(pairs, pan, tilt, zoom, image_size, *, distortion: bool = True, holdout: float = HOLDOUT,
-                      rejected=(), units: str = "device", progress=None) -> SelfcalResult:
+                      rejected=(), units: str = "device", progress=None, k2="auto",
+                      aspect: bool = False) -> SelfcalResult:
     """Self-calibrate from inlier matches ``(i, j, pts_i, pts_j)`` and the readings (N,) of every frame.
 
     ``units``: ``device`` or ``deg`` (the readings in degrees: the fitted scale is then a correction near 1).
-    ``holdout``: the fraction of frames held out for the cross-validation (0: none)."""
+    ``holdout``: the fraction of frames held out for the cross-validation (0: none). ``k2``: ``"auto"`` (when the
+    data support it), True or False; ``aspect``: fit fy / fx (default square pixels)."""
     obs = Observations.from_pairs(pairs, pan, tilt, zoom, image_size)
-    fit = fit_selfcal(obs, initial_guess(obs), distortion=distortion, progress=progress)
-    cv = cross_validate(pairs, pan, tilt, zoom, image_size, distortion, holdout) if holdout else None
+    fit = fit_selfcal(obs, initial_guess(obs), distortion=distortion, progress=progress, k2=k2, aspect=aspect)
+    cv = cross_validate(pairs, pan, tilt, zoom, image_size, distortion, holdout, k2=fit.layout.k2,
+                        aspect=aspect) if holdout else None
     return SelfcalResult(fit, cv, len(pairs), list(rejected), units)
 
 
-def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout: float) -> dict:
+def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout: float, k2: bool = False,
+                   aspect: bool = False) -> dict:
     """Hold out every ``round(1 / holdout)``-th frame, fit on the pairs of the others, and predict the matches of
     each held-out frame from its readings: the aiming error (px, RMS of the transfer error into the held-out frame,
     and degrees, px / f) per zoom step. The measured matches carry the pixel noise of both frames: ``model_px``
@@ -215,7 +247,7 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
         raise DegenerateDataError("the cross-validation has no training or no held-out pairs: use more frames, or "
                                   "--holdout 0")
     obs_train = Observations.from_pairs(train, pan, tilt, zoom, image_size)
-    fit = fit_selfcal(obs_train, initial_guess(obs_train), distortion=distortion)
+    fit = fit_selfcal(obs_train, initial_guess(obs_train), distortion=distortion, k2=k2, aspect=aspect)
     obs_test = Observations.from_pairs(test, pan, tilt, zoom, image_size)
     r, _, G = residuals_and_jacobian(fit.layout, fit.x, obs_test, fit.directions)
     into_fj = held[obs_test.fj]
@@ -240,8 +272,10 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
 
 def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int = WINDOW, features: str = "sift",
                     max_features: int | None = 3000, fast: bool = False, ratio: float = 0.8,
-                    distortion: bool = True, holdout: float = HOLDOUT, progress=None) -> SelfcalResult:
-    """Self-calibrate from frames (paths) and their readings table (:func:`read_readings`)."""
+                    distortion: bool = True, holdout: float = HOLDOUT, progress=None, k2="auto",
+                    aspect: bool = False) -> SelfcalResult:
+    """Self-calibrate from frames (paths) and their readings table (:func:`read_readings`); the options as
+    :func:`calibrate_matches`."""
     from .io.text import source_name
 
     if len(frames) < 3:
@@ -252,45 +286,25 @@ def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int
         raise EstimationError("no two frames overlap (no pair keeps enough inlier matches): a sweep needs "
                               "overlapping frames")
     return calibrate_matches(pairs, rows[:, 0], rows[:, 1], rows[:, 2], size, distortion=distortion, holdout=holdout,
-                             rejected=rejected, units=units)
+                             rejected=rejected, units=units, k2=k2, aspect=aspect)
 
 
 def plot_selfcal(result: SelfcalResult, path) -> None:
-    """A PNG for a person: focal length against zoom with its standard-error band (x 3), k1 against zoom, and the
-    histogram of the residual lengths."""
-    import io
-
-    try:
-        import matplotlib
-    except ImportError:
-        raise InputError(f"cannot draw {path}: --plot needs matplotlib, which is not installed "
-                         "(pip install 'ptzcal[plot]')") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .io.atomic import write_bytes
+    """A PNG for a person, drawn with OpenCV (:mod:`ptzcal.drawing`): focal length against zoom with +-3 standard
+    errors (each step labelled with its standard error in percent), k1 against zoom with +-3 SE, and the
+    histogram of the forward transfer residuals."""
+    from .drawing import render_error_bars, render_histogram
+    from .io.atomic import write_png
 
     fit = result.fit
     z, f, fse = fit.obs.steps, fit.focal_px, fit.focal_se_px
     _, k1, _, k1se = fit.step_values()
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
-    ax[0].plot(z, f, "o-", color="C0")
-    ax[0].fill_between(z, f - 3 * fse, f + 3 * fse, color="C0", alpha=0.25, label="+- 3 SE")
-    ax[0].set(xlabel="zoom reading", ylabel="focal length (px)", title="focal length", yscale="log")
-    twin = ax[0].twinx()  # the band is often thinner than the line: its width in percent on the right
-    twin.plot(z, 100 * fse / f, "s--", color="C3", label="standard error (%)")
-    twin.set_ylabel("standard error of f (%)", color="C3")
-    twin.set_ylim(0, max(1e-3, 1.5 * float(np.max(100 * fse / f))))
-    ax[0].legend(loc="upper left")
-    twin.legend(loc="lower right")
-    ax[1].errorbar(z, k1, yerr=3 * k1se, fmt="o-", color="C1", capsize=3)
-    ax[1].set(xlabel="zoom reading", ylabel="k1", title="radial distortion k1 (+- 3 SE)")
+    panels = [render_error_bars(z, f, 3 * fse, labels=[f"SE {100 * e / v:.2g} %" for e, v in zip(fse, f, strict=True)],
+                                title="focal length (+-3 SE)", xlabel="zoom reading", ylabel="focal length (px)")]
+    if fit.layout.distortion:
+        panels.append(render_error_bars(z, k1, 3 * k1se, title="radial distortion k1 (+-3 SE)",
+                                        xlabel="zoom reading", ylabel="k1", colour=(30, 120, 230)))
     r = np.hypot(fit.residuals[:, 0], fit.residuals[:, 1])
-    ax[2].hist(r, bins=50, color="C2")
-    ax[2].set(xlabel="forward transfer residual (px)", ylabel="matches",
-              title=f"residuals: RMS {fit.rms_px:.2f} px, {fit.inliers} of {fit.matches} matches")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_bytes(path, buf.getvalue())
+    panels.append(render_histogram(r, title=f"residuals: RMS {fit.rms_px:.2f} px, {fit.inliers} of {fit.matches}",
+                                   xlabel="forward transfer residual (px)", ylabel="matches"))
+    write_png(path, np.hstack(panels))

@@ -52,6 +52,8 @@ def test_selfcal_writes_a_model_the_other_commands_read(runner, cli, rendered):
                 ["export", str(model), "--format", "opencv", "--zoom", "1"]):
         r = runner.invoke(cli, cmd)
         assert r.exit_code == 0, (cmd, r.output)
+    shown = runner.invoke(cli, ["model", "show", str(model)]).output
+    assert "offset fixed at 0 deg" in shown and "nan" not in shown  # the pan offset is the gauge, not unknown
 
 
 def test_selfcal_bad_inputs(runner, cli, rendered, tmp_path):
@@ -66,16 +68,31 @@ def test_selfcal_bad_inputs(runner, cli, rendered, tmp_path):
     assert res.exit_code == 2
     res = runner.invoke(cli, ["selfcal", *frames])
     assert res.exit_code == 2 and "--readings" in res.stderr
+    res = runner.invoke(cli, ["selfcal", *frames, "--readings", str(d / "readings.txt"), "-o", str(out), "--k2", "on",
+                              "--no-distortion"])
+    assert res.exit_code == 2 and "--no-distortion" in res.stderr and not out.exists()
 
 
-def test_plot_without_matplotlib_is_one_clear_error(tmp_path, monkeypatch):
-    """--plot needs matplotlib (an optional extra): without it the one error line says so, not an internal error."""
+def test_plot_is_drawn_without_matplotlib(tmp_path, monkeypatch):
+    """--plot draws with OpenCV (ptzcal.drawing), so it works in a base install: with matplotlib unimportable the
+    PNG is written, three panels (focal, k1, residuals) side by side, with the curves in colour."""
     import sys
 
-    from ptzcal.errors import InputError
-    from ptzcal.selfcal import plot_selfcal
+    import cv2
+
+    from ptzcal.selfcal import calibrate_matches, plot_selfcal
+    from ptzcal.synth.sweep import commanded_grid, default_model, make_sweep
 
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
-    with pytest.raises(InputError, match=r"--plot needs matplotlib.*ptzcal\[plot\]"):
-        plot_selfcal(None, tmp_path / "p.png")
-    assert not (tmp_path / "p.png").exists()
+    m = default_model((640, 480), (500.0, 1000.0), zoom_steps=2, k1_range=(-0.08, -0.03))
+    cmd = commanded_grid(m, [0.0, 1.0], cols=3, rows=2, tilt_center_deg=-5.0, spacing=0.3)
+    s = make_sweep(0, n_points=60, noise_px=0.3, model=m, commanded=cmd,
+                   pairs=[(i, j) for i in range(12) for j in range(i + 1, 12)])
+    res = calibrate_matches([(p.first, p.second, p.pts1, p.pts2) for p in s.pairs if len(p.pts1) >= 20],
+                            s.device_pan, s.device_tilt, s.zoom, (640, 480), holdout=0)
+    plot_selfcal(res, tmp_path / "p.png")
+    img = cv2.imread(str(tmp_path / "p.png"))
+    assert img.shape[1] == 3 * 520 and img.shape[0] == 420
+    for k in range(3):  # every panel has coloured (not grey) pixels: its curve, bars or histogram
+        panel = img[:, 520 * k:520 * (k + 1)].astype(int)
+        assert np.sum(np.ptp(panel, axis=2) > 60) > 200, k
