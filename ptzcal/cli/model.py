@@ -217,8 +217,10 @@ def _summary(m) -> str:
             lo, hi = u.range_deg
             s += f", device {u.range[0]:g}..{u.range[1]:g} = {lo:.4g}..{hi:.4g} deg"
         if u.standard_errors:
-            s += f" (se scale {u.standard_errors.get('scale_deg_per_unit', float('nan')):.3g}, offset " \
-                 f"{u.standard_errors.get('offset_deg', float('nan')):.3g} deg)"
+            se = u.standard_errors
+            offset = f"{se['offset_deg']:.3g} deg" if se.get("offset_deg") is not None else \
+                (m.extra.get("selfcal") or {}).get(f"{axis}_offset_gauge", "not estimated")
+            s += f" (se scale {se.get('scale_deg_per_unit', float('nan')):.3g}, offset {offset})"
         lines.append(s)
     if m.zoom_table:
         lo, hi = m.zoom_range
