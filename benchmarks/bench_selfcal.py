@@ -8,18 +8,31 @@ of view apart (60 frames), matched pixels of every overlapping pair (``synth.swe
 frames' matches displaced together by 15-40 px). Errors against the truth, in units of the reported standard
 errors too; the cross-validation's ``model_px`` per zoom step.
 
-Run: ``python -m benchmarks.bench_selfcal [--quick]`` (quick: 40 instead of 120 matches per pair).
+Then rendered sweeps of real photographs, end to end as a user runs them: ``ptzcal synth sweep`` renders the
+frames (480x360, f = 600 px at zoom 0 to 6000 px at zoom 1 (1x-10x) over five zoom steps, a 4 x 3 grid at each,
+k1 -0.10 to -0.01, the same head errors, JPEG quality 92) from a photograph taken at the base pose (photo focal
+1000 px: the wide frames see it downsampled, the tele frames 6x magnified and soft), ``ptzcal selfcal`` calibrates
+them (SIFT, the default window, 20 % of the frames held out) and the model file and report are compared with the
+truth. OpenCV's stitching pipeline on the same frames for comparison: ``cv2.detail`` SIFT features,
+``BestOf2NearestRangeMatcher`` (the same window), ``HomographyBasedEstimator`` and ``BundleAdjusterRay`` refining
+a focal length per image; its focal errors per zoom step beside ptzcal's.
+
+Run: ``python -m benchmarks.bench_selfcal [--quick]`` (quick: 40 instead of 120 matches per pair, and one photograph
+at three zoom steps (1x, 3.2x, 10x) with a 3 x 3 grid instead of two photographs at five).
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
 from benchmarks.common import main
 
-
+DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
+PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("alcatraz-pair", "alcatraz1.jpg")]
+HEAD_DEG = (0.3, -0.2)  # tilt-axis error, base roll
 def _sweep(points: int, seed: int = 1):
     from ptzcal.synth.sweep import HeadErrors, commanded_grid, default_model, make_sweep, overlapping_pairs
 
@@ -44,7 +57,8 @@ def _occlude(pairs, n_frames, seed=3):
     return out
 
 
-def run(quick: bool = False) -> dict:
+def _synthetic(quick: bool) -> tuple[list, list]:
+    """Tables and targets of the synthetic-match sweep."""
     from ptzcal.selfcal import calibrate_matches
 
     m, s, pairs = _sweep(40 if quick else 120)
@@ -102,17 +116,182 @@ def run(quick: bool = False) -> dict:
          worst["cv"] < 0.5),
         ("moving objects in 20 % of the frames", "result moves < 1 SE", f"worst {moved:.2f} SE", moved < 1.0),
     ]
-    return {"name": "selfcal",
-            "tables": [{"title": f"selfcal on a synthetic 60-frame sweep, zoom 1x-10x ({fit.matches} matches, "
+    return ([{"title": f"selfcal on a synthetic 60-frame sweep, zoom 1x-10x ({fit.matches} matches, "
                                  f"{res.pairs_used} pairs, {wall:.0f} s with the cross-validation)",
                         "columns": ["zoom", "true f (px)", "focal error (%)", "focal SE (%)", "pp error x / y (px)",
                                     "k1 error", "worst error / SE", "held-out model_px", "held-out RMS (px)"],
                         "rows": rows},
                        {"title": "selfcal: units (deg per unit) and head errors (deg)",
                         "columns": ["parameter", "truth", "estimate", "error", "SE", "error / SE"], "rows": axes}],
-            "targets": [{"what": f"selfcal: {w}", "target": t, "measured": me, "met": bool(ok)}
-                        for w, t, me, ok in targets],
-            "plots": []}
+            [{"what": f"selfcal: {w}", "target": t, "measured": me, "met": bool(ok)} for w, t, me, ok in targets])
+
+
+def run(quick: bool = False) -> dict:
+    tables, targets = _synthetic(quick)
+    photos = [p for p in PHOTOS if DATA.joinpath(*p).exists()][: 1 if quick else None]
+    rendered = [_rendered_case(DATA.joinpath(*p), quick) for p in photos]
+    if rendered:
+        t2, g2 = _rendered_report(rendered, quick)
+        tables, targets = tables + t2, targets + g2
+    return {"name": "selfcal", "tables": tables, "targets": targets, "plots": []}
+
+
+# ------------------------------------------------------------------------------------ rendered sweeps
+def _rendered_case(photo: Path, quick: bool) -> dict:
+    """Render a sweep from ``photo`` with ``ptzcal synth sweep``, calibrate it with ``ptzcal selfcal`` and with
+    cv2.detail; the truth, ptzcal's model and report, OpenCV's focal lengths per frame and the times."""
+    import tempfile
+
+    import yaml
+    from click.testing import CliRunner
+
+    from ptzcal.cli.main import cli
+    from ptzcal.io.camera_files import load_model
+
+    zooms, grid = ("0,0.5,1", "3x3") if quick else ("0,0.25,0.5,0.75,1", "4x3")
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "frames").mkdir()
+        runner = CliRunner()
+        res = runner.invoke(cli, ["synth", "sweep", "--seed", "1", "--image-size", "480x360", "--focal-range",
+                                  "600,6000", "--zoom", zooms, "--grid", grid, "--tilt-range", "-1,1",
+                                  "--k1", "-0.10,-0.01", "--tilt-axis-error", str(HEAD_DEG[0]),
+                                  "--base-roll", str(HEAD_DEG[1]), "--jpeg-quality", "92", "--photo", str(photo),
+                                  "--photo-focal", "1000", "--render", str(d / "frames"), "--readings",
+                                  str(d / "readings.txt"), "-o", str(d / "truth.yaml")])
+        if res.exit_code != 0:
+            raise RuntimeError(f"synth sweep failed: {res.output}")
+        truth = yaml.safe_load((d / "truth.yaml").read_text())
+        frames = [f["image"] for f in truth["frames"]]
+        t0 = time.perf_counter()
+        res = runner.invoke(cli, ["selfcal", *frames, "--readings", str(d / "readings.txt"), "-o",
+                                  str(d / "model.yaml"), "--report", str(d / "report.yaml")])
+        wall = time.perf_counter() - t0
+        if res.exit_code != 0:
+            raise RuntimeError(f"selfcal failed: {res.output}")
+        model, report = load_model(d / "model.yaml"), yaml.safe_load((d / "report.yaml").read_text())
+        t0 = time.perf_counter()
+        opencv = _opencv_focals(frames)
+        cv_wall = time.perf_counter() - t0
+    return {"photo": photo.parent.name, "truth": truth, "model": model, "report": report, "wall_s": wall,
+            "opencv": opencv, "opencv_s": cv_wall}
+
+
+def _opencv_focals(frames) -> np.ndarray:
+    """OpenCV's rotating-camera pipeline (cv2.detail, as stitching_detailed.py): SIFT, best-of-2 matches of the
+    frames within the default window, homography-based initial cameras, ray bundle adjustment refining each
+    image's focal length. The focal length per frame (NaN for frames left out of the biggest component)."""
+    import cv2
+
+    from ptzcal.selfcal import WINDOW
+
+    images = [cv2.imread(f) for f in frames]
+    finder = cv2.SIFT_create(3000)
+    feats = [cv2.detail.computeImageFeatures2(finder, im) for im in images]
+    for k, f in enumerate(feats):
+        f.img_idx = k
+    matcher = cv2.detail_BestOf2NearestRangeMatcher(WINDOW, False, 0.3)
+    pairs = matcher.apply2(feats)
+    matcher.collectGarbage()
+    keep = np.asarray(cv2.detail.leaveBiggestComponent(feats, pairs, 1.0)).ravel()
+    ok, cams = cv2.detail_HomographyBasedEstimator().apply(feats, pairs, None)
+    if not ok:
+        return np.full(len(frames), np.nan)
+    for c in cams:
+        c.R = c.R.astype(np.float32)
+    adjuster = cv2.detail_BundleAdjusterRay()
+    adjuster.setConfThresh(1.0)
+    mask = np.zeros((3, 3), np.uint8)
+    mask[0, 0] = 1  # the focal length of each image
+    adjuster.setRefinementMask(mask)
+    ok, cams = adjuster.apply(feats, pairs, cams)
+    out = np.full(len(frames), np.nan)
+    if ok:
+        out[keep] = [c.focal for c in cams]
+    return out
+
+
+def _rendered_rows(case: dict) -> tuple[list, list, dict]:
+    """Per zoom step and per axis parameter: table rows and the worst errors of one rendered case."""
+    truth, model, report = case["truth"], case["model"], case["report"]
+    z_frames = np.array([f["zoom"] for f in truth["frames"]])
+    f_frames = np.array([f["intrinsics"]["fx"] for f in truth["frames"]])
+    true_steps = {s["zoom"]: s for s in truth["model"]["ptz"]["zoom"]}
+    cv = {r["zoom"]: r for r in report["cross_validation"]["per_zoom"]}
+    worst = {"f": 0.0, "pp": 0.0, "k1": 0.0, "se": 0.0, "cv": 0.0, "cv_f": 0.0}
+    rows = []
+    for st in model.zoom_table:
+        t = true_steps[st.zoom]
+        se = st.extra["standard_errors"]
+        fe, ppe = 100 * (st.fx / t["fx"] - 1), np.array([st.ox - t["ox"], st.oy - t["oy"]])
+        k1e = st.distortion[0] - t["distortion"]["coefficients"][0]
+        nse = max(abs(st.fx - t["fx"]) / se["fx"], abs(ppe[0]) / se["ox"], abs(ppe[1]) / se["oy"], abs(k1e) / se["k1"])
+        wide = np.degrees(2 * np.arctan(truth["image_width"] / 2 / t["fx"])) > 30
+        sel = z_frames == st.zoom
+        cv_err = 100 * (case["opencv"][sel] / f_frames[sel] - 1)
+        model_px = cv.get(st.zoom, {}).get("model_px", float("nan"))
+        worst.update(f=max(worst["f"], abs(fe)), pp=max(worst["pp"], float(np.abs(ppe).max())),
+                     k1=max(worst["k1"], abs(k1e) if wide else 0.0), se=max(worst["se"], nse),
+                     cv=max(worst["cv"], model_px if np.isfinite(model_px) else 0.0),
+                     cv_f=max(worst["cv_f"], float(np.nanmax(np.abs(cv_err))) if np.any(np.isfinite(cv_err))
+                              else np.inf))
+        rows.append([case["photo"], f"{st.zoom:g}", f"{t['fx']:.0f}", f"{fe:+.4f}", f"{100 * se['fx'] / t['fx']:.4f}",
+                     f"{ppe[0]:+.3f} / {ppe[1]:+.3f}", f"{k1e:+.4f} ({se['k1']:.4f})", f"{nse:.1f}",
+                     f"{model_px:.3f}", f"{np.nanmedian(cv_err):+.2f} / {cv_err[np.nanargmax(np.abs(cv_err))]:+.2f}"])
+    he = report["head_errors"]
+    axes = []
+    for name, got, se, true in (
+            ("pan scale (deg/unit)", model.pan_units.scale_deg_per_unit,
+             model.pan_units.standard_errors["scale_deg_per_unit"], truth["model"]["ptz"]["pan"]["scale_deg_per_unit"]),
+            ("tilt scale (deg/unit)", model.tilt_units.scale_deg_per_unit,
+             model.tilt_units.standard_errors["scale_deg_per_unit"],
+             truth["model"]["ptz"]["tilt"]["scale_deg_per_unit"]),
+            ("tilt offset (deg)", model.tilt_units.offset_deg, model.tilt_units.standard_errors["offset_deg"],
+             truth["model"]["ptz"]["tilt"]["offset_deg"]),
+            ("tilt-axis error (deg)", he["tilt_axis_error_deg"], he["tilt_axis_error_deg_se"], HEAD_DEG[0]),
+            ("base roll (deg)", he["base_roll_deg"], he["base_roll_deg_se"], HEAD_DEG[1])):
+        axes.append([case["photo"], name, f"{true:g}", f"{got:.6g}", f"{got - true:+.2e}", f"{se:.2e}",
+                     f"{abs(got - true) / se:.1f}"])
+        worst["se"] = max(worst["se"], abs(got - true) / se)
+        if "scale" in name:
+            worst["scale"] = max(worst.get("scale", 0.0), 100 * abs(got / true - 1))
+        else:
+            worst["axis"] = max(worst.get("axis", 0.0), abs(got - true))
+    return rows, axes, worst
+
+
+def _rendered_report(cases: list, quick: bool) -> tuple[list, list]:
+    """Tables and targets of the rendered sweeps."""
+    rows, axes, worst = [], [], {}
+    for case in cases:
+        r, a, w = _rendered_rows(case)
+        rows, axes = rows + r, axes + a
+        worst = {k: max(v, worst.get(k, 0.0)) for k, v in w.items()}
+    n = len(cases[0]["truth"]["frames"])
+    times = ", ".join(f"{c['photo']} selfcal {c['wall_s']:.0f} s, cv2.detail {c['opencv_s']:.0f} s" for c in cases)
+    tables = [{"title": f"selfcal on {n}-frame sweeps rendered from real photographs by `ptzcal synth sweep` "
+                        f"(480x360, 1x-10x, JPEG 92; {times})",
+               "columns": ["photo", "zoom", "true f (px)", "focal error (%)", "focal SE (%)", "pp error x / y (px)",
+                           "k1 error (SE)", "worst error / SE", "held-out model_px",
+                           "cv2.detail focal error median / worst (%)"], "rows": rows},
+              {"title": "selfcal on rendered sweeps: units and head errors",
+               "columns": ["photo", "parameter", "truth", "estimate", "error", "SE", "error / SE"], "rows": axes}]
+    ours = worst["f"]
+    checks = [
+        ("focal length at every zoom step", "within 0.3 %", f"worst {ours:.4f} %", ours <= 0.3),
+        ("principal point", "within 2 px", f"worst {worst['pp']:.3f} px", worst["pp"] <= 2),
+        ("k1 where the field of view is wide (> 30 deg)", "within 0.01", f"worst {worst['k1']:.4f}",
+         worst["k1"] <= 0.01),
+        ("unit scale", "within 0.05 %", f"worst {worst['scale']:.4f} %", worst["scale"] <= 0.05),
+        ("tilt offset and axis errors", "within 0.02 deg", f"worst {worst['axis']:.4f} deg", worst["axis"] <= 0.02),
+        ("every error against its standard error", "within 3 SE", f"worst {worst['se']:.1f} SE", worst["se"] <= 3),
+        ("held-out aiming error (model_px) at every zoom", "< 0.5 px", f"worst {worst['cv']:.3f} px",
+         worst["cv"] < 0.5),
+        ("focal length against OpenCV's cv2.detail bundle adjustment (focal per image)", "more accurate",
+         f"worst {ours:.4f} % against {worst['cv_f']:.2f} %", ours < worst["cv_f"]),
+    ]
+    return tables, [{"what": f"selfcal on rendered sweeps: {w}", "target": t, "measured": m, "met": bool(ok)}
+                    for w, t, m, ok in checks]
 
 
 if __name__ == "__main__":
