@@ -236,7 +236,9 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
     each held-out frame from its readings: the aiming error (px, RMS of the transfer error into the held-out frame,
     and degrees, px / f) per zoom step. The measured matches carry the pixel noise of both frames: ``model_px``
     removes the noise the fit estimates, propagated through each match's transfer (``sqrt(max(rms^2 - E|noise|^2,
-    0))``): an estimate of the model's own aiming error."""
+    0))``): an estimate of the model's own aiming error. Both over the held-out inliers: wrong matches (a pair
+    matched on repeated structure, a moving car) are trimmed as in the fit (:func:`_held_out_inliers`); each
+    row says how many of its matches were kept."""
     n = np.asarray(pan).size
     every = max(2, int(round(1 / holdout)))
     held = np.zeros(n, bool)
@@ -256,18 +258,31 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
     noise_sq = fit.sigma_px ** 2 * np.where(into_fj, S[:, 0, 0] + S[:, 1, 1], S[:, 2, 2] + S[:, 3, 3])
     frame = np.where(into_fj, obs_test.fj, obs_test.fi)
     f = fit.focal_px[obs_test.step[frame]]
+    inlier = _held_out_inliers(into_held)
     rows = []
     for s, z in enumerate(obs_test.steps):
-        sel = obs_test.step[frame] == s
+        at_step = obs_test.step[frame] == s
+        sel = at_step & inlier
         if not sel.any():
             continue
         e2 = float(np.mean(np.sum(into_held[sel] ** 2, axis=1)))
         model_px = float(np.sqrt(max(e2 - float(np.mean(noise_sq[sel])), 0.0)))
-        rows.append({"zoom": float(z), "matches": int(sel.sum()), "rms_px": float(np.sqrt(e2)), "model_px": model_px,
+        rows.append({"zoom": float(z), "matches": int(at_step.sum()), "inliers": int(sel.sum()),
+                     "rms_px": float(np.sqrt(e2)), "model_px": model_px,
                      "rms_deg": float(np.degrees(np.sqrt(e2) / np.mean(f[sel]))),
                      "model_deg": float(np.degrees(model_px / np.mean(f[sel])))})
     return {"held_out_frames": [int(k) for k in np.flatnonzero(held)], "training_pairs": len(train),
             "held_out_pairs": len(test), "per_zoom": rows}
+
+
+def _held_out_inliers(err) -> np.ndarray:
+    """(M,) the held-out matches whose transfer error (M, 2) is within the fit's trimming rule: per-coordinate RMS
+    at most 3 robust sigma (1.4826 x median) or 2 soft-L1 scales, whichever is larger."""
+    from .geometry.selfcal import LOSS_SCALE_PX
+
+    norm = np.sqrt(np.sum(err * err, axis=1) / 2)
+    scale = max(1.4826 * float(np.median(norm)), 0.05)
+    return norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
 
 
 def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int = WINDOW, features: str = "sift",

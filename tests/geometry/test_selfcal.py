@@ -294,3 +294,16 @@ def test_fy_different_from_fx_and_k2_left_out_when_the_data_do_not_support_it():
 
     assert "log_aspect" not in layout_for(Observations.from_pairs(pairs, s.device_pan, s.device_tilt, s.zoom,
                                                                   SIZE)).names
+
+
+def test_cross_validation_trims_a_wrong_pair_of_a_held_out_frame():
+    """A held-out frame's pair matched on the wrong place (every match 40 px off, as repeated structure does): the
+    held-out aiming error stays the model's (< 0.5 px) and the row says its matches were trimmed."""
+    m, s, pairs = _sweep(seed=4)
+    k = next(n for n, p in enumerate(pairs) if 2 in p[:2])  # frame 2 is held out (every 5th from the 3rd)
+    i, j, p1, p2 = pairs[k]
+    pairs[k] = (i, j, p1, p2 + 40.0)
+    res = calibrate_matches(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE, holdout=0.2)
+    rows = res.cross_validation["per_zoom"]
+    assert all(r["model_px"] < 0.5 for r in rows)
+    assert sum(r["matches"] - r["inliers"] for r in rows) >= len(p1)
