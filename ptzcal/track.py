@@ -173,13 +173,19 @@ class Tracker:
 
     ``focal_px``: focal length of the first frame (square pixels); ``principal_point`` (default: the image centre);
     ``start_pan_deg``, ``start_tilt_deg``: the head's pose at the first frame (default 0, 0: angles relative to it).
+    ``distortion``: OpenCV's coefficients of the lens (with ``focal_px`` and the principal point as K): every frame
+    is undistorted (``cv2.remap`` at the working resolution) and tracked as an ideal pinhole camera; the first
+    frame's distortion is applied to every frame (exact at a fixed zoom).
     """
 
     def __init__(self, focal_px: float, principal_point=None, start_pan_deg: float = 0.0,
-                 start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0):
+                 start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0, distortion=None):
         from .geometry.validate import as_finite, as_positive
 
         self.f0 = as_positive(focal_px, "focal_px", "pixels")
+        d = None if distortion is None else np.asarray(as_finite(distortion, "distortion"), float).ravel()
+        self.distortion = d if d is not None and np.any(d != 0) else None
+        self.maps = None                                        # working-resolution undistortion maps
         self.var0 = np.array([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
         self.c = None if principal_point is None else np.asarray(as_finite(principal_point, "principal point"), float)
         self.s = None                                           # full-resolution pixels per working pixel
@@ -227,11 +233,34 @@ class Tracker:
             small, self.s = downscale(gray, WORK_MAX_SIDE)
             self.work_size = (small.shape[1], small.shape[0])
             self.cw = (self.c + 0.5) / self.s - 0.5
-            return small
+            if self.distortion is not None:
+                self.maps = _undistortion_maps(self.f0 / self.s, self.cw, self.distortion, self.work_size)
+            return self._undistorted(small)
         if gray.shape != self.size:
             raise InputError(f"frame {self.n} is {gray.shape[1]}x{gray.shape[0]}, the first was "
                              f"{self.size[1]}x{self.size[0]}")
-        return gray if self.s == 1.0 else cv2.resize(gray, self.work_size, interpolation=cv2.INTER_AREA)
+        small = gray if self.s == 1.0 else cv2.resize(gray, self.work_size, interpolation=cv2.INTER_AREA)
+        return self._undistorted(small)
+
+    def _undistorted(self, small):
+        import cv2
+
+        if self.maps is None:
+            return small
+        return cv2.remap(small, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+    def undistort_frame(self, frame: np.ndarray) -> np.ndarray:
+        """``frame`` (full resolution) as the ideal pinhole camera the poses refer to (the frame itself without
+        distortion): what an overlay of the poses is drawn on."""
+        import cv2
+
+        if self.distortion is None:
+            return frame
+        if getattr(self, "full_maps", None) is None:
+            h, w = frame.shape[:2]
+            self.full_maps = _undistortion_maps(self.f0, self.c, self.distortion, (w, h))
+        return cv2.remap(frame, self.full_maps[0], self.full_maps[1], cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_CONSTANT)
 
     def _predict(self) -> tuple[np.ndarray, float]:
         if len(self.history) < 2:
@@ -400,6 +429,8 @@ class Tracker:
         from . import matching
 
         corners = matching.corners_for_tracking(gray, KEYFRAME_CORNERS)
+        if self.maps is not None:                  # not where the undistorted image has no source pixels
+            corners = corners[self.maps[2][corners[:, 1].astype(int), corners[:, 0].astype(int)]]
         kf = Keyframe(len(self.keyframes), k, gray, corners, B, float(f), np.asarray(var, dtype=np.float64))
         self.keyframes.append(kf)
         self.current = kf
@@ -665,14 +696,14 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     arrays (a live stream can be fed frame by frame).
 
     Focal length of the first frame: ``focal_px`` (square pixels, principal point at the image centre) or
-    ``intrinsics`` (an :class:`ptzcal.geometry.camera.Intrinsics`: fx and the principal point are used; a
-    distorted lens is refused, undistort first). With neither, it is self-calibrated from the first frames
+    ``intrinsics`` (an :class:`ptzcal.geometry.camera.Intrinsics`: fx, the principal point and the distortion are
+    used; the frames are undistorted, see :class:`Tracker`). With neither, it is self-calibrated from the first frames
     (:func:`self_calibrate_first_focal`: the frames are held, or a file reread, until the camera has turned
     enough; DegenerateDataError when it does not within ``SELFCAL_MAX_FRAMES``).
     """
     start = _start(frames_or_path, focal_px, intrinsics, gray=True)
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
-                      start.focal_se_px)
+                      start.focal_se_px, start.distortion)
     for frame in start.frames:
         yield tracker.push(frame)
 
@@ -793,6 +824,7 @@ class _Start:
     focal_px: float
     focal_se_px: float
     center: tuple | None
+    distortion: tuple | None = None
     selfcal: FocalSelfCalibration | None = None
 
 
@@ -803,8 +835,8 @@ def _start(source, focal_px, intrinsics, gray: bool) -> _Start:
 
     frames, fps, count, name = open_frames(source, gray=gray)
     if focal_px is not None or intrinsics is not None:
-        f, c = _first_focal(focal_px, intrinsics)
-        return _Start(frames, fps, count, name, f, 0.0, c)
+        f, c, dist = _first_focal(focal_px, intrinsics)
+        return _Start(frames, fps, count, name, f, 0.0, c, dist)
     rereadable = isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
     cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
@@ -813,7 +845,7 @@ def _start(source, focal_px, intrinsics, gray: bool) -> _Start:
         frames = open_frames(source, gray=gray)[0]
     else:
         frames = itertools.chain(seen, frames)
-    return _Start(frames, fps, count, name, cal.focal_px, cal.focal_se_px, None, cal)
+    return _Start(frames, fps, count, name, cal.focal_px, cal.focal_se_px, None, None, cal)
 
 
 @dataclass
@@ -843,7 +875,8 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     t0 = time.perf_counter()
     start = _start(source, focal_px, intrinsics, gray=not outputs.draw)
     fps, count, name = fps or start.fps, start.count, start.name
-    tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px)
+    tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px,
+                      start.distortion)
     rows, results, writer = [], [], None
     try:
         for k, frame in enumerate(start.frames):
@@ -852,7 +885,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
             if outputs.plot or outputs.draw:
                 results.append(r)
             if outputs.draw:
-                writer = _draw_frame(writer, outputs.draw, frame, r, tracker.c, fps)
+                writer = _draw_frame(writer, outputs.draw, tracker.undistort_frame(frame), r, tracker.c, fps)
             if progress:
                 progress(k + 1, count)
     finally:
@@ -878,17 +911,31 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
 
 
 def _first_focal(focal_px, intrinsics):
+    """``(focal_px, principal point or None, distortion or None)`` of the first frame."""
     if focal_px is not None and intrinsics is not None:
         raise InputError("give the first frame's focal length once: focal_px or intrinsics, not both")
     if intrinsics is None:
-        return focal_px, None
-    if getattr(intrinsics, "distortion", None) and any(float(d) != 0 for d in intrinsics.distortion):
-        raise InputError("track models an undistorted pinhole camera; the intrinsics have lens distortion "
-                         "(undistort the frames first)")
+        return focal_px, None, None
     if abs(intrinsics.fx - intrinsics.fy) > 1e-6 * intrinsics.fx or abs(intrinsics.skew) > 0:
         raise InputError(f"track assumes square pixels without skew; the intrinsics have fx {intrinsics.fx:g}, "
                          f"fy {intrinsics.fy:g}, skew {intrinsics.skew:g}")
-    return intrinsics.fx, (intrinsics.ox, intrinsics.oy)
+    dist = tuple(float(d) for d in getattr(intrinsics, "distortion", ()) or ())
+    return intrinsics.fx, (intrinsics.ox, intrinsics.oy), (dist if any(d != 0 for d in dist) else None)
+
+
+def _undistortion_maps(f: float, c, distortion, size):
+    """``cv2.remap`` maps (fixed point) of an image of ``size`` (w, h) from a lens with ``distortion`` to the ideal
+    pinhole camera with the same K (focal ``f``, principal point ``c``), and the mask (h, w) of pixels at least a
+    Lucas-Kanade window inside the part that has source pixels."""
+    import cv2
+
+    K = _K(f, c)
+    mx, my = cv2.initUndistortRectifyMap(K, np.asarray(distortion, float), None, K, size, cv2.CV_32FC1)
+    w, h = size
+    m = FAST_WINDOW
+    valid = (mx >= m) & (mx <= w - 1 - m) & (my >= m) & (my <= h - 1 - m)
+    m1, m2 = cv2.convertMaps(mx, my, cv2.CV_16SC2)
+    return m1, m2, valid
 
 
 def _draw_frame(writer, path, frame, result, c, fps):

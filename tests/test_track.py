@@ -235,3 +235,26 @@ def test_a_camera_that_does_not_turn_cannot_self_calibrate(clean):
     _, frames, _ = clean
     with pytest.raises(DegenerateDataError, match="did not turn enough.*give --focal or --intrinsics"):
         list(track([frames[0]] * 12))
+
+
+def test_a_distorted_lens_is_undistorted_with_the_intrinsics(photo):
+    from ptzcal.geometry.camera import Intrinsics
+
+    # a barrel-distorted lens (k1 -0.25: 4 px at the corners of 480x270) at a fixed zoom
+    dist = (-0.25, 0.08, 0.0, 0.0)
+    traj = generated_trajectory(50, pan_amplitude_deg=8.0, tilt_amplitude_deg=2.0, focal0_px=F0, zoom_ratio=1.0,
+                                seed=3)
+    frames = [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90, distortion=dist)]
+    cam = Intrinsics(fx=F0, fy=F0, ox=(SIZE[0] - 1) / 2, oy=(SIZE[1] - 1) / 2, distortion_model="plumb_bob",
+                     distortion=dist)
+    start = dict(start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0])
+    results = list(track(frames, intrinsics=cam, **start))
+    pan, tilt, focal = _errors(results, traj)
+    err = np.maximum(np.abs(pan), np.abs(tilt))
+    assert all(r.status != "lost" for r in results)
+    assert np.median(err) <= 0.02 and err.max() <= 0.1, (np.median(err), err.max())
+    assert np.median(np.abs(focal)) <= 0.003
+    # the same frames as a pinhole camera: the distortion is not a rotation (frames lost, errors ~0.1 deg)
+    pinhole = list(track(frames, focal_px=F0, **start))
+    pan, tilt, _ = _errors(pinhole, traj)
+    assert np.nanmax(np.maximum(np.abs(pan), np.abs(tilt))) > 10 * err.max() or any(r.status == "lost" for r in pinhole)

@@ -21,6 +21,22 @@ def _ranges(ctx, param, value):
     return tuple(out)
 
 
+def _coefficients(ctx, param, value):
+    """``--distortion k1,k2,p1,p2[,k3...]`` as a tuple of floats (None when absent)."""
+    if value is None:
+        return None
+    from ..geometry.camera import DISTORTION_COUNTS
+
+    try:
+        coeffs = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected comma-separated numbers, got {value!r}") from None
+    if len(coeffs) not in DISTORTION_COUNTS or not all(abs(c) < 1e6 for c in coeffs):
+        raise click.BadParameter(f"expected {', '.join(map(str, DISTORTION_COUNTS[1:]))} finite coefficients, "
+                                 f"got {len(coeffs)}")
+    return coeffs
+
+
 @click.command()
 @click.argument("photo", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), callback=options.check_output,
@@ -52,10 +68,13 @@ def _ranges(ctx, param, value):
               help="Each frame through JPEG at this quality before the MPEG-4 encoder.")
 @click.option("--cut", "cuts", multiple=True, callback=_ranges, metavar="FIRST:LAST",
               help="Frames showing another scene (a cut away and back): the truth says lost there. Repeatable.")
+@click.option("--distortion", callback=_coefficients, default=None, metavar="K1,K2,P1,P2[,K3...]",
+              help="OpenCV distortion coefficients of the lens (4, 5, 8, 12 or 14), applied at every focal length.")
 @options.seed
 @options.fmt()
 def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, step, focal_scale, focal_px,
-          zoom_ratio, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, occluders, jpeg_quality, cuts, seed, fmt):
+          zoom_ratio, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, occluders, jpeg_quality, cuts, distortion,
+          seed, fmt):
     """Render a video of a PTZ camera turning and zooming over PHOTO, and its truth CSV.
 
     PHOTO is mapped onto the sphere of viewing directions (equirectangular, about the trajectory's mean pan and
@@ -69,5 +88,5 @@ def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, 
                           fps=fps, trajectory_file=trajectory_file, step=step, focal_scale=focal_scale,
                           focal_px=focal_px, zoom_ratio=zoom_ratio, pan_amplitude_deg=pan_amplitude_deg,
                           tilt_amplitude_deg=tilt_amplitude_deg, tilt0_deg=tilt0_deg, occluded=occluders,
-                          jpeg_quality=jpeg_quality, cuts=cuts, seed=seed)
+                          jpeg_quality=jpeg_quality, cuts=cuts, seed=seed, distortion=distortion)
     options.emit(summary, None, fmt)

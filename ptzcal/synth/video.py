@@ -85,26 +85,43 @@ class SphereTexture:
         self.cu, self.cv = (photo.shape[1] - 1) / 2.0, (photo.shape[0] - 1) / 2.0
         self._grid = None
 
-    def render(self, B: np.ndarray, focal_px: float, size: tuple[int, int]) -> np.ndarray:
+    def render(self, B: np.ndarray, focal_px: float, size: tuple[int, int], distortion=None) -> np.ndarray:
         """The view (H, W[, C]) of a camera with camera-to-base rotation ``B`` (3, 3) and square-pixel focal
-        ``focal_px``, principal point at the image centre, image ``size`` (width, height)."""
+        ``focal_px``, principal point at the image centre, image ``size`` (width, height); ``distortion``: OpenCV's
+        coefficients of its lens (each pixel sees the direction of its undistorted ray,
+        :func:`ptzcal.geometry.aim.rays_from_pixels`)."""
         import cv2
 
-        w, h = size
-        if self._grid is None or self._grid[0] != size:
-            u, v = np.meshgrid(np.arange(w, dtype=np.float32) - (w - 1) / 2,
-                               np.arange(h, dtype=np.float32) - (h - 1) / 2)
-            self._grid = (size, u, v)
-        _, u, v = self._grid
-        M = np.asarray(B, dtype=np.float32) / np.float32(focal_px)
-        dx = M[0, 0] * u + M[0, 1] * v + np.float32(B[0, 2])
-        dy = M[1, 0] * u + M[1, 1] * v + np.float32(B[1, 2])
-        dz = M[2, 0] * u + M[2, 1] * v + np.float32(B[2, 2])
+        u, v = self._normalized(focal_px, size, distortion)
+        M = np.asarray(B, dtype=np.float32)
+        dx = M[0, 0] * u + M[0, 1] * v + M[0, 2]
+        dy = M[1, 0] * u + M[1, 1] * v + M[1, 2]
+        dz = M[2, 0] * u + M[2, 1] * v + M[2, 2]
         az = np.arctan2(dx, dz)
         el = np.arctan2(-dy, np.hypot(dx, dz))
         map_u = (self.cu + (az - self.az0) / self.s).astype(np.float32)
         map_v = (self.cv - (el - self.el0) / self.s).astype(np.float32)
         return cv2.remap(self.photo, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+    def _normalized(self, focal_px: float, size, distortion):
+        """Normalized ideal coordinates (x, y) (H, W) float32 of every pixel (cached for the last camera)."""
+        key = (tuple(size), float(focal_px), None if distortion is None else tuple(float(d) for d in distortion))
+        if self._grid is None or self._grid[0] != key:
+            w, h = size
+            u, v = np.meshgrid(np.arange(w, dtype=np.float64) - (w - 1) / 2,
+                               np.arange(h, dtype=np.float64) - (h - 1) / 2)
+            if key[2] is not None and any(key[2]):
+                from ..geometry.aim import rays_from_pixels
+                from ..geometry.camera import Intrinsics, distortion_model_for
+
+                cam = Intrinsics(fx=focal_px, fy=focal_px, ox=(w - 1) / 2, oy=(h - 1) / 2,
+                                 distortion_model=distortion_model_for(len(key[2])), distortion=key[2])
+                rays = rays_from_pixels(cam, np.c_[u.ravel() + (w - 1) / 2, v.ravel() + (h - 1) / 2])
+                x, y = rays[:, 0].reshape(h, w), rays[:, 1].reshape(h, w)
+            else:
+                x, y = u / focal_px, v / focal_px
+            self._grid = (key, x.astype(np.float32), y.astype(np.float32))
+        return self._grid[1], self._grid[2]
 
 
 def occluders(n_frames: int, size: tuple[int, int], fraction: float, photo: np.ndarray, seed: int = 0,
@@ -144,13 +161,14 @@ def _paste(frame: np.ndarray, occ: list[dict], k: int) -> None:
 
 def render_video(photo: np.ndarray, trajectory: dict, size: tuple[int, int] = (1280, 720),
                  deg_per_px: float | None = None, occluded: float = 0.0, jpeg_quality: int | None = 90,
-                 seed: int = 0, cuts: tuple = ()):
+                 seed: int = 0, cuts: tuple = (), distortion=None):
     """Yield ``(k, frame)`` for every frame of ``trajectory`` (see :func:`generated_trajectory`) over ``photo``.
 
     ``deg_per_px``: angular size of a photo pixel (default: the frames' median angular pixel size, so the texture
     is sampled near its own resolution); the texture is centred on the trajectory's mean pan and tilt.
     ``cuts``: (first, last) frame ranges that show another scene (the photograph mirrored and inverted, seen by the
-    same camera): a cut away and back, which a tracker must report as lost.
+    same camera): a cut away and back, which a tracker must report as lost. ``distortion``: OpenCV's coefficients
+    of the lens, applied at every frame's focal length.
     """
     import cv2
 
@@ -166,7 +184,7 @@ def render_video(photo: np.ndarray, trajectory: dict, size: tuple[int, int] = (1
     for k in range(len(pan)):
         cut = any(a <= k <= b for a, b in cuts)
         frame = (other if cut else tex).render(base_from_camera(np.radians(pan[k]), np.radians(tilt[k])), focal[k],
-                                               size)
+                                               size, distortion)
         _paste(frame, occ, k)
         if jpeg_quality is not None:
             ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
@@ -190,7 +208,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
                 fps: float = 30.0, trajectory_file=None, step: int = 10, focal_scale: float = 1.0,
                 focal_px: float = 1100.0, zoom_ratio: float = 1.6, pan_amplitude_deg: float = 20.0,
                 tilt_amplitude_deg: float = 5.0, tilt0_deg: float = -5.0, occluded: float = 0.0,
-                jpeg_quality: int | None = 90, cuts: tuple = (), seed: int = 0) -> dict:
+                jpeg_quality: int | None = 90, cuts: tuple = (), seed: int = 0, distortion=None) -> dict:
     """Render the video to ``output`` (MPEG-4) and its truth to ``truth_out`` (track CSV); return a summary.
 
     The trajectory is generated (:func:`generated_trajectory`) or read from ``trajectory_file``
@@ -223,7 +241,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
         if not writer.isOpened():
             raise InputError("OpenCV cannot write an MPEG-4 video there", source=output)
         for _, frame in render_video(photo, traj, tuple(size), occluded=occluded, jpeg_quality=jpeg_quality,
-                                     seed=seed, cuts=cuts):
+                                     seed=seed, cuts=cuts, distortion=distortion):
             writer.write(frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
         writer.release()
         with open(tmp, "rb") as fh:
@@ -239,7 +257,8 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
             "focal_range_px": [float(traj["focal_px"].min()), float(traj["focal_px"].max())],
             "first": {"pan_deg": float(traj["pan_deg"][0]), "tilt_deg": float(traj["tilt_deg"][0]),
                       "focal_px": float(traj["focal_px"][0])},
-            "occluded_fraction": occluded, "jpeg_quality": jpeg_quality, "cuts": [list(c) for c in cuts]}
+            "occluded_fraction": occluded, "jpeg_quality": jpeg_quality, "cuts": [list(c) for c in cuts],
+            "distortion": None if distortion is None else [float(d) for d in distortion]}
 
 
 __all__ = ["TRACK_COLUMNS", "SphereTexture", "generated_trajectory", "occluders", "recorded_trajectory",

@@ -122,3 +122,27 @@ def test_track_self_calibrates_the_first_focal_without_focal_or_intrinsics(runne
     rows, truth = read_track_csv(out), read_track_csv(tmp_path / "truth.csv")
     assert rows[0]["focal_px"] == pytest.approx(cal["focal_px"]) and len(rows) == 40
     assert max(abs(r["pan_deg"] - t["pan_deg"]) for r, t in zip(rows, truth, strict=True)) <= 0.1
+
+
+def test_track_undistorts_with_distorted_intrinsics(runner, cli, tmp_path):
+    photo, v = data_path("sf-pair", "San_Francisco_2315.jpg"), tmp_path / "v.mp4"
+    res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(v), "--truth", str(tmp_path / "truth.csv"),
+                              "--frames", "30", "--size", "400x224", "--focal", "360", "--zoom-ratio", "1.0",
+                              "--pan-amplitude", "6", "--distortion", "-0.25,0.08,0,0", "--format", "json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["distortion"] == [-0.25, 0.08, 0.0, 0.0]
+    cam = tmp_path / "cam.yaml"
+    cam.write_text("image_width: 400\nimage_height: 224\ncamera_matrix:\n  rows: 3\n  cols: 3\n"
+                   "  data: [360, 0, 199.5, 0, 360, 111.5, 0, 0, 1]\ndistortion_model: plumb_bob\n"
+                   "distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: [-0.25, 0.08, 0, 0]\n")
+    out = tmp_path / "t.csv"
+    res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(cam), "--start-tilt", "-5", "-o", str(out),
+                              "--draw", str(tmp_path / "o.mp4"), "--format", "json"])
+    assert res.exit_code == 0, res.output
+    rows, truth = read_track_csv(out), read_track_csv(tmp_path / "truth.csv")
+    assert all(r["status"] != "lost" for r in rows)
+    assert max(max(abs(r["pan_deg"] - t["pan_deg"]), abs(r["tilt_deg"] - t["tilt_deg"]))
+               for r, t in zip(rows, truth, strict=True)) <= 0.02
+    res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(v), "--truth", str(tmp_path / "t2.csv"),
+                              "--frames", "3", "--distortion", "-0.2,0.1"])
+    assert res.exit_code == 2 and "coefficients" in res.stderr
