@@ -11,8 +11,9 @@ Accuracy against the truth CSV: per-frame pan/tilt error (median, worst; lost fr
 error (%), the error at the last frame (drift: the ``return`` path ends where it started), and the errors over
 their standard errors. Speed, whole process: ``python -m ptzcal track VIDEO ... -o track.csv --quiet`` (decoding
 included) against ``python -c`` reading every frame with cv2.VideoCapture and converting it to gray (the floor),
-best of 2 (``--quick``: 1); the baseline is ``ptzcal.estimate_rotation`` (the ``pan`` default, K known) on 20 pairs
-of consecutive frames, in process (so it is generous to the baseline: no interpreter start, no decoding).
+best of 2 (``--quick``: 1); the baseline is ``ptzcal pan --zoom-changed`` (``estimate_zoom_rotation``, a focal per
+frame: the frames zoom) on 20 pairs of consecutive frames (``motion="full"``: the frames are tilted), in process
+(so it is generous to the baseline: no interpreter start, no decoding).
 
 Run: ``python -m benchmarks.bench_track [--quick]``.
 """
@@ -118,18 +119,27 @@ def _occluder_effect(a, b) -> tuple[float, float]:
 
 
 def _pan_baseline(v, n_pairs=20) -> float:
-    """Seconds per pair of ``estimate_rotation`` (the pan default, focal known) on consecutive frames."""
+    """Seconds per pair of ``estimate_zoom_rotation`` (``ptzcal pan --zoom-changed``: the frames zoom, and a single
+    focal length leaves 1.5 px RMS on the quick video) on consecutive frames."""
     import cv2
 
-    from ptzcal.features import estimate_rotation
+    from ptzcal.zoom_pan import estimate_zoom_rotation
 
     cap = cv2.VideoCapture(str(v["video"]))
     frames = [cap.read()[1] for _ in range(n_pairs + 1)]
     cap.release()
-    f0 = v["summary"]["first"]["focal_px"]
+    import warnings
+
+    from ptzcal.errors import EstimationError, PtzcalWarning
+
     t0 = time.perf_counter()
-    for a, b in zip(frames[:-1], frames[1:], strict=True):
-        estimate_rotation(a, b, focal_px=f0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PtzcalWarning)  # a pair 0.1 deg apart hardly shows its focal lengths
+        for a, b in zip(frames[:-1], frames[1:], strict=True):
+            try:
+                estimate_zoom_rotation(a, b, motion="full")  # any rotation: the frames are tilted, not level
+            except EstimationError:                          # a refused pair took its time too
+                pass
     return (time.perf_counter() - t0) / n_pairs
 
 
@@ -139,7 +149,7 @@ def run(quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         videos = _videos(quick, folder)
-        t_pan = _pan_baseline(videos[0])
+        t_pan = _pan_baseline(videos[1])  # the clean video: pan refuses pairs with moving occluders (parallax)
         for v in videos:
             t, t_floor, n, out = _track(v, rep, folder)
             a = acc[v["name"]] = _accuracy(out, v["truth"])
