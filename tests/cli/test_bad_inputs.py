@@ -54,7 +54,7 @@ def snapshot(folder: Path) -> dict[str, str]:
     out = {}
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(folder).as_posix()
-        out[rel] = "dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest()
+        out[rel] = "dir" if p.is_dir() else "fifo" if p.is_fifo() else hashlib.sha256(p.read_bytes()).hexdigest()
     return out
 
 
@@ -185,30 +185,36 @@ def test_subprocess(case: Case, subprocess_runs):
 
 
 def test_sigterm_while_outputs_are_staged(tmp_path):
-    """SIGTERM while ``calibrate --draw`` has staged PNGs: exit 143, no traceback, no file left (not even a
-    temporary one), no input changed."""
+    """SIGTERM while ``calibrate --draw`` has staged PNGs: exit 143, the one 'terminated' line, no file left (not
+    even a temporary one), no input changed.
+
+    The last image is a FIFO: the command stages the drawings of the twelve images before it and then waits to
+    open it, so the test sends the signal when all twelve are staged (a readiness marker, not a sleep) and the
+    command cannot have finished, whatever the load (with twelve real images it could end first)."""
     import cv2
     import numpy as np
 
     rng = np.random.default_rng(0)
     names = []
-    for k in range(12):  # noise images: the board search takes a while on each, and is never found
+    for k in range(12):  # noise images: the board is never found, so each gets a drawing at once
         img = cv2.GaussianBlur(rng.uniform(0, 255, (600, 800)).astype(np.uint8), (0, 0), 1.5)
         names.append(f"n{k:02d}.png")
         cv2.imwrite(str(tmp_path / names[-1]), img)
+    os.mkfifo(tmp_path / "n12.png")  # opened for reading only when a writer comes: never, in this test
     (tmp_path / "drawn").mkdir()
     before = snapshot(tmp_path)
-    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "calibrate", *names, "--chessboard", "9x6", "--draw",
-                             "drawn", "-o", "out.yaml"], cwd=tmp_path, env=_env(), stderr=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "calibrate", *names, "n12.png", "--chessboard", "9x6",
+                             "--draw", "drawn", "-o", "out.yaml"], cwd=tmp_path, env=_env(), stderr=subprocess.PIPE,
                             stdout=subprocess.PIPE)
     try:
         deadline = time.monotonic() + TIMEOUT_S
-        while not any((tmp_path / "drawn").iterdir()):  # a staged (hidden, temporary) PNG exists
+        while len(list((tmp_path / "drawn").iterdir())) < len(names):  # the twelve drawings are staged
             assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "no staged file appeared"
-            time.sleep(0.02)
+            assert time.monotonic() < deadline, "the drawings were not staged"
+            time.sleep(0.05)
         staged = [p.name for p in (tmp_path / "drawn").iterdir()]
-        assert all(n.startswith(".") for n in staged), staged  # staged, not yet renamed onto its name
+        assert all(n.startswith(".") for n in staged), staged  # staged, not yet renamed onto their names
+        assert proc.poll() is None  # waiting for the FIFO: the signal comes while the command runs
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=TIMEOUT_S)
     finally:
@@ -217,9 +223,7 @@ def test_sigterm_while_outputs_are_staged(tmp_path):
             proc.wait()
     err = err.decode()
     assert proc.returncode == 128 + signal.SIGTERM, (proc.returncode, err)
-    # the 'terminated' line itself is tested below: here it is lost when the signal lands while an image is
-    # decoded (io.images.native_stderr has file descriptor 2 redirected then; reported)
-    assert set(err.splitlines()) <= {"ptzcal: terminated (SIGTERM); no output file written"}, err
+    assert err.splitlines() == ["ptzcal: terminated (SIGTERM); no output file written"], err
     assert snapshot(tmp_path) == before
 
 
