@@ -103,6 +103,9 @@ def _copy_plot(rel: str) -> str | None:
     return str(dst.relative_to(ROOT))
 
 
+KEPT_NOTE = "*(kept from the previous page: not rerun on this machine)*"
+
+
 def kept_sections(page: str, names: set[str]) -> tuple[dict[str, str], list[list]]:
     """From the text of an earlier BENCHMARKS.md: the ``## name`` section of each benchmark in ``names`` and
     its rows of the "All targets" table, so that a run of some benchmarks keeps the others' last results
@@ -117,7 +120,8 @@ def kept_sections(page: str, names: set[str]) -> tuple[dict[str, str], list[list
                 sections[current] = [line]
             continue
         if current in sections:
-            sections[current].append(line)
+            if line.strip() != KEPT_NOTE:  # written again below, once
+                sections[current].append(line)
         elif current == "Targets" and line.startswith("| "):
             raw = line.strip()[1:-1].split("|")
             cells = [c.strip() for c in raw]
@@ -193,7 +197,7 @@ def render_page(results: list[dict], previous: str = "", modules: list[str] | No
             if img:
                 lines += [f"![{Path(rel).stem}]({img})", ""]
     for name in sorted(kept):
-        lines += [kept[name], "", "*(kept from the previous page: not rerun on this machine)*", ""]
+        lines += [kept[name].rstrip(), "", KEPT_NOTE, ""]
     return "\n".join(lines).rstrip() + "\n"
 
 

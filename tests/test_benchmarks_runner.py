@@ -41,6 +41,8 @@ def test_page_keeps_benchmarks_not_rerun_here():
     assert "## alpha" in page and "Alpha table" in page and "kept from the previous page" in page
     assert "| alpha | max |diff| px | <= 1e-6 | 1e-9 | yes |" in page
     assert "| beta | speed | >= 2x | 1.5x | NO |" in page and "1 of 2 targets met." in page
+    again = runner.render_page([new], page, ["bench_alpha", "bench_beta"])  # a second partial run
+    assert again.count(runner.KEPT_NOTE) == 1 and again.count("Alpha table") == 1
 
 
 def test_crlb_sweep_quick_smoke():
