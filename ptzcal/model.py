@@ -43,7 +43,10 @@ from .geometry.camera import (  # the distortion table and its check live with I
     distortion_model_for,
 )
 from .geometry.limits import MAX_PIXEL_PX, MIN_FOCAL_PX
-from .geometry.validate import MAX_IMAGE_SIDE  # image width / height in pixels: one limit for model and geometry
+from .geometry.validate import (
+    MAX_IMAGE_SIDE,  # image width / height in pixels: one limit for model and geometry
+    finite_number,  # the one number check (also of Intrinsics)
+)
 from .geometry.world import Mount
 
 __all__ = ["DISTORTION_MODELS", "MAX_IMAGE_SIDE", "PTZModel", "UnitMapping", "ZoomStep", "check_camera_values",
@@ -58,19 +61,6 @@ SCALE_LIMITS_DEG_PER_UNIT = (1e-12, 1e12)  # device units
 MAX_ZOOM = 1e9  # |zoom value| (device zoom units: 0..1, 0..65535, focal length in mm x 100, ...)
 #: an extrapolated focal length must stay within this factor of the zoom table's focal range (and keep its sign)
 EXTRAPOLATION_FOCAL_FACTOR = 2.0
-
-
-def finite_number(v, key: str) -> float:
-    """``v`` as a float: InputError (naming ``key``) unless a finite real number (not a bool, a string, 10**400)."""
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.floating, np.integer)):
-        raise InputError(f"must be a number, got {v!r:.40}", key=key)
-    try:
-        f = float(v)
-    except OverflowError:  # an integer beyond the float64 range
-        raise InputError(f"must be finite, got an integer of {len(str(abs(v)))} digits", key=key) from None
-    if not np.isfinite(f):
-        raise InputError(f"must be finite, got {v!r}", key=key)
-    return f
 
 
 def check_camera_values(values: dict, prefix: str = "") -> None:

@@ -74,8 +74,11 @@ def init(source, fx, fy, ox, oy, skew, image_size, camera_name, zoom, output, fm
                           distortion_model=base.distortion_model if base else "none",
                           distortion=base.distortion if base else (), **vals)
     except PtzcalError as exc:  # a bad --fx (0, nan) or image size: name where the values came from
-        given = [f"--{k}" for k, v in (("fx", fx), ("fy", fy), ("ox", ox), ("oy", oy), ("skew", skew)) if v is not None]
-        raise exc.with_source(" ".join(given) if given or source is None else source_name(source)) from None
+        given = [k for k, v in (("fx", fx), ("fy", fy), ("ox", ox), ("oy", oy), ("skew", skew)) if v is not None]
+        if exc.key in given:  # Intrinsics names the value: the option that gave it
+            raise InputError(exc.reason, source=f"--{exc.key}") from None
+        where = " ".join(f"--{k}" for k in given) if given or source is None else source_name(source)
+        raise exc.with_source(where) from None
     name = camera_name or (src.camera_name if src else "camera")
     steps = (ZoomStep.from_intrinsics(zoom, intr),) if zoom is not None else ()
     new = PTZModel(camera_name=name, image_width=w, image_height=h, intrinsics=intr, zoom_table=steps,

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError
-from .validate import as_finite, as_image_size, as_matrix, as_positive
+from .validate import as_finite, as_image_size, as_matrix, as_positive, finite_number
 
 #: THE distortion-model table (one home): model name (ROS names) -> allowed OpenCV coefficient counts, in OpenCV's
 #: order k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]]
@@ -75,19 +75,14 @@ class Intrinsics:
     distortion: tuple[float, ...] = field(default_factory=tuple)
 
     def __post_init__(self):
-        for name in ("fx", "fy", "ox", "oy", "skew"):
+        for name in ("fx", "fy", "ox", "oy", "skew"):  # the one check of these values (file readers add file and key)
             v = getattr(self, name)
-            try:
-                if isinstance(v, (str, bytes)) or np.ndim(v) != 0:
-                    raise TypeError
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise InputError(f"intrinsics {name} must be a number, got {v!r}") from None
-            if not np.isfinite(fv):
-                raise InputError(f"intrinsics {name} must be finite, got {v!r}")
-            object.__setattr__(self, name, fv)
+            if isinstance(v, np.ndarray) and v.ndim == 0:  # a 0-d array is its number
+                v = v[()]
+            object.__setattr__(self, name, finite_number(v, name))
         if self.fx == 0 or self.fy == 0:
-            raise InputError(f"intrinsics focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}")
+            raise InputError(f"focal lengths must be non-zero, got fx={self.fx}, fy={self.fy}",
+                             key="fx" if self.fx == 0 else "fy")
         if not isinstance(self.distortion_model, str):
             raise InputError(f"distortion model must be a name, got {self.distortion_model!r}")
         coeffs = as_finite(() if self.distortion is None else self.distortion, "distortion coefficients")

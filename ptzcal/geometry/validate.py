@@ -186,3 +186,16 @@ def as_matrix(a, shape: tuple[int, ...], name: str, allow_stack: bool = False) -
         raise InputError(f"{name} must have shape {want}, got {tuple(arr.shape)}")
     check_finite(arr, name)
     return arr
+
+
+def finite_number(v, key: str) -> float:
+    """``v`` as a float: InputError (naming ``key``) unless a finite real number (not a bool, a string, 10**400)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.floating, np.integer)):
+        raise InputError(f"must be a number, got {v!r:.40}", key=key)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond the float64 range
+        raise InputError(f"must be finite, got an integer of {len(str(abs(v)))} digits", key=key) from None
+    if not np.isfinite(f):
+        raise InputError(f"must be finite, got {v!r}", key=key)
+    return f

@@ -328,6 +328,7 @@ def _check_agrees_with_intrinsics(data: dict, intr: Intrinsics | None, source: s
 # the ptzcal model schema (docs/model-file.md)
 
 _STEP_KEYS = ("zoom", "fx", "fy", "ox", "oy", "skew", "distortion")
+_INTRINSICS_FIELDS = ("fx", "fy", "ox", "oy", "skew")
 
 
 def _number(value, key: str, source: str, positive: bool = False, nonneg: bool = False) -> float:
@@ -467,14 +468,12 @@ def _ptzcal_model(data: dict, source: str) -> PTZModel:
     if data.get("intrinsics") is not None:
         block = _mapping(data["intrinsics"], "intrinsics", source)
         _require(block, ["fx", "fy", "ox", "oy"], "intrinsics", source)
-        vals = {k: _number(block.get(k, 0.0), f"intrinsics.{k}", source) for k in ("fx", "fy", "ox", "oy", "skew")}
-        for k in ("fx", "fy"):
-            if vals[k] == 0:
-                raise InputError("must be non-zero", source=source, key=f"intrinsics.{k}")
-        try:
+        vals = {k: block.get(k, 0.0) for k in _INTRINSICS_FIELDS}
+        try:  # Intrinsics checks the values (once); the error gets the file and the key in it
             intr = Intrinsics(image_width=w, image_height=h, distortion_model=model, distortion=coeffs, **vals)
         except InputError as exc:
-            raise InputError(exc.reason, source=source, key=exc.key or "intrinsics") from None
+            key = f"intrinsics.{exc.key}" if exc.key in _INTRINSICS_FIELDS else exc.key or "intrinsics"
+            raise InputError(exc.reason, source=source, key=key) from None
     _check_agrees_with_intrinsics(data, intr, source)
     ptz = _mapping(data["ptz"], "ptz", source) if data.get("ptz") is not None else {}
     table = ptz.get("zoom")

@@ -739,7 +739,7 @@ def _cases() -> list[Case]:
              "names --fx: the focal length must be non-zero"))
     add(Case("model init with NaN focal length", 7, files(),
              ("model", "init", "--fx", "nan", "--image-size", "200x200", "-o", "out.yaml"), E,
-             r"--fx: .*fx must be finite", "names --fx: it must be finite"))
+             r"--fx: must be finite, got nan", "names --fx: it must be finite"))
     add(Case("model init without an image size", 5, files(), ("model", "init", "--fx", "300", "-o", "out.yaml"), E,
              r"--ox.*--image-size", "says to give --ox or --image-size"))
     add(Case("model init -o naming the source", 7, CAM, ("model", "init", "cam.yaml", "-o", "cam.yaml"), E,
