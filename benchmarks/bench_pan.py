@@ -8,11 +8,19 @@ focal error (% of f). OpenCV: ``cv2.Stitcher_create(cv2.Stitcher_PANORAMA)``, ``
 ``cameras()``; its focal is in work-scale pixels, rescaled by ``workScale()``; its camera R is
 camera-to-panorama, so ``R12 = R_2^T R_1`` (benchmarks/stitcher_pair.py).
 
-Times, in the same run, interleaved pair by pair, best of 3 (``--quick``: 1):
+The Stitcher's accuracy is that of its whole-process run (what a user gets, and deterministic): in one process
+its result depends on the state of OpenCV's random generator left by earlier calls (its focal on one pair varied
+from 1098.3 to 1099.4 px over four calls in a row), which made the ratio to ptzcal a draw of that state.
+
+Times, in the same run, interleaved pair by pair, best of 3 (``--quick``: 1; ``--features sift``, the slow
+reference, best of 1), with the 1-minute load average of the machine when the pair started:
 - in-process: the library call on images already in memory (``estimate_rotation``; the Stitcher's
   ``estimateTransform``);
 - whole process: what a user runs, ``python -m ptzcal pan A.png B.png --tilt T --format json`` against
   ``python benchmarks/stitcher_pair.py A.png B.png`` (interpreter start, imports, reading the PNGs included).
+  ptzcal runs with its modules' bytecode compiled beforehand (``PYTHONPYCACHEPREFIX`` in a temporary folder,
+  ``PYTHONDONTWRITEBYTECODE`` unset), as an installed package has it: compiling its sources on every run cost
+  about 50 ms, which no user pays.
 Real pairs from ../shared/data (no truth): sf-pair and panorama-outdoor1 1-2 / 2-3 must be estimated and
 alcatraz refused (the camera moved), by both pipelines; the table shows what each returned and which path ran.
 The import check runs the default ``pan`` once under ``python -X importtime`` and counts scipy modules.
@@ -86,10 +94,21 @@ def _errors(p, R12, focal=None):
             "focal_pct": None if focal is None else abs(focal - F) / F * 100}
 
 
+_PYCACHE = tempfile.mkdtemp(prefix="ptzcal-bench-pyc-")
+
+
 def _env():
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = _PYCACHE  # compiled once, as an installed package is
     return env
+
+
+def _compile_once() -> None:
+    """Bytecode of ptzcal into the benchmark's cache folder, before any timed run."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "ptzcal")], env=_env(), cwd=ROOT,
+                   capture_output=True, check=True, timeout=300)
 
 
 def _run(argv) -> tuple[float, subprocess.CompletedProcess]:
@@ -103,12 +122,15 @@ def _pan_argv(a, b, tilt_deg=0.0, features=None):
     return argv + (["--features", features] if features else [])
 
 
-def _whole(argvs: dict, rep: int) -> dict:
-    """Best whole-process time of each command line, the commands interleaved in each repeat."""
+def _whole(argvs: dict, rep: int, reps: dict | None = None) -> dict:
+    """Best whole-process time of each command line, the commands interleaved in each repeat (``reps``: fewer
+    repeats for some)."""
     best = {k: np.inf for k in argvs}
     last = {}
-    for _ in range(rep):
+    for r in range(rep):
         for k, argv in argvs.items():
+            if r >= (reps or {}).get(k, rep):
+                continue
             dt, proc = _run(argv)
             best[k] = min(best[k], dt)
             last[k] = proc
@@ -122,19 +144,21 @@ def _one_pair(p, rep):
     t["known"], fk = best_time(estimate_rotation, p["gray1"], p["gray2"], focal_px=F, tilt1=p["tilt1"], repeat=rep)
     t["default"], fd = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], repeat=rep)
     t["sift"], fs = best_time(estimate_rotation, p["gray1"], p["gray2"], tilt1=p["tilt1"], features="sift",
-                              repeat=rep)
-    t["stitcher"], cv = best_time(_stitcher, p["img1"], p["img2"], repeat=rep)
+                              repeat=1)
+    t["stitcher"], _ = best_time(_stitcher, p["img1"], p["img2"], repeat=rep)
     whole = _whole({"default": _pan_argv(*p["files"], p["tilt1_deg"]),
                     "sift": _pan_argv(*p["files"], p["tilt1_deg"], "sift"),
-                    "stitcher": [sys.executable, str(STITCHER), *map(str, p["files"])]}, rep)
+                    "stitcher": [sys.executable, str(STITCHER), *map(str, p["files"])]}, rep, {"sift": 1})
     for k, (_, proc) in whole.items():
         if proc.returncode != 0:
             raise RuntimeError(f"{k} on {p['name']} failed: {proc.stderr.strip()[-300:]}")
     cli = json.loads(whole["default"][1].stdout)
     if abs(cli["pan_deg"] - fd.pan_deg) > 1e-9 or abs(cli["focal_px"] - fd.focal_px) > 1e-6:
         raise RuntimeError(f"CLI and library disagree on {p['name']}: {cli['pan_deg']} vs {fd.pan_deg}")
+    cv = json.loads(whole["stitcher"][1].stdout)  # the whole-process result: deterministic (module docstring)
     e = {"known": _errors(p, fk.R12), "default": _errors(p, fd.R12, fd.focal_px),
-         "sift": _errors(p, fs.R12, fs.focal_px), "stitcher": _errors(p, cv["R12"], cv["focal"]) if cv else None}
+         "sift": _errors(p, fs.R12, fs.focal_px),
+         "stitcher": _errors(p, np.asarray(cv["R12"]), cv["focal"]) if cv else None}
     return t, {k: v[0] for k, v in whole.items()}, e, fd
 
 
@@ -187,10 +211,12 @@ def run(quick: bool = False) -> dict:
 
     cv2.setNumThreads(2)
     rep = 1 if quick else 3  # best of 3 (benchmarks/common.py): the machine is shared with other jobs
+    _compile_once()
     with tempfile.TemporaryDirectory() as tmp:
         pairs = _pairs(quick, Path(tmp))
         acc, spd = [], []
         for p in pairs:
+            load = os.getloadavg()[0]
             t, whole, e, fd = _one_pair(p, rep)
             ed, es, ec = e["default"], e["sift"], e["stitcher"]
             acc.append([p["name"], e["known"]["pan"], e["known"]["tilt"], ed["angle"], ed["focal_pct"], es["angle"],
@@ -198,7 +224,7 @@ def run(quick: bool = False) -> dict:
                         ec["angle"] / ed["angle"] if ec else "-", ec["focal_pct"] / ed["focal_pct"] if ec else "-"])
             spd.append([p["name"], whole["default"], whole["sift"], whole["stitcher"],
                         whole["default"] / whole["stitcher"], t["default"], t["known"], t["sift"], t["stitcher"],
-                        fd.inliers])
+                        fd.inliers, load])
         n_scipy, import_s = _scipy_imports(pairs[0])
     real = _real(1 if quick else 2)
     return _result(acc, spd, real, n_scipy, import_s)
@@ -224,9 +250,11 @@ def _result(acc, spd, real, n_scipy, import_s) -> dict:
                          "angle", "sift: f %", "Stitcher angle", "Stitcher f %", "Stitcher / default (angle)",
                          "(focal)"],
              "rows": acc},
-            {"title": "Time per pair (s, best of 3, the three interleaved; 2-core machine shared with other jobs)",
+            {"title": "Time per pair (s, best of 3, --features sift best of 1, interleaved; 2-core machine, load "
+                      "average when the pair started)",
              "columns": ["pair", "whole process: default", "--features sift", "Stitcher", "default / Stitcher",
-                         "in-process: default", "default, K known", "--features sift", "Stitcher", "inliers"],
+                         "in-process: default", "default, K known", "--features sift", "Stitcher", "inliers",
+                         "load average"],
              "rows": spd},
             {"title": "Real pairs (no truth; whole process, s, best of 2, --model full)",
              "columns": ["pair", "default (s)", "default result", "--features sift (s)", "sift result",
@@ -242,6 +270,8 @@ def _result(acc, spd, real, n_scipy, import_s) -> dict:
             {"what": "in-process default, self-calibrated (median over pairs; max in brackets), s",
              "target": "<= 0.2", "measured": f"{np.median(in_proc):.3f} ({np.max(in_proc):.3f})",
              "met": bool(np.median(in_proc) <= 0.2)},
+            {"what": "1-minute load average of the machine during the pairs (median; max in brackets)",
+             "target": "reported", "measured": f"{np.median(tim[:, 9]):.1f} ({np.max(tim[:, 9]):.1f})", "met": True},
             {"what": "K known: max pan/tilt error (deg)", "target": "<= 0.001", "measured": known,
              "met": known <= 0.001},
             {"what": "self-calibrated focal: max error (%)", "target": "<= 0.05", "measured": focal,

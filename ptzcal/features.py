@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import os
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cv2
@@ -376,12 +375,12 @@ def detect_all(grays, names, features: str = "sift", max_features: int | None = 
                fast: bool = False, threads: int = 2) -> list[Features]:
     """:func:`detect` on every image, ``threads`` at a time: OpenCV releases the GIL, and SIFT's own threading
     keeps only about 1.3 of the 2 cores busy, so two images at once save about a quarter of the time."""
+    from .matching import thread_map
+
     _check_detection_memory(grays, names, features, fast)
-    pool = ThreadPoolExecutor(max_workers=max(1, min(threads, len(grays))))
-    try:
-        return list(pool.map(lambda g, n: detect(g, features, max_features, fast, n), grays, names))
-    finally:  # on ^C / SIGTERM the main thread goes at once: it does not wait for the OpenCV calls to end
-        pool.shutdown(wait=False, cancel_futures=True)
+    # daemon threads: on ^C / SIGTERM the main thread goes at once, it does not wait for the OpenCV calls to end
+    return thread_map(lambda k: detect(grays[k], features, max_features, fast, names[k]), range(len(grays)),
+                      workers=max(1, min(threads, len(grays))))
 
 
 #: peak memory of detection per image pixel, measured on 3200x2400 pairs (docs/reliability.md): SIFT doubles

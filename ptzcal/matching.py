@@ -105,6 +105,42 @@ def orb_features(gray: np.ndarray, max_features: int = COARSE_FEATURES, max_side
     return (pts + 0.5) * s - 0.5, desc
 
 
+def thread_map(fn, items, workers: int = 2) -> list:
+    """``[fn(item) for item in items]`` on ``workers`` threads (the calling one and daemon helpers), in order; the
+    first exception (in item order) is raised. For OpenCV calls, which release the GIL. Plain threads rather than
+    ``concurrent.futures``: that import (with logging and queue) costs more than the work it spreads on a pair, and
+    daemon threads let ^C / SIGTERM end the process at once, without waiting for an OpenCV call to return."""
+    import threading
+
+    items = list(items)
+    out: list = [None] * len(items)
+    errors: list = [None] * len(items)
+    lock = threading.Lock()
+    todo = iter(range(len(items)))
+
+    def work():
+        while True:
+            with lock:
+                k = next(todo, None)
+            if k is None:
+                return
+            try:
+                out[k] = fn(items[k])
+            except BaseException as exc:  # re-raised in the caller's thread, in item order
+                errors[k] = exc
+
+    helpers = [threading.Thread(target=work, daemon=True) for _ in range(min(workers, len(items)) - 1)]
+    for t in helpers:
+        t.start()
+    work()
+    for t in helpers:
+        t.join()
+    for exc in errors:
+        if exc is not None:
+            raise exc
+    return out
+
+
 def match_binary(desc1: np.ndarray, desc2: np.ndarray, ratio: float = COARSE_RATIO) -> tuple[np.ndarray, np.ndarray]:
     """Indices ``(i1, i2)`` of Hamming nearest neighbours passing Lowe's ratio test (no cross-check: the robust
     homography that follows rejects what is left, and a second brute-force pass would cost as much again)."""
@@ -128,12 +164,10 @@ def coarse_homography(gray1: np.ndarray, gray2: np.ndarray, max_side: int = COAR
     Returns ``(H or None, pts1 (M, 2), pts2 (M, 2), inlier mask (M,))``; H is None when fewer than
     ``MIN_COARSE_INLIERS`` matches agree on one (the caller then falls back to full-resolution SIFT).
     """
-    from concurrent.futures import ThreadPoolExecutor
-
     import cv2
 
-    with ThreadPoolExecutor(max_workers=2) as pool:  # OpenCV releases the GIL: both images at once
-        (p1, d1), (p2, d2) = pool.map(lambda g: orb_features(g, max_features, max_side), (gray1, gray2))
+    # OpenCV releases the GIL: both images at once
+    (p1, d1), (p2, d2) = thread_map(lambda g: orb_features(g, max_features, max_side), (gray1, gray2))
     i1, i2 = match_binary(d1, d2)
     x1, x2 = p1[i1], p2[i2]
     mask = np.zeros(len(x1), bool)
@@ -355,4 +389,4 @@ def match_images(grays, names, fallback, min_matches: int, extra_min: int):
 
 __all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "good_corners",
            "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images", "orb_features",
-           "refine_correspondences"]
+           "refine_correspondences", "thread_map"]

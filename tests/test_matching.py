@@ -97,3 +97,40 @@ def test_coarse_homography_of_a_40_megapixel_pair():
     grid = np.stack(np.meshgrid(np.linspace(500, w - 1500, 7), np.linspace(500, h - 500, 5)), -1).reshape(-1, 2)
     err = np.linalg.norm(transfer(H, grid) - transfer(np.asarray(truth["homography"]), grid), axis=1)
     assert np.max(err) < 1.5 * s, (np.max(err), s)
+
+
+def test_thread_map_keeps_order_and_raises_the_first_error_in_item_order():
+    assert matching.thread_map(lambda k: k * k, range(7)) == [0, 1, 4, 9, 16, 25, 36]
+    assert matching.thread_map(len, []) == []
+
+    def boom(k):
+        if k in (2, 4):
+            raise ValueError(f"item {k}")
+        return k
+
+    with pytest.raises(ValueError, match="item 2"):
+        matching.thread_map(boom, range(6), workers=3)
+
+
+def test_default_pan_imports_neither_concurrent_futures_nor_numpy_ma(tmp_path):
+    """The default path imports only what it uses (issue 16): concurrent.futures (with logging, queue) and
+    numpy.ma (which np.median and np.percentile import) cost more than the work they would do on a pair."""
+    import subprocess
+    import sys
+
+    import cv2
+
+    from ptzcal.synth.pair import render_views
+
+    rng = np.random.default_rng(3)
+    img = cv2.GaussianBlur((rng.random((480, 640)) * 255).astype(np.uint8), (0, 0), 1.5)
+    v1, v2, _ = render_views(img, np.radians(3.0), np.radians(1.0), 600.0)
+    files = [tmp_path / "a.png", tmp_path / "b.png"]
+    for f, v in zip(files, (v1, v2), strict=True):
+        cv2.imwrite(str(f), v)
+    code = ("import sys\nfrom ptzcal.cli.main import main\nsys.argv = ['ptzcal', 'pan', sys.argv[1], sys.argv[2], "
+            "'--format', 'json']\ntry:\n    main()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+            "print([m for m in ('concurrent.futures', 'numpy.ma', 'scipy') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code, *map(str, files)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError
+from .small_lsq import median, percentile
 from .validate import as_count, as_matrix, as_points, as_positive
 
 # OpenCV loads on the first robust homography, not with this module: geometry.aim imports the pure-numpy model
@@ -148,8 +149,8 @@ def check_parallax(pts1, pts2, H, mask, center, threshold_px: float = HOMOGRAPHY
         return
     T = np.array([[1.0, 0, c[0]], [0, 1, c[1]], [0, 0, 1]])
     first = pts1[np.asarray(mask, bool)]
-    apart = float(np.median(np.linalg.norm(transfer(T @ H2c @ np.linalg.inv(T), first) - transfer(H, first), axis=1)))
-    lo, hi = np.percentile(first, [5, 95], axis=0)
+    apart = median(np.linalg.norm(transfer(T @ H2c @ np.linalg.inv(T), first) - transfer(H, first), axis=1))
+    lo, hi = percentile(first, [5, 95], axis=0)
     inside = float(np.mean(np.all((pts1[second] >= lo) & (pts1[second] <= hi), axis=1)))
     if apart > 2 * threshold_px and inside >= 0.5:
         raise EstimationError(
@@ -236,7 +237,7 @@ def inlier_coverage(pts, image_size, grid: int = COVERAGE_GRID) -> tuple[float, 
     w, h = image_size
     if not len(pts):
         return 0.0, 0.0
-    cells = len(np.unique(image_cells(pts, image_size, grid))) / grid ** 2
+    cells = np.count_nonzero(np.bincount(image_cells(pts, image_size, grid))) / grid ** 2  # no numpy.ma
     hull = cv2.convexHull(pts.astype(np.float32)) if len(pts) >= 3 else None
     area = float(cv2.contourArea(hull)) if hull is not None else 0.0
     return float(cells), area / (w * h)

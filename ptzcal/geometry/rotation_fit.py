@@ -58,6 +58,7 @@ from .homography import (
 )
 from .limits import MAX_FOCAL_PX, MAX_PIXEL_PX, MIN_FOCAL_PX
 from .rotations import Rx, Ry, base_from_camera, nearest_rotation, pan_tilt_from_direction, rotvec_from_rotation
+from .small_lsq import median
 from .validate import as_choice, as_count, as_finite, as_image_size, as_matrix, as_points, as_positive
 
 #: the head motions a fit estimates (``motion=``), and their parameters per image after the first
@@ -574,7 +575,7 @@ def _initial_guess(problem: _Problem, source) -> np.ndarray:
     width = intr.image_width or 2 * intr.ox + 1
     f0 = intr.fx
     if problem.estimate_focal:
-        f0 = float(np.median([focal_grid_search(p.homography, center, width) for p in problem.prepared]))
+        f0 = median([focal_grid_search(p.homography, center, width) for p in problem.prepared])
     K0 = _K(intr, f0 if problem.estimate_focal else None, None)
     R_init = _chain_rotations(problem.prepared, problem.n_images, K0, source)
     if problem.estimate_center:
@@ -606,7 +607,7 @@ def _solve(problem: _Problem, x0: np.ndarray, source) -> _Solution:
                                method="trf")
     r = robust.fun.reshape(-1, 2)
     norm = np.hypot(r[:, 0], r[:, 1])
-    scale = max(1.4826 * np.median(norm), 0.05)
+    scale = max(1.4826 * median(norm), 0.05)
     keep = norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
     if keep.sum() < max(MIN_MATCHES, x0.size + 2):
         keep = np.ones(len(norm), bool)
@@ -681,7 +682,7 @@ def _cells(problem: _Problem, keep: np.ndarray) -> np.ndarray:
         lo = pts.min(axis=0)
         pts, size = pts - lo, tuple(np.maximum(np.ptp(pts, axis=0), 1.0) + 1.0)
     cells = image_cells(pts, size)
-    if len(np.unique(cells)) < 10:
+    if np.count_nonzero(np.bincount(cells)) < 10:  # cells held (np.unique would import numpy.ma)
         cells = image_cells(pts, size, 2 * COVERAGE_GRID)
     return cells
 
@@ -826,7 +827,8 @@ def systematic_covariance(J, pts, pair_index, rms_px: float, degree: int = 2) ->
     ex = [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i)]
     m = 2 * len(ex)
     middle = np.zeros((J.shape[1], J.shape[1]))
-    for k in np.unique(pair_index):  # one independent field per pair (a handful of pairs)
+    # one independent field per pair (a handful of pairs); bincount, not np.unique, which imports numpy.ma
+    for k in np.flatnonzero(np.bincount(np.asarray(pair_index, dtype=np.intp))):
         sel = np.flatnonzero(pair_index == k)
         p = pts[sel]
         c = (p - p.mean(0)) / np.maximum(p.std(0), 1e-9)                  # conditioned coordinates

@@ -32,28 +32,35 @@ def _angles(a, name: str = "rotation angle") -> np.ndarray:
     return a
 
 
-def Rx(a) -> np.ndarray:
-    """Rotation about x by ``a`` radians: ``[[1,0,0],[0,c,-s],[0,s,c]]``; shape (..., 3, 3)."""
+def _axis_rotation(a, i: int, j: int) -> np.ndarray:
+    """Rotation by ``a`` radians (any shape) in the plane of axes i, j: ``R[i, i] = R[j, j] = cos a``,
+    ``R[j, i] = sin a = -R[i, j]``, 1 on the third axis; shape (..., 3, 3). Filled in place: nested ``np.stack``
+    of the same entries cost 0.1 ms a call, and a rotation fit builds them some 50 times."""
     a = _angles(a)
     c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+    R = np.zeros(a.shape + (3, 3), dtype=c.dtype)
+    k = 3 - i - j
+    R[..., k, k] = 1.0
+    R[..., i, i] = c
+    R[..., j, j] = c
+    R[..., j, i] = s
+    R[..., i, j] = -s
+    return R
+
+
+def Rx(a) -> np.ndarray:
+    """Rotation about x by ``a`` radians: ``[[1,0,0],[0,c,-s],[0,s,c]]``; shape (..., 3, 3)."""
+    return _axis_rotation(a, 1, 2)
 
 
 def Ry(a) -> np.ndarray:
     """Rotation about y by ``a`` radians: ``[[c,0,s],[0,1,0],[-s,0,c]]``; shape (..., 3, 3)."""
-    a = _angles(a)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+    return _axis_rotation(a, 2, 0)
 
 
 def Rz(a) -> np.ndarray:
     """Rotation about z by ``a`` radians: ``[[c,-s,0],[s,c,0],[0,0,1]]``; shape (..., 3, 3)."""
-    a = _angles(a)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return _axis_rotation(a, 0, 1)
 
 
 def base_from_camera(pan, tilt, roll=None) -> np.ndarray:

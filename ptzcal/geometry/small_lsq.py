@@ -72,6 +72,38 @@ def jacobian(fun, x: np.ndarray, f0: np.ndarray) -> np.ndarray:
     return J
 
 
+def median(values) -> float:
+    """``np.median`` of a 1-D array (the mean of the two middle values when their number is even), without the
+    import of ``numpy.ma`` that ``np.median`` and ``np.percentile`` trigger (about 12 ms of a 0.5 s ``pan`` run).
+
+    >>> median([3.0, 1.0, 2.0, 10.0])
+    2.5
+    """
+    a = np.asarray(values, dtype=np.float64).ravel()
+    if a.size == 0:
+        return float("nan")
+    k = (a.size - 1) // 2
+    part = np.partition(a, [k, a.size // 2])
+    return float((part[k] + part[a.size // 2]) / 2.0)
+
+
+def percentile(values, q, axis: int = 0) -> np.ndarray:
+    """``np.percentile(values, q, axis)`` with its default linear interpolation (``q`` in percent, a sequence),
+    without the import of ``numpy.ma``; shape ``(len(q), ...)``.
+
+    >>> percentile(np.arange(11.0), [5, 50]).tolist()
+    [0.5, 5.0]
+    """
+    a = np.sort(np.asarray(values, dtype=np.float64), axis=axis)
+    pos = np.asarray(q, dtype=np.float64) / 100.0 * (a.shape[axis] - 1)
+    lo = np.floor(pos).astype(np.intp)
+    hi = np.minimum(lo + 1, a.shape[axis] - 1)
+    w = (pos - lo).reshape((-1,) + (1,) * (a.ndim - 1))
+    a = np.moveaxis(a, axis, 0)
+    diff = a[hi] - a[lo]
+    return np.where(w >= 0.5, a[hi] - diff * (1.0 - w), a[lo] + diff * w)  # numpy's own interpolation
+
+
 def least_squares(fun, x0, loss: str = "linear", f_scale: float = 1.0, kwargs: dict | None = None,
                   max_nfev: int | None = None, ftol: float = 1e-12, xtol: float = 1e-12, gtol: float = 1e-12,
                   **_ignored) -> Result:
@@ -136,4 +168,4 @@ def least_squares(fun, x0, loss: str = "linear", f_scale: float = 1.0, kwargs: d
     return Result(x=x, fun=r, jac=J, cost=cost, nfev=nfev + x.size, status=status, success=status == 1)
 
 
-__all__ = ["LOSSES", "Result", "jacobian", "least_squares"]
+__all__ = ["LOSSES", "Result", "jacobian", "least_squares", "median", "percentile"]

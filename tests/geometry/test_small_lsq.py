@@ -45,3 +45,15 @@ def test_a_step_to_non_finite_residuals_is_rejected():
     # sqrt(p) - 2 from p = 0.01: a full Gauss-Newton step overshoots to negative p (NaN); damping must recover
     res = least_squares(lambda p: np.sqrt(p) - 2.0, [0.01])
     assert res.x[0] == pytest.approx(4.0, abs=1e-9)
+
+
+def test_median_and_percentile_equal_numpys():
+    from ptzcal.geometry.small_lsq import median, percentile
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 10, 11, 1001):
+        a = rng.normal(size=n)
+        assert median(a) == np.median(a)
+        b = rng.normal(size=(n, 2))
+        assert np.array_equal(percentile(b, [5, 50, 95]), np.percentile(b, [5, 50, 95], axis=0))
+    assert np.isnan(median([]))
