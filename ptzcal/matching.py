@@ -106,10 +106,11 @@ def orb_features(gray: np.ndarray, max_features: int = COARSE_FEATURES, max_side
 
 
 def thread_map(fn, items, workers: int = 2) -> list:
-    """``[fn(item) for item in items]`` on ``workers`` threads (the calling one and daemon helpers), in order; the
-    first exception (in item order) is raised. For OpenCV calls, which release the GIL. Plain threads rather than
-    ``concurrent.futures``: that import (with logging and queue) costs more than the work it spreads on a pair, and
-    daemon threads let ^C / SIGTERM end the process at once, without waiting for an OpenCV call to return."""
+    """``[fn(item) for item in items]`` on ``workers`` daemon threads, in order; the first exception (in item order)
+    is raised. For OpenCV calls, which release the GIL. The calling thread only waits: a signal handler (^C,
+    SIGTERM) runs there at once, and the process ends without waiting for an OpenCV call to return. Plain threads
+    rather than ``concurrent.futures``: that import (with logging and queue) costs more than the work it spreads on
+    a pair."""
     import threading
 
     items = list(items)
@@ -129,11 +130,10 @@ def thread_map(fn, items, workers: int = 2) -> list:
             except BaseException as exc:  # re-raised in the caller's thread, in item order
                 errors[k] = exc
 
-    helpers = [threading.Thread(target=work, daemon=True) for _ in range(min(workers, len(items)) - 1)]
+    helpers = [threading.Thread(target=work, daemon=True) for _ in range(min(workers, len(items)))]
     for t in helpers:
         t.start()
-    work()
-    for t in helpers:
+    for t in helpers:  # interruptible: the signal handlers run in this thread
         t.join()
     for exc in errors:
         if exc is not None:
@@ -251,12 +251,35 @@ def corners_for_tracking(gray: np.ndarray, max_corners: int = FINE_CORNERS, max_
     return np.rint((c + 0.5) * s - 0.5)
 
 
+def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
+    """Image 2 warped into image 1's frame (``W(x) = I2(H x)``, bicubic) over the bounding box of ``pts1`` only,
+    and image 1 cropped to it: ``(gray1 crop, W, offset (2,))``, full-frame pixel x at ``x - offset`` in both.
+
+    The box keeps ``(window / 2 + 4) 2^levels`` pixels around the points (the Lucas-Kanade window, its drift and
+    the pyramid's blur) and starts on a multiple of ``2^levels``, so that the tracks are those on full frames
+    (to float32 rounding of the coordinates) at the cost of the overlap only: 10 % less CPU on the benchmark
+    pairs, more on wider turns.
+    """
+    import cv2
+
+    h, w = gray1.shape[:2]
+    step = 2 ** levels
+    pad = (window // 2 + 4) * step
+    lo = np.maximum(np.floor(pts1.min(axis=0)) - pad, 0).astype(int) // step * step
+    hi = np.minimum(np.ceil(pts1.max(axis=0)) + pad + 1, [w, h]).astype(int)
+    T = np.array([[1.0, 0.0, lo[0]], [0.0, 1.0, lo[1]], [0.0, 0.0, 1.0]])
+    warped = cv2.warpPerspective(gray2, np.asarray(H, dtype=np.float64) @ T, (int(hi[0] - lo[0]), int(hi[1] - lo[1])),
+                                 flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+    return gray1[lo[1]:hi[1], lo[0]:hi[0]], warped, lo.astype(np.float64)
+
+
 def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,
                            passes: int = LK_PASSES, margin_px: float = LK_WINDOW, levels: int = LK_LEVELS,
                            fb_check: bool = True):
     """Sub-pixel matches of image 1's corners in image 2, predicted by the homography ``H`` (image 1 to 2).
 
-    Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic), tracks the corners from image 1
+    Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic, over the corners' bounding box:
+    :func:`_warp_overlap`), tracks the corners from image 1
     to W by Lucas-Kanade and maps them back, ``x2 = H (x1 + d)``; the next pass predicts with the homography of
     these matches (MAGSAC inliers of the first pass, least squares after). The first pass is pyramidal and
     forward-backward checked (:func:`lk_track`); later passes track the kept corners forward at full resolution
@@ -272,21 +295,24 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
     """
     import cv2
 
-    h, w = gray1.shape[:2]
     x1 = corners_for_tracking(gray1) if corners1 is None else np.asarray(corners1, dtype=np.float64)
     lim = np.array([gray2.shape[1] - 1 - margin_px, gray2.shape[0] - 1 - margin_px])
     fb = np.zeros(len(x1))
+    x2 = x1
     for k in range(passes):
         pred = _transfer(H, x1)
         inside = np.all((pred >= margin_px) & (pred <= lim), axis=1)
         x1, fb = x1[inside], fb[inside]
-        warped = cv2.warpPerspective(gray2, np.asarray(H, dtype=np.float64), (w, h),
-                                     flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+        if len(x1) == 0:
+            x2 = x1
+            break
+        pyramid = levels if k == 0 else 0
+        sub1, warped, o = _warp_overlap(gray1, gray2, H, x1, pyramid)
         if k == 0 and fb_check:
-            xw, ok, fb = lk_track(gray1, warped, x1, levels=levels)
+            xw, ok, fb = lk_track(sub1, warped, x1 - o, levels=levels)
         else:
-            xw, ok = lk_forward(gray1, warped, x1, levels=levels if k == 0 else 0)
-        x1, x2, fb = x1[ok], _transfer(H, xw[ok]), fb[ok]
+            xw, ok = lk_forward(sub1, warped, x1 - o, levels=pyramid)
+        x1, x2, fb = x1[ok], _transfer(H, xw[ok] + o), fb[ok]
         if k + 1 == passes or len(x1) < MIN_FINE_MATCHES:
             break
         if k == 0 and fb_check:
