@@ -23,6 +23,10 @@ reference, best of 1), with the 1-minute load average of the machine when the pa
   about 50 ms, which no user pays.
 Real pairs from ../shared/data (no truth): sf-pair and panorama-outdoor1 1-2 / 2-3 must be estimated and
 alcatraz refused (the camera moved), by both pipelines; the table shows what each returned and which path ran.
+Standard errors (full run: 24 pairs, ``--quick``: 6): pairs of random moves (pan 2..12 deg either way, tilt -5..5,
+first tilt -10..10) over the four photographs, default pipeline; each error in units of its reported standard error
+(z), K known and self-calibrated; honest errors give an RMS z near 1 (the errors are mostly the scene's own, so a
+Monte Carlo over pixel noise alone would not test them).
 The import check runs the default ``pan`` once under ``python -X importtime`` and counts scipy modules.
 
 Run: ``python -m benchmarks.bench_pan [--quick]``.
@@ -195,6 +199,33 @@ def _summary(kind: str, proc) -> str:
     return f"angle {angle:.3f} deg, f {d['focal_px']:.1f} px, {d['inliers']} inliers, RMS {d['rms_px']:.2f} px ({path})"
 
 
+def _se_check(quick: bool) -> list:
+    """RMS and largest |error / standard error| of pan, tilt (K known, self-calibrated) and focal over random moves."""
+    import cv2
+
+    from ptzcal.features import estimate_rotation
+    from ptzcal.synth.pair import crop_resize, render_views
+
+    rng = np.random.default_rng(16)
+    photos = [cv2.cvtColor(crop_resize(cv2.imread(str(DATA.joinpath(*p))), W, H), cv2.COLOR_BGR2GRAY)
+              for p in PHOTOS if DATA.joinpath(*p).exists()]
+    z: dict = {"K known: pan": [], "K known: tilt": [], "self-calibrated: pan": [], "self-calibrated: tilt": [],
+               "self-calibrated: focal": []}
+    for k in range(6 if quick else 24):
+        pan = rng.uniform(2.0, 12.0) * rng.choice([-1.0, 1.0])
+        tilt, t1 = rng.uniform(-5.0, 5.0), rng.uniform(-10.0, 10.0)
+        v1, v2, _ = render_views(photos[k % len(photos)], np.radians(pan), np.radians(tilt), F, np.radians(t1))
+        for known, fit in ((True, estimate_rotation(v1, v2, focal_px=F, tilt1=np.radians(t1))),
+                           (False, estimate_rotation(v1, v2, tilt1=np.radians(t1)))):
+            d, tag = fit.as_dict(), "K known" if known else "self-calibrated"
+            se = d["standard_errors"]
+            z[f"{tag}: pan"].append((d["pan_deg"] - pan) / se["pan_deg"])
+            z[f"{tag}: tilt"].append((d["tilt_deg"] - tilt) / se["tilt_deg"])
+            if not known:
+                z["self-calibrated: focal"].append((d["focal_px"] - F) / se["focal_px"])
+    return [[name, len(v), float(np.sqrt(np.mean(np.square(v)))), float(np.max(np.abs(v)))] for name, v in z.items()]
+
+
 def _scipy_imports(p) -> tuple[int, float]:
     """scipy modules imported by one default ``pan`` run, and the total import time (s), from -X importtime."""
     argv = [sys.executable, "-X", "importtime", *_pan_argv(*p["files"], p["tilt1_deg"])[1:]]
@@ -227,10 +258,10 @@ def run(quick: bool = False) -> dict:
                         fd.inliers, load])
         n_scipy, import_s = _scipy_imports(pairs[0])
     real = _real(1 if quick else 2)
-    return _result(acc, spd, real, n_scipy, import_s)
+    return _result(acc, spd, real, n_scipy, import_s, _se_check(quick))
 
 
-def _result(acc, spd, real, n_scipy, import_s) -> dict:
+def _result(acc, spd, real, n_scipy, import_s, se_rows) -> dict:
     col = np.array([[np.nan if isinstance(v, str) else v for v in r[1:]] for r in acc], dtype=float)
     tim = np.array([r[1:] for r in spd], dtype=float)
     known = float(np.nanmax(col[:, :2]))
@@ -259,6 +290,8 @@ def _result(acc, spd, real, n_scipy, import_s) -> dict:
             {"title": "Real pairs (no truth; whole process, s, best of 2, --model full)",
              "columns": ["pair", "default (s)", "default result", "--features sift (s)", "sift result",
                          "Stitcher (s)", "Stitcher result"], "rows": real},
+            {"title": "Standard errors of the default pipeline: error / reported SE over pairs of random moves",
+             "columns": ["parameter", "pairs", "RMS of error / SE", "largest |error / SE|"], "rows": se_rows},
             {"title": "Imports of one default pan run (python -X importtime)",
              "columns": ["scipy modules imported", "all imports (s)"], "rows": [[n_scipy, import_s]]},
         ],
@@ -282,6 +315,10 @@ def _result(acc, spd, real, n_scipy, import_s) -> dict:
              "met": True},
             {"what": "real pairs: sf-pair, panorama-outdoor1 estimated, alcatraz refused (default and sift)",
              "target": "all", "measured": refusals_ok, "met": refusals_ok},
+            {"what": "standard errors honest: RMS of error / SE over random moves, every parameter (largest)",
+             "target": "0.5 .. 1.5",
+             "measured": f"{min(r[2] for r in se_rows):.2f} .. {max(r[2] for r in se_rows):.2f}",
+             "met": bool(all(0.5 <= r[2] <= 1.5 for r in se_rows))},
             {"what": "default pan imports no scipy module", "target": "0", "measured": n_scipy, "met": n_scipy == 0},
         ],
     }

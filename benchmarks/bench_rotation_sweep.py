@@ -13,9 +13,11 @@ f 1100 px:
 - JPEG compression of both views at quality 90, 50, 20 (``cv2.imencode``);
 - Gaussian pixel-intensity noise of standard deviation 3 and 8 grey levels on both views.
 
-Estimators: ptzcal default (SIFT, focal self-calibrated with the rotation), ptzcal ``--fast`` (downscaled
-detection, refinement at full resolution), and OpenCV's rotating-camera pipeline ``cv2.Stitcher`` (PANORAMA:
-``estimateTransform`` then ``cameras()``; focal rescaled by its work scale; helpers shared with ``bench_pan``).
+Estimators: ptzcal default (the coarse-to-fine ``--features lk`` pipeline, focal self-calibrated with the
+rotation; SIFT at full resolution for a pair its coarse step cannot match), ptzcal ``--fast`` (SIFT detected on
+images downscaled to 800 px, the fit at full resolution), and OpenCV's rotating-camera pipeline
+``cv2.Stitcher`` (PANORAMA: ``estimateTransform`` then ``cameras()``; focal rescaled by its work scale; helpers
+shared with ``bench_pan``).
 Errors: the angle of ``R_est^T R_true`` (degrees) and the focal error (%). Times: best of repeats per pair.
 
 Run: ``python -m benchmarks.bench_rotation_sweep [--quick]`` or ``python -m benchmarks --only rotation_sweep``.
