@@ -28,8 +28,9 @@ from __future__ import annotations
 import numpy as np
 
 from benchmarks import plots
-from benchmarks.bench_pan import DATA, stitcher
+from benchmarks.bench_pan import DATA
 from benchmarks.common import best_time, main
+from benchmarks.stitcher_pair import stitcher_rotation as stitcher
 
 PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("panorama-outdoor1", "img2.jpg")]
 W, H = 1280, 960
