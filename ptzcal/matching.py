@@ -252,8 +252,9 @@ def corners_for_tracking(gray: np.ndarray, max_corners: int = FINE_CORNERS, max_
 
 
 def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
-    """Image 2 warped into image 1's frame (``W(x) = I2(H x)``, bicubic) over the bounding box of ``pts1`` only,
-    and image 1 cropped to it: ``(gray1 crop, W, offset (2,))``, full-frame pixel x at ``x - offset`` in both.
+    """Image 2 warped into image 1's frame (``W(x) = I2(H x)``, bicubic) over the bounding box of ``pts1`` only
+    (None: the whole frame), and image 1 cropped to it: ``(gray1 crop, W, offset (2,))``, full-frame pixel x at
+    ``x - offset`` in both.
 
     The box keeps ``(window / 2 + 4) 2^levels`` pixels around the points (the Lucas-Kanade window, its drift and
     the pyramid's blur) and starts on a multiple of ``2^levels``, so that the tracks are those on full frames
@@ -265,8 +266,11 @@ def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
     h, w = gray1.shape[:2]
     step = 2 ** levels
     pad = (window // 2 + 4) * step
-    lo = np.maximum(np.floor(pts1.min(axis=0)) - pad, 0).astype(int) // step * step
-    hi = np.minimum(np.ceil(pts1.max(axis=0)) + pad + 1, [w, h]).astype(int)
+    if pts1 is None:  # the whole frame
+        lo, hi = np.zeros(2, int), np.array([w, h])
+    else:
+        lo = np.maximum(np.floor(pts1.min(axis=0)) - pad, 0).astype(int) // step * step
+        hi = np.minimum(np.ceil(pts1.max(axis=0)) + pad + 1, [w, h]).astype(int)
     T = np.array([[1.0, 0.0, lo[0]], [0.0, 1.0, lo[1]], [0.0, 0.0, 1.0]])
     warped = cv2.warpPerspective(gray2, np.asarray(H, dtype=np.float64) @ T, (int(hi[0] - lo[0]), int(hi[1] - lo[1])),
                                  flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
@@ -275,11 +279,11 @@ def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
 
 def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,
                            passes: int = LK_PASSES, margin_px: float = LK_WINDOW, levels: int = LK_LEVELS,
-                           fb_check: bool = True):
+                           fb_check: bool = True, overlap_only: bool = False):
     """Sub-pixel matches of image 1's corners in image 2, predicted by the homography ``H`` (image 1 to 2).
 
-    Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic, over the corners' bounding box:
-    :func:`_warp_overlap`), tracks the corners from image 1
+    Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic; with ``overlap_only`` over the
+    corners' bounding box only, :func:`_warp_overlap`), tracks the corners from image 1
     to W by Lucas-Kanade and maps them back, ``x2 = H (x1 + d)``; the next pass predicts with the homography of
     these matches (MAGSAC inliers of the first pass, least squares after). The first pass is pyramidal and
     forward-backward checked (:func:`lk_track`); later passes track the kept corners forward at full resolution
@@ -307,7 +311,7 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
             x2 = x1
             break
         pyramid = levels if k == 0 else 0
-        sub1, warped, o = _warp_overlap(gray1, gray2, H, x1, pyramid)
+        sub1, warped, o = _warp_overlap(gray1, gray2, H, x1 if overlap_only else None, pyramid)
         if k == 0 and fb_check:
             xw, ok, fb = lk_track(sub1, warped, x1 - o, levels=levels)
         else:
@@ -355,18 +359,18 @@ def _refine_two_scales(gray1, gray2, H):
     the outlier rejection, 4x cheaper there), then ``FINE_PASSES`` forward passes at full resolution."""
     small1, s = downscale(gray1)
     if s == 1.0:
-        return refine_correspondences(gray1, gray2, H)
+        return refine_correspondences(gray1, gray2, H, overlap_only=True)
     small2, _ = downscale(gray2)
     S = np.array([[s, 0.0, 0.5 * s - 0.5], [0.0, s, 0.5 * s - 0.5], [0.0, 0.0, 1.0]])  # small -> full pixels
     Hs = np.linalg.inv(S) @ H @ S
     corners = good_corners(small1, FINE_CORNERS, max(1.0, FINE_MIN_DISTANCE_PX / s))
     y1, _, fb, Hs = refine_correspondences(small1, small2, Hs / Hs[2, 2], corners, passes=2,
-                                           margin_px=LK_WINDOW / s)
+                                           margin_px=LK_WINDOW / s, overlap_only=True)
     if len(y1) < MIN_FINE_MATCHES:
         return y1, y1, fb, H
     H = S @ Hs @ np.linalg.inv(S)
     x1, x2, _, H = refine_correspondences(gray1, gray2, H / H[2, 2], np.rint((y1 + 0.5) * s - 0.5), passes=FINE_PASSES,
-                                          levels=0, fb_check=False)
+                                          levels=0, fb_check=False, overlap_only=True)
     return x1, x2, np.zeros(len(x1)), H
 
 
