@@ -504,10 +504,34 @@ class PTZModel:
 
     def head_at(self, zoom=None, extrapolate: bool = False) -> Head:
         """The head at ``zoom`` as the aiming commands use it: :meth:`intrinsics_at`, the unit mappings and
-        :meth:`standard_errors_at`."""
+        :meth:`standard_errors_at`.
+
+        The aiming geometry models the ideal head; a selfcal model's fitted head errors that differ from zero
+        beyond their noise are not applied, and a :class:`PtzcalWarning` says so with the size of the effect.
+        """
+        self._warn_head_errors_not_applied()
         return Head(intrinsics=self.intrinsics_at(zoom, extrapolate=extrapolate), pan_units=self.pan_units,
                     tilt_units=self.tilt_units, source=self.source,
                     standard_errors=self.standard_errors_at(zoom, extrapolate=extrapolate))
+
+    def _warn_head_errors_not_applied(self) -> None:
+        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or an image roll beyond 3 standard errors
+        (and above 0.001 deg): aims and predictions use B = Ry(pan) Rx(tilt), so a tilt-axis error delta moves an
+        aim by about delta sin(tilt) in pan, and a roll rho turns the image by rho about its centre."""
+        block = self.extra.get("selfcal")
+        found = block.get("head_errors") if isinstance(block, dict) else None
+        if not isinstance(found, dict):
+            return
+        seen = []
+        for key, what in (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll")):
+            value, se = found.get(key), found.get(f"{key}_se")
+            if isinstance(value, (int, float)) and abs(value) > max(3 * float(se or 0.0), 1e-3):
+                seen.append(f"{what} {value:.3g} deg (+-{float(se or 0.0):.2g})")
+        if seen:
+            warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
+                          "center and predict model an ideal head (a tilt-axis error shifts an aim by about "
+                          "error x sin(tilt) in pan); check aims at steep tilts against a frame", PtzcalWarning,
+                          stacklevel=3)
 
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
         """Standard errors of fx, fy, ox, oy, skew (px) of :meth:`intrinsics_at` ``zoom``, or None when the file
