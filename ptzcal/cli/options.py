@@ -118,6 +118,28 @@ progress = click.option("--progress/--no-progress", default=None,
                         help="Progress bar on stderr (default: when stderr is a terminal).")
 
 
+def float_list(n: int | None = None):
+    """A click callback: ``"A,B,..."`` as a tuple of finite floats (``n`` of them when given), None when absent.
+
+    >>> float_list(2)(None, None, "1400,4200")
+    (1400.0, 4200.0)
+    """
+    def parse(ctx, param, value):
+        if value is None:
+            return None
+        try:
+            vals = tuple(float(v) for v in value.split(","))
+        except ValueError:
+            raise click.BadParameter(f"expected comma-separated numbers, got {value!r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise click.BadParameter(f"expected finite numbers, got {value!r}")
+        if n is not None and len(vals) != n:
+            raise click.BadParameter(f"expected {n} comma-separated numbers, got {value!r}")
+        return vals
+
+    return parse
+
+
 def progress_bar(length: int, label: str, show: bool | None = None):
     """A click progress bar on stderr for ``length`` steps, drawn when ``show`` (default: stderr is a terminal);
     ``bar.update(1, item)`` after each step."""

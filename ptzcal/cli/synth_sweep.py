@@ -6,19 +6,7 @@ import click
 
 from . import options
 
-
-def _floats(n=None):
-    def parse(ctx, param, value):
-        if value is None:
-            return None
-        try:
-            vals = tuple(float(v) for v in value.split(","))
-        except ValueError:
-            raise click.BadParameter(f"expected comma-separated numbers, got {value!r}") from None
-        if n is not None and len(vals) != n:
-            raise click.BadParameter(f"expected {n} comma-separated numbers, got {value!r}")
-        return vals
-    return parse
+_floats = options.float_list  # "A,B" options (one home: cli/options.py)
 
 
 @click.command()

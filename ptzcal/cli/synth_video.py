@@ -27,10 +27,7 @@ def _coefficients(ctx, param, value):
         return None
     from ..geometry.camera import DISTORTION_COUNTS
 
-    try:
-        coeffs = tuple(float(v) for v in value.split(","))
-    except ValueError:
-        raise click.BadParameter(f"expected comma-separated numbers, got {value!r}") from None
+    coeffs = options.float_list()(ctx, param, value)
     if len(coeffs) not in DISTORTION_COUNTS or not all(abs(c) < 1e6 for c in coeffs):
         raise click.BadParameter(f"expected {', '.join(map(str, DISTORTION_COUNTS[1:]))} finite coefficients, "
                                  f"got {len(coeffs)}")

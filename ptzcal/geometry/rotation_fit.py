@@ -57,7 +57,15 @@ from .homography import (
     transfer,
 )
 from .limits import MAX_FOCAL_PX, MAX_PIXEL_PX, MIN_FOCAL_PX
-from .rotations import Rx, Ry, base_from_camera, nearest_rotation, pan_tilt_from_direction, rotvec_from_rotation
+from .rotations import (
+    AngleDegrees,
+    Rx,
+    Ry,
+    base_from_camera,
+    nearest_rotation,
+    pan_tilt_from_direction,
+    rotvec_from_rotation,
+)
 from .small_lsq import median
 from .validate import as_choice, as_count, as_finite, as_image_size, as_matrix, as_points, as_positive
 
@@ -133,7 +141,7 @@ class ImageRotation:
 
 
 @dataclass
-class RotationFit:
+class RotationFit(AngleDegrees):
     """Result of a rotation fit of two or more images of a camera turning about its centre.
 
     Angles in radians (``*_deg`` properties in degrees): ``pan`` = ψ2 - ψ1 (positive: turned right),
@@ -183,18 +191,6 @@ class RotationFit:
     @property
     def roll(self) -> float:
         return self.images[1].roll
-
-    @property
-    def pan_deg(self) -> float:
-        return float(np.degrees(self.pan))
-
-    @property
-    def tilt_deg(self) -> float:
-        return float(np.degrees(self.tilt))
-
-    @property
-    def roll_deg(self) -> float:
-        return float(np.degrees(self.roll))
 
     @property
     def focal_px(self) -> float:

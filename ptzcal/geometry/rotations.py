@@ -23,6 +23,23 @@ from .validate import as_finite, as_float_array
 MAX_ANGLE = 1e15
 
 
+class AngleDegrees:
+    """Degree views ``pan_deg``, ``tilt_deg``, ``roll_deg`` of a result's ``pan``, ``tilt``, ``roll`` (radians,
+    scalars): the one home of these three properties for the rotation-fit results."""
+
+    @property
+    def pan_deg(self) -> float:
+        return float(np.degrees(self.pan))
+
+    @property
+    def tilt_deg(self) -> float:
+        return float(np.degrees(self.tilt))
+
+    @property
+    def roll_deg(self) -> float:
+        return float(np.degrees(self.roll))
+
+
 def _angles(a, name: str = "rotation angle") -> np.ndarray:
     """Finite angles (radians, any shape) of magnitude at most :data:`MAX_ANGLE`, else InputError."""
     a = as_finite(a, name)

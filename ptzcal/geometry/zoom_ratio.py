@@ -59,7 +59,7 @@ from .rotation_fit import (
     rotation_from_params,
     systematic_covariance,
 )
-from .rotations import nearest_rotation
+from .rotations import AngleDegrees, nearest_rotation
 from .validate import as_choice
 
 _NPAR = {"pan": 1, "pan-tilt": 2, "full": 3}
@@ -69,7 +69,7 @@ MAX_RATIO_SE = 0.002
 
 
 @dataclass
-class ZoomRatioFit:
+class ZoomRatioFit(AngleDegrees):
     """Rotation (radians, second frame relative to the first) and zoom ratio ``f_2 / f_1`` with standard errors.
 
     ``pan``, ``tilt`` (change from ``tilt1``), ``roll`` (``full`` motion, else 0) and their ``*_se``;
@@ -94,14 +94,6 @@ class ZoomRatioFit:
     homography_rms_px: float
     coverage: dict
     standard_error_factor: float = 1.0
-
-    @property
-    def pan_deg(self) -> float:
-        return float(np.degrees(self.pan))
-
-    @property
-    def tilt_deg(self) -> float:
-        return float(np.degrees(self.tilt))
 
     @property
     def determined(self) -> bool:
