@@ -130,7 +130,7 @@ def _pan_baseline(v, n_pairs=20) -> float:
     cap.release()
     import warnings
 
-    from ptzcal.errors import EstimationError, PtzcalWarning
+    from ptzcal.errors import PtzcalError, PtzcalWarning
 
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -138,7 +138,7 @@ def _pan_baseline(v, n_pairs=20) -> float:
         for a, b in zip(frames[:-1], frames[1:], strict=True):
             try:
                 estimate_zoom_rotation(a, b, motion="full")  # any rotation: the frames are tilted, not level
-            except EstimationError:                          # a refused pair took its time too
+            except PtzcalError:  # a refused pair (e.g. focal lengths not determined 0.1 deg apart) took its time too
                 pass
     return (time.perf_counter() - t0) / n_pairs
 
