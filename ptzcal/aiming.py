@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError, PtzcalError
-from .geometry.aim import AimResult, PredictResult, aim, pan_in_travel, predict
+from .geometry.aim import AimResult, PredictResult, aim, aim_directions, pan_in_travel, predict, rays_from_pixels
+from .geometry.head import head_rotation
 from .geometry.kinematics import SlewTime, Trajectory, plan_move, slew_time
 from .geometry.rotations import MAX_TILT_DEG
 from .model import Head
@@ -174,9 +175,9 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     t_rng = None if tilt_rng is None else np.radians(tilt_rng)
     p_rng = None if pan_rng is None else np.radians(pan_rng)
     try:
-        exact = aim(head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng)
-        r = aim(head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=True) if clamp \
-            else exact
+        exact = _aim(head, head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng)
+        r = _aim(head, head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=True) \
+            if clamp else exact
     except PtzcalError as exc:
         raise exc.with_source(pixels_source) if pixels_source else exc from None
     pan_from_deg = pan_deg if pan_rng is None else float(pan_in_travel(pan_deg, pan_rng, 360.0))
@@ -189,7 +190,7 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     pose_se = None
     if head.standard_errors:
         def target(cam):
-            t = aim(cam, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=clamp)
+            t = _aim(head, cam, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=clamp)
             return t.pan, t.tilt
 
         pose_se = tuple(np.degrees(e) for e in propagate_intrinsics_errors(target, head, wrap=(0,)))
@@ -197,6 +198,17 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
                         pan_from_deg=pan_from_deg, tilt_from_deg=tilt_deg, pan_range_deg=pan_rng,
                         tilt_range_deg=tilt_rng, device=units == "device", slew=slew, trajectory=traj,
                         track_px=track, pose_se_deg=pose_se)
+
+
+def _aim(head: Head, cam, pixels, pan0, tilt0, **ranges) -> AimResult:
+    """:func:`~ptzcal.geometry.aim.aim` through ``cam``, or for a head with errors (``head.head_errors``) the pose
+    whose optical axis points along each pixel's ray ``B(pan0, tilt0; δ, ρ) K^-1 x``
+    (:func:`~ptzcal.geometry.aim.aim_directions` with the tilt-axis error)."""
+    delta, rho = head.head_errors
+    if not (delta or rho):
+        return aim(cam, pixels, pan0, tilt0, **ranges)
+    d_base = rays_from_pixels(cam, pixels) @ head_rotation(pan0, tilt0, delta, rho).T
+    return aim_directions(d_base, pan0, tilt0, tilt_axis_error=delta, **ranges)
 
 
 #: central-difference step in each intrinsic, in its standard errors
@@ -234,8 +246,14 @@ def _trajectory(head: Head, pixels, start, r: AimResult, rate, accel, dt):
     and where the target pixel is at every sample."""
     pan0, tilt0 = start
     traj = plan_move((pan0, tilt0), (pan0 + r.delta_pan[0], r.tilt[0]), rate, accel, dt, wrap_pan=False)
-    track = predict(head.intrinsics, pixels, (pan0, tilt0), (traj.pan, traj.tilt)).pixels.reshape(-1, 2)
+    track = predict(head.intrinsics, pixels, (pan0, tilt0), (traj.pan, traj.tilt),
+                    **_errors(head)).pixels.reshape(-1, 2)
     return traj, track
+
+
+def _errors(head: Head) -> dict:
+    """The head's errors as :func:`~ptzcal.geometry.aim.predict` takes them."""
+    return {"tilt_axis_error": head.head_errors[0], "base_roll": head.head_errors[1]}
 
 
 @dataclass(frozen=True)
@@ -271,13 +289,13 @@ def predict_view(head: Head, pixels, from_pose, to_pose, *, units: str = "deg",
     p1 = pose_deg(head, *from_pose, units=units, names=names[0])
     p2 = pose_deg(head, *to_pose, units=units, names=names[1])
     try:
-        r = predict(head.intrinsics, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)))
+        r = predict(head.intrinsics, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(head))
     except PtzcalError as exc:
         raise exc.with_source(pixels_source) if pixels_source else exc from None
     se = None
     if head.standard_errors:
         def where(cam):
-            uv = predict(cam, pixels, tuple(np.radians(p1)), tuple(np.radians(p2))).pixels
+            uv = predict(cam, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(head)).pixels
             return uv[:, 0], uv[:, 1]
 
         se = propagate_intrinsics_errors(where, head)

@@ -506,32 +506,45 @@ class PTZModel:
         """The head at ``zoom`` as the aiming commands use it: :meth:`intrinsics_at`, the unit mappings and
         :meth:`standard_errors_at`.
 
-        The aiming geometry models the ideal head; a selfcal model's fitted head errors that differ from zero
-        beyond their noise are not applied, and a :class:`PtzcalWarning` says so with the size of the effect.
+        A selfcal model's fitted head errors (``selfcal.head_errors``: tilt-axis error and base roll) go into
+        ``Head.head_errors``, which ``center`` and ``predict`` apply (their standard errors are not propagated).
         """
-        self._warn_head_errors_not_applied()
         return Head(intrinsics=self.intrinsics_at(zoom, extrapolate=extrapolate), pan_units=self.pan_units,
                     tilt_units=self.tilt_units, source=self.source,
-                    standard_errors=self.standard_errors_at(zoom, extrapolate=extrapolate))
+                    standard_errors=self.standard_errors_at(zoom, extrapolate=extrapolate),
+                    head_errors=self.head_errors_rad())
 
-    def _warn_head_errors_not_applied(self) -> None:
-        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or an image roll beyond 3 standard errors
-        (and above 0.001 deg): aims and predictions use B = Ry(pan) Rx(tilt), so a tilt-axis error delta moves an
-        aim by about delta sin(tilt) in pan, and a roll rho turns the image by rho about its centre."""
+    def _head_error_block(self) -> dict:
         block = self.extra.get("selfcal")
         found = block.get("head_errors") if isinstance(block, dict) else None
-        if not isinstance(found, dict):
-            return
+        return found if isinstance(found, dict) else {}
+
+    def head_errors_rad(self) -> tuple[float, float]:
+        """(tilt-axis error, base roll) in radians from ``selfcal.head_errors``, (0, 0) when the file has none.
+        InputError naming the key for a value that is not a finite number of degrees below 10."""
+        found, out = self._head_error_block(), []
+        for key in ("tilt_axis_error_deg", "base_roll_deg"):
+            value = found.get(key, 0.0)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not abs(value) < 10.0:
+                raise InputError(f"must be a number of degrees below 10 in size, got {value!r}", source=self.source,
+                                 key=f"selfcal.head_errors.{key}")
+            out.append(float(np.radians(value)))
+        return out[0], out[1]
+
+    def warn_head_errors_not_applied(self, what: str) -> None:
+        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or an image roll beyond 3 standard errors
+        (and above 0.001 deg) and ``what`` (the world commands) models the ideal head B = Ry(pan) Rx(tilt): a
+        tilt-axis error δ moves an aim by about δ sin(tilt) in pan, a roll ρ turns the image by ρ."""
+        found = self._head_error_block()
         seen = []
-        for key, what in (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll")):
+        for key, label in (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll")):
             value, se = found.get(key), found.get(f"{key}_se")
             if isinstance(value, (int, float)) and abs(value) > max(3 * float(se or 0.0), 1e-3):
-                seen.append(f"{what} {value:.3g} deg (+-{float(se or 0.0):.2g})")
+                seen.append(f"{label} {value:.3g} deg (+-{float(se or 0.0):.2g})")
         if seen:
             warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
-                          "center and predict model an ideal head (a tilt-axis error shifts an aim by about "
-                          "error x sin(tilt) in pan); check aims at steep tilts against a frame", PtzcalWarning,
-                          stacklevel=3)
+                          f"{what} models an ideal head (a tilt-axis error shifts an aim by about error x sin(tilt) "
+                          "in pan); check aims at steep tilts against a frame", PtzcalWarning, stacklevel=3)
 
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
         """Standard errors of fx, fy, ox, oy, skew (px) of :meth:`intrinsics_at` ``zoom``, or None when the file
@@ -576,7 +589,8 @@ def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -
 class Head:
     """A PTZ head at one zoom (:meth:`PTZModel.head_at`): the camera's intrinsics there, the pan and tilt unit
     mappings (None when the file has none), the file it came from (``source``, for messages) and the standard
-    errors of the intrinsics there (``standard_errors``: fx, fy, ox, oy, skew in px, or None).
+    errors of the intrinsics there (``standard_errors``: fx, fy, ox, oy, skew in px, or None) and the head's own
+    errors (``head_errors``: tilt-axis error δ and base roll ρ, radians; :mod:`ptzcal.geometry.head`).
 
     >>> from ptzcal.geometry.camera import Intrinsics
     >>> h = Head(Intrinsics(fx=800, fy=800, ox=320, oy=240), pan_units=UnitMapping(0.01, range=(-17000, 17000)),
@@ -590,6 +604,7 @@ class Head:
     tilt_units: UnitMapping | None = None
     source: str | None = None
     standard_errors: dict | None = None
+    head_errors: tuple[float, float] = (0.0, 0.0)
 
     @property
     def pan_continuous(self) -> bool:

@@ -60,6 +60,7 @@ def mounted(camera) -> PTZModel:
     if model.mount is None:
         raise InputError("the camera file has no mount (its position and orientation in the world): make one with "
                          "'ptzcal register'", source=model.source, key="mount")
+    model.warn_head_errors_not_applied("the world geometry (register, locate, footprint, follow, center --world)")
     return model
 
 

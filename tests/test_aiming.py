@@ -161,3 +161,36 @@ def test_zoom_table_errors_through_the_interpolation():
         fx.append(float(model.replace(zoom_table=drawn).evaluate(0.3)["fx"]))
     assert np.std(fx, ddof=1) == pytest.approx(got, rel=0.06)
     assert model.head_at(0.3).standard_errors["fx"] == got
+
+
+def test_center_and_predict_apply_the_head_errors():
+    """A head with a tilt-axis error and a base roll (``Head.head_errors``): the target pose of ``center`` puts each
+    pixel's ray on the optical axis of B(pan, tilt; δ, ρ), and ``predict`` agrees with the rays rotated by B2^T B1
+    (truth from ptzcal.geometry.head, seeded); the ideal-head answer is off by about δ sin(tilt)."""
+    import numpy as np
+
+    from ptzcal.aiming import center, predict_view
+    from ptzcal.geometry.aim import pixels_from_rays, rays_from_pixels
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.geometry.head import head_rotation
+    from ptzcal.model import Head
+
+    rng = np.random.default_rng(7)
+    cam = Intrinsics(fx=1200, fy=1200, ox=640, oy=360, image_width=1280, image_height=720)
+    delta, rho = np.radians(0.4), np.radians(-0.3)
+    head, ideal = Head(cam, head_errors=(delta, rho)), Head(cam)
+    px = rng.uniform([0, 0], [1280, 720], (50, 2))
+    r = center(head, px, pan=20.0, tilt=35.0)
+    d = rays_from_pixels(cam, px) @ head_rotation(np.radians(20.0), np.radians(35.0), delta, rho).T
+    axis = head_rotation(r.aim.pan, r.aim.tilt, delta, rho) @ np.array([0.0, 0.0, 1.0])
+    sin_angle = np.linalg.norm(np.cross(axis, d / np.linalg.norm(d, axis=1, keepdims=True)), axis=1)
+    assert np.degrees(sin_angle).max() < 1e-9  # (the sine: arccos loses half the digits near 0)
+    off = np.abs(center(ideal, px, pan=20.0, tilt=35.0).aim.pan - r.aim.pan).max()
+    assert np.degrees(off) > 0.1  # about 0.4 deg x sin(35 deg) would be missed by the ideal head
+
+    v = predict_view(head, px, (20.0, 35.0), (24.0, 31.0))
+    B1 = head_rotation(np.radians(20.0), np.radians(35.0), delta, rho)
+    B2 = head_rotation(np.radians(24.0), np.radians(31.0), delta, rho)
+    truth = pixels_from_rays(cam, rays_from_pixels(cam, px) @ (B2.T @ B1).T)
+    front = v.result.in_front
+    assert front.all() and np.abs(v.result.pixels - truth).max() < 1e-8

@@ -284,3 +284,29 @@ def test_zoom_value_limit_and_far_step_blamed_on_its_zoom():
     with pytest.raises(InputError, match="so far from the table") as exc:
         m.with_zoom_step(ZoomStep(1e9, 5000, 5000, 639.5, 359.5))
     assert exc.value.key == "zoom"
+
+
+def test_selfcal_head_errors_reach_the_head_and_bad_ones_are_refused():
+    import warnings
+
+    import numpy as np
+    import pytest
+
+    from ptzcal.errors import InputError, PtzcalWarning
+    from ptzcal.geometry.camera import Intrinsics
+    from ptzcal.model import model_from_intrinsics
+
+    m = model_from_intrinsics(Intrinsics(fx=800, fy=800, ox=320, oy=240, image_width=640, image_height=480))
+    assert m.head_at().head_errors == (0.0, 0.0)
+    errs = {"tilt_axis_error_deg": 0.3, "tilt_axis_error_deg_se": 0.01, "base_roll_deg": -0.2,
+            "base_roll_deg_se": 0.01}
+    m2 = m.replace(extra={"selfcal": {"head_errors": errs}})
+    assert np.allclose(m2.head_at().head_errors, np.radians([0.3, -0.2]))
+    with pytest.warns(PtzcalWarning, match=r"tilt-axis error 0.3 deg .*not applied: the world"):
+        m2.warn_head_errors_not_applied("the world geometry")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m2.replace(extra={"selfcal": {"head_errors": {**errs, "tilt_axis_error_deg_se": 0.2,
+                                                      "base_roll_deg": 0.0}}}).warn_head_errors_not_applied("x")
+    with pytest.raises(InputError, match="selfcal.head_errors.base_roll_deg"):
+        m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg": "a lot"}}}).head_at()

@@ -408,16 +408,19 @@ def aim(intrinsics_or_K, pixels, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool
     return _limits(pan, tilt, pan_t, tilt_t, delta_pan, delta_tilt, tilt_range, pan_range, clamp)
 
 
-def aim_directions(d_base, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False, pan_range=None) -> AimResult:
+def aim_directions(d_base, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = False, pan_range=None,
+                   tilt_axis_error: float = 0.0) -> AimResult:
     """:func:`aim` for base-frame directions ``d_base`` (N, 3) instead of pixels (e.g. world points seen
     through a mount, ``ptzcal center --world``): the pose ``pan_tilt_from_direction(d)``, with the same
-    wrapping and ranges."""
+    wrapping and ranges. ``tilt_axis_error`` (radians): the pose of a head whose tilt axis leans by it
+    (:func:`ptzcal.geometry.head.pose_from_direction`)."""
+    from .head import pose_from_direction
     from .rotations import pan_tilt_from_direction
 
     d = as_points(d_base, 3, "directions")
     pan = _pose_for(pan, len(d), "pan")
     tilt = _pose_for(tilt, len(d), "tilt")
-    pan_abs, tilt_t = pan_tilt_from_direction(d)
+    pan_abs, tilt_t = pose_from_direction(d, tilt_axis_error) if tilt_axis_error else pan_tilt_from_direction(d)
     delta_pan = wrap_angle(pan_abs - pan)
     return _limits(pan, tilt, _wrap_sum(pan, delta_pan), tilt_t, delta_pan, None, tilt_range, pan_range, clamp)
 
@@ -489,13 +492,16 @@ def in_image(pixels, image_size) -> np.ndarray:
         return (u >= -0.5) & (u <= w - 0.5) & (v >= -0.5) & (v <= h - 0.5)
 
 
-def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> PredictResult:
+def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None, tilt_axis_error: float = 0.0,
+            base_roll: float = 0.0) -> PredictResult:
     """Where pixels seen from head pose ``from_pose = (pan, tilt)`` appear at ``to_pose`` (radians).
 
     ``x2 ~ K R12 K^-1 x1``, ``R12 = B(ψ2, τ2)^T B(ψ1, τ1)``: the pure-rotation homography (with the
     intrinsics' distortion removed before and applied after, when they carry any). Poses may be
     scalars or arrays (M,) (e.g. the samples of a trajectory), broadcast against the N pixels.
     ``image_size`` (width, height) defaults to the intrinsics' own; without one ``in_view`` is None.
+    ``tilt_axis_error``, ``base_roll`` (radians): a head with errors, ``B = Ry(ψ) Rz(δ) Rx(τ) Rz(ρ)``
+    (:mod:`ptzcal.geometry.head`).
 
     >>> import numpy as np
     >>> K = np.array([[1000.0, 0, 640], [0, 1000, 480], [0, 0, 1]])
@@ -506,7 +512,12 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None) -> Pre
     cam = _camera(intrinsics_or_K)
     px = _pixels(pixels)
     (p1, t1), (p2, t2) = (pose_angles(from_pose, "from pose"), pose_angles(to_pose, "to pose"))
-    R12 = relative_rotation(p1, t1, p2, t2)
+    if tilt_axis_error or base_roll:
+        from .head import relative_head_rotation
+
+        R12 = relative_head_rotation((p1, t1), (p2, t2), tilt_axis_error, base_roll)
+    else:
+        R12 = relative_rotation(p1, t1, p2, t2)
     if R12.ndim > 3 or (R12.ndim == 3 and len(R12) not in (1, len(px)) and len(px) != 1):
         raise InputError(f"poses must be scalars or arrays (M,) with M = 1 or M = the {len(px)} pixels, or one pixel "
                          f"with any M; got poses of shape {R12.shape[:-2]}")

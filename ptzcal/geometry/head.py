@@ -37,6 +37,28 @@ def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
     return Ry(pan) @ Rz(tilt_axis_error) @ Rx(tilt) @ Rz(base_roll)
 
 
+def pose_from_direction(d_base, tilt_axis_error=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The head pose (pan, tilt) whose optical axis ``head_rotation(pan, tilt, δ, ρ) [0, 0, 1]`` points along the
+    base-frame directions ``d_base`` (N, 3) (any length), radians, pan in (-pi, pi].
+
+    The base roll ρ turns the image about the optical axis and does not move it. With ``v = Rz(δ) Rx(τ) ẑ =
+    (sin δ sin τ, -cos δ sin τ, cos τ)`` and ``Ry(ψ)`` adding ψ to the azimuth ``atan2(x, z)`` and keeping y:
+    ``τ = asin(-d_y / (|d| cos δ))`` and ``ψ = atan2(d_x, d_z) - atan2(sin δ sin τ, cos τ)``. A direction
+    steeper than the tilt axis allows (|d_y| > |d| cos δ) gets the nearest tilt, +-90 deg.
+
+    >>> import numpy as np
+    >>> d = head_rotation(0.4, -0.3, np.radians(0.5), 0.2) @ [0.0, 0.0, 1.0]
+    >>> np.round(pose_from_direction(d[None], np.radians(0.5)), 12).ravel().tolist()
+    [0.4, -0.3]
+    """
+    d = np.asarray(d_base, dtype=np.float64)
+    norm = np.linalg.norm(d, axis=-1)
+    tilt = np.arcsin(np.clip(-d[..., 1] / (norm * np.cos(tilt_axis_error)), -1.0, 1.0))
+    pan = np.arctan2(d[..., 0], d[..., 2]) - np.arctan2(np.sin(tilt_axis_error) * np.sin(tilt), np.cos(tilt))
+    pan = np.where(pan <= -np.pi, pan + 2 * np.pi, np.where(pan > np.pi, pan - 2 * np.pi, pan))
+    return pan, tilt
+
+
 def tilt_axis_in_base(pan, tilt_axis_error) -> np.ndarray:
     """Unit direction (..., 3) of the tilt axis in the base frame: ``Ry(ψ) Rz(δ) [1, 0, 0]``."""
     return (Ry(pan) @ Rz(tilt_axis_error))[..., :, 0]

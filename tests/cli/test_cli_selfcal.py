@@ -52,11 +52,7 @@ def test_selfcal_writes_a_model_the_other_commands_read(runner, cli, rendered):
                 ["export", str(model), "--format", "opencv", "--zoom", "1"]):
         r = runner.invoke(cli, cmd)
         assert r.exit_code == 0, (cmd, r.output)
-    aimed = runner.invoke(cli, ["center", "--intrinsics", str(model), "--zoom", "0.5", "100", "80"])
-    import re
-
-    said = re.search(r"ptzcal: warning: .*head_errors: tilt-axis error ([-0-9.e]+) deg.*not applied", aimed.output)
-    assert said and abs(float(said.group(1)) - 0.3) < 0.05, aimed.output  # the rendered head's 0.3 deg, said
+    assert abs(load_model(model).head_at(0.5).head_errors[0] - np.radians(0.3)) < np.radians(0.05)  # applied
     shown = runner.invoke(cli, ["model", "show", str(model)]).output
     assert "offset fixed at 0 deg" in shown and "nan" not in shown  # the pan offset is the gauge, not unknown
 
