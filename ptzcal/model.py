@@ -535,12 +535,14 @@ class PTZModel:
         """Warn when ``selfcal.head_errors`` holds a tilt-axis error or an image roll beyond 3 standard errors
         (and above 0.001 deg) and ``what`` (the world commands) models the ideal head B = Ry(pan) Rx(tilt): a
         tilt-axis error δ moves an aim by about δ sin(tilt) in pan, a roll ρ turns the image by ρ."""
-        found = self._head_error_block()
-        seen = []
-        for key, label in (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll")):
-            value, se = found.get(key), found.get(f"{key}_se")
-            if isinstance(value, (int, float)) and abs(value) > max(3 * float(se or 0.0), 1e-3):
-                seen.append(f"{label} {value:.3g} deg (+-{float(se or 0.0):.2g})")
+        found, seen = self._head_error_block(), []
+        values = np.degrees(self.head_errors_rad())  # the one reader: a bad value is refused here too
+        names = (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll"))
+        for value, (key, label) in zip(values, names, strict=True):
+            se = found.get(f"{key}_se")
+            se = float(se) if isinstance(se, (int, float)) and not isinstance(se, bool) else 0.0
+            if abs(value) > max(3 * se, 1e-3):
+                seen.append(f"{label} {value:.3g} deg (+-{se:.2g})")
         if seen:
             warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
                           f"{what} models an ideal head (a tilt-axis error shifts an aim by about error x sin(tilt) "

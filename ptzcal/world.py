@@ -44,14 +44,16 @@ RMS_WARNING_PX = 2.0
 
 
 def as_model(camera) -> PTZModel:
-    """A :class:`PTZModel` from a model, :class:`Intrinsics` or a camera file path."""
-    if isinstance(camera, PTZModel):
-        return camera
+    """A :class:`PTZModel` from a model, :class:`Intrinsics` or a camera file path; a warning when the model
+    carries head errors (``selfcal.head_errors``) that the world geometry, an ideal head, does not apply."""
     if isinstance(camera, Intrinsics):
         return model_from_intrinsics(camera)
-    from .io.camera_files import load_model
+    if not isinstance(camera, PTZModel):
+        from .io.camera_files import load_model
 
-    return load_model(camera)
+        camera = load_model(camera)
+    camera.warn_head_errors_not_applied("the world geometry (register, locate, footprint, follow, center --world)")
+    return camera
 
 
 def mounted(camera) -> PTZModel:
@@ -60,7 +62,6 @@ def mounted(camera) -> PTZModel:
     if model.mount is None:
         raise InputError("the camera file has no mount (its position and orientation in the world): make one with "
                          "'ptzcal register'", source=model.source, key="mount")
-    model.warn_head_errors_not_applied("the world geometry (register, locate, footprint, follow, center --world)")
     return model
 
 

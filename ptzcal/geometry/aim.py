@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import EstimationError, InputError
 from .camera import Intrinsics
+from .head import pose_from_direction, relative_head_rotation
 from .homography import rotation_homography
 from .limits import MAX_PIXEL_PX
 from .rotations import as_tilt, pose_angles, relative_rotation, wrap_angle
@@ -414,7 +415,6 @@ def aim_directions(d_base, pan=0.0, tilt=0.0, tilt_range=None, clamp: bool = Fal
     through a mount, ``ptzcal center --world``): the pose ``pan_tilt_from_direction(d)``, with the same
     wrapping and ranges. ``tilt_axis_error`` (radians): the pose of a head whose tilt axis leans by it
     (:func:`ptzcal.geometry.head.pose_from_direction`)."""
-    from .head import pose_from_direction
     from .rotations import pan_tilt_from_direction
 
     d = as_points(d_base, 3, "directions")
@@ -513,8 +513,6 @@ def predict(intrinsics_or_K, pixels, from_pose, to_pose, image_size=None, tilt_a
     px = _pixels(pixels)
     (p1, t1), (p2, t2) = (pose_angles(from_pose, "from pose"), pose_angles(to_pose, "to pose"))
     if tilt_axis_error or base_roll:
-        from .head import relative_head_rotation
-
         R12 = relative_head_rotation((p1, t1), (p2, t2), tilt_axis_error, base_roll)
     else:
         R12 = relative_rotation(p1, t1, p2, t2)

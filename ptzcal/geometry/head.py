@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import Rx, Ry, Rz
+from .rotations import Rx, Ry, Rz, wrap_angle
 
 
 def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
@@ -55,8 +55,7 @@ def pose_from_direction(d_base, tilt_axis_error=0.0) -> tuple[np.ndarray, np.nda
     norm = np.linalg.norm(d, axis=-1)
     tilt = np.arcsin(np.clip(-d[..., 1] / (norm * np.cos(tilt_axis_error)), -1.0, 1.0))
     pan = np.arctan2(d[..., 0], d[..., 2]) - np.arctan2(np.sin(tilt_axis_error) * np.sin(tilt), np.cos(tilt))
-    pan = np.where(pan <= -np.pi, pan + 2 * np.pi, np.where(pan > np.pi, pan - 2 * np.pi, pan))
-    return pan, tilt
+    return wrap_angle(pan), tilt
 
 
 def tilt_axis_in_base(pan, tilt_axis_error) -> np.ndarray:
