@@ -531,23 +531,6 @@ class PTZModel:
             out.append(float(np.radians(value)))
         return out[0], out[1]
 
-    def warn_head_errors_not_applied(self, what: str) -> None:
-        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or an image roll beyond 3 standard errors
-        (and above 0.001 deg) and ``what`` (the world commands) models the ideal head B = Ry(pan) Rx(tilt): a
-        tilt-axis error δ moves an aim by about δ sin(tilt) in pan, a roll ρ turns the image by ρ."""
-        found, seen = self._head_error_block(), []
-        values = np.degrees(self.head_errors_rad())  # the one reader: a bad value is refused here too
-        names = (("tilt_axis_error_deg", "tilt-axis error"), ("base_roll_deg", "image roll"))
-        for value, (key, label) in zip(values, names, strict=True):
-            se = found.get(f"{key}_se")
-            se = float(se) if isinstance(se, (int, float)) and not isinstance(se, bool) else 0.0
-            if abs(value) > max(3 * se, 1e-3):
-                seen.append(f"{label} {value:.3g} deg (+-{se:.2g})")
-        if seen:
-            warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
-                          f"{what} models an ideal head (a tilt-axis error shifts an aim by about error x sin(tilt) "
-                          "in pan); check aims at steep tilts against a frame", PtzcalWarning, stacklevel=3)
-
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
         """Standard errors of fx, fy, ox, oy, skew (px) of :meth:`intrinsics_at` ``zoom``, or None when the file
         has none.

@@ -181,7 +181,7 @@ class SelfcalResult:
                                "tilt_axis_error_deg_se": float(np.degrees(fit.se("tilt_axis_error"))),
                                "base_roll_deg": float(np.degrees(fit.base_roll)),
                                "base_roll_deg_se": float(np.degrees(fit.se("base_roll"))),
-                               "note": "applied by center and predict; the world commands warn"},
+                               "note": "applied by center, predict and the world commands"},
                "frames": int(fit.obs.pan.size), "pairs": self.pairs_used, "pairs_rejected": len(self.pairs_rejected),
                "matches": fit.matches, "inliers": fit.inliers, "rms_px": fit.rms_px, "noise_px": fit.sigma_px,
                "distortion": _distortion_summary(fit), "pixels": _pixels_summary(fit)}

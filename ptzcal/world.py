@@ -44,25 +44,38 @@ RMS_WARNING_PX = 2.0
 
 
 def as_model(camera) -> PTZModel:
-    """A :class:`PTZModel` from a model, :class:`Intrinsics` or a camera file path; a warning when the model
-    carries head errors (``selfcal.head_errors``) that the world geometry, an ideal head, does not apply."""
+    """A :class:`PTZModel` from a model, :class:`Intrinsics` or a camera file path."""
     if isinstance(camera, Intrinsics):
         return model_from_intrinsics(camera)
     if not isinstance(camera, PTZModel):
         from .io.camera_files import load_model
 
         camera = load_model(camera)
-    camera.warn_head_errors_not_applied("the world geometry (register, locate, footprint, follow, center --world)")
     return camera
 
 
 def mounted(camera) -> PTZModel:
-    """The model, which must carry a ``mount`` (InputError naming the file otherwise)."""
+    """The model, which must carry a ``mount`` (InputError naming the file otherwise), its mount on the model's
+    head: with the head errors of ``selfcal.head_errors`` (:func:`mount_on_head`)."""
     model = as_model(camera)
     if model.mount is None:
         raise InputError("the camera file has no mount (its position and orientation in the world): make one with "
                          "'ptzcal register'", source=model.source, key="mount")
-    return model
+    return model.replace(mount=mount_on_head(model))
+
+
+def mount_on_head(model: PTZModel) -> Mount:
+    """``model.mount`` with the model's head errors (``PTZModel.head_errors_rad``, from ``selfcal.head_errors``):
+    the one place the world commands take them from. A mount that already carries other non-zero errors (built
+    in Python) contradicts the file's: InputError naming both."""
+    mount, errors = model.mount, model.head_errors_rad()
+    if not any(errors):
+        return mount
+    if any(mount.head_errors) and not np.allclose(mount.head_errors, errors, rtol=0, atol=1e-15):
+        raise InputError(f"the mount's head errors {np.degrees(mount.head_errors).tolist()} deg contradict "
+                         f"selfcal.head_errors {np.degrees(errors).tolist()} deg: give one", source=model.source,
+                         key="selfcal.head_errors")
+    return mount.with_head_errors(errors)
 
 
 # ---------------------------------------------------------------------------------------------------- register
@@ -139,14 +152,15 @@ def register(observations, camera, *, units: str = "deg", zoom=None, threshold_p
     rows ``pan_deg tilt_deg u v X Y Z [zoom]``, a path to such a table, or :class:`Observations`.
 
     ``origin``: (latitude_deg, longitude_deg, height_m) of the world origin when the world is a local east-north-up
-    frame (for GeoJSON in longitude/latitude). Warns when the RMS exceeds :data:`RMS_WARNING_PX` or when more
-    than a fifth of the observations are outliers.
+    frame (for GeoJSON in longitude/latitude). The head's rotation includes the model's head errors
+    (``selfcal.head_errors``), which the mount then carries. Warns when the RMS exceeds :data:`RMS_WARNING_PX` or
+    when more than a fifth of the observations are outliers.
     """
     model = as_model(camera)
     obs = _observations(observations, model, units, zoom, source)
     try:
         fit = fit_mount(None, obs.pan, obs.tilt, obs.pixels, obs.world, threshold_px=threshold_px, sigma_px=sigma_px,
-                        seed=seed, cameras=obs.cameras)
+                        seed=seed, cameras=obs.cameras, head_errors=model.head_errors_rad())
     except (InputError, DegenerateDataError) as exc:
         raise exc.with_source(source) if source else exc from None
     mount = _with_origin(fit.mount, origin)
@@ -181,7 +195,7 @@ def _with_origin(mount: Mount, origin) -> Mount:
         raise InputError(f"origin must be latitude in [-90, 90], longitude in [-540, 540] degrees and a finite height, "
                          f"got {lat:g} {lon:g} {h:g}")
     return Mount(position=mount.position, world_from_base=mount.world_from_base, covariance=mount.covariance,
-                 rms_px=mount.rms_px, origin=(lat, lon, h), extra=mount.extra)
+                 rms_px=mount.rms_px, origin=(lat, lon, h), extra=mount.extra, head_errors=mount.head_errors)
 
 
 def _warn_fit(fit: MountFit, source) -> None:
@@ -217,7 +231,8 @@ def register_from_camera_matrix(matrix, camera, pan: float, tilt: float, points=
                       PtzcalWarning, stacklevel=2)
     warnings.warn("a mount from one camera matrix has no standard errors (register from observations at several "
                   "poses for them)", PtzcalWarning, stacklevel=2)
-    mount = _with_origin(mount_from_camera_matrix(d.rotation, d.camera_center, pan, tilt), origin)
+    mount = _with_origin(mount_from_camera_matrix(d.rotation, d.camera_center, pan, tilt, model.head_errors_rad()),
+                         origin)
     _warn_replaced(model)
     return Registration(model=model.replace(mount=mount), fit=None)
 
@@ -299,7 +314,9 @@ def aim_at_world(camera, world, pan: float = 0.0, tilt: float = 0.0, tilt_range=
     """The head pose that puts world points (N, 3) on the principal point, from the current pose (pan, tilt)
     radians, under the head's ranges: an :class:`ptzcal.geometry.aim.AimResult` (``aim``'s wrapping and ranges).
 
-    Exact: ``d = world_from_base^T (X - C)`` and ``pan = atan2(d_x, d_z)``, ``tilt = atan2(-d_y, hypot(d_x, d_z))``.
+    Exact: ``d = world_from_base^T (X - C)`` and ``pan = atan2(d_x, d_z)``, ``tilt = atan2(-d_y, hypot(d_x, d_z))``
+    for the ideal head; with head errors the closed-form inverse ``pose_from_direction(d, δ)``, so the point lands
+    on the real head's optical axis.
     """
     from .geometry.aim import aim_directions
     from .geometry.validate import as_points
@@ -312,7 +329,8 @@ def aim_at_world(camera, world, pan: float = 0.0, tilt: float = 0.0, tilt_range=
     if not (n > 0).all():
         raise DegenerateDataError(f"world point {int(np.flatnonzero(~(n > 0))[0])} is at the camera centre: it has "
                                   "no direction")
-    return aim_directions(d / n[:, None], pan, tilt, tilt_range=tilt_range, clamp=clamp, pan_range=pan_range)
+    return aim_directions(d / n[:, None], pan, tilt, tilt_range=tilt_range, clamp=clamp, pan_range=pan_range,
+                          tilt_axis_error=mount.head_errors[0])
 
 
 @dataclass(frozen=True)

@@ -287,12 +287,10 @@ def test_zoom_value_limit_and_far_step_blamed_on_its_zoom():
 
 
 def test_selfcal_head_errors_reach_the_head_and_bad_ones_are_refused():
-    import warnings
-
     import numpy as np
     import pytest
 
-    from ptzcal.errors import InputError, PtzcalWarning
+    from ptzcal.errors import InputError
     from ptzcal.geometry.camera import Intrinsics
     from ptzcal.model import model_from_intrinsics
 
@@ -302,11 +300,5 @@ def test_selfcal_head_errors_reach_the_head_and_bad_ones_are_refused():
             "base_roll_deg_se": 0.01}
     m2 = m.replace(extra={"selfcal": {"head_errors": errs}})
     assert np.allclose(m2.head_at().head_errors, np.radians([0.3, -0.2]))
-    with pytest.warns(PtzcalWarning, match=r"tilt-axis error 0.3 deg .*not applied: the world"):
-        m2.warn_head_errors_not_applied("the world geometry")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        m2.replace(extra={"selfcal": {"head_errors": {**errs, "tilt_axis_error_deg_se": 0.2,
-                                                      "base_roll_deg": 0.0}}}).warn_head_errors_not_applied("x")
     with pytest.raises(InputError, match="selfcal.head_errors.base_roll_deg"):
         m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg": "a lot"}}}).head_at()

@@ -28,13 +28,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import Rx, Ry, Rz, wrap_angle
+from .rotations import Rx, Ry, Rz, base_from_camera, wrap_angle
 
 
 def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
     """Camera-to-base rotation ``Ry(ψ) Rz(δ) Rx(τ) Rz(ρ)`` of a head with errors (radians, broadcast);
     (..., 3, 3). ``d_base = head_rotation(...) @ d_cam``."""
     return Ry(pan) @ Rz(tilt_axis_error) @ Rx(tilt) @ Rz(base_roll)
+
+
+def base_from_camera_of(pan, tilt, head_errors=(0.0, 0.0)) -> np.ndarray:
+    """Camera-to-base rotation(s) (..., 3, 3) of a head with ``head_errors`` = (tilt-axis error δ, base roll ρ)
+    radians: :func:`head_rotation`, and for the ideal head (0, 0) exactly ``rotations.base_from_camera`` (the
+    same numbers bit for bit as before head errors existed)."""
+    delta, rho = head_errors
+    if delta or rho:
+        return head_rotation(pan, tilt, delta, rho)
+    return base_from_camera(pan, tilt)
 
 
 def pose_from_direction(d_base, tilt_axis_error=0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -1,10 +1,12 @@
 """Register a PTZ camera's mount from surveyed world points seen at known head poses (``ptzcal register``).
 
 Observation i: head pose (pan_i, tilt_i), pixel u_i (N, 2), world point X_i (N, 3). Model (docs/conventions.md,
-"The mount"): ``u_i = project(K_i, B(pan_i, tilt_i)^T world_from_base^T (X_i - C))``.
+"The mount"): ``u_i = project(K_i, B(pan_i, tilt_i; δ, ρ)^T world_from_base^T (X_i - C))``, B the head's rotation
+with its known errors (``head_errors`` = (δ, ρ), :mod:`ptzcal.geometry.head`; (0, 0) for the ideal head
+``Ry(pan) Rx(tilt)``). The errors are given, not fitted: a selfcal fit measures them from the camera's images.
 
 1. Closed-form start. Every pixel is a ray of the one optical centre in the base frame,
-   ``d_i = B(pan_i, tilt_i) K_i^-1 undistort(u_i)``: the observations at all poses are one wide-angle "virtual
+   ``d_i = B(pan_i, tilt_i; δ, ρ) K_i^-1 undistort(u_i)``: the observations at all poses are one wide-angle "virtual
    camera" at C with orientation world_from_base. The rays within 70 degrees of the densest direction are
    turned to a virtual optical axis and given to ``cv2.solvePnPRansac`` (SQPnP, identity K, the threshold in
    normalized units): C and world_from_base in closed form, with the mis-clicks out. With all observations at one
@@ -43,7 +45,8 @@ import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError
 from .aim import _camera, rays_from_pixels
-from .rotations import base_from_camera, nearest_rotation, rotation_from_rotvec, rotvec_from_rotation
+from .head import base_from_camera_of
+from .rotations import nearest_rotation, rotation_from_rotvec, rotvec_from_rotation
 from .validate import as_finite, as_points, as_positive
 from .world import Mount, project
 
@@ -121,13 +124,13 @@ def _residuals(cams, mount, pan, tilt, px, X) -> np.ndarray:
     return np.where(np.isfinite(r), r, _BEHIND_PX)
 
 
-def _base_rays(cams: Cameras, pan, tilt, px) -> np.ndarray:
+def _base_rays(cams: Cameras, pan, tilt, px, head_errors) -> np.ndarray:
     d = np.empty((len(px), 3))
     for g, cam in enumerate(cams.cameras):  # one pass per zoom value
         rows = cams.group == g
         if rows.any():
             d[rows] = rays_from_pixels(cam, px[rows])
-    d = np.einsum("nij,nj->ni", base_from_camera(pan, tilt), d)
+    d = np.einsum("nij,nj->ni", base_from_camera_of(pan, tilt, head_errors), d)
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
@@ -139,11 +142,11 @@ def _axis_to_z(m: np.ndarray) -> np.ndarray:
     return np.vstack([x, np.cross(m, x), m])
 
 
-def _start(cams, pan, tilt, px, X, threshold_px, seed: int) -> Mount:
+def _start(cams, pan, tilt, px, X, threshold_px, seed: int, head_errors) -> Mount:
     """The closed-form start (module doc, step 1)."""
     import cv2
 
-    d = _base_rays(cams, pan, tilt, px)
+    d = _base_rays(cams, pan, tilt, px, head_errors)
     cand = d[np.linspace(0, len(d) - 1, min(len(d), 256)).astype(int)]
     counts = (cand @ d.T > np.cos(_START_CONE)).sum(axis=1)
     axis = cand[int(np.argmax(counts))]
@@ -170,7 +173,7 @@ def _start(cams, pan, tilt, px, X, threshold_px, seed: int) -> Mount:
                               "consistent mount: check that the pixels, poses and world points belong together")
     R_pnp = cv2.Rodrigues(rvec)[0]
     C = (-R_pnp.T @ tvec).ravel()
-    return Mount(position=C, world_from_base=nearest_rotation(R_pnp.T @ R_v))
+    return Mount(position=C, world_from_base=nearest_rotation(R_pnp.T @ R_v), head_errors=head_errors)
 
 
 def _camera_coords(start: Mount, p, Bt, X):
@@ -187,7 +190,7 @@ def _solve(cams, start: Mount, pan, tilt, px, X, loss: str, f_scale: float) -> M
 
     dist = max(float(np.median(np.linalg.norm(X - start.position, axis=1))), 1e-9)
     x_scale = np.array([1.0, 1.0, 1.0, 1.0 / dist, 1.0 / dist, 1.0 / dist])  # a metre at the typical range
-    Bt = np.swapaxes(base_from_camera(pan, tilt), -1, -2)
+    Bt = np.swapaxes(base_from_camera_of(pan, tilt, start.head_errors), -1, -2)
 
     def fun(p):
         xc, _ = _camera_coords(start, p, Bt, X)
@@ -245,25 +248,27 @@ def _pixel_jacobians(cams, xc) -> np.ndarray:
 def _jacobian(cams, mount: Mount, pan, tilt, px, X) -> np.ndarray:
     """d residual / d (dx, dy, dz, delta) at the mount (2 n, 6), analytic (checked against central differences
     in the tests)."""
-    Bt = np.swapaxes(base_from_camera(pan, tilt), -1, -2)
+    Bt = np.swapaxes(base_from_camera_of(pan, tilt, mount.head_errors), -1, -2)
     return residual_jacobian(cams, mount, np.zeros(6), Bt, X)
 
 
 def fit_mount(intrinsics, pan, tilt, pixels, world, *, threshold_px: float = DEFAULT_THRESHOLD_PX,
-              sigma_px: float | None = None, seed: int = 0, cameras: Cameras | None = None) -> MountFit:
+              sigma_px: float | None = None, seed: int = 0, cameras: Cameras | None = None,
+              head_errors=(0.0, 0.0)) -> MountFit:
     """The mount from observations (module doc): pan, tilt (N,) radians, pixels (N, 2), world points (N, 3) m.
 
     ``intrinsics``: one :class:`Intrinsics` (or K) for all observations, or None with ``cameras`` (one per zoom
     value). ``threshold_px``: inlier threshold for mis-clicks. ``sigma_px``: the pixel noise if known (else
-    estimated from the inliers). Raises DegenerateDataError when the observations do not fix the mount (fewer
-    than 4 inliers, or a rank-deficient Jacobian: points on one ray, all at one pixel, ...).
+    estimated from the inliers). ``head_errors``: the head's (tilt-axis error, base roll) radians, known
+    (:mod:`ptzcal.geometry.head`); the mount carries them. Raises DegenerateDataError when the observations do not
+    fix the mount (fewer than 4 inliers, or a rank-deficient Jacobian: points on one ray, all at one pixel, ...).
     """
     pan, tilt, px, X = _check(pan, tilt, pixels, world)
     threshold_px = as_positive(threshold_px, "threshold", "pixels")
     cams = cameras if cameras is not None else Cameras.single(intrinsics, len(px))
     if len(px) < 4:
         raise DegenerateDataError(f"register needs at least 4 observations (6 unknowns, 2 per pixel), got {len(px)}")
-    mount = _start(cams, pan, tilt, px, X, threshold_px, seed)
+    mount = _start(cams, pan, tilt, px, X, threshold_px, seed, tuple(map(float, head_errors)))
     inl = _inliers(cams, mount, pan, tilt, px, X, threshold_px * 3)
     mount = _solve(cams.subset(inl), mount, pan[inl], tilt[inl], px[inl], X[inl], "soft_l1", threshold_px)
     for _ in range(5):  # re-classify until the inlier set is stable (usually once)
@@ -304,20 +309,20 @@ def _result(cams, mount, pan, tilt, px, X, inl, threshold_px, sigma_px) -> Mount
         sigma = as_positive(sigma_px, "pixel noise sigma", "pixels")
     cov = sigma ** 2 * np.linalg.inv(JtJ) if np.isfinite(sigma) else None
     fitted = Mount(position=mount.position, world_from_base=mount.world_from_base, covariance=cov, rms_px=rms,
-                   extra={"observations": len(px), "inliers": n})
+                   extra={"observations": len(px), "inliers": n}, head_errors=mount.head_errors)
     return MountFit(mount=fitted, residuals_px=r_all, inliers=inl, rms_px=rms, sigma_px=sigma,
                     sigma_estimated=estimated, threshold_px=float(threshold_px))
 
 
-def mount_from_camera_matrix(rotation, camera_center, pan: float, tilt: float) -> Mount:
+def mount_from_camera_matrix(rotation, camera_center, pan: float, tilt: float, head_errors=(0.0, 0.0)) -> Mount:
     """The mount from one camera's world-to-camera ``rotation`` (3, 3) and ``camera_center`` (3,) taken at head
-    pose (pan, tilt) radians: ``world_from_base = rotation^T B(pan, tilt)^T``. No covariance (one matrix has none
-    of the head's)."""
+    pose (pan, tilt) radians: ``world_from_base = rotation^T B(pan, tilt; δ, ρ)^T`` (``head_errors`` (δ, ρ)
+    radians). No covariance (one matrix has none of the head's)."""
     R = as_finite(rotation, "rotation")
     if R.shape != (3, 3):
         raise InputError(f"rotation must be 3x3, got {R.shape}")
-    W = nearest_rotation(R.T @ base_from_camera(pan, tilt).T)
-    return Mount(position=as_finite(camera_center, "camera centre"), world_from_base=W)
+    W = nearest_rotation(R.T @ base_from_camera_of(pan, tilt, head_errors).T)
+    return Mount(position=as_finite(camera_center, "camera centre"), world_from_base=W, head_errors=head_errors)
 
 
 def rotation_error(a: Mount, b: Mount) -> float:

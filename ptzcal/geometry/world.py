@@ -5,8 +5,13 @@ Conventions (docs/conventions.md, "The world frame", "The mount"): a right-hande
 ``world_from_base`` of the head's base; with ``W0 = [[1,0,0],[0,0,1],[0,-1,0]]`` (a level camera looking north)::
 
     world_from_base   = Rz(-heading) W0 Rx(elevation) Rz(roll)
-    world_from_camera = world_from_base B(pan, tilt),      B = Ry(pan) Rx(tilt)   (rotations.base_from_camera)
+    world_from_camera = world_from_base B(pan, tilt),      B = Ry(pan) Rz(δ) Rx(tilt) Rz(ρ)   (geometry.head)
     X_cam             = world_from_camera^T (X - position)
+
+with the head's own errors ``Mount.head_errors`` = (tilt-axis error δ, base roll ρ), (0, 0) for the ideal head
+``B = Ry(pan) Rx(tilt)`` (rotations.base_from_camera). Every function here goes through :func:`world_from_camera`,
+so each applies them: projections, pixel rays, the ground, footprints, image Jacobians and the aim
+(:func:`aim_at_world`, the closed-form inverse :func:`ptzcal.geometry.head.pose_from_direction`).
 
 Everything is radians and metres, vectorized over points (arrays (N, 3) of world points, (N, 2) of pixels);
 pixels are undistorted through the intrinsics' distortion before ``K^-1`` and distorted after projection
@@ -27,13 +32,15 @@ array([[ 0., 10.,  0.]])
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import DegenerateDataError, InputError
 from .aim import _camera, _distortion, _image_radius, in_image, pixels_from_rays, rays_from_pixels
-from .rotations import Rx, Rz, base_from_camera, nearest_rotation
+from .head import base_from_camera_of, head_rotation_derivatives, pose_from_direction
+from .rotations import Rx, Rz, nearest_rotation
 from .validate import as_finite, as_points, as_positive
 
 #: base-to-world rotation of a level camera looking north (heading, elevation, roll 0): camera x east, y down,
@@ -94,6 +101,8 @@ class Mount:
     ``world_from_base exp([delta]x)`` (the base's own axes), as :func:`ptzcal.geometry.mount_fit.fit_mount`
     returns it. ``rms_px``: the registration's reprojection RMS. ``origin``: (latitude_deg, longitude_deg,
     height_m) of the world origin (WGS 84) when the world is a local east-north-up frame, else None.
+    ``head_errors``: the head's (tilt-axis error, base roll) in radians (:mod:`ptzcal.geometry.head`); a model
+    file keeps them in ``selfcal.head_errors`` (not in its ``mount`` block), and ``ptzcal.world`` attaches them.
     """
 
     position: np.ndarray
@@ -102,6 +111,7 @@ class Mount:
     rms_px: float | None = None
     origin: tuple[float, float, float] | None = None
     extra: dict = field(default_factory=dict)
+    head_errors: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self):
         pos = as_finite(self.position, "mount position").astype(np.float64)
@@ -114,6 +124,7 @@ class Mount:
             raise InputError("mount world_from_base must be a proper rotation (orthonormal, determinant +1)")
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "world_from_base", nearest_rotation(R))
+        object.__setattr__(self, "head_errors", _head_errors(self.head_errors))
         if self.covariance is not None:
             cov = as_finite(self.covariance, "mount covariance")
             if cov.shape != (6, 6) or not np.allclose(cov, cov.T, rtol=1e-9, atol=0) or \
@@ -139,12 +150,27 @@ class Mount:
 
         p = np.asarray(p, dtype=np.float64)
         return Mount(position=self.position + p[:3], world_from_base=self.world_from_base @ rotation_from_rotvec(p[3:]),
-                     origin=self.origin)
+                     origin=self.origin, head_errors=self.head_errors)
+
+    def with_head_errors(self, head_errors) -> Mount:
+        """The same mount (the same numbers, not renormalized) on a head with ``head_errors`` = (tilt-axis error,
+        base roll) radians."""
+        out = copy.copy(self)
+        object.__setattr__(out, "head_errors", _head_errors(head_errors))
+        return out
+
+
+def _head_errors(value) -> tuple[float, float]:
+    errors = as_finite(value, "mount head errors")
+    if errors.shape != (2,):
+        raise InputError(f"mount head errors must be (tilt-axis error, base roll) radians, got shape {errors.shape}")
+    return float(errors[0]), float(errors[1])
 
 
 def world_from_camera(mount: Mount, pan, tilt) -> np.ndarray:
-    """``world_from_base B(pan, tilt)`` (radians; pan and tilt broadcast): (..., 3, 3)."""
-    return mount.world_from_base @ base_from_camera(pan, tilt)
+    """``world_from_base B(pan, tilt; δ, ρ)`` with the mount's head errors (radians; pan and tilt broadcast):
+    (..., 3, 3)."""
+    return mount.world_from_base @ base_from_camera_of(pan, tilt, mount.head_errors)
 
 
 def _world_points(X, name: str = "world points") -> np.ndarray:
@@ -261,8 +287,10 @@ def ground_points(intrinsics, mount: Mount, pan, tilt, pixels, ground_z: float =
 def aim_at_world(mount: Mount, X) -> tuple[np.ndarray, np.ndarray]:
     """Head pose(s) (pan, tilt) in radians, arrays (N,), that put world points X (N, 3) on the principal point.
 
-    ``d = world_from_base^T (X - position) / |X - position|``, ``pan = atan2(d_x, d_z)``, ``tilt = asin(-d_y)``
-    (as ``atan2(-d_y, hypot(d_x, d_z))``): exact, since ``B(pan, tilt)^T d = [0, 0, 1]``. Pan in (-pi, pi].
+    ``d = world_from_base^T (X - position) / |X - position|``; the ideal head: ``pan = atan2(d_x, d_z)``,
+    ``tilt = asin(-d_y)`` (as ``atan2(-d_y, hypot(d_x, d_z))``), exact since ``B(pan, tilt)^T d = [0, 0, 1]``.
+    With the mount's head errors the closed-form inverse :func:`ptzcal.geometry.head.pose_from_direction`
+    (``B(pan, tilt; δ, ρ) [0, 0, 1] = d``: the point lands on the real head's optical axis). Pan in (-pi, pi].
     A point at the camera centre has no direction (DegenerateDataError).
     """
     X = _world_points(X)
@@ -271,6 +299,8 @@ def aim_at_world(mount: Mount, X) -> tuple[np.ndarray, np.ndarray]:
     if not (n > 0).all():
         i = int(np.flatnonzero(~(n > 0))[0])
         raise DegenerateDataError(f"world point {i} is at the camera centre: it has no direction")
+    if mount.head_errors[0]:
+        return pose_from_direction(q, mount.head_errors[0])
     pan = np.arctan2(q[:, 0], q[:, 2])
     tilt = np.arctan2(-q[:, 1], np.hypot(q[:, 0], q[:, 2]))
     pan = np.where(pan == -np.pi, np.pi, pan)
@@ -331,10 +361,10 @@ def _pixel_from_camera_jacobian(cam, xc: np.ndarray) -> np.ndarray:
 def image_jacobian(intrinsics, mount: Mount, pan, tilt, X) -> ImageJacobian:
     """The image Jacobian of world points X (N, 3) at head pose (pan, tilt) (scalars or (N,)), in front.
 
-    With ``q = world_from_base^T (X - C)`` and ``X_cam = Rx(tilt)^T Ry(pan)^T q``:
-    ``dX_cam/dX = world_from_camera^T``, ``dX_cam/dpan = -Rx(tilt)^T (e_y x Ry(pan)^T q)``,
-    ``dX_cam/dtilt = -e_x x X_cam``, chained with the projection's derivative (distortion included).
-    Checked against central differences of :func:`project` in the tests.
+    With ``q = world_from_base^T (X - C)`` and ``X_cam = B(pan, tilt; δ, ρ)^T q`` (the mount's head errors):
+    ``dX_cam/dX = world_from_camera^T``, ``dX_cam/dpan = (dB/dpan)^T q``, ``dX_cam/dtilt = (dB/dtilt)^T q``
+    (:func:`ptzcal.geometry.head.head_rotation_derivatives`, exact), chained with the projection's derivative
+    (distortion included). Checked against central differences of :func:`project` in the tests.
     """
     cam = _camera(intrinsics)
     X = _world_points(X)
@@ -344,13 +374,11 @@ def image_jacobian(intrinsics, mount: Mount, pan, tilt, X) -> ImageJacobian:
     if not (xc[:, 2] > 0).all():
         i = int(np.flatnonzero(~(xc[:, 2] > 0))[0])
         raise InputError(f"world point {i} is behind the camera: it has no pixel")
-    from .rotations import Rx as _Rx
-    from .rotations import Ry as _Ry
-
     q = (X - mount.position) @ mount.world_from_base
-    Ryt_q = np.einsum("...ji,...j->...i", _Ry(pan_a), q)
-    dxc_dpan = -np.einsum("...ji,...j->...i", _Rx(tilt_a), np.cross([0.0, 1.0, 0.0], Ryt_q))
-    dxc_dtilt = -np.cross([1.0, 0.0, 0.0], xc)
+    pan_n, tilt_n = (np.broadcast_to(a, (len(X),)) for a in (pan_a, tilt_a))
+    _, dB = head_rotation_derivatives(pan_n, tilt_n, *mount.head_errors)
+    dxc_dpan = np.einsum("nji,nj->ni", dB[:, 0], q)
+    dxc_dtilt = np.einsum("nji,nj->ni", dB[:, 1], q)
     J = _pixel_from_camera_jacobian(cam, xc)
     return ImageJacobian(d_world=J @ R_cw,
                          d_pan=np.einsum("nij,nj->ni", J, dxc_dpan), d_tilt=np.einsum("nij,nj->ni", J, dxc_dtilt))

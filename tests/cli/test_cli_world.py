@@ -253,3 +253,75 @@ def test_registering_a_mounted_file_again_warns(runner, cli, mounted, tmp_path):
     r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(mounted), "-o",
                             str(tmp_path / "again.yaml")])
     assert r.exit_code == 0 and "is replaced" in r.stderr
+
+
+HEAD_ERRORS_YAML = ("selfcal:\n  head_errors: {tilt_axis_error_deg: 0.3, tilt_axis_error_deg_se: 0.01, "
+                    "base_roll_deg: -0.2, base_roll_deg_se: 0.01}\n")
+
+
+def test_the_world_chain_applies_a_selfcal_models_head_errors(runner, cli, tmp_path):
+    """register, locate, center --world, footprint and follow from a camera file whose selfcal block carries a
+    tilt-axis error of 0.3 deg and a base roll of -0.2 deg, on a survey seen at 35-65 deg down: each recovers the
+    truth seen through that head (the ideal head is off by > 0.5 px RMS, 5 cm, 3 px:
+    tests/geometry/test_world_head.py)."""
+    import warnings
+
+    from ptzcal.geometry.head import head_rotation
+    from ptzcal.synth.survey import survey_scene
+
+    errors = np.radians([0.3, -0.2])
+    base = Mount.from_angles([5.0, -3.0, 30.0], np.radians(10.0), np.radians(0.8), np.radians(-0.4))
+    s = survey_scene(11, 15, 8, camera=CAM, mount=base, head_errors=errors,
+                     box=((-15.0, 25.0), (12.0, 35.0), (0.0, 2.0)))
+    truth = s.mount
+    (tmp_path / "camera.yaml").write_text(CAMERA_YAML + HEAD_ERRORS_YAML)
+    np.savetxt(tmp_path / "obs.txt", s.table(), fmt="%.12f")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing "not applied" any more
+        r = runner.invoke(cli, ["register", str(tmp_path / "obs.txt"), "--intrinsics", str(tmp_path / "camera.yaml"),
+                                "-o", str(tmp_path / "m.yaml")])
+    assert r.exit_code == 0, r.output
+    assert "not applied" not in r.stderr and yaml.safe_load(r.stdout)["rms_px"] < 1e-6
+    m = load_model(tmp_path / "m.yaml")
+    assert np.abs(m.mount.position - base.position).max() < 1e-6
+    assert np.allclose(m.mount.world_from_base, base.world_from_base, atol=1e-9)
+    assert m.head_errors_rad() == tuple(errors)  # the selfcal block is kept, the mount block has no head errors
+    model = str(tmp_path / "m.yaml")
+
+    X = np.array([[8.0, 22.0, 0.0]])
+    uv = project(CAM, truth, np.radians(4.0), np.radians(-50.0), X).pixels[0]
+    r = runner.invoke(cli, ["locate", repr(float(uv[0])), repr(float(uv[1])), "--intrinsics", model, "--pan", "4",
+                            "--tilt", "-50"])
+    assert r.exit_code == 0, r.output
+    assert np.allclose(yaml.safe_load(r.stdout)["world"], X[0], atol=1e-6)
+
+    r = runner.invoke(cli, ["center", "--world", "8", "22", "0", "--intrinsics", model])
+    assert r.exit_code == 0, r.output
+    out = yaml.safe_load(r.stdout)
+    axis = truth.world_from_base @ head_rotation(np.radians(out["pan_deg"]), np.radians(out["tilt_deg"]),
+                                                 *errors)[:, 2]
+    to_point = (X[0] - truth.position) / np.linalg.norm(X[0] - truth.position)
+    assert np.linalg.norm(np.cross(axis, to_point)) < 1e-9 and axis @ to_point > 0  # on the real optical axis
+
+    r = runner.invoke(cli, ["footprint", "--intrinsics", model, "--pan", "-8", "--tilt", "-45", "--world-frame",
+                            "-o", str(tmp_path / "fp.json")])
+    assert r.exit_code == 0, r.output
+    ring = np.array(json.loads((tmp_path / "fp.json").read_text())["features"][0]["geometry"]["coordinates"][0])
+    V = np.column_stack([ring[:-1], np.zeros(len(ring) - 1)])
+    uv = project(CAM, truth, np.radians(-8), np.radians(-45), V).pixels
+    w, h = CAM.image_size
+    edge = np.min(np.abs(np.column_stack([uv[:, 0] + 0.5, uv[:, 0] - w + 0.5, uv[:, 1] + 0.5, uv[:, 1] - h + 0.5])), 1)
+    assert edge.max() < 1e-6
+
+    t = np.linspace(0, 6, 31)
+    np.savetxt(tmp_path / "track.txt", np.column_stack([t, -10 + 4 * t, 20 + 0 * t]), fmt="%.6f")
+    r = runner.invoke(cli, ["follow", str(tmp_path / "track.txt"), "--intrinsics", model, "--max-rate", "60",
+                            "--max-accel", "80", "--pan", "-20", "--tilt", "-45", "-o", str(tmp_path / "f.csv"),
+                            "--summary", str(tmp_path / "f.yaml")])
+    assert r.exit_code == 0, r.output
+    rows = np.genfromtxt(tmp_path / "f.csv", delimiter=",", names=True)
+    T = np.column_stack([rows["target_x_m"], rows["target_y_m"], rows["target_z_m"]])
+    assert np.allclose(T[:, 0], np.interp(rows["t_s"], t, -10 + 4 * t))
+    seen = project(CAM, truth, np.radians(rows["pan_deg"]), np.radians(rows["tilt_deg"]), T).pixels
+    centred = rows["t_s"] >= yaml.safe_load((tmp_path / "f.yaml").read_text())["first_centred_s"]
+    assert centred.sum() > 100 and np.hypot(*(seen[centred] - [CAM.ox, CAM.oy]).T).max() < 1.0

@@ -6,25 +6,19 @@ import numpy as np
 import pytest
 
 from ptzcal.errors import DegenerateDataError
-from ptzcal.geometry.camera import Intrinsics
 from ptzcal.geometry.mount_fit import Cameras, fit_mount, mount_from_camera_matrix, rotation_error
-from ptzcal.geometry.world import Mount, aim_at_world, project, world_from_camera
+from ptzcal.geometry.world import aim_at_world, project, world_from_camera
+from ptzcal.synth.survey import SURVEY_CAMERA, SURVEY_MOUNT, survey_scene
 
-CAM = Intrinsics(fx=1500.0, fy=1500.0, ox=960.0, oy=540.0, image_width=1920, image_height=1080,
-                 distortion_model="plumb_bob", distortion=(-0.12, 0.05, 0.0, 0.0, 0.0))
-TRUTH = Mount.from_angles([12.0, -7.0, 9.5], np.radians(35.0), np.radians(1.5), np.radians(-0.8))
+CAM = SURVEY_CAMERA
+TRUTH = SURVEY_MOUNT
 
 
 def scene(rng, n_points=15, n_poses=8, cam=CAM, truth=TRUTH):
-    """Surveyed points around the camera, each pose centred near one of them; every in-view point observed."""
-    X = np.column_stack([rng.uniform(-40, 60, n_points), rng.uniform(-30, 70, n_points), rng.uniform(0, 3, n_points)])
-    pan0, tilt0 = aim_at_world(truth, X[rng.choice(n_points, n_poses, replace=False)])
-    pan = np.repeat(pan0 + rng.uniform(-0.05, 0.05, n_poses), n_points)
-    tilt = np.repeat(tilt0 + rng.uniform(-0.05, 0.05, n_poses), n_points)
-    Xr = np.tile(X, (n_poses, 1))
-    p = project(cam, truth, pan, tilt, Xr)
-    keep = p.in_view
-    return pan[keep], tilt[keep], p.pixels[keep], Xr[keep]
+    """Surveyed points around the camera, each pose centred near one of them; every in-view point observed
+    (:func:`ptzcal.synth.survey.survey_scene`, the benchmark's generator)."""
+    s = survey_scene(rng, n_points, n_poses, camera=cam, mount=truth)
+    return s.pan, s.tilt, s.pixels, s.world
 
 
 def test_noise_free_registration_within_1mm_and_0p001deg(rng):

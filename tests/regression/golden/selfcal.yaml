@@ -6,7 +6,7 @@ stdout:
   readings_units: device
   pan_offset_gauge: 'fixed at 0 deg: a common pan offset is not observable from images'
   head_errors: {tilt_axis_error_deg: 0.2829724149280444, tilt_axis_error_deg_se: 0.017300627204337414, base_roll_deg: -0.18224321069490368,
-    base_roll_deg_se: 0.015517892722886895, note: applied by center and predict; the world commands warn}
+    base_roll_deg_se: 0.015517892722886895, note: 'applied by center, predict and the world commands'}
   frames: 12
   pairs: 42
   pairs_rejected: 0

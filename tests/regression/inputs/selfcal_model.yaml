@@ -64,7 +64,7 @@ provenance:
   - frame_10.png
   - frame_11.png
   - selfcal_readings.txt
-  created: '2026-12-16T20:21:56Z'
+  created: '2026-12-16T20:52:26Z'
   ptzcal_version: 0.1.0
 selfcal:
   method: joint robust fit of a sweep (docs/selfcal.md)
@@ -75,7 +75,7 @@ selfcal:
     tilt_axis_error_deg_se: 0.017300627204337414
     base_roll_deg: -0.18224321069490368
     base_roll_deg_se: 0.015517892722886895
-    note: applied by center and predict; the world commands warn
+    note: applied by center, predict and the world commands
   frames: 12
   pairs: 42
   pairs_rejected: 0

@@ -1,0 +1,158 @@
+"""The world commands on a head with errors (a tilt-axis error δ and a base roll ρ, geometry.head).
+
+A seeded survey scene seen through a head with δ = 0.3 deg and ρ = -0.2 deg at tilts of 35-65 deg down (where the
+ideal head is visibly wrong): register, locate, footprint, the aim at a world point, follow and targets in view
+each recover the truth to a stated tolerance, and the same test on the ideal-head answer fails (each test checks
+that too, so it can fail).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.mount_fit import fit_mount, mount_from_camera_matrix, rotation_error
+from ptzcal.geometry.world import (
+    Mount,
+    aim_at_world,
+    footprint,
+    ground_points,
+    image_jacobian,
+    mount_rotation,
+    project,
+    world_from_camera,
+)
+from ptzcal.synth.survey import survey_scene
+
+ERRORS = (np.radians(0.3), np.radians(-0.2))
+BASE = Mount.from_angles([5.0, -3.0, 30.0], np.radians(10.0), np.radians(0.8), np.radians(-0.4))
+TRUTH = BASE.with_head_errors(ERRORS)
+CAM = Intrinsics(fx=1500.0, fy=1500.0, ox=959.5, oy=539.5, image_width=1920, image_height=1080,
+                 distortion_model="plumb_bob", distortion=(-0.1, 0.03, 0.0, 0.0, 0.0))
+BOX = ((-15.0, 25.0), (12.0, 35.0), (0.0, 2.0))  # 30 m below the camera, 15-40 m away: tilts 35-65 deg down
+
+
+def steep_scene(seed=11, **kw):
+    return survey_scene(seed, 15, 8, camera=CAM, mount=BASE, head_errors=ERRORS, box=BOX, **kw)
+
+
+def test_the_scene_looks_steeply_down():
+    s = steep_scene()
+    assert np.degrees(s.tilt).max() < -30 and np.degrees(s.tilt).min() > -70 and len(s.pan) > 60
+
+
+def test_sign_positive_tilt_axis_error_swings_a_downward_aim_left():
+    """Looking down (tilt < 0), a tilt axis leaning by δ > 0 puts the optical axis left (-x) of the ideal one, so
+    a point the ideal head centres appears right of the principal point (docs/conventions.md)."""
+    level = Mount.from_angles([0, 0, 10], 0, 0, 0)
+    X = [[0.0, 10.0, 0.0]]  # 45 deg down, due north
+    pan, tilt = aim_at_world(level, X)
+    u = project(CAM.replace(distortion_model="none", distortion=()), level.with_head_errors((0.01, 0.0)), pan, tilt,
+                X).pixels[0, 0]
+    assert u > CAM.ox + 5
+
+
+def test_sign_positive_base_roll_turns_the_camera_x_axis_towards_its_y_axis():
+    level = Mount.from_angles([0, 0, 0], 0, 0, 0)
+    x_cam = world_from_camera(level.with_head_errors((0.0, 0.01)), 0.0, 0.0)[:, 0]
+    y_cam = world_from_camera(level, 0.0, 0.0)[:, 1]
+    assert x_cam @ y_cam > 0.009  # x turned by 0.01 rad towards y
+
+
+def test_register_recovers_the_mount_of_a_head_with_errors_and_the_ideal_head_cannot():
+    s = steep_scene()
+    fit = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS)
+    assert np.abs(fit.mount.position - BASE.position).max() < 1e-6
+    assert np.degrees(rotation_error(fit.mount, BASE)) < 1e-6 and fit.rms_px < 1e-6
+    assert fit.mount.head_errors == ERRORS
+    ideal = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, threshold_px=50.0)
+    assert ideal.rms_px > 0.5 and np.degrees(rotation_error(ideal.mount, BASE)) > 0.05
+
+
+def test_register_with_noise_is_within_its_standard_errors():
+    s = steep_scene(pixel_sigma_px=0.3)
+    fit = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS)
+    se = fit.standard_errors
+    assert np.all(np.abs(fit.mount.position - BASE.position) < 4 * se[:3])
+    assert 0.25 < fit.sigma_px < 0.35  # the noise is read back: the model fits the data
+
+
+def test_camera_matrix_at_a_steep_pose_of_a_head_with_errors():
+    pan, tilt = np.radians(20.0), np.radians(-55.0)
+    R = world_from_camera(TRUTH, pan, tilt).T
+    m = mount_from_camera_matrix(R, TRUTH.position, pan, tilt, head_errors=ERRORS)
+    assert np.degrees(rotation_error(m, BASE)) < 1e-10
+    assert np.degrees(rotation_error(mount_from_camera_matrix(R, TRUTH.position, pan, tilt), BASE)) > 0.1
+
+
+def test_locate_takes_pixels_to_the_true_ground_points():
+    rng = np.random.default_rng(5)
+    X = np.column_stack([rng.uniform(-10, 20, 200), rng.uniform(15, 30, 200), np.zeros(200)])
+    pan, tilt = np.radians(5.0), np.radians(-50.0)
+    p = project(CAM, TRUTH, pan, tilt, X)
+    px = p.pixels[p.in_view]
+    hit = ground_points(CAM, TRUTH, pan, tilt, px)
+    assert len(px) > 50 and np.abs(hit.world - X[p.in_view]).max() < 1e-6
+    assert np.abs(ground_points(CAM, BASE, pan, tilt, px).world - X[p.in_view]).max() > 0.05  # the ideal head
+
+
+def test_aim_at_world_puts_the_point_on_the_real_optical_axis():
+    rng = np.random.default_rng(6)
+    X = np.column_stack([rng.uniform(-15, 25, 300), rng.uniform(12, 35, 300), rng.uniform(0, 2, 300)])
+    pan, tilt = aim_at_world(TRUTH, X)
+    miss = np.abs(project(CAM, TRUTH, pan, tilt, X).pixels - [CAM.ox, CAM.oy]).max()
+    assert miss < 1e-8
+    pan0, tilt0 = aim_at_world(BASE, X)
+    assert np.abs(project(CAM, TRUTH, pan0, tilt0, X).pixels - [CAM.ox, CAM.oy]).max() > 3.0  # the ideal head
+
+
+def test_footprint_vertices_lie_on_the_image_border_of_the_real_head():
+    pan, tilt = np.radians(-8.0), np.radians(-45.0)
+    w, h = CAM.image_size
+
+    def edge_px(mount):
+        fp = footprint(CAM, mount, pan, tilt, max_range=1e5)
+        uv = project(CAM, TRUTH, pan, tilt, fp.vertices).pixels
+        return np.min(np.abs(np.column_stack([uv[:, 0] + 0.5, uv[:, 0] - w + 0.5, uv[:, 1] + 0.5,
+                                              uv[:, 1] - h + 0.5])), axis=1).max()
+
+    assert edge_px(TRUTH) < 1e-6
+    assert edge_px(BASE) > 1.0  # the ideal head's footprint is off the real border
+
+
+def test_image_jacobian_of_a_head_with_errors_matches_finite_differences():
+    rng = np.random.default_rng(8)
+    X = np.column_stack([rng.uniform(-5, 15, 20), rng.uniform(15, 30, 20), np.zeros(20)])
+    pan, tilt = rng.uniform(-0.2, 0.4, 20), rng.uniform(-1.0, -0.7, 20)
+    J = image_jacobian(CAM, TRUTH, pan, tilt, X)
+    h = 1e-6
+    num_pan = (project(CAM, TRUTH, pan + h, tilt, X).pixels - project(CAM, TRUTH, pan - h, tilt, X).pixels) / (2 * h)
+    num_tilt = (project(CAM, TRUTH, pan, tilt + h, X).pixels - project(CAM, TRUTH, pan, tilt - h, X).pixels) / (2 * h)
+    assert np.allclose(J.d_pan, num_pan, rtol=1e-6, atol=1e-3)
+    assert np.allclose(J.d_tilt, num_tilt, rtol=1e-6, atol=1e-3)
+    assert np.abs(image_jacobian(CAM, BASE, pan, tilt, X).d_pan - num_pan).max() > 1.0  # the ideal head's
+
+
+def test_follow_keeps_the_target_centred_on_the_real_head():
+    from ptzcal.geometry.follow import follow
+
+    t = np.linspace(0, 8, 81)
+    X = np.column_stack([-15 + 4 * t, 20 + 0.1 * t ** 2, np.zeros_like(t)])
+    v, a = np.radians([60.0, 40.0]), np.radians([80.0, 60.0])
+    r = follow(CAM, TRUTH, t, X, v, a, dt=0.02, start=(np.radians(-30), np.radians(-40)))
+    after = r.t >= r.first_centred(1.0)
+    assert r.error_px[after].max() < 1.0
+    ideal = follow(CAM, BASE, t, X, v, a, dt=0.02, start=(np.radians(-30), np.radians(-40)))
+    seen = project(CAM, TRUTH, ideal.pan, ideal.tilt, ideal.target).pixels  # its poses on the real head
+    miss = np.hypot(seen[:, 0] - CAM.ox, seen[:, 1] - CAM.oy)
+    assert np.median(miss[ideal.t >= ideal.first_centred(1.0)]) > 3.0
+
+
+def test_mount_head_errors_are_validated_and_kept_by_perturbed():
+    with pytest.raises(Exception, match="head errors"):
+        BASE.with_head_errors((0.1,))
+    with pytest.raises(Exception, match="head errors"):
+        Mount(position=[0, 0, 0], world_from_base=mount_rotation(0, 0, 0), head_errors=(np.nan, 0.0))
+    assert TRUTH.perturbed(np.zeros(6)).head_errors == ERRORS
+    assert np.array_equal(BASE.with_head_errors(ERRORS).world_from_base, BASE.world_from_base)
