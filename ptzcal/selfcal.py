@@ -184,7 +184,8 @@ class SelfcalResult:
                                "note": "applied by center, predict and the world commands"},
                "frames": int(fit.obs.pan.size), "pairs": self.pairs_used, "pairs_rejected": len(self.pairs_rejected),
                "matches": fit.matches, "inliers": fit.inliers, "rms_px": fit.rms_px, "noise_px": fit.sigma_px,
-               "distortion": _distortion_summary(fit), "pixels": _pixels_summary(fit)}
+               "distortion": _distortion_summary(fit), "pixels": _pixels_summary(fit),
+               "standard_errors": _uncertainty_summary(fit)}
         if self.cross_validation is not None:
             out["cross_validation"] = self.cross_validation
         return out
@@ -205,6 +206,15 @@ def _distortion_summary(fit) -> str:
         return f"k1 (polynomial in zoom); k2 = 0: {t['reason']}"
     return (f"k1 (polynomial in zoom); k2 = 0: the data do not support it (Wald F = {t['F']:.3g} on {t['dof']} dof, "
             f"p = {t['p_value']:.2g} >= {t['threshold_p']:g})")
+
+
+def _uncertainty_summary(fit) -> dict:
+    """How the standard errors were made and how far the model error the residuals show widened them."""
+    grow = fit.se_inflation()
+    k = int(np.argmax(grow))
+    return {"method": "pixel noise on the detections (shared between pairs) plus the model error the residuals "
+                      "show, clustered by scene point (docs/selfcal.md)",
+            "scene_points": fit.tracks, "largest_widening": float(grow[k]), "widest": fit.layout.names[k]}
 
 
 def _pixels_summary(fit) -> str:

@@ -463,8 +463,18 @@ class SelfcalFit:
     sigma_px: float
     residuals: np.ndarray = field(repr=False, default=None)
     nfev: tuple = ()
+    #: the noise model's covariance alone (``covariance`` adds the model error the residuals show: _covariance)
+    noise_covariance: np.ndarray = field(repr=False, default=None)
+    tracks: int = 0
 
     k2_test: dict | None = None
+
+    def se_inflation(self) -> np.ndarray:
+        """Per parameter (P,): the standard error used over the noise model's alone (1 where the residuals show no
+        correlated error beyond the noise; :func:`_covariance`)."""
+        if self.noise_covariance is None:
+            return np.ones(len(self.x))
+        return np.sqrt(np.diag(self.covariance) / np.diag(self.noise_covariance))
 
     def _se(self, name: str) -> float:
         k = self.layout.index(name)
@@ -605,10 +615,10 @@ def _polished(layout, kept, directions, x0, counts, nfev_robust) -> SelfcalFit:
     if not np.all(np.isfinite(x)):
         raise EstimationError("the self-calibration diverged (non-finite parameters)")
     res, J, G = residuals_and_jacobian(layout, x, kept, directions)
-    cov, sigma = _covariance(layout, x, res, J, G, kept.detection)
+    cov = _covariance(layout, x, res, J, G, kept.detection)
     rms = float(np.sqrt(np.sum(res ** 2) / (2 * len(res))))
-    return SelfcalFit(layout, x, directions, cov, kept, rms, counts[0], counts[1], sigma, res,
-                      (nfev_robust, polish.nfev))
+    return SelfcalFit(layout, x, directions, cov["covariance"], kept, rms, counts[0], counts[1], cov["sigma_px"], res,
+                      (nfev_robust, polish.nfev), noise_covariance=cov["noise_covariance"], tracks=cov["tracks"])
 
 
 def _k2_decision(fit: SelfcalFit) -> SelfcalFit:
@@ -727,14 +737,28 @@ def _check_spread(obs: Observations) -> None:
                                   "head's errors need a sweep that pans at two tilts or more")
 
 
-def _covariance(layout, x, res, J, G, detection) -> tuple[np.ndarray, float]:
-    """Sandwich covariance of the parameters and the pixel noise sigma (px) from the residuals (M, 4), their
-    Jacobian (M, 4, P), their derivatives (M, 4, 4) with respect to the pixels and the detection ids (M, 2).
+def _covariance(layout, x, res, J, G, detection) -> dict:
+    """Covariance of the parameters from the residuals (M, 4), their Jacobian (M, 4, P), their derivatives (M, 4, 4)
+    with respect to the pixels and the detection ids (M, 2): a sandwich ``B^-1 M B^-1`` (``B = J^T J``) whose meat
+    is the larger of what the noise model predicts and what the residuals show.
 
-    The noise is on the detections (sigma per coordinate, independent between detections), and a detection
-    matched in several pairs moves all of their residuals: ``r = sum_d G_d e_d``, so the meat is
-    ``sigma^2 sum_d A_d A_d^T`` with ``A_d = sum_{matches m of d} J_m^T G_{m,d}`` (P x 2). With every detection
-    in one match it is the per-match ``sum_m J_m^T G_m G_m^T J_m``."""
+    The noise model (``noise``): the noise is on the detections (sigma per coordinate, independent between
+    detections), and a detection matched in several pairs moves all of their residuals: ``r = sum_d G_d e_d``, so
+    ``M_noise = sigma^2 sum_d A_d A_d^T`` with ``A_d = sum_{matches m of d} J_m^T G_{m,d}`` (P x 2). With every
+    detection in one match it is the per-match ``sum_m J_m^T G_m G_m^T J_m``.
+
+    The model error (``M_data``): a real lens and a real feature detector have errors the noise model does not
+    know, and they are correlated: the same scene point, detected in every frame that sees it, is located with
+    the same bias wherever its texture pulls the detector (more so between zoom steps, where it is seen blurred in
+    one frame and sharp in the other). The empirical sandwich clustered by scene point (``track``: the detections
+    linked by matches, :func:`tracks`) measures that: ``M_data = sum_t s_t s_t^T / dof``, ``s_t = sum_{m in t}
+    J_m^T r_m``. Tracks are independent under the noise model, so ``E[M_data] = M_noise`` there; the meat used is
+    ``M_noise + psd(M_data - M_noise)`` (the positive part of the excess): a noise-only sweep keeps its noise
+    standard errors (to the sampling of ``M_data``, a few percent with thousands of tracks), and where the residuals
+    vary together more than the noise model says, the standard errors grow by what they show.
+
+    Returns ``covariance`` (the one used), ``noise_covariance`` (the noise model's alone), ``sigma_px`` and
+    ``tracks`` (their count)."""
     S = G @ np.swapaxes(G, 1, 2)
     r = res.ravel()
     n = len(G)
@@ -751,11 +775,65 @@ def _covariance(layout, x, res, J, G, detection) -> tuple[np.ndarray, float]:
         raise DegenerateDataError("the sweep does not determine every parameter (a near-singular fit): pan and tilt "
                                   "over a wider range, at several zoom steps, with overlapping frames")
     bread = np.linalg.inv(Js.T @ Js)
-    JG = np.einsum("nap,nab->nbp", Js.reshape(n, 4, -1), G)           # (M, 4 pixel coordinates, P)
+    Js = Js.reshape(n, 4, -1)
+    meat_noise = sigma2 * _noise_meat(Js, G, detection)
+    track = tracks(detection)
+    meat = _with_model_error(meat_noise, _group_sums(np.einsum("nap,na->np", Js, res), track) / np.sqrt(dof))
+    unscale = np.outer(scale, scale)
+    return {"covariance": bread @ meat @ bread / unscale, "noise_covariance": bread @ meat_noise @ bread / unscale,
+            "sigma_px": float(np.sqrt(sigma2)), "tracks": int(track.max()) + 1 if track.size else 0}
+
+
+def _noise_meat(Js, G, detection) -> np.ndarray:
+    """``sum_d A_d A_d^T`` per unit noise (P, P) of :func:`_covariance` from the scaled Jacobian (M, 4, P)."""
+    JG = np.einsum("nap,nab->nbp", Js, G)                              # (M, 4 pixel coordinates, P)
     per_end = np.concatenate([JG[:, 0:2], JG[:, 2:4]])                 # (2M, 2, P): end 1 then end 2
     ids = np.concatenate([detection[:, 0], detection[:, 1]])
+    A = _group_sums(per_end, ids)                                      # (D, 2, P) per detection
+    return np.einsum("dap,daq->pq", A, A)
+
+
+def _with_model_error(meat_noise, track_scores) -> np.ndarray:
+    """The meat of :func:`_covariance`: ``M_noise`` (P, P) plus the part of ``M_data = sum_t s_t s_t^T`` (the
+    track scores ``s_t`` (T, P)) that exceeds it beyond its own sampling noise.
+
+    Whitened by the noise model (``M_noise = L L^T``, ``w_t = L^-1 s_t``), ``W = sum_t w_t w_t^T`` has every
+    eigenvalue 1 in expectation under the noise model, and a sum of T independent rank-one terms spreads its
+    eigenvalues over the Marchenko-Pastur bulk ``[(1 - sqrt(P / T))^2, (1 + sqrt(P / T))^2]`` (T the effective
+    number of tracks, Kish's ``(sum |w_t|^2)^2 / sum |w_t|^4``: a few long tracks carry most of the weight). An
+    eigenvalue above the bulk's edge is an error the noise model does not explain (the standard cleaning of
+    sample covariances in random-matrix theory); there the meat takes the data's value, elsewhere the noise
+    model's."""
+    L = np.linalg.cholesky(meat_noise)
+    w = np.linalg.solve(L, track_scores.T)                             # (P, T) whitened
+    q = np.sum(w * w, axis=0)
+    if not np.sum(q) > 0:
+        return meat_noise
+    n_eff = float(np.sum(q)) ** 2 / float(np.sum(q * q))
+    edge = (1 + np.sqrt(len(meat_noise) / n_eff)) ** 2
+    lam, V = np.linalg.eigh(w @ w.T)
+    excess = np.where(lam > edge, lam - 1, 0.0)
+    return L @ (np.eye(len(lam)) + (V * excess) @ V.T) @ L.T
+
+
+def _group_sums(values, ids) -> np.ndarray:
+    """Sums of ``values`` (K, ...) over equal ``ids`` (K,), one row per distinct id in increasing order."""
     order = np.argsort(ids, kind="stable")
     starts = np.flatnonzero(np.r_[True, np.diff(ids[order]) != 0])
-    A = np.add.reduceat(per_end[order], starts, axis=0)                # (D, 2, P) per detection
-    meat = np.einsum("dap,daq->pq", A, A)
-    return sigma2 * (bread @ meat @ bread) / np.outer(scale, scale), float(np.sqrt(sigma2))
+    return np.add.reduceat(values[order], starts, axis=0)
+
+
+def tracks(detection) -> np.ndarray:
+    """(M,) the scene point (track) of every match: the connected components of the detections (nodes) linked by
+    the matches (edges, ``detection`` (M, 2)), numbered from 0 (a point detected in five frames and matched in
+    their pairs is one track)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if not len(detection):
+        return np.zeros(0, int)
+    n = int(detection.max()) + 1
+    graph = coo_matrix((np.ones(len(detection)), (detection[:, 0], detection[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    _, track = np.unique(label[detection[:, 0]], return_inverse=True)
+    return track

@@ -185,10 +185,13 @@ def test_levenberg_marquardt_reaches_scipys_least_squares_minimum():
         assert np.all(np.abs(ours.x - ref.x) < 1e-3 * se), (loss, layout.names)
 
 
-def _tracked_sweep(rng, n_points=400, noise_px=0.5):
+def _tracked_sweep(rng, n_points=400, noise_px=0.5, bias_px=0.0):
     """A sweep whose matches share detections, as features detected once per frame and matched to every
     overlapping neighbour: scene directions projected into each frame with noise per (frame, point), the pairs'
-    matches the points both frames see. Returns the model, the readings and the pairs."""
+    matches the points both frames see. With ``bias_px``, every point is also located with a bias of its own at
+    each zoom step (Gaussian, that standard deviation per coordinate), the same in every frame of that step: a
+    detector pulled by the point's texture, which the noise model does not know. Returns the model, the readings
+    and the pairs."""
     from ptzcal.synth.sweep import _project
 
     m = default_model(SIZE, (500.0, 800.0), zoom_steps=2, k1_range=(-0.08, -0.03))
@@ -200,7 +203,9 @@ def _tracked_sweep(rng, n_points=400, noise_px=0.5):
     d = np.column_stack([rng.uniform(-0.5, 0.5, (n_points, 2)), np.ones(n_points)])
     scene = np.einsum("nij,nj->ni", bases[k], d)  # directions in the base frame
     seen = [_project(ki, scene @ B) for ki, B in zip(ks, bases, strict=True)]  # camera rays: B^T d
-    noisy = [x + rng.normal(0, noise_px, x.shape) for x, _ in seen]
+    steps = np.unique(cmd[:, 2], return_inverse=True)[1]
+    bias = rng.normal(0, bias_px, (steps.max() + 1, n_points, 2)) if bias_px else np.zeros((steps.max() + 1, 1, 2))
+    noisy = [x + rng.normal(0, noise_px, x.shape) + bias[s] for (x, _), s in zip(seen, steps, strict=True)]
     pairs = []
     for i, j in overlapping_pairs(m, cmd, HEAD):
         both = seen[i][1] & seen[j][1]
@@ -229,8 +234,34 @@ def test_standard_errors_stay_honest_when_matches_share_detections():
               (np.degrees(fit.tilt_scale) - 0.01) / np.degrees(fit.se("tilt_scale")),
               (np.degrees(fit.tilt_axis_error) - 0.3) / np.degrees(fit.se("tilt_axis_error")),
               (np.degrees(fit.base_roll) + 0.2) / np.degrees(fit.se("base_roll"))]
+        assert np.all(fit.se_inflation() < 1.1)  # noise only: the model-error term adds nothing (or its sampling)
     spread = float(np.sqrt(np.mean(np.square(z))))
     assert 0.65 < spread < 1.35, spread
+
+
+def test_standard_errors_grow_with_an_error_shared_by_a_scene_point():
+    """Monte Carlo (12 sweeps): every scene point is located with a bias of its own at each zoom step (1 px, the
+    same in every frame of that step; 0.2 px noise), as a detector pulled by the point's texture. The noise model
+    does not know it: the principal point's drift with zoom scatters 1.24x its noise-only standard error here. The
+    standard errors used (the track-clustered excess, geometry.selfcal._covariance) grow where it shows: the
+    scatter is 0.97 of them (within 0.75..1.25; the sampling of 12 trials is about +-0.15)."""
+    from ptzcal.geometry.selfcal import Observations, fit_selfcal, initial_guess
+
+    rng = np.random.default_rng(7)
+    x, se, se_noise = [], [], []
+    for _ in range(12):
+        m, cmd, pairs = _tracked_sweep(rng, noise_px=0.2, bias_px=1.0)
+        obs = Observations.from_pairs(pairs, cmd[:, 0], cmd[:, 1], cmd[:, 2], SIZE)
+        fit = fit_selfcal(obs, initial_guess(obs), k2=False)
+        k = [fit.layout.index("ox[1]"), fit.layout.index("oy[1]")]
+        x.append(fit.x[k])
+        se.append(np.sqrt(np.diag(fit.covariance)[k]))
+        se_noise.append(np.sqrt(np.diag(fit.noise_covariance)[k]))
+    scatter = np.sqrt(np.mean(np.var(np.array(x), axis=0, ddof=1)))
+    noise_ratio = scatter / np.sqrt(np.mean(np.square(se_noise)))
+    ratio = scatter / np.sqrt(np.mean(np.square(se)))
+    assert noise_ratio > 1.15, noise_ratio  # the noise model alone is overconfident here
+    assert 0.75 < ratio < 1.25, ratio
 
 
 def _sweep_of(model, seed=0):

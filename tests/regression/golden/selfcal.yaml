@@ -5,8 +5,8 @@ stdout:
   method: joint robust fit of a sweep (docs/selfcal.md)
   readings_units: device
   pan_offset_gauge: 'fixed at 0 deg: a common pan offset is not observable from images'
-  head_errors: {tilt_axis_error_deg: 0.2829724149280444, tilt_axis_error_deg_se: 0.017300627204337414, base_roll_deg: -0.18224321069490368,
-    base_roll_deg_se: 0.015517892722886895, note: 'applied by center, predict and the world commands'}
+  head_errors: {tilt_axis_error_deg: 0.2829724149280444, tilt_axis_error_deg_se: 0.01730062720433741, base_roll_deg: -0.18224321069490368,
+    base_roll_deg_se: 0.01551789272288689, note: 'applied by center, predict and the world commands'}
   frames: 12
   pairs: 42
   pairs_rejected: 0
@@ -16,3 +16,5 @@ stdout:
   noise_px: 0.16134996120144549
   distortion: 'k1 (polynomial in zoom); k2 = 0: the data do not support it (Wald F = 0.21 on 2 dof, p = 0.81 >= 0.01)'
   pixels: square (fx = fy)
+  standard_errors: {method: 'pixel noise on the detections (shared between pairs) plus the model error the residuals show,
+      clustered by scene point (docs/selfcal.md)', scene_points: 376, largest_widening: 1.0000000000000604, widest: 'log_focal[0]'}
