@@ -178,37 +178,16 @@ def _rendered_case(photo: Path, quick: bool) -> dict:
 
 
 def _opencv_focals(frames) -> np.ndarray:
-    """OpenCV's rotating-camera pipeline (cv2.detail, as stitching_detailed.py): SIFT, best-of-2 matches of the
-    frames within the default window, homography-based initial cameras, ray bundle adjustment refining each
-    image's focal length. The focal length per frame (NaN for frames left out of the biggest component)."""
+    """OpenCV's rotating-camera pipeline (:func:`benchmarks.cv_detail.detail_cameras`: SIFT, best-of-2 matches of
+    the frames within the default window, homography-based initial cameras, ray bundle adjustment refining each
+    image's focal length) on the frame files. The focal length per frame (NaN for frames left out of the biggest
+    component)."""
     import cv2
 
+    from benchmarks.cv_detail import detail_cameras
     from ptzcal.selfcal import WINDOW
 
-    images = [cv2.imread(f) for f in frames]
-    finder = cv2.SIFT_create(3000)
-    feats = [cv2.detail.computeImageFeatures2(finder, im) for im in images]
-    for k, f in enumerate(feats):
-        f.img_idx = k
-    matcher = cv2.detail_BestOf2NearestRangeMatcher(WINDOW, False, 0.3)
-    pairs = matcher.apply2(feats)
-    matcher.collectGarbage()
-    keep = np.asarray(cv2.detail.leaveBiggestComponent(feats, pairs, 1.0)).ravel()
-    ok, cams = cv2.detail_HomographyBasedEstimator().apply(feats, pairs, None)
-    if not ok:
-        return np.full(len(frames), np.nan)
-    for c in cams:
-        c.R = c.R.astype(np.float32)
-    adjuster = cv2.detail_BundleAdjusterRay()
-    adjuster.setConfThresh(1.0)
-    mask = np.zeros((3, 3), np.uint8)
-    mask[0, 0] = 1  # the focal length of each image
-    adjuster.setRefinementMask(mask)
-    ok, cams = adjuster.apply(feats, pairs, cams)
-    out = np.full(len(frames), np.nan)
-    if ok:
-        out[keep] = [c.focal for c in cams]
-    return out
+    return detail_cameras([cv2.imread(f) for f in frames], WINDOW)[0]
 
 
 def _rendered_rows(case: dict) -> tuple[list, list, dict]:
