@@ -37,6 +37,13 @@ from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, un
 #: at 10x was 1.34 times their standard errors (30 trials); with it 1.1-1.2 at 10x and 0.6-0.9 at 1x-2x
 #: (docs/pan.md)
 LK_SYSTEMATIC_PX = 0.002
+#: Shi-Tomasi corners of the zoomed-in image tracked by Lucas-Kanade (:func:`refine_pair`): at most this many, at
+#: least this many pixels apart, detected on the image downscaled to at most this side (full resolution up to it).
+#: The focal length of a narrow pair rests on a projective shape of about a pixel over the frame, so every part of
+#: the overlap counts: 8 px at full resolution gives 3600 corners on a 960x720 frame, where the pan default (12 px
+#: at 640 px) gave 700-1700; measured on bench_zoom_pair's Monte Carlo (sf-pair, 10x to 15x, 20 trials) the focal
+#: scatter went from 0.217 to 0.193 % (its errors are regional: the count is not the limit, docs/pan.md)
+ZOOM_CORNERS, ZOOM_MIN_DISTANCE_PX, ZOOM_CORNER_SIDE = 6000, 8.0, 1280
 #: a single-focal failure is blamed on the zoom when the two focal lengths differ by more than this fraction
 ZOOM_HINT_MIN_RATIO = 0.01
 
@@ -171,21 +178,25 @@ def refine_pair(gray_i: np.ndarray, gray_j: np.ndarray, ideal_i, ideal_j, center
     detector matches in ideal pixels; ``center_i``, ``center_j``: principal points. The homography and the parallax
     check (the camera moved) come from the detector matches
     (:func:`ptzcal.geometry.zoom_pair.zoom_homography`); then the corners of the zoomed-in image are tracked
-    into the zoomed-out one warped onto it by that homography (:func:`ptzcal.matching.refine_correspondences`:
+    (``ZOOM_CORNERS`` of them, ``ZOOM_MIN_DISTANCE_PX`` apart) into the zoomed-out one warped onto it by that
+    homography (:func:`ptzcal.matching.refine_correspondences`:
     the warp absorbs the zoom, the rotation and the perspective, and it enlarges the zoomed-out image, so nothing
     is aliased; every corner of the zoomed-in image lies in the other). Returns ``(pts_i, pts_j, noise)`` with
     ``noise`` the variance shares (0 for the image whose corners are exact whole pixels), or None when fewer than
     ``ptzcal.matching.MIN_FINE_MATCHES`` corners are tracked.
     """
     from .geometry.zoom_pair import magnification, zoom_homography
-    from .matching import MIN_FINE_MATCHES, refine_correspondences
+    from .matching import MIN_FINE_MATCHES, corners_for_tracking, refine_correspondences
+
+    def corners(gray):
+        return corners_for_tracking(gray, ZOOM_CORNERS, ZOOM_CORNER_SIDE, ZOOM_MIN_DISTANCE_PX)
 
     H, _ = zoom_homography(ideal_i, ideal_j, center_i, center_j, source)
     if magnification(H, center_i) > 1.0:            # image j is the zoomed-in one: its corners
-        xj, xi, _, _ = refine_correspondences(gray_j, gray_i, np.linalg.inv(H))
+        xj, xi, _, _ = refine_correspondences(gray_j, gray_i, np.linalg.inv(H), corners(gray_j))
         noise = (1.0, 0.0)
     else:
-        xi, xj, _, _ = refine_correspondences(gray_i, gray_j, H)
+        xi, xj, _, _ = refine_correspondences(gray_i, gray_j, H, corners(gray_i))
         noise = (0.0, 1.0)
     if len(xi) < MIN_FINE_MATCHES:
         return None

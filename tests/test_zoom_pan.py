@@ -79,3 +79,20 @@ def test_a_refusal_without_distortion_names_the_lens(rng):
     with pytest.raises(EstimationError) as exc:
         estimate_zoom_rotation(pts1=x1, pts2=x2, image_size=(1280, 960), model=model, zooms=[0.0, 1.0])
     assert "lens distorts" not in str(exc.value)
+
+
+def test_standard_errors_match_the_scatter_over_jittered_renders(photo):
+    """Monte Carlo on the benchmark's renders (seeded; another seed than the benchmark's): at 10x to 15x the focal
+    lengths' and their ratio's scatter over 12 jittered, noisy renders match their mean standard errors. Last
+    round's renders (no lens PSF) gave ratio 0.52 and f1 1.27-1.89 here."""
+    from benchmarks.bench_zoom_pair import _fit as bench_fit
+
+    rng = np.random.default_rng(2026)
+    runs = [bench_fit(f, s, m, "lk") for s, m, f in (render_pair(photo, 10.0, rng, 1.0) for _ in range(12))]
+    assert not any(isinstance(r, str) for r in runs)
+    for key in ("f1", "ratio"):
+        ratio = np.std([r["err"][key] for r in runs], ddof=1) / np.mean([r["se"][key] for r in runs])
+        # 12 trials: the sample std is within about +-21 % of sigma; 1.6 is 3 of those sampling errors
+        assert 1 / 1.6 < ratio < 1.6, (key, ratio)
+    # and every error is within 3.5 of its own standard error
+    assert max(r["z"] for r in runs) < 3.5

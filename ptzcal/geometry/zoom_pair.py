@@ -134,7 +134,10 @@ class ZoomRotationFit:
 
     ``focal_estimated``: whether the focal lengths were estimated (False: given per image, e.g. from a model
     file at known zoom readings). ``rms_px``: RMS length of the symmetric transfer residuals of the inliers;
-    ``homography_rms_px`` the same for free homographies.
+    ``homography_rms_px`` the same for free homographies. ``covariance``: of the parameters (angles of images 1..,
+    radians, then the focal lengths, px), with the systematic floor and the cluster-robust raise;
+    ``noise_covariance``: the same for independent Gaussian noise of the residuals' own sigma only, the Cramer-Rao
+    bound given these correspondences (``sigma^2 (J^T J)^-1`` for a one-sided fit).
     """
 
     model: str
@@ -147,6 +150,7 @@ class ZoomRotationFit:
     rms_px: float
     homography_rms_px: float
     covariance: np.ndarray | None = field(default=None, repr=False)
+    noise_covariance: np.ndarray | None = field(default=None, repr=False)
     pairs: list = field(default_factory=list, repr=False)
     residuals: list = field(default_factory=list, repr=False)
     features: str | None = None
@@ -446,7 +450,7 @@ def _result(prob: _Problem, prepared, x, keep, polish, source) -> ZoomRotationFi
                       "points, the image centres unless given; lens distortion; a roll: --motion full), and the "
                       "standard errors do not include it: give the camera's principal points and distortion "
                       "(--intrinsics MODEL --zoom Z1,Z2)", PtzcalWarning, stacklevel=3)
-    cov = _covariance(polish, prob, x, keep, source)
+    cov, noise_cov = _covariance(polish, prob, x, keep, source)
     se = np.sqrt(np.diag(cov))
     psi, tau, rho = _angles_from_params(x[:prob.n_rot], prob.model, prob.tilt1, prob.n)
     B = _bases(psi, tau, rho)
@@ -467,7 +471,7 @@ def _result(prob: _Problem, prepared, x, keep, polish, source) -> ZoomRotationFi
     return ZoomRotationFit(model=prob.model, tilt1=prob.tilt1, images=images, centers=prob.centers,
                            focal_estimated=prob.focals_known is None,
                            matches=int(sum(len(p["pts1"]) for p in prepared)), inliers=int(sum(counts)), rms_px=rms,
-                           homography_rms_px=rms_h, covariance=cov, pairs=prepared,
+                           homography_rms_px=rms_h, covariance=cov, noise_covariance=noise_cov, pairs=prepared,
                            residuals=np.split(all_r, np.cumsum(counts)[:-1]))
 
 
@@ -539,8 +543,10 @@ def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
     pixel of both images. The symmetric residuals of one match ``r = [x_j - pi(H x_i), x_i - pi(H^-1 x_j)]``
     share the same noise, so their covariance is ``sigma^2 G G^T`` with ``G = [[-D_ij, I], [I, -D_ji]]`` (D the
     transfer Jacobians) and ``cov = (J^T J)^-1 (J^T Sigma J) (J^T J)^-1`` (sandwich); sigma^2 from the residuals
-    (``sum |r|^2 / sum tr(G G^T)``, corrected for the degrees of freedom). DegenerateDataError when the focal
-    lengths are undetermined.
+    (``sum |r|^2 / sum tr(G G^T)``, corrected for the degrees of freedom). Returns ``(covariance, noise
+    covariance)``: the second for that independent noise only, the first with the systematic floor and the
+    cluster-robust raise (:func:`_systematic_and_clustered`). DegenerateDataError when the focal lengths are
+    undetermined.
     """
     J = polish.jac
     if not np.all(np.isfinite(J)):
@@ -571,8 +577,8 @@ def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
     bread = np.linalg.inv(Js.T @ Js)
     Jb = Js.reshape(n, 4, -1)
     meat = np.einsum("nap,nab,nbq->pq", Jb, S, Jb)
-    cov = sigma2 * (bread @ meat @ bread) / np.outer(scale, scale)
-    cov = _systematic_and_clustered(cov, J, r, prob, sel)
+    noise_cov = sigma2 * (bread @ meat @ bread) / np.outer(scale, scale)
+    cov = _systematic_and_clustered(noise_cov, J, r, prob, sel)
     if prob.focals_known is None:
         f = x[prob.n_rot:]
         fse = np.sqrt(np.diag(cov)[prob.n_rot:])
@@ -583,4 +589,4 @@ def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
                 f"the focal length of image {k + 1} is not determined (f = {f[k]:.0f} +- {fse[k]:.0f} px): the "
                 "rotation is too small; give the focal lengths (--intrinsics with --zoom Z1,Z2) or turn further",
                 source=source)
-    return cov
+    return cov, noise_cov

@@ -163,3 +163,38 @@ def test_a_narrow_field_of_view_warns_with_the_ratio(rng):
     with pytest.warns(PtzcalWarning, match=r"only determined to .* %.*f2/f1 = 1\.(5|49)"):
         fit = fit_zoom_rotations([(0, 1, x1, x2)], 2, [[639.5, 479.5]] * 2)
     assert fit.as_dict()["images"][1]["focal_ratio"] == pytest.approx(1.5, abs=4 * fit.images[1].focal_ratio_se)
+
+
+@pytest.mark.filterwarnings("ignore::ptzcal.errors.PtzcalWarning")
+def test_the_noise_covariance_is_the_cramer_rao_bound_of_the_correspondences():
+    """``fit.noise_covariance`` is sigma^2 (J^T J)^-1 with sigma from the residuals: for Gaussian noise of known sigma
+    on one side it equals the bound computed with the true sigma, the scatter of the estimates reaches it, and the
+    reported covariance (with the systematic floor and the cluster-robust raise) is never below it."""
+    rng = np.random.default_rng(21)
+    sigma = 0.05
+    est, bound, reported = [], [], []
+    for _ in range(40):
+        x1, x2, H = _pair(rng, 9000.0, 13500.0, 1.5, 0.6, n=400, noise=0.0)
+        x2 = x2 + rng.normal(0, sigma, x2.shape)
+        fit = fit_zoom_rotations([(0, 1, x1, x2)], 2, [[639.5, 479.5]] * 2, noise=[(0.0, 1.0)], systematic_px=0.002)
+        k = fit.noise_covariance.shape[0] - 2
+        # the bound with the true sigma: the one-sided Jacobian at the truth, by central differences
+        true_x = np.concatenate([[np.radians(1.5), np.radians(0.6)], [9000.0, 13500.0]])
+
+        def model(x, pts=x1):
+            R = relative_rotation(0, 0, x[0], x[1])
+            return transfer(_K(x[3], (639.5, 479.5)) @ R @ np.linalg.inv(_K(x[2], (639.5, 479.5))), pts).ravel()
+
+        steps = np.array([1e-7, 1e-7, 1e-2, 1e-2])
+        J = np.column_stack([(model(true_x + s * e) - model(true_x - s * e)) / (2 * s)
+                             for s, e in zip(steps, np.eye(4), strict=True)])
+        crlb = sigma ** 2 * np.linalg.inv(J.T @ J)
+        est.append(fit.images[0].focal_px)
+        bound.append([np.sqrt(fit.noise_covariance[k, k]), np.sqrt(crlb[2, 2])])
+        reported.append(fit.images[0].focal_se)
+    bound = np.array(bound)
+    # sigma from 400 residuals: within a few % of the true one (and the Jacobians at the estimate and the truth agree)
+    assert np.allclose(bound[:, 0], bound[:, 1], rtol=0.1)
+    # 40 trials: the sample std is within about +-11 % of its value (3 sigma ~ 34 %)
+    assert 0.7 < np.std(est, ddof=1) / np.mean(bound[:, 1]) < 1.35
+    assert np.all(np.array(reported) >= bound[:, 0] * (1 - 1e-9))
