@@ -255,9 +255,12 @@ def _accuracy(photos, zooms) -> tuple[list, list, dict]:
                 b = _bounds(frames, s, r)
                 if beyond:
                     worst["bound_beyond"] = max(worst["bound_beyond"], b["pixels"], b["matches"])
+                # the RMS change of the correspondences (rotation and ratio refitted) that 0.2 % of f1 makes: with
+                # the bound SE = sigma / |J_f (orthogonal)|, it is (0.2 / SE) sigma / sqrt(n), sigma per coordinate
+                moved = 0.2 / b["matches"] * r["rms"] / np.sqrt(2.0) / np.sqrt(r["inliers"])
                 bound_rows.append([*head[:2], r["inliers"], f"{r['err']['f1']:+.4f}", f"{r['se']['f1']:.4f}",
                                    f"{b['matches']:.4f}", f"{b['pixels']:.4f}", f"{b['sigma']:.2f}",
-                                   f"{abs(r['err']['f1']) / b['matches']:.1f}"])
+                                   f"{abs(r['err']['f1']) / b['matches']:.1f}", f"{moved:.4f}"])
             row, cv = _detail_row(frames, s, head)
             rows.append(row)
             worst["cv_f"] = max(worst["cv_f"], cv.get("f", np.inf))
@@ -346,7 +349,7 @@ def run(quick: bool = False) -> dict:
                                  "pixel of the zoomed-in frame (noise from the aligned frames' difference)",
                         "columns": ["photo", "zoom", "correspondences", "f1 error (%)", "f1 SE (%)",
                                     "bound, correspondences (%)", "bound, every pixel (%)", "pixel noise (grey)",
-                                    "|error| / bound"],
+                                    "|error| / bound", "0.2 % of f1 moves the matches by (px RMS)"],
                         "rows": bound_rows},
                        {"title": "Monte Carlo of the lk fit: scatter of the errors over their standard errors "
                                  "(1 = honest; pair direction jittered, 1 grey level of noise, JPEG 95); the "
