@@ -164,8 +164,9 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     outside them. ``max_rate_deg`` / ``max_accel_deg`` (deg/s, deg/s^2; one value or (pan, tilt)): the slew
     times; with ``trajectory_dt`` (s) also the sampled move of the single pixel (none to an unreachable target).
     ``names``: how errors name the pose arguments (the CLI passes its options); ``pixels_source``: how errors
-    about the pixels name them (their file). A head with ``standard_errors`` (from the model file) adds the
-    standard errors of the target pose, ``pan_se_deg`` and ``tilt_se_deg`` (:func:`propagate_intrinsics_errors`).
+    about the pixels name them (their file). A head with standard errors (of the intrinsics, ``standard_errors``,
+    or of its own errors, ``head_error_se``; from the model file) adds the standard errors of the target pose,
+    ``pan_se_deg`` and ``tilt_se_deg`` (:func:`propagate_errors`).
     """
     pan_deg, tilt_deg, pan_rng, tilt_rng = start_and_travel(head, pan, tilt, units, names, pan_range_deg,
                                                             tilt_range_deg, clamp, max_rate_deg, max_accel_deg)
@@ -175,9 +176,9 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
     t_rng = None if tilt_rng is None else np.radians(tilt_rng)
     p_rng = None if pan_rng is None else np.radians(pan_rng)
     try:
-        exact = _aim(head, head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng)
-        r = _aim(head, head.intrinsics, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=True) \
-            if clamp else exact
+        exact = _aim(head.intrinsics, head.head_errors, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng)
+        r = _aim(head.intrinsics, head.head_errors, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng,
+                 clamp=True) if clamp else exact
     except PtzcalError as exc:
         raise exc.with_source(pixels_source) if pixels_source else exc from None
     pan_from_deg = pan_deg if pan_rng is None else float(pan_in_travel(pan_deg, pan_rng, 360.0))
@@ -188,47 +189,50 @@ def center(head: Head, pixels, pan=0.0, tilt=0.0, *, units: str = "deg", tilt_ra
         if trajectory_dt is not None and (r.reachable[0] or r.clamped):  # no trajectory to an unreachable pose
             traj, track = _trajectory(head, pixels, (pan0, tilt0), r, rate, accel, trajectory_dt)
     pose_se = None
-    if head.standard_errors:
-        def target(cam):
-            t = _aim(head, cam, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=clamp)
+    if head.has_standard_errors:
+        def target(cam, errors):
+            t = _aim(cam, errors, pixels, pan0, tilt0, tilt_range=t_rng, pan_range=p_rng, clamp=clamp)
             return t.pan, t.tilt
 
-        pose_se = tuple(np.degrees(e) for e in propagate_intrinsics_errors(target, head, wrap=(0,)))
+        pose_se = tuple(np.degrees(e) for e in propagate_errors(target, head, wrap=(0,)))
     return CenterResult(head=head, pixels=np.asarray(pixels, dtype=np.float64), aim=r, exact=exact,
                         pan_from_deg=pan_from_deg, tilt_from_deg=tilt_deg, pan_range_deg=pan_rng,
                         tilt_range_deg=tilt_rng, device=units == "device", slew=slew, trajectory=traj,
                         track_px=track, pose_se_deg=pose_se)
 
 
-def _aim(head: Head, cam, pixels, pan0, tilt0, **ranges) -> AimResult:
-    """:func:`~ptzcal.geometry.aim.aim` through ``cam``, or for a head with errors (``head.head_errors``) the pose
-    whose optical axis points along each pixel's ray ``B(pan0, tilt0; δ, ρ) K^-1 x``
+def _aim(cam, head_errors, pixels, pan0, tilt0, **ranges) -> AimResult:
+    """:func:`~ptzcal.geometry.aim.aim` through ``cam``, or for a head with errors (``head_errors`` = (δ, ρ)
+    radians) the pose whose optical axis points along each pixel's ray ``B(pan0, tilt0; δ, ρ) K^-1 x``
     (:func:`~ptzcal.geometry.aim.aim_directions` with the tilt-axis error)."""
-    delta, rho = head.head_errors
+    delta, rho = head_errors
     if not (delta or rho):
         return aim(cam, pixels, pan0, tilt0, **ranges)
     d_base = rays_from_pixels(cam, pixels) @ head_rotation(pan0, tilt0, delta, rho).T
     return aim_directions(d_base, pan0, tilt0, tilt_axis_error=delta, **ranges)
 
 
-#: central-difference step in each intrinsic, in its standard errors
+#: central-difference step in each parameter, in its standard errors
 _SE_STEP = 1e-3
 
+#: the head's own errors, in the order of ``Head.head_errors`` and ``Head.head_error_se``
+HEAD_ERROR_NAMES = ("tilt_axis_error", "base_roll")
 
-def propagate_intrinsics_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...]:
-    """First-order standard errors of the arrays ``f(intrinsics)`` returns (a tuple) from the head's
-    ``standard_errors`` (fx, fy, ox, oy, skew, taken as independent: a model file stores errors, not their
-    correlations): ``sqrt(sum_q (df/dq sigma_q)^2)``, each derivative by central differences of a step
-    ``1e-3 sigma_q``. ``wrap``: indices of outputs that are angles (their differences wrapped to (-pi, pi]).
+
+def propagate_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...]:
+    """First-order standard errors of the arrays ``f(intrinsics, head_errors)`` returns (a tuple) from the head's
+    ``standard_errors`` (fx, fy, ox, oy, skew) and ``head_error_se`` (tilt-axis error δ, base roll ρ), taken as
+    independent (a model file stores errors, not their correlations): ``sqrt(sum_q (df/dq sigma_q)^2)``, each
+    derivative by central differences of a step ``1e-3 sigma_q``. ``head_errors`` is the (δ, ρ) pair in
+    radians. ``wrap``: indices of outputs that are angles (their differences wrapped to (-pi, pi]).
     Checked against Monte Carlo in tests/test_aiming.py.
     """
-    cam, errors = head.intrinsics, head.standard_errors or {}
+    params = [(q, sd) for q, sd in (head.standard_errors or {}).items() if sd]
+    params += [(q, sd) for q, sd in zip(HEAD_ERROR_NAMES, head.head_error_se, strict=True) if sd]
     var = None
-    for q, sd in errors.items():  # five intrinsics at most, not a loop over data
-        if not sd:
-            continue
+    for q, sd in params:  # seven parameters at most, not a loop over data
         h = _SE_STEP * sd
-        plus, minus = (f(cam.replace(**{q: getattr(cam, q) + d})) for d in (h, -h))
+        plus, minus = (f(*_perturbed(head, q, d)) for d in (h, -h))
         terms = []
         for i, (a, b) in enumerate(zip(plus, minus, strict=True)):
             d = np.asarray(a, dtype=np.float64) - b
@@ -237,8 +241,17 @@ def propagate_intrinsics_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...
             terms.append((d / (2 * h) * sd) ** 2)
         var = terms if var is None else [v + t for v, t in zip(var, terms, strict=True)]
     if var is None:
-        return tuple(np.zeros(np.shape(a)) for a in f(cam))
+        return tuple(np.zeros(np.shape(a)) for a in f(head.intrinsics, head.head_errors))
     return tuple(np.sqrt(v) for v in var)
+
+
+def _perturbed(head: Head, q: str, step: float):
+    """(intrinsics, head errors) of ``head`` with parameter ``q`` (an intrinsic or a head error) moved by ``step``."""
+    cam, errors = head.intrinsics, list(head.head_errors)
+    if q in HEAD_ERROR_NAMES:
+        errors[HEAD_ERROR_NAMES.index(q)] += step
+        return cam, tuple(errors)
+    return cam.replace(**{q: getattr(cam, q) + step}), tuple(errors)
 
 
 def _trajectory(head: Head, pixels, start, r: AimResult, rate, accel, dt):
@@ -247,13 +260,13 @@ def _trajectory(head: Head, pixels, start, r: AimResult, rate, accel, dt):
     pan0, tilt0 = start
     traj = plan_move((pan0, tilt0), (pan0 + r.delta_pan[0], r.tilt[0]), rate, accel, dt, wrap_pan=False)
     track = predict(head.intrinsics, pixels, (pan0, tilt0), (traj.pan, traj.tilt),
-                    **_errors(head)).pixels.reshape(-1, 2)
+                    **_errors(head.head_errors)).pixels.reshape(-1, 2)
     return traj, track
 
 
-def _errors(head: Head) -> dict:
-    """The head's errors as :func:`~ptzcal.geometry.aim.predict` takes them."""
-    return {"tilt_axis_error": head.head_errors[0], "base_roll": head.head_errors[1]}
+def _errors(head_errors) -> dict:
+    """Head errors (δ, ρ) as :func:`~ptzcal.geometry.aim.predict` takes them."""
+    return dict(zip(HEAD_ERROR_NAMES, head_errors, strict=True))
 
 
 @dataclass(frozen=True)
@@ -284,20 +297,20 @@ def predict_view(head: Head, pixels, from_pose, to_pose, *, units: str = "deg",
                  pixels_source: str | None = None) -> PredictView:
     """Where ``pixels`` (N, 2) seen at ``from_pose = (pan, tilt)`` appear at ``to_pose`` (in ``units``), through the
     head's intrinsics, distortion included (undistorted before the rotation, distorted after). ``names``,
-    ``pixels_source``: as in :func:`center`. A head with ``standard_errors`` adds the standard errors of the
-    predicted pixel (:func:`propagate_intrinsics_errors`)."""
+    ``pixels_source``: as in :func:`center`. A head with standard errors adds the standard errors of the
+    predicted pixel (:func:`propagate_errors`)."""
     p1 = pose_deg(head, *from_pose, units=units, names=names[0])
     p2 = pose_deg(head, *to_pose, units=units, names=names[1])
     try:
-        r = predict(head.intrinsics, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(head))
+        r = predict(head.intrinsics, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(head.head_errors))
     except PtzcalError as exc:
         raise exc.with_source(pixels_source) if pixels_source else exc from None
     se = None
-    if head.standard_errors:
-        def where(cam):
-            uv = predict(cam, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(head)).pixels
+    if head.has_standard_errors:
+        def where(cam, errors):
+            uv = predict(cam, pixels, tuple(np.radians(p1)), tuple(np.radians(p2)), **_errors(errors)).pixels
             return uv[:, 0], uv[:, 1]
 
-        se = propagate_intrinsics_errors(where, head)
+        se = propagate_errors(where, head)
     return PredictView(pixels=np.asarray(pixels, dtype=np.float64), result=r, from_deg=p1, to_deg=p2,
                        pixel_se_px=se)

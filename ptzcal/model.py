@@ -507,12 +507,13 @@ class PTZModel:
         :meth:`standard_errors_at`.
 
         A selfcal model's fitted head errors (``selfcal.head_errors``: tilt-axis error and base roll) go into
-        ``Head.head_errors``, which ``center`` and ``predict`` apply (their standard errors are not propagated).
+        ``Head.head_errors``, which ``center`` and ``predict`` apply, and their standard errors into
+        ``Head.head_error_se``, which they propagate into the pose's and the pixel's.
         """
         return Head(intrinsics=self.intrinsics_at(zoom, extrapolate=extrapolate), pan_units=self.pan_units,
                     tilt_units=self.tilt_units, source=self.source,
                     standard_errors=self.standard_errors_at(zoom, extrapolate=extrapolate),
-                    head_errors=self.head_errors_rad())
+                    head_errors=self.head_errors_rad(), head_error_se=self.head_error_se_rad())
 
     def _head_error_block(self) -> dict:
         block = self.extra.get("selfcal")
@@ -522,11 +523,22 @@ class PTZModel:
     def head_errors_rad(self) -> tuple[float, float]:
         """(tilt-axis error, base roll) in radians from ``selfcal.head_errors``, (0, 0) when the file has none.
         InputError naming the key for a value that is not a finite number of degrees below 10."""
+        return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), "a number of degrees below 10 in "
+                                       "size", lambda v: abs(v) < 10.0)
+
+    def head_error_se_rad(self) -> tuple[float, float]:
+        """Standard errors (radians) of the head errors from ``selfcal.head_errors`` (``tilt_axis_error_deg_se``,
+        ``base_roll_deg_se``), 0 where the file has none. InputError naming the key for a value that is not a
+        finite number of degrees in [0, 10)."""
+        return self._head_error_values(("tilt_axis_error_deg_se", "base_roll_deg_se"), "a number of degrees in "
+                                       "[0, 10)", lambda v: 0.0 <= v < 10.0)
+
+    def _head_error_values(self, keys, wanted: str, ok) -> tuple[float, float]:
         found, out = self._head_error_block(), []
-        for key in ("tilt_axis_error_deg", "base_roll_deg"):
+        for key in keys:
             value = found.get(key, 0.0)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not abs(value) < 10.0:
-                raise InputError(f"must be a number of degrees below 10 in size, got {value!r}", source=self.source,
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
+                raise InputError(f"must be {wanted}, got {value!r}", source=self.source,
                                  key=f"selfcal.head_errors.{key}")
             out.append(float(np.radians(value)))
         return out[0], out[1]
@@ -574,8 +586,9 @@ def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -
 class Head:
     """A PTZ head at one zoom (:meth:`PTZModel.head_at`): the camera's intrinsics there, the pan and tilt unit
     mappings (None when the file has none), the file it came from (``source``, for messages) and the standard
-    errors of the intrinsics there (``standard_errors``: fx, fy, ox, oy, skew in px, or None) and the head's own
-    errors (``head_errors``: tilt-axis error δ and base roll ρ, radians; :mod:`ptzcal.geometry.head`).
+    errors of the intrinsics there (``standard_errors``: fx, fy, ox, oy, skew in px, or None), the head's own
+    errors (``head_errors``: tilt-axis error δ and base roll ρ, radians; :mod:`ptzcal.geometry.head`) and their
+    standard errors (``head_error_se``, radians; 0 when unknown).
 
     >>> from ptzcal.geometry.camera import Intrinsics
     >>> h = Head(Intrinsics(fx=800, fy=800, ox=320, oy=240), pan_units=UnitMapping(0.01, range=(-17000, 17000)),
@@ -590,6 +603,12 @@ class Head:
     source: str | None = None
     standard_errors: dict | None = None
     head_errors: tuple[float, float] = (0.0, 0.0)
+    head_error_se: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def has_standard_errors(self) -> bool:
+        """The head carries standard errors to propagate (of the intrinsics or of its own errors)."""
+        return bool(self.standard_errors) or any(self.head_error_se)
 
     @property
     def pan_continuous(self) -> bool:

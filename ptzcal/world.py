@@ -31,6 +31,7 @@ from .geometry.mount_fit import DEFAULT_THRESHOLD_PX, Cameras, MountFit, fit_mou
 from .geometry.world import (
     DEFAULT_EDGE_SAMPLES,
     DEFAULT_MAX_RANGE_M,
+    MOUNT_STEPS,
     Footprint,
     Mount,
     footprint,
@@ -264,8 +265,10 @@ def locate(camera, pixels, pan: float, tilt: float, *, zoom=None, ground_z: floa
     """Where pixels (N, 2) seen at head pose (pan, tilt) radians meet the plane z = ``ground_z``, with the
     1-sigma uncertainty from pixel noise ``pixel_sigma_px`` and the mount's covariance (when it has one).
 
-    ``cov = sigma^2 J_uv J_uv^T + J_m Sigma_m J_m^T`` for the ground point's x, y, the Jacobians by central
-    differences (1e-3 px; 1e-6 m and 1e-8 rad of the mount). A ray at or above the horizon is refused (InputError
+    ``cov = sigma^2 J_uv J_uv^T + J_m Sigma_m J_m^T + sum_e (J_e sigma_e)^2`` for the ground point's x, y, the
+    Jacobians by central differences (1e-3 px; 1e-6 m and 1e-8 rad of the mount; 1e-3 SE of each head error),
+    the head errors (``selfcal.head_errors`` with their ``_se``) independent of the mount (a registration holds
+    them fixed, so near the surveyed points this is conservative). A ray at or above the horizon is refused (InputError
     with its elevation).
     """
     model = mounted(camera)
@@ -273,7 +276,7 @@ def locate(camera, pixels, pan: float, tilt: float, *, zoom=None, ground_z: floa
     mount = model.mount
     px = np.asarray(pixels, dtype=np.float64)
     hit = ground_points(cam, mount, pan, tilt, px, ground_z)
-    cov = _ground_covariance(cam, mount, pan, tilt, hit.world, px, ground_z, pixel_sigma_px)
+    cov = _ground_covariance(cam, mount, pan, tilt, hit.world, px, ground_z, pixel_sigma_px, model.head_error_se_rad())
     w, v = np.linalg.eigh(cov)
     major = v[:, :, 1]
     az = np.mod(np.degrees(np.arctan2(major[:, 0], major[:, 1])), 180.0)
@@ -286,7 +289,7 @@ def _ground_xy(cam, mount, pan, tilt, px, ground_z) -> np.ndarray:
     return ground_points(cam, mount, pan, tilt, px, ground_z).world[:, :2]
 
 
-def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma) -> np.ndarray:
+def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma, head_error_se=(0.0, 0.0)) -> np.ndarray:
     h = 1e-3
     J_uv = np.empty((len(px), 2, 2))
     for k in range(2):  # u, then v
@@ -296,7 +299,7 @@ def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma) -> np.
                          - _ground_xy(cam, mount, pan, tilt, px - e, ground_z)) / (2 * h)
     cov = sigma ** 2 * np.einsum("nik,njk->nij", J_uv, J_uv)
     if mount.covariance is not None:
-        steps = np.array([1e-6] * 3 + [1e-8] * 3)
+        steps = MOUNT_STEPS
         J_m = np.empty((len(px), 2, 6))
         for k in range(6):  # the mount's six parameters
             p = np.zeros(6)
@@ -304,6 +307,14 @@ def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma) -> np.
             J_m[:, :, k] = (_ground_xy(cam, mount.perturbed(p), pan, tilt, px, ground_z)
                             - _ground_xy(cam, mount.perturbed(-p), pan, tilt, px, ground_z)) / (2 * steps[k])
         cov = cov + np.einsum("nik,kl,njl->nij", J_m, mount.covariance, J_m)
+    for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
+        if se:
+            e_plus, e_minus = np.array(mount.head_errors), np.array(mount.head_errors)
+            e_plus[i] += 1e-3 * se
+            e_minus[i] -= 1e-3 * se
+            j = (_ground_xy(cam, mount.with_head_errors(e_plus), pan, tilt, px, ground_z)
+                 - _ground_xy(cam, mount.with_head_errors(e_minus), pan, tilt, px, ground_z)) / 2e-3  # per SE
+            cov = cov + np.einsum("ni,nj->nij", j, j)
     return cov
 
 
@@ -364,13 +375,15 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
     pose (degrees or device units), with :mod:`ptzcal.aiming`'s pose rules, ranges, slew times and trajectory.
 
     ``field_width_m``: choose the zoom (:func:`zoom_for_field_width`, the first point's distance) instead of
-    ``zoom``; a warning when the zoom table cannot reach it.
+    ``zoom``; a warning when the zoom table cannot reach it. With a mount covariance or a standard error of the
+    tilt-axis error, ``pan_se_deg`` and ``tilt_se_deg`` of the pose
+    (:func:`ptzcal.geometry.world.aim_standard_errors`).
     """
     from .aiming import CenterResult, start_and_travel
     from .geometry.aim import pan_in_travel
     from .geometry.kinematics import plan_move, slew_time
     from .geometry.validate import as_points
-    from .geometry.world import project
+    from .geometry.world import aim_standard_errors, project
 
     model = mounted(camera)
     X = as_points(world, 3, "world points")
@@ -400,9 +413,12 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
             track = project(head.intrinsics, model.mount, traj.pan, traj.tilt, np.repeat(X[:1], len(traj.pan),
                                                                                           axis=0)).pixels
     pan_from = pan_deg if pan_rng is None else float(pan_in_travel(pan_deg, pan_rng, 360.0))
+    pose_se = None
+    if model.mount.covariance is not None or head.head_error_se[0]:
+        pose_se = tuple(np.degrees(aim_standard_errors(model.mount, X, head.head_error_se[0])))
     inner = CenterResult(head=head, pixels=X, aim=r, exact=exact, pan_from_deg=pan_from, tilt_from_deg=tilt_deg,
                          pan_range_deg=pan_rng, tilt_range_deg=tilt_rng, device=units == "device", slew=slew,
-                         trajectory=traj, track_px=track)
+                         trajectory=traj, track_px=track, pose_se_deg=pose_se)
     return WorldCenter(result=inner, world_columns=cols)
 
 

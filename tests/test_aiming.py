@@ -102,9 +102,10 @@ def test_pose_and_travel_rules():
 SE = {"fx": 8.0, "fy": 6.0, "ox": 5.0, "oy": 4.0}
 
 
-def _sample_cams(rng, cam, n):
-    draws = {q: getattr(cam, q) + sd * rng.standard_normal(n) for q, sd in SE.items()}
-    return [cam.replace(**{q: float(draws[q][i]) for q in SE}) for i in range(n)]
+def _sample_cams(rng, cam, n, se=None):
+    se = SE if se is None else se
+    draws = {q: getattr(cam, q) + sd * rng.standard_normal(n) for q, sd in se.items()}
+    return [cam.replace(**{q: float(draws[q][i]) for q in se}) for i in range(n)]
 
 
 def test_pose_errors_match_monte_carlo():
@@ -194,3 +195,61 @@ def test_center_and_predict_apply_the_head_errors():
     truth = pixels_from_rays(cam, rays_from_pixels(cam, px) @ (B2.T @ B1).T)
     front = v.result.in_front
     assert front.all() and np.abs(v.result.pixels - truth).max() < 1e-8
+
+
+HEAD_ERRORS = (np.radians(0.3), np.radians(-0.2))
+HEAD_ERROR_SE = (np.radians(0.02), np.radians(0.015))
+SE_SELFCAL = {"fx": 0.5, "fy": 0.5, "ox": 0.3, "oy": 0.3}  # intrinsics known as well as selfcal knows them
+
+
+def _sample_heads(rng, n, with_intrinsics=True):
+    cams = _sample_cams(rng, CAM, n, SE_SELFCAL) if with_intrinsics else [CAM] * n
+    deltas = HEAD_ERRORS[0] + HEAD_ERROR_SE[0] * rng.standard_normal(n)
+    rhos = HEAD_ERRORS[1] + HEAD_ERROR_SE[1] * rng.standard_normal(n)
+    return [Head(c, head_errors=(d, r)) for c, d, r in zip(cams, deltas, rhos, strict=True)]
+
+
+@pytest.mark.parametrize("with_intrinsics", [True, False])
+def test_pose_errors_with_the_head_errors_own_errors_match_monte_carlo(with_intrinsics):
+    # 3000 heads drawn from the intrinsics' and the head errors' standard errors (seven independent parameters):
+    # the spread of center's target pose at 50 deg down against the propagated errors, to 6 %
+    head = Head(CAM, standard_errors=SE_SELFCAL if with_intrinsics else None, head_errors=HEAD_ERRORS,
+                head_error_se=HEAD_ERROR_SE)
+    px = np.array([[1200.0, 100.0], [100.0, 700.0], [900.0, 500.0], [1250.0, 700.0]])
+    cols = center(head, px, 30.0, -50.0).columns()
+    heads = _sample_heads(np.random.default_rng(11), 3000, with_intrinsics)
+    poses = np.array([[r.pan, r.tilt] for r in (center(h, px, 30.0, -50.0).aim for h in heads)])
+    mc = np.degrees(np.std(poses, axis=0, ddof=1))
+    np.testing.assert_allclose(mc[0], cols["pan_se_deg"], rtol=0.06)
+    np.testing.assert_allclose(mc[1], cols["tilt_se_deg"], rtol=0.06)
+    if not with_intrinsics:  # the head errors alone: a pan error of about 0.02 deg x a fraction, and not zero
+        assert (cols["pan_se_deg"] > 1e-4).all()
+    without = center(Head(CAM, standard_errors=SE_SELFCAL, head_errors=HEAD_ERRORS), px, 30.0, -50.0).columns()
+    if with_intrinsics:  # the head errors' errors add to the intrinsics' (up to 14 % here): without them the
+        assert (cols["pan_se_deg"] > 1.1 * without["pan_se_deg"]).any()  # Monte Carlo check above would fail
+        assert not np.allclose(mc[0], without["pan_se_deg"], rtol=0.06)
+
+
+def test_predicted_pixel_errors_with_the_head_errors_own_errors_match_monte_carlo():
+    head = Head(CAM, standard_errors=SE_SELFCAL, head_errors=HEAD_ERRORS, head_error_se=HEAD_ERROR_SE)
+    px = np.array([[1200.0, 100.0], [100.0, 700.0], [640.0, 360.0]])
+    v = predict_view(head, px, (0.0, -50.0), (20.0, -35.0)).columns()
+    heads = _sample_heads(np.random.default_rng(13), 3000)
+    uv = np.array([predict_view(h, px, (0.0, -50.0), (20.0, -35.0)).result.pixels for h in heads])
+    mc = np.std(uv, axis=0, ddof=1)
+    np.testing.assert_allclose(mc[:, 0], v["u_to_se_px"], rtol=0.06)
+    np.testing.assert_allclose(mc[:, 1], v["v_to_se_px"], rtol=0.06)
+    alone = predict_view(Head(CAM, head_errors=HEAD_ERRORS, head_error_se=HEAD_ERROR_SE), px, (0.0, -50.0),
+                         (20.0, -35.0)).columns()
+    assert alone["u_to_se_px"].min() > 0.05  # the head errors' own errors alone move the pixel by a tenth of a px
+
+
+def test_a_model_files_head_error_standard_errors_reach_the_head():
+    m = PTZModel(image_width=1281, image_height=721, intrinsics=CAM,
+                 extra={"selfcal": {"head_errors": {"tilt_axis_error_deg": 0.3, "tilt_axis_error_deg_se": 0.02,
+                                                    "base_roll_deg": -0.2, "base_roll_deg_se": 0.015}}})
+    assert np.allclose(m.head_at().head_error_se, HEAD_ERROR_SE)
+    assert "pan_se_deg" in center(m.head_at(), [[900.0, 500.0]], 30.0, -50.0).columns()
+    bad = m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg_se": -0.1}}})
+    with pytest.raises(InputError, match="selfcal.head_errors.base_roll_deg_se"):
+        bad.head_at()

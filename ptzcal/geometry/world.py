@@ -307,6 +307,39 @@ def aim_at_world(mount: Mount, X) -> tuple[np.ndarray, np.ndarray]:
     return pan, tilt
 
 
+#: central-difference steps of the mount's parameters (metres, then radians) for first-order propagation
+MOUNT_STEPS = np.array([1e-6] * 3 + [1e-8] * 3)
+
+
+def aim_standard_errors(mount: Mount, X, tilt_axis_error_se: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """First-order standard errors (radians, (N,) each) of the pose :func:`aim_at_world` gives for world points
+    X (N, 3), from the mount's ``covariance`` (6, 6; none: no term) and the tilt-axis error's standard error
+    (radians; the base roll does not move the optical axis). ``J Sigma J^T`` with J by central differences
+    (:data:`MOUNT_STEPS`; 1e-3 SE of the tilt-axis error), the tilt-axis error independent of the mount (a
+    registration holds it fixed, so near the surveyed points this is conservative). Pan differences wrapped.
+    """
+    X = _world_points(X)
+
+    def diff(m_plus, m_minus, step):
+        (p1, t1), (p2, t2) = aim_at_world(m_plus, X), aim_at_world(m_minus, X)
+        return np.column_stack([np.angle(np.exp(1j * (p1 - p2))), t1 - t2]) / (2 * step)
+
+    var = np.zeros((len(X), 2))
+    if mount.covariance is not None:
+        J = np.empty((len(X), 2, 6))
+        for k in range(6):  # the mount's six parameters
+            p = np.zeros(6)
+            p[k] = MOUNT_STEPS[k]
+            J[:, :, k] = diff(mount.perturbed(p), mount.perturbed(-p), MOUNT_STEPS[k])
+        var += np.einsum("nik,kl,nil->ni", J, mount.covariance, J)
+    if tilt_axis_error_se:
+        h = 1e-3 * tilt_axis_error_se
+        delta, rho = mount.head_errors
+        d = diff(mount.with_head_errors((delta + h, rho)), mount.with_head_errors((delta - h, rho)), h)
+        var += (d * tilt_axis_error_se) ** 2
+    return np.sqrt(var[:, 0]), np.sqrt(var[:, 1])
+
+
 def distance_from_camera(mount: Mount, X) -> np.ndarray:
     """Distances (N,) metres from the camera centre to world points X (N, 3)."""
     return np.linalg.norm(_world_points(X) - mount.position, axis=1)

@@ -156,3 +156,78 @@ def test_mount_head_errors_are_validated_and_kept_by_perturbed():
         Mount(position=[0, 0, 0], world_from_base=mount_rotation(0, 0, 0), head_errors=(np.nan, 0.0))
     assert TRUTH.perturbed(np.zeros(6)).head_errors == ERRORS
     assert np.array_equal(BASE.with_head_errors(ERRORS).world_from_base, BASE.world_from_base)
+
+
+# ------------------------------------------------------------------------------------ uncertainty of the aim
+
+TILT_AXIS_SE = np.radians(0.02)
+
+
+def _registered():
+    s = steep_scene(pixel_sigma_px=0.3)
+    return s, fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS, sigma_px=0.3).mount
+
+
+def _sampled_mounts(mount, rng, n, tilt_axis_se=TILT_AXIS_SE, base_roll_se=0.0):
+    p = rng.multivariate_normal(np.zeros(6), mount.covariance, n)
+    e = np.column_stack([ERRORS[0] + tilt_axis_se * rng.standard_normal(n),
+                         ERRORS[1] + base_roll_se * rng.standard_normal(n)])
+    return [mount.perturbed(p[i]).with_head_errors(e[i]) for i in range(n)]
+
+
+def test_aim_standard_errors_match_monte_carlo_over_the_mount_and_the_tilt_axis_error():
+    # 3000 mounts drawn from the registration's covariance and tilt-axis errors from a 0.02 deg SE: the spread of
+    # the aim at five world points against aim_standard_errors, to 6 % (the sample sd is good to about 1.3 %)
+    from ptzcal.geometry.world import aim_standard_errors
+
+    _, mount = _registered()
+    X = np.array([[0.0, 20.0, 0.0], [20.0, 30.0, 1.0], [-12.0, 14.0, 0.0], [5.0, 60.0, 0.0], [30.0, 5.0, 0.0]])
+    se_pan, se_tilt = aim_standard_errors(mount, X, TILT_AXIS_SE)
+    poses = np.array([aim_at_world(m, X) for m in _sampled_mounts(mount, np.random.default_rng(21), 3000)])
+    mc = np.std(np.angle(np.exp(1j * (poses - poses.mean(axis=0)))), axis=0, ddof=1)  # (2, 5)
+    np.testing.assert_allclose(mc[0], se_pan, rtol=0.06)
+    np.testing.assert_allclose(mc[1], se_tilt, rtol=0.06)
+    only_mount = aim_standard_errors(mount, X)[0]
+    assert not np.allclose(mc[0], only_mount, rtol=0.06)  # the tilt-axis error's own error matters at 35-65 deg
+
+
+def test_aim_standard_errors_match_refits_of_the_registration():
+    # 200 registrations of the same survey with new 0.3 px noise: the scatter of their aims against the SE of one
+    # (the mount's covariance with the true sigma), within 15 % (the sd of 200 samples is good to about 5 %)
+    from ptzcal.geometry.world import aim_standard_errors
+
+    s = steep_scene()
+    X = np.array([[0.0, 20.0, 0.0], [20.0, 30.0, 1.0], [5.0, 60.0, 0.0]])
+    rng = np.random.default_rng(23)
+    poses = []
+    for _ in range(200):  # Monte Carlo refits
+        m = fit_mount(CAM, s.pan, s.tilt, s.pixels + rng.normal(0, 0.3, s.pixels.shape), s.world,
+                      head_errors=ERRORS, sigma_px=0.3).mount
+        poses.append(aim_at_world(m, X))
+    poses = np.array(poses)
+    mc = np.std(np.angle(np.exp(1j * (poses - poses.mean(axis=0)))), axis=0, ddof=1)
+    truth_cov = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS, sigma_px=0.3).mount
+    se = np.array(aim_standard_errors(truth_cov, X))
+    np.testing.assert_allclose(mc, se, rtol=0.15)
+
+
+def test_locate_ellipse_with_the_head_errors_own_errors_matches_monte_carlo():
+    # locate's covariance (pixel noise off) from the mount's covariance and SEs of both head errors, against 3000
+    # drawn mounts and head errors: the spread of the ground point, to 6 %
+    from ptzcal.model import model_from_intrinsics
+    from ptzcal.world import locate
+
+    _, mount = _registered()
+    errs = {"tilt_axis_error_deg": 0.3, "tilt_axis_error_deg_se": 0.02, "base_roll_deg": -0.2,
+            "base_roll_deg_se": 0.015}
+    model = model_from_intrinsics(CAM).replace(mount=mount.with_head_errors((0.0, 0.0)),
+                                              extra={"selfcal": {"head_errors": errs}})
+    px = np.array([[300.0, 900.0], [1700.0, 200.0], [959.5, 539.5]])
+    pan, tilt = np.radians(5.0), np.radians(-50.0)
+    r = locate(model, px, pan, tilt, pixel_sigma_px=0.0)
+    mounts = _sampled_mounts(mount, np.random.default_rng(25), 3000, base_roll_se=np.radians(0.015))
+    G = np.array([ground_points(CAM, m, pan, tilt, px).world[:, :2] for m in mounts])  # (3000, 3, 2)
+    mc = np.std(G, axis=0, ddof=1)
+    np.testing.assert_allclose(mc, np.sqrt(np.diagonal(r.covariance_xy, axis1=1, axis2=2)), rtol=0.06)
+    no_head = locate(model.replace(extra={}), px, pan, tilt, pixel_sigma_px=0.0)
+    assert not np.allclose(mc, np.sqrt(np.diagonal(no_head.covariance_xy, axis1=1, axis2=2)), rtol=0.06)
