@@ -6,14 +6,19 @@ Videos (``ptzcal.synth.video.write_video``, 1280x720, MPEG-4 of JPEG-90 frames; 
   moving textured occluders on 20 % of the image and a cut to another scene (frames 600..614);
 - ``clean``: the same path without occluders or cut (the occluders' effect is the difference between the two,
   compared with the standard errors);
-- ``basketball``: the first 100 rows of the UBC basketball PTZ trajectory (seq1, interpolated to every frame).
+- ``basketball``: the first 100 rows of the UBC basketball PTZ trajectory (seq1, interpolated to every frame: 80 deg
+  of pan without coming back);
+- ``sweep``: a generated pan of 120 deg at a 32 deg field of view (focal 2200 px, zoom 1.3x) that does not come back
+  (``--quick``: 40 deg in 150 frames at 1100 px): no loop closure, the keyframe-to-keyframe errors add up.
 Accuracy against the truth CSV: per-frame pan/tilt error (median, worst; lost frames excluded and counted), focal
 error (%), the error at the last frame (drift: the ``return`` path ends where it started), and the errors over
 their standard errors. Speed, whole process: ``python -m ptzcal track VIDEO ... -o track.csv --quiet`` (decoding
 included) against ``python -c`` reading every frame with cv2.VideoCapture and converting it to gray (the floor),
 best of 2 (``--quick``: 1); the baseline is ``ptzcal pan --zoom-changed`` (``estimate_zoom_rotation``, a focal per
 frame: the frames zoom) on 20 pairs of consecutive frames (``motion="full"``: the frames are tilted), in process
-(so it is generous to the baseline: no interpreter start, no decoding).
+(so it is generous to the baseline: no interpreter start, no decoding). The windowed refinement of the keyframes:
+the same videos tracked in process with ``window_keyframes=0`` (each keyframe posed by its one fit against the
+previous one) against the default, same run.
 
 Run: ``python -m benchmarks.bench_track [--quick]``.
 """
@@ -67,10 +72,12 @@ def _videos(quick: bool, folder: Path) -> list[dict]:
     specs = [("return", dict(occluded=0.2, cuts=(cut,))), ("clean", dict())]
     if BASKETBALL.exists() and not quick:
         specs.append(("basketball", dict(trajectory_file=str(BASKETBALL), step=10)))
+    specs.append(("sweep", dict(pan_sweep_deg=40.0, tilt_amplitude_deg=2.0, zoom_ratio=1.3) if quick else
+                  dict(pan_sweep_deg=120.0, tilt_amplitude_deg=3.0, zoom_ratio=1.3, focal_px=2200.0)))
     out = []
     for name, kw in specs:
         video, truth = folder / f"{name}.mp4", folder / f"{name}.csv"
-        summary = write_video(photo, str(video), str(truth), size=size, n_frames=n, focal_px=f0, seed=1, **kw)
+        summary = write_video(photo, str(video), str(truth), size=size, n_frames=n, seed=1, **{"focal_px": f0, **kw})
         out.append(dict(name=name, video=video, truth=truth, summary=summary, cut=kw.get("cuts", ())))
     return out
 
@@ -84,6 +91,19 @@ def _track(v, rep, folder):
     t, _ = _best(argv, rep)
     t_floor, proc = _best([sys.executable, "-c", FLOOR, str(v["video"])], rep)
     return t, t_floor, int(proc.stdout.strip()), out
+
+
+def _unrefined(v, folder) -> Path:
+    """The video tracked in process without the windowed refinement (``window_keyframes=0``): the track CSV."""
+    from ptzcal.io.track_csv import write_track_csv
+    from ptzcal.track import Tracker, open_frames
+
+    first = v["summary"]["first"]
+    frames, fps, _, _ = open_frames(str(v["video"]), gray=True)
+    tracker = Tracker(first["focal_px"], None, first["pan_deg"], first["tilt_deg"], fps, window_keyframes=0)
+    out = folder / f"{v['name']}_unrefined.csv"
+    write_track_csv(str(out), [tracker.push(f).row() for f in frames])
+    return out
 
 
 def _accuracy(track_csv, truth_csv):
@@ -145,7 +165,7 @@ def _pan_baseline(v, n_pairs=20) -> float:
 
 def run(quick: bool = False) -> dict:
     rep = 1 if quick else 2
-    rows_acc, rows_speed, acc = [], [], {}
+    rows_acc, rows_speed, rows_window, acc = [], [], [], {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         videos = _videos(quick, folder)
@@ -157,8 +177,16 @@ def run(quick: bool = False) -> dict:
                              a["z_rms"], a["lost"], a["lost_right"], a["statuses"]["keyframe"],
                              a["statuses"]["relocalized"]])
             rows_speed.append([v["name"], n, n / t, n / t_floor, t / t_floor, 1 / t_pan, (n / t) * t_pan])
+            b = _accuracy(_unrefined(v, folder), v["truth"])
+            rows_window.append([v["name"]] + [f"{b[k]:.3g} -> {a[k]:.3g}" for k in
+                                              ("median", "worst", "last", "focal_median", "z_rms")])
     occ = _occluder_effect(acc["return"]["rows"], acc["clean"]["rows"])
-    return _result(rows_acc, rows_speed, acc, occ, quick)
+    out = _result(rows_acc, rows_speed, acc, occ, quick)
+    out["tables"].insert(1, {"title": "Windowed refinement of the keyframes: without (window_keyframes=0) -> with "
+                                      "(the default), same run", "rows": rows_window,
+                             "columns": ["video", "pan/tilt median", "worst", "last frame", "focal median %",
+                                         "error / SE (RMS)"]})
+    return out
 
 
 def _result(rows_acc, rows_speed, acc, occ, quick) -> dict:
@@ -167,6 +195,8 @@ def _result(rows_acc, rows_speed, acc, occ, quick) -> dict:
     worst = max(a["worst"] for a in acc.values())
     fmed = max(a["focal_median"] for a in acc.values())
     drift = acc["return"]["last"]
+    z = {name: a["z_rms"] for name, a in acc.items()}
+    z_worst = max(z.values(), key=lambda x: abs(np.log(x)))
     return {
         "name": "track",
         "tables": [
@@ -192,6 +222,9 @@ def _result(rows_acc, rows_speed, acc, occ, quick) -> dict:
              "measured": fps, "met": fps >= 30},
             {"what": "occluders (20 %): median |difference| / SE", "target": "<= 1", "measured": occ[0],
              "met": occ[0] <= 1},
+            {"what": "standard errors: RMS error / SE, the video furthest from 1 ("
+                     + ", ".join(f"{k} {x:.2f}" for k, x in z.items()) + ")", "target": "0.67 .. 1.5",
+             "measured": z_worst, "met": 1 / 1.5 <= z_worst <= 1.5},
             {"what": "the cut is reported lost, nothing else is", "target": "exactly",
              "measured": acc["return"]["lost_right"], "met": acc["return"]["lost_right"]},
         ],

@@ -11,10 +11,20 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   Lucas-Kanade and by the robust fit (or by forward-backward checks and MAGSAC in the careful passes).
 - **Fit.** Rotation (3 parameters about the prediction) and the frame's focal length (zoom) by Gauss-Newton
   with an analytic Jacobian on ``x_t - pi(K_t B_t^T B_k K_k^-1 x_k)``, reweighted by a soft-L1 loss, then on the
-  inliers; standard errors ``sigma^2 (J^T J)^-1`` propagated to pan, tilt, roll and focal, plus the keyframe's own.
+  inliers; covariance ``sigma^2 (J^T J)^-1`` plus the keyframe's own (4 x 4, base-frame rotation and log focal: a
+  keyframe's roll error is a tilt error of a frame panned away from it), propagated to pan, tilt, roll and focal.
   An ordinary frame is matched by two forward Lucas-Kanade passes against the keyframe (the frame warped by the
-  prediction, then by the first pass's pose: :meth:`Tracker._fit_fast`); a keyframe, a loop closure and a
+  prediction, then by the first pass's pose: :meth:`Tracker._fit_fast`; the second, measuring pass on both images
+  low-passed and warped with a dithered rounding, against the bilinear warp's phase error and the 8-bit rounding
+  of tiny shifts, which are the same at every point and do not average out); a keyframe, a loop closure and a
   relocalization by the careful, forward-backward checked passes of :func:`ptzcal.matching.refine_correspondences`.
+- **Windowed refinement.** A new keyframe is matched (careful passes, predicted by the poses) with up to
+  ``MATCH_KEYFRAMES`` earlier keyframes that overlap it, both ways with the one it was posed from; then the last
+  ``WINDOW_KEYFRAMES`` keyframes' rotations and focal lengths are refined jointly from every match that involves
+  them, the older keyframes held and the first fixing the gauge
+  (:func:`ptzcal.geometry.keyframe_window.refine_window`: a small bundle adjustment, soft-L1, analytic Jacobian),
+  with their covariance (the held keyframes' included). A loop closure adds the matches between the keyframe
+  left and the one come back to and refines again. The frames after are fitted against the refined keyframes.
 - **Decoding** runs in a reader thread a few frames ahead (:func:`_read_ahead`), on the second core.
 - **New keyframe** when fewer than ``KEYFRAME_FRACTION`` of the keyframe's corners are still tracked or the zoom
   changed by more than ``KEYFRAME_ZOOM``; before creating one, an **earlier keyframe** that sees the same
@@ -90,6 +100,11 @@ LK_ERROR_CUT = 1.5
 #: the per-point noise of the fit is taken as at least this (px): the Lucas-Kanade stopping step. Two identical
 #: frames match with zero residuals, which would claim a zero standard error
 SIGMA_FLOOR_PX = FAST_EPS_PX
+#: the measuring (second) Lucas-Kanade pass works on both images low-passed by a Gaussian of this sigma (px): a
+#: bilinear warp of a sharp image at a sub-pixel phase of 0.2 px shifts its content by 0.04 px (the
+#: interpolation's phase error at high frequencies), the same way at every point of a frame and of a keyframe pair;
+#: low-passed first, 0.004 px (seeded test)
+SMOOTH_SIGMA_PX = 2.0
 #: Gauss-Newton iterations of the per-frame rotation + focal fit: robust (reweighted), then on the inliers
 ROBUST_ITERATIONS, INLIER_ITERATIONS = 8, 3
 #: pyramid levels of the first Lucas-Kanade pass when tracking (the prediction is within a few pixels) and when
@@ -99,6 +114,14 @@ TRACK_LEVELS, RELOCALIZE_LEVELS = 1, 2
 #: and the per-frame error (a few 1e-4 deg) stays far below what a video needs
 WORK_MAX_SIDE = 640
 STATUSES = ("tracked", "keyframe", "lost", "relocalized")
+#: windowed refinement: the last ``WINDOW_KEYFRAMES`` keyframes are refined jointly whenever one is added (and at a
+#: loop closure), from their matches with each other and with the earlier keyframes they overlap: each new keyframe
+#: is matched with up to ``MATCH_KEYFRAMES`` earlier ones that see ``MATCH_FRACTION`` of its corners at a zoom
+#: ratio within ``MATCH_ZOOM`` (0 keyframes: no refinement, each keyframe posed by its one fit)
+WINDOW_KEYFRAMES = 6
+MATCH_KEYFRAMES = 4
+MATCH_FRACTION = 0.2
+MATCH_ZOOM = 1.6
 #: video frames decoded ahead of the tracker by the reader thread
 READ_AHEAD = 8
 #: self-calibration of the first focal length (no focal given): frames looked at at most, every how many frames
@@ -151,8 +174,21 @@ class Keyframe:
     corners: np.ndarray
     B: np.ndarray
     focal_px: float
-    var: np.ndarray                       # variances of (pan, tilt, roll) rad^2 and of log focal
+    cov: np.ndarray                       # (4, 4) covariance of (base-frame rotation vector rad, log focal)
     orb: tuple | None = None
+    _smooth: np.ndarray | None = None
+
+    @property
+    def smooth(self) -> np.ndarray:
+        """The gray image low-passed for the measuring Lucas-Kanade pass (:func:`_smoothed`)."""
+        if self._smooth is None:
+            self._smooth = _smoothed(self.gray)
+        return self._smooth
+
+    @property
+    def var(self) -> np.ndarray:
+        """Variances of (pan, tilt, roll) rad^2 and of log focal."""
+        return _angle_variances(self.B, self.cov)
 
 
 def angles_from_base(B: np.ndarray) -> tuple[float, float, float]:
@@ -179,14 +215,18 @@ class Tracker:
     """
 
     def __init__(self, focal_px: float, principal_point=None, start_pan_deg: float = 0.0,
-                 start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0, distortion=None):
+                 start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0, distortion=None,
+                 window_keyframes: int = WINDOW_KEYFRAMES):
         from .geometry.validate import as_finite, as_positive
 
         self.f0 = as_positive(focal_px, "focal_px", "pixels")
         d = None if distortion is None else np.asarray(as_finite(distortion, "distortion"), float).ravel()
         self.distortion = d if d is not None and np.any(d != 0) else None
         self.maps = None                                        # working-resolution undistortion maps
-        self.var0 = np.array([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
+        self.cov0 = np.diag([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
+        self.window = int(window_keyframes)
+        self._smoothed_frame: tuple = (None, None)              # this push's frame and its low-passed copy
+        self.matches: list = []                                 # KeyframeMatches between keyframes
         self.c = None if principal_point is None else np.asarray(as_finite(principal_point, "principal point"), float)
         self.s = None                                           # full-resolution pixels per working pixel
         self.cw = None                                          # principal point in working pixels
@@ -204,11 +244,12 @@ class Tracker:
     def push(self, image: np.ndarray, time_s: float | None = None) -> FrameResult:
         """Estimate the pose of the next frame (gray or BGR uint8 array)."""
         gray = self._working(_gray(image, self.n))
+        self._smoothed_frame = (None, None)
         k, self.n = self.n, self.n + 1
         t = k / self.fps if time_s is None else float(time_s)
         if self.current is None:
-            kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.var0)
-            return self._result(k, t, kf.B, kf.focal_px, self.var0, len(kf.corners), 0.0, "keyframe", kf)
+            kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.cov0)
+            return self._result(k, t, kf.B, kf.focal_px, kf.var, len(kf.corners), 0.0, "keyframe", kf)
         out = self._track(gray, k, t) if self.lost_run == 0 else None
         if out is None:
             out = self._relocalize(gray, k, t)
@@ -283,12 +324,13 @@ class Tracker:
             self.last_loop_check = k
             old = self._loop_closure(gray, fit, kf)
             if old is not None:
+                self._close_loop(self.current, old[1])
                 fit, kf, status = old[0], old[1], "relocalized"
                 self.current = kf
                 needs = False
         if needs:
             fit = self._fit(kf, gray, fit["B"], fit["f"]) or fit            # the new keyframe's pose: careful
-            kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["var"])
+            kf, fit = self._add_keyframe(gray, k, fit, kf)
             status = "keyframe"
         return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"], status, kf,
                             fit["pts"])
@@ -348,7 +390,7 @@ class Tracker:
                 self.current = kf
                 self.history = []
                 if self._needs_keyframe(kf, fit):                  # at the edge of kf: track on from this frame
-                    kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["var"])
+                    kf, fit = self._add_keyframe(gray, k, fit, kf)
                 return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"],
                                     "relocalized", kf, fit["pts"])
         return None
@@ -420,21 +462,104 @@ class Tracker:
         if fit is None:
             return None
         H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        x1, x2 = _lk_one_pass(kf.gray, gray, H / H[2, 2], fit["pts1"], 0)
+        x1, x2 = _lk_one_pass(kf.smooth, self._smooth(gray), H / H[2, 2], fit["pts1"], 0, dither=True)
         if len(x1) < MIN_INLIERS:
             return None
         return _fit_pose(kf, x1, x2, fit["B"], fit["f"], self.cw)
 
-    def _new_keyframe(self, gray, k, B, f, var) -> Keyframe:
+    def _smooth(self, gray) -> np.ndarray:
+        """:func:`_smoothed` of this push's frame, computed once however many fits it takes part in."""
+        if self._smoothed_frame[0] is not gray:
+            self._smoothed_frame = (gray, _smoothed(gray))
+        return self._smoothed_frame[1]
+
+    def _new_keyframe(self, gray, k, B, f, cov) -> Keyframe:
         from . import matching
 
         corners = matching.corners_for_tracking(gray, KEYFRAME_CORNERS)
         if self.maps is not None:                  # not where the undistorted image has no source pixels
             corners = corners[self.maps[2][corners[:, 1].astype(int), corners[:, 0].astype(int)]]
-        kf = Keyframe(len(self.keyframes), k, gray, corners, B, float(f), np.asarray(var, dtype=np.float64))
+        kf = Keyframe(len(self.keyframes), k, np.array(gray), corners, B, float(f), np.asarray(cov, dtype=np.float64))
         self.keyframes.append(kf)
         self.current = kf
         return kf
+
+    # ------------------------------------------------------------------------------------------ window
+    def _add_keyframe(self, gray, k, fit: dict, ref: Keyframe) -> tuple[Keyframe, dict]:
+        """A new keyframe at this frame, posed by ``fit`` (against keyframe ``ref``); with a window, its matches
+        with ``ref`` (both ways) and with the overlapping earlier keyframes, then the window refined
+        (:meth:`_refine_window`). Returns the keyframe and ``fit`` with its refined pose."""
+        from .geometry.keyframe_window import KeyframeMatches
+
+        kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["cov"])
+        if self.window <= 0:
+            return kf, fit
+        self.matches.append(KeyframeMatches(ref.index, kf.index, fit["pts1"], fit["pts"]))
+        for other in self._overlapping(kf):
+            self._link(kf, other)
+        self._refine_window()
+        return kf, {**fit, "B": kf.B, "f": kf.focal_px, "var": kf.var}
+
+    def _close_loop(self, current: Keyframe, old: Keyframe) -> None:
+        """Loop closure: the current keyframe matched with the earlier one the camera came back to (both ways),
+        and the window refined with these matches."""
+        if self.window <= 0 or any({m.i, m.j} == {current.index, old.index} for m in self.matches):
+            return
+        if self._link(current, old) + self._link(old, current):
+            self._refine_window()
+
+    def _overlapping(self, kf: Keyframe) -> list[Keyframe]:
+        """Earlier keyframes that see at least ``MATCH_FRACTION`` of ``kf``'s corners within a zoom ratio of
+        ``MATCH_ZOOM``, nearest optical axis first (``MATCH_KEYFRAMES`` at most)."""
+        near = []
+        for other in self.keyframes:
+            if other is kf or not 1 / MATCH_ZOOM < other.focal_px / kf.focal_px < MATCH_ZOOM:
+                continue
+            if self._visible_fraction(kf, other.B, other.focal_px) >= MATCH_FRACTION:
+                near.append((-float(other.B[:, 2] @ kf.B[:, 2]), other.index, other))
+        return [o for *_, o in sorted(near)[:MATCH_KEYFRAMES]]
+
+    def _link(self, a: Keyframe, b: Keyframe) -> int:
+        """Keyframe ``a``'s corners matched in keyframe ``b`` (the careful, forward-backward checked passes predicted
+        by their poses; the robust fit's inliers); appended to the matches when at least ``MIN_INLIERS``. Returns
+        how many. (The fast passes' keyframe pairs are 2-4x worse on long sweeps: their errors add up through the
+        window.)"""
+        from .geometry.keyframe_window import KeyframeMatches
+
+        fit = self._fit(a, b.gray, b.B, b.focal_px)
+        if fit is None or fit["inliers"] < MIN_INLIERS:
+            return 0
+        self.matches.append(KeyframeMatches(a.index, b.index, fit["pts1"], fit["pts"]))
+        return fit["inliers"]
+
+    def _refine_window(self) -> None:
+        """Joint refinement of the last ``window`` keyframes (the first keyframe is never free: it fixes the gauge)
+        from every match that involves one of them, the keyframes they link to held
+        (:func:`ptzcal.geometry.keyframe_window.refine_window`). The motion history used for the prediction follows
+        the current keyframe's correction."""
+        from .errors import DegenerateDataError
+        from .geometry.keyframe_window import KeyframeMatches, refine_window
+
+        free_ids = {kf.index for kf in self.keyframes[max(1, len(self.keyframes) - self.window):]}
+        used = [m for m in self.matches if m.i in free_ids or m.j in free_ids]
+        ids = sorted({m.i for m in used} | {m.j for m in used} | free_ids)
+        if not free_ids or not used:
+            return
+        pos = {k: n for n, k in enumerate(ids)}
+        kfs = [self.keyframes[k] for k in ids]
+        try:
+            out = refine_window(np.stack([kf.B for kf in kfs]), np.array([kf.focal_px for kf in kfs]), self.cw,
+                                [KeyframeMatches(pos[m.i], pos[m.j], m.x_i, m.x_j) for m in used],
+                                [k in free_ids for k in ids], np.stack([kf.cov for kf in kfs]),
+                                sigma_floor_px=SIGMA_FLOOR_PX)
+        except DegenerateDataError:
+            return
+        B_was, f_was = self.current.B, self.current.focal_px
+        for n, kf in enumerate(kfs):
+            if kf.index in free_ids:
+                kf.B, kf.focal_px, kf.cov = out.B[n], float(out.f[n]), out.cov[n]
+        R, zoom = self.current.B @ B_was.T, self.current.focal_px / f_was
+        self.history = [(nearest_rotation(R @ B), f * zoom) for B, f in self.history]
 
     def _result(self, k, t, B, f, var, inliers, rms, status, kf, pts=None) -> FrameResult:
         self.history = (self.history + [(B, f)])[-2:]
@@ -447,7 +572,7 @@ class Tracker:
                            f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts)
 
 
-def _lk_one_pass(gray1, gray2, H, corners1, levels: int):
+def _lk_one_pass(gray1, gray2, H, corners1, levels: int, dither: bool = False):
     """Image 1's corners (N, 2) matched in image 2 by one forward Lucas-Kanade pass against image 2 warped into
     image 1 by the homography ``H`` (1 to 2; bilinear): ``(x1, x2)`` of the points tracked, corners predicted within
     a window of the border dropped. The displacement left to find is the prediction's error (a few tenths of a
@@ -463,8 +588,7 @@ def _lk_one_pass(gray1, gray2, H, corners1, levels: int):
     x1 = corners1[inside]
     if len(x1) < MIN_INLIERS:
         return x1, x1
-    warped = cv2.warpPerspective(gray2, H, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                 borderMode=cv2.BORDER_REPLICATE)
+    warped = _warp_into(gray2, H, (w, h), dither)
     p1 = np.ascontiguousarray(x1, np.float32).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, FAST_ITERATIONS, FAST_EPS_PX)
     pw, st, err = cv2.calcOpticalFlowPyrLK(gray1, warped, p1, p1.copy(), winSize=(FAST_WINDOW, FAST_WINDOW),
@@ -477,6 +601,39 @@ def _lk_one_pass(gray1, gray2, H, corners1, levels: int):
     yh = _homogeneous(xw) @ H.T
     return x1[ok], yh[:, :2] / yh[:, 2:3]
 
+
+
+def _warp_into(gray2, H, size, dither: bool):
+    """Image 2 warped into image 1 by ``H`` (``W(x) = I2(H x)``, bilinear). An 8-bit warp rounds each pixel to a
+    whole grey level, and for a warp near a whole-pixel shift that rounding undoes the shift's fractional part
+    wherever ``|fraction x gradient|`` is below half a grey level: the same way at every point, so it does not
+    average out (a seeded test: a 0.004 px shift is lost entirely). ``dither``: warp in floating point and round
+    with a fixed uniform dither of one grey level (:func:`_dither`), which turns that rounding into noise."""
+    import cv2
+
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    if not dither:
+        return cv2.warpPerspective(gray2, H, size, flags=flags, borderMode=cv2.BORDER_REPLICATE)
+    warped = cv2.warpPerspective(gray2.astype(np.float32), H, size, flags=flags, borderMode=cv2.BORDER_REPLICATE)
+    return cv2.convertScaleAbs(cv2.add(warped, _dither(size)))
+
+
+_DITHER: dict = {}
+
+
+def _smoothed(gray: np.ndarray) -> np.ndarray:
+    """``gray`` low-passed (Gaussian, ``SMOOTH_SIGMA_PX``) for the measuring Lucas-Kanade pass."""
+    import cv2
+
+    return cv2.GaussianBlur(gray, (0, 0), SMOOTH_SIGMA_PX)
+
+
+def _dither(size) -> np.ndarray:
+    """A fixed uniform dither in [-0.5, 0.5) grey levels of ``size`` (w, h), float32 (seeded: the tracker is
+    deterministic)."""
+    if size not in _DITHER:
+        _DITHER[size] = (np.random.default_rng(0).random((size[1], size[0]), dtype=np.float32) - 0.5)
+    return _DITHER[size]
 
 
 def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
@@ -506,8 +663,10 @@ def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
         cov = np.linalg.inv(J.T @ J) * max(float(r @ r / dof), SIGMA_FLOOR_PX ** 2)
     except np.linalg.LinAlgError:
         return None
-    var = _angle_variances(B, cov) + kf.var
-    return {"B": B, "f": float(f), "var": var, "inliers": int(keep.sum()),
+    T = np.eye(4)
+    T[:3, :3] = B                                          # rotation vector about B -> in the base frame
+    cov = T @ cov @ T.T + kf.cov                           # the keyframe's own error moves the frame with it
+    return {"B": B, "f": float(f), "cov": cov, "var": _angle_variances(B, cov), "inliers": int(keep.sum()),
             "rms": rms, "pts": x2[keep], "pts1": x1[keep]}
 
 
@@ -566,14 +725,14 @@ def _homogeneous(x: np.ndarray) -> np.ndarray:
 
 
 def _angle_variances(B, cov) -> np.ndarray:
-    """Variances of (pan, tilt, roll, log f) from the covariance of (rotation vector about B, log f) (numerical
-    Jacobian of the angles of ``B R(w)``)."""
+    """Variances of (pan, tilt, roll, log f) from the covariance (4, 4) of (base-frame rotation vector, log f)
+    (numerical Jacobian of the angles of ``R(e) B``)."""
     a0 = np.array(angles_from_base(B))
     J = np.empty((3, 3))
     for i in range(3):
         w = np.zeros(3)
         w[i] = 1e-7
-        J[:, i] = (np.array(angles_from_base(B @ _rodrigues(w))) - a0) / 1e-7
+        J[:, i] = (np.array(angles_from_base(_rodrigues(w) @ B)) - a0) / 1e-7
     c3 = J @ cov[:3, :3] @ J.T
     return np.array([c3[0, 0], c3[1, 1], c3[2, 2], cov[3, 3]])
 

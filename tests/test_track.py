@@ -258,3 +258,81 @@ def test_a_distorted_lens_is_undistorted_with_the_intrinsics(photo):
     pinhole = list(track(frames, focal_px=F0, **start))
     pan, tilt, _ = _errors(pinhole, traj)
     assert np.nanmax(np.maximum(np.abs(pan), np.abs(tilt))) > 10 * err.max() or any(r.status == "lost" for r in pinhole)
+
+
+@pytest.fixture(scope="module")
+def sweep(photo):
+    from ptzcal.synth.video import sweep_trajectory
+
+    # 120 deg of pan at a 30 deg field of view, zooming 1.2x, no return: 13 keyframes, each posed from the last
+    traj = sweep_trajectory(240, pan_sweep_deg=120.0, focal0_px=900.0, zoom_ratio=1.2, tilt_amplitude_deg=2.0,
+                            tilt0_deg=-3.0)
+    return traj, [f for _, f in render_video(photo, traj, SIZE, jpeg_quality=90)]
+
+
+def _sweep_errors(sweep, window):
+    traj, frames = sweep
+    tracker = Tracker(900.0, None, 0.0, -3.0, window_keyframes=window)
+    results = [tracker.push(f) for f in frames]
+    pan, tilt, _ = _errors(results, traj)
+    se = np.array([[r.pan_se_deg, r.tilt_se_deg] for r in results[1:]])
+    return np.maximum(np.abs(pan), np.abs(tilt)), np.c_[pan, tilt][1:] / se, tracker
+
+
+def test_the_windowed_refinement_keeps_a_long_sweep_from_drifting(sweep):
+    # without a loop closure the keyframe-to-keyframe errors add up: over the last 20 frames of the sweep the
+    # refined track is 0.0007 deg off on average (median 0.0011 over the sweep), the keyframe chain
+    # (window_keyframes=0) 0.0023 (median 0.0015)
+    err, z, tracker = _sweep_errors(sweep, 6)
+    assert len(tracker.keyframes) >= 10 and len(tracker.matches) > 2 * (len(tracker.keyframes) - 1)
+    assert np.mean(err[-20:]) <= 0.0012 and np.median(err) <= 0.0013, (np.mean(err[-20:]), np.median(err))
+    # and the standard errors, the keyframes' refined covariance included, are of the size of the errors (0.88 and
+    # 0.92 RMS error / SE; the chain's pan: 1.58)
+    rms = np.sqrt(np.mean(z ** 2, axis=0))
+    assert np.all((rms > 0.5) & (rms < 1.3)), rms
+
+
+def _shifted_pair(shift_px):
+    """A crop of the photo and the same crop moved by ``shift_px`` (x, y), band-limited (Fourier phase shift: an
+    exact sub-pixel translation), both 8-bit."""
+    import cv2
+
+    gray = cv2.cvtColor(cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg"))), cv2.COLOR_BGR2GRAY)
+    crop = gray[300:660, 500:1140].astype(np.float64)
+    ky, kx = np.fft.fftfreq(crop.shape[0])[:, None], np.fft.fftfreq(crop.shape[1])[None, :]
+    moved = np.real(np.fft.ifft2(np.fft.fft2(crop) * np.exp(-2j * np.pi * (kx * shift_px[0] + ky * shift_px[1]))))
+    return crop.astype(np.uint8), np.clip(np.rint(moved), 0, 255).astype(np.uint8)
+
+
+def _measured_shift(gray1, gray2, H, smooth=False, dither=True):
+    from ptzcal import matching
+    from ptzcal.track import _lk_one_pass, _smoothed
+
+    corners = matching.corners_for_tracking(gray1, 500)
+    corners = corners[np.all((corners > 20) & (corners < np.array(gray1.shape[::-1]) - 20), axis=1)]
+    if smooth:
+        gray1, gray2 = _smoothed(gray1).copy(), _smoothed(gray2)
+    x1, x2 = _lk_one_pass(gray1, gray2, H, corners, 0, dither=dither)
+    return np.median(x2 - x1, axis=0)
+
+
+def test_the_measuring_pass_keeps_a_tiny_shift_that_an_8_bit_warp_rounds_away():
+    # a warp 0.004 px off a whole-pixel shift: rounded to 8 bits, the warped image is the unshifted one and the
+    # 0.004 px are lost; dithered, they are measured
+    g1, g2 = _shifted_pair((3.0, 2.0))
+    H = np.array([[1.0, 0, 3.004], [0, 1.0, 2.0], [0, 0, 1.0]])
+    rounded = _measured_shift(g1, g2, H, dither=False)
+    dithered = _measured_shift(g1, g2, H, dither=True)
+    assert abs(rounded[0] - 3.004) < 1e-6                     # the prediction, unchanged: the shift was lost
+    assert abs(dithered[0] - 3.0) < 0.002, dithered
+
+
+def test_the_measuring_pass_low_passes_against_the_bilinear_phase_error():
+    # a warp at a phase of 0.2 px: bilinear interpolation of the sharp photo shifts its content by about 0.04 px,
+    # the same at every corner; both images low-passed first, under 0.01 px
+    g1, g2 = _shifted_pair((3.2, 2.0))
+    H = np.array([[1.0, 0, 3.204], [0, 1.0, 2.0], [0, 0, 1.0]])
+    sharp = _measured_shift(g1, g2, H)
+    smooth = _measured_shift(g1, g2, H, smooth=True)
+    assert abs(sharp[0] - 3.2) > 0.02, sharp
+    assert abs(smooth[0] - 3.2) < 0.01 and abs(smooth[1] - 2.0) < 0.005, smooth

@@ -56,6 +56,27 @@ def generated_trajectory(n_frames: int, fps: float = 30.0, pan_amplitude_deg: fl
     return {"time_s": t, "pan_deg": pan, "tilt_deg": tilt, "focal_px": focal}
 
 
+def sweep_trajectory(n_frames: int, fps: float = 30.0, pan_sweep_deg: float = 120.0, tilt_amplitude_deg: float = 3.0,
+                     tilt0_deg: float = -5.0, focal0_px: float = 2200.0, zoom_ratio: float = 1.3) -> dict:
+    """A long pan that does not come back (no loop closure: what keyframe-to-keyframe errors accumulate on).
+
+    Pan ``sweep (3 u^2 - 2 u^3)`` (``u`` 0 .. 1 over the video: at rest at both ends), tilt
+    ``tilt0 + A sin(3 pi u)``, focal ``f0 zoom_ratio^(sin^2(pi u))`` (zooms in and back out once). Returns the
+    dict of :func:`generated_trajectory`.
+
+    >>> t = sweep_trajectory(100, pan_sweep_deg=90.0)
+    >>> float(t["pan_deg"][0]), float(t["pan_deg"][-1])
+    (0.0, 90.0)
+    """
+    if n_frames < 2:
+        raise InputError(f"a video needs at least 2 frames, got {n_frames}")
+    t = np.arange(n_frames) / fps
+    u = t / t[-1]
+    return {"time_s": t, "pan_deg": pan_sweep_deg * (3 * u ** 2 - 2 * u ** 3),
+            "tilt_deg": tilt0_deg + tilt_amplitude_deg * np.sin(3 * np.pi * u),
+            "focal_px": focal0_px * zoom_ratio ** (np.sin(np.pi * u) ** 2)}
+
+
 def recorded_trajectory(pan_deg, tilt_deg, focal_px, step: int = 10, fps: float = 30.0,
                         n_frames: int | None = None, focal_scale: float = 1.0) -> dict:
     """A recorded trajectory sampled every ``step`` video frames, interpolated to every frame (cubic spline).
@@ -208,12 +229,15 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
                 fps: float = 30.0, trajectory_file=None, step: int = 10, focal_scale: float = 1.0,
                 focal_px: float = 1100.0, zoom_ratio: float = 1.6, pan_amplitude_deg: float = 20.0,
                 tilt_amplitude_deg: float = 5.0, tilt0_deg: float = -5.0, occluded: float = 0.0,
-                jpeg_quality: int | None = 90, cuts: tuple = (), seed: int = 0, distortion=None) -> dict:
+                jpeg_quality: int | None = 90, cuts: tuple = (), seed: int = 0, distortion=None,
+                pan_sweep_deg: float | None = None) -> dict:
     """Render the video to ``output`` (MPEG-4) and its truth to ``truth_out`` (track CSV); return a summary.
 
-    The trajectory is generated (:func:`generated_trajectory`) or read from ``trajectory_file``
-    (:func:`ptzcal.io.trajectory.read_trajectory`, then :func:`recorded_trajectory`). Both files are written
-    atomically (the video to a temporary file next to it first).
+    The trajectory is generated (:func:`generated_trajectory`; with ``pan_sweep_deg`` a long pan that does not
+    come back, :func:`sweep_trajectory`, from ``focal_px``, ``zoom_ratio``, ``tilt_amplitude_deg`` and
+    ``tilt0_deg``) or read from ``trajectory_file`` (:func:`ptzcal.io.trajectory.read_trajectory`, then
+    :func:`recorded_trajectory`). Both files are written atomically (the video to a temporary file next to it
+    first).
     """
     import os
     import tempfile
@@ -223,7 +247,11 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
     from ..io.atomic import check_writable, write_bytes
     from ..io.track_csv import write_track_csv
 
-    if trajectory_file is not None:
+    if trajectory_file is not None and pan_sweep_deg is not None:
+        raise InputError("give a trajectory file or a pan sweep, not both")
+    if pan_sweep_deg is not None:
+        traj = sweep_trajectory(n_frames, fps, pan_sweep_deg, tilt_amplitude_deg, tilt0_deg, focal_px, zoom_ratio)
+    elif trajectory_file is not None:
         from ..io.trajectory import read_trajectory
 
         traj = recorded_trajectory(*read_trajectory(trajectory_file), step=step, fps=fps, n_frames=n_frames,
@@ -262,4 +290,4 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
 
 
 __all__ = ["TRACK_COLUMNS", "SphereTexture", "generated_trajectory", "occluders", "recorded_trajectory",
-           "render_video", "truth_rows", "write_video"]
+           "render_video", "sweep_trajectory", "truth_rows", "write_video"]
