@@ -250,9 +250,11 @@ def run(quick: bool = False) -> dict:
             load = os.getloadavg()[0]
             t, whole, e, fd = _one_pair(p, rep)
             ed, es, ec = e["default"], e["sift"], e["stitcher"]
+            se_angle = float(np.degrees(np.hypot(fd.images[1].pan_se, fd.images[1].tilt_se)))
             acc.append([p["name"], e["known"]["pan"], e["known"]["tilt"], ed["angle"], ed["focal_pct"], es["angle"],
                         es["focal_pct"], ec["angle"] if ec else "failed", ec["focal_pct"] if ec else "failed",
-                        ec["angle"] / ed["angle"] if ec else "-", ec["focal_pct"] / ed["focal_pct"] if ec else "-"])
+                        ec["angle"] / ed["angle"] if ec else "-", ec["focal_pct"] / ed["focal_pct"] if ec else "-",
+                        se_angle, ec["angle"] / se_angle if ec else "-"])
             spd.append([p["name"], whole["default"], whole["sift"], whole["stitcher"],
                         whole["default"] / whole["stitcher"], t["default"], t["known"], t["sift"], t["stitcher"],
                         fd.inliers, load])
@@ -268,6 +270,10 @@ def _result(acc, spd, real, n_scipy, import_s, se_rows) -> dict:
     focal = float(np.nanmax(col[:, 3]))
     ratio_angle = float(np.nanmin(col[:, 8]))
     ratio_focal = float(np.nanmin(col[:, 9]))
+    ok = np.isfinite(col[:, 6])  # pairs the Stitcher estimated
+    ratio_rms = float(np.sqrt(np.mean(col[ok, 6] ** 2) / np.mean(col[ok, 2] ** 2)))
+    ratio_se = float(np.nanmin(col[:, 11]))
+    z_angle = float(np.sqrt(np.mean((col[:, 2] / col[:, 10]) ** 2)))
     whole_ratio = tim[:, 3]
     in_proc = tim[:, 4]
     refusals_ok = all(("refused" in r[2]) == ("expect: refused" in r[0]) and ("refused" in r[4]) ==
@@ -279,7 +285,8 @@ def _result(acc, spd, real, n_scipy, import_s, se_rows) -> dict:
                       "angle = rotation error, self-calibrated",
              "columns": ["pair", "default, K known: pan", "tilt", "default: angle", "default: f %", "--features sift: "
                          "angle", "sift: f %", "Stitcher angle", "Stitcher f %", "Stitcher / default (angle)",
-                         "(focal)"],
+                         "(focal)", "default: expected angle error sqrt(SE_pan^2 + SE_tilt^2)",
+                         "Stitcher angle / that"],
              "rows": acc},
             {"title": "Time per pair (s, best of 3, --features sift best of 1, interleaved; 2-core machine, load "
                       "average when the pair started)",
@@ -311,6 +318,14 @@ def _result(acc, spd, real, n_scipy, import_s, se_rows) -> dict:
              "met": focal <= 0.05},
             {"what": "Stitcher rotation error / default's, worst pair", "target": ">= 30", "measured": ratio_angle,
              "met": ratio_angle >= 30},
+            {"what": "Stitcher rotation error / default's, RMS over the pairs (the row above in the mean: the worst "
+                     "pair's ratio is that of two random errors)", "target": ">= 30", "measured": ratio_rms,
+             "met": ratio_rms >= 30},
+            {"what": "Stitcher rotation error / the default's expected one (sqrt(SE_pan^2 + SE_tilt^2), "
+                     "self-calibrated), worst pair", "target": "reported", "measured": ratio_se, "met": True},
+            {"what": "default's rotation error / its expected one, RMS over the pairs (about 1 when the SEs are "
+                     "honest; the angle is the norm of two errors)", "target": "reported", "measured": z_angle,
+             "met": True},
             {"what": "Stitcher focal error / default's, worst pair", "target": "reported", "measured": ratio_focal,
              "met": True},
             {"what": "real pairs: sf-pair, panorama-outdoor1 estimated, alcatraz refused (default and sift)",

@@ -257,13 +257,27 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
         image_size = intrinsics.image_size
     intrinsics, estimate_focal = resolve_intrinsics(intrinsics, focal_px, image_size)
     source = names[0] if n_images == 2 and names else None
+    floor_px = systematic_floor_px(how if pts1 is None and pts2 is None else None, image_size)
     fit = fit_rotations(pairs, n_images, intrinsics, motion=motion, tilt1=tilt1, estimate_focal=estimate_focal,
-                        estimate_center=estimate_center, source=source)
+                        estimate_center=estimate_center, systematic_px=floor_px, source=source)
     if consistency and n_images > 2:
-        _add_consistency(fit, pairs, names, intrinsics, estimate_focal, motion, tilt1)
+        _add_consistency(fit, pairs, names, intrinsics, estimate_focal, motion, tilt1, floor_px)
     if pts1 is None and pts2 is None:
         fit.features = how
     return fit
+
+
+def systematic_floor_px(how: str | None, image_size) -> float:
+    """RMS (px) of the smooth systematic error assumed in the matches of a fit (the floor of its standard errors,
+    :func:`ptzcal.geometry.rotation_fit.systematic_covariance`): ``ptzcal.matching.SYSTEMATIC_PX`` for debiased
+    coarse-to-fine ``lk`` matches (every pair matched that way, images of ``image_size`` larger than 640 px:
+    :func:`ptzcal.matching.debiased`), the fit's own ``SYSTEMATIC_PX`` otherwise (smaller images, SIFT, ORB,
+    AKAZE, a pair that fell back to SIFT, matches given as points)."""
+    from .geometry.rotation_fit import SYSTEMATIC_PX
+    from .matching import SYSTEMATIC_PX as LK_SYSTEMATIC_PX
+    from .matching import debiased
+
+    return LK_SYSTEMATIC_PX if how == "lk" and debiased(image_size) else SYSTEMATIC_PX
 
 
 def _resolve_features(features, fast: bool) -> str:
@@ -407,7 +421,7 @@ def _check_detection_memory(grays, names, features, fast) -> None:
 
 
 def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, estimate_focal: bool, motion: str,
-                     tilt1: float) -> None:
+                     tilt1: float, systematic_px: float) -> None:
     """Worst consecutive-triple residual of independent pair fits: R_ac vs R_bc R_ab.
 
     The check is optional and never undoes the joint fit: a triple whose pair (a, c) the joint fit left out
@@ -427,7 +441,8 @@ def _add_consistency(fit: RotationFit, pairs, names, intrinsics: Intrinsics, est
         try:
             with warnings.catch_warnings():  # the joint fit has reported the pairs' coverage once
                 warnings.simplefilter("ignore", PtzcalWarning)
-                fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal)
+                fits = [fit_rotation(*by[key], intrinsics, motion=motion, tilt1=tk, estimate_focal=estimate_focal,
+                                     systematic_px=systematic_px)
                         for key, tk in zip([(a, b), (b, c), (a, c)], t, strict=True)]
         except (EstimationError, DegenerateDataError) as exc:
             skipped.append(f"the pair fits of {names[a]}, {names[b]} and {names[c]} failed ({exc})")

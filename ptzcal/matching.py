@@ -63,6 +63,21 @@ LK_PASSES = 3
 FINE_PASSES = 2
 #: fewest fine correspondences accepted (below: the caller falls back to SIFT)
 MIN_FINE_MATCHES = 60
+#: RMS (px) of the smooth systematic error of the debiased matches (images larger than COARSE_MAX_SIDE, see
+#: ``debiased``), the floor of a rotation fit's standard errors
+#: (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`; ptzcal.features.systematic_floor_px). Calibrated
+#: on 40 rendered 1280x960 pairs of real photographs (benchmarks/bench_pan.py: 16 benchmark pairs, 24 random
+#: moves): RMS error / SE 0.81..0.94 for pan, tilt (K known and self-calibrated) and focal, where the fit's
+#: default 0.01 px (SIFT) gave 0.14..0.3 on these debiased matches and no floor 2.4..2.7 (docs/pan.md)
+SYSTEMATIC_PX = 0.00175
+#: the debiased last pass (refine_correspondences ``debias``): Gaussian blur (px) of both images, the shifts
+#: (px, along both axes, in image 2) of the two warps whose tracks are averaged, and its Lucas-Kanade window (px)
+DEBIAS_BLUR_PX = 1.0
+DEBIAS_SHIFTS_PX = (0.0, 0.5)
+DEBIAS_WINDOW = 21
+#: what the crops of the debiased pass keep beyond the window (px): the blur's radius (3 sigma), the half-pixel
+#: reading of image 1 (bicubic, 2) and Lucas-Kanade's at a half-pixel offset (1), so that no track sees a border
+DEBIAS_EXTRA_PX = int(np.ceil(3 * DEBIAS_BLUR_PX)) + 2 + 1
 
 
 @dataclass
@@ -222,17 +237,20 @@ def lk_track(gray1, gray2, pts1: np.ndarray, guess2: np.ndarray | None = None, l
     return p2.reshape(-1, 2).astype(np.float64), ok, fb
 
 
-def lk_forward(gray1, gray2, pts1: np.ndarray, window: int = LK_WINDOW, levels: int = 0):
+def lk_forward(gray1, gray2, pts1: np.ndarray, window: int = LK_WINDOW, levels: int = 0,
+               guess2: np.ndarray | None = None):
     """Lucas-Kanade of ``pts1`` (N, 2) from image 1 to image 2 without the backward check (a refinement of an
-    already good prediction; ``levels`` 0: full resolution only): ``(pts2 (N, 2), ok (N,))``."""
+    already good prediction, ``guess2`` (N, 2) or ``pts1`` itself; ``levels`` 0: full resolution only):
+    ``(pts2 (N, 2), ok (N,))``."""
     import cv2
 
     p1 = np.ascontiguousarray(pts1, np.float32).reshape(-1, 1, 2)
     if len(p1) == 0:
         return np.zeros((0, 2)), np.zeros(0, bool)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.001)
-    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, None, winSize=(window, window), maxLevel=levels,
-                                         criteria=crit)
+    p2 = None if guess2 is None else np.ascontiguousarray(guess2, np.float32).reshape(-1, 1, 2)
+    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, p1, p2, winSize=(window, window), maxLevel=levels,
+                                         criteria=crit, flags=0 if guess2 is None else cv2.OPTFLOW_USE_INITIAL_FLOW)
     return p2.reshape(-1, 2).astype(np.float64), st.ravel() == 1
 
 
@@ -251,21 +269,21 @@ def corners_for_tracking(gray: np.ndarray, max_corners: int = FINE_CORNERS, max_
     return np.rint((c + 0.5) * s - 0.5)
 
 
-def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
+def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW, extra_px: int = 0):
     """Image 2 warped into image 1's frame (``W(x) = I2(H x)``, bicubic) over the bounding box of ``pts1`` only
     (None: the whole frame), and image 1 cropped to it: ``(gray1 crop, W, offset (2,))``, full-frame pixel x at
     ``x - offset`` in both.
 
-    The box keeps ``(window / 2 + 4) 2^levels`` pixels around the points (the Lucas-Kanade window, its drift and
-    the pyramid's blur) and starts on a multiple of ``2^levels``, so that the tracks are those on full frames
-    (to float32 rounding of the coordinates) at the cost of the overlap only: 10 % less CPU on the benchmark
-    pairs, more on wider turns.
+    The box keeps ``(window / 2 + 4) 2^levels + extra_px`` pixels around the points (the Lucas-Kanade window, its
+    drift and the pyramid's blur; ``extra_px`` for filters applied to the crops) and starts on a multiple of
+    ``2^levels``, so that the tracks are those on full frames (to float32 rounding of the coordinates) at the cost
+    of the overlap only: 10 % less CPU on the benchmark pairs, more on wider turns.
     """
     import cv2
 
     h, w = gray1.shape[:2]
     step = 2 ** levels
-    pad = (window // 2 + 4) * step
+    pad = (window // 2 + 4) * step + extra_px
     if pts1 is None:  # the whole frame
         lo, hi = np.zeros(2, int), np.array([w, h])
     else:
@@ -277,9 +295,66 @@ def _warp_overlap(gray1, gray2, H, pts1, levels: int, window: int = LK_WINDOW):
     return gray1[lo[1]:hi[1], lo[0]:hi[0]], warped, lo.astype(np.float64)
 
 
+def _track_pass(gray1, gray2, H, x1, fb, levels: int, fb_check: bool, overlap_only: bool, debias: bool):
+    """One pass of :func:`refine_correspondences`: image 2 warped by ``H``, ``x1`` (N, 2) tracked into it and
+    mapped back, ``x2 = H (x1 + d)``. Returns ``(x2 (N, 2), ok (N,), fb_px (N,))`` (``fb`` kept unless
+    ``fb_check``)."""
+    box = x1 if overlap_only else None
+    if debias:
+        x2, ok = _debiased_forward(gray1, gray2, H, x1, box)
+        return x2, ok, fb
+    sub1, warped, o = _warp_overlap(gray1, gray2, H, box, levels)
+    if fb_check:
+        xw, ok, fb = lk_track(sub1, warped, x1 - o, levels=levels)
+    else:
+        xw, ok = lk_forward(sub1, warped, x1 - o, levels=levels)
+    return _transfer(H, xw + o), ok, fb
+
+
+def _debiased_forward(gray1, gray2, H, x1, box):
+    """Full-resolution Lucas-Kanade of ``x1`` (N, 2, whole pixels) with most of the interpolation bias removed:
+    ``(x2 (N, 2), ok (N,))``.
+
+    Why: a bicubic warp ``W(x) = I2(H x)`` reads image 2 at the sub-pixel phase ``p = frac(H x)``, and the
+    interpolated image is shifted by an odd, 1-periodic function of that phase (about ``-0.02 sin(2 pi p)`` px on
+    the benchmark's renders). H x1 sweeps the phases slowly over the frame, so the bias is a smooth displacement
+    field that does not average down with more corners: it was most of a pair's focal length error (0.01 %;
+    docs/pan.md "Accuracy"). So each corner is tracked twice (``DEBIAS_SHIFTS_PX``): into ``I2(H x)`` and into
+    ``I2(T H x)``, image 2 read half a pixel on along both axes, where the warp's bias changes sign and Lucas-
+    Kanade's own bilinear reading runs at a half-pixel offset; that second track is corrected by the same track
+    on image 1 read half a pixel on, ``I1(T x)``, whose exact answer is known (``-1/2``): what the two kernels do
+    to this texture (and identical images give exactly zero). The two matches in image 2 are averaged. Both
+    images are blurred first by a Gaussian of ``DEBIAS_BLUR_PX``: the interpolation's errors (and aliasing) sit at
+    the highest frequencies, where the blur leaves little weight; the Lucas-Kanade window is ``DEBIAS_WINDOW``.
+    On the 16 benchmark pairs: focal error RMS 0.075 -> 0.019 px, K-known pan/tilt RMS 0.0001 -> 0.00003 degree
+    (4 more warps and tracks of the overlap than one plain pass: about 25 % more time in process).
+    """
+    import cv2
+
+    def blur(g):
+        return cv2.GaussianBlur(g, (0, 0), DEBIAS_BLUR_PX)
+
+    x2 = np.zeros_like(x1)
+    ok = np.ones(len(x1), bool)
+    for s in DEBIAS_SHIFTS_PX:
+        T = np.array([[1.0, 0.0, s], [0.0, 1.0, s], [0.0, 0.0, 1.0]])
+        crop1, warped, o = _warp_overlap(gray1, gray2, T @ H, box, 0, DEBIAS_WINDOW, DEBIAS_EXTRA_PX)
+        sub1 = blur(crop1)
+        guess = x1 - o - s  # where x1 sits in this warp, to the hundredths of a pixel H turns a half pixel into
+        xw, ok_s = lk_forward(sub1, blur(warped), x1 - o, DEBIAS_WINDOW, guess2=guess)
+        if s:  # the same track, from the same start, on image 1 read at T x: its answer is the guess itself
+            own = cv2.warpPerspective(crop1, T, crop1.shape[::-1], flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
+                                      borderMode=cv2.BORDER_REPLICATE)
+            xc, ok_c = lk_forward(sub1, blur(own), x1 - o, DEBIAS_WINDOW, guess2=guess)
+            xw, ok_s = xw - (xc - guess), ok_s & ok_c
+        x2 += _transfer(T @ H, xw + o)
+        ok &= ok_s
+    return x2 / len(DEBIAS_SHIFTS_PX), ok
+
+
 def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,
                            passes: int = LK_PASSES, margin_px: float = LK_WINDOW, levels: int = LK_LEVELS,
-                           fb_check: bool = True, overlap_only: bool = False):
+                           fb_check: bool = True, overlap_only: bool = False, debias: bool = False):
     """Sub-pixel matches of image 1's corners in image 2, predicted by the homography ``H`` (image 1 to 2).
 
     Each pass warps image 2 into image 1's frame (``W(x) = I2(H x)``, bicubic; with ``overlap_only`` over the
@@ -294,7 +369,9 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
     leaves about 1e-3 px (0.02, 0.007, 0.001 px mean bias measured on a 1280x960 render).
     Corners whose prediction falls within ``margin_px`` of image 2's border are dropped. ``levels``: pyramid levels
     of the first pass (a prediction within a few pixels, as in a video, needs fewer); ``fb_check`` False: no
-    backward tracking in the first pass either (the corners were checked already, at a coarser scale).
+    backward tracking in the first pass either (the corners were checked already, at a coarser scale);
+    ``debias``: the last pass (forward, full resolution) is :func:`_debiased_forward`, which removes most of the
+    warp's sub-pixel interpolation bias (the default of ``ptzcal pan``; off for track and zoom pan).
     Returns ``(pts1, pts2, fb_px, H)``; ``fb_px`` is the first pass's forward-backward error (0 unchecked).
     """
     import cv2
@@ -310,13 +387,9 @@ def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, 
         if len(x1) == 0:
             x2 = x1
             break
-        pyramid = levels if k == 0 else 0
-        sub1, warped, o = _warp_overlap(gray1, gray2, H, x1 if overlap_only else None, pyramid)
-        if k == 0 and fb_check:
-            xw, ok, fb = lk_track(sub1, warped, x1 - o, levels=levels)
-        else:
-            xw, ok = lk_forward(sub1, warped, x1 - o, levels=pyramid)
-        x1, x2, fb = x1[ok], _transfer(H, xw[ok] + o), fb[ok]
+        x2, ok, fb = _track_pass(gray1, gray2, H, x1, fb, levels if k == 0 else 0, k == 0 and fb_check,
+                                 overlap_only, debias and k + 1 == passes and not (k == 0 and fb_check))
+        x1, x2, fb = x1[ok], x2[ok], fb[ok]
         if k + 1 == passes or len(x1) < MIN_FINE_MATCHES:
             break
         if k == 0 and fb_check:
@@ -354,11 +427,20 @@ def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | Non
     return Correspondences(x1, x2, H, c1, c2, cmask, fb)
 
 
+def debiased(image_size) -> bool:
+    """Whether :func:`match_coarse_to_fine` ends with the debiased pass (:func:`_debiased_forward`) on images of
+    ``image_size`` (width, height): images larger than ``COARSE_MAX_SIDE``, the two-scale path. On smaller ones
+    (a few hundred corners) it was not better on renders of 240x180 and 640x480 (focal errors up to 3 of its
+    standard errors either way), so they keep the plain passes and the fit's default floor."""
+    return max(image_size) > COARSE_MAX_SIDE
+
+
 def _refine_two_scales(gray1, gray2, H):
     """:func:`refine_correspondences` first at the coarse scale (pyramidal, forward-backward checked: the search and
-    the outlier rejection, 4x cheaper there), then ``FINE_PASSES`` forward passes at full resolution."""
+    the outlier rejection, 4x cheaper there), then ``FINE_PASSES`` forward passes at full resolution, the last one
+    debiased (:func:`debiased`)."""
     small1, s = downscale(gray1)
-    if s == 1.0:
+    if not debiased(gray1.shape[::-1]):  # s = 1: already small
         return refine_correspondences(gray1, gray2, H, overlap_only=True)
     small2, _ = downscale(gray2)
     S = np.array([[s, 0.0, 0.5 * s - 0.5], [0.0, s, 0.5 * s - 0.5], [0.0, 0.0, 1.0]])  # small -> full pixels
@@ -370,7 +452,7 @@ def _refine_two_scales(gray1, gray2, H):
         return y1, y1, fb, H
     H = S @ Hs @ np.linalg.inv(S)
     x1, x2, _, H = refine_correspondences(gray1, gray2, H / H[2, 2], np.rint((y1 + 0.5) * s - 0.5), passes=FINE_PASSES,
-                                          levels=0, fb_check=False, overlap_only=True)
+                                          levels=0, fb_check=False, overlap_only=True, debias=True)
     return x1, x2, np.zeros(len(x1)), H
 
 
@@ -417,6 +499,6 @@ def match_images(grays, names, fallback, min_matches: int, extra_min: int):
     return pairs, fell_back
 
 
-__all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "good_corners",
-           "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images", "orb_features",
-           "refine_correspondences", "thread_map"]
+__all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "debiased",
+           "good_corners", "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images",
+           "orb_features", "refine_correspondences", "thread_map"]

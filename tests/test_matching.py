@@ -134,3 +134,43 @@ def test_default_pan_imports_neither_concurrent_futures_nor_numpy_ma(tmp_path):
     out = subprocess.run([sys.executable, "-c", code, *map(str, files)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def _smooth_error_px(x1, x2, H_true):
+    """RMS (px) of the errors' smooth part (their least-squares fit by polynomials of degree <= 2 over the frame,
+    what a focal length and rotation absorb) and RMS of the errors."""
+    e = x2 - transfer(H_true, x1)
+    c = (x1 - [W / 2, H / 2]) / [W / 2, H / 2]
+    A = np.stack([c[:, 0] ** i * c[:, 1] ** j for i in range(3) for j in range(3 - i)], axis=1)
+    smooth = A @ np.linalg.lstsq(A, e, rcond=None)[0]
+    return float(np.sqrt(np.mean(smooth ** 2))), float(np.sqrt(np.mean(e ** 2)))
+
+
+def test_debiased_pass_removes_the_smooth_interpolation_error(pair):
+    # the warp reads image 2 at the phase frac(H x1) and shifts it by an odd function of that phase, a smooth field
+    # over the frame that more corners do not average; the debiased last pass (two shifted warps, a control track
+    # on image 1, a blur: ptzcal pan's default) leaves a third of it (measured: 0.0029 -> 0.0011 px; total RMS
+    # 0.018 -> 0.008 px)
+    v1, v2, H_true = pair
+    H, *_ = matching.coarse_homography(v1, v2)
+    plain = matching.refine_correspondences(v1, v2, H)
+    debiased = matching.refine_correspondences(v1, v2, H, debias=True)
+    (s_plain, r_plain), (s_deb, r_deb) = _smooth_error_px(*plain[:2], H_true), _smooth_error_px(*debiased[:2], H_true)
+    assert s_deb < 0.5 * s_plain and s_deb < 0.002, (s_plain, s_deb)
+    assert r_deb < 0.6 * r_plain and len(debiased[0]) >= 0.95 * len(plain[0]), (r_plain, r_deb)
+
+
+def test_debiased_pass_is_exact_on_identical_images(pair):
+    # the control track on image 1 runs from the same start through the same kernels: nothing is left over
+    v1, _, _ = pair
+    x1, x2, _, H = matching.refine_correspondences(v1, v1.copy(), np.eye(3), debias=True)
+    assert len(x1) > 300 and np.max(np.abs(x2 - x1)) < 1e-9 and np.allclose(H, np.eye(3), atol=1e-12)
+
+
+def test_refine_default_is_unchanged_by_the_debias_option(pair):
+    # track and zoom pan call refine_correspondences without debias: their passes stay the plain ones
+    v1, v2, _ = pair
+    H, *_ = matching.coarse_homography(v1, v2)
+    a = matching.refine_correspondences(v1, v2, H)
+    b = matching.refine_correspondences(v1, v2, H, debias=False)
+    assert all(np.array_equal(p, q) for p, q in zip(a, b, strict=True))
