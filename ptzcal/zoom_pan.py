@@ -34,8 +34,9 @@ from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, un
 #: RMS (px) of the smooth systematic error field assumed in Lucas-Kanade correspondences of a zoomed pair (the
 #: floor of the standard errors, :func:`ptzcal.geometry.rotation_fit.systematic_covariance`), calibrated by Monte
 #: Carlo on the rendered real photographs of benchmarks/bench_zoom_pair.py: with 0.001 px the focal lengths' scatter
-#: at 10x was 1.34 times their standard errors (30 trials); with it 1.1-1.2 at 10x and 0.6-0.9 at 1x-2x
-#: (docs/pan.md)
+#: at 10x was 1.34 times their standard errors (30 trials, renders without a lens PSF); on the renders with the PSF
+#: and the dense corners, 0.90 at 10x-15x (where the cluster-robust raise, not this floor, sets the SE) and 0.77 at
+#: 2x-3x (20 trials each; without the floor 0.99 and 0.97: it is a margin for real images, docs/pan.md)
 LK_SYSTEMATIC_PX = 0.002
 #: Shi-Tomasi corners of the zoomed-in image tracked by Lucas-Kanade (:func:`refine_pair`): at most this many, at
 #: least this many pixels apart, detected on the image downscaled to at most this side (full resolution up to it).
