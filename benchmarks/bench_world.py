@@ -10,6 +10,9 @@
   camera, when it is installed; footprint vertices projected back onto the image border (px).
 - follow: a car passing at 12 m/s and turning, 60/40 deg/s and 80/60 deg/s^2 limits; the error after the target
   is first centred, and the peak rate and acceleration against the limits.
+- a head with errors (tilt-axis 0.3 deg, base roll -0.2 deg; selfcal.head_errors) over a survey 35-65 deg down:
+  register, then locate and center --world through the registered mount, with the head's errors and, beside
+  them, with the ideal head (what the world commands gave before they applied the errors).
 
 Run: ``python -m benchmarks.bench_world [--quick]`` (about 20 s; quick: 40 Monte Carlo trials).
 """
@@ -131,10 +134,53 @@ def follow_targets():
              "measured": f"{rate:.6f} / {acc:.6f}", "met": rate <= 1 + 1e-12 and acc <= 1 + 1e-9}]
 
 
+HEAD_ERRORS = np.radians([0.3, -0.2])  # tilt-axis error, base roll
+STEEP_BASE = Mount.from_angles([5.0, -3.0, 30.0], np.radians(10.0), np.radians(0.8), np.radians(-0.4))
+STEEP_BOX = ((-15.0, 25.0), (12.0, 35.0), (0.0, 2.0))  # 30 m below, 15-40 m away: 35-65 deg down
+
+
+def head_targets():
+    """A head with errors (0.3 deg tilt-axis error, -0.2 deg base roll) over a survey seen 35-65 deg down:
+    register (noise-free), then locate and center --world through the registered mount, with the head's errors
+    and with the ideal head (the answer before the head errors were applied)."""
+    s = survey_scene(11, 15, 8, mount=STEEP_BASE, head_errors=HEAD_ERRORS, box=STEEP_BOX)
+    fits = {"head errors": fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=HEAD_ERRORS),
+            "ideal head": fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, threshold_px=50.0)}
+    rng = np.random.default_rng(5)
+    X = np.column_stack([rng.uniform(-10, 20, 300), rng.uniform(15, 30, 300), np.zeros(300)])
+    pan, tilt = np.radians(5.0), np.radians(-50.0)
+    p = project(CAM, s.mount, pan, tilt, X)
+    px, X_seen = p.pixels[p.in_view], X[p.in_view]
+    out = {}
+    for name, f in fits.items():  # two registrations
+        m = f.mount
+        aim_pan, aim_tilt = aim_at_world(m, X)
+        miss = project(CAM, s.mount, aim_pan, aim_tilt, X).pixels - [CAM.ox, CAM.oy]
+        out[name] = [1e3 * float(np.abs(m.position - STEEP_BASE.position).max()),
+                     float(np.degrees(rotation_error(m, STEEP_BASE))), f.rms_px,
+                     1e3 * float(np.abs(ground_points(CAM, m, pan, tilt, px).world - X_seen).max()),
+                     float(np.abs(miss).max())]
+    names = ("register: position error (mm)", "register: rotation error (deg)", "register: RMS (px)",
+             f"locate at 50 deg down: max error (mm, {len(px)} pixels)", "center --world: max miss (px, 300 points)")
+    table = {"title": "a head with errors (tilt-axis 0.3 deg, base roll -0.2 deg), survey 35-65 deg down: the "
+                      "registered mount, then locate and center --world through it",
+             "columns": ["quantity", "with the head's errors", "ideal head"],
+             "rows": [[n, a, b] for n, a, b in zip(names, out["head errors"], out["ideal head"], strict=True)]}
+    h = out["head errors"]
+    targets = [{"what": "head errors: register position / rotation error (mm / deg)", "target": "<= 1e-3 / 1e-6",
+                "measured": f"{h[0]:.2g} / {h[1]:.2g}", "met": h[0] <= 1e-3 and h[1] <= 1e-6},
+               {"what": "head errors: locate through the registered mount (max mm)", "target": "<= 1e-3",
+                "measured": h[3], "met": h[3] <= 1e-3},
+               {"what": "head errors: center --world through the registered mount (max px)", "target": "<= 1e-6",
+                "measured": h[4], "met": h[4] <= 1e-6}]
+    return table, targets
+
+
 def run(quick: bool = False) -> dict:
     table, targets = register_targets(quick)
-    targets += center_targets() + crosscheck_targets() + follow_targets()
-    return {"name": "world", "tables": [table], "targets": targets, "plots": []}
+    head_table, head = head_targets()
+    targets += center_targets() + crosscheck_targets() + follow_targets() + head
+    return {"name": "world", "tables": [table, head_table], "targets": targets, "plots": []}
 
 
 if __name__ == "__main__":
