@@ -600,9 +600,20 @@ def mapping_from_model(model_or_intrinsics, zoom=None, extrapolate: bool = False
     if m.provenance:
         out["provenance"] = dict(m.provenance)
     if m.mount is not None:
+        _check_mount_head_errors(m)
         out["mount"] = mapping_from_mount(m.mount)
     out.update({k: v for k, v in m.extra.items() if k not in out and k != "zoom"})
     return to_builtin(out)
+
+
+def _check_mount_head_errors(m: PTZModel) -> None:
+    """A mount carrying head errors (Python, ``Mount.head_errors``) that the model's ``selfcal.head_errors`` does not
+    hold would be dropped by the file (which keeps them in that block only): refused, naming the key."""
+    errors = m.mount.head_errors
+    if any(errors) and not np.allclose(errors, m.head_errors_rad(), rtol=0, atol=1e-15):
+        raise InputError(f"the mount carries head errors {np.degrees(errors).tolist()} deg that the model's "
+                         "selfcal.head_errors does not hold: a model file keeps them there only (put them in "
+                         "extra['selfcal']['head_errors'] in degrees)", source=m.source, key="selfcal.head_errors")
 
 
 def dumps_ptzcal(model_or_intrinsics, zoom=None, extrapolate: bool = False, fmt: str = "yaml") -> str:

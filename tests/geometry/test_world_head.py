@@ -231,3 +231,21 @@ def test_locate_ellipse_with_the_head_errors_own_errors_matches_monte_carlo():
     np.testing.assert_allclose(mc, np.sqrt(np.diagonal(r.covariance_xy, axis1=1, axis2=2)), rtol=0.06)
     no_head = locate(model.replace(extra={}), px, pan, tilt, pixel_sigma_px=0.0)
     assert not np.allclose(mc, np.sqrt(np.diagonal(no_head.covariance_xy, axis1=1, axis2=2)), rtol=0.06)
+
+
+def test_a_file_never_drops_a_mounts_head_errors():
+    from ptzcal.errors import InputError
+    from ptzcal.io.camera_files import dumps_ptzcal
+    from ptzcal.model import model_from_intrinsics
+    from ptzcal.world import mounted
+
+    model = model_from_intrinsics(CAM).replace(mount=TRUTH)
+    with pytest.raises(InputError, match="selfcal.head_errors"):
+        dumps_ptzcal(model)
+    errs = {"tilt_axis_error_deg": 0.3, "base_roll_deg": -0.2}
+    kept = model.replace(extra={"selfcal": {"head_errors": errs}})
+    assert "mount" in dumps_ptzcal(kept)
+    assert mounted(kept).mount.head_errors == ERRORS  # the same errors: no contradiction
+    with pytest.raises(InputError, match="contradict"):
+        mounted(kept.replace(mount=BASE.with_head_errors((0.001, 0.0))))
+    assert mounted(kept.replace(mount=BASE)).mount.head_errors == ERRORS  # a file's mount gets the block's errors
