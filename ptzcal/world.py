@@ -36,6 +36,7 @@ from .geometry.world import (
     Mount,
     footprint,
     ground_points,
+    mount_with_head_error_step,
     project,
 )
 from .model import PTZModel, model_from_intrinsics
@@ -154,14 +155,16 @@ def register(observations, camera, *, units: str = "deg", zoom=None, threshold_p
 
     ``origin``: (latitude_deg, longitude_deg, height_m) of the world origin when the world is a local east-north-up
     frame (for GeoJSON in longitude/latitude). The head's rotation includes the model's head errors
-    (``selfcal.head_errors``), which the mount then carries. Warns when the RMS exceeds :data:`RMS_WARNING_PX` or
+    (``selfcal.head_errors``), which the mount then carries, and with their standard errors the mount's
+    ``head_error_jacobian`` (how the fit would move with them). Warns when the RMS exceeds :data:`RMS_WARNING_PX` or
     when more than a fifth of the observations are outliers.
     """
     model = as_model(camera)
     obs = _observations(observations, model, units, zoom, source)
     try:
         fit = fit_mount(None, obs.pan, obs.tilt, obs.pixels, obs.world, threshold_px=threshold_px, sigma_px=sigma_px,
-                        seed=seed, cameras=obs.cameras, head_errors=model.head_errors_rad())
+                        seed=seed, cameras=obs.cameras, head_errors=model.head_errors_rad(),
+                        head_error_sensitivity=any(model.head_error_se_rad()))
     except (InputError, DegenerateDataError) as exc:
         raise exc.with_source(source) if source else exc from None
     mount = _with_origin(fit.mount, origin)
@@ -196,7 +199,8 @@ def _with_origin(mount: Mount, origin) -> Mount:
         raise InputError(f"origin must be latitude in [-90, 90], longitude in [-540, 540] degrees and a finite height, "
                          f"got {lat:g} {lon:g} {h:g}")
     return Mount(position=mount.position, world_from_base=mount.world_from_base, covariance=mount.covariance,
-                 rms_px=mount.rms_px, origin=(lat, lon, h), extra=mount.extra, head_errors=mount.head_errors)
+                 rms_px=mount.rms_px, origin=(lat, lon, h), extra=mount.extra, head_errors=mount.head_errors,
+                 head_error_jacobian=mount.head_error_jacobian)
 
 
 def _warn_fit(fit: MountFit, source) -> None:
@@ -266,10 +270,10 @@ def locate(camera, pixels, pan: float, tilt: float, *, zoom=None, ground_z: floa
     1-sigma uncertainty from pixel noise ``pixel_sigma_px`` and the mount's covariance (when it has one).
 
     ``cov = sigma^2 J_uv J_uv^T + J_m Sigma_m J_m^T + sum_e (J_e sigma_e)^2`` for the ground point's x, y, the
-    Jacobians by central differences (1e-3 px; 1e-6 m and 1e-8 rad of the mount; 1e-3 SE of each head error),
-    the head errors (``selfcal.head_errors`` with their ``_se``) independent of the mount (a registration holds
-    them fixed, so near the surveyed points this is conservative). A ray at or above the horizon is refused (InputError
-    with its elevation).
+    Jacobians by central differences (1e-3 px; 1e-6 m and 1e-8 rad of the mount; 1e-3 SE of each head error
+    of ``selfcal.head_errors``, through the registration when the mount has a ``head_error_jacobian``:
+    :func:`~ptzcal.geometry.world.mount_with_head_error_step`). A ray at or above the horizon is refused
+    (InputError with its elevation).
     """
     model = mounted(camera)
     cam = _camera_at(model, zoom, extrapolate)
@@ -309,12 +313,10 @@ def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma, head_e
         cov = cov + np.einsum("nik,kl,njl->nij", J_m, mount.covariance, J_m)
     for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
         if se:
-            e_plus, e_minus = np.array(mount.head_errors), np.array(mount.head_errors)
-            e_plus[i] += 1e-3 * se
-            e_minus[i] -= 1e-3 * se
-            j = (_ground_xy(cam, mount.with_head_errors(e_plus), pan, tilt, px, ground_z)
-                 - _ground_xy(cam, mount.with_head_errors(e_minus), pan, tilt, px, ground_z)) / 2e-3  # per SE
-            cov = cov + np.einsum("ni,nj->nij", j, j)
+            h = 1e-3 * se
+            j = (_ground_xy(cam, mount_with_head_error_step(mount, i, h), pan, tilt, px, ground_z)
+                 - _ground_xy(cam, mount_with_head_error_step(mount, i, -h), pan, tilt, px, ground_z)) / 2e-3
+            cov = cov + np.einsum("ni,nj->nij", j, j)  # j: per standard error
     return cov
 
 
@@ -376,7 +378,7 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
 
     ``field_width_m``: choose the zoom (:func:`zoom_for_field_width`, the first point's distance) instead of
     ``zoom``; a warning when the zoom table cannot reach it. With a mount covariance or a standard error of the
-    tilt-axis error, ``pan_se_deg`` and ``tilt_se_deg`` of the pose
+    head's errors, ``pan_se_deg`` and ``tilt_se_deg`` of the pose
     (:func:`ptzcal.geometry.world.aim_standard_errors`).
     """
     from .aiming import CenterResult, start_and_travel
@@ -414,8 +416,8 @@ def center_on_world(camera, world, pan=0.0, tilt=0.0, *, zoom=None, extrapolate:
                                                                                           axis=0)).pixels
     pan_from = pan_deg if pan_rng is None else float(pan_in_travel(pan_deg, pan_rng, 360.0))
     pose_se = None
-    if model.mount.covariance is not None or head.head_error_se[0]:
-        pose_se = tuple(np.degrees(aim_standard_errors(model.mount, X, head.head_error_se[0])))
+    if model.mount.covariance is not None or any(head.head_error_se):
+        pose_se = tuple(np.degrees(aim_standard_errors(model.mount, X, head.head_error_se)))
     inner = CenterResult(head=head, pixels=X, aim=r, exact=exact, pan_from_deg=pan_from, tilt_from_deg=tilt_deg,
                          pan_range_deg=pan_rng, tilt_range_deg=tilt_rng, device=units == "device", slew=slew,
                          trajectory=traj, track_px=track, pose_se_deg=pose_se)

@@ -39,7 +39,7 @@ Example
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -254,14 +254,16 @@ def _jacobian(cams, mount: Mount, pan, tilt, px, X) -> np.ndarray:
 
 def fit_mount(intrinsics, pan, tilt, pixels, world, *, threshold_px: float = DEFAULT_THRESHOLD_PX,
               sigma_px: float | None = None, seed: int = 0, cameras: Cameras | None = None,
-              head_errors=(0.0, 0.0)) -> MountFit:
+              head_errors=(0.0, 0.0), head_error_sensitivity: bool = False) -> MountFit:
     """The mount from observations (module doc): pan, tilt (N,) radians, pixels (N, 2), world points (N, 3) m.
 
     ``intrinsics``: one :class:`Intrinsics` (or K) for all observations, or None with ``cameras`` (one per zoom
     value). ``threshold_px``: inlier threshold for mis-clicks. ``sigma_px``: the pixel noise if known (else
     estimated from the inliers). ``head_errors``: the head's (tilt-axis error, base roll) radians, known
-    (:mod:`ptzcal.geometry.head`); the mount carries them. Raises DegenerateDataError when the observations do not
-    fix the mount (fewer than 4 inliers, or a rank-deficient Jacobian: points on one ray, all at one pixel, ...).
+    (:mod:`ptzcal.geometry.head`); the mount carries them. ``head_error_sensitivity``: also the mount's
+    ``head_error_jacobian``, how this fit moves per radian of each head error (:func:`head_error_jacobian`).
+    Raises DegenerateDataError when the observations do not fix the mount (fewer than 4 inliers, or a
+    rank-deficient Jacobian: points on one ray, all at one pixel, ...).
     """
     pan, tilt, px, X = _check(pan, tilt, pixels, world)
     threshold_px = as_positive(threshold_px, "threshold", "pixels")
@@ -280,7 +282,32 @@ def fit_mount(intrinsics, pan, tilt, pixels, world, *, threshold_px: float = DEF
         if np.array_equal(new, inl):
             break
         inl = new
-    return _result(cams, mount, pan, tilt, px, X, inl, threshold_px, sigma_px)
+    fit = _result(cams, mount, pan, tilt, px, X, inl, threshold_px, sigma_px)
+    if not head_error_sensitivity:
+        return fit
+    J = head_error_jacobian(cams.subset(inl), fit.mount, pan[inl], tilt[inl], px[inl], X[inl])
+    return replace(fit, mount=replace(fit.mount, head_error_jacobian=J))
+
+
+#: step (radians) of a head error for :func:`head_error_jacobian`
+_HEAD_ERROR_STEP = 1e-6
+
+
+def head_error_jacobian(cams, mount: Mount, pan, tilt, px, X) -> np.ndarray:
+    """d (mount parameters) / d (tilt-axis error, base roll) (6, 2) of the least-squares registration on these
+    (inlier) observations: the fit redone from ``mount`` on heads whose error is moved by +-1e-6 rad, the
+    parameters as in the covariance (dx, dy, dz m; a small rotation of the base, rad), central differences."""
+    cols = []
+    for i in range(2):  # the tilt-axis error, the base roll
+        ends = []
+        for sign in (1.0, -1.0):
+            errors = list(mount.head_errors)
+            errors[i] += sign * _HEAD_ERROR_STEP
+            m = _solve(cams, mount.with_head_errors(errors), pan, tilt, px, X, "linear", 1.0)
+            ends.append(np.r_[m.position - mount.position,
+                              rotvec_from_rotation(mount.world_from_base.T @ m.world_from_base)])
+        cols.append((ends[0] - ends[1]) / (2 * _HEAD_ERROR_STEP))
+    return np.column_stack(cols)
 
 
 def _inliers(cams, mount, pan, tilt, px, X, threshold_px) -> np.ndarray:

@@ -103,6 +103,9 @@ class Mount:
     height_m) of the world origin (WGS 84) when the world is a local east-north-up frame, else None.
     ``head_errors``: the head's (tilt-axis error, base roll) in radians (:mod:`ptzcal.geometry.head`); a model
     file keeps them in ``selfcal.head_errors`` (not in its ``mount`` block), and ``ptzcal.world`` attaches them.
+    ``head_error_jacobian`` (6, 2), optional: how the registration would have moved the mount's parameters (the
+    parametrization of ``covariance``) per radian of each head error (``fit_mount(..., head_error_sensitivity=
+    True)``), so that the head errors' own standard errors reach aims and ground points through the mount too.
     """
 
     position: np.ndarray
@@ -112,6 +115,7 @@ class Mount:
     origin: tuple[float, float, float] | None = None
     extra: dict = field(default_factory=dict)
     head_errors: tuple[float, float] = (0.0, 0.0)
+    head_error_jacobian: np.ndarray | None = None
 
     def __post_init__(self):
         pos = as_finite(self.position, "mount position").astype(np.float64)
@@ -125,6 +129,11 @@ class Mount:
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "world_from_base", nearest_rotation(R))
         object.__setattr__(self, "head_errors", _head_errors(self.head_errors))
+        if self.head_error_jacobian is not None:
+            J = as_finite(self.head_error_jacobian, "mount head_error_jacobian")
+            if J.shape != (6, 2):
+                raise InputError(f"mount head_error_jacobian must be 6x2, got shape {J.shape}")
+            object.__setattr__(self, "head_error_jacobian", J)
         if self.covariance is not None:
             cov = as_finite(self.covariance, "mount covariance")
             if cov.shape != (6, 6) or not np.allclose(cov, cov.T, rtol=1e-9, atol=0) or \
@@ -158,6 +167,17 @@ class Mount:
         out = copy.copy(self)
         object.__setattr__(out, "head_errors", _head_errors(head_errors))
         return out
+
+
+def mount_with_head_error_step(mount: Mount, index: int, step: float) -> Mount:
+    """The mount on a head whose error ``index`` (0 the tilt-axis error, 1 the base roll) is moved by ``step``
+    radians, and, when the mount has a ``head_error_jacobian``, moved as its registration would have moved with
+    that head (``perturbed(step J[:, index])``): the derivative of anything computed through it is then the total
+    one (the head error directly, and through the registration that held it fixed)."""
+    errors = list(mount.head_errors)
+    errors[index] += step
+    moved = mount if mount.head_error_jacobian is None else mount.perturbed(step * mount.head_error_jacobian[:, index])
+    return moved.with_head_errors(errors)
 
 
 def _head_errors(value) -> tuple[float, float]:
@@ -311,12 +331,13 @@ def aim_at_world(mount: Mount, X) -> tuple[np.ndarray, np.ndarray]:
 MOUNT_STEPS = np.array([1e-6] * 3 + [1e-8] * 3)
 
 
-def aim_standard_errors(mount: Mount, X, tilt_axis_error_se: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def aim_standard_errors(mount: Mount, X, head_error_se=(0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """First-order standard errors (radians, (N,) each) of the pose :func:`aim_at_world` gives for world points
-    X (N, 3), from the mount's ``covariance`` (6, 6; none: no term) and the tilt-axis error's standard error
-    (radians; the base roll does not move the optical axis). ``J Sigma J^T`` with J by central differences
-    (:data:`MOUNT_STEPS`; 1e-3 SE of the tilt-axis error), the tilt-axis error independent of the mount (a
-    registration holds it fixed, so near the surveyed points this is conservative). Pan differences wrapped.
+    X (N, 3), from the mount's ``covariance`` (6, 6; none: no term) and the standard errors (radians) of the head's
+    errors (tilt-axis error, base roll), taken as independent of the mount's noise: ``J Sigma J^T`` with J by
+    central differences (:data:`MOUNT_STEPS`; 1e-3 SE of a head error, :func:`mount_with_head_error_step`, so
+    through the registration when the mount has a ``head_error_jacobian``; without one the base roll does not
+    move the optical axis and the tilt-axis error counts alone, an upper bound). Pan differences wrapped.
     """
     X = _world_points(X)
 
@@ -332,11 +353,11 @@ def aim_standard_errors(mount: Mount, X, tilt_axis_error_se: float = 0.0) -> tup
             p[k] = MOUNT_STEPS[k]
             J[:, :, k] = diff(mount.perturbed(p), mount.perturbed(-p), MOUNT_STEPS[k])
         var += np.einsum("nik,kl,nil->ni", J, mount.covariance, J)
-    if tilt_axis_error_se:
-        h = 1e-3 * tilt_axis_error_se
-        delta, rho = mount.head_errors
-        d = diff(mount.with_head_errors((delta + h, rho)), mount.with_head_errors((delta - h, rho)), h)
-        var += (d * tilt_axis_error_se) ** 2
+    for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
+        if se:
+            h = 1e-3 * se
+            var += (diff(mount_with_head_error_step(mount, i, h), mount_with_head_error_step(mount, i, -h), h)
+                    * se) ** 2
     return np.sqrt(var[:, 0]), np.sqrt(var[:, 1])
 
 

@@ -24,7 +24,10 @@ from ..errors import InputError
 from ..geometry.world import Mount, mount_angles, mount_rotation
 
 _KEYS = ("position", "orientation", "world_from_base", "origin", "standard_errors", "covariance", "rms_px",
-         "observations", "inliers", "provenance")
+         "observations", "inliers", "provenance", "head_error_jacobian")
+
+#: rows of ``head_error_jacobian`` in the file per radian inside: x, y, z in m per deg, rx, ry, rz in deg per deg
+_HEAD_JACOBIAN_ROWS = np.array([np.radians(1.0)] * 3 + [1.0] * 3)
 _ORIENTATION = ("heading_deg", "elevation_deg", "roll_deg")
 _ORIGIN = ("latitude_deg", "longitude_deg", "height_m")
 _SE = ("x_m", "y_m", "z_m", "heading_deg", "elevation_deg", "roll_deg")
@@ -105,6 +108,19 @@ def _covariance(v, source) -> np.ndarray | None:
     return C
 
 
+def _head_error_jacobian(v, source) -> np.ndarray | None:
+    """``mount.head_error_jacobian``: 6 rows (x, y, z in m; rx, ry, rz in deg) of 2 (per deg of the tilt-axis error
+    and of the base roll): how the registration moves with the head's errors (docs/world.md)."""
+    if v is None:
+        return None
+    if not isinstance(v, list) or len(v) != 6 or not all(isinstance(r, list) and len(r) == 2 for r in v):
+        raise _err("must be a 6x2 list of lists (x, y, z in m; rx, ry, rz in deg; per deg of the tilt-axis error "
+                   "and of the base roll)", "head_error_jacobian", source)
+    J = np.array([[_num(x, f"head_error_jacobian[{i}][{j}]", source) for j, x in enumerate(r)]
+                  for i, r in enumerate(v)])
+    return J / _HEAD_JACOBIAN_ROWS[:, None]
+
+
 def mount_from_mapping(value, source: str | None) -> Mount | None:
     """A :class:`Mount` from a file's ``mount`` value (None when absent); InputError naming the key when malformed."""
     if value is None:
@@ -139,7 +155,8 @@ def mount_from_mapping(value, source: str | None) -> Mount | None:
             raise _err(f"must be a count (an integer >= 0), got {v!r:.40}", k, source)
     extra = {k: value[k] for k in ("observations", "inliers", "provenance") if value.get(k) is not None}
     return Mount(position=pos, world_from_base=R, covariance=_covariance(value.get("covariance"), source),
-                 rms_px=rms, origin=origin, extra=extra)
+                 rms_px=rms, origin=origin, extra=extra,
+                 head_error_jacobian=_head_error_jacobian(value.get("head_error_jacobian"), source))
 
 
 def mount_standard_errors(mount: Mount) -> dict | None:
@@ -180,5 +197,7 @@ def mapping_from_mount(mount: Mount) -> dict:
         out["covariance"] = (mount.covariance * np.outer(scale, scale)).tolist()
     if mount.rms_px is not None:
         out["rms_px"] = float(mount.rms_px)
+    if mount.head_error_jacobian is not None:
+        out["head_error_jacobian"] = (mount.head_error_jacobian * _HEAD_JACOBIAN_ROWS[:, None]).tolist()
     out.update(mount.extra)
     return out

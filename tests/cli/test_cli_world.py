@@ -286,6 +286,7 @@ def test_the_world_chain_applies_a_selfcal_models_head_errors(runner, cli, tmp_p
     assert np.abs(m.mount.position - base.position).max() < 1e-6
     assert np.allclose(m.mount.world_from_base, base.world_from_base, atol=1e-9)
     assert m.head_errors_rad() == tuple(errors)  # the selfcal block is kept, the mount block has no head errors
+    assert m.mount.head_error_jacobian.shape == (6, 2)  # the errors' SEs are in the file: how the fit moves
     model = str(tmp_path / "m.yaml")
 
     X = np.array([[8.0, 22.0, 0.0]])
@@ -302,6 +303,7 @@ def test_the_world_chain_applies_a_selfcal_models_head_errors(runner, cli, tmp_p
                                                  *errors)[:, 2]
     to_point = (X[0] - truth.position) / np.linalg.norm(X[0] - truth.position)
     assert np.linalg.norm(np.cross(axis, to_point)) < 1e-9 and axis @ to_point > 0  # on the real optical axis
+    assert 0 < out["pan_se_deg"] < 0.02 and out["tilt_se_deg"] > 0  # 0.01 deg SEs through the registration
 
     r = runner.invoke(cli, ["footprint", "--intrinsics", model, "--pan", "-8", "--tilt", "-45", "--world-frame",
                             "-o", str(tmp_path / "fp.json")])

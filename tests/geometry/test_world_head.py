@@ -8,6 +8,8 @@ that too, so it can fail).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -176,13 +178,14 @@ def _sampled_mounts(mount, rng, n, tilt_axis_se=TILT_AXIS_SE, base_roll_se=0.0):
 
 
 def test_aim_standard_errors_match_monte_carlo_over_the_mount_and_the_tilt_axis_error():
-    # 3000 mounts drawn from the registration's covariance and tilt-axis errors from a 0.02 deg SE: the spread of
-    # the aim at five world points against aim_standard_errors, to 6 % (the sample sd is good to about 1.3 %)
+    # 3000 mounts drawn from the registration's covariance and tilt-axis errors from a 0.02 deg SE, independent (a
+    # mount without head_error_jacobian): the spread of the aim at five world points against aim_standard_errors,
+    # to 6 % (the sample sd is good to about 1.3 %)
     from ptzcal.geometry.world import aim_standard_errors
 
     _, mount = _registered()
     X = np.array([[0.0, 20.0, 0.0], [20.0, 30.0, 1.0], [-12.0, 14.0, 0.0], [5.0, 60.0, 0.0], [30.0, 5.0, 0.0]])
-    se_pan, se_tilt = aim_standard_errors(mount, X, TILT_AXIS_SE)
+    se_pan, se_tilt = aim_standard_errors(mount, X, (TILT_AXIS_SE, 0.0))
     poses = np.array([aim_at_world(m, X) for m in _sampled_mounts(mount, np.random.default_rng(21), 3000)])
     mc = np.std(np.angle(np.exp(1j * (poses - poses.mean(axis=0)))), axis=0, ddof=1)  # (2, 5)
     np.testing.assert_allclose(mc[0], se_pan, rtol=0.06)
@@ -249,3 +252,61 @@ def test_a_file_never_drops_a_mounts_head_errors():
     with pytest.raises(InputError, match="contradict"):
         mounted(kept.replace(mount=BASE.with_head_errors((0.001, 0.0))))
     assert mounted(kept.replace(mount=BASE)).mount.head_errors == ERRORS  # a file's mount gets the block's errors
+
+
+def test_head_errors_standard_errors_through_the_registration_match_refits():
+    """The chain as it happens: selfcal's head errors are off by their standard errors (0.02, 0.015 deg), the mount
+    is registered with them (0.3 px noise), and aims and ground points are computed through that mount; 200 such
+    registrations against the standard errors of one (its covariance and head_error_jacobian): within 15 % (the sd
+    of 200 samples is good to about 5 %). Without the Jacobian (the head errors independent of the mount) the aim's
+    SE is up to 6 times the scatter here: the registration absorbs most of a wrong tilt axis."""
+    from ptzcal.geometry.world import aim_standard_errors
+    from ptzcal.model import model_from_intrinsics
+    from ptzcal.world import locate
+
+    se = (np.radians(0.02), np.radians(0.015))
+    s = steep_scene()
+    X = np.array([[0.0, 20.0, 0.0], [20.0, 30.0, 1.0], [5.0, 60.0, 0.0], [-40.0, -10.0, 0.0], [60.0, 40.0, 0.0]])
+    px = np.array([[300.0, 900.0], [1700.0, 200.0], [959.5, 539.5]])
+    pan, tilt = np.radians(5.0), np.radians(-50.0)
+    rng = np.random.default_rng(27)
+    aims, ground = [], []
+    for _ in range(200):  # Monte Carlo registrations
+        e = np.array(ERRORS) + np.array(se) * rng.standard_normal(2)
+        m = fit_mount(CAM, s.pan, s.tilt, s.pixels + rng.normal(0, 0.3, s.pixels.shape), s.world, head_errors=e,
+                      sigma_px=0.3).mount
+        aims.append(aim_at_world(m, X))
+        ground.append(ground_points(CAM, m, pan, tilt, px).world[:, :2])
+    aims, ground = np.array(aims), np.array(ground)
+    mc_aim = np.std(np.angle(np.exp(1j * (aims - aims.mean(axis=0)))), axis=0, ddof=1)
+    one = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS, sigma_px=0.3,
+                    head_error_sensitivity=True).mount
+    assert one.head_error_jacobian.shape == (6, 2)
+    np.testing.assert_allclose(mc_aim, np.array(aim_standard_errors(one, X, se)), rtol=0.15)
+    errs = {"tilt_axis_error_deg": 0.3, "tilt_axis_error_deg_se": 0.02, "base_roll_deg": -0.2,
+            "base_roll_deg_se": 0.015}
+    model = model_from_intrinsics(CAM).replace(mount=one.with_head_errors((0.0, 0.0)),
+                                              extra={"selfcal": {"head_errors": errs}})
+    loc = locate(model, px, pan, tilt, pixel_sigma_px=0.0)
+    np.testing.assert_allclose(np.std(ground, axis=0, ddof=1),
+                               np.sqrt(np.diagonal(loc.covariance_xy, axis1=1, axis2=2)), rtol=0.15)
+    independent = np.array(aim_standard_errors(replace(one, head_error_jacobian=None), X, se))
+    assert (independent[0] > 3 * mc_aim[0]).any()  # without the Jacobian: several times too large
+
+
+def test_the_head_error_jacobian_round_trips_through_a_model_file(tmp_path):
+    from ptzcal.io.camera_files import dumps_ptzcal, load_model
+    from ptzcal.model import model_from_intrinsics
+
+    s = steep_scene()
+    mount = fit_mount(CAM, s.pan, s.tilt, s.pixels, s.world, head_errors=ERRORS, sigma_px=0.3,
+                      head_error_sensitivity=True).mount
+    errs = {"tilt_axis_error_deg": 0.3, "tilt_axis_error_deg_se": 0.02, "base_roll_deg": -0.2}
+    model = model_from_intrinsics(CAM).replace(mount=mount, extra={"selfcal": {"head_errors": errs}})
+    (tmp_path / "m.yaml").write_text(dumps_ptzcal(model))
+    back = load_model(tmp_path / "m.yaml").mount
+    np.testing.assert_allclose(back.head_error_jacobian, mount.head_error_jacobian, rtol=1e-12, atol=1e-15)
+    text = (tmp_path / "m.yaml").read_text().replace("head_error_jacobian:", "head_error_jacobian: [[1, 2]]\n  x:")
+    (tmp_path / "bad.yaml").write_text(text)
+    with pytest.raises(Exception, match="head_error_jacobian"):
+        load_model(tmp_path / "bad.yaml")
