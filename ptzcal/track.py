@@ -105,6 +105,10 @@ SIGMA_FLOOR_PX = FAST_EPS_PX
 #: interpolation's phase error at high frequencies), the same way at every point of a frame and of a keyframe pair;
 #: low-passed first, 0.004 px (seeded test)
 SMOOTH_SIGMA_PX = 2.0
+#: ... what is left of it, about this much (px per axis, RMS over sub-pixel phases on the sharp photo of the
+#: seeded test), is the same for every point of a frame: a common shift that the per-point noise sigma^2 (J^T J)^-1
+#: does not contain. It is added to each fit's covariance (and to each set of keyframe matches in the window)
+COHERENT_PX = 0.005
 #: Gauss-Newton iterations of the per-frame rotation + focal fit: robust (reweighted), then on the inliers
 ROBUST_ITERATIONS, INLIER_ITERATIONS = 8, 3
 #: pyramid levels of the first Lucas-Kanade pass when tracking (the prediction is within a few pixels) and when
@@ -224,6 +228,7 @@ class Tracker:
         self.distortion = d if d is not None and np.any(d != 0) else None
         self.maps = None                                        # working-resolution undistortion maps
         self.cov0 = np.diag([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
+        self.joint = np.zeros((0, 0))       # joint covariance (4 per keyframe) of (base rotation vector, log f)
         self.window = int(window_keyframes)
         self._smoothed_frame: tuple = (None, None)              # this push's frame and its low-passed copy
         self.matches: list = []                                 # KeyframeMatches between keyframes
@@ -467,19 +472,35 @@ class Tracker:
             return None
         return _fit_pose(kf, x1, x2, fit["B"], fit["f"], self.cw)
 
+    def _grow_joint(self, kf: Keyframe, ref: Keyframe | None, cov_fit) -> None:
+        n = 4 * kf.index
+        joint = np.zeros((n + 4, n + 4))
+        joint[:n, :n] = self.joint
+        if ref is None:
+            joint[n:, n:] = kf.cov
+        else:
+            r = slice(4 * ref.index, 4 * ref.index + 4)
+            joint[n:, :n], joint[:n, n:] = self.joint[r, :], self.joint[:, r]
+            joint[n:, n:] = self.joint[r, r] + cov_fit
+            kf.cov = joint[n:, n:].copy()
+        self.joint = joint
+
     def _smooth(self, gray) -> np.ndarray:
         """:func:`_smoothed` of this push's frame, computed once however many fits it takes part in."""
         if self._smoothed_frame[0] is not gray:
             self._smoothed_frame = (gray, _smoothed(gray))
         return self._smoothed_frame[1]
 
-    def _new_keyframe(self, gray, k, B, f, cov) -> Keyframe:
+    def _new_keyframe(self, gray, k, B, f, cov, ref: Keyframe | None = None, cov_fit=None) -> Keyframe:
+        """A keyframe at this frame; its joint covariance with the others is that of ``ref``, the keyframe it was
+        posed from (an error of ``ref`` moves it rigidly), plus ``cov_fit`` on its own block."""
         from . import matching
 
         corners = matching.corners_for_tracking(gray, KEYFRAME_CORNERS)
         if self.maps is not None:                  # not where the undistorted image has no source pixels
             corners = corners[self.maps[2][corners[:, 1].astype(int), corners[:, 0].astype(int)]]
         kf = Keyframe(len(self.keyframes), k, np.array(gray), corners, B, float(f), np.asarray(cov, dtype=np.float64))
+        self._grow_joint(kf, ref, cov_fit)
         self.keyframes.append(kf)
         self.current = kf
         return kf
@@ -491,7 +512,7 @@ class Tracker:
         (:meth:`_refine_window`). Returns the keyframe and ``fit`` with its refined pose."""
         from .geometry.keyframe_window import KeyframeMatches
 
-        kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["cov"])
+        kf = self._new_keyframe(gray, k, fit["B"], fit["f"], fit["cov"], ref, fit["cov_fit"])
         if self.window <= 0:
             return kf, fit
         self.matches.append(KeyframeMatches(ref.index, kf.index, fit["pts1"], fit["pts"]))
@@ -547,19 +568,33 @@ class Tracker:
             return
         pos = {k: n for n, k in enumerate(ids)}
         kfs = [self.keyframes[k] for k in ids]
+        cols = np.concatenate([np.arange(4 * k, 4 * k + 4) for k in ids])
         try:
             out = refine_window(np.stack([kf.B for kf in kfs]), np.array([kf.focal_px for kf in kfs]), self.cw,
                                 [KeyframeMatches(pos[m.i], pos[m.j], m.x_i, m.x_j) for m in used],
-                                [k in free_ids for k in ids], np.stack([kf.cov for kf in kfs]),
-                                sigma_floor_px=SIGMA_FLOOR_PX)
+                                [k in free_ids for k in ids], self.joint[np.ix_(cols, cols)],
+                                sigma_floor_px=SIGMA_FLOOR_PX, coherent_px=COHERENT_PX)
         except DegenerateDataError:
             return
         B_was, f_was = self.current.B, self.current.focal_px
+        self._update_joint(ids, free_ids, out)
         for n, kf in enumerate(kfs):
             if kf.index in free_ids:
                 kf.B, kf.focal_px, kf.cov = out.B[n], float(out.f[n]), out.cov[n]
         R, zoom = self.current.B @ B_was.T, self.current.focal_px / f_was
         self.history = [(nearest_rotation(R @ B), f * zoom) for B, f in self.history]
+
+    def _update_joint(self, ids, free_ids, out) -> None:
+        """The refined window's joint covariance into the tracker's, and the free keyframes' covariance with the
+        keyframes outside the problem, ``-gain cov(held, other)``."""
+        cols = np.concatenate([np.arange(4 * k, 4 * k + 4) for k in ids])
+        fc = np.concatenate([np.arange(4 * k, 4 * k + 4) for k in ids if k in free_ids])
+        hc = np.concatenate([np.arange(4 * k, 4 * k + 4) for k in ids if k not in free_ids] or [np.zeros(0, int)])
+        other = np.setdiff1d(np.arange(len(self.joint)), cols)
+        self.joint[np.ix_(cols, cols)] = out.joint
+        cross = -out.gain @ self.joint[np.ix_(hc, other)] if len(hc) else np.zeros((len(fc), len(other)))
+        self.joint[np.ix_(fc, other)] = cross
+        self.joint[np.ix_(other, fc)] = cross.T
 
     def _result(self, k, t, B, f, var, inliers, rms, status, kf, pts=None) -> FrameResult:
         self.history = (self.history + [(B, f)])[-2:]
@@ -660,13 +695,17 @@ def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
         return None
     dof = max(r.size - 4, 1)
     try:
-        cov = np.linalg.inv(J.T @ J) * max(float(r @ r / dof), SIGMA_FLOOR_PX ** 2)
+        JtJ_inv = np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         return None
+    shift = JtJ_inv @ np.stack([J[0::2].sum(axis=0), J[1::2].sum(axis=0)], axis=1) * COHERENT_PX   # (4, 2)
+    cov = JtJ_inv * max(float(r @ r / dof), SIGMA_FLOOR_PX ** 2) + shift @ shift.T
     T = np.eye(4)
     T[:3, :3] = B                                          # rotation vector about B -> in the base frame
-    cov = T @ cov @ T.T + kf.cov                           # the keyframe's own error moves the frame with it
-    return {"B": B, "f": float(f), "cov": cov, "var": _angle_variances(B, cov), "inliers": int(keep.sum()),
+    cov_fit = T @ cov @ T.T
+    cov = cov_fit + kf.cov                                 # the keyframe's own error moves the frame with it
+    return {"B": B, "f": float(f), "cov": cov, "cov_fit": cov_fit, "var": _angle_variances(B, cov),
+            "inliers": int(keep.sum()),
             "rms": rms, "pts": x2[keep], "pts1": x1[keep]}
 
 

@@ -286,8 +286,8 @@ def test_the_windowed_refinement_keeps_a_long_sweep_from_drifting(sweep):
     err, z, tracker = _sweep_errors(sweep, 6)
     assert len(tracker.keyframes) >= 10 and len(tracker.matches) > 2 * (len(tracker.keyframes) - 1)
     assert np.mean(err[-20:]) <= 0.0012 and np.median(err) <= 0.0013, (np.mean(err[-20:]), np.median(err))
-    # and the standard errors, the keyframes' refined covariance included, are of the size of the errors (0.88 and
-    # 0.92 RMS error / SE; the chain's pan: 1.58)
+    # and the standard errors, the keyframes' refined covariance included, are of the size of the errors (0.70 and
+    # 0.79 RMS error / SE)
     rms = np.sqrt(np.mean(z ** 2, axis=0))
     assert np.all((rms > 0.5) & (rms < 1.3)), rms
 

@@ -62,9 +62,11 @@ class KeyframeMatches:
 @dataclass
 class WindowRefinement:
     """Refined rotations ``B`` (K, 3, 3) and focal lengths ``f`` (K,) px of every keyframe of the problem (held
-    ones unchanged); ``cov`` (K, 4, 4) the covariance of (base-frame rotation vector rad, log f) of each free
-    keyframe (held ones: their given covariance); ``sigma_px`` the per-match noise, ``inliers`` the matches kept,
-    ``rms_px`` their RMS residual norm."""
+    ``cov`` (K, 4, 4) the covariance of (base-frame rotation vector rad, log f) of each keyframe and
+    ``joint`` (4K, 4K) their joint covariance (held ones: as given); ``gain`` (4F, 4H) the free keyframes' response
+    to the held ones, ``delta_free = -gain delta_held`` (what carries a covariance with keyframes outside the
+    problem: ``cov(free, other) = -gain cov(held, other)``); ``sigma_px`` the per-match noise, ``inliers`` the
+    matches kept, ``rms_px`` their RMS residual norm."""
 
     B: np.ndarray
     f: np.ndarray
@@ -72,6 +74,8 @@ class WindowRefinement:
     sigma_px: float
     inliers: int
     rms_px: float
+    joint: np.ndarray | None = None
+    gain: np.ndarray | None = None
 
 
 def rays(B: np.ndarray, f: float, c: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -88,17 +92,22 @@ def project(B: np.ndarray, f: float, c: np.ndarray, r: np.ndarray) -> np.ndarray
 
 
 def refine_window(B, f, c, matches: list[KeyframeMatches], free, cov=None, loss_scale_px: float = LOSS_SCALE_PX,
-                  sigma_floor_px: float = SIGMA_FLOOR_PX) -> WindowRefinement:
+                  sigma_floor_px: float = SIGMA_FLOOR_PX, coherent_px: float = 0.0) -> WindowRefinement:
     """Refine the free keyframes' rotations and focal lengths from ``matches`` (module docstring).
 
     ``B`` (K, 3, 3), ``f`` (K,) px: every keyframe the matches name (indices into these); ``free`` (K,) bool;
-    ``cov`` (K, 4, 4): the held keyframes' covariance of (base rotation vector, log f) (default 0: exact).
+    ``cov``: the held keyframes' covariance of (base rotation vector, log f), (K, 4, 4) each alone or (4K, 4K)
+    jointly (keyframes posed from one another are correlated: a free keyframe matched with several held ones does
+    not average their common error away); default 0: exact. ``coherent_px``: the standard deviation (px, per axis)
+    of an error common to all the points of one set of matches (a shift of x_j that does not average out over
+    its points, such as an interpolation's phase error): its effect ``H_ff^-1 (J_e^T 1)`` is added to the free
+    keyframes' covariance for each set.
     DegenerateDataError when a free keyframe has no match or the normal matrix is singular.
     """
     B, f = np.array(B, dtype=np.float64), np.array(f, dtype=np.float64)
     free = np.asarray(free, dtype=bool)
     K = len(f)
-    cov_in = np.zeros((K, 4, 4)) if cov is None else np.asarray(cov, dtype=np.float64)
+    joint_in = _joint(np.zeros((K, 4, 4)) if cov is None else np.asarray(cov, dtype=np.float64), K)
     pts = _stack(matches, K)
     named = np.zeros(K, bool)
     named[pts["i"]], named[pts["j"]] = True, True
@@ -120,11 +129,26 @@ def refine_window(B, f, c, matches: list[KeyframeMatches], free, cov=None, loss_
             keep = norm <= max(3.0 * 1.4826 * float(np.median(norm)), 3.0 * loss_scale_px)
     res, J = _residuals(B, f, c, pts, keep)
     H, _ = _normal_equations(J, res, np.ones(len(res)), pts, keep, K)
+    shifts = _common_shift_columns(J, pts, keep, K) if coherent_px > 0 else []
     r = res[keep].ravel()
     dof = max(r.size - 4 * int(free.sum()), 1)
     sigma = max(float(np.sqrt(r @ r / dof)), sigma_floor_px)
-    return WindowRefinement(B, f, _covariance(H, free, cov_in, sigma), sigma, int(keep.sum()),
-                            float(np.sqrt(r @ r / max(keep.sum(), 1))))
+    joint, gain = _covariance(H, free, joint_in, sigma, [coherent_px * m for m in shifts])
+    blocks = np.stack([joint[4 * k:4 * k + 4, 4 * k:4 * k + 4] for k in range(K)])
+    return WindowRefinement(B, f, blocks, sigma, int(keep.sum()), float(np.sqrt(r @ r / max(keep.sum(), 1))),
+                            joint, gain)
+
+
+def _joint(cov, K) -> np.ndarray:
+    """(4K, 4K) joint covariance from (K, 4, 4) blocks (uncorrelated) or as given."""
+    if cov.shape == (4 * K, 4 * K):
+        return cov.copy()
+    if cov.shape != (K, 4, 4):
+        raise ValueError(f"cov must be ({K}, 4, 4) or ({4 * K}, {4 * K}), got {cov.shape}")
+    out = np.zeros((4 * K, 4 * K))
+    for k in range(K):
+        out[4 * k:4 * k + 4, 4 * k:4 * k + 4] = cov[k]
+    return out
 
 
 def _stack(matches, K) -> dict:
@@ -187,6 +211,18 @@ def _normal_equations(J, res, w, pts, keep, K):
     return H, g
 
 
+def _common_shift_columns(J, pts, keep, K) -> list[np.ndarray]:
+    """Per set of matches, ``J_e^T S`` (4K, 2): the gradient of a shift common to all its kept points (x, y)."""
+    out = []
+    Jk = np.where(keep[:, None, None], J, 0.0)
+    for i, j, a, b in pts["edges"]:
+        m = np.zeros((4 * K, 2))
+        s = Jk[a:b].sum(axis=0).T                                  # (8, 2): summed over the points
+        m[4 * i:4 * i + 4], m[4 * j:4 * j + 4] = s[:4], s[4:]
+        out.append(m)
+    return out
+
+
 def _free_columns(free):
     return np.flatnonzero(np.repeat(free, 4))
 
@@ -210,22 +246,23 @@ def _apply(B, f, step, free):
         f[k] *= float(np.exp(dl))
 
 
-def _covariance(H, free, cov_in, sigma) -> np.ndarray:
-    """Per-keyframe (4, 4) covariance: ``sigma^2 H_ff^-1 + G C_held G^T`` for the free ones (``G = H_ff^-1 H_fh``),
-    the given one for the held ones."""
+def _covariance(H, free, joint_in, sigma, shifts=()) -> tuple[np.ndarray, np.ndarray]:
+    """Joint covariance after the refinement and the gain ``G = H_ff^-1 H_fh``: free ``sigma^2 H_ff^-1 +
+    G C_hh G^T`` plus, per common shift ``m`` (4K, 2, scaled by its standard deviation), ``H_ff^-1 m m^T H_ff^-1``;
+    free-held ``-G C_hh`` (``delta_free = -G delta_held``), held as given."""
     fi, hi = _free_columns(free), _free_columns(~free)
     Hff_inv = np.linalg.inv(H[np.ix_(fi, fi)])
-    C = sigma ** 2 * Hff_inv
-    if len(hi):
-        G = Hff_inv @ H[np.ix_(fi, hi)]
-        held = np.zeros((len(hi), len(hi)))
-        for n, k in enumerate(np.flatnonzero(~free)):
-            held[4 * n:4 * n + 4, 4 * n:4 * n + 4] = cov_in[k]
-        C = C + G @ held @ G.T
-    out = cov_in.copy()
-    for n, k in enumerate(np.flatnonzero(free)):
-        out[k] = C[4 * n:4 * n + 4, 4 * n:4 * n + 4]
-    return out
+    G = Hff_inv @ H[np.ix_(fi, hi)]
+    C_hh = joint_in[np.ix_(hi, hi)]
+    out = joint_in.copy()
+    C_ff = sigma ** 2 * Hff_inv + G @ C_hh @ G.T
+    for m in shifts:
+        a = Hff_inv @ m[fi]
+        C_ff += a @ a.T
+    out[np.ix_(fi, fi)] = C_ff
+    out[np.ix_(fi, hi)] = -G @ C_hh
+    out[np.ix_(hi, fi)] = out[np.ix_(fi, hi)].T
+    return out, G
 
 
 __all__ = ["KeyframeMatches", "WindowRefinement", "project", "rays", "refine_window"]

@@ -170,3 +170,56 @@ def test_refusals():
         kw.refine_window(B, f, C, [], [False, True, False])
     with pytest.raises(DegenerateDataError, match="outside the window"):
         kw.refine_window(B, f, C, [kw.KeyframeMatches(0, 5, m[0].x_i, m[0].x_j)], [False, True, False])
+
+
+def test_correlated_held_keyframes_are_not_averaged_away():
+    # keyframes 0 and 1 held, both off by the same rotation (posed from one another: fully correlated); keyframes
+    # 2 and 3 free and matched with both. Given jointly, the standard errors cover the common error; given as
+    # separate blocks they would average it down by about sqrt(2)
+    B, f = _truth(4)
+    free = np.arange(4) >= 2
+    s0 = np.radians(0.02)
+    block = np.diag([s0 ** 2] * 3 + [0.0])
+    joint = np.zeros((16, 16))
+    for a in (0, 4):
+        for b in (0, 4):
+            joint[a:a + 4, b:b + 4] = block
+    errs, ses, ses_apart = [], [], []
+    for trial in range(30):
+        rng = np.random.default_rng(700 + trial)
+        common = rotation_from_rotvec(rng.normal(0, s0, 3))
+        Bh = B.copy()
+        Bh[:2] = common @ B[:2]
+        m = [x for x in _matches(B, f, rng, count=80) if free[x.i] or free[x.j]]
+        out = kw.refine_window(*_perturbed(Bh, f, rng, free), C, m, free, joint)
+        apart = kw.refine_window(*_perturbed(Bh, f, rng, free), C, m, free, np.stack([block] * 4))
+        errs.append(_errors(out, B, f)[free, :3])
+        ses.append(np.sqrt(np.einsum("kii->ki", out.cov))[free, :3])
+        ses_apart.append(np.sqrt(np.einsum("kii->ki", apart.cov))[free, :3])
+    ratio = np.std(errs, axis=0) / np.mean(ses, axis=0)
+    assert np.all((ratio > 0.6) & (ratio < 1.5)), ratio
+    assert np.mean(np.std(errs, axis=0) / np.mean(ses_apart, axis=0)) > 1.2      # blocks alone: too small
+    assert np.allclose(out.joint[8:12, 0:4], out.joint[0:4, 8:12].T)              # symmetric, with cross terms
+    assert np.abs(out.joint[8:12, 0:4]).max() > 0.5 * s0 ** 2
+
+
+def test_an_error_common_to_a_set_of_matches_is_in_the_covariance_when_declared():
+    # each set of matches is shifted as a whole by N(0, 0.05 px) per axis (on top of 0.2 px per point): declared
+    # as coherent_px, the standard errors cover it; undeclared, they are too small
+    B, f = _truth(4)
+    free = np.arange(4) > 0
+    errs, ses, ses_plain = [], [], []
+    for trial in range(40):
+        rng = np.random.default_rng(900 + trial)
+        m = _matches(B, f, rng, count=80)
+        for x in m:
+            x.x_j = x.x_j + rng.normal(0, 0.05, 2)
+        start = _perturbed(B, f, rng, free)
+        out = kw.refine_window(*start, C, m, free, coherent_px=0.05)
+        plain = kw.refine_window(*start, C, m, free)
+        errs.append(_errors(out, B, f)[free])
+        ses.append(np.sqrt(np.einsum("kii->ki", out.cov))[free])
+        ses_plain.append(np.sqrt(np.einsum("kii->ki", plain.cov))[free])
+    ratio = np.std(errs, axis=0) / np.mean(ses, axis=0)
+    assert 0.75 < float(np.sqrt(np.mean(ratio ** 2))) < 1.33, ratio
+    assert float(np.sqrt(np.mean((np.std(errs, axis=0) / np.mean(ses_plain, axis=0)) ** 2))) > 1.5
