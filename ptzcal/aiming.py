@@ -36,7 +36,7 @@ from .geometry.aim import AimResult, PredictResult, aim, aim_directions, pan_in_
 from .geometry.head import head_rotation
 from .geometry.kinematics import SlewTime, Trajectory, plan_move, slew_time
 from .geometry.rotations import MAX_TILT_DEG
-from .model import Head
+from .model import DISTORTION_SE_KEYS, Head
 
 
 def reduce_pan_deg(pan_deg: float) -> float:
@@ -221,13 +221,14 @@ HEAD_ERROR_NAMES = ("tilt_axis_error", "base_roll")
 
 def propagate_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...]:
     """First-order standard errors of the arrays ``f(intrinsics, head_errors)`` returns (a tuple) from the head's
-    ``standard_errors`` (fx, fy, ox, oy, skew) and ``head_error_se`` (tilt-axis error δ, base roll ρ), taken as
-    independent (a model file stores errors, not their correlations): ``sqrt(sum_q (df/dq sigma_q)^2)``, each
-    derivative by central differences of a step ``1e-3 sigma_q``. ``head_errors`` is the (δ, ρ) pair in
-    radians. ``wrap``: indices of outputs that are angles (their differences wrapped to (-pi, pi]).
+    ``standard_errors`` (fx, fy, ox, oy, skew, and the distortion's k1, k2) and ``head_error_se`` (tilt-axis
+    error δ, base roll ρ), taken as independent (a model file stores errors, not their correlations):
+    ``sqrt(sum_q (df/dq sigma_q)^2)``, each derivative by central differences of a step ``1e-3 sigma_q``.
+    ``head_errors`` is the (δ, ρ) pair in radians. ``wrap``: indices of outputs that are angles (their
+    differences wrapped to (-pi, pi]).
     Checked against Monte Carlo in tests/test_aiming.py.
     """
-    params = [(q, sd) for q, sd in (head.standard_errors or {}).items() if sd]
+    params = [(q, sd) for q, sd in (head.standard_errors or {}).items() if sd and _has(head.intrinsics, q)]
     params += [(q, sd) for q, sd in zip(HEAD_ERROR_NAMES, head.head_error_se, strict=True) if sd]
     var = None
     for q, sd in params:  # seven parameters at most, not a loop over data
@@ -245,12 +246,21 @@ def propagate_errors(f, head: Head, wrap=()) -> tuple[np.ndarray, ...]:
     return tuple(np.sqrt(v) for v in var)
 
 
+def _has(cam, q: str) -> bool:
+    """``cam`` has parameter ``q``: every intrinsic, and k1, k2 when its distortion has that coefficient."""
+    return q not in DISTORTION_SE_KEYS or len(cam.distortion or ()) > DISTORTION_SE_KEYS.index(q)
+
+
 def _perturbed(head: Head, q: str, step: float):
     """(intrinsics, head errors) of ``head`` with parameter ``q`` (an intrinsic or a head error) moved by ``step``."""
     cam, errors = head.intrinsics, list(head.head_errors)
     if q in HEAD_ERROR_NAMES:
         errors[HEAD_ERROR_NAMES.index(q)] += step
         return cam, tuple(errors)
+    if q in DISTORTION_SE_KEYS:
+        coeffs = list(cam.distortion)
+        coeffs[DISTORTION_SE_KEYS.index(q)] += step
+        return cam.replace(distortion=tuple(coeffs)), tuple(errors)
     return cam.replace(**{q: getattr(cam, q) + step}), tuple(errors)
 
 

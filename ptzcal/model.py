@@ -238,6 +238,9 @@ def _numeric_list(v) -> bool:
 #: the quantities interpolated over zoom, besides distortion
 ZOOM_QUANTITIES = ("fx", "fy", "ox", "oy", "skew")
 
+#: distortion coefficients whose standard errors (``standard_errors.k1``, ``.k2``) aiming propagates: indices 0, 1
+DISTORTION_SE_KEYS = ("k1", "k2")
+
 
 def check_zoom_value(zoom) -> None:
     """InputError (key ``zoom``) unless ``zoom`` is a finite number of at most :data:`MAX_ZOOM` in magnitude."""
@@ -544,36 +547,53 @@ class PTZModel:
         return out[0], out[1]
 
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
-        """Standard errors of fx, fy, ox, oy, skew (px) of :meth:`intrinsics_at` ``zoom``, or None when the file
-        has none.
+        """Standard errors of fx, fy, ox, oy, skew (px) and of the distortion's k1, k2 (:data:`DISTORTION_SE_KEYS`)
+        of :meth:`intrinsics_at` ``zoom``, or None when the file has none.
 
         The reference intrinsics (``zoom=None``): the model's ``standard_errors``. At a zoom: the steps'
         ``standard_errors`` carried through the table's interpolation to first order (central differences of
         :meth:`evaluate` in each step's value; the steps' errors taken as independent); a quantity is left out
-        unless every step gives its error.
+        unless every step gives its error (and, for k1, k2, has that coefficient).
         """
         if zoom is None and (self.intrinsics is not None or len(self.zoom_table) != 1):
-            errors = {q: self.standard_errors[q] for q in ZOOM_QUANTITIES
+            errors = {q: self.standard_errors[q] for q in ZOOM_QUANTITIES + DISTORTION_SE_KEYS
                       if self.standard_errors and self.standard_errors.get(q) is not None}
             return errors or None
         if zoom is None:
             zoom = self.zoom_table[0].zoom
         step_errors = [s.extra.get("standard_errors") or {} for s in self.zoom_table]
         out = {}
-        for q in ZOOM_QUANTITIES:
+        for q in ZOOM_QUANTITIES + DISTORTION_SE_KEYS:
             sigma = [e.get(q) for e in step_errors]
-            if any(v is None for v in sigma):
+            if any(v is None for v in sigma) or (q in DISTORTION_SE_KEYS and not self._has_coefficient(q)):
                 continue
             var = 0.0
-            for k, (step, sd) in enumerate(zip(self.zoom_table, sigma, strict=True)):  # a few steps, not data
+            for k, sd in enumerate(sigma):  # a few steps, not data
                 if sd > 0:
                     h = 1e-3 * sd
-                    ends = [self.replace(zoom_table=self.zoom_table[:k] + (replace(step, **{q: getattr(step, q) + d}),)
-                                         + self.zoom_table[k + 1:]).evaluate(zoom, extrapolate=extrapolate)[q]
-                            for d in (h, -h)]
+                    ends = [self._moved_step_value(k, q, d, zoom, extrapolate) for d in (h, -h)]
                     var += float((ends[0] - ends[1]) / (2 * h) * sd) ** 2
             out[q] = var ** 0.5
         return out or None
+
+    def _has_coefficient(self, q: str) -> bool:
+        """Every zoom step has its own distortion with the coefficient ``q`` (k1, k2)."""
+        i = DISTORTION_SE_KEYS.index(q)
+        return all(s.distortion is not None and len(s.distortion) > i for s in self.zoom_table)
+
+    def _moved_step_value(self, k: int, q: str, step: float, zoom, extrapolate: bool) -> float:
+        """Quantity ``q`` at ``zoom`` of the table whose step ``k`` has ``q`` moved by ``step``."""
+        s = self.zoom_table[k]
+        if q in DISTORTION_SE_KEYS:
+            i = DISTORTION_SE_KEYS.index(q)
+            coeffs = list(s.distortion)
+            coeffs[i] += step
+            moved = replace(s, distortion=tuple(coeffs))
+        else:
+            moved = replace(s, **{q: getattr(s, q) + step})
+        values = self.replace(zoom_table=self.zoom_table[:k] + (moved,) + self.zoom_table[k + 1:]).evaluate(
+            zoom, extrapolate=extrapolate)
+        return values["distortion"][..., DISTORTION_SE_KEYS.index(q)] if q in DISTORTION_SE_KEYS else values[q]
 
 
 def model_from_intrinsics(intr: Intrinsics, camera_name: str = "camera", **kw) -> PTZModel:

@@ -253,3 +253,47 @@ def test_a_model_files_head_error_standard_errors_reach_the_head():
     bad = m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg_se": -0.1}}})
     with pytest.raises(InputError, match="selfcal.head_errors.base_roll_deg_se"):
         bad.head_at()
+
+
+def test_distortion_standard_errors_reach_the_pixel_and_match_monte_carlo():
+    # a selfcal-like step: k1 -0.03 +- 0.0015 at the wide end of a 640x480 camera: at a corner the k1 term is the
+    # larger part of a predicted pixel's error; 3000 drawn cameras (k1 and the intrinsics) against the SE, to 6 %
+    from ptzcal.geometry.aim import predict
+
+    cam = Intrinsics(fx=800, fy=800, ox=320, oy=240, image_width=640, image_height=480, distortion_model="plumb_bob",
+                     distortion=(-0.03, 0.0, 0.0, 0.0, 0.0))
+    se = {"fx": 0.65, "fy": 0.65, "ox": 0.2, "oy": 0.25, "k1": 0.0015}
+    px = np.array([[40.0, 440.0], [600.0, 50.0], [320.0, 240.0]])
+    v = predict_view(Head(cam, standard_errors=se), px, (0.0, -30.0), (8.0, -24.0)).columns()
+    rng = np.random.default_rng(17)
+    draws = {q: getattr(cam, q) + sd * rng.standard_normal(3000) for q, sd in se.items() if q != "k1"}
+    k1 = -0.03 + se["k1"] * rng.standard_normal(3000)
+    cams = [cam.replace(distortion=(float(k1[i]), 0.0, 0.0, 0.0, 0.0), **{q: float(d[i]) for q, d in draws.items()})
+            for i in range(3000)]
+    uv = np.array([predict(c, px, (0.0, np.radians(-30)), (np.radians(8), np.radians(-24))).pixels for c in cams])
+    mc = np.std(uv, axis=0, ddof=1)
+    np.testing.assert_allclose(mc[:, 0], v["u_to_se_px"], rtol=0.06)
+    np.testing.assert_allclose(mc[:, 1], v["v_to_se_px"], rtol=0.06)
+    without = predict_view(Head(cam, standard_errors={q: s for q, s in se.items() if q != "k1"}), px, (0.0, -30.0),
+                           (8.0, -24.0)).columns()
+    assert v["u_to_se_px"][0] > 1.5 * without["u_to_se_px"][0]  # at the corner k1 is most of it
+    assert "pan_se_deg" in center(Head(cam.replace(distortion_model="none", distortion=()), standard_errors=se),
+                                  px, 0.0, -30.0).columns()  # no distortion: k1's error has nothing to move
+
+
+def test_k1_standard_errors_through_the_zoom_table():
+    steps = tuple(ZoomStep(zoom=z, fx=f, fy=f, ox=320.0, oy=240.0, distortion_model="plumb_bob",
+                           distortion=(k, 0.0, 0.0, 0.0, 0.0), extra={"standard_errors": {"fx": 1.0, "k1": s}})
+                  for z, f, k, s in ((0.0, 500.0, -0.08, 0.0005), (0.5, 900.0, -0.05, 0.001), (1.0, 1300.0, -0.03,
+                                                                                          0.0015)))
+    model = PTZModel(image_width=640, image_height=480, zoom_table=steps)
+    assert model.standard_errors_at(0.5)["k1"] == pytest.approx(0.001)
+    got = model.standard_errors_at(0.3)["k1"]
+    rng = np.random.default_rng(19)
+    k1 = []
+    for _ in range(2000):  # 2000 redrawn tables, not a loop over data
+        drawn = tuple(ZoomStep(zoom=s.zoom, fx=s.fx, fy=s.fy, ox=s.ox, oy=s.oy, distortion_model="plumb_bob",
+                               distortion=(s.distortion[0] + s.extra["standard_errors"]["k1"] * rng.standard_normal(),
+                                           0.0, 0.0, 0.0, 0.0)) for s in steps)
+        k1.append(float(model.replace(zoom_table=drawn).evaluate(0.3)["distortion"][0]))
+    assert np.std(k1, ddof=1) == pytest.approx(got, rel=0.06)
