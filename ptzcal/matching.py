@@ -326,8 +326,9 @@ def _debiased_forward(gray1, gray2, H, x1, box):
     to this texture (and identical images give exactly zero). The two matches in image 2 are averaged. Both
     images are blurred first by a Gaussian of ``DEBIAS_BLUR_PX``: the interpolation's errors (and aliasing) sit at
     the highest frequencies, where the blur leaves little weight; the Lucas-Kanade window is ``DEBIAS_WINDOW``.
-    On the 16 benchmark pairs: focal error RMS 0.075 -> 0.019 px, K-known pan/tilt RMS 0.0001 -> 0.00003 degree
-    (4 more warps and tracks of the overlap than one plain pass: about 25 % more time in process).
+    On the 16 benchmark pairs: focal error RMS 0.075 -> 0.019 px, K-known pan/tilt RMS 0.0001 -> 0.00003 degree,
+    for two more warps, two more tracks (of a 21 px window) and four blurs of the overlap than one plain pass:
+    about 30 % more CPU in process (0.115 -> 0.149 s per 1280x960 pair, measured in one run).
     """
     import cv2
 
@@ -336,10 +337,12 @@ def _debiased_forward(gray1, gray2, H, x1, box):
 
     x2 = np.zeros_like(x1)
     ok = np.ones(len(x1), bool)
+    sub1 = None
     for s in DEBIAS_SHIFTS_PX:
         T = np.array([[1.0, 0.0, s], [0.0, 1.0, s], [0.0, 0.0, 1.0]])
         crop1, warped, o = _warp_overlap(gray1, gray2, T @ H, box, 0, DEBIAS_WINDOW, DEBIAS_EXTRA_PX)
-        sub1 = blur(crop1)
+        if sub1 is None:  # the same box, so the same crop of image 1, for every shift
+            sub1 = blur(crop1)
         guess = x1 - o - s  # where x1 sits in this warp, to the hundredths of a pixel H turns a half pixel into
         xw, ok_s = lk_forward(sub1, blur(warped), x1 - o, DEBIAS_WINDOW, guess2=guess)
         if s:  # the same track, from the same start, on image 1 read at T x: its answer is the guess itself
