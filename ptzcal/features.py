@@ -257,7 +257,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
         image_size = intrinsics.image_size
     intrinsics, estimate_focal = resolve_intrinsics(intrinsics, focal_px, image_size)
     source = names[0] if n_images == 2 and names else None
-    floor_px = systematic_floor_px(how if pts1 is None and pts2 is None else None, image_size)
+    floor_px = systematic_floor_px(how if pts1 is None and pts2 is None else None, image_size, pairs)
     fit = fit_rotations(pairs, n_images, intrinsics, motion=motion, tilt1=tilt1, estimate_focal=estimate_focal,
                         estimate_center=estimate_center, systematic_px=floor_px, source=source)
     if consistency and n_images > 2:
@@ -267,17 +267,20 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     return fit
 
 
-def systematic_floor_px(how: str | None, image_size) -> float:
+def systematic_floor_px(how: str | None, image_size, pairs=()) -> float:
     """RMS (px) of the smooth systematic error assumed in the matches of a fit (the floor of its standard errors,
-    :func:`ptzcal.geometry.rotation_fit.systematic_covariance`): ``ptzcal.matching.SYSTEMATIC_PX`` for debiased
-    coarse-to-fine ``lk`` matches (every pair matched that way, images of ``image_size`` larger than 640 px:
-    :func:`ptzcal.matching.debiased`), the fit's own ``SYSTEMATIC_PX`` otherwise (smaller images, SIFT, ORB,
-    AKAZE, a pair that fell back to SIFT, matches given as points)."""
-    from .geometry.rotation_fit import SYSTEMATIC_PX
-    from .matching import SYSTEMATIC_PX as LK_SYSTEMATIC_PX
-    from .matching import debiased
+    :func:`ptzcal.geometry.rotation_fit.systematic_covariance`).
 
-    return LK_SYSTEMATIC_PX if how == "lk" and debiased(image_size) else SYSTEMATIC_PX
+    For debiased coarse-to-fine ``lk`` matches (every pair matched that way, images of ``image_size`` larger than
+    640 px: :func:`ptzcal.matching.debiased`) it is :func:`ptzcal.matching.systematic_px` of the pairs
+    ``(i, j, pts_i, pts_j)``; otherwise the fit's own ``SYSTEMATIC_PX`` (smaller images, SIFT, ORB, AKAZE, a pair
+    that fell back to SIFT, matches given as points)."""
+    from .geometry.rotation_fit import SYSTEMATIC_PX
+    from .matching import debiased, systematic_px
+
+    if how == "lk" and debiased(image_size):
+        return systematic_px([p[3] for p in pairs])
+    return SYSTEMATIC_PX
 
 
 def _resolve_features(features, fast: bool) -> str:

@@ -64,12 +64,15 @@ FINE_PASSES = 2
 #: fewest fine correspondences accepted (below: the caller falls back to SIFT)
 MIN_FINE_MATCHES = 60
 #: RMS (px) of the smooth systematic error of the debiased matches (images larger than COARSE_MAX_SIDE, see
-#: ``debiased``), the floor of a rotation fit's standard errors
+#: ``debiased``; raised where the matches' sub-pixel phases agree, ``systematic_px``), the floor of a rotation
+#: fit's standard errors
 #: (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`; ptzcal.features.systematic_floor_px). Calibrated
 #: on 40 rendered 1280x960 pairs of real photographs (benchmarks/bench_pan.py: 16 benchmark pairs, 24 random
-#: moves): RMS error / SE 0.81..0.94 for pan, tilt (K known and self-calibrated) and focal, where the fit's
+#: moves): RMS error / SE 0.71..0.84 for pan, tilt (K known and self-calibrated) and focal, where the fit's
 #: default 0.01 px (SIFT) gave 0.14..0.3 on these debiased matches and no floor 2.4..2.7 (docs/pan.md)
 SYSTEMATIC_PX = 0.00175
+#: amplitude (px) of the phase bias the debiased pass leaves where the matches' sub-pixel phases agree (systematic_px)
+COHERENT_BIAS_PX = 0.03
 #: the debiased last pass (refine_correspondences ``debias``): Gaussian blur (px) of both images, the shifts
 #: (px, along both axes, in image 2) of the two warps whose tracks are averaged, and its Lucas-Kanade window (px)
 DEBIAS_BLUR_PX = 1.0
@@ -430,6 +433,25 @@ def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | Non
     return Correspondences(x1, x2, H, c1, c2, cmask, fb)
 
 
+def systematic_px(pts2_of_pairs) -> float:
+    """The systematic-error floor (px) of debiased matches: ``sqrt(SYSTEMATIC_PX^2 + (COHERENT_BIAS_PX c)^2)``.
+
+    ``c`` is the largest, over the pairs (``pts2_of_pairs``: each pair's matched pixels in its second image, (N, 2))
+    and both axes, of ``|mean sin(2 pi frac(x2))|``: how much the sub-pixel phases of the matches agree. The
+    debiased pass cancels the warp's phase bias to first order; what is left (a few hundredths of a pixel at a
+    given phase) averages out over the frame when the phases of H x1 cycle, but acts as one shift of the whole
+    image when they agree, as on a turn of 1 degree or less (c = 0.2 on the rotation sweep's 0.1 and 1 degree
+    pans, at most 0.12 and typically 0.02 on turns of 2-15 degrees). Calibrated: RMS error / SE 0.8..0.9 on 40
+    rendered pairs turning 2-15 degrees, every error within 3 SE on the rotation sweep (0.1-30 degrees, JPEG,
+    noise; benchmarks/bench_rotation_sweep.py)."""
+    c = 0.0
+    for pts in pts2_of_pairs:
+        phase = 2 * np.pi * (np.asarray(pts, dtype=np.float64) % 1.0)
+        if len(phase):
+            c = max(c, float(np.max(np.abs(np.mean(np.sin(phase), axis=0)))))
+    return float(np.hypot(SYSTEMATIC_PX, COHERENT_BIAS_PX * c))
+
+
 def debiased(image_size) -> bool:
     """Whether :func:`match_coarse_to_fine` ends with the debiased pass (:func:`_debiased_forward`) on images of
     ``image_size`` (width, height): images larger than ``COARSE_MAX_SIDE``, the two-scale path. On smaller ones
@@ -504,4 +526,4 @@ def match_images(grays, names, fallback, min_matches: int, extra_min: int):
 
 __all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "debiased",
            "good_corners", "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images",
-           "orb_features", "refine_correspondences", "thread_map"]
+           "orb_features", "refine_correspondences", "systematic_px", "thread_map"]

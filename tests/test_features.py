@@ -247,8 +247,8 @@ def test_poor_coverage_warns_once_for_a_joint_fit_and_its_checks(monkeypatch, rn
 def test_default_pan_errors_match_their_standard_errors():
     # seeded Monte Carlo over the scene's own errors: 16 random moves (pan 2..12 deg either way, tilt -5..5, first
     # tilt -10..10) rendered from four real photographs at 1280x960, f 1100 px (another seed than
-    # benchmarks/bench_pan.py's check, where ptzcal.matching.SYSTEMATIC_PX was calibrated). Measured: RMS error/SE
-    # 0.59..1.02 over the five parameters, focal RMS 0.0017 % (without the debiased pass: z 1.9..2.8, 0.013 %)
+    # benchmarks/bench_pan.py's check, where ptzcal.matching's floor was calibrated). Measured: RMS error/SE
+    # 0.56..0.93 over the five parameters, focal RMS 0.0017 % (without the debiased pass: z 1.9..2.8, 0.013 %)
     import cv2
 
     from ptzcal.synth.pair import crop_resize, render_views
