@@ -145,17 +145,18 @@ class SelfcalResult:
         fit = self.fit
         f, fse = fit.focal_px, fit.focal_se_px
         fy, fyse = fit.fy_px()
-        pp, k1, ppse, k1se = fit.step_values()
-        k2, k2se = fit.k2_values()
+        pp, _, ppse, _ = fit.step_values()
+        radial = distortion_by_zoom(fit)
         steps = []
         for s, z in enumerate(fit.obs.steps):
             se = {"fx": float(fse[s]), "fy": float(fyse[s]), "ox": float(ppse[s, 0]), "oy": float(ppse[s, 1])}
             dist = None
-            if fit.layout.distortion:  # k2 = 0 unless the data support it (the selfcal block says which)
-                dist = (float(k1[s]), float(k2[s]), 0.0, 0.0, 0.0)
-                se["k1"] = float(k1se[s])
+            if fit.layout.distortion:  # k2 = 0 unless the data support it; 0 where the images do not see it
+                row = radial[s]
+                dist = (row["k1"], row.get("k2", 0.0), 0.0, 0.0, 0.0)
+                se["k1"] = row["k1_se"]
                 if fit.layout.k2:
-                    se["k2"] = float(k2se[s])
+                    se["k2"] = row["k2_se"]
             steps.append(ZoomStep(float(z), float(f[s]), float(fy[s]), float(pp[s, 0]), float(pp[s, 1]),
                                   distortion_model="plumb_bob" if dist else None, distortion=dist,
                                   extra={"standard_errors": se}))
@@ -184,11 +185,53 @@ class SelfcalResult:
                                "note": "applied by center, predict and the world commands"},
                "frames": int(fit.obs.pan.size), "pairs": self.pairs_used, "pairs_rejected": len(self.pairs_rejected),
                "matches": fit.matches, "inliers": fit.inliers, "rms_px": fit.rms_px, "noise_px": fit.sigma_px,
-               "distortion": _distortion_summary(fit), "pixels": _pixels_summary(fit),
+               "distortion": _distortion_summary(fit), "distortion_by_zoom": distortion_by_zoom(fit),
+               "pixels": _pixels_summary(fit),
                "standard_errors": _uncertainty_summary(fit)}
         if self.cross_validation is not None:
             out["cross_validation"] = self.cross_validation
         return out
+
+
+#: k1 is seen at a zoom step when the fit tells it from 0 by this many standard errors
+K1_SEEN_SE = 3.0
+
+
+def distortion_by_zoom(fit) -> list[dict]:
+    """Per zoom step: the radial distortion the model file carries, whether the images see it, and why.
+
+    k1 (and k2) are polynomials in zoom fitted over every step, so at a narrow field of view, where a k1 of any
+    plausible size moves the image corner by a fraction of a pixel, the fit's value is the polynomial's
+    extrapolation. A step's distortion is *seen* when its k1 differs from 0 by ``K1_SEEN_SE`` standard errors or
+    more (in pixels the same test: k1 and its SE both scale by ``r^3 f`` at the image corner). Where it is not
+    seen, the model carries k1 = k2 = 0 with the fit's standard errors (``0 +- SE``: the images bound it, they
+    do not measure it) and the row gives the fitted value and the largest pixel change setting it to 0 makes
+    (at the image corner; < 3 SE of that pixel effect by construction). Holding the last measured k1 instead
+    would have no physical basis: what a zoom lens keeps smooth is its distortion in percent of the field,
+    ``k1 r_c^2``, and that k1 would grow as ``1 / r_c^2`` towards the telephoto end.
+
+    Each row: ``zoom``, ``field_of_view_deg`` (diagonal), ``k1``, ``k1_se``, ``seen``, ``k2`` and ``k2_se`` when
+    k2 is fitted, and where not seen ``fitted_k1``, ``corner_change_px`` and a ``note``."""
+    if not fit.layout.distortion:
+        return []
+    _, k1, _, k1se = fit.step_values()
+    k2, k2se = fit.k2_values()
+    w, h = fit.obs.image_size
+    rows = []
+    for s, z in enumerate(fit.obs.steps):
+        r_c = np.hypot(w, h) / 2 / fit.focal_px[s]  # normalized radius of the image corner
+        seen = bool(abs(k1[s]) >= K1_SEEN_SE * k1se[s])
+        row = {"zoom": float(z), "field_of_view_deg": float(np.degrees(2 * np.arctan(r_c))),
+               "k1": float(k1[s]) if seen else 0.0, "k1_se": float(k1se[s]), "seen": seen}
+        if fit.layout.k2:  # else k2 is not fitted: 0 by the distortion line's decision, no standard error
+            row.update(k2=float(k2[s]) if seen else 0.0, k2_se=float(k2se[s]))
+        if not seen:
+            shift = (k1[s] + k2[s] * r_c ** 2) * r_c ** 3 * fit.focal_px[s]
+            row.update(fitted_k1=float(k1[s]), corner_change_px=float(abs(shift)),
+                       note=f"not seen: the images do not tell k1 = {k1[s]:.3g} +- {k1se[s]:.2g} from 0 "
+                            f"({K1_SEEN_SE:g} SE); the model carries 0")
+        rows.append(row)
+    return rows
 
 
 def _distortion_summary(fit) -> str:

@@ -338,3 +338,31 @@ def test_cross_validation_trims_a_wrong_pair_of_a_held_out_frame():
     rows = res.cross_validation["per_zoom"]
     assert all(r["model_px"] < 0.5 for r in rows)
     assert sum(r["matches"] - r["inliers"] for r in rows) >= len(p1)
+
+
+def test_distortion_the_narrow_field_cannot_see_is_written_as_zero_with_its_standard_error(tmp_path):
+    """1x-10x (f 500..5000 px, 640x480: a 9 deg diagonal at the tele end), k1 -0.10 at the wide end to -0.01 at the
+    tele end. The wide and middle steps see the distortion (|k1| >= 3 SE) and carry the fit's k1 (within 0.01 of the
+    truth); the tele step, where any plausible k1 moves the image corner by a fraction of a pixel, does not: the
+    model file carries k1 = 0 with the fit's standard error (the truth within 3 of it), says why, and the change in
+    the corner pixel is below 3 of that SE's pixel effect (and 0.5 px)."""
+    from ptzcal.io.camera_files import load_model, write_model
+
+    m = default_model(SIZE, (500.0, 5000.0), zoom_steps=3, k1_range=(-0.1, -0.01))
+    s, pairs = _sweep_of(m)
+    res = calibrate_matches(pairs, s.device_pan, s.device_tilt, s.zoom, SIZE, holdout=0, k2=False)
+    rows = res.summary()["distortion_by_zoom"]
+    truth = [st.distortion[0] for st in m.zoom_table]
+    assert [r["seen"] for r in rows] == [True, True, False], rows
+    for r, t in zip(rows[:2], truth[:2], strict=True):
+        assert abs(r["k1"] - t) < 0.01 and abs(r["k1"] - t) < 3.5 * r["k1_se"]
+    tele = rows[2]
+    assert tele["k1"] == 0.0 and abs(tele["fitted_k1"]) < 3 * tele["k1_se"] and abs(truth[2]) < 3 * tele["k1_se"]
+    r_c = np.hypot(*SIZE) / 2 / res.fit.focal_px[2]
+    assert tele["corner_change_px"] < min(3 * tele["k1_se"] * r_c ** 3 * res.fit.focal_px[2], 0.5)
+    assert "not seen" in tele["note"]
+    path = tmp_path / "model.yaml"
+    write_model(path, res.model("dome"))
+    back = load_model(path)
+    assert back.zoom_table[2].distortion[0] == 0.0 and back.zoom_table[0].distortion[0] == rows[0]["k1"]
+    assert back.zoom_table[2].extra["standard_errors"]["k1"] == tele["k1_se"]

@@ -64,7 +64,7 @@ provenance:
   - frame_10.png
   - frame_11.png
   - selfcal_readings.txt
-  created: '2026-12-16T21:03:39Z'
+  created: '2026-12-16T21:13:00Z'
   ptzcal_version: 0.1.0
 selfcal:
   method: joint robust fit of a sweep (docs/selfcal.md)
@@ -84,6 +84,17 @@ selfcal:
   rms_px: 0.3333764674532626
   noise_px: 0.16134996120144549
   distortion: 'k1 (polynomial in zoom); k2 = 0: the data do not support it (Wald F = 0.21 on 2 dof, p = 0.81 >= 0.01)'
+  distortion_by_zoom:
+  - zoom: 0.0
+    field_of_view_deg: 71.15560620501483
+    k1: -0.08024308227473102
+    k1_se: 0.0020000567894021787
+    seen: true
+  - zoom: 1.0
+    field_of_view_deg: 46.69489254405237
+    k1: -0.03572639092891567
+    k1_se: 0.003878598304580881
+    seen: true
   pixels: square (fx = fy)
   standard_errors:
     method: pixel noise on the detections (shared between pairs) plus the model error the residuals show, clustered by scene
