@@ -33,6 +33,7 @@ from benchmarks.common import main
 DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
 PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("alcatraz-pair", "alcatraz1.jpg")]
 HEAD_DEG = (0.3, -0.2)  # tilt-axis error, base roll
+OCCLUDED = 0.2  # fraction of the rendered frames with moving occluders (issue 14: "people or cars in 20 %")
 def _sweep(points: int, seed: int = 1):
     from ptzcal.synth.sweep import HeadErrors, commanded_grid, default_model, make_sweep, overlapping_pairs
 
@@ -132,14 +133,17 @@ def run(quick: bool = False) -> dict:
     rendered = [_rendered_case(DATA.joinpath(*p), quick) for p in photos]
     if rendered:
         t2, g2 = _rendered_report(rendered, quick)
-        tables, targets = tables + t2, targets + g2
+        occluded = _rendered_case(DATA.joinpath(*photos[0]), quick, occluders=OCCLUDED, opencv=False)
+        t3, g3 = _occluder_report(rendered[0], occluded)
+        tables, targets = tables + t2 + t3, targets + g2 + g3
     return {"name": "selfcal", "tables": tables, "targets": targets, "plots": []}
 
 
 # ------------------------------------------------------------------------------------ rendered sweeps
-def _rendered_case(photo: Path, quick: bool) -> dict:
-    """Render a sweep from ``photo`` with ``ptzcal synth sweep``, calibrate it with ``ptzcal selfcal`` and with
-    cv2.detail; the truth, ptzcal's model and report, OpenCV's focal lengths per frame and the times."""
+def _rendered_case(photo: Path, quick: bool, occluders: float = 0.0, opencv: bool = True) -> dict:
+    """Render a sweep from ``photo`` with ``ptzcal synth sweep`` (with ``occluders``: moving textured boxes pasted
+    into that fraction of the frames, ``--occluders``), calibrate it with ``ptzcal selfcal`` and (with ``opencv``)
+    with cv2.detail; the truth, ptzcal's model and report, OpenCV's focal lengths per frame and the times."""
     import tempfile
 
     import yaml
@@ -158,7 +162,8 @@ def _rendered_case(photo: Path, quick: bool) -> dict:
                                   "--k1", "-0.10,-0.01", "--tilt-axis-error", str(HEAD_DEG[0]),
                                   "--base-roll", str(HEAD_DEG[1]), "--jpeg-quality", "92", "--photo", str(photo),
                                   "--photo-focal", "1000", "--render", str(d / "frames"), "--readings",
-                                  str(d / "readings.txt"), "-o", str(d / "truth.yaml")])
+                                  str(d / "readings.txt"), "-o", str(d / "truth.yaml"),
+                                  *(["--occluders", str(occluders)] if occluders else [])])
         if res.exit_code != 0:
             raise RuntimeError(f"synth sweep failed: {res.output}")
         truth = yaml.safe_load((d / "truth.yaml").read_text())
@@ -171,10 +176,10 @@ def _rendered_case(photo: Path, quick: bool) -> dict:
             raise RuntimeError(f"selfcal failed: {res.output}")
         model, report = load_model(d / "model.yaml"), yaml.safe_load((d / "report.yaml").read_text())
         t0 = time.perf_counter()
-        opencv = _opencv_focals(frames)
+        focals = _opencv_focals(frames) if opencv else None
         cv_wall = time.perf_counter() - t0
     return {"photo": photo.parent.name, "truth": truth, "model": model, "report": report, "wall_s": wall,
-            "opencv": opencv, "opencv_s": cv_wall}
+            "opencv": focals, "opencv_s": cv_wall}
 
 
 def _opencv_focals(frames) -> np.ndarray:
@@ -271,6 +276,42 @@ def _rendered_report(cases: list, quick: bool) -> tuple[list, list]:
     ]
     return tables, [{"what": f"selfcal on rendered sweeps: {w}", "target": t, "measured": m, "met": bool(ok)}
                     for w, t, m, ok in checks]
+
+
+def _headline(case: dict) -> dict:
+    """The results the occluder check compares, ``{name: (value, standard error)}``: focal length per zoom step,
+    unit scales, tilt offset and the head's errors (the synthetic check's set)."""
+    model, he = case["model"], case["report"]["head_errors"]
+    out = {f"focal at zoom {st.zoom:g}": (st.fx, st.extra["standard_errors"]["fx"]) for st in model.zoom_table}
+    out.update({"pan scale": (model.pan_units.scale_deg_per_unit,
+                              model.pan_units.standard_errors["scale_deg_per_unit"]),
+                "tilt scale": (model.tilt_units.scale_deg_per_unit,
+                               model.tilt_units.standard_errors["scale_deg_per_unit"]),
+                "tilt offset": (model.tilt_units.offset_deg, model.tilt_units.standard_errors["offset_deg"]),
+                "tilt-axis error": (he["tilt_axis_error_deg"], he["tilt_axis_error_deg_se"]),
+                "base roll": (he["base_roll_deg"], he["base_roll_deg_se"])})
+    return out
+
+
+def _occluder_report(clean: dict, occluded: dict) -> tuple[list, list]:
+    """The same rendered sweep with moving occluders in a fifth of its frames against the clean one: how far each
+    result moved in units of the clean result's standard error."""
+    a, b = _headline(clean), _headline(occluded)
+    rows, worst = [], (0.0, "")
+    for name, (v, se) in a.items():
+        moved = abs(b[name][0] - v) / se
+        worst = max(worst, (moved, name))
+        rows.append([name, f"{v:.6g}", f"{b[name][0]:.6g}", f"{se:.2e}", f"{moved:.2f}"])
+    n_occ = len(occluded["truth"].get("render", {}).get("occluded_frames", []))
+    table = {"title": f"selfcal on the {clean['photo']} sweep with moving occluders (textured boxes, `synth sweep "
+                      f"--occluders {OCCLUDED:g}`) in {n_occ} of its {len(occluded['truth']['frames'])} frames, "
+                      f"against the clean sweep ({occluded['report']['inliers']} of "
+                      f"{occluded['report']['matches']} matches kept, clean {clean['report']['inliers']} of "
+                      f"{clean['report']['matches']})",
+             "columns": ["result", "clean", "with occluders", "clean SE", "moved / SE"], "rows": rows}
+    target = {"what": "selfcal on rendered sweeps: moving occluders in 20 % of the frames", "target": "result moves "
+              "< 1 SE", "measured": f"worst {worst[0]:.2f} SE ({worst[1]})", "met": bool(worst[0] < 1.0)}
+    return [table], [target]
 
 
 if __name__ == "__main__":

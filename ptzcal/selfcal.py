@@ -96,11 +96,17 @@ def match_sweep(frames, window: int = WINDOW, features: str = "sift", max_featur
     """Inlier matches ``(i, j, pts_i, pts_j)`` of the overlapping pairs of a sweep, the rejected pairs
     ``(i, j, reason)`` and the image size. Every pair within ``window`` places is matched; a pair is kept when
     MAGSAC leaves at least ``MIN_PAIR_INLIERS`` inliers and it passes the parallax check."""
-    from .features import detect, match
-    from .geometry.zoom_pair import _zoom_homography
     from .zoom_pan import _load
 
     grays, names = _load(frames)
+    return _match_grays(grays, names, window, features, max_features, fast, ratio, progress)
+
+
+def _match_grays(grays, names, window, features, max_features, fast, ratio, progress):
+    """:func:`match_sweep` on loaded gray frames."""
+    from .features import detect, match
+    from .geometry.zoom_pair import _zoom_homography
+
     w, h = grays[0].shape[1], grays[0].shape[0]
     feats = []
     for k, (g, n) in enumerate(zip(grays, names, strict=True)):  # one detection per frame
@@ -126,6 +132,81 @@ def match_sweep(frames, window: int = WINDOW, features: str = "sift", max_featur
     return pairs, rejected, (w, h)
 
 
+# ------------------------------------------------------------------------------------ refinement
+#: Lucas-Kanade window (px) of the refinement; a match moved further than REFINE_MAX_SHIFT_PX is dropped
+REFINE_WINDOW = 21
+REFINE_MAX_SHIFT_PX = 2.0
+
+
+def refine_matches(grays, pairs, fit) -> tuple[list, dict]:
+    """Every pair's matches re-measured against the model of a first fit (``fit``, a
+    :class:`ptzcal.geometry.selfcal.SelfcalFit` of these frames).
+
+    Why: a feature detector is not perspective-covariant. SIFT locates a blob where its scale space peaks, and
+    between two frames that see the same texture through different perspective (a turn of 10-30 degrees at a wide
+    zoom) or at a different zoom (blurred in one, sharp in the other) that peak moves by a few hundredths of a pixel
+    the same way for every feature: a bias, not noise, and one the fit turns into focal length against unit scale
+    (on the benchmark's 27-frame quick sweep rendered from sf-pair: focal +0.07 %, unit scale -0.066 %, 1.6 SE; with
+    the grid 0.45 instead of 0.3 of a field of view apart, +0.084 % at 3.2 SE).
+
+    How: for each pair the frame with the longer focal length is the template (the sharper view), the other frame
+    is warped into its geometry by the first fit's model (``fit.transfer``: undistort, turn by both frames'
+    readings, distort; ``cv2.remap`` bicubic over the matches' bounding box), and Lucas-Kanade (full resolution,
+    ``REFINE_WINDOW``) finds each template feature in the warped frame; its match is the model's transfer of that
+    position. Both views are then compared in the same geometry, so the detector's bias cancels, and the model
+    only has to be right to a fraction of a pixel (its error enters the warp, not the measurement). Matches whose
+    window leaves either frame, that Lucas-Kanade loses, or that move more than ``REFINE_MAX_SHIFT_PX`` (a wrong
+    match, a moving object) are dropped; a pair left with fewer than ``MIN_PAIR_INLIERS`` keeps its detector matches.
+
+    What it does not remove: on the benchmark's quick sweep the refined matches give focal -0.02 % and unit scale
+    +0.022 % (from +0.07 % and -0.066 % with SIFT's), with standard errors 5x smaller (0.008 %), so 2.5-3.8 SE: a
+    smaller bias of its own (Lucas-Kanade against a bicubic warp of an aliased render) that no internal check sees.
+    That is why it is not the default (``--refine``).
+
+    Returns the pairs and ``{"pairs_refined", "pairs", "matches_refined", "matches"}``."""
+    out, refined, n_in, n_out = [], 0, 0, 0
+    for i, j, p1, p2 in pairs:  # one warp and one Lucas-Kanade call per pair (vectorized over its matches)
+        pair = _refined_pair(grays, i, j, p1, p2, fit)
+        n_in += len(p1)
+        if pair is None:
+            out.append((i, j, p1, p2))
+            continue
+        out.append(pair)
+        refined, n_out = refined + 1, n_out + len(pair[2])
+    return out, {"pairs_refined": refined, "pairs": len(pairs), "matches_refined": n_out, "matches": n_in}
+
+
+def _refined_pair(grays, i, j, p1, p2, fit):
+    """One pair of :func:`refine_matches`: ``(i, j, pts_i, pts_j)`` or None when too few matches survive."""
+    import cv2
+
+    from .matching import lk_forward
+
+    f = fit.focal_px[fit.obs.step]
+    a, b, pa = (j, i, np.asarray(p2, np.float64)) if f[j] > f[i] else (i, j, np.asarray(p1, np.float64))
+    h, w = grays[a].shape[:2]
+    pad = REFINE_WINDOW // 2 + 4
+    lo = np.maximum(np.floor(pa.min(axis=0)) - pad, 0).astype(int)
+    hi = np.minimum(np.ceil(pa.max(axis=0)) + pad + 1, [w, h]).astype(int)
+    uu, vv = np.meshgrid(np.arange(lo[0], hi[0], dtype=np.float64), np.arange(lo[1], hi[1], dtype=np.float64))
+    m = fit.transfer(a, b, np.column_stack([uu.ravel(), vv.ravel()]))
+    m = np.where(np.isfinite(m), m, -1e6).astype(np.float32).reshape(*uu.shape, 2)
+    warped = cv2.remap(grays[b], m[..., 0], m[..., 1], cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT)
+    inside_b = cv2.remap(np.ones(grays[b].shape[:2], np.uint8), m[..., 0], m[..., 1], cv2.INTER_NEAREST,
+                         borderMode=cv2.BORDER_CONSTANT)
+    inside_b = cv2.erode(inside_b, np.ones((REFINE_WINDOW + 4, REFINE_WINDOW + 4), np.uint8),
+                         borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    sub = np.ascontiguousarray(grays[a][lo[1]:hi[1], lo[0]:hi[0]])
+    q, ok = lk_forward(sub, warped, pa - lo, window=REFINE_WINDOW, levels=0)
+    ok &= np.all(np.isfinite(q), axis=1) & (np.hypot(*(q - (pa - lo)).T) < REFINE_MAX_SHIFT_PX)
+    cell = np.clip(np.rint(np.where(np.isfinite(q), q, 0)).astype(int), 0, [uu.shape[1] - 1, uu.shape[0] - 1])
+    ok &= inside_b[cell[:, 1], cell[:, 0]] > 0
+    if ok.sum() < MIN_PAIR_INLIERS:
+        return None
+    pb = fit.transfer(a, b, q[ok] + lo)
+    return (i, j, pa[ok], pb) if a == i else (i, j, pb, pa[ok])
+
+
 # ------------------------------------------------------------------------------------ the result
 @dataclass
 class SelfcalResult:
@@ -136,6 +217,7 @@ class SelfcalResult:
     pairs_used: int
     pairs_rejected: list = field(default_factory=list)
     units: str = "device"
+    refinement: dict | None = None
 
     def model(self, camera_name: str = "camera", provenance: dict | None = None):
         """The ptzcal model (:class:`ptzcal.model.PTZModel`): a zoom step per zoom reading, the unit mappings,
@@ -188,6 +270,9 @@ class SelfcalResult:
                "distortion": _distortion_summary(fit), "distortion_by_zoom": distortion_by_zoom(fit),
                "pixels": _pixels_summary(fit),
                "standard_errors": _uncertainty_summary(fit)}
+        if self.refinement is not None:
+            out["refinement"] = {"method": "each match re-measured by Lucas-Kanade against the other frame warped by "
+                                           "a first fit (docs/selfcal.md)", **self.refinement}
         if self.cross_validation is not None:
             out["cross_validation"] = self.cross_validation
         return out
@@ -341,20 +426,33 @@ def _held_out_inliers(err) -> np.ndarray:
 def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int = WINDOW, features: str = "sift",
                     max_features: int | None = 3000, fast: bool = False, ratio: float = 0.8,
                     distortion: bool = True, holdout: float = HOLDOUT, progress=None, k2="auto",
-                    aspect: bool = False) -> SelfcalResult:
+                    aspect: bool = False, refine: bool = False) -> SelfcalResult:
     """Self-calibrate from frames (paths) and their readings table (:func:`read_readings`); the options as
-    :func:`calibrate_matches`."""
+    :func:`calibrate_matches`. ``refine``: re-measure every match against a first fit (:func:`refine_matches`)
+    and calibrate from those."""
     from .io.text import source_name
+    from .zoom_pan import _load
 
     if len(frames) < 3:
         raise InputError(f"a sweep needs at least 3 frames, got {len(frames)}")
     rows = readings_for(frames, read_readings(readings_file, units), source_name(readings_file))
-    pairs, rejected, size = match_sweep(frames, window, features, max_features, fast, ratio, progress)
+    grays, names = _load(frames)
+    pairs, rejected, size = _match_grays(grays, names, window, features, max_features, fast, ratio, progress)
     if not pairs:
         raise EstimationError("no two frames overlap (no pair keeps enough inlier matches): a sweep needs "
                               "overlapping frames")
-    return calibrate_matches(pairs, rows[:, 0], rows[:, 1], rows[:, 2], size, distortion=distortion, holdout=holdout,
-                             rejected=rejected, units=units, k2=k2, aspect=aspect)
+    refinement = None
+    if refine:
+        obs = Observations.from_pairs(pairs, rows[:, 0], rows[:, 1], rows[:, 2], size)
+        first = fit_selfcal(obs, initial_guess(obs), distortion=distortion, k2=k2, aspect=aspect)
+        pairs, refinement = refine_matches(grays, pairs, first)
+        if progress:
+            progress("refining", 1, 1)
+    result = calibrate_matches(pairs, rows[:, 0], rows[:, 1], rows[:, 2], size, distortion=distortion,
+                               holdout=holdout, rejected=rejected, units=units, k2=k2, aspect=aspect,
+                               progress=progress)
+    result.refinement = refinement
+    return result
 
 
 def plot_selfcal(result: SelfcalResult, path) -> None:

@@ -24,6 +24,10 @@ from . import options
               help="Radial k2: fitted when the data support it (a Wald test, docs/selfcal.md), always, or never.")
 @click.option("--free-aspect", is_flag=True,
               help="Fit fy != fx (one pixel aspect ratio for every zoom step); default: square pixels.")
+@click.option("--refine", is_flag=True,
+              help="Re-measure every match by Lucas-Kanade against the other frame warped by a first fit (3x less "
+                   "bias from the detector's perspective error; its own standard errors are then optimistic: "
+                   "docs/selfcal.md).")
 @click.option("--holdout", type=click.FloatRange(0.0, 0.5), default=0.2, show_default=True,
               help="Fraction of frames held out for the cross-validation (0: none).")
 @click.option("--window", type=click.IntRange(min=1), default=8, show_default=True,
@@ -34,8 +38,8 @@ from . import options
 @click.option("--camera-name", default="camera", show_default=True, help="camera_name of the model file.")
 @click.option("--progress/--no-progress", default=None, help="Progress on stderr (default: when a terminal).")
 @options.fmt()
-def selfcal(frames, readings_file, units, output, report_out, plot_file, no_distortion, k2_mode, free_aspect, holdout,
-            window, features, max_features, camera_name, progress, fmt):
+def selfcal(frames, readings_file, units, output, report_out, plot_file, no_distortion, k2_mode, free_aspect, refine,
+            holdout, window, features, max_features, camera_name, progress, fmt):
     """Calibrate the whole camera from FRAMES (a sweep: pan, tilt and zoom moving) and their readings.
 
     One joint robust fit over every overlapping pair: focal length, principal point and k1 per zoom step,
@@ -55,7 +59,7 @@ def selfcal(frames, readings_file, units, output, report_out, plot_file, no_dist
     show = progress if progress is not None else sys.stderr.isatty()
     result = calibrate_sweep(list(frames), readings_file, units=units, window=window, features=features,
                              max_features=max_features, distortion=not no_distortion, holdout=holdout,
-                             k2={"auto": "auto", "on": True, "off": False}[k2_mode], aspect=free_aspect,
+                             k2={"auto": "auto", "on": True, "off": False}[k2_mode], aspect=free_aspect, refine=refine,
                              progress=_reporter() if show else None)
     model = result.model(camera_name, provenance("ptzcal selfcal", [*frames, readings_file]))
     write_model(output, model)

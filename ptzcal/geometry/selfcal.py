@@ -469,6 +469,26 @@ class SelfcalFit:
 
     k2_test: dict | None = None
 
+    def transfer(self, a: int, b: int, pts) -> np.ndarray:
+        """Pixels ``pts`` (K, 2) of frame ``a`` where the model puts them in frame ``b`` (undistorted, turned by
+        ``R_ab = B_b^T B_a`` from both frames' readings, distorted, projected); NaN where the ray points away."""
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        F, c, K = frame_intrinsics(self.layout, self.x, self.obs)
+        B = frame_bases(self.layout, self.x, self.obs, self.directions)
+        n = len(pts)
+
+        def rep(v):
+            return np.broadcast_to(v, (n, 2))
+
+        R = B[b].T @ B[a]
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            out = _transfer(pts, rep(F[a]), rep(c[a]), rep(K[a]), rep(F[b]), rep(c[b]), rep(K[b]),
+                            np.broadcast_to(R, (n, 3, 3)))
+            ahead = (np.column_stack([undistort_normalized((pts - c[a]) / F[a], np.full(n, K[a, 0]),
+                                                           np.full(n, K[a, 1])), np.ones(n)]) @ R[2]) > 1e-9
+        out[~ahead] = np.nan
+        return out
+
     def se_inflation(self) -> np.ndarray:
         """Per parameter (P,): the standard error used over the noise model's alone (1 where the residuals show no
         correlated error beyond the noise; :func:`_covariance`)."""

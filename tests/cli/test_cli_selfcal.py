@@ -97,3 +97,39 @@ def test_plot_is_drawn_without_matplotlib(tmp_path, monkeypatch):
     for k in range(3):  # every panel has coloured (not grey) pixels: its curve, bars or histogram
         panel = img[:, 520 * k:520 * (k + 1)].astype(int)
         assert np.sum(np.ptp(panel, axis=2) > 60) > 200, k
+
+
+def test_refinement_removes_the_detectors_error_against_the_true_rotation(rendered):
+    """The matches of the rendered sweep against the truth: the pixel of frame j where the true rotation and lens
+    put each match's pixel of frame i. SIFT's matches are off by their localization error (noise and a bias the
+    perspective between the views gives the detector); re-measured against the first fit's warp
+    (ptzcal.selfcal.refine_matches) they are off by less than 0.4 of that, RMS over all pairs (0.088 against
+    0.45 px here), and their mean error per pair (the part that does not average out) by less than 0.6 (0.011
+    against 0.034 px)."""
+    import cv2
+
+    from ptzcal.geometry.aim import rays_from_pixels
+    from ptzcal.geometry.selfcal import Observations, fit_selfcal, initial_guess
+    from ptzcal.selfcal import match_sweep, refine_matches
+    from ptzcal.synth.sweep import _project
+
+    d, m, s = rendered
+    frames = sorted(str(p) for p in d.glob("f*.png"))
+    pairs, _, size = match_sweep(frames, window=12)
+    obs = Observations.from_pairs(pairs, s.device_pan, s.device_tilt, s.zoom, size)
+    refined, info = refine_matches([cv2.imread(f, cv2.IMREAD_GRAYSCALE) for f in frames], pairs,
+                                   fit_selfcal(obs, initial_guess(obs)))
+    assert info["pairs_refined"] == info["pairs"] and info["matches_refined"] > 0.8 * info["matches"]
+
+    def errors(ps):
+        err, bias = [], []
+        for i, j, pi, pj in ps:
+            truth, _ = _project(s.intrinsics[j], rays_from_pixels(s.intrinsics[i], pi) @ s.bases[i].T @ s.bases[j])
+            err.append(pj - truth)
+            bias.append(np.linalg.norm(np.mean(pj - truth, axis=0)))
+        e = np.concatenate(err)
+        return float(np.sqrt(np.mean(np.sum(e * e, axis=1)))), float(np.sqrt(np.mean(np.square(bias))))
+
+    (rms_sift, bias_sift), (rms_lk, bias_lk) = errors(pairs), errors(refined)
+    assert rms_lk < 0.4 * rms_sift, (rms_lk, rms_sift)
+    assert bias_lk < 0.6 * bias_sift, (bias_lk, bias_sift)
