@@ -15,7 +15,9 @@ k1 -0.10 to -0.01, the same head errors, JPEG quality 92) from a photograph take
 them (SIFT, the default window, 20 % of the frames held out) and the model file and report are compared with the
 truth. OpenCV's stitching pipeline on the same frames for comparison: ``cv2.detail`` SIFT features,
 ``BestOf2NearestRangeMatcher`` (the same window), ``HomographyBasedEstimator`` and ``BundleAdjusterRay`` refining
-a focal length per image; its focal errors per zoom step beside ptzcal's.
+a focal length per image; its focal errors per zoom step beside ptzcal's. Then the first photograph's sweep rendered
+again with moving occluders in a fifth of its frames (``synth sweep --occluders 0.2``): how far each focal length,
+unit scale, the tilt offset and the head's errors move, in units of the clean result's standard errors.
 
 Run: ``python -m benchmarks.bench_selfcal [--quick]`` (quick: 40 instead of 120 matches per pair, and one photograph
 at three zoom steps (1x, 3.2x, 10x) with a 3 x 3 grid instead of two photographs at five).

@@ -142,12 +142,10 @@ def refine_matches(grays, pairs, fit) -> tuple[list, dict]:
     """Every pair's matches re-measured against the model of a first fit (``fit``, a
     :class:`ptzcal.geometry.selfcal.SelfcalFit` of these frames).
 
-    Why: a feature detector is not perspective-covariant. SIFT locates a blob where its scale space peaks, and
-    between two frames that see the same texture through different perspective (a turn of 10-30 degrees at a wide
-    zoom) or at a different zoom (blurred in one, sharp in the other) that peak moves by a few hundredths of a pixel
-    the same way for every feature: a bias, not noise, and one the fit turns into focal length against unit scale
-    (on the benchmark's 27-frame quick sweep rendered from sf-pair: focal +0.07 %, unit scale -0.066 %, 1.6 SE; with
-    the grid 0.45 instead of 0.3 of a field of view apart, +0.084 % at 3.2 SE).
+    Why: a feature detector is not perspective-covariant: SIFT locates a blob where its scale space peaks, and
+    between two frames that see the same texture through a different perspective or at a different zoom (blurred
+    in one, sharp in the other) that peak moves; Lucas-Kanade between views brought into the same geometry does not
+    have that error (docs/selfcal.md: 0.057 px from the truth against SIFT's 0.35 px on 12 rendered frames).
 
     How: for each pair the frame with the longer focal length is the template (the sharper view), the other frame
     is warped into its geometry by the first fit's model (``fit.transfer``: undistort, turn by both frames'
@@ -158,10 +156,8 @@ def refine_matches(grays, pairs, fit) -> tuple[list, dict]:
     window leaves either frame, that Lucas-Kanade loses, or that move more than ``REFINE_MAX_SHIFT_PX`` (a wrong
     match, a moving object) are dropped; a pair left with fewer than ``MIN_PAIR_INLIERS`` keeps its detector matches.
 
-    What it does not remove: on the benchmark's quick sweep the refined matches give focal -0.02 % and unit scale
-    +0.022 % (from +0.07 % and -0.066 % with SIFT's), with standard errors 5x smaller (0.008 %), so 2.5-3.8 SE: a
-    smaller bias of its own (Lucas-Kanade against a bicubic warp of an aliased render) that no internal check sees.
-    That is why it is not the default (``--refine``).
+    Not the default yet: the standard errors shrink 5x and the errors left reach 3 SE on the benchmark's quick
+    sweep (SIFT's stay within 2.3 SE): ``--refine``.
 
     Returns the pairs and ``{"pairs_refined", "pairs", "matches_refined", "matches"}``."""
     out, refined, n_in, n_out = [], 0, 0, 0

@@ -25,9 +25,8 @@ from . import options
 @click.option("--free-aspect", is_flag=True,
               help="Fit fy != fx (one pixel aspect ratio for every zoom step); default: square pixels.")
 @click.option("--refine", is_flag=True,
-              help="Re-measure every match by Lucas-Kanade against the other frame warped by a first fit (3x less "
-                   "bias from the detector's perspective error; its own standard errors are then optimistic: "
-                   "docs/selfcal.md).")
+              help="Re-measure every match by Lucas-Kanade against the other frame warped by a first fit: 6x less "
+                   "noisy matches, 5x smaller standard errors, errors within 3 of them (docs/selfcal.md).")
 @click.option("--holdout", type=click.FloatRange(0.0, 0.5), default=0.2, show_default=True,
               help="Fraction of frames held out for the cross-validation (0: none).")
 @click.option("--window", type=click.IntRange(min=1), default=8, show_default=True,

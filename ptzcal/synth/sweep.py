@@ -368,16 +368,30 @@ def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str,
     return out
 
 
+#: the blur (px, Gaussian sigma) a camera's optics and pixels leave in its own image: Lowe's assumption for SIFT
+CAMERA_BLUR_PX = 0.5
+
+
 def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float, jpeg_quality: int | None = None,
-                  interpolation: str = "linear") -> list[np.ndarray]:
+                  interpolation: str = "linear", anti_alias: bool = True) -> list[np.ndarray]:
     """Render every frame of ``sweep`` from ``photo`` (an image taken at the base pose ``B = I`` with square
     pixels, focal ``photo_focal_px`` and its principal point at its centre, no distortion).
 
     Each frame pixel is undistorted to its ray ``d`` (frame intrinsics and distortion), turned into the photo's
     frame by ``B_i d`` and projected into the photo; ``cv2.remap`` samples it there (bilinear or Lanczos-4;
     outside the photo is black). Without distortion this is ``cv2.warpPerspective`` with
-    ``H = K_i B_i^T K_photo^-1``. ``jpeg_quality`` (1..100): each frame goes through JPEG compression at that
-    quality, as a camera's stream does.
+    ``H = K_i B_i^T K_photo^-1``.
+
+    ``anti_alias`` (default): a camera's lens and pixels low-pass the scene before it is sampled; a remap of the
+    photo does not, and a frame that samples it ``s = photo_focal / fx > 1`` photo pixels apart (a wide zoom) would
+    alias its fine texture into patterns that move with the sampling phase, not with the scene: features on them
+    are located with errors correlated between frames that no camera makes (on the benchmark's quick sweep they
+    biased the focal length against the unit scale by 0.07 %). The photo is taken to carry ``CAMERA_BLUR_PX`` of
+    blur, and each frame to see the scene with the same blur in its own pixels: the photo is blurred by a Gaussian
+    of ``CAMERA_BLUR_PX sqrt(s^2 - 1)`` photo pixels before the frame samples it (at the frame's centre; nothing
+    where ``s <= 1``, the tele frames that magnify it).
+
+    ``jpeg_quality`` (1..100): each frame goes through JPEG compression at that quality, as a camera's stream does.
     """
     import cv2
 
@@ -388,15 +402,27 @@ def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float, jpeg_q
         raise InputError(f"interpolation must be 'linear' or 'lanczos', got {interpolation!r}")
     ph, pw = photo.shape[:2]
     k0 = Intrinsics.from_focal(photo_focal_px, pw, ph)
-    out = []
+    out, blurred = [], {}
     for k, B in zip(sweep.intrinsics, sweep.bases, strict=True):
+        sigma = _anti_alias_sigma(photo_focal_px, k.fx) if anti_alias else 0.0
+        if sigma not in blurred:  # one blur per zoom step
+            blurred[sigma] = cv2.GaussianBlur(photo, (0, 0), sigma) if sigma > 0 else photo
+        src = blurred[sigma]
         if _has_distortion(k):
-            img = cv2.remap(photo, *_photo_map(k, B, k0), flags, borderMode=cv2.BORDER_CONSTANT)
+            img = cv2.remap(src, *_photo_map(k, B, k0), flags, borderMode=cv2.BORDER_CONSTANT)
         else:
             H = k.K @ B.T @ k0.K_inv
-            img = cv2.warpPerspective(photo, H / H[2, 2], k.image_size, flags=flags)
+            img = cv2.warpPerspective(src, H / H[2, 2], k.image_size, flags=flags)
         out.append(jpeg_roundtrip(img, jpeg_quality) if jpeg_quality is not None else img)
     return out
+
+
+def _anti_alias_sigma(photo_focal_px: float, frame_focal_px: float) -> float:
+    """Gaussian sigma (photo px) of :func:`render_frames`' anti-aliasing: ``CAMERA_BLUR_PX sqrt(s^2 - 1)`` with
+    ``s = photo_focal / frame_focal`` the photo pixels per frame pixel, 0 where ``s <= 1`` (rounded to 1e-3 px, so
+    that the frames of one zoom step share one blur)."""
+    s = float(photo_focal_px) / float(frame_focal_px)
+    return round(CAMERA_BLUR_PX * float(np.sqrt(s * s - 1)), 3) if s > 1 else 0.0
 
 
 def _photo_map(k: Intrinsics, B: np.ndarray, k0: Intrinsics) -> tuple[np.ndarray, np.ndarray]:

@@ -103,9 +103,9 @@ def test_refinement_removes_the_detectors_error_against_the_true_rotation(render
     """The matches of the rendered sweep against the truth: the pixel of frame j where the true rotation and lens
     put each match's pixel of frame i. SIFT's matches are off by their localization error (noise and a bias the
     perspective between the views gives the detector); re-measured against the first fit's warp
-    (ptzcal.selfcal.refine_matches) they are off by less than 0.4 of that, RMS over all pairs (0.088 against
-    0.45 px here), and their mean error per pair (the part that does not average out) by less than 0.6 (0.011
-    against 0.034 px)."""
+    (ptzcal.selfcal.refine_matches) they are off by less than 0.4 of that, RMS over all pairs (0.057 against
+    0.35 px here), and their mean error per pair (the part that does not average out) by less than 0.6 (0.008
+    against 0.026 px)."""
     import cv2
 
     from ptzcal.geometry.aim import rays_from_pixels

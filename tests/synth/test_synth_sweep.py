@@ -208,3 +208,18 @@ def test_head_errors_are_validated():
         HeadErrors(base_roll_deg=45.0)
     with pytest.raises(InputError, match="k1 range"):
         default_model(k1_range=(0.0, 3.0))
+
+
+def test_rendered_frames_do_not_alias_a_texture_finer_than_their_pixels():
+    """A photo of a checkerboard of 1 px squares (period 2 px) seen at a focal length 0.6 of the photo's (1.67
+    photo pixels per frame pixel, beyond the frame's Nyquist limit): sampled as is, the frame shows a moire of
+    large contrast that a camera, whose optics low-pass the scene, would not; anti-aliased (the default) it is a
+    nearly uniform grey (contrast below 0.15 of the aliased one)."""
+    m = default_model((160, 120), (300.0, 300.0))
+    s = make_sweep(0, n_points=5, model=m, commanded=[[0.0, 0.0, 0.0], [50.0, 0.0, 0.0]])
+    yy, xx = np.mgrid[0:400, 0:400]
+    photo = (((xx + yy) % 2) * 255).astype(np.uint8)
+    raw = render_frames(s, photo, photo_focal_px=500.0, anti_alias=False)[0][20:-20, 20:-20].astype(float)
+    aa = render_frames(s, photo, photo_focal_px=500.0)[0][20:-20, 20:-20].astype(float)
+    assert raw.std() > 20 and aa.std() < 0.15 * raw.std(), (raw.std(), aa.std())
+    assert abs(aa.mean() - 127.5) < 5  # the texture's mean brightness is kept
