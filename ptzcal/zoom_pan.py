@@ -39,12 +39,13 @@ from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, un
 #: 2x-3x (20 trials each; without the floor 0.99 and 0.97: it is a margin for real images, docs/pan.md)
 LK_SYSTEMATIC_PX = 0.002
 #: Shi-Tomasi corners of the zoomed-in image tracked by Lucas-Kanade (:func:`refine_pair`): at most this many, at
-#: least this many pixels apart, detected on the image downscaled to at most this side (full resolution up to it).
-#: The focal length of a narrow pair rests on a projective shape of about a pixel over the frame, so every part of
-#: the overlap counts: 8 px at full resolution gives 3600 corners on a 960x720 frame, where the pan default (12 px
-#: at 640 px) gave 700-1700; measured on bench_zoom_pair's Monte Carlo (sf-pair, 10x to 15x, 20 trials) the focal
-#: scatter went from 0.217 to 0.193 % (its errors are regional: the count is not the limit, docs/pan.md)
-ZOOM_CORNERS, ZOOM_MIN_DISTANCE_PX, ZOOM_CORNER_SIDE = 6000, 8.0, 1280
+#: least this many pixels apart, detected on the image downscaled to at most this side: the single-focal pan's
+#: (700-1700 corners on a 960x720 frame). Denser corners (6000, 8 px apart at full resolution: 1100-3900) were
+#: measured on bench_zoom_pair's Monte Carlo at 10x-15x (30 trials, seed 777): on lens-blurred renders the focal
+#: scatter fell 10-13 % (sf-pair 0.262 -> 0.235 %, panorama-outdoor1 0.323 -> 0.280 %), on renders that alias it
+#: rose (0.201 -> 0.231 %, and 0.52 -> 0.89 % with its SEs 2.4x too small on panorama-outdoor1, whose siding adds
+#: corners with a shared bias): the errors are regional, more corners in a biased region weigh it more. Not used
+ZOOM_CORNERS, ZOOM_MIN_DISTANCE_PX, ZOOM_CORNER_SIDE = 2000, 12.0, 640
 #: a single-focal failure is blamed on the zoom when the two focal lengths differ by more than this fraction
 ZOOM_HINT_MIN_RATIO = 0.01
 
