@@ -83,10 +83,22 @@ def _stop_anyway(signum: int) -> None:
     os._exit(128 + signum)
 
 
+def _unraisable(args) -> None:
+    """``sys.unraisablehook``: an :class:`Interrupted` raised where Python cannot propagate it (a weakref
+    callback inside the import system, a ``__del__``) would be printed as "Exception ignored in ..." with a
+    traceback and dropped; the command is stopped here at once instead, with the watchdog's one line. Every
+    other unraisable exception goes to Python's own hook."""
+    if isinstance(args.exc_value, Interrupted):
+        _stop_anyway(args.exc_value.signum)
+        return  # not "running" (already stopping, or outputs being written): the main thread has the signal
+    sys.__unraisablehook__(args)
+
+
 def install() -> None:
     """Install the handlers (main thread only; a no-op elsewhere, e.g. inside a test runner's thread)."""
     if threading.current_thread() is not threading.main_thread():
         return
+    sys.unraisablehook = _unraisable
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)
     if hasattr(signal, "SIGXFSZ"):

@@ -209,3 +209,32 @@ def test_sigterm_during_pan_of_large_images_stops_within_a_second(tmp_path):
     assert err.decode().splitlines() == ["ptzcal: terminated (SIGTERM); no output file written"]
     assert latency < 1.0, latency
     assert sorted(x.name for x in tmp_path.iterdir()) == ["a.png", "b.png"]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_python_cannot_propagate_still_stops_with_one_line(tmp_path, signum):
+    """A signal handled inside a weakref callback or ``__del__`` (as inside the import system's module locks):
+    Python would print "Exception ignored in ..." with a traceback and run on; the command stops at once
+    instead, with the one true line and 128 + signal."""
+    from ptzcal.cli.signals import _NAMES
+
+    script = (
+        "import os, sys\n"
+        "from ptzcal.cli import signals\n"
+        "from ptzcal.io.atomic import output_session\n"
+        "signals.install()\n"
+        "class Late:\n"
+        "    def __del__(self):\n"
+        f"        raise signals.Interrupted({int(signum)})\n"
+        "with output_session():\n"
+        "    signals.set_phase('running')\n"
+        "    x = Late()\n"
+        "    del x\n"
+        "    print('ran on', flush=True)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=_env(), capture_output=True,
+                       timeout=TIMEOUT_S)
+    err = p.stderr.decode()
+    assert p.returncode == 128 + signum, (p.returncode, err)
+    assert err.splitlines() == [f"ptzcal: {_NAMES[signum]}; no output file written"], err
+    assert b"ran on" not in p.stdout
