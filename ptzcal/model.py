@@ -529,6 +529,19 @@ class PTZModel:
         return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), "a number of degrees below 10 in "
                                        "size", lambda v: abs(v) < 10.0)
 
+    def warn_ideal_head(self, what: str) -> None:
+        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or a base roll beyond 3 standard errors (and
+        above 0.001 deg) that ``what`` does not apply: it reads the camera's rotations as an ideal head's
+        B = Ry(pan) Rx(tilt), so its pan, tilt and roll differ from the real head's by about the tilt-axis error
+        x sin(tilt) in pan and the base roll in roll. center, predict and the world commands apply the errors."""
+        values, ses = np.degrees(self.head_errors_rad()), np.degrees(self.head_error_se_rad())
+        seen = [f"{label} {v:.3g} deg (+-{se:.2g})" for v, se, label in
+                zip(values, ses, ("tilt-axis error", "base roll"), strict=True) if abs(v) > max(3 * se, 1e-3)]
+        if seen:
+            warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
+                          f"{what} reads rotations as an ideal head's (its pan differs from the head's by about the "
+                          "tilt-axis error x sin(tilt), its roll by the base roll)", PtzcalWarning, stacklevel=3)
+
     def head_error_se_rad(self) -> tuple[float, float]:
         """Standard errors (radians) of the head errors from ``selfcal.head_errors`` (``tilt_axis_error_deg_se``,
         ``base_roll_deg_se``), 0 where the file has none. InputError naming the key for a value that is not a

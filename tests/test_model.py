@@ -302,3 +302,36 @@ def test_selfcal_head_errors_reach_the_head_and_bad_ones_are_refused():
     assert np.allclose(m2.head_at().head_errors, np.radians([0.3, -0.2]))
     with pytest.raises(InputError, match="selfcal.head_errors.base_roll_deg"):
         m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg": "a lot"}}}).head_at()
+
+
+def _selfcal_model(**head_errors):
+    from dataclasses import replace
+
+    from ptzcal.io.camera_files import load_model
+
+    model = load_model("tests/regression/inputs/selfcal_model.yaml")
+    if not head_errors:
+        return model
+    extra = dict(model.extra)
+    extra["selfcal"] = {**extra["selfcal"], "head_errors": head_errors}
+    return replace(model, extra=extra)
+
+
+def test_a_command_that_reads_rotations_as_an_ideal_head_warns_about_significant_head_errors():
+    """pan and track read a selfcal model's intrinsics but model the ideal head: its head errors (beyond 3 SE) are
+    named with their values instead of being dropped without a word; within 3 SE, or without the block, nothing."""
+    import warnings
+
+    from ptzcal.errors import PtzcalWarning
+
+    with pytest.warns(PtzcalWarning, match=r"tilt-axis error 0\.297 deg \(\+-0\.012\) and base roll -0\.203 deg "
+                                           r"\(\+-0\.011\) not applied: track reads rotations"):
+        _selfcal_model().warn_ideal_head("track")
+    with pytest.warns(PtzcalWarning, match=r"head_errors: base roll 0\.05 deg \(\+-0\.01\) not applied: pan") as seen:
+        _selfcal_model(tilt_axis_error_deg=0.02, tilt_axis_error_deg_se=0.01, base_roll_deg=0.05,
+                       base_roll_deg_se=0.01).warn_ideal_head("pan")
+    assert "tilt-axis error 0.02" not in str(seen[0].message)  # 2 SE: not significant
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _selfcal_model(tilt_axis_error_deg=0.02, tilt_axis_error_deg_se=0.01).warn_ideal_head("pan")
+        PTZModel(camera_name="c", intrinsics=Intrinsics(fx=500.0, fy=500.0, ox=320.0, oy=240.0)).warn_ideal_head("pan")

@@ -116,6 +116,7 @@ def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
     from ..io.text import source_name
 
     model = load_model(intrinsics_file)
+    model.warn_ideal_head("pan")
     intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
     if units == "deg":
         return intr, tilt_value
@@ -189,6 +190,7 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         from ..io.camera_files import load_model
 
         loaded = load_model(intrinsics_file)
+        loaded.warn_ideal_head("pan")
         if zooms is not None:
             ptz = loaded
         else:

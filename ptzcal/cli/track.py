@@ -52,9 +52,11 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
         raise click.UsageError("give the first frame's focal length once: --intrinsics FILE or --focal PX, not both")
     intr = None
     if intrinsics_file:
-        from ..io.camera_files import load_intrinsics
+        from ..io.camera_files import load_model
 
-        intr = load_intrinsics(intrinsics_file, zoom=zoom, extrapolate=extrapolate)
+        model = load_model(intrinsics_file)
+        model.warn_ideal_head("track")
+        intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
     source = video[0] if len(video) == 1 else list(video)
     show = not quiet and sys.stderr.isatty()
     summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg,

@@ -245,3 +245,16 @@ def test_three_real_images_the_joint_fit_stands_and_coverage_is_reported(runner,
     # the inliers of 1-2 sit on a small part of the image: reported, warned, and the errors grown accordingly
     assert r["inlier_coverage"]["cells_fraction"] < 0.25 and "the inliers cover" in res.stderr
     assert r["standard_error_factor"] > 1.5
+
+
+def test_pan_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runner, cli):
+    """A selfcal model's head errors (0.30 and -0.20 deg, SE 0.01): pan reads rotations as an ideal head's, so it
+    says so on stderr and in the result's warnings instead of dropping them without a word."""
+    inputs = ROOT / "tests" / "regression" / "inputs"
+    res = runner.invoke(cli, ["pan", str(inputs / "frame_00.png"), str(inputs / "frame_01.png"), "--intrinsics",
+                              str(inputs / "selfcal_model.yaml"), "--zoom", "0", "--motion", "full"])
+    assert res.exit_code == 0, res.output
+    wanted = ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
+              "applied: pan")
+    assert wanted in res.stderr
+    assert any(wanted in w for w in yaml.safe_load(res.stdout)["warnings"])

@@ -146,3 +146,19 @@ def test_track_undistorts_with_distorted_intrinsics(runner, cli, tmp_path):
     res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(v), "--truth", str(tmp_path / "t2.csv"),
                               "--frames", "3", "--distortion", "-0.2,0.1"])
     assert res.exit_code == 2 and "coefficients" in res.stderr
+
+
+def test_track_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runner, cli, tmp_path):
+    """track models the ideal head: a selfcal model's head errors are named on stderr, not dropped silently."""
+    from tests.conftest import ROOT
+
+    photo, v = data_path("sf-pair", "San_Francisco_2315.jpg"), tmp_path / "v.mp4"
+    res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(v), "--truth", str(tmp_path / "t.csv"),
+                              "--frames", "8", "--size", "200x150", "--focal", "230", "--pan-amplitude", "2"])
+    assert res.exit_code == 0, res.output
+    model = ROOT / "tests" / "regression" / "inputs" / "selfcal_model.yaml"
+    res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(model), "--zoom", "0", "-o",
+                              str(tmp_path / "track.csv")])
+    assert res.exit_code == 0, res.output
+    assert ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
+            "applied: track reads rotations as an ideal head's") in res.stderr
