@@ -529,19 +529,6 @@ class PTZModel:
         return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), "a number of degrees below 10 in "
                                        "size", lambda v: abs(v) < 10.0)
 
-    def warn_ideal_head(self, what: str) -> None:
-        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or a base roll beyond 3 standard errors (and
-        above 0.001 deg) that ``what`` does not apply: it reads the camera's rotations as an ideal head's
-        B = Ry(pan) Rx(tilt), so its pan, tilt and roll differ from the real head's by about the tilt-axis error
-        x sin(tilt) in pan and the base roll in roll. center, predict and the world commands apply the errors."""
-        values, ses = np.degrees(self.head_errors_rad()), np.degrees(self.head_error_se_rad())
-        seen = [f"{label} {v:.3g} deg (+-{se:.2g})" for v, se, label in
-                zip(values, ses, ("tilt-axis error", "base roll"), strict=True) if abs(v) > max(3 * se, 1e-3)]
-        if seen:
-            warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
-                          f"{what} reads rotations as an ideal head's (its pan differs from the head's by about the "
-                          "tilt-axis error x sin(tilt), its roll by the base roll)", PtzcalWarning, stacklevel=3)
-
     def head_error_se_rad(self) -> tuple[float, float]:
         """Standard errors (radians) of the head errors from ``selfcal.head_errors`` (``tilt_axis_error_deg_se``,
         ``base_roll_deg_se``), 0 where the file has none. InputError naming the key for a value that is not a
@@ -558,6 +545,25 @@ class PTZModel:
                                  key=f"selfcal.head_errors.{key}")
             out.append(float(np.radians(value)))
         return out[0], out[1]
+
+    def mount_head_errors_differ(self) -> bool:
+        """The mount carries non-zero head errors (set in Python, ``Mount.head_errors``) other than the model's
+        ``selfcal.head_errors`` (:meth:`head_errors_rad`): the one test of that contradiction."""
+        errors = () if self.mount is None else self.mount.head_errors
+        return any(errors) and not np.allclose(errors, self.head_errors_rad(), rtol=0, atol=1e-15)
+
+    def warn_ideal_head(self, what: str) -> None:
+        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or a base roll beyond 3 standard errors (and
+        above 0.001 deg) that ``what`` does not apply: it reads the camera's rotations as an ideal head's
+        B = Ry(pan) Rx(tilt), so its pan, tilt and roll differ from the real head's by about the tilt-axis error
+        x sin(tilt) in pan and the base roll in roll. center, predict and the world commands apply the errors."""
+        values, ses = np.degrees(self.head_errors_rad()), np.degrees(self.head_error_se_rad())
+        seen = [f"{label} {v:.3g} deg (+-{se:.2g})" for v, se, label in
+                zip(values, ses, ("tilt-axis error", "base roll"), strict=True) if abs(v) > max(3 * se, 1e-3)]
+        if seen:
+            warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
+                          f"{what} reads rotations as an ideal head's (its pan differs from the head's by about the "
+                          "tilt-axis error x sin(tilt), its roll by the base roll)", PtzcalWarning, stacklevel=3)
 
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
         """Standard errors of fx, fy, ox, oy, skew (px) and of the distortion's k1, k2 (:data:`DISTORTION_SE_KEYS`)

@@ -29,7 +29,14 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError, PtzcalError
 from .geometry.rotation_fit import MIN_MATCHES
-from .geometry.selfcal import Observations, SelfcalFit, fit_selfcal, initial_guess, residuals_and_jacobian
+from .geometry.selfcal import (
+    Observations,
+    SelfcalFit,
+    fit_selfcal,
+    initial_guess,
+    residuals_and_jacobian,
+    trim_mask,
+)
 
 #: a pair is used when it keeps at least this many MAGSAC inliers
 MIN_PAIR_INLIERS = 4 * MIN_MATCHES
@@ -371,7 +378,7 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
     and degrees, px / f) per zoom step. The measured matches carry the pixel noise of both frames: ``model_px``
     removes the noise the fit estimates, propagated through each match's transfer (``sqrt(max(rms^2 - E|noise|^2,
     0))``): an estimate of the model's own aiming error. Both over the held-out inliers: wrong matches (a pair
-    matched on repeated structure, a moving car) are trimmed as in the fit (:func:`_held_out_inliers`); each
+    matched on repeated structure, a moving car) are trimmed as in the fit (:func:`trim_mask`); each
     row says how many of its matches were kept."""
     n = np.asarray(pan).size
     every = max(2, int(round(1 / holdout)))
@@ -392,7 +399,7 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
     noise_sq = fit.sigma_px ** 2 * np.where(into_fj, S[:, 0, 0] + S[:, 1, 1], S[:, 2, 2] + S[:, 3, 3])
     frame = np.where(into_fj, obs_test.fj, obs_test.fi)
     f = fit.focal_px[obs_test.step[frame]]
-    inlier = _held_out_inliers(into_held)
+    inlier = trim_mask(into_held)
     rows = []
     for s, z in enumerate(obs_test.steps):
         at_step = obs_test.step[frame] == s
@@ -407,16 +414,6 @@ def cross_validate(pairs, pan, tilt, zoom, image_size, distortion: bool, holdout
                      "model_deg": float(np.degrees(model_px / np.mean(f[sel])))})
     return {"held_out_frames": [int(k) for k in np.flatnonzero(held)], "training_pairs": len(train),
             "held_out_pairs": len(test), "per_zoom": rows}
-
-
-def _held_out_inliers(err) -> np.ndarray:
-    """(M,) the held-out matches whose transfer error (M, 2) is within the fit's trimming rule: per-coordinate RMS
-    at most 3 robust sigma (1.4826 x median) or 2 soft-L1 scales, whichever is larger."""
-    from .geometry.selfcal import LOSS_SCALE_PX
-
-    norm = np.sqrt(np.sum(err * err, axis=1) / 2)
-    scale = max(1.4826 * float(np.median(norm)), 0.05)
-    return norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
 
 
 def calibrate_sweep(frames, readings_file, *, units: str = "device", window: int = WINDOW, features: str = "sift",

@@ -21,7 +21,7 @@ Example
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -73,7 +73,7 @@ def mount_on_head(model: PTZModel) -> Mount:
     mount, errors = model.mount, model.head_errors_rad()
     if not any(errors):
         return mount
-    if any(mount.head_errors) and not np.allclose(mount.head_errors, errors, rtol=0, atol=1e-15):
+    if model.mount_head_errors_differ():
         raise InputError(f"the mount's head errors {np.degrees(mount.head_errors).tolist()} deg contradict "
                          f"selfcal.head_errors {np.degrees(errors).tolist()} deg: give one", source=model.source,
                          key="selfcal.head_errors")
@@ -198,9 +198,7 @@ def _with_origin(mount: Mount, origin) -> Mount:
     if not (-90 <= lat <= 90 and -540 <= lon <= 540 and np.isfinite(h)):
         raise InputError(f"origin must be latitude in [-90, 90], longitude in [-540, 540] degrees and a finite height, "
                          f"got {lat:g} {lon:g} {h:g}")
-    return Mount(position=mount.position, world_from_base=mount.world_from_base, covariance=mount.covariance,
-                 rms_px=mount.rms_px, origin=(lat, lon, h), extra=mount.extra, head_errors=mount.head_errors,
-                 head_error_jacobian=mount.head_error_jacobian)
+    return replace(mount, origin=(lat, lon, h))
 
 
 def _warn_fit(fit: MountFit, source) -> None:
@@ -303,13 +301,12 @@ def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma, head_e
                          - _ground_xy(cam, mount, pan, tilt, px - e, ground_z)) / (2 * h)
     cov = sigma ** 2 * np.einsum("nik,njk->nij", J_uv, J_uv)
     if mount.covariance is not None:
-        steps = MOUNT_STEPS
         J_m = np.empty((len(px), 2, 6))
         for k in range(6):  # the mount's six parameters
             p = np.zeros(6)
-            p[k] = steps[k]
+            p[k] = MOUNT_STEPS[k]
             J_m[:, :, k] = (_ground_xy(cam, mount.perturbed(p), pan, tilt, px, ground_z)
-                            - _ground_xy(cam, mount.perturbed(-p), pan, tilt, px, ground_z)) / (2 * steps[k])
+                            - _ground_xy(cam, mount.perturbed(-p), pan, tilt, px, ground_z)) / (2 * MOUNT_STEPS[k])
         cov = cov + np.einsum("nik,kl,njl->nij", J_m, mount.covariance, J_m)
     for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
         if se:

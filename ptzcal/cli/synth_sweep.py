@@ -6,8 +6,6 @@ import click
 
 from . import options
 
-_floats = options.float_list  # "A,B" options (one home: cli/options.py)
-
 
 @click.command()
 @options.seed
@@ -18,13 +16,14 @@ _floats = options.float_list  # "A,B" options (one home: cli/options.py)
 @click.option("--noise", "noise_px", type=click.FloatRange(min=0), default=0.5, show_default=True, metavar="PX",
               help="Standard deviation of the Gaussian noise on every matched pixel.")
 @options.image_size("Image size of the default camera.", default="1920x1080", minimum=16)
-@click.option("--focal-range", default="1400,4200", show_default=True, callback=_floats(2), metavar="MIN,MAX",
+@click.option("--focal-range", default="1400,4200", show_default=True, callback=options.float_list(2),
+              metavar="MIN,MAX",
               help="Focal length (px) at zoom 0 and zoom 1 of the default camera (geometric in between).")
-@click.option("--zoom", "zooms", default="0", show_default=True, callback=_floats(), metavar="Z1,Z2,...",
+@click.option("--zoom", "zooms", default="0", show_default=True, callback=options.float_list(), metavar="Z1,Z2,...",
               help="Zoom values of the raster: the frames are split into one block per value.")
-@click.option("--pan-range", default="-20,20", show_default=True, callback=_floats(2), metavar="MIN,MAX",
+@click.option("--pan-range", default="-20,20", show_default=True, callback=options.float_list(2), metavar="MIN,MAX",
               help="Pan (deg, positive right) from the first to the last frame of the raster.")
-@click.option("--tilt-range", default="-10,-2", show_default=True, callback=_floats(2), metavar="MIN,MAX",
+@click.option("--tilt-range", default="-10,-2", show_default=True, callback=options.float_list(2), metavar="MIN,MAX",
               help="Tilt (deg, positive up) from the first to the last frame of the raster.")
 @click.option("--commands", "commands_file", type=click.Path(dir_okay=False, allow_dash=True), default=None,
               help="Commanded frames instead of the raster: rows `device_pan device_tilt zoom`.")
@@ -48,7 +47,7 @@ _floats = options.float_list  # "A,B" options (one home: cli/options.py)
               help="Focal length of --photo (square pixels, centred principal point); default: zoom-0 focal.")
 @click.option("--render", "render_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the rendered frames frame_<i>.png (needs --photo).")
-@click.option("--k1", "k1_range", default=None, callback=_floats(2), metavar="WIDE,TELE",
+@click.option("--k1", "k1_range", default=None, callback=options.float_list(2), metavar="WIDE,TELE",
               help="Radial distortion k1 of the default camera at zoom 0 and zoom 1 (linear in zoom; default none).")
 @click.option("--tilt-axis-error", "tilt_axis_error_deg", type=float, default=0.0, show_default=True, metavar="DEG",
               help="The head's tilt axis leans this far towards the pan axis (docs/synth-sweep.md).")

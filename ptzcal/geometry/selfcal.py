@@ -48,6 +48,16 @@ LOSS_SCALE_PX = 1.5
 UNDISTORT_ITERATIONS = 6
 
 
+def trim_mask(residuals) -> np.ndarray:
+    """(M,) the matches whose residuals (M, 2 or 4: one transfer error, or both directions') pass the fit's trimming
+    rule: ``sqrt(sum of squares / 2)`` at most 3 robust sigma (1.4826 x median, at least 0.05 px) or 2 soft-L1
+    scales (:data:`LOSS_SCALE_PX`), whichever is larger. One rule for the fit and the cross-validation's held-out
+    matches."""
+    norm = np.sqrt(np.sum(residuals * residuals, axis=1) / 2)
+    scale = max(1.4826 * float(np.median(norm)), 0.05)
+    return norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
+
+
 # ------------------------------------------------------------------------------------ the data
 @dataclass
 class Observations:
@@ -615,10 +625,7 @@ def fit_selfcal(obs: Observations, start: Start, distortion: bool = True, progre
         robust = _solve(layout, obs, directions, x0, loss="soft_l1", max_nfev=200)
         if progress:
             progress("fitting", 1, 2)
-        r = robust.fun.reshape(-1, 4)
-        norm = np.sqrt(np.sum(r * r, axis=1) / 2)
-        scale = max(1.4826 * np.median(norm), 0.05)
-        keep = norm <= max(3.0 * scale, 2.0 * LOSS_SCALE_PX)
+        keep = trim_mask(robust.fun.reshape(-1, 4))
         kept = obs.subset(keep)
         fit = _polished(layout, kept, directions, robust.x, (int(keep.sum()), len(keep)), robust.nfev)
         if k2 == "auto" and distortion:

@@ -538,7 +538,7 @@ def _systematic_and_clustered(cov, J, r, prob: _Problem, sel) -> np.ndarray:
     return cov * np.outer(factor, factor)
 
 
-def _covariance(polish, prob: _Problem, x, keep, source) -> np.ndarray:
+def _covariance(polish, prob: _Problem, x, keep, source) -> tuple[np.ndarray, np.ndarray]:
     """Covariance of the polished parameters, first order, for independent noise of equal sigma on every matched
     pixel of both images. The symmetric residuals of one match ``r = [x_j - pi(H x_i), x_i - pi(H^-1 x_j)]``
     share the same noise, so their covariance is ``sigma^2 G G^T`` with ``G = [[-D_ij, I], [I, -D_ji]]`` (D the

@@ -609,10 +609,9 @@ def mapping_from_model(model_or_intrinsics, zoom=None, extrapolate: bool = False
 def _check_mount_head_errors(m: PTZModel) -> None:
     """A mount carrying head errors (Python, ``Mount.head_errors``) that the model's ``selfcal.head_errors`` does not
     hold would be dropped by the file (which keeps them in that block only): refused, naming the key."""
-    errors = m.mount.head_errors
-    if any(errors) and not np.allclose(errors, m.head_errors_rad(), rtol=0, atol=1e-15):
-        raise InputError(f"the mount carries head errors {np.degrees(errors).tolist()} deg that the model's "
-                         "selfcal.head_errors does not hold: a model file keeps them there only (put them in "
+    if m.mount_head_errors_differ():
+        raise InputError(f"the mount carries head errors {np.degrees(m.mount.head_errors).tolist()} deg that the "
+                         "model's selfcal.head_errors does not hold: a model file keeps them there only (put them in "
                          "extra['selfcal']['head_errors'] in degrees)", source=m.source, key="selfcal.head_errors")
 
 
