@@ -69,6 +69,32 @@ class Features:
     binary: bool
 
 
+@dataclass
+class MatchedPairs:
+    """Matched pixels of image pairs and what they are.
+
+    ``pairs``: ``(i, j, pts_i (N, 2), pts_j (N, 2))`` full-resolution pixels; ``features``: what matched them (the
+    detector's name, ``lk``, or ``lk (full-resolution SIFT for ...)``; None for matches given as points);
+    ``fell_back``: the pairs (their names) the coarse-to-fine step left to SIFT; ``systematic_px``: the RMS (px) of
+    the smooth systematic error assumed in the matches, the floor of a rotation fit's standard errors
+    (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`), the largest of the pairs' floors, each set by the
+    refinement that produced the pair (:class:`ptzcal.matching.Correspondences`: the debiased Lucas-Kanade pass's
+    :func:`ptzcal.matching.systematic_px`) or, for detector matches and the plain passes, the fit's own
+    ``SYSTEMATIC_PX``."""
+
+    pairs: list
+    features: str | None
+    fell_back: list
+    systematic_px: float
+
+
+def _default_floor_px() -> float:
+    """The floor of matches whose refinement gives none of its own (detectors, plain passes, given points)."""
+    from .geometry.rotation_fit import SYSTEMATIC_PX
+
+    return SYSTEMATIC_PX
+
+
 def _detector(method: str, max_features: int):
     if method == "sift":
         return cv2.SIFT_create(nfeatures=max_features)
@@ -248,39 +274,22 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     if estimate_center:  # refuse before detecting anything
         check_center_estimable(n_images, motion, names[0] if len(grays) == 2 or pts1 is not None and names else None)
     if pts1 is not None or pts2 is not None:
-        pairs = _pairs_from_points(pts1, pts2, grays)
+        matched = MatchedPairs(_pairs_from_points(pts1, pts2, grays), None, [], _default_floor_px())
     else:
-        pairs, how = _matched(grays, names, features, max_features, fast, ratio)
+        matched = match_images(grays, names, features, max_features, fast, ratio)
+    pairs, floor_px = matched.pairs, matched.systematic_px
     if image_size is None:
         if intrinsics is None or intrinsics.image_size is None:
             raise InputError("image_size (width, height) is needed for matched points without images")
         image_size = intrinsics.image_size
     intrinsics, estimate_focal = resolve_intrinsics(intrinsics, focal_px, image_size)
     source = names[0] if n_images == 2 and names else None
-    floor_px = systematic_floor_px(how if pts1 is None and pts2 is None else None, image_size, pairs)
     fit = fit_rotations(pairs, n_images, intrinsics, motion=motion, tilt1=tilt1, estimate_focal=estimate_focal,
                         estimate_center=estimate_center, systematic_px=floor_px, source=source)
     if consistency and n_images > 2:
         _add_consistency(fit, pairs, names, intrinsics, estimate_focal, motion, tilt1, floor_px)
-    if pts1 is None and pts2 is None:
-        fit.features = how
+    fit.features = matched.features
     return fit
-
-
-def systematic_floor_px(how: str | None, image_size, pairs=()) -> float:
-    """RMS (px) of the smooth systematic error assumed in the matches of a fit (the floor of its standard errors,
-    :func:`ptzcal.geometry.rotation_fit.systematic_covariance`).
-
-    For debiased coarse-to-fine ``lk`` matches (every pair matched that way, images of ``image_size`` larger than
-    640 px: :func:`ptzcal.matching.debiased`) it is :func:`ptzcal.matching.systematic_px` of the pairs
-    ``(i, j, pts_i, pts_j)``; otherwise the fit's own ``SYSTEMATIC_PX`` (smaller images, SIFT, ORB, AKAZE, a pair
-    that fell back to SIFT, matches given as points)."""
-    from .geometry.rotation_fit import SYSTEMATIC_PX
-    from .matching import debiased, systematic_px
-
-    if how == "lk" and debiased(image_size):
-        return systematic_px([p[3] for p in pairs])
-    return SYSTEMATIC_PX
 
 
 def _resolve_features(features, fast: bool) -> str:
@@ -292,15 +301,6 @@ def _resolve_features(features, fast: bool) -> str:
         raise InputError("fast applies to the full-resolution detectors (sift, orb, akaze); the lk pipeline already "
                          "detects at reduced resolution")
     return features
-
-
-def _matched(grays, names, features, max_features, fast, ratio) -> tuple[list, str]:
-    """The pairs and what matched them: the detector's name, ``lk``, or ``lk (SIFT for images ...)``."""
-    fell_back: list[str] = []
-    pairs = match_images(grays, names, features, max_features, fast, ratio, fell_back=fell_back)
-    if features != "lk" or not fell_back:
-        return pairs, features
-    return pairs, f"lk (full-resolution SIFT for {'; '.join(fell_back)})"
 
 
 def _check_choices(intrinsics, focal_px, motion, features, ratio) -> None:
@@ -339,22 +339,20 @@ def _pairs_from_points(pts1, pts2, grays) -> list:
 
 
 def match_images(grays, names, features: str = "sift", max_features: int | None = None, fast: bool = False,
-                 ratio: float = 0.8, fell_back: list | None = None, threads: int = 2) -> list:
-    """Matched pixels ``(i, j, pts_i, pts_j)`` of every consecutive pair, and of pairs further apart that match well.
+                 ratio: float = 0.8, threads: int = 2) -> MatchedPairs:
+    """Matched pixels ``(i, j, pts_i, pts_j)`` of every consecutive pair, and of pairs further apart that match well,
+    with what matched them and the floor of their standard errors (:class:`MatchedPairs`).
 
     A consecutive pair with fewer than ``MIN_MATCHES`` matches is refused (EstimationError naming the images);
     a pair further apart joins only with at least ``4 MIN_MATCHES`` matches (the images may not overlap).
     ``features="lk"``: coarse-to-fine (:func:`ptzcal.matching.match_images`), SIFT for the pairs it cannot do (their
-    names are appended to ``fell_back``). ``threads``: images detected at once (1 in a fleet worker, whose
-    neighbours use the other cores).
+    names in ``fell_back``). ``threads``: images detected at once (1 in a fleet worker, whose neighbours use the
+    other cores).
     """
     if len(grays) < 2:
         raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
     if features == "lk":
-        pairs, fell = _match_coarse_to_fine(grays, names, max_features, ratio)
-        if fell_back is not None:
-            fell_back.extend(fell)
-        return pairs
+        return _match_coarse_to_fine(grays, names, max_features, ratio)
     feats = detect_all(grays, names, features, max_features, fast, threads)
     n_images = len(grays)
     pairs = []
@@ -367,12 +365,12 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
                 where = names[0] if n_images == 2 else f"{names[i]} and {names[j]}"
                 raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
                                       "not overlap, or are featureless", source=where)
-    return pairs
+    return MatchedPairs(pairs, features, [], _default_floor_px())
 
 
-def _match_coarse_to_fine(grays, names, max_features, ratio) -> tuple[list, list]:
-    """Coarse-to-fine pairs, full-resolution SIFT (detected once per image) for the pairs the coarse step cannot do;
-    returns ``(pairs, names of the pairs that fell back)``."""
+def _match_coarse_to_fine(grays, names, max_features, ratio) -> MatchedPairs:
+    """Coarse-to-fine pairs, full-resolution SIFT (detected once per image) for the pairs the coarse step cannot
+    do."""
     from .matching import match_images as coarse_to_fine
 
     _check_detection_memory(grays, names, "lk", False)
@@ -385,7 +383,10 @@ def _match_coarse_to_fine(grays, names, max_features, ratio) -> tuple[list, list
                 sift[k] = detect(grays[k], "sift", max_features, False, names[k])
         return match(sift[i], sift[j], ratio)
 
-    return coarse_to_fine(grays, names, fallback, MIN_MATCHES, 4 * MIN_MATCHES)
+    pairs, fell_back, floors = coarse_to_fine(grays, names, fallback, MIN_MATCHES, 4 * MIN_MATCHES)
+    how = f"lk (full-resolution SIFT for {'; '.join(fell_back)})" if fell_back else "lk"
+    floor_px = max(_default_floor_px() if f is None else f for f in floors)
+    return MatchedPairs(pairs, how, fell_back, floor_px)
 
 
 def detect_all(grays, names, features: str = "sift", max_features: int | None = None,
@@ -472,5 +473,5 @@ def residual_vectors(fit: RotationFit, k: int = 0) -> tuple[np.ndarray, np.ndarr
     return distorted_pixels(cam, x_i), seen_j, distorted_pixels(cam, x_j + res) - seen_j
 
 
-__all__ = ["FEATURES", "MATCHERS", "Features", "detect", "detect_all", "estimate_rotation", "load_images", "match",
-           "match_images", "residual_vectors", "transfer"]
+__all__ = ["FEATURES", "MATCHERS", "Features", "MatchedPairs", "detect", "detect_all", "estimate_rotation",
+           "load_images", "match", "match_images", "residual_vectors", "transfer"]

@@ -140,15 +140,15 @@ def _measure(grays, names, intrinsics, tilt1: float, settings: CheckSettings, th
     from .geometry.rotation_fit import fit_rotations, prepare_pairs
     from .geometry.zoom_ratio import fit_zoom_ratio
 
-    fell_back: list[str] = []
-    pairs = match_images(grays, names, settings.features, None, settings.fast, fell_back=fell_back, threads=threads)
-    notes = ["matched by full-resolution SIFT (the coarse-to-fine step found too little)"] if fell_back else []
+    matched = match_images(grays, names, settings.features, None, settings.fast, threads=threads)
+    notes = ["matched by full-resolution SIFT (the coarse-to-fine step found too little)"] if matched.fell_back else []
+    pairs, floor_px = matched.pairs, matched.systematic_px  # pan's floor for the same matches (lk: debiased pass)
     source = names[0]
     pinhole = intrinsics.replace(distortion_model="none", distortion=())
     cv2.setRNGSeed(0)  # the same inliers for both fits
     prepared = prepare_pairs(pairs, intrinsics, source)[0]
     try:
-        zoom = fit_zoom_ratio(prepared, pinhole, tilt1=tilt1, source=source)
+        zoom = fit_zoom_ratio(prepared, pinhole, tilt1=tilt1, systematic_px=floor_px, source=source)
     except (EstimationError, DegenerateDataError) as exc:
         zoom, why = None, f"{exc}"
     else:
@@ -157,7 +157,8 @@ def _measure(grays, names, intrinsics, tilt1: float, settings: CheckSettings, th
     if zoom is not None and zoom.determined and abs(zoom.ratio - 1.0) > 3.0 * zoom.ratio_se:
         return _from_zoom_fit(zoom, notes)
     cv2.setRNGSeed(0)
-    fit = fit_rotations(pairs, 2, intrinsics, motion="pan-tilt", tilt1=tilt1, estimate_focal=False, source=source)
+    fit = fit_rotations(pairs, 2, intrinsics, motion="pan-tilt", tilt1=tilt1, estimate_focal=False,
+                        systematic_px=floor_px, source=source)
     ok = zoom is not None and zoom.determined
     if not ok:
         notes.append(f"zoom ratio not determined: {why}")

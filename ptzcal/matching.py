@@ -66,7 +66,7 @@ MIN_FINE_MATCHES = 60
 #: RMS (px) of the smooth systematic error of the debiased matches (images larger than COARSE_MAX_SIDE, see
 #: ``debiased``; raised where the matches' sub-pixel phases agree, ``systematic_px``), the floor of a rotation
 #: fit's standard errors
-#: (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`; ptzcal.features.systematic_floor_px). Calibrated
+#: (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`; ``Correspondences.systematic_px``). Calibrated
 #: on 40 rendered 1280x960 pairs of real photographs (benchmarks/bench_pan.py: 16 benchmark pairs, 24 random
 #: moves): RMS error / SE 0.71..0.84 for pan, tilt (K known and self-calibrated) and focal, where the fit's
 #: default 0.01 px (SIFT) gave 0.14..0.3 on these debiased matches and no floor 2.4..2.7 (docs/pan.md)
@@ -87,7 +87,11 @@ DEBIAS_EXTRA_PX = int(np.ceil(3 * DEBIAS_BLUR_PX)) + 2 + 1
 class Correspondences:
     """Matched pixels of a pair: ``pts1``, ``pts2`` (N, 2) full-resolution pixels; ``H`` the homography used to
     predict them (image 1 to image 2); ``coarse_pts1``, ``coarse_pts2`` the coarse matches (M, 2), full-resolution
-    pixels, with their MAGSAC inlier mask ``coarse_mask``; ``fb_px`` (N,) forward-backward errors."""
+    pixels, with their MAGSAC inlier mask ``coarse_mask``; ``fb_px`` (N,) forward-backward errors;
+    ``systematic_px`` the RMS (px) of the smooth systematic error these matches carry, the floor of a rotation fit's
+    standard errors, set by the refinement that produced them: :func:`systematic_px` of ``pts2`` when the last pass
+    was the debiased one, None after the plain passes (images of at most ``COARSE_MAX_SIDE`` px, :func:`debiased`:
+    the fit's default floor, ``ptzcal.geometry.rotation_fit.SYSTEMATIC_PX``)."""
 
     pts1: np.ndarray
     pts2: np.ndarray
@@ -96,6 +100,7 @@ class Correspondences:
     coarse_pts2: np.ndarray
     coarse_mask: np.ndarray
     fb_px: np.ndarray
+    systematic_px: float | None = None
 
 
 def downscale(gray: np.ndarray, max_side: int = COARSE_MAX_SIDE) -> tuple[np.ndarray, float]:
@@ -425,12 +430,12 @@ def match_coarse_to_fine(gray1: np.ndarray, gray2: np.ndarray, source: str | Non
             raise EstimationError(f"too few coarse matches ({int(cmask.sum())} consistent of {len(c1)})",
                                   source=source)
         return None
-    x1, x2, fb, H = _refine_two_scales(gray1, gray2, H)
+    x1, x2, fb, H, debiased_pass = _refine_two_scales(gray1, gray2, H)
     if len(x1) < MIN_FINE_MATCHES:
         if strict:
             raise EstimationError(f"too few Lucas-Kanade correspondences ({len(x1)})", source=source)
         return None
-    return Correspondences(x1, x2, H, c1, c2, cmask, fb)
+    return Correspondences(x1, x2, H, c1, c2, cmask, fb, systematic_px([x2]) if debiased_pass else None)
 
 
 def systematic_px(pts2_of_pairs) -> float:
@@ -463,10 +468,10 @@ def debiased(image_size) -> bool:
 def _refine_two_scales(gray1, gray2, H):
     """:func:`refine_correspondences` first at the coarse scale (pyramidal, forward-backward checked: the search and
     the outlier rejection, 4x cheaper there), then ``FINE_PASSES`` forward passes at full resolution, the last one
-    debiased (:func:`debiased`)."""
+    debiased (:func:`debiased`). Returns ``(pts1, pts2, fb_px, H, whether the last pass was the debiased one)``."""
     small1, s = downscale(gray1)
     if not debiased(gray1.shape[::-1]):  # s = 1: already small
-        return refine_correspondences(gray1, gray2, H, overlap_only=True)
+        return *refine_correspondences(gray1, gray2, H, overlap_only=True), False
     small2, _ = downscale(gray2)
     S = np.array([[s, 0.0, 0.5 * s - 0.5], [0.0, s, 0.5 * s - 0.5], [0.0, 0.0, 1.0]])  # small -> full pixels
     Hs = np.linalg.inv(S) @ H @ S
@@ -474,11 +479,11 @@ def _refine_two_scales(gray1, gray2, H):
     y1, _, fb, Hs = refine_correspondences(small1, small2, Hs / Hs[2, 2], corners, passes=2,
                                            margin_px=LK_WINDOW / s, overlap_only=True)
     if len(y1) < MIN_FINE_MATCHES:
-        return y1, y1, fb, H
+        return y1, y1, fb, H, False
     H = S @ Hs @ np.linalg.inv(S)
     x1, x2, _, H = refine_correspondences(gray1, gray2, H / H[2, 2], np.rint((y1 + 0.5) * s - 0.5), passes=FINE_PASSES,
                                           levels=0, fb_check=False, overlap_only=True, debias=True)
-    return x1, x2, np.zeros(len(x1)), H
+    return x1, x2, np.zeros(len(x1)), H, True
 
 
 def check_coarse_parallax(m: Correspondences, image_size, source: str | None = None) -> None:
@@ -500,28 +505,30 @@ def match_images(grays, names, fallback, min_matches: int, extra_min: int):
 
     ``fallback(i, j)`` returns the matches of a pair the coarse step could not handle (full-resolution SIFT in
     :func:`ptzcal.features.match_images`). A consecutive pair with fewer than ``min_matches`` matches either way is
-    refused (EstimationError naming the images). Returns ``(pairs, fell_back)``.
+    refused (EstimationError naming the images). Returns ``(pairs, fell_back, floors_px)``, ``floors_px`` each pair's
+    ``Correspondences.systematic_px`` (None for the plain passes and for the fallback's matches).
     """
     n = len(grays)
-    pairs, fell_back = [], []
+    pairs, fell_back, floors = [], [], []
     for i in range(n):
         for j in range(i + 1, n):
             where = names[0] if n == 2 else f"{names[i]} and {names[j]}"
             m = match_coarse_to_fine(grays[i], grays[j])
             if m is not None:
                 check_coarse_parallax(m, (grays[i].shape[1], grays[i].shape[0]), source=where)
-                p1, p2 = m.pts1, m.pts2
+                p1, p2, floor = m.pts1, m.pts2, m.systematic_px
             elif j == i + 1:  # images further apart may not overlap: no fallback for them
-                p1, p2 = fallback(i, j)
+                p1, p2, floor = *fallback(i, j), None
                 fell_back.append(where)
             else:
                 continue
             if j == i + 1 or len(p1) >= extra_min:
                 pairs.append((i, j, p1, p2))
+                floors.append(floor)
             if j == i + 1 and len(p1) < min_matches:
                 raise EstimationError(f"too few matches: {len(p1)} (need at least {min_matches}): the images do "
                                       "not overlap, or are featureless", source=where)
-    return pairs, fell_back
+    return pairs, fell_back, floors
 
 
 __all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "debiased",

@@ -214,7 +214,7 @@ def test_a_failing_optional_check_does_not_undo_the_joint_fit(monkeypatch, rng):
     pairs = [(0, 1, x, transfer(rotation_homography(cam.K, R12), x)),
              (1, 2, x, transfer(rotation_homography(cam.K, R23), x)),
              (0, 2, rng.uniform([0, 0], [W, H], (40, 2)), rng.uniform([0, 0], [W, H], (40, 2)))]
-    monkeypatch.setattr(features, "match_images", lambda *a, **k: pairs)
+    monkeypatch.setattr(features, "match_images", lambda *a, **k: features.MatchedPairs(pairs, "sift", [], 0.01))
     gray = np.zeros((H, W), np.uint8)
     with pytest.warns(PtzcalWarning, match=r"no consistency check .*image 1 and image 3 do not overlap.*joint fit "
                                             r"stands"):
@@ -234,7 +234,7 @@ def test_poor_coverage_warns_once_for_a_joint_fit_and_its_checks(monkeypatch, rn
     tree = rng.uniform([400, 50], [560, 200], (120, 2))
     pairs = [(i, j, tree, transfer(rotation_homography(cam.K, R[j] @ R[i].T), tree) + rng.normal(0, 0.1, tree.shape))
              for i, j in ((0, 1), (1, 2), (0, 2))]
-    monkeypatch.setattr(features, "match_images", lambda *a, **k: pairs)
+    monkeypatch.setattr(features, "match_images", lambda *a, **k: features.MatchedPairs(pairs, "sift", [], 0.01))
     gray = np.zeros((H, W), np.uint8)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

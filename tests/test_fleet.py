@@ -389,3 +389,46 @@ print(before, get())
     if out.stdout.strip() == "no openblas":
         pytest.skip("numpy is not linked to OpenBLAS here")
     assert out.stdout.split() == ["2", "1"], out.stdout
+
+
+@pytest.fixture(scope="module")
+def large_fleet(tmp_path_factory):
+    """8 cameras x 2 presets of 1280x960 frames (f 1100 px, noise and JPEG) rendered from a real photograph, every
+    camera drifted by 0.2..3 deg: frames larger than the 640 px coarse step, so lk ends with the debiased pass."""
+    import cv2
+
+    from ptzcal.io.fleet_files import write_synth_fleet
+
+    from .conftest import data_path
+
+    photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
+    fleet = make_fleet(photo, 8, seed=2026, size=(1280, 960), focal_px=1100.0, drifted_fraction=1.0,
+                       max_drift_deg=3.0)
+    paths = write_synth_fleet(tmp_path_factory.mktemp("large"), fleet)
+    return read_manifest(paths["manifest"]), {(t["camera"], t["preset"]): t for t in fleet.truth()}
+
+
+def test_lk_standard_errors_match_the_scatter_and_pans(large_fleet):
+    """fleet --features lk carries the floor of the matches it fits (the debiased Lucas-Kanade pass's, as ptzcal pan
+    does): the errors in units of the standard errors have RMS 0.5..1.5 and stay within 3.5 (32 values; measured
+    RMS 0.81, max 1.7), and each job's standard errors are pan's on the same pair. With the fit's default 0.01 px
+    floor, chosen by a label compare that fleet's path missed, the RMS was 0.32 (standard errors 3-5x pan's)."""
+    from ptzcal.features import estimate_rotation
+
+    jobs, truth = large_fleet
+    settings = CheckSettings(features="lk", focal_px=1100.0)
+    rows = by_key(run_checks(jobs, settings, engine="inprocess"))
+    zs = []
+    for job in jobs:
+        r, t = rows[job.key], truth[job.key]
+        assert r["status"] == "drifted", (job.key, r["message"])
+        zs += [(r[f"{a}_deg"] - t[f"{a}_deg"]) / r[f"{a}_se_deg"] for a in ("pan", "tilt")]
+    zs = np.asarray(zs)
+    assert 0.5 <= np.sqrt(np.mean(zs**2)) <= 1.5 and np.max(np.abs(zs)) < 3.5, zs
+    for job in jobs[:2]:
+        pan = estimate_rotation(job.reference, job.current, focal_px=1100.0,
+                                tilt1=math.radians(job.preset_tilt_deg))
+        assert pan.features == "lk"
+        for a in ("pan", "tilt"):
+            se = math.degrees(getattr(pan.images[1], f"{a}_se"))
+            assert rows[job.key][f"{a}_se_deg"] == pytest.approx(se, rel=0.02), (job.key, a)
