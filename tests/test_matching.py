@@ -167,10 +167,20 @@ def test_debiased_pass_is_exact_on_identical_images(pair):
     assert len(x1) > 300 and np.max(np.abs(x2 - x1)) < 1e-9 and np.allclose(H, np.eye(3), atol=1e-12)
 
 
-def test_refine_default_is_unchanged_by_the_debias_option(pair):
-    # track and zoom pan call refine_correspondences without debias: their passes stay the plain ones
+def test_refine_default_runs_the_plain_passes_only(pair, monkeypatch):
+    # track and zoom pan call refine_correspondences without debias: their passes stay the plain ones, the debiased
+    # pass (_debiased_forward) never runs; with debias=True it runs once, for the last pass
     v1, v2, _ = pair
     H, *_ = matching.coarse_homography(v1, v2)
-    a = matching.refine_correspondences(v1, v2, H)
-    b = matching.refine_correspondences(v1, v2, H, debias=False)
-    assert all(np.array_equal(p, q) for p, q in zip(a, b, strict=True))
+    calls = []
+    debiased_forward = matching._debiased_forward
+
+    def counted(*args):
+        calls.append(len(args[3]))
+        return debiased_forward(*args)
+
+    monkeypatch.setattr(matching, "_debiased_forward", counted)
+    x1, x2, _, _ = matching.refine_correspondences(v1, v2, H)
+    assert calls == [] and len(x1) > 300
+    matching.refine_correspondences(v1, v2, H, debias=True)
+    assert len(calls) == 1, calls

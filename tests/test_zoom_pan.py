@@ -32,7 +32,7 @@ def _fit(photo, zoom, features=None):
 
 def test_lk_pins_both_focals_and_the_rotation_at_a_wide_zoom(photo):
     s, fit, warned = _fit(photo, 1.0)
-    assert fit.features.startswith("lk") and not warned
+    assert fit.features == "lk" and not warned  # every pair refined by Lucas-Kanade, none left to the detector
     for im, k in zip(fit.images, s.intrinsics, strict=True):
         # measured 0.0005 % (SE 0.003 %) on the idle machine's run; 4 SE and 0.02 % stated
         assert abs(im.focal_px - k.fx) < min(4 * im.focal_se, 2e-4 * k.fx)
@@ -40,7 +40,7 @@ def test_lk_pins_both_focals_and_the_rotation_at_a_wide_zoom(photo):
     ratio = fit.images[1]
     assert abs(ratio.focal_ratio - RATIO) < 4 * ratio.focal_ratio_se
     d = fit.as_dict()
-    assert d["features"].startswith("lk") and d["images"][1]["focal_ratio_se"] == ratio.focal_ratio_se
+    assert d["features"] == "lk" and d["images"][1]["focal_ratio_se"] == ratio.focal_ratio_se
     # the detector's matches alone (the previous default) are several times less precise
     _, sift, _ = _fit(photo, 1.0, "sift")
     assert sift.features == "sift" and sift.images[0].focal_se > 4 * fit.images[0].focal_se

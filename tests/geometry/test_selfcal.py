@@ -344,8 +344,11 @@ def test_distortion_the_narrow_field_cannot_see_is_written_as_zero_with_its_stan
     """1x-10x (f 500..5000 px, 640x480: a 9 deg diagonal at the tele end), k1 -0.10 at the wide end to -0.01 at the
     tele end. The wide and middle steps see the distortion (|k1| >= 3 SE) and carry the fit's k1 (within 0.01 of the
     truth); the tele step, where any plausible k1 moves the image corner by a fraction of a pixel, does not: the
-    model file carries k1 = 0 with the fit's standard error (the truth within 3 of it), says why, and the change in
-    the corner pixel is below 3 of that SE's pixel effect (and 0.5 px)."""
+    model file carries k1 = 0 with the fit's standard error (the truth within 3 of it, and the fitted k1 it drops
+    within 3 of the truth), says why, and the change in the corner pixel it reports is OpenCV's projection of the
+    image corner with the fitted k1 against k1 = 0 (below 0.5 px)."""
+    import cv2
+
     from ptzcal.io.camera_files import load_model, write_model
 
     m = default_model(SIZE, (500.0, 5000.0), zoom_steps=3, k1_range=(-0.1, -0.01))
@@ -357,9 +360,15 @@ def test_distortion_the_narrow_field_cannot_see_is_written_as_zero_with_its_stan
     for r, t in zip(rows[:2], truth[:2], strict=True):
         assert abs(r["k1"] - t) < 0.01 and abs(r["k1"] - t) < 3.5 * r["k1_se"]
     tele = rows[2]
-    assert tele["k1"] == 0.0 and abs(tele["fitted_k1"]) < 3 * tele["k1_se"] and abs(truth[2]) < 3 * tele["k1_se"]
-    r_c = np.hypot(*SIZE) / 2 / res.fit.focal_px[2]
-    assert tele["corner_change_px"] < min(3 * tele["k1_se"] * r_c ** 3 * res.fit.focal_px[2], 0.5)
+    assert tele["k1"] == 0.0 and abs(truth[2]) < 3 * tele["k1_se"]
+    assert abs(tele["fitted_k1"] - truth[2]) < 3 * tele["k1_se"], (tele["fitted_k1"], truth[2], tele["k1_se"])
+    f = res.fit.focal_px[2]
+    corner = np.array([[[SIZE[0] / 2 / f, SIZE[1] / 2 / f, 1.0]]])  # the image corner, principal point at the centre
+    K = np.array([[f, 0.0, SIZE[0] / 2], [0.0, f, SIZE[1] / 2], [0.0, 0.0, 1.0]])
+    seen_at = [cv2.projectPoints(corner, np.zeros(3), np.zeros(3), K, np.array([k1, 0.0, 0.0, 0.0]))[0].ravel()
+               for k1 in (tele["fitted_k1"], 0.0)]
+    change = float(np.linalg.norm(seen_at[0] - seen_at[1]))
+    assert tele["corner_change_px"] == pytest.approx(change, rel=1e-6) and change < 0.5, (tele, change)
     assert "not seen" in tele["note"]
     path = tmp_path / "model.yaml"
     write_model(path, res.model("dome"))
