@@ -98,10 +98,14 @@ def _errors(p, R12, focal=None):
             "focal_pct": None if focal is None else abs(focal - F) / F * 100}
 
 
-_PYCACHE = tempfile.mkdtemp(prefix="ptzcal-bench-pyc-")
+#: PYTHONPYCACHEPREFIX of the timed processes: a folder run() makes (not the import: bench_rotation_sweep imports
+#: this module) and removes when it is done
+_PYCACHE: str | None = None
 
 
 def _env():
+    if _PYCACHE is None:
+        raise RuntimeError("bench_pan's processes run inside run(), which makes their bytecode folder")
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env.pop("PYTHONDONTWRITEBYTECODE", None)
@@ -238,6 +242,16 @@ def _scipy_imports(p) -> tuple[int, float]:
 
 
 def run(quick: bool = False) -> dict:
+    global _PYCACHE
+    with tempfile.TemporaryDirectory(prefix="ptzcal-bench-pyc-") as pycache:
+        _PYCACHE = pycache
+        try:
+            return _measure(quick)
+        finally:
+            _PYCACHE = None
+
+
+def _measure(quick: bool) -> dict:
     import cv2
 
     cv2.setNumThreads(2)

@@ -53,3 +53,19 @@ def test_crlb_sweep_quick_smoke():
     assert res["name"] == "crlb_sweep" and len(res["tables"]) == 4
     a34 = next(t for t in res["targets"] if t["what"].startswith("a34 = 0"))
     assert a34["met"], a34
+
+
+def test_importing_a_benchmark_makes_no_folder():
+    """bench_pan made its bytecode folder at import (bench_rotation_sweep imports it, and so does the runner's
+    discovery): a temporary folder left behind by every import. It is made by run() now, and removed after it."""
+    import subprocess
+    import sys
+
+    code = ("import tempfile\nmade = []\nfor name in ('mkdtemp', 'TemporaryDirectory'):\n"
+            "    real = getattr(tempfile, name)\n"
+            "    setattr(tempfile, name, lambda *a, _real=real, **k: made.append(1) or _real(*a, **k))\n"
+            "import benchmarks.bench_pan, benchmarks.bench_rotation_sweep\nprint(len(made))\n"
+            "try:\n    benchmarks.bench_pan._env()\nexcept RuntimeError:\n    print('refused')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "refused"], out.stdout
