@@ -353,18 +353,10 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
         raise InputError(f"need at least two images (or pts1 and pts2), got {len(grays)}")
     if features == "lk":
         return _match_coarse_to_fine(grays, names, max_features, ratio)
+    from .matching import pairs_of
+
     feats = detect_all(grays, names, features, max_features, fast, threads)
-    n_images = len(grays)
-    pairs = []
-    for i in range(n_images):
-        for j in range(i + 1, n_images):
-            p1, p2 = match(feats[i], feats[j], ratio)
-            if j == i + 1 or len(p1) >= 4 * MIN_MATCHES:
-                pairs.append((i, j, p1, p2))
-            if j == i + 1 and len(p1) < MIN_MATCHES:
-                where = names[0] if n_images == 2 else f"{names[i]} and {names[j]}"
-                raise EstimationError(f"too few matches: {len(p1)} (need at least {MIN_MATCHES}): the images do "
-                                      "not overlap, or are featureless", source=where)
+    pairs = pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, 4 * MIN_MATCHES)
     return MatchedPairs(pairs, features, [], _default_floor_px())
 
 

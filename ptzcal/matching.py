@@ -499,38 +499,61 @@ def check_coarse_parallax(m: Correspondences, image_size, source: str | None = N
     check_parallax(m.coarse_pts1, m.coarse_pts2, m.H, m.coarse_mask, c, COARSE_THRESHOLD_PX, source=source)
 
 
+def pair_name(names, i: int, j: int) -> str:
+    """How messages name the pair of images ``(i, j)``: the first image's name when there are only two, else
+    ``"NAME_I and NAME_J"``."""
+    return names[0] if len(names) == 2 else f"{names[i]} and {names[j]}"
+
+
+def pairs_of(names, matcher, min_matches: int, extra_min: int) -> list[tuple]:
+    """``(i, j, *matches)`` of every consecutive pair of images and of the pairs further apart with at least
+    ``extra_min`` matches (the images may not overlap): the pair loop of every matcher (:func:`match_images`,
+    :func:`ptzcal.features.match_images`, :func:`ptzcal.zoom_pan.match_all`).
+
+    ``matcher(i, j)`` returns the pair's matches ``(pts_i (N, 2), pts_j (N, 2), ...)``, or None for a pair it cannot
+    match. A consecutive pair with fewer than ``min_matches`` (or None) is refused: EstimationError naming the pair
+    (:func:`pair_name`).
+    """
+    pairs = []
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            m = matcher(i, j)
+            n = 0 if m is None else len(m[0])
+            if j == i + 1 and n < min_matches:
+                raise EstimationError(f"too few matches: {n} (need at least {min_matches}): the images do not "
+                                      "overlap, or are featureless", source=pair_name(names, i, j))
+            if m is not None and (j == i + 1 or n >= extra_min):
+                pairs.append((i, j, *m))
+    return pairs
+
+
 def match_images(grays, names, fallback, min_matches: int, extra_min: int):
     """Coarse-to-fine matches ``(i, j, pts_i, pts_j)`` of every consecutive pair of ``grays`` and of pairs further
-    apart with at least ``extra_min`` matches, and the names of the pairs that fell back.
+    apart with at least ``extra_min`` matches (:func:`pairs_of`), and the names of the pairs that fell back.
 
-    ``fallback(i, j)`` returns the matches of a pair the coarse step could not handle (full-resolution SIFT in
-    :func:`ptzcal.features.match_images`). A consecutive pair with fewer than ``min_matches`` matches either way is
-    refused (EstimationError naming the images). Returns ``(pairs, fell_back, floors_px)``, ``floors_px`` each pair's
-    ``Correspondences.systematic_px`` (None for the plain passes and for the fallback's matches).
+    ``fallback(i, j)`` returns the matches of a consecutive pair the coarse step could not handle (full-resolution
+    SIFT in :func:`ptzcal.features.match_images`); pairs further apart get none (they may not overlap). A
+    consecutive pair with fewer than ``min_matches`` matches either way is refused (EstimationError naming the
+    images). Returns ``(pairs, fell_back, floors_px)``, ``floors_px`` each pair's ``Correspondences.systematic_px``
+    (None for the plain passes and for the fallback's matches).
     """
-    n = len(grays)
-    pairs, fell_back, floors = [], [], []
-    for i in range(n):
-        for j in range(i + 1, n):
-            where = names[0] if n == 2 else f"{names[i]} and {names[j]}"
-            m = match_coarse_to_fine(grays[i], grays[j])
-            if m is not None:
-                check_coarse_parallax(m, (grays[i].shape[1], grays[i].shape[0]), source=where)
-                p1, p2, floor = m.pts1, m.pts2, m.systematic_px
-            elif j == i + 1:  # images further apart may not overlap: no fallback for them
-                p1, p2, floor = *fallback(i, j), None
-                fell_back.append(where)
-            else:
-                continue
-            if j == i + 1 or len(p1) >= extra_min:
-                pairs.append((i, j, p1, p2))
-                floors.append(floor)
-            if j == i + 1 and len(p1) < min_matches:
-                raise EstimationError(f"too few matches: {len(p1)} (need at least {min_matches}): the images do "
-                                      "not overlap, or are featureless", source=where)
-    return pairs, fell_back, floors
+    fell_back = []
+
+    def matcher(i, j):
+        where = pair_name(names, i, j)
+        m = match_coarse_to_fine(grays[i], grays[j])
+        if m is not None:
+            check_coarse_parallax(m, (grays[i].shape[1], grays[i].shape[0]), source=where)
+            return m.pts1, m.pts2, m.systematic_px
+        if j != i + 1:  # images further apart may not overlap: no fallback for them
+            return None
+        fell_back.append(where)
+        return *fallback(i, j), None
+
+    found = pairs_of(names, matcher, min_matches, extra_min)
+    return [p[:4] for p in found], fell_back, [p[4] for p in found]
 
 
 __all__ = ["Correspondences", "check_coarse_parallax", "coarse_homography", "corners_for_tracking", "debiased",
            "good_corners", "lk_forward", "lk_track", "match_binary", "match_coarse_to_fine", "match_images",
-           "orb_features", "refine_correspondences", "systematic_px", "thread_map"]
+           "orb_features", "pair_name", "pairs_of", "refine_correspondences", "systematic_px", "thread_map"]

@@ -109,28 +109,13 @@ def _load(images):
     return grays, names
 
 
-def _pairs_of(names, matcher) -> list[tuple]:
-    """``(i, j, pts_i, pts_j)`` of consecutive images and of other pairs that match well; ``matcher(i, j)`` gives a
-    pair's matched pixels, or None for a pair it cannot match (refused when consecutive)."""
-    pairs = []
-    for i in range(len(names)):
-        for j in range(i + 1, len(names)):
-            m = matcher(i, j)
-            n = 0 if m is None else len(m[0])
-            if j == i + 1 and n < MIN_MATCHES:
-                raise EstimationError(f"too few matches: {n} (need at least {MIN_MATCHES}): the images do not "
-                                      "overlap, or are featureless", source=f"{names[i]} and {names[j]}")
-            if j == i + 1 or n >= 4 * MIN_MATCHES:
-                pairs.append((i, j, *m))
-    return pairs
-
-
 def match_all(grays, names, features="sift", max_features=None, fast=False, ratio=0.8) -> list[tuple]:
     """Matched pixels ``(i, j, pts_i, pts_j)`` of consecutive images and of other pairs that match well."""
     from .features import detect, match
+    from .matching import pairs_of
 
     feats = [detect(g, features, max_features, fast, n) for g, n in zip(grays, names, strict=True)]
-    return _pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio))
+    return pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, 4 * MIN_MATCHES)
 
 
 def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list]:
@@ -139,7 +124,7 @@ def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list
     do not fit), full-resolution SIFT for a consecutive pair it cannot do. Returns ``(pairs, names of the pairs
     that used SIFT)``."""
     from .features import detect, match
-    from .matching import coarse_homography
+    from .matching import coarse_homography, pair_name, pairs_of
 
     feats: dict = {}
     fell_back: list[str] = []
@@ -153,10 +138,10 @@ def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list
         for k in (i, j):
             if k not in feats:
                 feats[k] = detect(grays[k], "sift", max_features, False, names[k])
-        fell_back.append(names[0] if len(grays) == 2 else f"{names[i]} and {names[j]}")
+        fell_back.append(pair_name(names, i, j))
         return match(feats[i], feats[j], ratio)
 
-    return _pairs_of(names, matcher), fell_back
+    return pairs_of(names, matcher, MIN_MATCHES, 4 * MIN_MATCHES), fell_back
 
 
 def pinhole_image(gray: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
@@ -208,10 +193,12 @@ def refine_pair(gray_i: np.ndarray, gray_j: np.ndarray, ideal_i, ideal_j, center
 def _refine_all(grays, cams, ideal, names):
     """:func:`refine_pair` for every pair (detector matches kept, equal noise, where it tracks too few corners):
     ``(pairs, noise, features)`` with ``features`` ``lk`` or ``lk (SIFT for ...)``."""
+    from .matching import pair_name
+
     pinhole = [pinhole_image(g, k) for g, k in zip(grays, cams, strict=True)]
     pairs, noise, kept = [], [], []
     for i, j, p1, p2 in ideal:
-        where = names[0] if len(grays) == 2 else f"{names[i]} and {names[j]}"
+        where = pair_name(names, i, j)
         fine = refine_pair(pinhole[i], pinhole[j], p1, p2, (cams[i].ox, cams[i].oy), (cams[j].ox, cams[j].oy),
                            where)
         if fine is None:
