@@ -220,6 +220,38 @@ def image_cells(pts, image_size, grid: int = COVERAGE_GRID) -> np.ndarray:
     return row * grid + col
 
 
+def cells_held(cells) -> int:
+    """How many distinct cells the cell indices (N,) of :func:`image_cells` occupy (``np.bincount``: ``np.unique``
+    would import numpy.ma).
+
+    >>> cells_held([3, 0, 3, 7])
+    3
+    """
+    return int(np.count_nonzero(np.bincount(np.asarray(cells, dtype=np.intp))))
+
+
+#: fewest cells of error clusters (error_cells): with fewer, the grid is made twice as fine
+MIN_ERROR_CELLS = 10
+
+
+def error_cells(pts, image_size=None) -> np.ndarray:
+    """The cell (N,) of each pixel (N, 2) for grouping a fit's errors (cluster-robust standard errors): the
+    ``COVERAGE_GRID`` grid of the image, or twice as fine when fewer than ``MIN_ERROR_CELLS`` cells hold points (the
+    errors of so few groups are not estimable); without ``image_size``, the grid of the points' bounding box.
+
+    >>> error_cells([[0.0, 0.0], [639.0, 479.0]], (640, 480)).tolist()
+    [0, 255]
+    """
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    if image_size is None:  # no image size: the points' bounding box
+        lo = pts.min(axis=0)
+        pts, image_size = pts - lo, tuple(np.maximum(np.ptp(pts, axis=0), 1.0) + 1.0)
+    cells = image_cells(pts, image_size)
+    if cells_held(cells) < MIN_ERROR_CELLS:
+        cells = image_cells(pts, image_size, 2 * COVERAGE_GRID)
+    return cells
+
+
 def inlier_coverage(pts, image_size, grid: int = COVERAGE_GRID) -> tuple[float, float]:
     """How much of the image the matched pixels (N, 2) cover: ``(cells_fraction, hull_fraction)``.
 
@@ -237,7 +269,7 @@ def inlier_coverage(pts, image_size, grid: int = COVERAGE_GRID) -> tuple[float, 
     w, h = image_size
     if not len(pts):
         return 0.0, 0.0
-    cells = np.count_nonzero(np.bincount(image_cells(pts, image_size, grid))) / grid ** 2  # no numpy.ma
+    cells = cells_held(image_cells(pts, image_size, grid)) / grid ** 2
     hull = cv2.convexHull(pts.astype(np.float32)) if len(pts) >= 3 else None
     area = float(cv2.contourArea(hull)) if hull is not None else 0.0
     return float(cells), area / (w * h)

@@ -50,8 +50,8 @@ from .homography import (
     MIN_MATCHES,
     check_parallax,
     check_spread,
+    error_cells,
     focal_grid_search,
-    image_cells,
     inlier_coverage,
     robust_homography,
     transfer,
@@ -670,17 +670,8 @@ def _covariance_of(problem: _Problem, solved: _Solution, systematic_px: float, s
 
 
 def _cells(problem: _Problem, keep: np.ndarray) -> np.ndarray:
-    """The image cell of each kept point (in its pair's first image), on the ``COVERAGE_GRID`` grid, or twice as
-    fine when fewer than 10 cells hold points (the errors of so few groups are not estimable)."""
-    size = problem.intrinsics.image_size
-    pts = problem.x_i[keep]
-    if size is None:  # no image size: the points' bounding box
-        lo = pts.min(axis=0)
-        pts, size = pts - lo, tuple(np.maximum(np.ptp(pts, axis=0), 1.0) + 1.0)
-    cells = image_cells(pts, size)
-    if np.count_nonzero(np.bincount(cells)) < 10:  # cells held (np.unique would import numpy.ma)
-        cells = image_cells(pts, size, 2 * COVERAGE_GRID)
-    return cells
+    """The error cell of each kept point in its pair's first image (:func:`ptzcal.geometry.homography.error_cells`)."""
+    return error_cells(problem.x_i[keep], problem.intrinsics.image_size)
 
 
 def cluster_robust_covariance(J, residuals, clusters) -> np.ndarray:

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, EstimationError, InputError
 from .camera import Intrinsics
-from .homography import COVERAGE_GRID, image_cells, inlier_coverage, transfer
+from .homography import error_cells, inlier_coverage, transfer
 from .rotation_fit import (
     LOSS_SCALE_PX,
     MIN_MATCHES,
@@ -220,13 +220,7 @@ def _covariance(prob: _Problem, J, r, keep, systematic_px: float, image_size, so
     x1 = prob.x1[keep]
     if systematic_px > 0:
         cov = cov + systematic_covariance(J, prob.x2[keep], np.zeros(len(x1), np.intp), systematic_px)
-    if image_size is None:
-        lo = x1.min(axis=0)
-        x1, image_size = x1 - lo, tuple(np.maximum(np.ptp(x1, axis=0), 1.0) + 1.0)
-    cells = image_cells(x1, image_size)
-    if len(np.unique(cells)) < 10:
-        cells = image_cells(x1, image_size, 2 * COVERAGE_GRID)
-    robust = np.diag(cluster_robust_covariance(J, r, cells))
+    robust = np.diag(cluster_robust_covariance(J, r, error_cells(x1, image_size)))
     factor = np.sqrt(np.maximum(1.0, robust / np.maximum(np.diag(cov), 1e-300)))
     return cov * np.outer(factor, factor), factor
 
