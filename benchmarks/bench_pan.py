@@ -204,30 +204,17 @@ def _summary(kind: str, proc) -> str:
 
 
 def _se_check(quick: bool) -> list:
-    """RMS and largest |error / standard error| of pan, tilt (K known, self-calibrated) and focal over random moves."""
+    """RMS and largest |error / standard error| of pan, tilt (K known, self-calibrated) and focal over random moves
+    (:func:`ptzcal.synth.pair.pan_monte_carlo`)."""
     import cv2
 
-    from ptzcal.features import estimate_rotation
-    from ptzcal.synth.pair import crop_resize, render_views
+    from ptzcal.synth.pair import crop_resize, pan_monte_carlo
 
-    rng = np.random.default_rng(16)
     photos = [cv2.cvtColor(crop_resize(cv2.imread(str(DATA.joinpath(*p))), W, H), cv2.COLOR_BGR2GRAY)
               for p in PHOTOS if DATA.joinpath(*p).exists()]
-    z: dict = {"K known: pan": [], "K known: tilt": [], "self-calibrated: pan": [], "self-calibrated: tilt": [],
-               "self-calibrated: focal": []}
-    for k in range(6 if quick else 24):
-        pan = rng.uniform(2.0, 12.0) * rng.choice([-1.0, 1.0])
-        tilt, t1 = rng.uniform(-5.0, 5.0), rng.uniform(-10.0, 10.0)
-        v1, v2, _ = render_views(photos[k % len(photos)], np.radians(pan), np.radians(tilt), F, np.radians(t1))
-        for known, fit in ((True, estimate_rotation(v1, v2, focal_px=F, tilt1=np.radians(t1))),
-                           (False, estimate_rotation(v1, v2, tilt1=np.radians(t1)))):
-            d, tag = fit.as_dict(), "K known" if known else "self-calibrated"
-            se = d["standard_errors"]
-            z[f"{tag}: pan"].append((d["pan_deg"] - pan) / se["pan_deg"])
-            z[f"{tag}: tilt"].append((d["tilt_deg"] - tilt) / se["tilt_deg"])
-            if not known:
-                z["self-calibrated: focal"].append((d["focal_px"] - F) / se["focal_px"])
-    return [[name, len(v), float(np.sqrt(np.mean(np.square(v)))), float(np.max(np.abs(v)))] for name, v in z.items()]
+    mc = pan_monte_carlo(photos, 6 if quick else 24, F, np.random.default_rng(16))
+    rms, worst = mc.rms(), mc.worst()
+    return [[name, len(v), rms[name], worst[name]] for name, v in mc.z.items()]
 
 
 def _scipy_imports(p) -> tuple[int, float]:

@@ -244,33 +244,35 @@ def test_poor_coverage_warns_once_for_a_joint_fit_and_its_checks(monkeypatch, rn
 
 
 # ---- issue 16: the default (coarse-to-fine, debiased) pipeline's accuracy and standard errors
-def test_default_pan_errors_match_their_standard_errors():
-    # seeded Monte Carlo over the scene's own errors: 16 random moves (pan 2..12 deg either way, tilt -5..5, first
-    # tilt -10..10) rendered from four real photographs at 1280x960, f 1100 px (another seed than
-    # benchmarks/bench_pan.py's check, where ptzcal.matching's floor was calibrated). Measured: RMS error/SE
-    # 0.56..0.93 over the five parameters, focal RMS 0.0017 % (without the debiased pass: z 1.9..2.8, 0.013 %)
+def _pan_monte_carlo(moves: int):
+    """ptzcal.synth.pair.pan_monte_carlo over four real photographs at 1280x960, f 1100 px (seed 2026: another seed
+    than benchmarks/bench_pan.py's check, where ptzcal.matching's floor was calibrated)."""
     import cv2
 
-    from ptzcal.synth.pair import crop_resize, render_views
+    from ptzcal.synth.pair import crop_resize, pan_monte_carlo
 
     files = [("sf-pair", "San_Francisco_2315.jpg"), ("alcatraz-pair", "alcatraz1.jpg"),
              ("panorama-outdoor1", "img2.jpg"), ("merton1", "images", "001.jpg")]
     photos = [cv2.cvtColor(crop_resize(cv2.imread(str(data_path(*f))), 1280, 960), cv2.COLOR_BGR2GRAY) for f in files]
-    rng, f = np.random.default_rng(2026), 1100.0
-    z: dict = {"known pan": [], "known tilt": [], "pan": [], "tilt": [], "focal": []}
-    focal_pct = []
-    for k in range(16):
-        pan, tilt, t1 = rng.uniform(2.0, 12.0) * rng.choice([-1.0, 1.0]), rng.uniform(-5, 5), rng.uniform(-10, 10)
-        v1, v2, _ = render_views(photos[k % 4], np.radians(pan), np.radians(tilt), f, np.radians(t1))
-        known = estimate_rotation(v1, v2, focal_px=f, tilt1=np.radians(t1)).as_dict()
-        fit = estimate_rotation(v1, v2, tilt1=np.radians(t1)).as_dict()
-        for tag, d in (("known ", known), ("", fit)):
-            z[tag + "pan"].append((d["pan_deg"] - pan) / d["standard_errors"]["pan_deg"])
-            z[tag + "tilt"].append((d["tilt_deg"] - tilt) / d["standard_errors"]["tilt_deg"])
-        z["focal"].append((fit["focal_px"] - f) / fit["standard_errors"]["focal_px"])
-        focal_pct.append(100 * (fit["focal_px"] - f) / f)
-        assert fit["features"] == "lk"
-    rms = {k: float(np.sqrt(np.mean(np.square(v)))) for k, v in z.items()}
-    assert all(0.5 <= v <= 1.5 for v in rms.values()), rms
-    assert max(float(np.max(np.abs(v))) for v in z.values()) < 3.5, z
-    assert np.sqrt(np.mean(np.square(focal_pct))) < 0.004, focal_pct
+    mc = pan_monte_carlo(photos, moves, 1100.0, np.random.default_rng(2026))
+    assert set(mc.features) == {"lk"}, mc.features
+    return mc
+
+
+@pytest.mark.slow
+def test_default_pan_errors_match_their_standard_errors():
+    # 16 random moves (pan 2..12 deg either way, tilt -5..5, first tilt -10..10). Measured: RMS error/SE 0.56..0.93
+    # over the five parameters, focal RMS 0.0017 % (without the debiased pass: z 1.9..2.8, 0.013 %)
+    mc = _pan_monte_carlo(16)
+    assert all(0.5 <= v <= 1.5 for v in mc.rms().values()), mc.rms()
+    assert max(mc.worst().values()) < 3.5, mc.z
+    assert np.sqrt(np.mean(np.square(mc.focal_pct))) < 0.004, mc.focal_pct
+
+
+def test_default_pan_errors_match_their_standard_errors_short():
+    # the first 4 moves of the test above, its five parameters pooled (20 values). Measured: RMS 0.78, at most 2.3
+    # (with SIFT's 0.01 px floor on these matches: RMS 0.16)
+    mc = _pan_monte_carlo(4)
+    z = np.concatenate(list(mc.z.values()))
+    assert 0.5 <= np.sqrt(np.mean(z ** 2)) <= 1.5 and np.max(np.abs(z)) < 3.5, mc.z
+    assert np.sqrt(np.mean(np.square(mc.focal_pct))) < 0.004, mc.focal_pct

@@ -20,6 +20,8 @@ pan (docs/pan.md, "What was measured").
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from ..errors import InputError
@@ -117,3 +119,53 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
     views = [cv2.warpPerspective(image, rotation_homography(cam.K, B.T @ Bs), (w, h), flags=flags,
                                  borderMode=cv2.BORDER_CONSTANT) for B in (B1, B2)]
     return views[0], views[1], _truth(pan, tilt, first_tilt, cam, B2.T @ B1)
+
+
+#: the random moves of :func:`pan_monte_carlo` (degrees): |pan| uniform in the range, either way; tilt; first tilt
+MC_PAN_DEG, MC_TILT_DEG, MC_FIRST_TILT_DEG = (2.0, 12.0), (-5.0, 5.0), (-10.0, 10.0)
+
+
+@dataclass
+class PanMonteCarlo:
+    """What :func:`pan_monte_carlo` measured: ``z`` each parameter's errors in units of their standard errors
+    (``K known: pan``, ``K known: tilt``, ``self-calibrated: pan``, ``self-calibrated: tilt``,
+    ``self-calibrated: focal``), ``focal_pct`` the self-calibrated focal errors (per cent), ``features`` what matched
+    each pair."""
+
+    z: dict = field(default_factory=lambda: {k: [] for k in ("K known: pan", "K known: tilt", "self-calibrated: pan",
+                                                             "self-calibrated: tilt", "self-calibrated: focal")})
+    focal_pct: list = field(default_factory=list)
+    features: list = field(default_factory=list)
+
+    def rms(self) -> dict:
+        """RMS of each parameter's ``z``."""
+        return {k: float(np.sqrt(np.mean(np.square(v)))) for k, v in self.z.items()}
+
+    def worst(self) -> dict:
+        """Largest ``|z|`` of each parameter."""
+        return {k: float(np.max(np.abs(v))) for k, v in self.z.items()}
+
+
+def pan_monte_carlo(photos, moves: int, focal_px: float, rng) -> PanMonteCarlo:
+    """Seeded Monte Carlo of ``estimate_rotation``'s default (``lk``) standard errors on renders of real photographs:
+    ``moves`` random moves (``MC_PAN_DEG``, ``MC_TILT_DEG``, ``MC_FIRST_TILT_DEG``, drawn in that order from ``rng``),
+    both views of move k rendered from ``photos[k % len(photos)]`` (gray (H, W) arrays) by :func:`render_views` at
+    ``focal_px``, each fitted with K known and self-calibrated. The check of benchmarks/bench_pan.py and of
+    tests/test_features.py (other seeds)."""
+    from ..features import estimate_rotation
+
+    out = PanMonteCarlo()
+    for k in range(moves):
+        pan = rng.uniform(*MC_PAN_DEG) * rng.choice([-1.0, 1.0])
+        tilt, t1 = rng.uniform(*MC_TILT_DEG), rng.uniform(*MC_FIRST_TILT_DEG)
+        v1, v2, _ = render_views(photos[k % len(photos)], np.radians(pan), np.radians(tilt), focal_px, np.radians(t1))
+        for tag, fp in (("K known", focal_px), ("self-calibrated", None)):
+            fit = estimate_rotation(v1, v2, focal_px=fp, tilt1=np.radians(t1))
+            d = fit.as_dict()
+            se = d["standard_errors"]
+            out.z[f"{tag}: pan"].append((d["pan_deg"] - pan) / se["pan_deg"])
+            out.z[f"{tag}: tilt"].append((d["tilt_deg"] - tilt) / se["tilt_deg"])
+            out.features.append(fit.features)
+        out.z["self-calibrated: focal"].append((d["focal_px"] - focal_px) / se["focal_px"])
+        out.focal_pct.append(100 * (d["focal_px"] - focal_px) / focal_px)
+    return out
