@@ -18,6 +18,8 @@ Example
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
@@ -184,44 +186,18 @@ def render_curve(x_curve, y_curve, x_points=None, y_points=None, title: str = ""
     """A BGR uint8 image of the curve (blue line) and points (red dots) with axes, ticks and labels."""
     w, h = size
     img = np.full((h, w, 3), 255, np.uint8)
-    left, right, top, bottom = 90, 25, 45, 60
     xs = np.concatenate([np.ravel(x_curve), np.ravel(x_points if x_points is not None else [])])
     ys = np.concatenate([np.ravel(y_curve), np.ravel(y_points if y_points is not None else [])])
     # 4% margins so the end points (dots) sit inside the frame, not on it
     xpad = 0.04 * (np.ptp(xs) or abs(xs[0]) or 1.0)
     ypad = 0.04 * (np.ptp(ys) or abs(ys[0]) or 1.0)
-    x0, x1 = xs.min() - xpad, xs.max() + xpad
-    y0, y1 = ys.min() - ypad, ys.max() + ypad
-    xt, yt = nice_ticks(x0, x1), nice_ticks(y0, y1)
-
-    def to_px(x, y):
-        u = left + (np.asarray(x, float) - x0) / (x1 - x0) * (w - left - right)
-        v = h - bottom - (np.asarray(y, float) - y0) / (y1 - y0) * (h - top - bottom)
-        return np.stack([u, v], -1)
-
-    black, grey, font = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX
-    for t in xt:
-        (u, v0), (_, v1) = to_px(t, y0), to_px(t, y1)
-        cv2.line(img, (int(u), int(v0)), (int(u), int(v1)), grey, 1)
-        cv2.line(img, (int(u), int(v0)), (int(u), int(v0) + 6), black, 1)
-        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
-        cv2.putText(img, _fmt(t), (int(u) - tw // 2, int(v0) + 22), font, 0.45, black, 1, cv2.LINE_AA)
-    for t in yt:
-        (u0, v), (u1, _) = to_px(x0, t), to_px(x1, t)
-        cv2.line(img, (int(u0), int(v)), (int(u1), int(v)), grey, 1)
-        cv2.line(img, (int(u0) - 6, int(v)), (int(u0), int(v)), black, 1)
-        (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.45, 1)
-        cv2.putText(img, _fmt(t), (int(u0) - 10 - tw, int(v) + 5), font, 0.45, black, 1, cv2.LINE_AA)
-    cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
+    to_px = _axes(img, (xs.min() - xpad, xs.max() + xpad), (ys.min() - ypad, ys.max() + ypad), title, xlabel, ylabel,
+                  _CURVE_AXES)
     curve = to_px(x_curve, y_curve).round().astype(np.int32).reshape(-1, 1, 2)
     cv2.polylines(img, [curve], False, (200, 80, 0), 2, cv2.LINE_AA)
     if x_points is not None:
         for u, v in to_px(x_points, y_points).round().astype(int):  # a few table steps
             cv2.circle(img, (int(u), int(v)), 5, (0, 0, 220), -1, cv2.LINE_AA)
-    cv2.putText(img, title, (left, 28), font, 0.65, black, 1, cv2.LINE_AA)
-    (tw, _), _ = cv2.getTextSize(xlabel, font, 0.55, 1)
-    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - 15), font, 0.55, black, 1, cv2.LINE_AA)
-    cv2.putText(img, ylabel, (5, top - 12), font, 0.5, black, 1, cv2.LINE_AA)
     return img
 
 
@@ -407,35 +383,62 @@ def plot_series_png(path, t, panels, **kw) -> None:
 
 
 # ------------------------------------------------------------------------------- panels (selfcal --plot)
-def _panel_axes(img: np.ndarray, x_range, y_range, title: str, xlabel: str, ylabel: str):
+@dataclass(frozen=True)
+class _AxesStyle:
+    """How :func:`_axes` draws a plot's frame: margins (px), about how many ticks, the tick labels' font scale and
+    offsets (below the frame, left of it), the length of the tick marks (0: none), whether ticks outside the frame
+    are skipped, and the (y or offset, font scale) of the title, the x label and the y label."""
+
+    margins: tuple[int, int, int, int]  # left, right, top, bottom
+    ticks: int
+    tick_font: float
+    tick_below: int
+    tick_left: int
+    tick_mark: int
+    clip_ticks: bool
+    title: tuple[int, float]  # baseline y, font scale
+    xlabel: tuple[int, float]  # baseline above the image's bottom, font scale
+    ylabel: tuple[int, float]  # baseline above the frame's top, font scale
+
+
+_CURVE_AXES = _AxesStyle((90, 25, 45, 60), 6, 0.45, 22, 10, 6, False, (28, 0.65), (15, 0.55), (12, 0.5))
+_PANEL_AXES = _AxesStyle((80, 20, 45, 55), 5, 0.42, 20, 8, 0, True, (26, 0.55), (12, 0.5), (6, 0.45))
+
+
+def _axes(img: np.ndarray, x_range, y_range, title: str, xlabel: str, ylabel: str, style: _AxesStyle = _PANEL_AXES):
     """Frame, grid, ticks and labels of a plot filling ``img`` (drawn in place); returns ``to_px(x, y)`` (..., 2)."""
     h, w = img.shape[:2]
-    left, right, top, bottom = 80, 20, 45, 55
+    left, right, top, bottom = style.margins
     (x0, x1), (y0, y1) = x_range, y_range
-    black, grey, font = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX
+    black, grey, font, fs = (0, 0, 0), (220, 220, 220), cv2.FONT_HERSHEY_SIMPLEX, style.tick_font
 
     def to_px(x, y):
         u = left + (np.asarray(x, float) - x0) / (x1 - x0) * (w - left - right)
         v = h - bottom - (np.asarray(y, float) - y0) / (y1 - y0) * (h - top - bottom)
         return np.stack([u, v], -1)
 
-    for t in nice_ticks(x0, x1, 5):
+    for t in nice_ticks(x0, x1, style.ticks):
         u = int(to_px(t, y0)[0])
-        if left <= u <= w - right:
+        if not style.clip_ticks or left <= u <= w - right:
             cv2.line(img, (u, top), (u, h - bottom), grey, 1)
-            (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.42, 1)
-            cv2.putText(img, _fmt(t), (u - tw // 2, h - bottom + 20), font, 0.42, black, 1, cv2.LINE_AA)
-    for t in nice_ticks(y0, y1, 5):
+            if style.tick_mark:
+                cv2.line(img, (u, h - bottom), (u, h - bottom + style.tick_mark), black, 1)
+            (tw, _), _ = cv2.getTextSize(_fmt(t), font, fs, 1)
+            cv2.putText(img, _fmt(t), (u - tw // 2, h - bottom + style.tick_below), font, fs, black, 1, cv2.LINE_AA)
+    for t in nice_ticks(y0, y1, style.ticks):
         v = int(to_px(x0, t)[1])
-        if top <= v <= h - bottom:
+        if not style.clip_ticks or top <= v <= h - bottom:
             cv2.line(img, (left, v), (w - right, v), grey, 1)
-            (tw, _), _ = cv2.getTextSize(_fmt(t), font, 0.42, 1)
-            cv2.putText(img, _fmt(t), (left - 8 - tw, v + 5), font, 0.42, black, 1, cv2.LINE_AA)
+            if style.tick_mark:
+                cv2.line(img, (left - style.tick_mark, v), (left, v), black, 1)
+            (tw, _), _ = cv2.getTextSize(_fmt(t), font, fs, 1)
+            cv2.putText(img, _fmt(t), (left - style.tick_left - tw, v + 5), font, fs, black, 1, cv2.LINE_AA)
     cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
-    cv2.putText(img, title, (left, 26), font, 0.55, black, 1, cv2.LINE_AA)
-    (tw, _), _ = cv2.getTextSize(xlabel, font, 0.5, 1)
-    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - 12), font, 0.5, black, 1, cv2.LINE_AA)
-    cv2.putText(img, ylabel, (5, top - 6), font, 0.45, black, 1, cv2.LINE_AA)
+    cv2.putText(img, title, (left, style.title[0]), font, style.title[1], black, 1, cv2.LINE_AA)
+    (tw, _), _ = cv2.getTextSize(xlabel, font, style.xlabel[1], 1)
+    cv2.putText(img, xlabel, (left + (w - left - right - tw) // 2, h - style.xlabel[0]), font, style.xlabel[1], black,
+                1, cv2.LINE_AA)
+    cv2.putText(img, ylabel, (5, top - style.ylabel[0]), font, style.ylabel[1], black, 1, cv2.LINE_AA)
     return to_px
 
 
@@ -451,7 +454,7 @@ def render_error_bars(x, y, y_err, labels=None, title: str = "", xlabel: str = "
     x, y, e = (np.asarray(a, dtype=np.float64).ravel() for a in (x, y, y_err))
     w, h = size
     img = np.full((h, w, 3), 255, np.uint8)
-    to_px = _panel_axes(img, _padded(x.min(), x.max()), _padded(float(np.min(y - e)), float(np.max(y + e))),
+    to_px = _axes(img, _padded(x.min(), x.max()), _padded(float(np.min(y - e)), float(np.max(y + e))),
                         title, xlabel, ylabel)
     pts = to_px(x, y).round().astype(np.int32)
     cv2.polylines(img, [pts.reshape(-1, 1, 2)], False, colour, 2, cv2.LINE_AA)
@@ -481,7 +484,7 @@ def render_histogram(values, bins: int = 40, title: str = "", xlabel: str = "", 
     hi = float(np.percentile(v, 99.5)) if v.size else 1.0
     hi = hi if hi > lo else lo + 1.0
     counts, edges = np.histogram(np.clip(v, lo, hi), bins=bins, range=(lo, hi))
-    to_px = _panel_axes(img, (lo, hi), (0.0, max(1.0, counts.max() * 1.08)), title, xlabel, ylabel)
+    to_px = _axes(img, (lo, hi), (0.0, max(1.0, counts.max() * 1.08)), title, xlabel, ylabel)
     a, b = to_px(edges[:-1], np.zeros(bins)).round().astype(int), to_px(edges[1:], counts).round().astype(int)
     for (u0, v0), (u1, v1) in zip(a, b, strict=True):  # tens of bars
         cv2.rectangle(img, (int(u0), int(v1)), (max(int(u1) - 1, int(u0)), int(v0)), colour, -1)
