@@ -539,31 +539,59 @@ class PTZModel:
     def _head_error_values(self, keys, wanted: str, ok) -> tuple[float, float]:
         found, out = self._head_error_block(), []
         for key in keys:
-            value = found.get(key, 0.0)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
-                raise InputError(f"must be {wanted}, got {value!r}", source=self.source,
-                                 key=f"selfcal.head_errors.{key}")
+            name = f"selfcal.head_errors.{key}"
+            try:
+                value = finite_number(found.get(key, 0.0), name)
+            except InputError as exc:
+                raise exc.with_source(self.source) from None
+            if not ok(value):
+                raise InputError(f"must be {wanted}, got {value!r}", source=self.source, key=name)
             out.append(float(np.radians(value)))
         return out[0], out[1]
 
     def mount_head_errors_differ(self) -> bool:
         """The mount carries non-zero head errors (set in Python, ``Mount.head_errors``) other than the model's
         ``selfcal.head_errors`` (:meth:`head_errors_rad`): the one test of that contradiction."""
-        errors = () if self.mount is None else self.mount.head_errors
-        return any(errors) and not np.allclose(errors, self.head_errors_rad(), rtol=0, atol=1e-15)
+        from .geometry.head import is_ideal_head
 
-    def warn_ideal_head(self, what: str) -> None:
-        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or a base roll beyond 3 standard errors (and
-        above 0.001 deg) that ``what`` does not apply: it reads the camera's rotations as an ideal head's
-        B = Ry(pan) Rx(tilt), so its pan, tilt and roll differ from the real head's by about the tilt-axis error
-        x sin(tilt) in pan and the base roll in roll. center, predict and the world commands apply the errors."""
+        if self.mount is None or is_ideal_head(self.mount.head_errors):
+            return False
+        return not np.allclose(self.mount.head_errors, self.head_errors_rad(), rtol=0, atol=1e-15)
+
+    def head_errors_significant(self) -> list[str]:
+        """The head errors of ``selfcal.head_errors`` beyond 3 standard errors (and 0.001 deg), named with their
+        values, e.g. ``['tilt-axis error 0.297 deg (+-0.012)']``; empty when none is."""
         values, ses = np.degrees(self.head_errors_rad()), np.degrees(self.head_error_se_rad())
-        seen = [f"{label} {v:.3g} deg (+-{se:.2g})" for v, se, label in
+        return [f"{label} {v:.3g} deg (+-{se:.2g})" for v, se, label in
                 zip(values, ses, ("tilt-axis error", "base roll"), strict=True) if abs(v) > max(3 * se, 1e-3)]
+
+    def warn_ideal_head(self, what: str, give: str) -> None:
+        """Warn when ``selfcal.head_errors`` holds a tilt-axis error or a base roll beyond 3 standard errors (and
+        above 0.001 deg) that ``what`` cannot apply because it does not know the head's readings (``give``: the
+        option that would tell it). It then reads the camera's rotations as an ideal head's B = Ry(pan) Rx(tilt),
+        so an angle ``what`` gives after a pan by ψ from a first view at tilt τ is off the head's by about
+        (tilt-axis error + base roll x cos τ) x sin ψ in tilt. center, predict and the world commands apply the
+        errors, and pan and track do when given the readings."""
+        seen = self.head_errors_significant()
         if seen:
             warnings.warn(f"{self.source or 'the model'}: selfcal.head_errors: {' and '.join(seen)} not applied: "
-                          f"{what} reads rotations as an ideal head's (its pan differs from the head's by about the "
-                          "tilt-axis error x sin(tilt), its roll by the base roll)", PtzcalWarning, stacklevel=3)
+                          f"{what} does not know the head's readings, so it reads rotations as an ideal head's (after "
+                          "a pan by p its tilt is off by about (tilt-axis error + base roll x cos(tilt)) x sin(p)); "
+                          f"give {give} to apply them", PtzcalWarning, stacklevel=3)
+
+    def head_errors_to_apply(self, readings_known: bool, what: str, give: str):
+        """``(head errors, their standard errors)`` radians (:meth:`head_errors_rad`, :meth:`head_error_se_rad`) for
+        a command ``what`` that applies them when it knows the head's readings, or None: for the ideal head, and
+        without the readings, with :meth:`warn_ideal_head` (``give``: the option that gives them)."""
+        from .geometry.head import is_ideal_head
+
+        errors = self.head_errors_rad()
+        if is_ideal_head(errors):
+            return None
+        if not readings_known:
+            self.warn_ideal_head(what, give)
+            return None
+        return errors, self.head_error_se_rad()
 
     def standard_errors_at(self, zoom=None, extrapolate: bool = False) -> dict | None:
         """Standard errors of fx, fy, ox, oy, skew (px) and of the distortion's k1, k2 (:data:`DISTORTION_SE_KEYS`)

@@ -64,7 +64,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .geometry.rotations import base_from_camera, nearest_rotation
+from .geometry.head import (
+    as_head_errors,
+    base_from_camera_of,
+    head_readings,
+    head_readings_jacobian,
+    readings_covariance,
+)
+from .geometry.rotations import nearest_rotation
 
 #: fewest inlier correspondences for a frame to count as tracked
 MIN_INLIERS = 30
@@ -195,13 +202,12 @@ class Keyframe:
         return _angle_variances(self.B, self.cov)
 
 
-def angles_from_base(B: np.ndarray) -> tuple[float, float, float]:
-    """Pan, tilt, roll (radians) of a camera-to-base rotation ``B = Ry(pan) Rx(tilt) Rz(roll)``: column 2 of B is
-    ``(cos tilt sin pan, -sin tilt, cos tilt cos pan)`` (pan and tilt of the optical axis, as
-    :func:`ptzcal.geometry.rotations.pan_tilt_from_direction`), row 1 ``(cos tilt sin roll, cos tilt cos roll,
-    -sin tilt)``."""
-    return (float(np.arctan2(B[0, 2], B[2, 2])), float(np.arctan2(-B[1, 2], np.hypot(B[0, 2], B[2, 2]))),
-            float(np.arctan2(B[1, 0], B[1, 1])))
+def angles_from_base(B: np.ndarray, head_errors=(0.0, 0.0)) -> tuple[float, float, float]:
+    """Pan, tilt, roll (radians) of a camera-to-base rotation ``B = Ry(pan) Rx(tilt) Rz(roll)`` of the ideal head,
+    or with ``head_errors`` (δ, ρ) the head's readings and the roll left over, ``B = Ry(pan) Rz(δ) Rx(tilt) Rz(ρ)
+    Rz(roll)``: :func:`ptzcal.geometry.head.head_readings`."""
+    pan, tilt, roll = head_readings(B, head_errors)
+    return float(pan), float(tilt), float(roll)
 
 
 def _K(f: float, c: np.ndarray) -> np.ndarray:
@@ -213,6 +219,10 @@ class Tracker:
 
     ``focal_px``: focal length of the first frame (square pixels); ``principal_point`` (default: the image centre);
     ``start_pan_deg``, ``start_tilt_deg``: the head's pose at the first frame (default 0, 0: angles relative to it).
+    ``head_errors`` (tilt-axis error δ, base roll ρ, radians; :mod:`ptzcal.geometry.head`): the first frame is the
+    real head's ``B(start; δ, ρ)`` and every frame's pan and tilt are the readings whose real-head rotation is the
+    estimate, its roll what is left (0 for a perfect head model); the start angles must then be the head's
+    readings. ``head_error_se`` (radians) adds the errors' uncertainty to the angles' standard errors.
     ``distortion``: OpenCV's coefficients of the lens (with ``focal_px`` and the principal point as K): every frame
     is undistorted (``cv2.remap`` at the working resolution) and tracked as an ideal pinhole camera; the first
     frame's distortion is applied to every frame (exact at a fixed zoom).
@@ -220,7 +230,7 @@ class Tracker:
 
     def __init__(self, focal_px: float, principal_point=None, start_pan_deg: float = 0.0,
                  start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0, distortion=None,
-                 window_keyframes: int = WINDOW_KEYFRAMES):
+                 window_keyframes: int = WINDOW_KEYFRAMES, *, head_errors=(0.0, 0.0), head_error_se=(0.0, 0.0)):
         from .geometry.validate import as_finite, as_positive
 
         self.f0 = as_positive(focal_px, "focal_px", "pixels")
@@ -235,8 +245,11 @@ class Tracker:
         self.c = None if principal_point is None else np.asarray(as_finite(principal_point, "principal point"), float)
         self.s = None                                           # full-resolution pixels per working pixel
         self.cw = None                                          # principal point in working pixels
-        self.B0 = base_from_camera(np.radians(float(as_finite(start_pan_deg, "start pan"))),
-                                   np.radians(float(as_finite(start_tilt_deg, "start tilt"))))
+        self.start = (np.radians(float(as_finite(start_pan_deg, "start pan"))),
+                      np.radians(float(as_finite(start_tilt_deg, "start tilt"))))
+        self.head_errors = as_head_errors(head_errors, "head errors")
+        self.head_error_se = as_head_errors(head_error_se, "head errors' standard errors")
+        self.B0 = base_from_camera_of(*self.start, self.head_errors)    # the real head's rotation at the readings
         self.fps = as_positive(fps, "fps")
         self.keyframes: list[Keyframe] = []
         self.current: Keyframe | None = None
@@ -254,7 +267,7 @@ class Tracker:
         t = k / self.fps if time_s is None else float(time_s)
         if self.current is None:
             kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.cov0)
-            return self._result(k, t, kf.B, kf.focal_px, kf.var, len(kf.corners), 0.0, "keyframe", kf)
+            return self._result(k, t, kf.B, kf.focal_px, kf.cov, len(kf.corners), 0.0, "keyframe", kf)
         out = self._track(gray, k, t) if self.lost_run == 0 else None
         if out is None:
             out = self._relocalize(gray, k, t)
@@ -337,7 +350,7 @@ class Tracker:
             fit = self._fit(kf, gray, fit["B"], fit["f"]) or fit            # the new keyframe's pose: careful
             kf, fit = self._add_keyframe(gray, k, fit, kf)
             status = "keyframe"
-        return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"], status, kf,
+        return self._result(k, t, fit["B"], fit["f"], fit["cov"], fit["inliers"], fit["rms"], status, kf,
                             fit["pts"])
 
     def _needs_keyframe(self, kf: Keyframe, fit: dict) -> bool:
@@ -396,7 +409,7 @@ class Tracker:
                 self.history = []
                 if self._needs_keyframe(kf, fit):                  # at the edge of kf: track on from this frame
                     kf, fit = self._add_keyframe(gray, k, fit, kf)
-                return self._result(k, t, fit["B"], fit["f"], fit["var"], fit["inliers"], fit["rms"],
+                return self._result(k, t, fit["B"], fit["f"], fit["cov"], fit["inliers"], fit["rms"],
                                     "relocalized", kf, fit["pts"])
         return None
 
@@ -519,7 +532,7 @@ class Tracker:
         for other in self._overlapping(kf):
             self._link(kf, other)
         self._refine_window()
-        return kf, {**fit, "B": kf.B, "f": kf.focal_px, "var": kf.var}
+        return kf, {**fit, "B": kf.B, "f": kf.focal_px, "cov": kf.cov, "var": kf.var}
 
     def _close_loop(self, current: Keyframe, old: Keyframe) -> None:
         """Loop closure: the current keyframe matched with the earlier one the camera came back to (both ways),
@@ -596,10 +609,15 @@ class Tracker:
         self.joint[np.ix_(fc, other)] = cross
         self.joint[np.ix_(other, fc)] = cross.T
 
-    def _result(self, k, t, B, f, var, inliers, rms, status, kf, pts=None) -> FrameResult:
+    def _result(self, k, t, B, f, cov, inliers, rms, status, kf, pts=None) -> FrameResult:
+        """The frame's FrameResult from its pose ``B``, working focal ``f`` and the covariance ``cov`` (4, 4) of
+        (base-frame rotation vector, log f): angles and standard errors through the head's readings
+        (:func:`ptzcal.geometry.head.head_readings_jacobian`, :func:`~ptzcal.geometry.head.readings_covariance`)."""
         self.history = (self.history + [(B, f)])[-2:]
-        pan, tilt, roll = angles_from_base(B)
-        se = np.sqrt(np.maximum(var, 0))
+        angles, J = head_readings_jacobian(B, self.head_errors)
+        pan, tilt, roll = angles[0]
+        c3 = readings_covariance(J, cov[None, :3, :3], *self.start, self.head_errors, self.head_error_se)[0]
+        se = np.sqrt(np.maximum([c3[0, 0], c3[1, 1], c3[2, 2], cov[3, 3]], 0))
         f_full = float(f * self.s)                                     # working to full-resolution pixels
         pts = None if pts is None else (pts + 0.5) * self.s - 0.5
         return FrameResult(k, t, float(np.degrees(pan)), float(np.degrees(tilt)), float(np.degrees(roll)), f_full,
@@ -889,7 +907,8 @@ def _image_files(files, name):
 
 
 def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_pan_deg: float = 0.0,
-          start_tilt_deg: float = 0.0, fps: float | None = None) -> Iterator[FrameResult]:
+          start_tilt_deg: float = 0.0, fps: float | None = None, *, head_errors=(0.0, 0.0),
+          head_error_se=(0.0, 0.0)) -> Iterator[FrameResult]:
     """Yield a :class:`FrameResult` per frame of a video path, a glob / list of image files, or an iterable of
     arrays (a live stream can be fed frame by frame).
 
@@ -897,11 +916,13 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     ``intrinsics`` (an :class:`ptzcal.geometry.camera.Intrinsics`: fx, the principal point and the distortion are
     used; the frames are undistorted, see :class:`Tracker`). With neither, it is self-calibrated from the first frames
     (:func:`self_calibrate_first_focal`: the frames are held, or a file reread, until the camera has turned
-    enough; DegenerateDataError when it does not within ``SELFCAL_MAX_FRAMES``).
+    enough; DegenerateDataError when it does not within ``SELFCAL_MAX_FRAMES``). ``head_errors`` (tilt-axis error,
+    base roll, radians) and ``head_error_se``: the head's own errors, the start angles then its readings at the
+    first frame (:class:`Tracker`).
     """
     start = _start(frames_or_path, focal_px, intrinsics, gray=True)
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
-                      start.focal_se_px, start.distortion)
+                      start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se)
     for frame in start.frames:
         yield tracker.push(frame)
 
@@ -1057,11 +1078,13 @@ class TrackOutputs:
 
 def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intrinsics=None,
               start_pan_deg: float = 0.0, start_tilt_deg: float = 0.0, fps: float | None = None,
-              progress: Callable[[int, int | None], None] | bool | None = None) -> dict:
+              progress: Callable[[int, int | None], None] | bool | None = None, *, head_errors=(0.0, 0.0),
+              head_error_se=(0.0, 0.0)) -> dict:
     """Track every frame of ``source`` (see :func:`track`), write ``outputs``, return the summary mapping.
 
     ``progress``: a callable ``(frames done, frame count or None)`` called after each frame, or True for a
-    one-line progress bar on stderr. The summary: frame count, statuses, keyframes, the last pose, the median
+    one-line progress bar on stderr. ``head_errors``, ``head_error_se``: the head's own errors (:class:`Tracker`;
+    the start angles are then its readings). The summary: frame count, statuses, keyframes, the last pose, the median
     rms, the processing rate (frames per second, whole loop including decoding) and the files written.
     """
     import time
@@ -1074,7 +1097,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     start = _start(source, focal_px, intrinsics, gray=not outputs.draw)
     fps, count, name = fps or start.fps, start.count, start.name
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px,
-                      start.distortion)
+                      start.distortion, head_errors=head_errors, head_error_se=head_error_se)
     rows, results, writer = [], [], None
     try:
         for k, frame in enumerate(start.frames):

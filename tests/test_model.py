@@ -325,13 +325,15 @@ def test_a_command_that_reads_rotations_as_an_ideal_head_warns_about_significant
     from ptzcal.errors import PtzcalWarning
 
     with pytest.warns(PtzcalWarning, match=r"tilt-axis error 0\.297 deg \(\+-0\.012\) and base roll -0\.203 deg "
-                                           r"\(\+-0\.011\) not applied: track reads rotations"):
-        _selfcal_model().warn_ideal_head("track")
+                                           r"\(\+-0\.011\) not applied: track does not know the head's "
+                                           r"readings, .* give --start-tilt to apply them"):
+        _selfcal_model().warn_ideal_head("track", "--start-tilt")
     with pytest.warns(PtzcalWarning, match=r"head_errors: base roll 0\.05 deg \(\+-0\.01\) not applied: pan") as seen:
         _selfcal_model(tilt_axis_error_deg=0.02, tilt_axis_error_deg_se=0.01, base_roll_deg=0.05,
-                       base_roll_deg_se=0.01).warn_ideal_head("pan")
+                       base_roll_deg_se=0.01).warn_ideal_head("pan", "--tilt")
     assert "tilt-axis error 0.02" not in str(seen[0].message)  # 2 SE: not significant
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        _selfcal_model(tilt_axis_error_deg=0.02, tilt_axis_error_deg_se=0.01).warn_ideal_head("pan")
-        PTZModel(camera_name="c", intrinsics=Intrinsics(fx=500.0, fy=500.0, ox=320.0, oy=240.0)).warn_ideal_head("pan")
+        _selfcal_model(tilt_axis_error_deg=0.02, tilt_axis_error_deg_se=0.01).warn_ideal_head("pan", "--tilt")
+        plain = PTZModel(camera_name="c", intrinsics=Intrinsics(fx=500.0, fy=500.0, ox=320.0, oy=240.0))
+        plain.warn_ideal_head("pan", "--tilt")

@@ -24,9 +24,10 @@ from .options import FiniteFloat
 @click.option("--motion", "--model", "model", type=click.Choice(["pan", "pan-tilt", "full"]), default="pan-tilt",
               show_default=True, help="The head motion fitted: pan (1 dof), pan-tilt (2 dof), full (pan, tilt and "
                                       "roll). --model is its old spelling.")
-@click.option("--tilt", "tilt_value", type=FiniteFloat(), default=0.0, show_default=True,
+@click.option("--tilt", "tilt_value", type=FiniteFloat(), default=None,
               help="Absolute tilt of the first image in degrees, or device units with --units device (the relative "
-                   "rotation depends on it).")
+                   "rotation depends on it; default 0, level). With it a model file's selfcal.head_errors are "
+                   "applied: the angles are the head's readings.")
 @click.option("--units", type=click.Choice(["deg", "device"]), default="deg", show_default=True,
               help="Units of --tilt: degrees, or the head's device units through the model file's ptz.tilt mapping "
                    "(--intrinsics MODEL).")
@@ -54,7 +55,8 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
 
     pan_deg > 0: the camera turned right; tilt_deg > 0: it turned up; roll_deg (--motion full) > 0:
     the image x axis turned towards the image y axis (clockwise seen from behind the camera). All
-    relative to the first image, whose absolute tilt is --tilt. With neither --intrinsics nor
+    relative to the first image, whose absolute tilt is --tilt. With --intrinsics MODEL holding
+    selfcal.head_errors and --tilt, they are the head's readings (docs/pan.md). With neither --intrinsics nor
     --focal the focal length is estimated with the rotation (square pixels, principal point at the
     image centre). Exit 1 when the rotation model does not explain the matches (the camera moved).
     With --zoom-changed (or one --zoom value per image) every image has its own focal length: the
@@ -80,7 +82,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
         raise click.UsageError("--matches describes one pair: give at most two images with it")
     if draw_file and (len(images) < 2 and matches_file is None or not images):
         raise click.UsageError("--draw needs the two images")
-    intr, tilt_deg = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
+    intr, tilt_deg, head = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
     pts1 = pts2 = None
     if matches_file:
         from ..io.images import read_matches
@@ -88,9 +90,10 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
         pts1, pts2 = read_matches(matches_file)
     source = matches_file or (images[0] if len(images) == 2 else None)
     try:
-        fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px, motion=model,
-                                tilt1=np.radians(tilt_deg), estimate_center=estimate_center, features=features,
-                                fast=fast, max_features=max_features, ratio=ratio, image_size=image_size)
+        fit = estimate_rotation(*images, pts1=pts1, pts2=pts2, intrinsics=intr, focal_px=focal_px,
+                                motion="full" if head else model, tilt1=np.radians(tilt_deg),
+                                estimate_center=estimate_center, features=features, fast=fast,
+                                max_features=max_features, ratio=ratio, image_size=image_size)
     except IntrinsicsSizeError as exc:
         raise exc.with_source(source_name(intrinsics_file)) from None
     except PtzcalError as exc:
@@ -98,28 +101,47 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
             exc.with_source(source)
         _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio)
         raise
+    fit = _on_head(fit, head, model)
     result = fit.as_dict()
     if draw_file:
         _draw(fit, images, draw_file)
     options.emit(result, output, fmt)
 
 
+def _head_errors(model, tilt_given: bool):
+    """The model's head errors and their standard errors when --tilt gives the first image's tilt reading, else None
+    (with a warning when they matter)."""
+    return model.head_errors_to_apply(tilt_given, "pan without --tilt",
+                                      "--tilt, the head's tilt reading at the first image,")
+
+
+def _on_head(fit, head, motion):
+    """The fit (of the full motion when ``head``) in the head's readings for ``motion``
+    (:func:`ptzcal.geometry.head.fit_in_head_readings`), or as it is without head errors to apply."""
+    if head is None:
+        return fit
+    from ..geometry.head import fit_in_head_readings
+
+    return fit_in_head_readings(fit, *head, motion=motion)
+
+
 def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
-    """The known intrinsics (or None) and the first image's tilt in degrees (from device units with --units
-    device, through the model file's ptz.tilt mapping)."""
+    """The known intrinsics (or None), the first image's tilt in degrees (0 without --tilt; from device units with
+    --units device, through the model file's ptz.tilt mapping) and the head errors to apply (:func:`_head_errors`)."""
     if units == "device" and not intrinsics_file:
         raise click.UsageError("--units device needs --intrinsics MODEL (a PTZ model file with a ptz.tilt mapping)")
+    tilt_given, tilt_value = tilt_value is not None, tilt_value or 0.0   # without --tilt: 0 in its units
     if not intrinsics_file:
-        return None, tilt_value
+        return None, tilt_value, None
     from ..errors import InputError
     from ..io.camera_files import load_model
     from ..io.text import source_name
 
     model = load_model(intrinsics_file)
-    model.warn_ideal_head("pan")
+    head = _head_errors(model, tilt_given)
     intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
     if units == "deg":
-        return intr, tilt_value
+        return intr, tilt_value, head
     src, tilt_units = source_name(intrinsics_file), model.tilt_units
     if tilt_units is None:
         raise InputError("--units device needs the tilt unit mapping (ptz.tilt) of a PTZ model file", source=src)
@@ -127,7 +149,7 @@ def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
         lo, hi = tilt_units.range
         raise InputError(f"--tilt: device tilt {tilt_value:g} is outside the head's device range {lo:g}..{hi:g}",
                          source=src, key="ptz.tilt.range")
-    return intr, float(tilt_units.deg_from_device(tilt_value))
+    return intr, float(tilt_units.deg_from_device(tilt_value)), head
 
 
 def _draw(fit, images, draw_file):
@@ -185,16 +207,17 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         raise click.UsageError(f"--zoom with a focal length per image needs --intrinsics MODEL and one zoom value per "
                                f"image ({n}), got {len(zooms)}" if intrinsics_file else
                                "--zoom needs --intrinsics MODEL (a model file with a zoom table)")
-    cam = ptz = None
+    cam = ptz = head = None
     if intrinsics_file:
         from ..io.camera_files import load_model
 
         loaded = load_model(intrinsics_file)
-        loaded.warn_ideal_head("pan")
+        head = _head_errors(loaded, tilt_value is not None)
         if zooms is not None:
             ptz = loaded
         else:
             cam = loaded.intrinsics_at(None, extrapolate=extrapolate)
+    tilt_value = tilt_value or 0.0    # without --tilt: 0 in its units
     tilt_deg = tilt_value
     if units == "device":  # through the model's tilt mapping, as without a zoom change
         if not intrinsics_file or loaded.tilt_units is None:
@@ -212,7 +235,8 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
     source = matches_file or (images[0] if len(images) == 2 else None)
     try:
         fit = estimate_zoom_rotation(*([] if matches_file else images), pts1=pts1, pts2=pts2, intrinsics=cam,
-                                     model=ptz, zooms=zooms, zoom_changed=zoom_changed, motion=model,
+                                     model=ptz, zooms=zooms, zoom_changed=zoom_changed,
+                                     motion="full" if head else model,
                                      tilt1=np.radians(tilt_deg), features=features, fast=fast,
                                      max_features=max_features, ratio=ratio, image_size=image_size,
                                      extrapolate=extrapolate)
@@ -222,7 +246,7 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
             exc.with_source(source)
         raise
-    options.emit(fit.as_dict(), output, fmt)
+    options.emit(_on_head(fit, head, model).as_dict(), output, fmt)
 
 
 def _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio) -> None:

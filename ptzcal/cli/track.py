@@ -17,10 +17,12 @@ from .options import FiniteFloat
 @options.extrapolate
 @click.option("--focal", "focal_px", type=FiniteFloat(minimum=0.0), default=None,
               help="Focal length of the first frame in pixels (square pixels, principal point at the image centre).")
-@click.option("--start-pan", "start_pan_deg", type=FiniteFloat(), default=0.0, show_default=True,
-              help="The head's pan at the first frame (degrees); angles are relative to the first frame without it.")
-@click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=0.0, show_default=True,
-              help="The head's tilt at the first frame (degrees, positive up).")
+@click.option("--start-pan", "start_pan_deg", type=FiniteFloat(), default=None,
+              help="The head's pan reading at the first frame (degrees); pan is relative to the first frame without "
+                   "it.")
+@click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=None,
+              help="The head's tilt reading at the first frame (degrees, positive up; without it the first frame is "
+                   "taken as level). With it a model file's selfcal.head_errors are applied.")
 @click.option("--fps", type=FiniteFloat(minimum=0.0), default=None,
               help="Frame rate for time_s (default: the video's; 30 for image files).")
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True,
@@ -40,26 +42,31 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     VIDEO: a video file OpenCV reads, a folder or a glob of frames, or several frame files. The first frame's
     focal length comes from --intrinsics (at --zoom for a PTZ model) or --focal; without either it is
     self-calibrated from the camera's rotation in the first frames (at most 150; an error when it did not turn
-    enough). Angles are relative to the
-    first frame unless --start-pan/--start-tilt give the head's pose there; pan_deg > 0 turned right,
-    tilt_deg > 0 up. Each CSV row: frame, time_s, pan_deg, tilt_deg, roll_deg, focal_px, their standard errors,
-    inliers, rms_px and status (tracked, keyframe, lost: no estimate, relocalized). The summary (YAML or JSON)
-    counts the statuses and gives the speed.
+    enough). Angles are relative to the first frame unless --start-pan/--start-tilt give the head's pose there;
+    pan_deg > 0 turned right, tilt_deg > 0 up. With --intrinsics MODEL holding selfcal.head_errors and
+    --start-tilt, pan_deg and tilt_deg are the head's readings (of the real head's rotation, docs/conventions.md)
+    and roll_deg what is left. Each CSV row: frame, time_s, pan_deg, tilt_deg, roll_deg, focal_px, their
+    standard errors, inliers, rms_px and status (tracked, keyframe, lost: no estimate, relocalized). The summary
+    (YAML or JSON) counts the statuses and gives the speed.
     """
     from ..track import TrackOutputs, run_track
 
     if intrinsics_file is not None and focal_px is not None:
         raise click.UsageError("give the first frame's focal length once: --intrinsics FILE or --focal PX, not both")
-    intr = None
+    intr, head = None, {}
     if intrinsics_file:
         from ..io.camera_files import load_model
 
         model = load_model(intrinsics_file)
-        model.warn_ideal_head("track")
         intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
+        # the pan reading only adds to every pan: the tilt reading is what the head errors need
+        found = model.head_errors_to_apply(start_tilt_deg is not None, "track without --start-tilt",
+                                           "--start-tilt (and --start-pan), the head's readings at the first frame,")
+        head = {} if found is None else {"head_errors": found[0], "head_error_se": found[1]}
     source = video[0] if len(video) == 1 else list(video)
     show = not quiet and sys.stderr.isatty()
-    summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg,
-                        start_tilt_deg=start_tilt_deg, fps=fps, progress=show,
-                        outputs=TrackOutputs(csv=output, plot=plot_out, draw=draw_out))
+    summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg or 0.0,
+                        start_tilt_deg=start_tilt_deg or 0.0, fps=fps, progress=show,
+                        outputs=TrackOutputs(csv=output, plot=plot_out, draw=draw_out), **head)
     options.emit(summary, summary_out, fmt)
+

@@ -28,7 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from .rotations import Rx, Ry, Rz, base_from_camera, wrap_angle
+from .validate import as_finite
 
 
 def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
@@ -41,10 +43,9 @@ def base_from_camera_of(pan, tilt, head_errors=(0.0, 0.0)) -> np.ndarray:
     """Camera-to-base rotation(s) (..., 3, 3) of a head with ``head_errors`` = (tilt-axis error δ, base roll ρ)
     radians: :func:`head_rotation`, and for the ideal head (0, 0) exactly ``rotations.base_from_camera`` (the
     same numbers bit for bit as before head errors existed)."""
-    delta, rho = head_errors
-    if delta or rho:
-        return head_rotation(pan, tilt, delta, rho)
-    return base_from_camera(pan, tilt)
+    if is_ideal_head(head_errors):
+        return base_from_camera(pan, tilt)
+    return head_rotation(pan, tilt, *head_errors)
 
 
 def pose_from_direction(d_base, tilt_axis_error=0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -106,3 +107,211 @@ def head_rotation_derivatives(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> 
     B = PD @ TQ
     dB = np.stack([Ky @ B, PD @ T @ Kx @ Q, P @ D @ Kz @ TQ, B @ Kz], axis=1)
     return B, dB
+
+
+def is_ideal_head(head_errors) -> bool:
+    """True when the head errors (tilt-axis error δ, base roll ρ) are both exactly 0: the ideal head
+    ``Ry(ψ) Rx(τ)``, whose numbers every command keeps bit for bit. The one test of it.
+
+    >>> is_ideal_head((0.0, 0.0)), is_ideal_head((0.0, 1e-9))
+    (True, False)
+    """
+    delta, rho = head_errors
+    return not (delta or rho)
+
+
+def as_head_errors(value, name: str = "head errors") -> tuple[float, float]:
+    """(tilt-axis error δ, base roll ρ) radians, or their standard errors, as two finite floats; InputError naming
+    ``name`` for anything else."""
+    errors = as_finite(value, name)
+    if errors.shape != (2,):
+        raise InputError(f"{name} must be (tilt-axis error, base roll) radians, got shape {errors.shape}")
+    return float(errors[0]), float(errors[1])
+
+
+def head_readings(base_from_camera, head_errors=(0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The head's readings (pan ψ, tilt τ) and the roll r left over, radians, of camera-to-base rotation(s)
+    ``B`` (..., 3, 3) of a head with ``head_errors`` = (δ, ρ): ``B = head_rotation(ψ, τ, δ, ρ) Rz(r)``, exact.
+
+    The optical axis ``B [0, 0, 1]`` gives ψ and τ (:func:`pose_from_direction`; ρ and r turn about it), and
+    ``Rz(ρ + r) = (Ry(ψ) Rz(δ) Rx(τ))^T B`` the roll; for a rotation the head can take, r = 0. For the ideal head
+    (0, 0) it is ``ψ = atan2(B02, B22)``, ``τ = atan2(-B12, hypot(B02, B22))``, ``r = atan2(B10, B11)``
+    (``B = Ry(ψ) Rx(τ) Rz(r)``). Pan and r in (-pi, pi]; at τ = ±90 deg pan and roll share one axis.
+
+    >>> import numpy as np
+    >>> from ptzcal.geometry.rotations import Rz
+    >>> errors = (np.radians(0.3), np.radians(-0.2))
+    >>> B = head_rotation(0.4, np.radians(35), *errors) @ Rz(0.01)
+    >>> np.round(np.degrees(head_readings(B, errors)), 9).tolist()
+    [22.918311805, 35.0, 0.572957795]
+    """
+    B = as_finite(base_from_camera, "camera-to-base rotation")
+    if B.ndim < 2 or B.shape[-2:] != (3, 3):
+        raise InputError(f"camera-to-base rotations must have shape (..., 3, 3), got {B.shape}")
+    delta, rho = head_errors
+    if is_ideal_head(head_errors):
+        pan = np.arctan2(B[..., 0, 2], B[..., 2, 2])
+        tilt = np.arctan2(-B[..., 1, 2], np.hypot(B[..., 0, 2], B[..., 2, 2]))
+        return pan, tilt, np.arctan2(B[..., 1, 0], B[..., 1, 1])
+    pan, tilt = pose_from_direction(B[..., :, 2], delta)
+    M = np.swapaxes(Ry(pan) @ Rz(delta) @ Rx(tilt), -1, -2) @ B            # Rz(ρ + r)
+    return pan, tilt, wrap_angle(np.arctan2(M[..., 1, 0], M[..., 0, 0]) - rho)
+
+
+def _vee(S) -> np.ndarray:
+    """The vector ω (..., 3) of a skew matrix ``[ω]x`` (..., 3, 3)."""
+    return np.stack([S[..., 2, 1], S[..., 0, 2], S[..., 1, 0]], axis=-1)
+
+
+def head_readings_jacobian(base_from_camera, head_errors=(0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`head_readings` of ``B`` (N, 3, 3) as (N, 3) (pan, tilt, roll) and its Jacobian (N, 3, 5): columns 0-2
+    with respect to a base-frame rotation vector e of ``B`` (``B -> exp([e]x) B``), columns 3-4 with respect
+    to the head errors (δ, ρ) at fixed ``B``; radians.
+
+    With ``ω_p = vee(dB/dp B^T)`` (:func:`head_rotation_derivatives`) the readings' changes satisfy
+    ``ω_ψ dψ + ω_τ dτ + ω_ρ dr + ω_δ dδ + ω_ρ dρ = e``: ``W = [ω_ψ ω_τ ω_ρ]`` gives ``d(ψ, τ, r)/de = W^-1``,
+    ``d/dδ = -W^-1 ω_δ`` and ``d/dρ = (0, 0, -1)``. W is singular at τ = ±90 deg (pan and roll about one axis):
+    those rows are nan there.
+
+    >>> import numpy as np
+    >>> from ptzcal.geometry.rotations import rotation_from_rotvec
+    >>> B = head_rotation(0.4, 0.6, 0.01, -0.02)[None]
+    >>> a, J = head_readings_jacobian(B, (0.01, -0.02))
+    >>> e = np.array([1e-7, -2e-7, 3e-7])
+    >>> moved = np.stack(head_readings(rotation_from_rotvec(e) @ B[0], (0.01, -0.02)))
+    >>> bool(np.allclose(moved - a[0], J[0, :, :3] @ e, atol=1e-12))
+    True
+    """
+    B = np.asarray(base_from_camera, dtype=np.float64).reshape(-1, 3, 3)
+    pan, tilt, roll = head_readings(B, head_errors)
+    delta, rho = head_errors
+    H, dH = head_rotation_derivatives(pan, tilt, delta, rho + roll)
+    omega = _vee(dH @ np.swapaxes(H, -1, -2)[:, None])                       # (N, 4, 3): ψ, τ, δ, ρ
+    W = np.stack([omega[:, 0], omega[:, 1], omega[:, 3]], axis=-1)          # (N, 3, 3)
+    singular = ~(np.abs(np.linalg.det(W)) > 1e-12)
+    W[singular] = np.eye(3)
+    W_inv = np.linalg.inv(W)
+    W_inv[singular] = np.nan
+    J = np.zeros((len(B), 3, 5))
+    J[:, :, :3] = W_inv
+    J[:, :, 3] = -np.einsum("nij,nj->ni", W_inv, omega[:, 2])
+    J[:, 2, 4] = -1.0
+    return np.stack([pan, tilt, roll], axis=-1), J
+
+
+def head_error_motion(pan, tilt, head_errors=(0.0, 0.0)) -> np.ndarray:
+    """Base-frame rotation vectors (3, 2) by which the camera of the head at readings (pan, tilt) turns per radian of
+    the tilt-axis error δ and of the base roll ρ (the readings held): ``vee(dB/dδ B^T)``, ``vee(dB/dρ B^T)``.
+
+    A rotation tracked from a frame whose readings are known, ``B_k = B(ψ0, τ0; δ, ρ) Q_k`` (Q_k measured), turns
+    with it, so the readings of B_k move by ``J_e Ω + J_err`` per radian of the errors
+    (:func:`head_readings_jacobian`'s columns), which is 0 at the start frame itself.
+    """
+    H, dH = head_rotation_derivatives(pan, tilt, *head_errors)
+    return _vee(dH[0, 2:] @ H[0].T).T
+
+
+def tracked_error_jacobian(J, start_pan, start_tilt, head_errors=(0.0, 0.0)) -> np.ndarray:
+    """How the readings (N, 3) of rotations tracked from a start frame at readings (``start_pan``, ``start_tilt``)
+    move per radian of the head errors (δ, ρ): (N, 3, 2) ``J_e Ω + J_err`` from :func:`head_readings_jacobian`'s
+    ``J`` (N, 3, 5) and :func:`head_error_motion` (the start frame's rotation moves with the errors, its readings
+    held, and every rotation tracked from it with it)."""
+    J = np.asarray(J, dtype=np.float64)
+    return J[:, :, :3] @ head_error_motion(start_pan, start_tilt, head_errors) + J[:, :, 3:]
+
+
+def readings_covariance(J, rotation_cov, start_pan, start_tilt, head_errors=(0.0, 0.0),
+                        head_error_se=(0.0, 0.0)) -> np.ndarray:
+    """Covariance (N, 3, 3) of the (pan, tilt, roll) readings of rotations tracked from a start frame at readings
+    (``start_pan``, ``start_tilt``), from :func:`head_readings_jacobian`'s ``J`` (N, 3, 5), the covariance
+    ``rotation_cov`` (N, 3, 3) of the rotations' base-frame rotation vectors relative to the start frame, and the
+    head errors' standard errors (radians, taken as independent of the rotations): ``J_e C J_e^T + G S G^T``
+    with G from :func:`tracked_error_jacobian` and ``S = diag(se^2)``."""
+    J = np.asarray(J, dtype=np.float64)
+    J_e = J[:, :, :3]
+    cov = J_e @ np.asarray(rotation_cov, dtype=np.float64) @ np.swapaxes(J_e, -1, -2)
+    if any(head_error_se):
+        G = tracked_error_jacobian(J, start_pan, start_tilt, head_errors)
+        cov = cov + (G * np.square(head_error_se)) @ np.swapaxes(G, -1, -2)
+    return cov
+
+
+def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The head readings of images posed relative to a first image at readings (0, ``tilt1``), from their poses
+    as an ideal head's absolute angles ``pan``, ``tilt``, ``roll`` (N,) radians (``B_ideal = Ry Rx Rz``). Returns
+    (pan, tilt - tilt1, roll) (N, 3), their Jacobian (N, 3, 3) with respect to the ideal angles and (N, 3, 2)
+    with respect to the head errors (δ, ρ), radians.
+
+    The images' relative rotations ``B_1^T B_k`` are what was measured, so the first image is the real head's
+    ``B_1 = B(0, tilt1; δ, ρ)`` and image k's rotation ``B_k = G B_ideal`` with ``G = B_1 Rx(tilt1)^T``; its
+    readings are :func:`head_readings`. A change of the ideal angles turns ``B_ideal`` by ``W = [ω_ψ ω_τ ω_r]``
+    (the inverse of the ideal head's :func:`head_readings_jacobian`), ``B_k`` by ``G W``; the head errors move the
+    readings as :func:`tracked_error_jacobian` says (0 for the first image).
+
+    >>> import numpy as np
+    >>> errors = (np.radians(0.3), np.radians(-0.2))
+    >>> B = head_rotation(np.radians(30.0), np.radians(35.0), *errors)    # the real head turned right by 30 deg
+    >>> B1 = head_rotation(0.0, np.radians(35.0), *errors)
+    >>> ideal = np.array(head_readings(Rx(np.radians(35.0)) @ B1.T @ B))  # the same images as an ideal head
+    >>> np.round(np.degrees(ideal), 3).tolist()                             # tilted 0.068 deg, rolled
+    [30.013, 35.068, 0.023]
+    >>> a, _, _ = readings_from_ideal_angles(*ideal[:, None], np.radians(35.0), errors)
+    >>> np.round(np.degrees(a[0]), 9).tolist()
+    [30.0, 0.0, 0.0]
+    """
+    pan, tilt, roll = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (pan, tilt, roll))
+    B_ideal = base_from_camera(pan, tilt, roll)
+    G = head_rotation(0.0, tilt1, *head_errors) @ Rx(tilt1).T
+    readings, J = head_readings_jacobian(G @ B_ideal, head_errors)
+    readings[:, 1] -= tilt1
+    W = np.linalg.inv(head_readings_jacobian(B_ideal)[1][:, :, :3])
+    return readings, J[:, :, :3] @ G @ W, tracked_error_jacobian(J, 0.0, tilt1, head_errors)
+
+
+#: the readings a head motion holds at the first image's: pan holds tilt and roll, pan-tilt the roll
+_HELD = {"pan": (1, 2), "pan-tilt": (2,), "full": ()}
+
+
+def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full"):
+    """A copy of a rotation fit of the ``full`` motion (``ptzcal.geometry.rotation_fit.RotationFit`` or
+    ``ptzcal.geometry.zoom_pair.ZoomRotationFit``: ``tilt1``, ``images`` 1.. posed relative to the first as an
+    ideal head's (ψ, τ - τ1, ρ), ``covariance`` of those three per image first) whose images' pan, tilt, roll and
+    standard errors are the readings of a head with ``head_errors`` (:func:`readings_from_ideal_angles`), their
+    covariance with the head errors' standard errors ``head_error_se`` (taken as independent of the fit's).
+
+    ``motion`` ``pan`` or ``pan-tilt``: the head held its tilt and roll, or its roll, so those readings are fixed
+    at the first image's and the others take what the fit says about them: the fit's Gaussian conditioned on the
+    held readings being 0 (``a - C_ah C_hh^-1 a_h``, ``C - C_ah C_hh^-1 C_ha``, jointly over the images), the
+    first-order fit of that motion in the real head's readings (an ideal head's pan or pan-tilt motion is not the
+    real head's); the head errors then move that estimate through the same map. The copy's motion is ``motion``.
+    """
+    import dataclasses
+
+    name = "motion" if hasattr(fit, "motion") else "model"
+    if getattr(fit, name) != "full" or fit.covariance is None:
+        raise InputError(f"head readings need a fit of the full motion with its covariance, got {getattr(fit, name)}")
+    images, tilt1 = fit.images[1:], float(fit.tilt1)
+    n = len(images)
+    a, J_angles, J_errors = readings_from_ideal_angles([im.pan for im in images], [tilt1 + im.tilt for im in images],
+                                                       [im.roll for im in images], tilt1, head_errors)
+    Jb = np.zeros((3 * n, 3 * n))
+    for m in range(n):  # a handful of images: the block-diagonal Jacobian of the readings in the angles
+        Jb[3 * m:3 * m + 3, 3 * m:3 * m + 3] = J_angles[m]
+    cov = Jb @ fit.covariance[:3 * n, :3 * n] @ Jb.T
+    G = J_errors.reshape(3 * n, 2)
+    a = a.ravel()
+    held = np.array([3 * m + i for m in range(n) for i in _HELD[motion]], dtype=int)
+    if len(held):  # the held readings' estimate is 0: a -> M a with M = I - C_ah C_hh^-1 P_h (the fit's C only)
+        M = np.eye(3 * n)
+        M[:, held] -= np.linalg.solve(cov[np.ix_(held, held)], cov[held]).T
+        a, cov, G = M @ a, M @ cov @ M.T, M @ G
+        a[held] = 0.0
+    cov = cov + (G * np.square(head_error_se)) @ G.T
+    se = np.sqrt(np.maximum(np.diag(cov), 0)).reshape(n, 3)
+    a = a.reshape(n, 3)
+    shown = {"pan": 1, "pan-tilt": 2, "full": 3}[motion]
+    out = [fit.images[0]] + [dataclasses.replace(
+        im, pan=float(r[0]), tilt=float(r[1]), roll=float(r[2]), pan_se=float(s[0]),
+        tilt_se=float(s[1]) if shown > 1 else None, roll_se=float(s[2]) if shown > 2 else None)
+        for im, r, s in zip(images, a, se, strict=True)]
+    return dataclasses.replace(fit, images=out, **{name: motion})

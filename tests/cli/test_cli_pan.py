@@ -248,13 +248,68 @@ def test_three_real_images_the_joint_fit_stands_and_coverage_is_reported(runner,
 
 
 def test_pan_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runner, cli):
-    """A selfcal model's head errors (0.30 and -0.20 deg, SE 0.01): pan reads rotations as an ideal head's, so it
-    says so on stderr and in the result's warnings instead of dropping them without a word."""
+    """A selfcal model's head errors (0.30 and -0.20 deg, SE 0.01) without --tilt: pan does not know the first
+    image's tilt reading, so it says so on stderr and in the result's warnings, with what to give."""
     inputs = ROOT / "tests" / "regression" / "inputs"
     res = runner.invoke(cli, ["pan", str(inputs / "frame_00.png"), str(inputs / "frame_01.png"), "--intrinsics",
                               str(inputs / "selfcal_model.yaml"), "--zoom", "0", "--motion", "full"])
     assert res.exit_code == 0, res.output
     wanted = ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
-              "applied: pan")
+              "applied: pan without --tilt does not know the head's readings")
     assert wanted in res.stderr
+    assert "give --tilt, the head's tilt reading at the first image, to apply them" in res.stderr
     assert any(wanted in w for w in yaml.safe_load(res.stdout)["warnings"])
+
+
+HEAD_MODEL = ("intrinsics: {fx: 1000, fy: 1000, ox: 639.5, oy: 479.5, skew: 0}\nimage_width: 1280\n"
+              "image_height: 960\n")
+HEAD_ERRORS = ("selfcal:\n  head_errors: {tilt_axis_error_deg: 0.3, tilt_axis_error_deg_se: 0.012, "
+               "base_roll_deg: -0.2, base_roll_deg_se: 0.011}\n")
+
+
+@pytest.mark.parametrize("motion", ["pan-tilt", "full", "pan"])
+def test_pan_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path, motion):
+    """Correspondences of a head with a tilt-axis error of 0.3 deg and a base roll of -0.2 deg turning by pan 30,
+    tilt 0 from 35 deg up (tests/test_pan_head.py): with --tilt 35 pan gives the head's readings within their
+    standard errors; the same camera as an ideal head is 0.068 deg off in tilt."""
+    import warnings
+
+    from tests.test_pan_head import head_pair
+
+    np.savetxt(tmp_path / "m.txt", np.hstack(head_pair(30.0, 0.0, 4)), header="u1 v1 u2 v2")
+    (tmp_path / "real.yaml").write_text(HEAD_MODEL + HEAD_ERRORS)
+    (tmp_path / "ideal.yaml").write_text(HEAD_MODEL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = runner.invoke(cli, ["pan", "--matches", str(tmp_path / "m.txt"), "--intrinsics",
+                                  str(tmp_path / "real.yaml"), "--tilt", "35", "--motion", motion, "-o",
+                                  str(tmp_path / "real.json"), "--format", "json"])
+    assert res.exit_code == 0, res.output
+    r = json.loads((tmp_path / "real.json").read_text())
+    se = r["standard_errors"]
+    assert r["model"] == motion and r["first_tilt_deg"] == 35.0 and "warnings" not in r
+    assert abs(r["pan_deg"] - 30.0) < 4 * se["pan_deg"]
+    if motion == "pan":
+        assert r["tilt_deg"] == 0.0 and "tilt_deg" not in se
+    else:
+        assert abs(r["tilt_deg"]) < 4 * se["tilt_deg"] and se["tilt_deg"] > 0.006  # with the head errors' SEs
+    if motion == "full":
+        assert abs(r["roll_deg"]) < 4 * se["roll_deg"]
+    res = runner.invoke(cli, ["pan", "--matches", str(tmp_path / "m.txt"), "--intrinsics", str(tmp_path / "ideal.yaml"),
+                              "--tilt", "35", "--motion", "full"])
+    assert res.exit_code == 0, res.output
+    assert abs(yaml.safe_load(res.stdout)["tilt_deg"] - 0.068) < 0.005
+
+
+def test_pan_zoom_changed_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path):
+    from tests.test_pan_head import head_pair
+
+    np.savetxt(tmp_path / "m.txt", np.hstack(head_pair(20.0, 3.0, 5)), header="u1 v1 u2 v2")
+    (tmp_path / "real.yaml").write_text(HEAD_MODEL + HEAD_ERRORS)
+    res = runner.invoke(cli, ["pan", "--matches", str(tmp_path / "m.txt"), "--intrinsics", str(tmp_path / "real.yaml"),
+                              "--tilt", "35", "--zoom-changed", "--format", "json"])
+    assert res.exit_code == 0, res.output
+    r = json.loads(res.stdout)
+    assert r["model"] == "pan-tilt" and "warnings" not in r
+    assert abs(r["pan_deg"] - 20.0) < 0.005 and abs(r["tilt_deg"] - 3.0) < 0.005  # the ideal head: 0.046 deg off
+    assert abs(r["images"][1]["focal_px"] - 1000.0) < 1.0

@@ -149,7 +149,8 @@ def test_track_undistorts_with_distorted_intrinsics(runner, cli, tmp_path):
 
 
 def test_track_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runner, cli, tmp_path):
-    """track models the ideal head: a selfcal model's head errors are named on stderr, not dropped silently."""
+    """Without --start-tilt track does not know the head's readings at the first frame: a selfcal model's head
+    errors are named on stderr with what to give, not dropped silently."""
     from tests.conftest import ROOT
 
     photo, v = data_path("sf-pair", "San_Francisco_2315.jpg"), tmp_path / "v.mp4"
@@ -157,8 +158,47 @@ def test_track_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runn
                               "--frames", "8", "--size", "200x150", "--focal", "230", "--pan-amplitude", "2"])
     assert res.exit_code == 0, res.output
     model = ROOT / "tests" / "regression" / "inputs" / "selfcal_model.yaml"
-    res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(model), "--zoom", "0", "-o",
-                              str(tmp_path / "track.csv")])
+    for start in ([], ["--start-pan", "10"]):
+        res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(model), "--zoom", "0", "-o",
+                                  str(tmp_path / "track.csv"), "--force", *start])
+        assert res.exit_code == 0, res.output
+        assert ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
+                "applied: track without --start-tilt does not know the head's readings") in res.stderr
+        assert ("give --start-tilt (and --start-pan), the head's readings at the first frame, to apply them"
+                in res.stderr)
+
+
+HEAD_ERRORS_MODEL = ("intrinsics: {fx: 420, fy: 420, ox: 239.5, oy: 134.5, skew: 0}\nimage_width: 480\n"
+                     "image_height: 270\nselfcal:\n  head_errors: {tilt_axis_error_deg: 0.3, tilt_axis_error_deg_se: "
+                     "0.012, base_roll_deg: -0.2, base_roll_deg_se: 0.011}\n")
+
+
+def test_track_applies_a_selfcal_models_head_errors_from_the_start_readings(runner, cli, tmp_path):
+    """Frames of a head with a tilt-axis error of 0.3 deg and a base roll of -0.2 deg panning 30 deg at 35 deg of
+    tilt (tests/test_track_head.py): with --start-pan/--start-tilt the CSV holds the head's readings within 0.01 deg
+    and no roll (the ideal head's tilt is 0.068 deg off at the end), with the errors' SEs in the angles'."""
+    import warnings
+
+    import cv2
+
+    from tests.test_track_head import head_sweep, render_head_sweep
+
+    for k, frame in enumerate(render_head_sweep()):
+        cv2.imwrite(str(tmp_path / f"f{k:03d}.png"), frame)
+    (tmp_path / "model.yaml").write_text(HEAD_ERRORS_MODEL)
+    pan, tilt = head_sweep()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--intrinsics", str(tmp_path / "model.yaml"),
+                                  "--start-pan", "5", "--start-tilt", "35", "-o", str(tmp_path / "real.csv")])
     assert res.exit_code == 0, res.output
-    assert ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
-            "applied: track reads rotations as an ideal head's") in res.stderr
+    assert "not applied" not in res.stderr
+    rows = read_track_csv(tmp_path / "real.csv")
+    assert np.abs([r["pan_deg"] for r in rows] - pan).max() < 0.01
+    assert np.abs([r["tilt_deg"] for r in rows] - tilt).max() < 0.01
+    assert max(abs(r["roll_deg"]) for r in rows) < 0.03
+    assert rows[-1]["tilt_se_deg"] > 0.007  # 30 deg of pan: (0.012, 0.011 cos 35) x sin 30 from the head errors
+    ideal = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "420", "--start-pan", "5",
+                                "--start-tilt", "35", "-o", str(tmp_path / "ideal.csv")])
+    assert ideal.exit_code == 0, ideal.output
+    assert abs(read_track_csv(tmp_path / "ideal.csv")[-1]["tilt_deg"] - tilt[-1]) > 0.06

@@ -1,0 +1,90 @@
+"""``pan`` on a head with its own errors (tilt-axis error 0.3 deg, base roll -0.2 deg) at 35 deg of tilt: synthetic
+correspondences of the real head's motion, fitted as an ideal head's (off by 0.02-0.07 deg) and in the head's
+readings (:func:`ptzcal.geometry.head.fit_in_head_readings`: within their standard errors, which Monte Carlo
+confirms)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.features import estimate_rotation
+from ptzcal.geometry.camera import Intrinsics
+from ptzcal.geometry.head import fit_in_head_readings, head_rotation
+
+ERRORS = (float(np.radians(0.3)), float(np.radians(-0.2)))
+TILT1_DEG = 35.0
+CAM = Intrinsics(fx=1000.0, fy=1000.0, ox=639.5, oy=479.5, image_width=1280, image_height=960)
+
+
+def head_pair(pan_deg, dtilt_deg, seed, n=3000, noise_px=0.3, errors=ERRORS):
+    """Matched pixels (x1, x2) of the real head turning from readings (0, 35 deg) by (pan_deg, dtilt_deg)."""
+    rng = np.random.default_rng(seed)
+    tilt1 = np.radians(TILT1_DEG)
+    R12 = head_rotation(np.radians(pan_deg), tilt1 + np.radians(dtilt_deg), *errors).T @ head_rotation(0.0, tilt1,
+                                                                                                          *errors)
+    K = CAM.K
+    x1 = rng.uniform([0, 0], [1280, 960], (n, 2))
+    q = np.column_stack([x1, np.ones(n)]) @ np.linalg.inv(K).T @ R12.T @ K.T
+    x2 = q[:, :2] / q[:, 2:]
+    seen = (q[:, 2] > 0) & (x2 >= 0).all(axis=1) & (x2 < [1280, 960]).all(axis=1)
+    return x1[seen], x2[seen] + rng.normal(0.0, noise_px, (seen.sum(), 2))
+
+
+def _fit(x1, x2, motion):
+    return estimate_rotation(pts1=x1, pts2=x2, intrinsics=CAM, motion=motion, tilt1=np.radians(TILT1_DEG),
+                             image_size=(1280, 960))
+
+
+@pytest.mark.parametrize(("motion", "pan_deg", "dtilt_deg"), [("pan", 30.0, 0.0), ("pan-tilt", 20.0, 3.0),
+                                                              ("full", 30.0, -4.0)])
+def test_pan_in_head_readings_meets_the_truth_within_its_standard_errors(motion, pan_deg, dtilt_deg):
+    z, ideal_off = [], []
+    for seed in range(12):
+        x1, x2 = head_pair(pan_deg, dtilt_deg, seed)
+        full = _fit(x1, x2, "full")
+        im = fit_in_head_readings(full, ERRORS, motion=motion).images[1]
+        z.append([(np.degrees(im.pan) - pan_deg) / np.degrees(im.pan_se)]
+                 + ([(np.degrees(im.tilt) - dtilt_deg) / np.degrees(im.tilt_se)] if motion != "pan" else [])
+                 + ([np.degrees(im.roll) / np.degrees(im.roll_se)] if motion == "full" else []))
+        if motion == "pan":
+            assert im.tilt == im.roll == 0.0 and im.tilt_se is None  # held at the first image's
+        ideal_off.append(np.degrees(full.images[1].tilt) - dtilt_deg)
+    z = np.array(z)
+    assert np.sqrt(np.mean(z ** 2)) < 1.6 and np.abs(z).max() < 4.0, z
+    assert np.sqrt(np.mean(z ** 2)) > 0.4                      # standard errors neither tiny nor inflated
+    # the ideal head's tilt: (0.3 - 0.2 cos 35) x sin(pan) = 0.046-0.068 deg off, ~100 of its standard errors
+    assert np.min(np.abs(ideal_off)) > 0.04
+
+
+def test_an_ideal_pan_tilt_fit_read_as_the_head_keeps_the_ideal_motions_bias():
+    """Why pan fits the full motion and then holds the readings: the ideal head's pan-tilt motion (no roll) is not
+    the real head's, and converting such a fit leaves several standard errors of tilt."""
+    from ptzcal.errors import InputError
+    from ptzcal.geometry.head import readings_from_ideal_angles
+
+    x1, x2 = head_pair(30.0, 0.0, 0)
+    ideal = _fit(x1, x2, "pan-tilt")
+    im = ideal.images[1]
+    a, _, _ = readings_from_ideal_angles([im.pan], [np.radians(TILT1_DEG) + im.tilt], [0.0], np.radians(TILT1_DEG),
+                                         ERRORS)
+    held = fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, motion="pan-tilt").images[1]
+    assert abs(a[0, 1]) > 4 * held.tilt_se and abs(held.tilt) < 3 * held.tilt_se
+    with pytest.raises(InputError, match="full motion"):
+        fit_in_head_readings(ideal, ERRORS, motion="pan-tilt")
+
+
+def test_the_head_errors_standard_errors_widen_the_readings():
+    x1, x2 = head_pair(30.0, 0.0, 1)
+    full = _fit(x1, x2, "full")
+    plain = fit_in_head_readings(full, ERRORS, motion="pan-tilt").images[1]
+    wide = fit_in_head_readings(full, ERRORS, np.radians([0.012, 0.011]), motion="pan-tilt").images[1]
+    assert (wide.pan, wide.tilt) == (plain.pan, plain.tilt)  # the errors' uncertainty does not move the estimate
+    # Monte Carlo over the head errors (the fit held): the spread of the readings is what the errors' SEs added
+    se = np.radians([0.012, 0.011])
+    draws = np.random.default_rng(2).normal(ERRORS, se, (2000, 2))
+    moved = np.array([[(im := fit_in_head_readings(full, tuple(d), motion="pan-tilt").images[1]).pan, im.tilt]
+                      for d in draws])
+    added = np.sqrt(np.array([wide.pan_se, wide.tilt_se]) ** 2 - np.array([plain.pan_se, plain.tilt_se]) ** 2)
+    assert added[1] > 2 * plain.tilt_se                  # 30 deg from the first image the head errors dominate
+    assert np.allclose(moved.std(axis=0), added, rtol=0.06)

@@ -1,0 +1,75 @@
+"""ptzcal.track on a head with its own errors (tilt-axis error 0.3 deg, base roll -0.2 deg) panning 30 deg at 35 deg
+of tilt, rendered from a real photograph: with the errors the angles are the head's readings; read as an ideal head's
+they drift off in tilt by about (tilt-axis error + base roll x cos(tilt)) x sin(pan travel)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.geometry.head import head_rotation
+from ptzcal.synth.video import SphereTexture
+from ptzcal.track import track
+from tests.conftest import data_path
+
+ERRORS = (float(np.radians(0.3)), float(np.radians(-0.2)))
+ERROR_SE = (float(np.radians(0.012)), float(np.radians(0.011)))
+F0, SIZE, N = 420.0, (480, 270), 60
+
+
+def head_sweep():
+    """Readings (pan 5 -> 35 deg, tilt 35 +- 2 deg) of N frames."""
+    k = np.arange(N)
+    return 5.0 + 30.0 * (1 - np.cos(np.pi * k / (N - 1))) / 2, 35.0 + 2.0 * np.sin(2 * np.pi * k / (N - 1))
+
+
+def render_head_sweep(errors=ERRORS):
+    """The frames of :func:`head_sweep` seen through the head with ``errors``: ``B = Ry(pan) Rz(δ) Rx(tilt) Rz(ρ)``."""
+    import cv2
+
+    photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
+    pan, tilt = head_sweep()
+    tex = SphereTexture(photo, np.degrees(1 / F0), float(pan.mean()), float(tilt.mean()))
+    B = head_rotation(np.radians(pan), np.radians(tilt), *errors)
+    return [tex.render(b, F0, SIZE) for b in B]
+
+
+@pytest.fixture(scope="module")
+def frames():
+    return render_head_sweep()
+
+
+def _off(results):
+    pan, tilt = head_sweep()
+    return (np.array([r.pan_deg for r in results]) - pan, np.array([r.tilt_deg for r in results]) - tilt,
+            np.array([r.roll_deg for r in results]))
+
+
+def test_track_with_the_head_errors_reports_the_head_readings(frames):
+    pan, tilt = head_sweep()
+    ideal = _off(list(track(frames, focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0])))
+    real = _off(list(track(frames, focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0], head_errors=ERRORS)))
+    # the ideal head's tilt is off by (0.3 - 0.2 cos 35) sin(30) = 0.068 deg at the end of the pan
+    drift = np.degrees((ERRORS[0] + ERRORS[1] * np.cos(np.radians(35.0))) * np.sin(np.radians(pan - pan[0])))
+    assert np.abs(ideal[1]).max() > 0.06 and np.abs(ideal[1] - drift).max() < 0.01
+    # the head's readings: within 0.01 deg (the tracker's own error on these frames), no roll left over
+    assert np.abs(real[0]).max() < 0.01 and np.abs(real[1]).max() < 0.01, (np.abs(real[0]).max(), np.abs(real[1]).max())
+    assert np.abs(real[2]).max() < 0.03
+
+
+def test_the_start_frame_is_the_real_heads_rotation_at_the_readings(frames):
+    pan, tilt = head_sweep()
+    out = next(iter(track(frames[:1], focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0], head_errors=ERRORS)))
+    assert (out.pan_deg, out.tilt_deg, out.roll_deg) == pytest.approx((pan[0], tilt[0], 0.0), abs=1e-12)
+
+
+def test_the_head_errors_standard_errors_widen_the_angles_but_not_at_the_start(frames):
+    pan, tilt = head_sweep()
+    start = dict(focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0], head_errors=ERRORS)
+    plain = list(track(frames, **start))
+    wide = list(track(frames, **start, head_error_se=ERROR_SE))
+    assert max(wide[0].pan_se_deg, wide[0].tilt_se_deg, wide[0].roll_se_deg) < 1e-12 and plain[0].tilt_se_deg == 0
+    # 30 deg of pan moves the tilt by (se_delta, se_rho cos 35) x sin 30, 0.0075 deg, against the tracker's 0.001
+    expected = np.hypot(0.012, 0.011 * np.cos(np.radians(35.0))) * np.sin(np.radians(30.0))
+    assert wide[-1].tilt_se_deg == pytest.approx(np.hypot(plain[-1].tilt_se_deg, expected), rel=0.05)
+    assert wide[-1].roll_se_deg > plain[-1].roll_se_deg and wide[-1].pan_se_deg > plain[-1].pan_se_deg
