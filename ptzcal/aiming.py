@@ -33,7 +33,7 @@ import numpy as np
 
 from .errors import InputError, PtzcalError
 from .geometry.aim import AimResult, PredictResult, aim, aim_directions, pan_in_travel, predict, rays_from_pixels
-from .geometry.head import head_rotation
+from .geometry.head import head_rotation, is_ideal_head
 from .geometry.kinematics import SlewTime, Trajectory, plan_move, slew_time
 from .geometry.rotations import MAX_TILT_DEG
 from .model import DISTORTION_SE_KEYS, Head
@@ -205,11 +205,10 @@ def _aim(cam, head_errors, pixels, pan0, tilt0, **ranges) -> AimResult:
     """:func:`~ptzcal.geometry.aim.aim` through ``cam``, or for a head with errors (``head_errors`` = (δ, ρ)
     radians) the pose whose optical axis points along each pixel's ray ``B(pan0, tilt0; δ, ρ) K^-1 x``
     (:func:`~ptzcal.geometry.aim.aim_directions` with the tilt-axis error)."""
-    delta, rho = head_errors
-    if not (delta or rho):
+    if is_ideal_head(head_errors):
         return aim(cam, pixels, pan0, tilt0, **ranges)
-    d_base = rays_from_pixels(cam, pixels) @ head_rotation(pan0, tilt0, delta, rho).T
-    return aim_directions(d_base, pan0, tilt0, tilt_axis_error=delta, **ranges)
+    d_base = rays_from_pixels(cam, pixels) @ head_rotation(pan0, tilt0, *head_errors).T
+    return aim_directions(d_base, pan0, tilt0, tilt_axis_error=head_errors[0], **ranges)
 
 
 #: central-difference step in each parameter, in its standard errors

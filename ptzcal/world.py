@@ -27,6 +27,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, InputError, PtzcalWarning
 from .geometry.camera import Intrinsics
+from .geometry.head import is_ideal_head
 from .geometry.mount_fit import DEFAULT_THRESHOLD_PX, Cameras, MountFit, fit_mount, mount_from_camera_matrix
 from .geometry.world import (
     DEFAULT_EDGE_SAMPLES,
@@ -36,7 +37,7 @@ from .geometry.world import (
     Mount,
     footprint,
     ground_points,
-    mount_with_head_error_step,
+    head_error_sensitivities,
     project,
 )
 from .model import PTZModel, model_from_intrinsics
@@ -71,7 +72,7 @@ def mount_on_head(model: PTZModel) -> Mount:
     the one place the world commands take them from. A mount that already carries other non-zero errors (built
     in Python) contradicts the file's: InputError naming both."""
     mount, errors = model.mount, model.head_errors_rad()
-    if not any(errors):
+    if is_ideal_head(errors):
         return mount
     if model.mount_head_errors_differ():
         raise InputError(f"the mount's head errors {np.degrees(mount.head_errors).tolist()} deg contradict "
@@ -308,12 +309,11 @@ def _ground_covariance(cam, mount, pan, tilt, world, px, ground_z, sigma, head_e
             J_m[:, :, k] = (_ground_xy(cam, mount.perturbed(p), pan, tilt, px, ground_z)
                             - _ground_xy(cam, mount.perturbed(-p), pan, tilt, px, ground_z)) / (2 * MOUNT_STEPS[k])
         cov = cov + np.einsum("nik,kl,njl->nij", J_m, mount.covariance, J_m)
-    for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
-        if se:
-            h = 1e-3 * se
-            j = (_ground_xy(cam, mount_with_head_error_step(mount, i, h), pan, tilt, px, ground_z)
-                 - _ground_xy(cam, mount_with_head_error_step(mount, i, -h), pan, tilt, px, ground_z)) / 2e-3
-            cov = cov + np.einsum("ni,nj->nij", j, j)  # j: per standard error
+    def diff(up, down):
+        return _ground_xy(cam, up, pan, tilt, px, ground_z) - _ground_xy(cam, down, pan, tilt, px, ground_z)
+
+    for j in head_error_sensitivities(mount, head_error_se, diff):
+        cov = cov + np.einsum("ni,nj->nij", j, j)  # j: per standard error
     return cov
 
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import DegenerateDataError, InputError
 from .aim import _camera, _distortion, _image_radius, in_image, pixels_from_rays, rays_from_pixels
-from .head import base_from_camera_of, head_rotation_derivatives, pose_from_direction
+from .head import as_head_errors, base_from_camera_of, head_rotation_derivatives, pose_from_direction
 from .rotations import Rx, Rz, nearest_rotation
 from .validate import as_finite, as_points, as_positive
 
@@ -128,7 +128,7 @@ class Mount:
             raise InputError("mount world_from_base must be a proper rotation (orthonormal, determinant +1)")
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "world_from_base", nearest_rotation(R))
-        object.__setattr__(self, "head_errors", _head_errors(self.head_errors))
+        object.__setattr__(self, "head_errors", as_head_errors(self.head_errors, "mount head errors"))
         if self.head_error_jacobian is not None:
             J = as_finite(self.head_error_jacobian, "mount head_error_jacobian")
             if J.shape != (6, 2):
@@ -165,7 +165,7 @@ class Mount:
         """The same mount (the same numbers, not renormalized) on a head with ``head_errors`` = (tilt-axis error,
         base roll) radians."""
         out = copy.copy(self)
-        object.__setattr__(out, "head_errors", _head_errors(head_errors))
+        object.__setattr__(out, "head_errors", as_head_errors(head_errors, "mount head errors"))
         return out
 
 
@@ -178,13 +178,6 @@ def mount_with_head_error_step(mount: Mount, index: int, step: float) -> Mount:
     errors[index] += step
     moved = mount if mount.head_error_jacobian is None else mount.perturbed(step * mount.head_error_jacobian[:, index])
     return moved.with_head_errors(errors)
-
-
-def _head_errors(value) -> tuple[float, float]:
-    errors = as_finite(value, "mount head errors")
-    if errors.shape != (2,):
-        raise InputError(f"mount head errors must be (tilt-axis error, base roll) radians, got shape {errors.shape}")
-    return float(errors[0]), float(errors[1])
 
 
 def world_from_camera(mount: Mount, pan, tilt) -> np.ndarray:
@@ -341,9 +334,9 @@ def aim_standard_errors(mount: Mount, X, head_error_se=(0.0, 0.0)) -> tuple[np.n
     """
     X = _world_points(X)
 
-    def diff(m_plus, m_minus, step):
+    def diff(m_plus, m_minus):
         (p1, t1), (p2, t2) = aim_at_world(m_plus, X), aim_at_world(m_minus, X)
-        return np.column_stack([np.angle(np.exp(1j * (p1 - p2))), t1 - t2]) / (2 * step)
+        return np.column_stack([np.angle(np.exp(1j * (p1 - p2))), t1 - t2])
 
     var = np.zeros((len(X), 2))
     if mount.covariance is not None:
@@ -351,14 +344,27 @@ def aim_standard_errors(mount: Mount, X, head_error_se=(0.0, 0.0)) -> tuple[np.n
         for k in range(6):  # the mount's six parameters
             p = np.zeros(6)
             p[k] = MOUNT_STEPS[k]
-            J[:, :, k] = diff(mount.perturbed(p), mount.perturbed(-p), MOUNT_STEPS[k])
+            J[:, :, k] = diff(mount.perturbed(p), mount.perturbed(-p)) / (2 * MOUNT_STEPS[k])
         var += np.einsum("nik,kl,nil->ni", J, mount.covariance, J)
+    for j in head_error_sensitivities(mount, head_error_se, diff):
+        var += j ** 2
+    return np.sqrt(var[:, 0]), np.sqrt(var[:, 1])
+
+
+def head_error_sensitivities(mount: Mount, head_error_se, difference) -> list[np.ndarray]:
+    """How a quantity computed through ``mount`` moves per standard error of each head error (tilt-axis error,
+    base roll) that has one: a list of arrays, ``difference(up, down) / (2 h) x se`` with ``up``, ``down`` the
+    mount on a head whose error is moved by ``h = +-1e-3 se`` (:func:`mount_with_head_error_step`, so through the
+    registration when the mount has a ``head_error_jacobian``) and ``difference`` the quantity's difference between
+    them (wrapped for angles). The one home of the head errors' first-order propagation (``aim_standard_errors``,
+    ``ptzcal.world``'s ground covariance)."""
+    out = []
     for i, se in enumerate(head_error_se):  # the tilt-axis error, the base roll
         if se:
             h = 1e-3 * se
-            var += (diff(mount_with_head_error_step(mount, i, h), mount_with_head_error_step(mount, i, -h), h)
-                    * se) ** 2
-    return np.sqrt(var[:, 0]), np.sqrt(var[:, 1])
+            out.append(difference(mount_with_head_error_step(mount, i, h), mount_with_head_error_step(mount, i, -h))
+                       / (2 * h) * se)
+    return out
 
 
 def distance_from_camera(mount: Mount, X) -> np.ndarray:
