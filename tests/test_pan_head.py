@@ -83,8 +83,34 @@ def test_the_head_errors_standard_errors_widen_the_readings():
     # Monte Carlo over the head errors (the fit held): the spread of the readings is what the errors' SEs added
     se = np.radians([0.012, 0.011])
     draws = np.random.default_rng(2).normal(ERRORS, se, (2000, 2))
-    moved = np.array([[(im := fit_in_head_readings(full, tuple(d), motion="pan-tilt").images[1]).pan, im.tilt]
+    moved = np.array([[(im := fit_in_head_readings(full, tuple(d), se, motion="pan-tilt").images[1]).pan, im.tilt]
                       for d in draws])
     added = np.sqrt(np.array([wide.pan_se, wide.tilt_se]) ** 2 - np.array([plain.pan_se, plain.tilt_se]) ** 2)
     assert added[1] > 2 * plain.tilt_se                  # 30 deg from the first image the head errors dominate
     assert np.allclose(moved.std(axis=0), added, rtol=0.06)
+
+
+@pytest.mark.parametrize(("motion", "pan_deg", "dtilt_deg"), [("pan", 20.0, 0.5), ("pan-tilt", 20.0, 0.0)])
+def test_a_held_reading_that_moved_is_warned_about(motion, pan_deg, dtilt_deg):
+    """The data contradict the motion (a tilt under pan; a roll under pan-tilt): a warning naming it, not a silent
+    answer; the readings that do hold are not warned about."""
+    import re
+    import warnings
+
+    from ptzcal.errors import PtzcalWarning
+    from ptzcal.geometry.rotations import Rz
+
+    x1, x2 = head_pair(pan_deg, dtilt_deg, 3)
+    if motion == "pan-tilt":  # the camera rolled by 0.05 deg about its optical axis in image 2
+        c = np.array([CAM.ox, CAM.oy])
+        x2 = (x2 - c) @ Rz(np.radians(0.05))[:2, :2].T + c
+    full = _fit(x1, x2, "full")
+    # the scene turned clockwise in image 2 (x towards y): the camera rolled by -0.05 deg
+    what = re.escape(f"the {motion} motion holds what the head's readings moved: image 2 ") + (
+        re.escape("tilt +0.50") if motion == "pan" else r"roll -0\.0(49|50)")
+    with pytest.warns(PtzcalWarning, match=what):
+        fit_in_head_readings(full, ERRORS, np.radians([0.012, 0.011]), motion=motion)
+    x1, x2 = head_pair(pan_deg, 0.0, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, np.radians([0.012, 0.011]), motion=motion)

@@ -83,6 +83,10 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
     if draw_file and (len(images) < 2 and matches_file is None or not images):
         raise click.UsageError("--draw needs the two images")
     intr, tilt_deg, head = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
+    if head and estimate_center:  # the full motion is fitted: refuse what the asked one cannot estimate
+        from ..geometry.rotation_fit import check_center_estimable
+
+        check_center_estimable(2 if matches_file else len(images), model)
     pts1 = pts2 = None
     if matches_file:
         from ..io.images import read_matches

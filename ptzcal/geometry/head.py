@@ -272,6 +272,27 @@ def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors) -> tuple[np.
 _HELD = {"pan": (1, 2), "pan-tilt": (2,), "full": ()}
 
 
+#: a held reading further than this many standard errors from the first image's: the motion does not hold it
+HELD_LIMIT_SE = 5.0
+
+
+def _check_held(a, cov, held, motion: str) -> None:
+    """PtzcalWarning naming the readings ``motion`` holds that the fit puts beyond :data:`HELD_LIMIT_SE` standard
+    errors (the fit's and the head errors': a head error off by its SE moves a held reading too) and 0.001 deg from
+    the first image's: the data contradict the motion."""
+    import warnings
+
+    from ..errors import PtzcalWarning
+
+    se = np.sqrt(np.diag(cov)[held])
+    off = [f"image {i // 3 + 2} {('pan', 'tilt', 'roll')[i % 3]} {np.degrees(v):+.4f} deg (+-{np.degrees(e):.2g})"
+           for i, v, e in zip(held, a[held], se, strict=True) if abs(v) > max(HELD_LIMIT_SE * e, np.radians(1e-3))]
+    if off:
+        wider = "pan-tilt or full" if motion == "pan" else "full"
+        warnings.warn(f"the {motion} motion holds what the head's readings moved: {', '.join(off)}; the readings "
+                      f"are given as if it had not: use --motion {wider}", PtzcalWarning, stacklevel=3)
+
+
 def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full"):
     """A copy of a rotation fit of the ``full`` motion (``ptzcal.geometry.rotation_fit.RotationFit`` or
     ``ptzcal.geometry.zoom_pair.ZoomRotationFit``: ``tilt1``, ``images`` 1.. posed relative to the first as an
@@ -284,6 +305,8 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     held readings being 0 (``a - C_ah C_hh^-1 a_h``, ``C - C_ah C_hh^-1 C_ha``, jointly over the images), the
     first-order fit of that motion in the real head's readings (an ideal head's pan or pan-tilt motion is not the
     real head's); the head errors then move that estimate through the same map. The copy's motion is ``motion``.
+    A held reading the fit puts beyond :data:`HELD_LIMIT_SE` standard errors from 0 is warned about (PtzcalWarning:
+    the data contradict the motion).
     """
     import dataclasses
 
@@ -302,6 +325,7 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     a = a.ravel()
     held = np.array([3 * m + i for m in range(n) for i in _HELD[motion]], dtype=int)
     if len(held):  # the held readings' estimate is 0: a -> M a with M = I - C_ah C_hh^-1 P_h (the fit's C only)
+        _check_held(a, cov + (G * np.square(head_error_se)) @ G.T, held, motion)
         M = np.eye(3 * n)
         M[:, held] -= np.linalg.solve(cov[np.ix_(held, held)], cov[held]).T
         a, cov, G = M @ a, M @ cov @ M.T, M @ G

@@ -313,3 +313,11 @@ def test_pan_zoom_changed_with_the_first_tilt_reports_the_head_readings(runner, 
     assert r["model"] == "pan-tilt" and "warnings" not in r
     assert abs(r["pan_deg"] - 20.0) < 0.005 and abs(r["tilt_deg"] - 3.0) < 0.005  # the ideal head: 0.046 deg off
     assert abs(r["images"][1]["focal_px"] - 1000.0) < 1.0
+
+
+def test_pan_with_head_errors_refuses_a_centre_the_asked_motion_cannot_estimate(runner, cli, tmp_path):
+    # the head's readings come from a full-motion fit: --motion pan still cannot estimate the principal point
+    (tmp_path / "real.yaml").write_text(HEAD_MODEL + HEAD_ERRORS)
+    res = runner.invoke(cli, ["pan", *[str(tmp_path / f"{k}.png") for k in range(3)], "--intrinsics",
+                              str(tmp_path / "real.yaml"), "--tilt", "35", "--motion", "pan", "--estimate-center"])
+    assert res.exit_code == 1 and "the pan model turns about one axis" in res.stderr, res.output
