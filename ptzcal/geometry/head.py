@@ -26,6 +26,8 @@ True
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..errors import InputError
@@ -86,6 +88,10 @@ def _generator(rot) -> np.ndarray:
     return (rot(np.pi / 2) - rot(-np.pi / 2)) / 2
 
 
+#: the generators of Rx, Ry, Rz
+_GENERATORS = (_generator(Rx), _generator(Ry), _generator(Rz))
+
+
 def head_rotation_derivatives(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> tuple[np.ndarray, np.ndarray]:
     """The head rotation ``B`` (N, 3, 3) of :func:`head_rotation` and its derivatives (N, 4, 3, 3) with respect to
     (pan ψ, tilt τ, tilt-axis error δ, base roll ρ), radians; ``pan`` and ``tilt`` (N,), the errors scalars.
@@ -100,7 +106,7 @@ def head_rotation_derivatives(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> 
     True
     """
     pan, tilt = np.atleast_1d(np.asarray(pan, dtype=np.float64)), np.atleast_1d(np.asarray(tilt, dtype=np.float64))
-    Kx, Ky, Kz = _generator(Rx), _generator(Ry), _generator(Rz)
+    Kx, Ky, Kz = _GENERATORS
     P, T = Ry(pan), Rx(tilt)
     D, Q = Rz(tilt_axis_error), Rz(base_roll)
     PD, TQ = P @ D, T @ Q
@@ -207,7 +213,13 @@ def head_error_motion(pan, tilt, head_errors=(0.0, 0.0)) -> np.ndarray:
     with it, so the readings of B_k move by ``J_e Ω + J_err`` per radian of the errors
     (:func:`head_readings_jacobian`'s columns), which is 0 at the start frame itself.
     """
-    H, dH = head_rotation_derivatives(pan, tilt, *head_errors)
+    return _head_error_motion(float(pan), float(tilt), *(float(e) for e in head_errors)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _head_error_motion(pan: float, tilt: float, delta: float, rho: float) -> np.ndarray:
+    """:func:`head_error_motion`, once per start pose (a tracker asks at every frame)."""
+    H, dH = head_rotation_derivatives(pan, tilt, delta, rho)
     return _vee(dH[0, 2:] @ H[0].T).T
 
 
