@@ -176,3 +176,12 @@ def refuse_repeated(ctx: click.Context, command: click.Command, args: list[str],
         sub_name, sub_command, sub_args = command.resolve_command(sub, rest)
         if sub_command is not None:
             refuse_repeated(sub, sub_command, sub_args, sub_name)
+
+
+def head_errors_deg(head_errors) -> dict:
+    """The head errors (tilt-axis error, base roll) radians as the output key ``head_errors_applied`` (degrees, the
+    model file's names) of the commands that applied them (pan, track)."""
+    import numpy as np
+
+    delta, rho = np.degrees(head_errors)
+    return {"tilt_axis_error_deg": float(delta), "base_roll_deg": float(rho)}

@@ -106,7 +106,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
         _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio)
         raise
     fit = _on_head(fit, head, model)
-    result = fit.as_dict()
+    result = _with_head(fit.as_dict(), head)
     if draw_file:
         _draw(fit, images, draw_file)
     options.emit(result, output, fmt)
@@ -127,6 +127,11 @@ def _on_head(fit, head, motion):
     from ..geometry.head import fit_in_head_readings
 
     return fit_in_head_readings(fit, *head, motion=motion)
+
+
+def _with_head(result: dict, head) -> dict:
+    """The result with ``head_errors_applied`` (degrees) when its angles are the head's readings."""
+    return result if head is None else {**result, "head_errors_applied": options.head_errors_deg(head[0])}
 
 
 def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
@@ -250,7 +255,7 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
             exc.with_source(source)
         raise
-    options.emit(_on_head(fit, head, model).as_dict(), output, fmt)
+    options.emit(_with_head(_on_head(fit, head, model).as_dict(), head), output, fmt)
 
 
 def _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio) -> None:

@@ -68,5 +68,7 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg or 0.0,
                         start_tilt_deg=start_tilt_deg or 0.0, fps=fps, progress=show,
                         outputs=TrackOutputs(csv=output, plot=plot_out, draw=draw_out), **head)
+    if head:
+        summary["head_errors_applied"] = options.head_errors_deg(head["head_errors"])
     options.emit(summary, summary_out, fmt)
 

@@ -288,6 +288,7 @@ def test_pan_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path
     r = json.loads((tmp_path / "real.json").read_text())
     se = r["standard_errors"]
     assert r["model"] == motion and r["first_tilt_deg"] == 35.0 and "warnings" not in r
+    assert r["head_errors_applied"] == pytest.approx({"tilt_axis_error_deg": 0.3, "base_roll_deg": -0.2}, abs=1e-12)
     assert abs(r["pan_deg"] - 30.0) < 4 * se["pan_deg"]
     if motion == "pan":
         assert r["tilt_deg"] == 0.0 and "tilt_deg" not in se
@@ -298,7 +299,8 @@ def test_pan_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path
     res = runner.invoke(cli, ["pan", "--matches", str(tmp_path / "m.txt"), "--intrinsics", str(tmp_path / "ideal.yaml"),
                               "--tilt", "35", "--motion", "full"])
     assert res.exit_code == 0, res.output
-    assert abs(yaml.safe_load(res.stdout)["tilt_deg"] - 0.068) < 0.005
+    ideal = yaml.safe_load(res.stdout)
+    assert abs(ideal["tilt_deg"] - 0.068) < 0.005 and "head_errors_applied" not in ideal
 
 
 def test_pan_zoom_changed_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path):
@@ -310,7 +312,7 @@ def test_pan_zoom_changed_with_the_first_tilt_reports_the_head_readings(runner, 
                               "--tilt", "35", "--zoom-changed", "--format", "json"])
     assert res.exit_code == 0, res.output
     r = json.loads(res.stdout)
-    assert r["model"] == "pan-tilt" and "warnings" not in r
+    assert r["model"] == "pan-tilt" and "warnings" not in r and r["head_errors_applied"]["base_roll_deg"] == -0.2
     assert abs(r["pan_deg"] - 20.0) < 0.005 and abs(r["tilt_deg"] - 3.0) < 0.005  # the ideal head: 0.046 deg off
     assert abs(r["images"][1]["focal_px"] - 1000.0) < 1.0
 

@@ -193,6 +193,7 @@ def test_track_applies_a_selfcal_models_head_errors_from_the_start_readings(runn
                                   "--start-pan", "5", "--start-tilt", "35", "-o", str(tmp_path / "real.csv")])
     assert res.exit_code == 0, res.output
     assert "not applied" not in res.stderr
+    assert yaml.safe_load(res.stdout)["head_errors_applied"] == {"tilt_axis_error_deg": 0.3, "base_roll_deg": -0.2}
     rows = read_track_csv(tmp_path / "real.csv")
     assert np.abs([r["pan_deg"] for r in rows] - pan).max() < 0.01
     assert np.abs([r["tilt_deg"] for r in rows] - tilt).max() < 0.01
@@ -201,4 +202,5 @@ def test_track_applies_a_selfcal_models_head_errors_from_the_start_readings(runn
     ideal = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "420", "--start-pan", "5",
                                 "--start-tilt", "35", "-o", str(tmp_path / "ideal.csv")])
     assert ideal.exit_code == 0, ideal.output
+    assert "head_errors_applied" not in yaml.safe_load(ideal.stdout)
     assert abs(read_track_csv(tmp_path / "ideal.csv")[-1]["tilt_deg"] - tilt[-1]) > 0.06
