@@ -114,3 +114,28 @@ def test_a_held_reading_that_moved_is_warned_about(motion, pan_deg, dtilt_deg):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, np.radians([0.012, 0.011]), motion=motion)
+
+
+def test_three_images_are_held_jointly_in_the_head_readings():
+    """Images 2 and 3 fitted jointly with image 1 (pairs 1-2, 2-3, 1-3): each image's readings within 3 SE."""
+    from ptzcal.geometry.rotation_fit import fit_rotations
+
+    poses = [(0.0, 35.0), (15.0, 37.0), (30.0, 33.0)]
+    B = [head_rotation(np.radians(p), np.radians(t), *ERRORS) for p, t in poses]
+    rng, pairs = np.random.default_rng(6), []
+    for i, j in [(0, 1), (1, 2), (0, 2)]:
+        x1 = rng.uniform([0, 0], [1280, 960], (3000, 2))
+        q = np.column_stack([x1, np.ones(len(x1))]) @ np.linalg.inv(CAM.K).T @ (B[j].T @ B[i]).T @ CAM.K.T
+        x2 = q[:, :2] / q[:, 2:]
+        seen = (q[:, 2] > 0) & (x2 >= 0).all(axis=1) & (x2 < [1280, 960]).all(axis=1)
+        pairs.append((i, j, x1[seen], x2[seen] + rng.normal(0.0, 0.3, (seen.sum(), 2))))
+    fit = fit_rotations(pairs, 3, CAM, motion="full", tilt1=np.radians(TILT1_DEG))
+    ideal_off = max(abs(np.degrees(im.tilt) - (t - TILT1_DEG)) for im, (_, t) in zip(fit.images[1:], poses[1:],
+                                                                                       strict=True))
+    assert ideal_off > 0.03
+    rows = fit_in_head_readings(fit, ERRORS, motion="pan-tilt").as_dict()["images"]
+    for row, (p, t) in zip(rows, poses[1:], strict=True):
+        se = row["standard_errors"]
+        assert abs(row["pan_deg"] - p) < 3 * se["pan_deg"]
+        assert abs(row["tilt_deg"] - (t - TILT1_DEG)) < 3 * se["tilt_deg"]
+        assert "roll_deg" not in row
