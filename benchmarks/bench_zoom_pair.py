@@ -1,24 +1,23 @@
 """Benchmark of ``ptzcal pan --zoom-changed`` on rendered pairs of real photographs (zoom 1x to 10x).
 
-Pairs: two 960x720 frames of a PTZ camera whose zoom changes by 1.5x between them, at base zooms 1x, 2x, 5x,
-6.67x (the pair ends at 10x, the top of the issue's range 1x-10x) and 10x (10x to 15x: beyond that range, reported
-on its own row), f = 900 px times the zoom, turned by a quarter of the field of view in pan and a tenth in tilt,
-with a principal point off the image centre and the head's first tilt -4 degrees; both frames rendered from one
-real photograph facing the pair's mean direction (:func:`render_pair`: the photograph, band-limited and blurred
-by a lens PSF, at the first frame's pixel density, so the texture is the same at every zoom and only the field
-of view shrinks; Lanczos-4, JPEG quality 95). The fit: ``estimate_zoom_rotation`` with the principal points
-known (a model file at the two zoom readings with ``--zoom-changed``: the focal lengths are estimated), with the
-default matcher ``lk`` (ORB for the homography, then Lucas-Kanade at full resolution) and with SIFT matches alone
-(the previous default), in the same run. Errors against the truth: each focal length (%), the ratio f2/f1, pan and
-tilt (degrees), and how many standard errors they are. OpenCV's stitching pipeline on the same frames
-(:mod:`benchmarks.cv_detail`: SIFT, BestOf2NearestRangeMatcher, HomographyBasedEstimator, BundleAdjusterRay with a
-focal length per image): its focal errors and its rotation error (the angle between the estimated and the true
-rotation from frame 1 to frame 2, given for every row). What limits the focal (:func:`_bounds`): the Cramer-Rao
+Pairs: two 960x720 frames of a PTZ camera whose zoom changes by 1.5x between them, at base zooms 1x, 2x, 5x, 6.67x
+(the pair ends at 10x, the top of the issue's range 1x-10x) and 10x (10x to 15x: beyond that range, reported on its
+own row), f = 900 px times the zoom, turned by a quarter of the field of view in pan and a tenth in tilt, with a
+principal point off the image centre and the head's first tilt -4 degrees; both frames rendered from one real
+photograph facing the pair's mean direction (:func:`ptzcal.synth.pair.render_zoom_pair`: the photograph,
+band-limited and blurred by a lens PSF, at the first frame's pixel density, so the texture is the same at every zoom
+and only the field of view shrinks; Lanczos-4, JPEG quality 95). The fit: ``estimate_zoom_rotation`` with the
+principal points known (a model file at the two zoom readings with ``--zoom-changed``: the focal lengths are
+estimated), with the default matcher ``lk`` (ORB for the homography, then Lucas-Kanade at full resolution) and with
+SIFT matches alone (the previous default), in the same run. Errors against the truth: each focal length (%), the
+ratio f2/f1, pan and tilt (degrees), and how many standard errors they are. OpenCV's stitching pipeline on the same
+frames (:mod:`benchmarks.cv_detail`: SIFT, BestOf2NearestRangeMatcher, HomographyBasedEstimator, BundleAdjusterRay
+with a focal length per image): its focal errors and its rotation error (the angle between the estimated and the
+true rotation from frame 1 to frame 2, given for every row). What limits the focal (:func:`_bounds`): the Cramer-Rao
 bound given the correspondences (the fit's noise-only covariance, noise from the residuals of the Lucas-Kanade
 correspondences) and given every pixel of the zoomed-in frame (its intensity noise from the aligned frames'
-difference). A Monte Carlo (the pair's direction jittered, 1 grey level of noise per frame) checks that the
-standard errors match the scatter of the errors; one diagnostic row renders without the lens PSF, as the previous
-round did.
+difference). A Monte Carlo (the pair's direction jittered, 1 grey level of noise per frame) checks that the standard
+errors match the scatter of the errors; one diagnostic row renders without the lens PSF, as the previous round did.
 
 Run: ``python -m benchmarks --only zoom_pair [--quick]`` (or ``python -m benchmarks.bench_zoom_pair``).
 """
@@ -31,70 +30,16 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import main
+from ptzcal.synth.pair import ZoomPairScene, render_zoom_pair, zoom_pair_errors
 
 DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
 PHOTOS = [("sf-pair", "San_Francisco_2315.jpg"), ("panorama-outdoor1", "img2.jpg"), ("alcatraz-pair", "alcatraz1.jpg")]
 ZOOMS = (1.0, 2.0, 5.0, 20.0 / 3.0, 10.0)
 #: the issue's targets are for zoom 1x to 10x: a pair ending beyond this zoom is reported on its own target row
 RANGE_TOP = 10.0
-F0, W, H = 900.0, 960, 720
-RATIO = 1.5
-TILT_DEG = -4.0
-#: the photograph, downscaled to at most this many frame widths, covers both frames of every pair
-PHOTO_WIDTH = 1.7
-#: and by at least this factor (INTER_AREA): resampling detail near the photograph's own Nyquist limit (Lanczos-4,
-#: at the first frame's pixel density) errs by amounts that depend on the sub-pixel phase, a smooth error field
-#: over the frame that a lens (which blurs before the sensor samples) does not make: measured, it doubled the
-#: focal scatter at 10x on panorama-outdoor1 (1.0 % against 0.48 % band-limited)
-PHOTO_BAND_LIMIT = 0.8
-JPEG_QUALITY = 95
-#: Gaussian sigma (px of the first frame) of the lens and pixel blur applied to the photograph before the frames are
-#: resampled from it. Without it, detail near the photograph's Nyquist limit is resampled at the first frame's
-#: density, and the interpolation errs by a smooth field that depends on the sub-pixel phase (the render's error,
-#: not the camera's: a lens blurs before the sensor samples). The focal length of a narrow pair is that sensitive
-#: to it: measured on the Monte Carlo at 10x to 15x (sf-pair, 20 trials), the focal scatter is 1.23 % with an
-#: exact cubic-spline render, 0.26 % with Lanczos-4 and the INTER_AREA band limit alone, 0.22 % with this blur
-#: (and the standard errors match the scatter only with it: the diagnostic row of the Monte Carlo table)
-LENS_PSF_PX = 0.7
-
-
-def render_pair(photo, zoom: float, rng=None, noise_gray: float = 0.0, psf_px: float = LENS_PSF_PX):
-    """Truth and rendered gray frames of one pair at base ``zoom``; with ``rng`` the pair's direction is jittered
-    (up to a twentieth of the field of view: other pixels of the photograph, another sampling) and Gaussian noise of
-    ``noise_gray`` grey levels is added to each frame before its JPEG compression (a Monte Carlo trial).
-    ``psf_px``: the lens blur (``LENS_PSF_PX``; 0: none, the previous round's renders)."""
-    import cv2
-
-    from ptzcal.geometry.head import head_rotation
-    from ptzcal.model import PTZModel, UnitMapping, ZoomStep
-    from ptzcal.synth.sweep import jpeg_roundtrip, make_sweep
-
-    f1, f2 = F0 * zoom, F0 * zoom * RATIO
-    fov = np.degrees(2 * np.arctan(W / 2 / f1))
-    steps = (ZoomStep(0.0, f1, f1, (W - 1) / 2 + 6.0, (H - 1) / 2 - 4.0),
-             ZoomStep(1.0, f2, f2, (W - 1) / 2 + 3.0, (H - 1) / 2 - 2.0))
-    model = PTZModel(camera_name="bench", image_width=W, image_height=H, zoom_table=steps,
-                     pan_units=UnitMapping(1.0), tilt_units=UnitMapping(1.0))
-    pan, tilt = 0.25 * fov, 0.1 * fov
-    dp, dt = (0.0, 0.0) if rng is None else rng.uniform(-0.05 * fov, 0.05 * fov, 2)
-    s = make_sweep(0, n_points=1, model=model, commanded=[[dp - pan / 2, TILT_DEG + dt - tilt / 2, 0.0],
-                                                          [dp + pan / 2, TILT_DEG + dt + tilt / 2, 1.0]])
-    # the photograph faces the pair's mean direction (pan 0, tilt TILT_DEG), at the first frame's pixel density
-    ph, pw = photo.shape[:2]
-    scale = min(PHOTO_BAND_LIMIT, PHOTO_WIDTH * W / pw)
-    small = cv2.resize(photo, (round(pw * scale), round(ph * scale)), interpolation=cv2.INTER_AREA)
-    if psf_px > 0:
-        small = cv2.GaussianBlur(small, (0, 0), psf_px)
-    k_photo = np.array([[f1, 0, (small.shape[1] - 1) / 2], [0, f1, (small.shape[0] - 1) / 2], [0, 0, 1]])
-    B_photo = head_rotation(0.0, np.radians(TILT_DEG))
-    frames = []
-    for k, B in zip(s.intrinsics, s.bases, strict=True):
-        Hp = k.K @ B.T @ B_photo @ np.linalg.inv(k_photo)
-        img = cv2.warpPerspective(small, Hp / Hp[2, 2], (W, H), flags=cv2.INTER_LANCZOS4)
-        if noise_gray > 0:
-            img = np.clip(img + rng.normal(0.0, noise_gray, img.shape), 0, 255).astype(np.uint8)
-        frames.append(cv2.cvtColor(jpeg_roundtrip(img, JPEG_QUALITY), cv2.COLOR_BGR2GRAY))
-    return s, model, frames
+#: the pairs' scene (frame size, f = 900 px times the zoom, ratio 1.5, first tilt, the photograph's band limit and
+#: lens PSF, JPEG): ptzcal.synth.pair.ZoomPairScene, rendered by render_zoom_pair
+SCENE = ZoomPairScene()
 
 
 #: Monte Carlo: trials (quick, full) at these zooms (quick: the last only), on the first photograph
@@ -132,14 +77,8 @@ def _fit(frames, s, model, features: str):
     except DegenerateDataError as exc:  # an honest refusal: the pair does not determine the focal lengths
         return exc.reason
     dt = time.perf_counter() - t0
-    true_f = [k.fx for k in s.intrinsics]
+    err, se = zoom_pair_errors(fit, s)
     a, b = fit.images
-    err = {"f1": 100 * (a.focal_px / true_f[0] - 1), "f2": 100 * (b.focal_px / true_f[1] - 1),
-           "ratio": 100 * (b.focal_ratio / (true_f[1] / true_f[0]) - 1),
-           "pan": fit.pan_deg - s.pairs[0].pan_deg, "tilt": fit.tilt_deg - s.pairs[0].tilt_deg}
-    se = {"f1": 100 * a.focal_se / a.focal_px, "f2": 100 * b.focal_se / b.focal_px,
-          "ratio": 100 * b.focal_ratio_se / b.focal_ratio, "pan": np.degrees(b.pan_se),
-          "tilt": np.degrees(b.tilt_se)}
     k = fit.covariance.shape[0] - 2                               # the focal lengths are the last two parameters
     crlb = 100 * np.sqrt(fit.noise_covariance[k, k]) / a.focal_px
     return {"err": err, "se": se, "z": max(abs(err[k]) / se[k] for k in err), "inliers": fit.inliers,
@@ -235,9 +174,9 @@ def _accuracy(photos, zooms) -> tuple[list, list, dict]:
     for parts in photos:
         photo = cv2.imread(str(DATA.joinpath(*parts)))
         for zoom in zooms:
-            s, model, frames = render_pair(photo, zoom)
-            beyond = zoom * RATIO > RANGE_TOP + 1e-9
-            head = [parts[0], f"{zoom:.3g}x to {zoom * RATIO:.3g}x{' (beyond 10x)' if beyond else ''}",
+            s, model, frames = render_zoom_pair(photo, zoom)
+            beyond = zoom * SCENE.ratio > RANGE_TOP + 1e-9
+            head = [parts[0], f"{zoom:.3g}x to {zoom * SCENE.ratio:.3g}x{' (beyond 10x)' if beyond else ''}",
                     f"{s.intrinsics[0].fx:.0f} / {s.intrinsics[1].fx:.0f}",
                     f"{s.pairs[0].pan_deg:.3f} / {s.pairs[0].tilt_deg:.3f}"]
             for features in MATCHERS:
@@ -278,7 +217,7 @@ def _worst_lk(worst: dict, r: dict, beyond: bool) -> None:
     worst["time"].append(r["time"])
 
 
-def _monte_carlo(photo_parts, zooms, trials: int, psf_px: float = LENS_PSF_PX) -> tuple[list, float]:
+def _monte_carlo(photo_parts, zooms, trials: int, psf_px: float = SCENE.psf_px) -> tuple[list, float]:
     """std(error) / mean(SE) of f1, the ratio, pan and tilt over jittered, noisy renders; and the worst factor."""
     import cv2
 
@@ -286,14 +225,14 @@ def _monte_carlo(photo_parts, zooms, trials: int, psf_px: float = LENS_PSF_PX) -
     rows, worst = [], 0.0
     for zoom in zooms:
         rng = np.random.default_rng(int(zoom * 10))
-        runs = [_fit(f, s, m, "lk") for s, m, f in (render_pair(photo, zoom, rng, 1.0, psf_px)
+        runs = [_fit(f, s, m, "lk") for s, m, f in (render_zoom_pair(photo, zoom, rng, 1.0, psf_px)
                                                        for _ in range(trials))]
         runs = [r for r in runs if not isinstance(r, str)]
         keys = ("f1", "ratio", "pan", "tilt")
         ratio = {k: float(np.std([r["err"][k] for r in runs], ddof=1) / np.mean([r["se"][k] for r in runs]))
                  for k in keys}
         worst = max(worst, *(abs(np.log(v)) for v in ratio.values()))
-        rows.append([photo_parts[0], f"{zoom:g}x to {zoom * RATIO:g}x",
+        rows.append([photo_parts[0], f"{zoom:g}x to {zoom * SCENE.ratio:g}x",
                      f"{psf_px:g} px" if psf_px > 0 else "none (diagnostic: the previous round's renders)",
                      len(runs), f"{np.std([r['err']['f1'] for r in runs], ddof=1):.4f} / "
                      f"{np.mean([r['se']['f1'] for r in runs]):.4f} / {np.mean([r['crlb_f1'] for r in runs]):.4f}",

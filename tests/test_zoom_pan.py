@@ -1,5 +1,6 @@
 """ptzcal.zoom_pan on images: the Lucas-Kanade matches of a zoomed pair (``features="lk"``, the default), against
-the truth of pairs rendered from a real photograph (benchmarks/bench_zoom_pair.py's renderer)."""
+the truth of pairs rendered from a real photograph (ptzcal.synth.pair.render_zoom_pair, benchmarks/bench_zoom_pair.py's
+pairs)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ import cv2
 import numpy as np
 import pytest
 
-from benchmarks.bench_zoom_pair import RATIO, render_pair
 from ptzcal.errors import EstimationError, PtzcalWarning
+from ptzcal.synth.pair import ZoomPairScene, render_zoom_pair, zoom_pair_errors
 from ptzcal.zoom_pan import estimate_zoom_rotation
+
+RATIO = ZoomPairScene().ratio
 
 
 @pytest.fixture(scope="module")
@@ -21,8 +24,8 @@ def photo():
     return cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
 
 
-def _fit(photo, zoom, features=None):
-    s, model, frames = render_pair(photo, zoom)
+def _fit(photo, zoom, features=None, rng=None, noise_gray=0.0):
+    s, model, frames = render_zoom_pair(photo, zoom, rng, noise_gray)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PtzcalWarning)
         fit = estimate_zoom_rotation(*frames, model=model, zooms=[0.0, 1.0], tilt1=np.radians(s.tilt_deg[0]),
@@ -85,11 +88,12 @@ def test_standard_errors_match_the_scatter_over_jittered_renders(photo):
     """Monte Carlo on the benchmark's renders (seeded; another seed than the benchmark's): at 10x to 15x the focal
     lengths' and their ratio's scatter over 12 jittered, noisy renders match their mean standard errors. Last
     round's renders (no lens PSF) gave ratio 0.52 and f1 1.27-1.89 here."""
-    from benchmarks.bench_zoom_pair import _fit as bench_fit
-
     rng = np.random.default_rng(2026)
-    runs = [bench_fit(f, s, m, "lk") for s, m, f in (render_pair(photo, 10.0, rng, 1.0) for _ in range(12))]
-    assert not any(isinstance(r, str) for r in runs)
+    runs = []
+    for _ in range(12):
+        s, fit, _ = _fit(photo, 10.0, rng=rng, noise_gray=1.0)
+        err, se = zoom_pair_errors(fit, s)
+        runs.append({"err": err, "se": se, "z": max(abs(err[k]) / se[k] for k in err)})
     for key in ("f1", "ratio"):
         ratio = np.std([r["err"][key] for r in runs], ddof=1) / np.mean([r["se"][key] for r in runs])
         # 12 trials: the sample std is within about +-21 % of sigma; 1.6 is 3 of those sampling errors

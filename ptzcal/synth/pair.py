@@ -11,6 +11,11 @@ against a bicubic-interpolated view 2, the interpolation moves SIFT positions by
 pixel coherently over the image, which biased self-calibrated focal lengths by up to 4 % at a 0.1 degree
 pan (docs/pan.md, "What was measured").
 
+:func:`render_zoom_pair` renders the zoom pairs of benchmarks/bench_zoom_pair.py (:class:`ZoomPairScene`: the
+focal length changes 1.5x between the frames, the photograph band-limited and blurred by a lens PSF, through
+:func:`ptzcal.synth.render.render_from_photo`), :func:`zoom_pair_errors` scores a fit of one against its truth;
+:func:`pan_monte_carlo` checks ``estimate_rotation``'s standard errors over random moves of :func:`render_views`.
+
 >>> import numpy as np
 >>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
 >>> view2, truth = render_pair(img, np.radians(2.0), 0.0, 150.0)
@@ -119,6 +124,88 @@ def render_views(image: np.ndarray, pan: float, tilt: float, focal_px: float, fi
     views = [cv2.warpPerspective(image, rotation_homography(cam.K, B.T @ Bs), (w, h), flags=flags,
                                  borderMode=cv2.BORDER_CONSTANT) for B in (B1, B2)]
     return views[0], views[1], _truth(pan, tilt, first_tilt, cam, B2.T @ B1)
+
+
+@dataclass(frozen=True)
+class ZoomPairScene:
+    """The zoom pairs of :func:`render_zoom_pair` (benchmarks/bench_zoom_pair.py and tests/test_zoom_pan.py).
+
+    Two ``width`` x ``height`` frames whose focal length goes from ``f0_px`` times the base zoom to ``ratio`` times
+    that, turned by a quarter of the field of view in pan and a tenth in tilt about ``tilt_deg``, principal points
+    off the centre. The photograph faces the pair's mean direction at the first frame's pixel density, downscaled
+    (INTER_AREA) to at most ``photo_width`` frame widths and by at least ``photo_band_limit``: resampling detail
+    near the photograph's own Nyquist limit (Lanczos-4, at the first frame's pixel density) errs by amounts that
+    depend on the sub-pixel phase, a smooth error field over the frame that a lens (which blurs before the sensor
+    samples) does not make: measured, it doubled the focal scatter at 10x on panorama-outdoor1 (1.0 % against
+    0.48 % band-limited). ``psf_px``: Gaussian sigma (px of the first frame) of the lens and pixel blur applied to
+    the photograph before the frames are resampled from it (:mod:`ptzcal.synth.render`): without it, the
+    interpolation errs by a smooth field that depends on the sub-pixel phase (the render's error, not the camera's).
+    The focal length of a narrow pair is that sensitive to it: measured on the Monte Carlo at 10x to 15x (sf-pair,
+    20 trials), the focal scatter is 1.23 % with an exact cubic-spline render, 0.26 % with Lanczos-4 and the
+    INTER_AREA band limit alone, 0.22 % with this blur (and the standard errors match the scatter only with it).
+    Frames go through JPEG at ``jpeg_quality``."""
+
+    f0_px: float = 900.0
+    width: int = 960
+    height: int = 720
+    ratio: float = 1.5
+    tilt_deg: float = -4.0
+    photo_width: float = 1.7
+    photo_band_limit: float = 0.8
+    jpeg_quality: int = 95
+    psf_px: float = 0.7
+
+
+def render_zoom_pair(photo, zoom: float, rng=None, noise_gray: float = 0.0, psf_px: float | None = None,
+                     scene: ZoomPairScene = ZoomPairScene()):
+    """Truth and rendered gray frames of one zoom pair (:class:`ZoomPairScene`) at base ``zoom`` from ``photo``
+    (BGR): ``(sweep, model, [frame 1, frame 2])``, the sweep with the truth (its intrinsics, bases, pairs), the model
+    with the principal points at the two zoom readings 0 and 1. With ``rng`` the pair's direction is jittered (up to
+    a twentieth of the field of view: other pixels of the photograph, another sampling) and Gaussian noise of
+    ``noise_gray`` grey levels is added to each frame before its JPEG compression (a Monte Carlo trial).
+    ``psf_px``: the lens blur (default ``scene.psf_px``; 0: none)."""
+    import cv2
+
+    from ..geometry.head import head_rotation
+    from ..model import PTZModel, UnitMapping, ZoomStep
+    from .render import render_from_photo
+    from .sweep import make_sweep
+
+    W, H = scene.width, scene.height
+    f1, f2 = scene.f0_px * zoom, scene.f0_px * zoom * scene.ratio
+    fov = np.degrees(2 * np.arctan(W / 2 / f1))
+    steps = (ZoomStep(0.0, f1, f1, (W - 1) / 2 + 6.0, (H - 1) / 2 - 4.0),
+             ZoomStep(1.0, f2, f2, (W - 1) / 2 + 3.0, (H - 1) / 2 - 2.0))
+    model = PTZModel(camera_name="bench", image_width=W, image_height=H, zoom_table=steps,
+                     pan_units=UnitMapping(1.0), tilt_units=UnitMapping(1.0))
+    pan, tilt = 0.25 * fov, 0.1 * fov
+    dp, dt = (0.0, 0.0) if rng is None else rng.uniform(-0.05 * fov, 0.05 * fov, 2)
+    s = make_sweep(0, n_points=1, model=model, commanded=[[dp - pan / 2, scene.tilt_deg + dt - tilt / 2, 0.0],
+                                                          [dp + pan / 2, scene.tilt_deg + dt + tilt / 2, 1.0]])
+    # the photograph faces the pair's mean direction (pan 0, tilt tilt_deg), at the first frame's pixel density
+    ph, pw = photo.shape[:2]
+    scale = min(scene.photo_band_limit, scene.photo_width * W / pw)
+    small = cv2.resize(photo, (round(pw * scale), round(ph * scale)), interpolation=cv2.INTER_AREA)
+    k_photo = Intrinsics.from_focal(f1, small.shape[1], small.shape[0])
+    frames = render_from_photo(small, k_photo, s.intrinsics, s.bases, head_rotation(0.0, np.radians(scene.tilt_deg)),
+                               "lanczos", scene.psf_px if psf_px is None else psf_px, noise_gray=noise_gray, rng=rng,
+                               jpeg_quality=scene.jpeg_quality)
+    return s, model, [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+
+
+def zoom_pair_errors(fit, sweep) -> tuple[dict, dict]:
+    """Errors of a zoom-aware fit (:class:`ptzcal.geometry.zoom_pair.ZoomRotationFit`) of a pair from
+    :func:`render_zoom_pair` against its truth ``sweep``, and their standard errors: ``(err, se)``, each with ``f1``,
+    ``f2``, ``ratio`` (per cent) and ``pan``, ``tilt`` (degrees)."""
+    true_f = [k.fx for k in sweep.intrinsics]
+    a, b = fit.images
+    err = {"f1": 100 * (a.focal_px / true_f[0] - 1), "f2": 100 * (b.focal_px / true_f[1] - 1),
+           "ratio": 100 * (b.focal_ratio / (true_f[1] / true_f[0]) - 1),
+           "pan": fit.pan_deg - sweep.pairs[0].pan_deg, "tilt": fit.tilt_deg - sweep.pairs[0].tilt_deg}
+    se = {"f1": 100 * a.focal_se / a.focal_px, "f2": 100 * b.focal_se / b.focal_px,
+          "ratio": 100 * b.focal_ratio_se / b.focal_ratio, "pan": np.degrees(b.pan_se),
+          "tilt": np.degrees(b.tilt_se)}
+    return err, se
 
 
 #: the random moves of :func:`pan_monte_carlo` (degrees): |pan| uniform in the range, either way; tilt; first tilt

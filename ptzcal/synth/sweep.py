@@ -39,6 +39,7 @@ from ..geometry.camera import Intrinsics
 from ..geometry.head import head_rotation
 from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
+from .render import CAMERA_BLUR_PX, jpeg_roundtrip, render_from_photo  # noqa: F401 (jpeg_roundtrip: synth sweep's)
 from .rig import point_count
 
 #: at most this many frames and matches per pair (memory)
@@ -368,14 +369,11 @@ def unit_pairs(sweep: Sweep, noise_deg: float = 0.0, rng_or_seed=0) -> dict[str,
     return out
 
 
-#: the blur (px, Gaussian sigma) a camera's optics and pixels leave in its own image: Lowe's assumption for SIFT
-CAMERA_BLUR_PX = 0.5
-
-
 def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float, jpeg_quality: int | None = None,
                   interpolation: str = "linear", anti_alias: bool = True) -> list[np.ndarray]:
     """Render every frame of ``sweep`` from ``photo`` (an image taken at the base pose ``B = I`` with square
-    pixels, focal ``photo_focal_px`` and its principal point at its centre, no distortion).
+    pixels, focal ``photo_focal_px`` and its principal point at its centre, no distortion), by
+    :func:`ptzcal.synth.render.render_from_photo`.
 
     Each frame pixel is undistorted to its ray ``d`` (frame intrinsics and distortion), turned into the photo's
     frame by ``B_i d`` and projected into the photo; ``cv2.remap`` samples it there (bilinear or Lanczos-4;
@@ -393,75 +391,10 @@ def render_frames(sweep: Sweep, photo: np.ndarray, photo_focal_px: float, jpeg_q
 
     ``jpeg_quality`` (1..100): each frame goes through JPEG compression at that quality, as a camera's stream does.
     """
-    import cv2
-
-    if jpeg_quality is not None and not (isinstance(jpeg_quality, (int, np.integer)) and 1 <= jpeg_quality <= 100):
-        raise InputError(f"JPEG quality must be an integer 1..100, got {jpeg_quality!r}")
-    flags = {"linear": cv2.INTER_LINEAR, "lanczos": cv2.INTER_LANCZOS4}.get(interpolation)
-    if flags is None:
-        raise InputError(f"interpolation must be 'linear' or 'lanczos', got {interpolation!r}")
     ph, pw = photo.shape[:2]
-    k0 = Intrinsics.from_focal(photo_focal_px, pw, ph)
-    out, blurred = [], {}
-    for k, B in zip(sweep.intrinsics, sweep.bases, strict=True):
-        sigma = _anti_alias_sigma(photo_focal_px, k.fx) if anti_alias else 0.0
-        if sigma not in blurred:  # one blur per zoom step
-            blurred[sigma] = cv2.GaussianBlur(photo, (0, 0), sigma) if sigma > 0 else photo
-        src = blurred[sigma]
-        if _has_distortion(k):
-            img = cv2.remap(src, *_photo_map(k, B, k0), flags, borderMode=cv2.BORDER_CONSTANT)
-        else:
-            H = k.K @ B.T @ k0.K_inv
-            img = cv2.warpPerspective(src, H / H[2, 2], k.image_size, flags=flags)
-        out.append(jpeg_roundtrip(img, jpeg_quality) if jpeg_quality is not None else img)
-    return out
-
-
-def _anti_alias_sigma(photo_focal_px: float, frame_focal_px: float) -> float:
-    """Gaussian sigma (photo px) of :func:`render_frames`' anti-aliasing: ``CAMERA_BLUR_PX sqrt(s^2 - 1)`` with
-    ``s = photo_focal / frame_focal`` the photo pixels per frame pixel, 0 where ``s <= 1`` (rounded to 1e-3 px, so
-    that the frames of one zoom step share one blur)."""
-    s = float(photo_focal_px) / float(frame_focal_px)
-    return round(CAMERA_BLUR_PX * float(np.sqrt(s * s - 1)), 3) if s > 1 else 0.0
-
-
-def _photo_map(k: Intrinsics, B: np.ndarray, k0: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
-    """``cv2.remap`` maps (H, W) float32: the photo pixel seen by every pixel of a frame with intrinsics ``k``
-    (distortion included) and camera-to-base rotation ``B``; -1 where the ray points away from the photo."""
-    from ..geometry.aim import rays_from_pixels
-
-    w, h = k.image_size
-    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    px = np.column_stack([uu.ravel(), vv.ravel()])
-    c = np.asarray(k.distortion, dtype=np.float64)
-    if c.size == 5 and not np.any(c[2:]) and k.skew == 0:  # radial k1, k2 only: vectorized Newton, as exact
-        xy = (px - [k.ox, k.oy]) / [k.fx, k.fy]
-        rd = np.hypot(xy[:, 0], xy[:, 1])
-        r = rd.copy()
-        for _ in range(8):  # r (1 + k1 r^2 + k2 r^4) = rd
-            r2 = r * r
-            r = r - (r * (1 + r2 * (c[0] + c[1] * r2)) - rd) / (1 + r2 * (3 * c[0] + 5 * c[1] * r2))
-        xy = xy * np.where(rd > 0, r / np.where(rd > 0, rd, 1), 1)[:, None]
-        d = xy[:, :1] * B[:, 0] + xy[:, 1:] * B[:, 1] + B[:, 2]  # [x, y, 1] B^T without a (threaded) BLAS call
-    else:
-        rays = rays_from_pixels(k, px)
-        d = rays[:, :1] * B[:, 0] + rays[:, 1:2] * B[:, 1] + rays[:, 2:] * B[:, 2]
-    K0 = k0.K
-    p = d[:, :1] * K0[:, 0] + d[:, 1:2] * K0[:, 1] + d[:, 2:] * K0[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = np.where(p[:, 2:] > 1e-9, p[:, :2] / p[:, 2:], -1e6)
-    x = np.clip(x, -1e6, 1e6)  # float32 maps: keep far-away values finite (remap sees them as outside)
-    return x[:, 0].reshape(h, w).astype(np.float32), x[:, 1].reshape(h, w).astype(np.float32)
-
-
-def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
-    """``image`` encoded as JPEG at ``quality`` (1..100) and decoded again (``cv2.imencode`` / ``imdecode``)."""
-    import cv2
-
-    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise InputError(f"JPEG encoding failed for an image of shape {image.shape}")
-    return cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    return render_from_photo(photo, Intrinsics.from_focal(photo_focal_px, pw, ph), sweep.intrinsics, sweep.bases,
+                             interpolation=interpolation, camera_blur_px=CAMERA_BLUR_PX if anti_alias else 0.0,
+                             jpeg_quality=jpeg_quality)
 
 
 def add_occluders(frames: list[np.ndarray], fraction: float, rng_or_seed=0, size_fraction: float = 0.12

@@ -73,10 +73,10 @@ def test_zoom_changed_images_are_matched_by_lucas_kanade(runner, cli, tmp_path, 
     points, both focal lengths, their ratio with its standard error, and the angles against the truth."""
     import cv2
 
-    from benchmarks.bench_zoom_pair import RATIO, render_pair
     from ptzcal.io.camera_files import write_model
+    from ptzcal.synth.pair import ZoomPairScene, render_zoom_pair
 
-    s, model, frames = render_pair(cv2.imread(str(shared_data("sf-pair", "San_Francisco_2315.jpg"))), 1.0)
+    s, model, frames = render_zoom_pair(cv2.imread(str(shared_data("sf-pair", "San_Francisco_2315.jpg"))), 1.0)
     names = [str(tmp_path / f"z{k}.png") for k in (1, 2)]
     for name, frame in zip(names, frames, strict=True):
         cv2.imwrite(name, frame)
@@ -91,7 +91,7 @@ def test_zoom_changed_images_are_matched_by_lucas_kanade(runner, cli, tmp_path, 
         # 4 SE and 0.02 % (measured 0.0005 %, SE 0.003 %)
         assert abs(row["focal_px"] - k.fx) < min(4 * row["focal_px_se"], 2e-4 * k.fx)
     row = fit["images"][1]
-    assert abs(row["focal_ratio"] - RATIO) < 4 * row["focal_ratio_se"] and row["focal_ratio_se"] < 1e-5
+    assert abs(row["focal_ratio"] - ZoomPairScene().ratio) < 4 * row["focal_ratio_se"] and row["focal_ratio_se"] < 1e-5
     assert abs(fit["pan_deg"] - s.pairs[0].pan_deg) < 1e-3 and abs(fit["tilt_deg"] - s.pairs[0].tilt_deg) < 1e-3
     # the same pair with the principal points assumed at the image centres (6 and 3 px off): a warning says so
     res = runner.invoke(cli, ["pan", *names, "--zoom-changed", "--tilt", repr(float(s.tilt_deg[0]))])
