@@ -3,7 +3,7 @@
 Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal.matching`:
 
 - **Keyframes.** A keyframe keeps its gray image, corners at whole pixels spread over the frame, its pose
-  ``B`` (camera-to-base rotation) and focal length, and (when needed) ORB descriptors. Every frame is fitted
+  ``B`` (camera-to-base rotation) and focal length, and (when needed) SIFT features. Every frame is fitted
   against the current keyframe, not the previous frame, so errors do not accumulate from frame to frame.
 - **Prediction.** The pose and focal of the next frame are predicted by the last motion (constant angular rate
   and zoom rate); the keyframe-to-frame homography ``K_t B_t^T B_k K_k^-1`` of that prediction starts the
@@ -32,8 +32,10 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   instead of drifting on; status ``relocalized``).
 - **Lost and relocalized.** A frame with fewer than ``MIN_INLIERS`` inliers or an inlier RMS above
   ``MAX_RMS_PX`` (a cut, a fade to black, the lens covered) is reported ``lost`` with no pose, never as a jump.
-  The following frames are matched by ORB descriptors against the keyframes (nearest pose first); when one
-  matches, tracking resumes from it (``relocalized``; a new keyframe there when the old one is barely in view).
+  The following frames are matched by SIFT descriptors against the keyframes (nearest pose first; SIFT finds the
+  same keypoints when the camera zoomed during a cut); when one matches as a rotation and zoom of it, with inliers
+  spread over what the frame sees of it, tracking resumes from it (``relocalized``; a new keyframe there when
+  the old one is barely in view).
 
 Angles are relative to the first frame, or absolute from ``start_pan_deg`` / ``start_tilt_deg`` (the head's
 readings at the first frame): ``pan`` about the base's vertical axis (positive right), ``tilt`` up, ``roll`` about
@@ -81,11 +83,25 @@ KEYFRAME_ZOOM = 1.25
 #: corners per keyframe, and the relocalization budget (keyframes tried per lost frame)
 KEYFRAME_CORNERS = 500
 RELOCALIZE_TRIES = 3
+#: relocalization matches SIFT features (at most this many per image, at the working resolution): SIFT finds its
+#: keypoints at the scale of the image structure, ORB in a fixed pyramid from its finest level. After a cut
+#: through which the camera zoomed 1.54x (the quick benchmark), ORB gave 1-11 correct matches of 180 against the
+#: keyframe and the frames stayed lost for 18 frames; SIFT 60-160 correct of 350, in about 50 ms a frame
+RELOCALIZE_FEATURES = 2000
+#: a relocalization's homography must be a rotation and a zoom of at most this ratio from the keyframe
+#: (:meth:`Tracker._pose_from_homography`), and the careful fit from it must stay within this angle (deg) and zoom
+#: ratio of its pose (:meth:`Tracker._relocalization_holds`)
+RELOCALIZE_MAX_ZOOM = 4.0
+RELOCALIZE_AGREE_DEG = 1.0
+RELOCALIZE_AGREE_ZOOM = 1.05
+#: ... and its inliers must spread over at least this fraction of the area of the keyframe the frame sees
+#: (second-moment ellipses; :meth:`Tracker._relocalization_holds`)
+RELOCALIZE_SPREAD = 0.25
 #: a fit is accepted only when its inliers' RMS residual is at most this (working px): a right fit leaves tenths
 #: of a pixel, a wrong one (another scene during a cut, a wrong ORB homography) several pixels, whatever its
 #: inlier count (the inlier threshold follows the residuals' own spread)
 MAX_RMS_PX = 1.0
-#: a relocalization is accepted with this many inliers at least: a wrong ORB homography leaves about MIN_INLIERS
+#: a relocalization is accepted with this many inliers at least: a wrong homography leaves about MIN_INLIERS
 #: at 4-5 px. The bar is lower than a tracked frame's keyframe bar (3 MIN_INLIERS): after a cut the camera may
 #: have moved to the edge of every keyframe, and a new keyframe is made at once from the relocalized frame.
 RELOCALIZE_MIN_INLIERS = 40
@@ -119,7 +135,7 @@ COHERENT_PX = 0.005
 #: Gauss-Newton iterations of the per-frame rotation + focal fit: robust (reweighted), then on the inliers
 ROBUST_ITERATIONS, INLIER_ITERATIONS = 8, 3
 #: pyramid levels of the first Lucas-Kanade pass when tracking (the prediction is within a few pixels) and when
-#: relocalizing (an ORB homography, within a few pixels too, but of a frame further away)
+#: relocalizing (a SIFT homography, within a few pixels too, but of a frame further away)
 TRACK_LEVELS, RELOCALIZE_LEVELS = 1, 2
 #: frames are tracked at this longer side (px) at most: at 1280x720 the Lucas-Kanade and warping work is 4x less,
 #: and the per-frame error (a few 1e-4 deg) stays far below what a video needs
@@ -186,7 +202,6 @@ class Keyframe:
     B: np.ndarray
     focal_px: float
     cov: np.ndarray                       # (4, 4) covariance of (base-frame rotation vector rad, log focal)
-    orb: tuple | None = None
     _smooth: np.ndarray | None = None
 
     @property
@@ -242,6 +257,7 @@ class Tracker:
         self.window = int(window_keyframes)
         self._smoothed_frame: tuple = (None, None)              # this push's frame and its low-passed copy
         self.matches: list = []                                 # KeyframeMatches between keyframes
+        self.reloc_features: dict = {}                          # keyframe index -> its relocalization features
         self.c = None if principal_point is None else np.asarray(as_finite(principal_point, "principal point"), float)
         self.s = None                                           # full-resolution pixels per working pixel
         self.cw = None                                          # principal point in working pixels
@@ -390,20 +406,21 @@ class Tracker:
         return axis < 0.5 * half_fov and 1 / KEYFRAME_ZOOM < f / kf.focal_px < KEYFRAME_ZOOM
 
     def _relocalize(self, gray, k, t) -> FrameResult | None:
-        """ORB matches of the frame against the keyframes, nearest pose first; tracking resumes from the first that
-        matches."""
-        from . import matching
-
-        pts, desc = matching.orb_features(gray)
-        if len(pts) < matching.MIN_COARSE_INLIERS // 2:
+        """SIFT matches of the frame against the keyframes nearest the last pose; tracking resumes from the first
+        whose homography is a rotation and zoom of it (:meth:`_pose_from_homography`) and whose careful fit from
+        there holds (:meth:`_relocalization_holds`)."""
+        feats = _relocalization_features(gray)
+        if feats is None:
             return None
         B_ref = self.history[-1][0] if self.history else self.current.B
         order = sorted(self.keyframes, key=lambda kf: -float(kf.B[:, 2] @ B_ref[:, 2]))
         for kf in order[:RELOCALIZE_TRIES]:
-            for H in self._orb_homographies(kf, pts, desc):
-                B0, f0 = self._pose_from_homography(kf, H)
-                fit = self._fit(kf, gray, B0, f0, H)
-                if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS:
+            for H, x1, x2 in self._feature_homographies(kf, feats):
+                pose = self._pose_from_homography(kf, H, x1, x2)
+                if pose is None:
+                    continue
+                fit = self._relocalization_fit(kf, gray, H, pose, x1)
+                if not self._relocalization_holds(kf, fit, pose, x1):
                     continue
                 self.current = kf
                 self.history = []
@@ -413,17 +430,20 @@ class Tracker:
                                     "relocalized", kf, fit["pts"])
         return None
 
-    def _orb_homographies(self, kf: Keyframe, pts, desc, tries: int = 3):
-        """Homographies keyframe -> frame from ORB matches, strongest first: MAGSAC, then MAGSAC again on what the
+    def _feature_homographies(self, kf: Keyframe, feats, tries: int = 3):
+        """Homographies keyframe -> frame from SIFT matches (:func:`_relocalization_features`, the keyframe's
+        computed once), strongest first, with their inliers ``(H, x1, x2)``: MAGSAC, then MAGSAC again on what the
         previous ones left (moving objects seen in both images give a homography of their own)."""
         import cv2
 
-        from . import matching
+        from . import features, matching
 
-        if kf.orb is None:
-            kf.orb = matching.orb_features(kf.gray)
-        i1, i2 = matching.match_binary(kf.orb[1], desc)
-        x1, x2 = kf.orb[0][i1], pts[i2]
+        if kf.index not in self.reloc_features:
+            self.reloc_features[kf.index] = _relocalization_features(kf.gray)
+        mine = self.reloc_features[kf.index]
+        if mine is None:
+            return
+        x1, x2 = features.match(mine, feats)
         for _ in range(tries):
             if len(x1) < MIN_INLIERS:
                 return
@@ -431,20 +451,88 @@ class Tracker:
                                          confidence=0.999)
             if H is None or mask is None or mask.sum() < MIN_INLIERS or not np.all(np.isfinite(H)):
                 return
-            yield H / H[2, 2]
-            out = ~mask.ravel().astype(bool)
-            x1, x2 = x1[out], x2[out]
+            inl = mask.ravel().astype(bool)
+            yield H / H[2, 2], x1[inl], x2[inl]
+            x1, x2 = x1[~inl], x2[~inl]
 
-    def _pose_from_homography(self, kf: Keyframe, H) -> tuple[np.ndarray, float]:
-        """Initial pose and focal of a frame from a keyframe-to-frame homography ``H ~ K_t R K_k^-1``."""
+    def _pose_from_homography(self, kf: Keyframe, H, x1, x2) -> tuple[np.ndarray, float] | None:
+        """Pose and focal of a frame from a keyframe-to-frame homography ``H ~ K_t R K_k^-1`` and its inliers
+        ``x1 -> x2``, or None when they are not a rotation and zoom of the keyframe: a general homography has 8
+        degrees of freedom, a camera turning about its centre 4, so matches on another scene, on a flat object
+        moving on its own or on a mirror image fit one but not the other (the cut of the rendered videos, the
+        photograph mirrored and inverted, gives SIFT homographies of 100 inliers). The rotation and focal read from
+        ``H`` are refined on the inliers (robust Gauss-Newton, :func:`_gauss_newton`: the homography's 8 parameters
+        fitted to noisy keypoints put a rotation read from them 3-4 px off); refused: a zoom beyond
+        ``RELOCALIZE_MAX_ZOOM``, points behind the camera, fewer than half the inliers within
+        ``COARSE_THRESHOLD_PX`` of where the rotation and focal put them, or those on one spot of the part of the
+        keyframe the frame sees (:meth:`_covers`; checked here already, before the careful passes, which cost
+        more: the cut's other scene gave up to 8 such homographies a frame)."""
+        from .matching import COARSE_THRESHOLD_PX
+
         Kk = _K(kf.focal_px, self.cw)
         M = np.linalg.inv(_K(1.0, self.cw)) @ H @ Kk                  # = s diag(f_t, f_t, 1) R (rows of R: unit)
         n = np.linalg.norm(M, axis=1)
-        f = float(np.clip((n[0] + n[1]) / (2 * n[2]), 0.2 * kf.focal_px, 5 * kf.focal_px))
+        f = float((n[0] + n[1]) / (2 * n[2]))
+        if not 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM:
+            return None
         R = nearest_rotation(np.linalg.inv(_K(f, self.cw)) @ H @ Kk)
-        if np.linalg.det(R) < 0:
-            R = -R
-        return kf.B @ R.T, f
+        rays = _homogeneous(x1) @ (kf.B @ np.linalg.inv(Kk)).T          # keyframe rays in the base frame
+        with np.errstate(all="ignore"):
+            B, f, res, _ = _gauss_newton(rays, x2, kf.B @ R.T, f, self.cw, ROBUST_ITERATIONS, robust=True)
+            ahead = (rays @ B)[:, 2] > 0
+        close = ahead & (np.hypot(res[:, 0], res[:, 1]) <= COARSE_THRESHOLD_PX)
+        if not (np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM):
+            return None
+        if close.sum() < 0.5 * len(x1) or not self._covers(kf, B, f, x1[close], x1):
+            return None
+        return B, float(f)
+
+    def _relocalization_fit(self, kf: Keyframe, gray, H, pose, x1) -> dict | None:
+        """The careful passes (:func:`ptzcal.matching.refine_correspondences`) from the homography, on the
+        keyframe's corners and the keyframe's ends ``x1`` of the homography's SIFT inliers, then the rotation +
+        focal fit. The corners alone are not enough after a zoom: where a zoomed-in frame overlaps a keyframe, few
+        of the keyframe's corners keep their forward-backward check (20 of 155 on the quick benchmark, 1.54x),
+        and the SIFT keypoints, found at the scale both images share, double what is left (21 -> 53 inliers)."""
+        from . import matching
+
+        corners = np.vstack([kf.corners, x1])
+        x1, x2, _, _ = matching.refine_correspondences(kf.gray, gray, H, corners, passes=PASSES,
+                                                       levels=RELOCALIZE_LEVELS)
+        if len(x1) < MIN_INLIERS:
+            return None
+        return _fit_pose(kf, x1, x2, *pose, self.cw)
+
+    def _relocalization_holds(self, kf: Keyframe, fit: dict | None, pose, x1) -> bool:
+        """A relocalizing fit is accepted with ``RELOCALIZE_MIN_INLIERS`` inliers at least (its RMS residual was
+        checked by the fit), within ``RELOCALIZE_AGREE_DEG`` and ``RELOCALIZE_AGREE_ZOOM`` of the homography's
+        pose (the careful passes start from it: a fit that wandered off found something else), and with inliers
+        spread over the part of the keyframe the frame sees: the area of their second-moment ellipse at least
+        ``RELOCALIZE_SPREAD`` of that of the keyframe's points (its corners and SIFT keypoints ``x1``) the pose puts
+        in the frame. A wrong match is local: the cut's other scene (the photograph mirrored) matched a keyframe
+        with 40 inliers at 0.6 px RMS, all on one barred window (0.02 of the area); the right pose after the cut,
+        on a strip at the frame's edge, covers more than the whole strip's."""
+        if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS:
+            return False
+        R = fit["B"].T @ pose[0]
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+        if angle > RELOCALIZE_AGREE_DEG or abs(np.log(fit["f"] / pose[1])) > np.log(RELOCALIZE_AGREE_ZOOM):
+            return False
+        return self._covers(kf, fit["B"], fit["f"], fit["pts1"], x1)
+
+    def _covers(self, kf: Keyframe, B, f, pts1, x1) -> bool:
+        """True when the keyframe points ``pts1`` (N, 2) spread over at least ``RELOCALIZE_SPREAD`` of the area
+        (second-moment ellipse) of the keyframe's points (its corners and ``x1``) that the pose ``(B, f)`` puts in
+        the frame."""
+        points = np.vstack([kf.corners, x1])
+        H = _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        xh = _homogeneous(points) @ H.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = xh[:, :2] / xh[:, 2:3]
+        seen = points[(xh[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(self.work_size) - 1), axis=1)]
+        if len(seen) < 3 or len(pts1) < 3:
+            return False
+        area = np.sqrt(max(np.linalg.det(np.cov(np.asarray(pts1).T)), 0.0))
+        return area >= RELOCALIZE_SPREAD * np.sqrt(max(np.linalg.det(np.cov(seen.T)), 0.0))
 
     def _fit(self, kf: Keyframe, gray, B_pred, f_pred, H=None, fast: bool = False) -> dict | None:
         """Lucas-Kanade correspondences keyframe -> frame from the predicted pose (or the homography ``H``), then
@@ -623,6 +711,19 @@ class Tracker:
         return FrameResult(k, t, float(np.degrees(pan)), float(np.degrees(tilt)), float(np.degrees(roll)), f_full,
                            float(np.degrees(se[0])), float(np.degrees(se[1])), float(np.degrees(se[2])),
                            f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts)
+
+
+def _relocalization_features(gray):
+    """SIFT features of a working-resolution frame for relocalization (``RELOCALIZE_FEATURES`` at most), or None
+    when it has too few to match (a fade to black, the lens covered)."""
+    from .errors import DegenerateDataError
+    from .features import detect
+
+    try:
+        feats = detect(gray, "sift", max_features=RELOCALIZE_FEATURES)
+    except DegenerateDataError:
+        return None
+    return feats if len(feats.points) >= MIN_INLIERS else None
 
 
 def _lk_one_pass(gray1, gray2, H, corners1, levels: int, dither: bool = False):
