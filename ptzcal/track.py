@@ -168,7 +168,9 @@ SELFCAL_MIN_ROTATION_DEG = 1.0
 class FrameResult:
     """One frame's estimate: angles in degrees (``nan`` when lost), focal in pixels, standard errors, the number of
     inlier correspondences, their RMS residual (px), ``status`` (``tracked``, ``keyframe``, ``lost``,
-    ``relocalized``) and the keyframe it was fitted against (-1 when lost)."""
+    ``relocalized``), the keyframe it was fitted against (-1 when lost) and the estimated camera-to-base rotation
+    ``base_from_camera`` (3, 3) the angles are read from (None when lost; with head errors not ``Ry Rx Rz`` of
+    them)."""
 
     frame: int
     time_s: float
@@ -185,6 +187,7 @@ class FrameResult:
     status: str
     keyframe: int = -1
     points: np.ndarray | None = field(default=None, repr=False)   # inlier pixels in this frame (for drawing)
+    base_from_camera: np.ndarray | None = field(default=None, repr=False)
 
     def row(self) -> dict:
         """The CSV row (``ptzcal.io.track_csv.TRACK_COLUMNS``)."""
@@ -710,7 +713,8 @@ class Tracker:
         pts = None if pts is None else (pts + 0.5) * self.s - 0.5
         return FrameResult(k, t, float(np.degrees(pan)), float(np.degrees(tilt)), float(np.degrees(roll)), f_full,
                            float(np.degrees(se[0])), float(np.degrees(se[1])), float(np.degrees(se[2])),
-                           f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts)
+                           f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts,
+                           np.array(B, dtype=np.float64))
 
 
 def _relocalization_features(gray):

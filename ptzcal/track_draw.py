@@ -29,7 +29,9 @@ def draw_overlay(frame: np.ndarray, result, principal_point) -> np.ndarray:
     img = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR) if frame.ndim == 2 else frame.copy()
     colour = STATUS_COLOURS.get(result.status, (255, 255, 255))
     if result.status != "lost":
-        B = Ry(np.radians(result.pan_deg)) @ Rx(np.radians(result.tilt_deg)) @ Rz(np.radians(result.roll_deg))
+        B = getattr(result, "base_from_camera", None)  # the estimate: with head errors not Ry Rx Rz of its angles
+        if B is None:
+            B = Ry(np.radians(result.pan_deg)) @ Rx(np.radians(result.tilt_deg)) @ Rz(np.radians(result.roll_deg))
         K = np.array([[result.focal_px, 0, principal_point[0]], [0, result.focal_px, principal_point[1]], [0, 0, 1]])
         fine = np.linspace(-89.0, 89.0, 357)
         lines = [(np.full_like(fine, a), fine, False) for a in np.arange(-180, 180, GRID_DEG)]  # constant pan

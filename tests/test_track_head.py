@@ -73,3 +73,20 @@ def test_the_head_errors_standard_errors_widen_the_angles_but_not_at_the_start(f
     expected = np.hypot(0.012, 0.011 * np.cos(np.radians(35.0))) * np.sin(np.radians(30.0))
     assert wide[-1].tilt_se_deg == pytest.approx(np.hypot(plain[-1].tilt_se_deg, expected), rel=0.05)
     assert wide[-1].roll_se_deg > plain[-1].roll_se_deg and wide[-1].pan_se_deg > plain[-1].pan_se_deg
+
+
+def test_each_frame_carries_the_rotation_its_readings_come_from_and_the_overlay_draws_it(frames):
+    import dataclasses
+
+    from ptzcal.geometry.rotations import Rz
+    from ptzcal.track_draw import draw_overlay
+
+    pan, tilt = head_sweep()
+    r = list(track(frames[:20], focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0], head_errors=ERRORS))[-1]
+    B = head_rotation(np.radians(r.pan_deg), np.radians(r.tilt_deg), *ERRORS) @ Rz(np.radians(r.roll_deg))
+    assert np.allclose(r.base_from_camera, B, rtol=0, atol=1e-12)
+    # the grid is projected from the estimate itself, not from an ideal head at the readings (0.3 deg off)
+    c = ((SIZE[0] - 1) / 2, (SIZE[1] - 1) / 2)
+    drawn = draw_overlay(frames[19], r, c)
+    ideal = draw_overlay(frames[19], dataclasses.replace(r, base_from_camera=None), c)
+    assert (drawn != ideal).any(axis=2).sum() > 100
