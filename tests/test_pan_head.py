@@ -72,6 +72,8 @@ def test_an_ideal_pan_tilt_fit_read_as_the_head_keeps_the_ideal_motions_bias():
     assert abs(a[0, 1]) > 4 * held.tilt_se and abs(held.tilt) < 3 * held.tilt_se
     with pytest.raises(InputError, match="full motion"):
         fit_in_head_readings(ideal, ERRORS, motion="pan-tilt")
+    with pytest.raises(InputError, match="motion must be one of pan, pan-tilt, full, got 'tilt'"):
+        fit_in_head_readings(ideal, ERRORS, motion="tilt")
 
 
 def test_the_head_errors_standard_errors_widen_the_readings():

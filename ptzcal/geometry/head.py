@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from .rotations import Rx, Ry, Rz, base_from_camera, wrap_angle
-from .validate import as_finite
+from .validate import as_choice, as_finite
 
 
 def head_rotation(pan, tilt, tilt_axis_error=0.0, base_roll=0.0) -> np.ndarray:
@@ -322,6 +322,7 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     """
     import dataclasses
 
+    as_choice(motion, tuple(_HELD), "motion")
     name = "motion" if hasattr(fit, "motion") else "model"
     if getattr(fit, name) != "full" or fit.covariance is None:
         raise InputError(f"head readings need a fit of the full motion with its covariance, got {getattr(fit, name)}")
@@ -345,7 +346,7 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     cov = cov + (G * np.square(head_error_se)) @ G.T
     se = np.sqrt(np.maximum(np.diag(cov), 0)).reshape(n, 3)
     a = a.reshape(n, 3)
-    shown = {"pan": 1, "pan-tilt": 2, "full": 3}[motion]
+    shown = 3 - len(_HELD[motion])                                    # the angles the motion reports
     out = [fit.images[0]] + [dataclasses.replace(
         im, pan=float(r[0]), tilt=float(r[1]), roll=float(r[2]), pan_se=float(s[0]),
         tilt_se=float(s[1]) if shown > 1 else None, roll_se=float(s[2]) if shown > 2 else None)
