@@ -23,8 +23,11 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   ``WINDOW_KEYFRAMES`` keyframes' rotations and focal lengths are refined jointly from every match that involves
   them, the older keyframes held and the first fixing the gauge
   (:func:`ptzcal.geometry.keyframe_window.refine_window`: a small bundle adjustment, soft-L1, analytic Jacobian),
-  with their covariance (the held keyframes' included). A loop closure adds the matches between the keyframe
-  left and the one come back to and refines again. The frames after are fitted against the refined keyframes.
+  with their covariance (the held keyframes' included, and each keyframe pair's error field: a compressed video's
+  frames carry a smooth displacement field of their own that no matching removes,
+  :func:`ptzcal.geometry.keyframe_window.field_columns`; the careful fits count it too). A loop closure adds the
+  matches between the keyframe left and the one come back to and refines again. The frames after are fitted
+  against the refined keyframes.
 - **Decoding** runs in a reader thread a few frames ahead (:func:`_read_ahead`), on the second core.
 - **New keyframe** when fewer than ``KEYFRAME_FRACTION`` of the keyframe's corners are still tracked or the zoom
   changed by more than ``KEYFRAME_ZOOM``; before creating one, an **earlier keyframe** that sees the same
@@ -556,7 +559,7 @@ class Tracker:
                                                            levels=levels)
         if len(x1) < MIN_INLIERS:
             return None
-        return _fit_pose(kf, x1, x2, B_pred, f_pred, self.cw)
+        return _fit_pose(kf, x1, x2, B_pred, f_pred, self.cw, field=True)
 
     def _fit_fast(self, kf: Keyframe, gray, H, B_pred, f_pred) -> dict | None:
         """Two forward Lucas-Kanade passes (:func:`_lk_one_pass`): the first from the prediction, the second from
@@ -677,7 +680,7 @@ class Tracker:
             out = refine_window(np.stack([kf.B for kf in kfs]), np.array([kf.focal_px for kf in kfs]), self.cw,
                                 [KeyframeMatches(pos[m.i], pos[m.j], m.x_i, m.x_j) for m in used],
                                 [k in free_ids for k in ids], self.joint[np.ix_(cols, cols)],
-                                sigma_floor_px=SIGMA_FLOOR_PX, coherent_px=COHERENT_PX)
+                                sigma_floor_px=SIGMA_FLOOR_PX, coherent_px=COHERENT_PX, field=True)
         except DegenerateDataError:
             return
         B_was, f_was = self.current.B, self.current.focal_px
@@ -794,15 +797,19 @@ def _dither(size) -> np.ndarray:
     return _DITHER[size]
 
 
-def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
+def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c, field: bool = False) -> dict | None:
     """Rotation (about ``B_pred``) and focal (about ``f_pred``) of a frame from keyframe matches; variances of
     (pan, tilt, roll, log f) including the keyframe's.
 
     Gauss-Newton on ``x2 - (f q_xy / q_z + c)``, ``q = B^T d`` the keyframe rays ``d = B_k K_k^-1 x1`` in the
     frame's camera: first reweighted by the soft-L1 loss of each point's residual norm (scale ``LOSS_SCALE_PX``,
     ``ROBUST_ITERATIONS``), then plain on the points within 3 robust sigmas (``INLIER_ITERATIONS``); the
-    covariance ``sigma^2 (J^T J)^-1`` of (rotation vector about B, log f) at the solution.
+    covariance ``sigma^2 (J^T J)^-1`` of (rotation vector about B, log f) at the solution, plus a shift common to
+    all the points (``COHERENT_PX``) or, with ``field`` (the careful fits: their pose may anchor a keyframe), the
+    two frames' error field (:func:`ptzcal.geometry.keyframe_window.field_columns`).
     """
+    from .geometry.keyframe_window import field_columns
+
     Kk_inv = np.linalg.inv(_K(kf.focal_px, c))
     rays = _homogeneous(x1) @ (kf.B @ Kk_inv).T          # keyframe rays in the base frame (N, 3)
     with np.errstate(all="ignore"):
@@ -821,7 +828,10 @@ def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c) -> dict | None:
         JtJ_inv = np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         return None
-    shift = JtJ_inv @ np.stack([J[0::2].sum(axis=0), J[1::2].sum(axis=0)], axis=1) * COHERENT_PX   # (4, 2)
+    if field:                                              # the two frames' error fields (keyframe_window)
+        shift = JtJ_inv @ field_columns(J.reshape(-1, 2, 4), res, x2[keep], c, COHERENT_PX, SIGMA_FLOOR_PX)
+    else:
+        shift = JtJ_inv @ np.stack([J[0::2].sum(axis=0), J[1::2].sum(axis=0)], axis=1) * COHERENT_PX   # (4, 2)
     cov = JtJ_inv * max(float(r @ r / dof), SIGMA_FLOOR_PX ** 2) + shift @ shift.T
     T = np.eye(4)
     T[:3, :3] = B                                          # rotation vector about B -> in the base frame

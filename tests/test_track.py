@@ -338,3 +338,30 @@ def test_the_measuring_pass_low_passes_against_the_bilinear_phase_error():
     smooth = _measured_shift(g1, g2, H, smooth=True)
     assert abs(sharp[0] - 3.2) > 0.02, sharp
     assert abs(smooth[0] - 3.2) < 0.01 and abs(smooth[1] - 2.0) < 0.005, smooth
+
+
+@pytest.mark.slow
+def test_standard_errors_cover_a_compressed_sweep(photo, tmp_path):
+    # MPEG-4 (ptzcal synth video's writer) moves each frame's scene by a smooth field of 0.01-0.03 px, and the
+    # keyframe links of a long sweep add it up: two 640x360 sweeps of 100 deg at 1100 px (9 keyframes each, no
+    # return), tracked from the video files. RMS error / SE pooled over both: 2.8 (3.6 and 1.5) with only the
+    # common 0.005 px shift in the covariance, 1.1 with each keyframe pair's error field (keyframe_window.field)
+    from ptzcal.io.track_csv import read_track_csv
+    from ptzcal.synth.video import write_video
+    from ptzcal.track import open_frames
+
+    z = []
+    for tilt0 in (-5.0, -2.0):
+        video, truth_csv = tmp_path / f"sweep{tilt0}.mp4", tmp_path / f"sweep{tilt0}.csv"
+        write_video(photo, str(video), str(truth_csv), size=(640, 360), n_frames=400, pan_sweep_deg=100.0,
+                    tilt_amplitude_deg=2.0, zoom_ratio=1.3, focal_px=1100.0, tilt0_deg=tilt0)
+        truth = read_track_csv(str(truth_csv))
+        tracker = Tracker(truth[0]["focal_px"], None, truth[0]["pan_deg"], truth[0]["tilt_deg"])
+        results = [tracker.push(f) for f in open_frames(str(video), gray=True)[0]]
+        assert len(tracker.keyframes) >= 8 and all(r.status != "lost" for r in results)
+        err = np.array([[r.pan_deg - t["pan_deg"], r.tilt_deg - t["tilt_deg"]]
+                        for r, t in zip(results, truth, strict=True)])
+        se = np.array([[r.pan_se_deg, r.tilt_se_deg] for r in results])
+        z.append(err[1:] / se[1:])
+    rms = float(np.sqrt(np.mean(np.concatenate(z) ** 2)))
+    assert 0.67 < rms < 1.5, rms

@@ -47,6 +47,15 @@ LOSS_SCALE_PX = 0.5
 ROBUST_ITERATIONS, INLIER_ITERATIONS = 6, 3
 #: the per-match noise is taken as at least this (px): identical images match with zero residuals
 SIGMA_FLOOR_PX = 0.01
+#: the error field of an image's pixels (:func:`field_columns`): a compressed video's frame is its scene moved by a
+#: smooth displacement field of 0.01-0.03 px (MPEG-4 at OpenCV's default rate: measured against the uncompressed
+#: render of the same pose), different in every frame, which no matching of two frames removes and more points do
+#: not average down. The part of it a rotation and zoom absorb (a shift per axis, a scale and a rotation about the
+#: principal point) is invisible in the residuals; the part they cannot absorb (a scale of one axis against the
+#: other and a shear) is visible, and its amplitude is taken for each absorbed component, the scale's times
+#: ``FIELD_ZOOM_GAIN`` (a zooming camera's codec field is mostly radial: calibrated on the keyframe links of one
+#: rendered 1280x720 sweep, checked on other paths: docs/track.md)
+FIELD_ZOOM_GAIN = 2.0
 
 
 @dataclass
@@ -92,7 +101,8 @@ def project(B: np.ndarray, f: float, c: np.ndarray, r: np.ndarray) -> np.ndarray
 
 
 def refine_window(B, f, c, matches: list[KeyframeMatches], free, cov=None, loss_scale_px: float = LOSS_SCALE_PX,
-                  sigma_floor_px: float = SIGMA_FLOOR_PX, coherent_px: float = 0.0) -> WindowRefinement:
+                  sigma_floor_px: float = SIGMA_FLOOR_PX, coherent_px: float = 0.0,
+                  field: bool = False) -> WindowRefinement:
     """Refine the free keyframes' rotations and focal lengths from ``matches`` (module docstring).
 
     ``B`` (K, 3, 3), ``f`` (K,) px: every keyframe the matches name (indices into these); ``free`` (K,) bool;
@@ -101,7 +111,9 @@ def refine_window(B, f, c, matches: list[KeyframeMatches], free, cov=None, loss_
     not average their common error away); default 0: exact. ``coherent_px``: the standard deviation (px, per axis)
     of an error common to all the points of one set of matches (a shift of x_j that does not average out over
     its points, such as an interpolation's phase error): its effect ``H_ff^-1 (J_e^T 1)`` is added to the free
-    keyframes' covariance for each set.
+    keyframes' covariance for each set. ``field``: each keyframe's image carries its own smooth error field
+    (:func:`field_columns`; a video codec's), the same for both directions of a pair of keyframes (they do not
+    average it away): its effect is added per pair, with ``coherent_px`` as the least shift.
     DegenerateDataError when a free keyframe has no match or the normal matrix is singular.
     """
     B, f = np.array(B, dtype=np.float64), np.array(f, dtype=np.float64)
@@ -129,11 +141,14 @@ def refine_window(B, f, c, matches: list[KeyframeMatches], free, cov=None, loss_
             keep = norm <= max(3.0 * 1.4826 * float(np.median(norm)), 3.0 * loss_scale_px)
     res, J = _residuals(B, f, c, pts, keep)
     H, _ = _normal_equations(J, res, np.ones(len(res)), pts, keep, K)
-    shifts = _common_shift_columns(J, pts, keep, K) if coherent_px > 0 else []
+    if field:
+        shifts = _field_shift_columns(J, res, pts, keep, K, c, coherent_px, sigma_floor_px)
+    else:
+        shifts = [coherent_px * m for m in _common_shift_columns(J, pts, keep, K)] if coherent_px > 0 else []
     r = res[keep].ravel()
     dof = max(r.size - 4 * int(free.sum()), 1)
     sigma = max(float(np.sqrt(r @ r / dof)), sigma_floor_px)
-    joint, gain = _covariance(H, free, joint_in, sigma, [coherent_px * m for m in shifts])
+    joint, gain = _covariance(H, free, joint_in, sigma, shifts)
     blocks = np.stack([joint[4 * k:4 * k + 4, 4 * k:4 * k + 4] for k in range(K)])
     return WindowRefinement(B, f, blocks, sigma, int(keep.sum()), float(np.sqrt(r @ r / max(keep.sum(), 1))),
                             joint, gain)
@@ -223,6 +238,78 @@ def _common_shift_columns(J, pts, keep, K) -> list[np.ndarray]:
     return out
 
 
+def field_amplitude(res, x, c, floor_px: float = SIGMA_FLOOR_PX) -> float:
+    """Amplitude (px at the image's edge, ``|x - c| = c_x``) of the smooth error field of one set of matches that a
+    rotation and zoom cannot absorb: the residuals ``res`` (N, 2) at the measured pixels ``x`` (N, 2) fitted by an
+    affine field per axis (least squares), and the RMS of its two linear components a rotation and zoom do not
+    have, ``(s_x - s_y) / sqrt 2`` and the shear ``(h_xy + h_yx) / sqrt 2``, less their noise variance (the
+    affine fit's residual variance, at least ``floor_px^2``, through ``(X^T X)^-1``); 0 below the noise. (A
+    quadratic field fitted on a keyframe pair's overlap, a strip of the image, made the linear terms unstable:
+    amplitudes of 0.1-0.45 px on the benchmark's links against 0.01-0.03 affine.)"""
+    xn = (np.asarray(x, dtype=np.float64) - c) / c[0]
+    X = np.c_[np.ones(len(xn)), xn]
+    if len(X) < 2 * X.shape[1]:
+        return 0.0
+    try:
+        XtX_inv = np.linalg.inv(X.T @ X)
+    except np.linalg.LinAlgError:
+        return 0.0
+    beta = XtX_inv @ (X.T @ res)                                   # (3, 2): per axis
+    e = res - X @ beta
+    s2 = max(float((e ** 2).sum()) / max(2 * len(X) - 2 * X.shape[1], 1), floor_px ** 2)
+    noise = s2 * (XtX_inv[1, 1] + XtX_inv[2, 2]) / 2
+    visible = np.array([beta[1, 0] - beta[2, 1], beta[2, 0] + beta[1, 1]]) / np.sqrt(2)
+    return float(np.sqrt(max(float(np.mean(visible ** 2)) - noise, 0.0)))
+
+
+def _smooth_field_basis(J, x, c):
+    """``J^T`` (P, 4) of the field components a rotation and zoom absorb, at the pixels x (N, 2): shift x, shift y,
+    scale ``(x - c) / (c_x sqrt 2)`` and rotation ``(-(y - c_y), x - c_x) / (c_x sqrt 2)``."""
+    xn = (np.asarray(x) - c) / (c[0] * np.sqrt(2))
+    return np.stack([J[:, 0].sum(axis=0), J[:, 1].sum(axis=0),
+                     (J[:, 0] * xn[:, 0:1] + J[:, 1] * xn[:, 1:2]).sum(axis=0),
+                     (J[:, 1] * xn[:, 0:1] - J[:, 0] * xn[:, 1:2]).sum(axis=0)], axis=1)
+
+
+def _field_sd(amplitude: float, coherent_px: float) -> np.ndarray:
+    """Standard deviations (4,) of the absorbed components (:func:`_smooth_field_basis`) for a visible amplitude."""
+    shift = np.sqrt(coherent_px ** 2 + amplitude ** 2)
+    return np.array([shift, shift, FIELD_ZOOM_GAIN * amplitude, amplitude])
+
+
+def field_columns(J, res, x, c, coherent_px: float = 0.0, floor_px: float = SIGMA_FLOOR_PX) -> np.ndarray:
+    """The effect of one set of matches' error field on a fit: columns ``S`` (P, 4) with the added covariance
+    ``A S S^T A`` (``A`` the inverse normal matrix). ``J`` (N, 2, P) the Jacobian of the residuals ``res`` (N, 2) at
+    the solution, ``x`` (N, 2) the measured pixels, ``c`` the principal point: the components a rotation and zoom
+    absorb (:func:`_smooth_field_basis`), each of the visible amplitude :func:`field_amplitude` (the scale's times
+    ``FIELD_ZOOM_GAIN``; the shifts at least ``coherent_px``)."""
+    J = np.asarray(J, dtype=np.float64)
+    return _smooth_field_basis(J, x, c) * _field_sd(field_amplitude(res, x, c, floor_px), coherent_px)
+
+
+def _field_shift_columns(J, res, pts, keep, K, c, coherent_px, floor_px) -> list[np.ndarray]:
+    """The matches' error fields as columns (4K, 4) for :func:`_covariance`, per pair of keyframes: the absorbed
+    part of each image's field over their overlap (:func:`field_columns`), the same in both directions of the
+    pair (they do not average it away): ``+J^T basis(x_j)`` where the image is j, ``-J^T basis(x_i)`` where it is
+    i (its corners' error moves their matches the other way: the map between the two images taken as the
+    identity locally, within its zoom ratio), both in that image's pixels. A set's amplitude is
+    that of its two images together, so each image's is ``sqrt(mean a^2 / 2)`` over the pair's sets. (One image's
+    field over its overlaps with different keyframes is not taken as one: it varies across the image.)"""
+    smooth, var = {}, {}
+    for i, j, a, b in pts["edges"]:
+        k = np.flatnonzero(keep[a:b]) + a
+        if len(k) < 3:
+            continue
+        cols = np.r_[4 * i:4 * i + 4, 4 * j:4 * j + 4]
+        pair = (min(i, j), max(i, j))
+        for n, x, sign in ((j, pts["x_j"][k], 1.0), (i, pts["x_i"][k], -1.0)):
+            m = smooth.setdefault((n, pair), np.zeros((4 * K, 4)))
+            m[cols] += sign * _smooth_field_basis(J[k], x, c)
+        var.setdefault(pair, []).append(field_amplitude(res[k], pts["x_j"][k], c, floor_px) ** 2 / 2)
+    return [m * _field_sd(float(np.sqrt(np.mean(var[pair]))), coherent_px / np.sqrt(2))
+            for (n, pair), m in smooth.items()]
+
+
 def _free_columns(free):
     return np.flatnonzero(np.repeat(free, 4))
 
@@ -248,7 +335,8 @@ def _apply(B, f, step, free):
 
 def _covariance(H, free, joint_in, sigma, shifts=()) -> tuple[np.ndarray, np.ndarray]:
     """Joint covariance after the refinement and the gain ``G = H_ff^-1 H_fh``: free ``sigma^2 H_ff^-1 +
-    G C_hh G^T`` plus, per common shift ``m`` (4K, 2, scaled by its standard deviation), ``H_ff^-1 m m^T H_ff^-1``;
+    G C_hh G^T`` plus, per block ``m`` (4K, M) of common shifts (each column scaled by its standard deviation),
+    ``H_ff^-1 m m^T H_ff^-1``;
     free-held ``-G C_hh`` (``delta_free = -G delta_held``), held as given."""
     fi, hi = _free_columns(free), _free_columns(~free)
     Hff_inv = np.linalg.inv(H[np.ix_(fi, fi)])
@@ -265,4 +353,5 @@ def _covariance(H, free, joint_in, sigma, shifts=()) -> tuple[np.ndarray, np.nda
     return out, G
 
 
-__all__ = ["KeyframeMatches", "WindowRefinement", "project", "rays", "refine_window"]
+__all__ = ["KeyframeMatches", "WindowRefinement", "field_amplitude", "field_columns", "project", "rays",
+           "refine_window"]

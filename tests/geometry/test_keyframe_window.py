@@ -203,23 +203,75 @@ def test_correlated_held_keyframes_are_not_averaged_away():
     assert np.abs(out.joint[8:12, 0:4]).max() > 0.5 * s0 ** 2
 
 
+def _monte_carlo(seed, matches, declared: dict, plain: dict, n=4, trials=40):
+    """Scatter of the free keyframes' errors over ``trials`` over their mean standard errors, (n - 1, 4), with the
+    errors declared (``refine_window(**declared)``) and not (``**plain``); ``matches(rng)`` makes a trial's."""
+    B, f = _truth(n)
+    free = np.arange(n) > 0
+    errs, ses, ses_plain = [], [], []
+    for trial in range(trials):
+        rng = np.random.default_rng(seed + trial)
+        m = matches(B, f, rng)
+        start = _perturbed(B, f, rng, free)
+        out = kw.refine_window(*start, C, m, free, **declared)
+        other = kw.refine_window(*start, C, m, free, **plain)
+        errs.append(_errors(out, B, f)[free])
+        ses.append(np.sqrt(np.einsum("kii->ki", out.cov))[free])
+        ses_plain.append(np.sqrt(np.einsum("kii->ki", other.cov))[free])
+    return np.std(errs, axis=0) / np.mean(ses, axis=0), np.std(errs, axis=0) / np.mean(ses_plain, axis=0)
+
+
 def test_an_error_common_to_a_set_of_matches_is_in_the_covariance_when_declared():
     # each set of matches is shifted as a whole by N(0, 0.05 px) per axis (on top of 0.2 px per point): declared
     # as coherent_px, the standard errors cover it; undeclared, they are too small
-    B, f = _truth(4)
-    free = np.arange(4) > 0
-    errs, ses, ses_plain = [], [], []
-    for trial in range(40):
-        rng = np.random.default_rng(900 + trial)
+    def matches(B, f, rng):
         m = _matches(B, f, rng, count=80)
         for x in m:
             x.x_j = x.x_j + rng.normal(0, 0.05, 2)
-        start = _perturbed(B, f, rng, free)
-        out = kw.refine_window(*start, C, m, free, coherent_px=0.05)
-        plain = kw.refine_window(*start, C, m, free)
-        errs.append(_errors(out, B, f)[free])
-        ses.append(np.sqrt(np.einsum("kii->ki", out.cov))[free])
-        ses_plain.append(np.sqrt(np.einsum("kii->ki", plain.cov))[free])
-    ratio = np.std(errs, axis=0) / np.mean(ses, axis=0)
+        return m
+
+    ratio, ratio_plain = _monte_carlo(900, matches, {"coherent_px": 0.05}, {})
     assert 0.75 < float(np.sqrt(np.mean(ratio ** 2))) < 1.33, ratio
-    assert float(np.sqrt(np.mean((np.std(errs, axis=0) / np.mean(ses_plain, axis=0)) ** 2))) > 1.5
+    assert float(np.sqrt(np.mean(ratio_plain ** 2))) > 1.5
+
+
+def _field(rng, a):
+    """A smooth displacement field (px) of one image over one overlap, ``e(x) = t + S (x - c) / c_x``: the shift,
+    rotation, anisotropic scale and shear of standard deviation ``a`` each, the isotropic scale ``FIELD_ZOOM_GAIN a``
+    (the model of keyframe_window.field_columns)."""
+    t = rng.normal(0, a, 2)
+    iso, rot, aniso, shear = rng.normal(0, a, 4) * [kw.FIELD_ZOOM_GAIN, 1, 1, 1]
+    S = np.array([[iso + aniso, shear - rot], [shear + rot, iso - aniso]]) / np.sqrt(2)
+    return lambda x: t + (x - C) / C[0] @ S.T
+
+
+def test_an_error_field_of_each_image_is_in_the_covariance_with_field():
+    # every pair of keyframes sees its two images' own smooth error fields (0.03 px: a video codec's), the same
+    # both ways: with field=True the standard errors cover them (amplitude read from the residuals); the common
+    # shift of coherent_px alone (the old covariance) leaves them 2-3 times too small
+    def matches(B, f, rng):
+        m, fields = _matches(B, f, rng, sigma_px=0.05, count=250), {}
+        for x in m:
+            pair = (min(x.i, x.j), max(x.i, x.j))
+            if pair not in fields:
+                fields[pair] = {n: _field(rng, 0.03) for n in pair}
+            x.x_j = x.x_j + fields[pair][x.j](x.x_j) - fields[pair][x.i](x.x_i)
+        return m
+
+    ratio, ratio_plain = _monte_carlo(1300, matches, {"coherent_px": 0.005, "field": True}, {"coherent_px": 0.005})
+    assert 0.75 < float(np.sqrt(np.mean(ratio ** 2))) < 1.33, ratio
+    assert np.all((ratio > 0.5) & (ratio < 1.6)), ratio
+    assert float(np.sqrt(np.mean(ratio_plain ** 2))) > 1.8
+
+
+def test_the_field_amplitude_is_read_from_the_residuals_and_is_zero_for_noise():
+    rng = np.random.default_rng(7)
+    x = rng.uniform([0, 0], SIZE, (400, 2))
+    # noise alone (0.05 px per point): what is left is the noise of the fitted slopes, 0.004 px at the edge
+    pure = [kw.field_amplitude(rng.normal(0, 0.05, x.shape), x, C) for _ in range(20)]
+    assert np.sqrt(np.mean(np.square(pure))) < 0.006, pure
+    # a field the fit cannot absorb: a scale of x against y, (s_x - s_y) / sqrt 2, and a shear, 0.03 px each
+    u = (x - C) / C[0]
+    visible = 0.03 / np.sqrt(2) * np.c_[u[:, 0] + u[:, 1], u[:, 0] - u[:, 1]]
+    amps = [kw.field_amplitude(visible + rng.normal(0, 0.05, x.shape), x, C) for _ in range(20)]
+    assert 0.02 < np.sqrt(np.mean(np.square(amps))) < 0.04, amps
