@@ -19,7 +19,8 @@ from .options import FiniteFloat
               help="Focal length of the first frame in pixels (square pixels, principal point at the image centre).")
 @click.option("--start-pan", "start_pan_deg", type=FiniteFloat(), default=None,
               help="The head's pan reading at the first frame (degrees); pan is relative to the first frame without "
-                   "it.")
+                   "it. Needs --start-tilt: pan is about the base's vertical axis, so how far a camera that started "
+                   "tilted panned depends on its tilt.")
 @click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=None,
               help="The head's tilt reading at the first frame (degrees, positive up; without it the first frame is "
                    "taken as level). With it a model file's selfcal.head_errors are applied.")
@@ -53,6 +54,11 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
 
     if intrinsics_file is not None and focal_px is not None:
         raise click.UsageError("give the first frame's focal length once: --intrinsics FILE or --focal PX, not both")
+    if start_pan_deg is not None and start_tilt_deg is None:
+        # a frame's pan reading is about the base's vertical axis: without the start tilt the first frame would be
+        # taken as level and every pan after it off (4.6 deg after a 40-frame pan at 30 deg of tilt), read as absolute
+        raise click.UsageError("--start-pan needs --start-tilt: the pan readings after the first frame depend on its "
+                               "tilt (without both, angles are relative to a first frame taken as level)")
     intr, head = None, {}
     if intrinsics_file:
         from ..io.camera_files import load_model

@@ -158,14 +158,27 @@ def test_track_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runn
                               "--frames", "8", "--size", "200x150", "--focal", "230", "--pan-amplitude", "2"])
     assert res.exit_code == 0, res.output
     model = ROOT / "tests" / "regression" / "inputs" / "selfcal_model.yaml"
-    for start in ([], ["--start-pan", "10"]):
-        res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(model), "--zoom", "0", "-o",
-                                  str(tmp_path / "track.csv"), "--force", *start])
-        assert res.exit_code == 0, res.output
-        assert ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
-                "applied: track without --start-tilt does not know the head's readings") in res.stderr
-        assert ("give --start-tilt (and --start-pan), the head's readings at the first frame, to apply them"
-                in res.stderr)
+    res = runner.invoke(cli, ["track", str(v), "--intrinsics", str(model), "--zoom", "0", "-o",
+                              str(tmp_path / "track.csv"), "--force"])
+    assert res.exit_code == 0, res.output
+    assert ("selfcal.head_errors: tilt-axis error 0.297 deg (+-0.012) and base roll -0.203 deg (+-0.011) not "
+            "applied: track without --start-tilt does not know the head's readings") in res.stderr
+    assert ("give --start-tilt (and --start-pan), the head's readings at the first frame, to apply them"
+            in res.stderr)
+
+
+def test_track_refuses_a_start_pan_without_the_start_tilt(runner, cli, tmp_path):
+    """--start-pan alone would read a tilted first frame as level: the pans after it are off by degrees (4.6 deg
+    after a pan at 30 deg of tilt) while looking like absolute readings. Refused naming both options, before any
+    output is written."""
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "--start-pan", "10", "-o",
+                              str(tmp_path / "t.csv")])
+    assert res.exit_code == 2, res.output
+    assert "--start-pan needs --start-tilt" in res.stderr
+    assert not (tmp_path / "t.csv").exists()
+    ok = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "--start-pan", "10", "--start-tilt",
+                             "30", "-o", str(tmp_path / "t.csv")])
+    assert ok.exit_code == 1 and "--start-pan" not in ok.stderr, ok.output  # no frames: past the usage check
 
 
 HEAD_ERRORS_MODEL = ("intrinsics: {fx: 420, fy: 420, ox: 239.5, oy: 134.5, skew: 0}\nimage_width: 480\n"
