@@ -199,6 +199,36 @@ class FrameResult:
         return {k: getattr(self, k) for k in TRACK_COLUMNS}
 
 
+class _JointCovariance:
+    """The joint covariance (4 rows per keyframe, in order) of every keyframe's (base-frame rotation vector rad,
+    log focal): ``m`` (4K, 4K), a view of a buffer that doubles when full (not reallocated per keyframe). The one
+    copy of it: a keyframe's own covariance is its diagonal block (:attr:`Keyframe.cov`)."""
+
+    def __init__(self):
+        self._buffer = np.zeros((0, 0))
+        self.m = self._buffer
+
+    def grow(self, ref: int | None, own: np.ndarray) -> None:
+        """Append a keyframe posed from keyframe ``ref`` (an error of ref moves it rigidly: ref's rows and
+        columns, plus ``own`` on its block), or uncorrelated with the others with covariance ``own`` (ref None)."""
+        n = len(self.m)
+        if n + 4 > len(self._buffer):
+            buffer = np.zeros((2 * n + 8, 2 * n + 8))
+            buffer[:n, :n] = self.m
+            self._buffer = buffer
+        self.m = self._buffer[:n + 4, :n + 4]
+        self.m[n:, :] = 0.0
+        self.m[:, n:] = 0.0
+        if ref is not None:
+            r = slice(4 * ref, 4 * ref + 4)
+            self.m[n:, :n], self.m[:n, n:] = self.m[r, :n], self.m[:n, r]
+            own = own + self.m[r, r]
+        self.m[n:, n:] = own
+
+    def block(self, k: int) -> np.ndarray:
+        return self.m[4 * k:4 * k + 4, 4 * k:4 * k + 4].copy()
+
+
 @dataclass
 class Keyframe:
     index: int
@@ -207,15 +237,12 @@ class Keyframe:
     corners: np.ndarray
     B: np.ndarray
     focal_px: float
-    cov: np.ndarray                       # (4, 4) covariance of (base-frame rotation vector rad, log focal)
-    _smooth: np.ndarray | None = None
+    joint: _JointCovariance = field(repr=False)
 
     @property
-    def smooth(self) -> np.ndarray:
-        """The gray image low-passed for the measuring Lucas-Kanade pass (:func:`_smoothed`)."""
-        if self._smooth is None:
-            self._smooth = _smoothed(self.gray)
-        return self._smooth
+    def cov(self) -> np.ndarray:
+        """(4, 4) covariance of (base-frame rotation vector rad, log focal): its block of the joint covariance."""
+        return self.joint.block(self.index)
 
     @property
     def var(self) -> np.ndarray:
@@ -259,7 +286,8 @@ class Tracker:
         self.distortion = d if d is not None and np.any(d != 0) else None
         self.maps = None                                        # working-resolution undistortion maps
         self.cov0 = np.diag([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
-        self.joint = np.zeros((0, 0))       # joint covariance (4 per keyframe) of (base rotation vector, log f)
+        self._joint = _JointCovariance()    # of every keyframe's (base rotation vector, log f)
+        self._keyframe_smooth: tuple = (None, None)            # the current keyframe and its low-passed copy
         self.window = int(window_keyframes)
         self._smoothed_frame: tuple = (None, None)              # this push's frame and its low-passed copy
         self.matches: list = []                                 # KeyframeMatches between keyframes
@@ -574,23 +602,23 @@ class Tracker:
         if fit is None:
             return None
         H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        x1, x2 = _lk_one_pass(kf.smooth, self._smooth(gray), H / H[2, 2], fit["pts1"], 0, dither=True)
+        x1, x2 = _lk_one_pass(self._smooth_keyframe(kf), self._smooth(gray), H / H[2, 2], fit["pts1"], 0,
+                              dither=True)
         if len(x1) < MIN_INLIERS:
             return None
         return _fit_pose(kf, x1, x2, fit["B"], fit["f"], self.cw)
 
-    def _grow_joint(self, kf: Keyframe, ref: Keyframe | None, cov_fit) -> None:
-        n = 4 * kf.index
-        joint = np.zeros((n + 4, n + 4))
-        joint[:n, :n] = self.joint
-        if ref is None:
-            joint[n:, n:] = kf.cov
-        else:
-            r = slice(4 * ref.index, 4 * ref.index + 4)
-            joint[n:, :n], joint[:n, n:] = self.joint[r, :], self.joint[:, r]
-            joint[n:, n:] = self.joint[r, r] + cov_fit
-            kf.cov = joint[n:, n:].copy()
-        self.joint = joint
+    @property
+    def joint(self) -> np.ndarray:
+        """The joint covariance (4K, 4K) of the keyframes (a view: written in place)."""
+        return self._joint.m
+
+    def _smooth_keyframe(self, kf: Keyframe) -> np.ndarray:
+        """:func:`_smoothed` of keyframe ``kf``'s image, kept for the current keyframe only (the measuring pass runs
+        against it at every frame; an earlier keyframe is only matched by the careful passes, on its gray image)."""
+        if self._keyframe_smooth[0] is not kf:
+            self._keyframe_smooth = (kf, _smoothed(kf.gray))
+        return self._keyframe_smooth[1]
 
     def _smooth(self, gray) -> np.ndarray:
         """:func:`_smoothed` of this push's frame, computed once however many fits it takes part in."""
@@ -606,8 +634,9 @@ class Tracker:
         corners = matching.corners_for_tracking(gray, KEYFRAME_CORNERS)
         if self.maps is not None:                  # not where the undistorted image has no source pixels
             corners = corners[self.maps[2][corners[:, 1].astype(int), corners[:, 0].astype(int)]]
-        kf = Keyframe(len(self.keyframes), k, np.array(gray), corners, B, float(f), np.asarray(cov, dtype=np.float64))
-        self._grow_joint(kf, ref, cov_fit)
+        kf = Keyframe(len(self.keyframes), k, np.array(gray), corners, B, float(f), self._joint)
+        self._joint.grow(None if ref is None else ref.index,
+                         np.asarray(cov if ref is None else cov_fit, dtype=np.float64))
         self.keyframes.append(kf)
         self.current = kf
         return kf
@@ -687,7 +716,7 @@ class Tracker:
         self._update_joint(ids, free_ids, out)
         for n, kf in enumerate(kfs):
             if kf.index in free_ids:
-                kf.B, kf.focal_px, kf.cov = out.B[n], float(out.f[n]), out.cov[n]
+                kf.B, kf.focal_px = out.B[n], float(out.f[n])
         R, zoom = self.current.B @ B_was.T, self.current.focal_px / f_was
         self.history = [(nearest_rotation(R @ B), f * zoom) for B, f in self.history]
 
