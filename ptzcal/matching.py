@@ -67,19 +67,27 @@ MIN_FINE_MATCHES = 60
 #: ``debiased``; raised where the matches' sub-pixel phases agree, ``systematic_px``), the floor of a rotation
 #: fit's standard errors
 #: (:func:`ptzcal.geometry.rotation_fit.systematic_covariance`; ``Correspondences.systematic_px``). Calibrated
-#: on 40 rendered 1280x960 pairs of real photographs (benchmarks/bench_pan.py: 16 benchmark pairs, 24 random
-#: moves): RMS error / SE 0.71..0.84 for pan, tilt (K known and self-calibrated) and focal, where the fit's
-#: default 0.01 px (SIFT) gave 0.14..0.3 on these debiased matches and no floor 2.4..2.7 (docs/pan.md)
-SYSTEMATIC_PX = 0.00175
+#: on benchmarks/bench_pan.py's 24 random moves (rendered 1280x960 pairs of real photographs, seed 16): RMS
+#: error / SE 0.57..0.86 for pan, tilt (K known and self-calibrated) and focal; checked on 16 other moves (seed
+#: 2026, tests/test_features.py) 0.58..0.71, on 24 still presets (two frames of one pose, noise and JPEG: two
+#: seeds) 0.91 and 0.85, on the rotation sweep (0.1-30 degrees, JPEG, noise) at most 1.8. It was 0.00175 before
+#: the debiased pass's warps moved off whole pixels (DEBIAS_SHIFTS_PX), whose errors it had covered on moving pairs
+#: (RMS 0.68..0.81 on the same 24) but not on still ones (RMS 1.65); the fit's default 0.01 px (SIFT) gave 0.14..0.3
+#: on these debiased matches and no floor 2.4..2.7 (docs/pan.md)
+SYSTEMATIC_PX = 0.0015
 #: amplitude (px) of the phase bias the debiased pass leaves where the matches' sub-pixel phases agree (systematic_px)
 COHERENT_BIAS_PX = 0.03
 #: the debiased last pass (refine_correspondences ``debias``): Gaussian blur (px) of both images, the shifts
-#: (px, along both axes, in image 2) of the two warps whose tracks are averaged, and its Lucas-Kanade window (px)
+#: (px, along both axes, in image 2) of the two warps whose tracks are averaged (half a pixel apart, so that the
+#: warp's phase bias changes sign between them, and neither at a whole pixel: there an 8-bit warp by a homography
+#: within a few thousandths of a pixel of the identity, as on two frames of a camera that did not move, rounds
+#: back to image 2 itself and Lucas-Kanade cannot see the error of the homography it was given,
+#: _debiased_forward), and its Lucas-Kanade window (px)
 DEBIAS_BLUR_PX = 1.0
-DEBIAS_SHIFTS_PX = (0.0, 0.5)
+DEBIAS_SHIFTS_PX = (0.25, 0.75)
 DEBIAS_WINDOW = 21
-#: what the crops of the debiased pass keep beyond the window (px): the blur's radius (3 sigma), the half-pixel
-#: reading of image 1 (bicubic, 2) and Lucas-Kanade's at a half-pixel offset (1), so that no track sees a border
+#: what the crops of the debiased pass keep beyond the window (px): the blur's radius (3 sigma), the sub-pixel
+#: reading of image 1 (bicubic, 2) and Lucas-Kanade's at a sub-pixel offset (1), so that no track sees a border
 DEBIAS_EXTRA_PX = int(np.ceil(3 * DEBIAS_BLUR_PX)) + 2 + 1
 
 
@@ -327,16 +335,24 @@ def _debiased_forward(gray1, gray2, H, x1, box):
     interpolated image is shifted by an odd, 1-periodic function of that phase (about ``-0.02 sin(2 pi p)`` px on
     the benchmark's renders). H x1 sweeps the phases slowly over the frame, so the bias is a smooth displacement
     field that does not average down with more corners: it was most of a pair's focal length error (0.01 %;
-    docs/pan.md "Accuracy"). So each corner is tracked twice (``DEBIAS_SHIFTS_PX``): into ``I2(H x)`` and into
-    ``I2(T H x)``, image 2 read half a pixel on along both axes, where the warp's bias changes sign and Lucas-
-    Kanade's own bilinear reading runs at a half-pixel offset; that second track is corrected by the same track
-    on image 1 read half a pixel on, ``I1(T x)``, whose exact answer is known (``-1/2``): what the two kernels do
-    to this texture (and identical images give exactly zero). The two matches in image 2 are averaged. Both
-    images are blurred first by a Gaussian of ``DEBIAS_BLUR_PX``: the interpolation's errors (and aliasing) sit at
-    the highest frequencies, where the blur leaves little weight; the Lucas-Kanade window is ``DEBIAS_WINDOW``.
-    On the 16 benchmark pairs: focal error RMS 0.075 -> 0.019 px, K-known pan/tilt RMS 0.0001 -> 0.00003 degree,
-    for two more warps, two more tracks (of a 21 px window) and four blurs of the overlap than one plain pass:
-    about 30 % more CPU in process (0.115 -> 0.149 s per 1280x960 pair, measured in one run).
+    docs/pan.md "Accuracy"). So each corner is tracked twice (``DEBIAS_SHIFTS_PX``, s = 1/4 and 3/4): into
+    ``I2(T_s H x)``, image 2 read s px on along both axes (the warp's bias changes sign between the two, and
+    Lucas-Kanade's own bilinear reading runs at an offset of s), each track corrected by the same track on image 1
+    read s px on, ``I1(T_s x)``, whose exact answer is known (``-s``): what the two kernels do to this texture (and
+    identical images give exactly zero). The two matches in image 2 are averaged. Both images are blurred first by
+    a Gaussian of ``DEBIAS_BLUR_PX``: the interpolation's errors (and aliasing) sit at the highest frequencies,
+    where the blur leaves little weight; the Lucas-Kanade window is ``DEBIAS_WINDOW``.
+
+    Neither warp reads image 2 at whole pixels: the warps are 8-bit, and where ``H`` is within a few thousandths of
+    a pixel of the identity (two frames of a camera that did not move, H the previous pass's estimate) such a warp
+    rounds back to image 2 itself, Lucas-Kanade sees no displacement, and ``H``'s own error comes back as the
+    answer. Measured with shifts 0 and 1/2 on a clean 1280x960 render tracked into itself through ``H`` = a shift
+    of t = 0.004 px: 0.6 t came back (1/4 and 3/4: 0.05 t); on noisy still frames the previous pass's error (about
+    0.002 px, shared by every match) survived that way, invisible in the residuals (docs/pan.md).
+
+    On the 16 benchmark pairs (then with shifts 0 and 1/2): focal error RMS 0.075 -> 0.019 px, K-known pan/tilt
+    RMS 0.0001 -> 0.00003 degree; 1/4 and 3/4 lowered the focal error further (40 random moves), for two more warps
+    of image 2, two of image 1, four tracks (of a 21 px window) and their blurs than one plain pass.
     """
     import cv2
 
@@ -351,7 +367,7 @@ def _debiased_forward(gray1, gray2, H, x1, box):
         crop1, warped, o = _warp_overlap(gray1, gray2, T @ H, box, 0, DEBIAS_WINDOW, DEBIAS_EXTRA_PX)
         if sub1 is None:  # the same box, so the same crop of image 1, for every shift
             sub1 = blur(crop1)
-        guess = x1 - o - s  # where x1 sits in this warp, to the hundredths of a pixel H turns a half pixel into
+        guess = x1 - o - s  # where x1 sits in this warp, to the hundredths of a pixel H turns s px into
         xw, ok_s = lk_forward(sub1, blur(warped), x1 - o, DEBIAS_WINDOW, guess2=guess)
         if s:  # the same track, from the same start, on image 1 read at T x: its answer is the guess itself
             own = cv2.warpPerspective(crop1, T, crop1.shape[::-1], flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
@@ -446,9 +462,11 @@ def systematic_px(pts2_of_pairs) -> float:
     debiased pass cancels the warp's phase bias to first order; what is left (a few hundredths of a pixel at a
     given phase) averages out over the frame when the phases of H x1 cycle, but acts as one shift of the whole
     image when they agree, as on a turn of 1 degree or less (c = 0.2 on the rotation sweep's 0.1 and 1 degree
-    pans, at most 0.12 and typically 0.02 on turns of 2-15 degrees). Calibrated: RMS error / SE 0.8..0.9 on 40
-    rendered pairs turning 2-15 degrees, every error within 3 SE on the rotation sweep (0.1-30 degrees, JPEG,
-    noise; benchmarks/bench_rotation_sweep.py)."""
+    pans, at most 0.12 and typically 0.02 on turns of 2-15 degrees). Two frames of a camera that did not move have
+    their phases agree at 0, where that bias is 0 (c near 0): the constant term covers them (``SYSTEMATIC_PX``).
+    Calibrated: RMS error / SE 0.57..0.86 on 40 rendered pairs turning 2-15 degrees, 0.85..0.91 on 48 still
+    presets, every error within 1.8 SE on the rotation sweep (0.1-30 degrees, JPEG, noise;
+    benchmarks/bench_rotation_sweep.py)."""
     c = 0.0
     for pts in pts2_of_pairs:
         phase = 2 * np.pi * (np.asarray(pts, dtype=np.float64) % 1.0)

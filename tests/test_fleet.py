@@ -432,3 +432,37 @@ def test_lk_standard_errors_match_the_scatter_and_pans(large_fleet):
         for a in ("pan", "tilt"):
             se = math.degrees(getattr(pan.images[1], f"{a}_se"))
             assert rows[job.key][f"{a}_se_deg"] == pytest.approx(se, rel=0.02), (job.key, a)
+
+
+def _still_fleet_z(tmp_path, presets: int) -> np.ndarray:
+    """fleet --features lk on ``presets`` presets that did not move (two 1280x960 frames of one pose, each with its
+    own sensor noise and JPEG, from a real photograph; seed 2027, another set than the ones the floor was
+    calibrated and checked on): each drift (pan, tilt) in units of its standard error, (2 presets,) values."""
+    import cv2
+
+    from ptzcal.io.fleet_files import write_synth_fleet
+
+    from .conftest import data_path
+
+    photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
+    fleet = make_fleet(photo, presets, seed=2027, presets=1, size=(1280, 960), focal_px=1100.0, drifted_fraction=0.0)
+    jobs = read_manifest(write_synth_fleet(tmp_path, fleet)["manifest"])
+    rows = by_key(run_checks(jobs, CheckSettings(features="lk", focal_px=1100.0), engine="inprocess"))
+    assert all(rows[j.key]["status"] == "ok" for j in jobs), [rows[j.key]["message"] for j in jobs]
+    return np.array([rows[j.key][f"{a}_deg"] / rows[j.key][f"{a}_se_deg"] for j in jobs for a in ("pan", "tilt")])
+
+
+@pytest.mark.slow
+def test_lk_standard_errors_of_presets_that_did_not_move(tmp_path):
+    # the common case of a drift check. Before the debiased pass's warps moved off whole pixels, the 8-bit warp by a
+    # homography a few thousandths of a pixel from the identity rounded back to the frame itself, the previous
+    # pass's error (shared by every match, invisible in the residuals) came back as the answer. Measured on these
+    # 24 presets: RMS 1.07, max 3.0 (the old warps and floor: RMS 1.88, max 4.8, 6 of 48 beyond 3 SE)
+    z = _still_fleet_z(tmp_path, 24)
+    assert 0.5 <= np.sqrt(np.mean(z ** 2)) <= 1.3 and np.max(np.abs(z)) < 3.5, z
+
+
+def test_lk_standard_errors_of_presets_that_did_not_move_short(tmp_path):
+    # the first 12 presets of the test above (24 values). Measured: RMS 0.89, max 2.2 (old: 1.48, max 3.7)
+    z = _still_fleet_z(tmp_path, 12)
+    assert 0.4 <= np.sqrt(np.mean(z ** 2)) <= 1.25 and np.max(np.abs(z)) < 3.0, z

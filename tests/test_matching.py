@@ -167,6 +167,21 @@ def test_debiased_pass_is_exact_on_identical_images(pair):
     assert len(x1) > 300 and np.max(np.abs(x2 - x1)) < 1e-9 and np.allclose(H, np.eye(3), atol=1e-12)
 
 
+def test_debiased_pass_sees_an_error_of_thousandths_in_the_homography(pair):
+    # two frames of a camera that did not move: the pass is given the previous pass's homography, a few thousandths
+    # of a pixel from the identity. An 8-bit warp at whole pixels rounds such a shift back to the image itself and
+    # Lucas-Kanade returns the homography's error as the answer (measured with the old shifts 0 and 1/2: 0.6 of it
+    # came back, 0.5-1 SE of a still preset's drift); with no warp at whole pixels, 0.04-0.09 of it
+    v1, _, _ = pair
+    x1 = matching.corners_for_tracking(v1)
+    x1 = x1[np.all((x1 > 30) & (x1 < [W - 31, H - 31]), axis=1)]
+    for t in ([0.004, -0.003], [-0.002, 0.001]):
+        T = np.array([[1.0, 0.0, t[0]], [0.0, 1.0, t[1]], [0.0, 0.0, 1.0]])
+        x2, ok = matching._debiased_forward(v1, v1.copy(), T, x1, x1)
+        back = np.mean(x2[ok] - x1[ok], axis=0)
+        assert ok.mean() > 0.95 and np.all(np.abs(back) < 0.15 * np.abs(t)), (t, back)
+
+
 def test_refine_default_runs_the_plain_passes_only(pair, monkeypatch):
     # track and zoom pan call refine_correspondences without debias: their passes stay the plain ones, the debiased
     # pass (_debiased_forward) never runs; with debias=True it runs once, for the last pass
