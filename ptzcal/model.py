@@ -189,6 +189,13 @@ class UnitMapping:
         (:meth:`wrap_device`); see :meth:`in_range` for limits."""
         return self.wrap_device((np.asarray(a, dtype=np.float64) - self.offset_deg) / self.slope_deg_per_unit)
 
+    def deg_se_from_device(self, x):
+        """Standard error(s) in degrees of :meth:`deg_from_device` ``x`` from :attr:`standard_errors` (0 without):
+        ``sqrt(offset_se^2 + (x scale_se)^2)``, the two taken as independent (the mapping stores no covariance)."""
+        se = self.standard_errors or {}
+        return np.hypot(float(se.get("offset_deg") or 0.0),
+                        np.asarray(x, dtype=np.float64) * float(se.get("scale_deg_per_unit") or 0.0))
+
     def device_delta_from_deg(self, d):
         """Change of device value for a change of angle ``d`` degrees (no offset)."""
         return np.asarray(d, dtype=np.float64) / self.slope_deg_per_unit

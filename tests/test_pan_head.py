@@ -141,3 +141,30 @@ def test_three_images_are_held_jointly_in_the_head_readings():
         assert abs(row["pan_deg"] - p) < 3 * se["pan_deg"]
         assert abs(row["tilt_deg"] - (t - TILT1_DEG)) < 3 * se["tilt_deg"]
         assert "roll_deg" not in row
+
+
+@pytest.mark.parametrize("motion", ["pan", "pan-tilt", "full"])
+def test_the_first_tilts_standard_error_enters_through_the_readings_jacobian(motion):
+    """A first tilt reading known to +-0.036 deg (a device tilt through its unit mapping): the readings' covariance
+    grows by g g^T se^2, g their change per radian of the first tilt with the matches held; g is what refitting at
+    the first tilt +-h gives (pan moves 0.3 deg per deg of first tilt at 30 deg of pan: 23 of its SEs for 0.036 deg)."""
+    import warnings
+
+    from ptzcal.features import estimate_rotation
+
+    warnings.simplefilter("ignore")  # the refits 0.01 deg off move the held roll by 5 of its SEs: warned, rightly
+
+    x1, x2 = head_pair(30.0, 0.0, 4)
+    se1, h = np.radians(0.036), np.radians(0.01)
+    plain = fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, motion=motion).images[1]
+    wide = fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, motion=motion, tilt1_se=se1).images[1]
+    assert wide.pan == plain.pan and wide.tilt == plain.tilt  # the estimate does not move
+    refit = [fit_in_head_readings(estimate_rotation(pts1=x1, pts2=x2, intrinsics=CAM, motion="full",
+                                                    tilt1=np.radians(TILT1_DEG) + s * h, image_size=(1280, 960)),
+                                  ERRORS, motion=motion).images[1] for s in (1, -1)]
+    names = ["pan", "tilt", "roll"][:{"pan": 1, "pan-tilt": 2, "full": 3}[motion]]
+    for name in names:
+        g = (getattr(refit[0], name) - getattr(refit[1], name)) / (2 * h)
+        added = np.sqrt(getattr(wide, f"{name}_se") ** 2 - getattr(plain, f"{name}_se") ** 2)
+        assert added == pytest.approx(abs(g) * se1, rel=0.02, abs=1e-9), name
+    assert np.sqrt(wide.pan_se ** 2 - plain.pan_se ** 2) > 10 * plain.pan_se

@@ -26,11 +26,11 @@ from .options import FiniteFloat
                                       "roll). --model is its old spelling.")
 @click.option("--tilt", "tilt_value", type=FiniteFloat(), default=None,
               help="Absolute tilt of the first image in degrees, or device units with --units device (the relative "
-                   "rotation depends on it; default 0, level). With it a model file's selfcal.head_errors are "
+                   "rotation depends on it; without it 0 deg, level). With it a model file's selfcal.head_errors are "
                    "applied: the angles are the head's readings.")
 @click.option("--units", type=click.Choice(["deg", "device"]), default="deg", show_default=True,
               help="Units of --tilt: degrees, or the head's device units through the model file's ptz.tilt mapping "
-                   "(--intrinsics MODEL).")
+                   "(--intrinsics MODEL; its standard errors go into the head's readings'); needs --tilt.")
 @click.option("--estimate-center", is_flag=True,
               help="Also estimate the principal point (3+ images turning about two axes).")
 @click.option("--features", type=click.Choice(["lk", "sift", "orb", "akaze"]), default=None,
@@ -82,7 +82,7 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
         raise click.UsageError("--matches describes one pair: give at most two images with it")
     if draw_file and (len(images) < 2 and matches_file is None or not images):
         raise click.UsageError("--draw needs the two images")
-    intr, tilt_deg, head = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
+    intr, (tilt_deg, tilt_se), head = _camera(intrinsics_file, zoom, extrapolate, units, tilt_value)
     if head and estimate_center:  # the full motion is fitted: refuse what the asked one cannot estimate
         from ..geometry.rotation_fit import check_center_estimable
 
@@ -105,28 +105,39 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
             exc.with_source(source)
         _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio)
         raise
-    fit = _on_head(fit, head, model)
+    fit = _on_head(fit, head, model, tilt_se)
     result = _with_head(fit.as_dict(), head)
     if draw_file:
         _draw(fit, images, draw_file)
     options.emit(result, output, fmt)
 
 
-def _head_errors(model, tilt_given: bool):
+def _head_errors(model, tilt_given: bool, tilt_se_deg: float = 0.0):
     """The model's head errors and their standard errors when --tilt gives the first image's tilt reading, else None
-    (with a warning when they matter)."""
-    return model.head_errors_to_apply(tilt_given, "pan without --tilt",
+    (with a warning when they matter). For the ideal head a device tilt's standard error (``tilt_se_deg``, from
+    the tilt mapping) is not carried into the angles' (only the head's readings are fitted with it): warned."""
+    head = model.head_errors_to_apply(tilt_given, "pan without --tilt",
                                       "--tilt, the head's tilt reading at the first image,")
+    if head is None and tilt_se_deg > 0:
+        import warnings
+
+        from ..errors import PtzcalWarning
+
+        warnings.warn(f"{model.source or 'the model'}: the tilt mapping's standard error ({tilt_se_deg:.2g} deg at "
+                      "--tilt, ptz.tilt.standard_errors) is not in the angles' standard errors: they take the first "
+                      "image's tilt as exact", PtzcalWarning, stacklevel=3)
+    return head
 
 
-def _on_head(fit, head, motion):
+def _on_head(fit, head, motion, tilt_se_deg: float = 0.0):
     """The fit (of the full motion when ``head``) in the head's readings for ``motion``
-    (:func:`ptzcal.geometry.head.fit_in_head_readings`), or as it is without head errors to apply."""
+    (:func:`ptzcal.geometry.head.fit_in_head_readings`, with the first tilt's standard error ``tilt_se_deg``), or
+    as it is without head errors to apply."""
     if head is None:
         return fit
     from ..geometry.head import fit_in_head_readings
 
-    return fit_in_head_readings(fit, *head, motion=motion)
+    return fit_in_head_readings(fit, *head, motion=motion, tilt1_se=float(np.radians(tilt_se_deg)))
 
 
 def _with_head(result: dict, head) -> dict:
@@ -134,23 +145,23 @@ def _with_head(result: dict, head) -> dict:
     return result if head is None else {**result, "head_errors_applied": options.head_errors_deg(head[0])}
 
 
-def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
-    """The known intrinsics (or None), the first image's tilt in degrees (0 without --tilt; from device units with
-    --units device, through the model file's ptz.tilt mapping) and the head errors to apply (:func:`_head_errors`)."""
+def _first_tilt(tilt_value, units, model, intrinsics_file) -> tuple[float, float]:
+    """The first image's tilt in degrees and its standard error: ``--tilt`` in degrees (exact), or in device units
+    through the model file's ptz.tilt mapping (:meth:`ptzcal.model.UnitMapping.deg_from_device`, its standard
+    errors); 0 deg (level) without ``--tilt``, whatever ``--units`` (which then has nothing to convert: refused).
+    The one home of that rule for both pan paths."""
     if units == "device" and not intrinsics_file:
         raise click.UsageError("--units device needs --intrinsics MODEL (a PTZ model file with a ptz.tilt mapping)")
-    tilt_given, tilt_value = tilt_value is not None, tilt_value or 0.0   # without --tilt: 0 in its units
-    if not intrinsics_file:
-        return None, tilt_value, None
+    if units == "device" and tilt_value is None:
+        raise click.UsageError("--units device gives the units of --tilt: give --tilt (without it the first image "
+                               "is level, 0 deg)")
+    if tilt_value is None:
+        return 0.0, 0.0
+    if units == "deg":
+        return float(tilt_value), 0.0
     from ..errors import InputError
-    from ..io.camera_files import load_model
     from ..io.text import source_name
 
-    model = load_model(intrinsics_file)
-    head = _head_errors(model, tilt_given)
-    intr = model.intrinsics_at(zoom, extrapolate=extrapolate)
-    if units == "deg":
-        return intr, tilt_value, head
     src, tilt_units = source_name(intrinsics_file), model.tilt_units
     if tilt_units is None:
         raise InputError("--units device needs the tilt unit mapping (ptz.tilt) of a PTZ model file", source=src)
@@ -158,7 +169,20 @@ def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
         lo, hi = tilt_units.range
         raise InputError(f"--tilt: device tilt {tilt_value:g} is outside the head's device range {lo:g}..{hi:g}",
                          source=src, key="ptz.tilt.range")
-    return intr, float(tilt_units.deg_from_device(tilt_value)), head
+    return float(tilt_units.deg_from_device(tilt_value)), float(tilt_units.deg_se_from_device(tilt_value))
+
+
+def _camera(intrinsics_file, zoom, extrapolate, units, tilt_value):
+    """The known intrinsics (or None), the first image's tilt and its standard error in degrees (:func:`_first_tilt`)
+    and the head errors to apply (:func:`_head_errors`)."""
+    if not intrinsics_file:
+        return None, _first_tilt(tilt_value, units, None, None), None
+    from ..io.camera_files import load_model
+
+    model = load_model(intrinsics_file)
+    tilt = _first_tilt(tilt_value, units, model, intrinsics_file)
+    head = _head_errors(model, tilt_value is not None, tilt[1])
+    return model.intrinsics_at(zoom, extrapolate=extrapolate), tilt, head
 
 
 def _draw(fit, images, draw_file):
@@ -216,22 +240,18 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         raise click.UsageError(f"--zoom with a focal length per image needs --intrinsics MODEL and one zoom value per "
                                f"image ({n}), got {len(zooms)}" if intrinsics_file else
                                "--zoom needs --intrinsics MODEL (a model file with a zoom table)")
-    cam = ptz = head = None
+    cam = ptz = head = loaded = None
     if intrinsics_file:
         from ..io.camera_files import load_model
 
         loaded = load_model(intrinsics_file)
-        head = _head_errors(loaded, tilt_value is not None)
+    tilt_deg, tilt_se = _first_tilt(tilt_value, units, loaded, intrinsics_file)
+    if intrinsics_file:
+        head = _head_errors(loaded, tilt_value is not None, tilt_se)
         if zooms is not None:
             ptz = loaded
         else:
             cam = loaded.intrinsics_at(None, extrapolate=extrapolate)
-    tilt_value = tilt_value or 0.0    # without --tilt: 0 in its units
-    tilt_deg = tilt_value
-    if units == "device":  # through the model's tilt mapping, as without a zoom change
-        if not intrinsics_file or loaded.tilt_units is None:
-            raise click.UsageError("--units device needs --intrinsics MODEL (a PTZ model file with a ptz.tilt mapping)")
-        tilt_deg = float(loaded.tilt_units.deg_from_device(tilt_value))
     pts1 = pts2 = None
     if matches_file:
         from ..io.images import read_matches
@@ -255,7 +275,7 @@ def _zoom_pan(images, intrinsics_file, zooms, extrapolate, zoom_changed, focal_p
         if isinstance(exc, PtzcalError) and exc.source is None and source is not None:
             exc.with_source(source)
         raise
-    options.emit(_with_head(_on_head(fit, head, model).as_dict(), head), output, fmt)
+    options.emit(_with_head(_on_head(fit, head, model, tilt_se).as_dict(), head), output, fmt)
 
 
 def _add_zoom_hint(exc, images, pts1, pts2, image_size, intr, focal_px, features, ratio) -> None:

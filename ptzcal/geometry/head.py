@@ -248,7 +248,17 @@ def readings_covariance(J, rotation_cov, start_pan, start_tilt, head_errors=(0.0
     return cov
 
 
-def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def first_tilt_motion(tilt1, head_errors=(0.0, 0.0)) -> np.ndarray:
+    """Base-frame rotation vector (3,) by which a first image at readings (0, ``tilt1``) turns per radian of its tilt
+    reading: ``vee(dB/dτ B^T)`` of :func:`head_rotation` there. Images posed relative to it turn with it, so their
+    readings relative to it move by ``J_e ω - (0, 1, 0)`` per radian of ``tilt1`` (:func:`readings_from_ideal_angles`
+    with ``first_tilt=True``)."""
+    H, dH = head_rotation_derivatives(0.0, float(tilt1), *(float(e) for e in head_errors))
+    return _vee(dH[0, 1] @ H[0].T)
+
+
+def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors,
+                               first_tilt: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The head readings of images posed relative to a first image at readings (0, ``tilt1``), from their poses
     as an ideal head's absolute angles ``pan``, ``tilt``, ``roll`` (N,) radians (``B_ideal = Ry Rx Rz``). Returns
     (pan, tilt - tilt1, roll) (N, 3), their Jacobian (N, 3, 3) with respect to the ideal angles and (N, 3, 2)
@@ -258,7 +268,9 @@ def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors) -> tuple[np.
     ``B_1 = B(0, tilt1; δ, ρ)`` and image k's rotation ``B_k = G B_ideal`` with ``G = B_1 Rx(tilt1)^T``; its
     readings are :func:`head_readings`. A change of the ideal angles turns ``B_ideal`` by ``W = [ω_ψ ω_τ ω_r]``
     (the inverse of the ideal head's :func:`head_readings_jacobian`), ``B_k`` by ``G W``; the head errors move the
-    readings as :func:`tracked_error_jacobian` says (0 for the first image).
+    readings as :func:`tracked_error_jacobian` says (0 for the first image). ``first_tilt``: the last Jacobian has a
+    third column, the readings' change per radian of ``tilt1`` with the measured relative rotations held
+    (:func:`first_tilt_motion`), for an uncertain first tilt reading.
 
     >>> import numpy as np
     >>> errors = (np.radians(0.3), np.radians(-0.2))
@@ -277,7 +289,12 @@ def readings_from_ideal_angles(pan, tilt, roll, tilt1, head_errors) -> tuple[np.
     readings, J = head_readings_jacobian(G @ B_ideal, head_errors)
     readings[:, 1] -= tilt1
     W = np.linalg.inv(head_readings_jacobian(B_ideal)[1][:, :, :3])
-    return readings, J[:, :, :3] @ G @ W, tracked_error_jacobian(J, 0.0, tilt1, head_errors)
+    J_errors = tracked_error_jacobian(J, 0.0, tilt1, head_errors)
+    if first_tilt:
+        J_tilt1 = J[:, :, :3] @ first_tilt_motion(tilt1, head_errors)
+        J_tilt1[:, 1] -= 1.0
+        J_errors = np.concatenate([J_errors, J_tilt1[:, :, None]], axis=2)
+    return readings, J[:, :, :3] @ G @ W, J_errors
 
 
 #: the readings a head motion holds at the first image's: pan holds tilt and roll, pan-tilt the roll
@@ -305,7 +322,7 @@ def _check_held(a, cov, held, motion: str) -> None:
                       f"are given as if it had not: use --motion {wider}", PtzcalWarning, stacklevel=3)
 
 
-def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full"):
+def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full", tilt1_se: float = 0.0):
     """A copy of a rotation fit of the ``full`` motion (``ptzcal.geometry.rotation_fit.RotationFit`` or
     ``ptzcal.geometry.zoom_pair.ZoomRotationFit``: ``tilt1``, ``images`` 1.. posed relative to the first as an
     ideal head's (ψ, τ - τ1, ρ), ``covariance`` of those three per image first) whose images' pan, tilt, roll and
@@ -316,7 +333,9 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     at the first image's and the others take what the fit says about them: the fit's Gaussian conditioned on the
     held readings being 0 (``a - C_ah C_hh^-1 a_h``, ``C - C_ah C_hh^-1 C_ha``, jointly over the images), the
     first-order fit of that motion in the real head's readings (an ideal head's pan or pan-tilt motion is not the
-    real head's); the head errors then move that estimate through the same map. The copy's motion is ``motion``.
+    real head's); the head errors then move that estimate through the same map, and so does the first image's tilt
+    reading when ``tilt1_se`` (radians, e.g. a device tilt's through the unit mapping) is given: its standard error
+    enters the covariance through the readings' Jacobian in ``tilt1``. The copy's motion is ``motion``.
     A held reading the fit puts beyond :data:`HELD_LIMIT_SE` standard errors from 0 is warned about (PtzcalWarning:
     the data contradict the motion).
     """
@@ -329,12 +348,13 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     images, tilt1 = fit.images[1:], float(fit.tilt1)
     n = len(images)
     a, J_angles, J_errors = readings_from_ideal_angles([im.pan for im in images], [tilt1 + im.tilt for im in images],
-                                                       [im.roll for im in images], tilt1, head_errors)
+                                                       [im.roll for im in images], tilt1, head_errors, first_tilt=True)
+    head_error_se = (*head_error_se, tilt1_se)                       # the errors' and the first tilt's, independent
     Jb = np.zeros((3 * n, 3 * n))
     for m in range(n):  # a handful of images: the block-diagonal Jacobian of the readings in the angles
         Jb[3 * m:3 * m + 3, 3 * m:3 * m + 3] = J_angles[m]
     cov = Jb @ fit.covariance[:3 * n, :3 * n] @ Jb.T
-    G = J_errors.reshape(3 * n, 2)
+    G = J_errors.reshape(3 * n, 3)
     a = a.ravel()
     held = np.array([3 * m + i for m in range(n) for i in _HELD[motion]], dtype=int)
     if len(held):  # the held readings' estimate is 0: a -> M a with M = I - C_ah C_hh^-1 P_h (the fit's C only)

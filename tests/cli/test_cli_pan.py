@@ -317,6 +317,34 @@ def test_pan_zoom_changed_with_the_first_tilt_reports_the_head_readings(runner, 
     assert abs(r["images"][1]["focal_px"] - 1000.0) < 1.0
 
 
+def test_pan_device_tilt_one_rule_and_its_standard_error(runner, cli, tmp_path):
+    """--units device converts --tilt through ptz.tilt (one rule for both pan paths): without --tilt it is refused
+    (the old code took device 0, i.e. 35 deg here, then said it had no tilt); with it the mapping's offset SE
+    (0.036 deg) widens the head's readings' SEs, and for an ideal head it is named as not included."""
+    from tests.test_pan_head import head_pair
+
+    np.savetxt(tmp_path / "m.txt", np.hstack(head_pair(30.0, 0.0, 4)), header="u1 v1 u2 v2")
+    ptz = ("ptz:\n  tilt: {scale_deg_per_unit: 0.01, offset_deg: 35.0, direction: 1, range: [-1000, 1000], "
+           "standard_errors: {offset_deg: 0.036, scale_deg_per_unit: 0.0}}\n")
+    (tmp_path / "real.yaml").write_text(HEAD_MODEL + HEAD_ERRORS + ptz)
+    (tmp_path / "ideal.yaml").write_text(HEAD_MODEL + ptz)
+    base = ["pan", "--matches", str(tmp_path / "m.txt"), "--format", "json"]
+    for extra in ([], ["--zoom-changed"]):
+        res = runner.invoke(cli, [*base, "--intrinsics", str(tmp_path / "real.yaml"), "--units", "device", *extra])
+        assert res.exit_code == 2 and "--units device gives the units of --tilt: give --tilt" in res.stderr, res.output
+    deg = json.loads(runner.invoke(cli, [*base, "--intrinsics", str(tmp_path / "real.yaml"), "--tilt", "35"]).stdout)
+    res = runner.invoke(cli, [*base, "--intrinsics", str(tmp_path / "real.yaml"), "--units", "device", "--tilt", "0"])
+    assert res.exit_code == 0, res.output
+    dev = json.loads(res.stdout)
+    assert dev["first_tilt_deg"] == 35.0 and dev["pan_deg"] == deg["pan_deg"]
+    # pan moves 0.30 deg per deg of first tilt here: the SE from 0.036 deg is ~0.011 deg, 9x the rest
+    added = np.sqrt(dev["standard_errors"]["pan_deg"] ** 2 - deg["standard_errors"]["pan_deg"] ** 2)
+    assert 0.009 < added < 0.013 and dev["standard_errors"]["pan_deg"] > 5 * deg["standard_errors"]["pan_deg"]
+    res = runner.invoke(cli, [*base, "--intrinsics", str(tmp_path / "ideal.yaml"), "--units", "device", "--tilt", "0"])
+    assert res.exit_code == 0, res.output
+    assert "the tilt mapping's standard error (0.036 deg at --tilt, ptz.tilt.standard_errors) is not in" in res.stderr
+
+
 def test_pan_with_head_errors_refuses_a_centre_the_asked_motion_cannot_estimate(runner, cli, tmp_path):
     # the head's readings come from a full-motion fit: --motion pan still cannot estimate the principal point
     (tmp_path / "real.yaml").write_text(HEAD_MODEL + HEAD_ERRORS)
