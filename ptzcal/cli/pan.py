@@ -194,8 +194,9 @@ def _draw(fit, images, draw_file):
     p1, p2, res = residual_vectors(fit, 0)
     # residual = prediction - measurement, drawn from the measured point in image 2
     d = fit.as_dict()
-    title = f"pan {d['pan_deg']:+.4f} deg, tilt {d['tilt_deg']:+.4f} deg"
-    title += f", roll {d['roll_deg']:+.4f} deg" if "roll_deg" in d else ""
+    ang = d if len(fit.images) == 2 else d["images"][0]   # image 2's angles: top level for a pair, else its row
+    title = f"pan {ang['pan_deg']:+.4f} deg, tilt {ang['tilt_deg']:+.4f} deg"
+    title += f", roll {ang['roll_deg']:+.4f} deg" if "roll_deg" in ang else ""
     title += f", f {d['focal_px']:.1f} px{' (estimated)' if d['focal_estimated'] else ''}"
     title += f", {d['inliers']} of {d['matches']} matches inliers, RMS {d['rms_px']:.2f} px"
     if len(images) > 2:

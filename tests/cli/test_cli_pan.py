@@ -247,6 +247,22 @@ def test_three_real_images_the_joint_fit_stands_and_coverage_is_reported(runner,
     assert r["standard_error_factor"] > 1.5
 
 
+@pytest.mark.parametrize("tilt", [[], ["--tilt", "0"]])
+def test_pan_draw_with_three_images(runner, cli, tmp_path, tilt):
+    """--draw with 3 images (also in the head's readings) titles image 2's angles from its row (it crashed with
+    KeyError 'pan_deg': a fit of 3+ images has no top-level angles) and writes the PNG of images 1-2."""
+    import cv2
+
+    inputs = ROOT / "tests" / "regression" / "inputs"
+    frames = [str(inputs / f"frame_0{k}.png") for k in range(3)]
+    res = runner.invoke(cli, ["pan", *frames, "--intrinsics", str(inputs / "selfcal_model.yaml"), "--zoom", "0",
+                              "--motion", "full", *tilt, "--draw", str(tmp_path / "d.png"), "-o",
+                              str(tmp_path / "p.yaml")])
+    assert res.exit_code == 0, res.output
+    assert len(yaml.safe_load((tmp_path / "p.yaml").read_text())["images"]) == 2
+    assert cv2.imread(str(tmp_path / "d.png")).shape[1] > 2 * 200 - 1
+
+
 def test_pan_with_a_selfcal_model_names_the_head_errors_it_does_not_apply(runner, cli):
     """A selfcal model's head errors (0.30 and -0.20 deg, SE 0.01) without --tilt: pan does not know the first
     image's tilt reading, so it says so on stderr and in the result's warnings, with what to give."""
