@@ -242,6 +242,9 @@ def _numeric_list(v) -> bool:
         isinstance(c, (int, float, np.floating, np.integer)) and not isinstance(c, bool) for c in v)
 
 
+#: the keys of ``selfcal.head_errors`` (what ``ptzcal selfcal`` writes): the two errors, their SEs and a note
+HEAD_ERROR_KEYS = ("tilt_axis_error_deg", "tilt_axis_error_deg_se", "base_roll_deg", "base_roll_deg_se", "note")
+
 #: the quantities interpolated over zoom, besides distortion
 ZOOM_QUANTITIES = ("fx", "fy", "ox", "oy", "skew")
 
@@ -526,9 +529,24 @@ class PTZModel:
                     head_errors=self.head_errors_rad(), head_error_se=self.head_error_se_rad())
 
     def _head_error_block(self) -> dict:
+        """``selfcal.head_errors`` ({} when absent); InputError naming the file and the key for a block that is not
+        a mapping or a key it does not hold (:data:`HEAD_ERROR_KEYS`): a misspelled error is never read as 0."""
         block = self.extra.get("selfcal")
-        found = block.get("head_errors") if isinstance(block, dict) else None
-        return found if isinstance(found, dict) else {}
+        if block is None:
+            return {}
+        if not isinstance(block, dict):
+            raise InputError(f"must be a mapping, got {type(block).__name__}", source=self.source, key="selfcal")
+        found = block.get("head_errors")
+        if found is None:
+            return {}
+        if not isinstance(found, dict):
+            raise InputError(f"must be a mapping of {', '.join(HEAD_ERROR_KEYS[:4])}, got {type(found).__name__}",
+                             source=self.source, key="selfcal.head_errors")
+        unknown = [k for k in found if k not in HEAD_ERROR_KEYS]
+        if unknown:
+            raise InputError(f"unknown key {unknown[0]!r} (selfcal.head_errors holds {', '.join(HEAD_ERROR_KEYS)})",
+                             source=self.source, key=f"selfcal.head_errors.{unknown[0]}")
+        return found
 
     def head_errors_rad(self) -> tuple[float, float]:
         """(tilt-axis error, base roll) in radians from ``selfcal.head_errors``, (0, 0) when the file has none.

@@ -304,6 +304,38 @@ def test_selfcal_head_errors_reach_the_head_and_bad_ones_are_refused():
         m.replace(extra={"selfcal": {"head_errors": {"base_roll_deg": "a lot"}}}).head_at()
 
 
+def test_a_misspelled_or_malformed_head_errors_block_is_refused_naming_the_key_and_the_file():
+    """A misspelled key or a block that is not a mapping was read as an ideal head (0, 0), silently; the note
+    ptzcal selfcal writes stays accepted."""
+    import pytest
+
+    from ptzcal.errors import InputError
+
+    good = _selfcal_model()
+    assert good.head_errors_rad() != (0.0, 0.0) and "note" in good.extra["selfcal"]["head_errors"]
+    for block, key, what in [({"tilt_axis_eror_deg": 0.3}, "selfcal.head_errors.tilt_axis_eror_deg",
+                              "unknown key 'tilt_axis_eror_deg'"),
+                             ([1, 2], "selfcal.head_errors", "must be a mapping"),
+                             ("0.3", "selfcal.head_errors", "must be a mapping")]:
+        with pytest.raises(InputError, match=what) as exc:
+            good.replace(extra={**good.extra, "selfcal": {"head_errors": block}}).head_errors_to_apply(True, "x", "y")
+        assert exc.value.key == key and exc.value.source == good.source
+    with pytest.raises(InputError, match="must be a mapping") as exc:
+        good.replace(extra={"selfcal": [1]}).head_errors_rad()
+    assert exc.value.key == "selfcal"
+
+
+def test_pan_refuses_a_misspelled_head_error(runner, cli, tmp_path):
+    (tmp_path / "m.yaml").write_text("intrinsics: {fx: 1000, fy: 1000, ox: 639.5, oy: 479.5, skew: 0}\n"
+                                     "image_width: 1280\nimage_height: 960\n"
+                                     "selfcal:\n  head_errors: {tilt_axis_eror_deg: 0.3}\n")
+    (tmp_path / "x.txt").write_text("0 0 1 1\n")
+    res = runner.invoke(cli, ["pan", "--matches", str(tmp_path / "x.txt"), "--intrinsics", str(tmp_path / "m.yaml"),
+                              "--tilt", "35"])
+    assert res.exit_code == 1, res.output
+    assert f"{tmp_path / 'm.yaml'}: key 'selfcal.head_errors.tilt_axis_eror_deg': unknown key" in res.stderr
+
+
 def _selfcal_model(**head_errors):
     from dataclasses import replace
 
