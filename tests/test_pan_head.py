@@ -168,3 +168,35 @@ def test_the_first_tilts_standard_error_enters_through_the_readings_jacobian(mot
         added = np.sqrt(getattr(wide, f"{name}_se") ** 2 - getattr(plain, f"{name}_se") ** 2)
         assert added == pytest.approx(abs(g) * se1, rel=0.02, abs=1e-9), name
     assert np.sqrt(wide.pan_se ** 2 - plain.pan_se ** 2) > 10 * plain.pan_se
+
+
+@pytest.mark.parametrize("zoom_changed", [True, False])
+def test_holding_the_readings_conditions_the_focal_lengths_too(zoom_changed):
+    """pan-tilt holds the roll: the conditioning moves and narrows the focal length(s) with the readings (they
+    correlate with the roll), jointly. Monte Carlo over 30 seeds: the conditioned focal lengths meet the truth
+    within their standard errors (RMS z 0.7-1.35), which are well below the full fit's (0.083 vs 0.142 px for
+    --zoom-changed's f2); the old code kept the full fit's values and SEs."""
+    import warnings
+
+    from ptzcal.zoom_pan import estimate_zoom_rotation
+
+    warnings.simplefilter("ignore")  # a few seeds' held roll beyond 5 SE: warned, not what this checks
+    z, narrower = [], []
+    for seed in range(30):
+        x1, x2 = head_pair(20.0, 3.0, seed)
+        if zoom_changed:
+            fit = estimate_zoom_rotation(pts1=x1, pts2=x2, intrinsics=CAM, zoom_changed=True, motion="full",
+                                         tilt1=np.radians(TILT1_DEG), image_size=(1280, 960))
+            held = fit_in_head_readings(fit, ERRORS, motion="pan-tilt")
+            pairs = [(im.focal_px, im.focal_se, fim.focal_se) for im, fim in zip(held.images, fit.images, strict=True)]
+        else:
+            fit = estimate_rotation(pts1=x1, pts2=x2, motion="full", tilt1=np.radians(TILT1_DEG),
+                                    image_size=(1280, 960))
+            held = fit_in_head_readings(fit, ERRORS, motion="pan-tilt")
+            pairs = [(held.intrinsics.fx, held.standard_errors["focal_px"], fit.standard_errors["focal_px"])]
+            assert held.intrinsics.fy == held.intrinsics.fx and held.as_dict()["focal_px"] == held.intrinsics.fx
+        z.append([(f - 1000.0) / se for f, se, _ in pairs])
+        narrower.append([se / full_se for _, se, full_se in pairs])
+    z = np.array(z)
+    assert np.all((0.7 < np.sqrt(np.mean(z ** 2, axis=0))) & (np.sqrt(np.mean(z ** 2, axis=0)) < 1.35)), z
+    assert np.max(narrower) < 0.8, np.max(narrower)

@@ -336,8 +336,10 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     real head's); the head errors then move that estimate through the same map, and so does the first image's tilt
     reading when ``tilt1_se`` (radians, e.g. a device tilt's through the unit mapping) is given: its standard error
     enters the covariance through the readings' Jacobian in ``tilt1``. The copy's motion is ``motion``.
-    A held reading the fit puts beyond :data:`HELD_LIMIT_SE` standard errors from 0 is warned about (PtzcalWarning:
-    the data contradict the motion).
+    The fit's other parameters (focal lengths, principal point) are conditioned with the readings, jointly: they
+    move by ``-C_xh C_hh^-1 a_h`` and take the conditioned standard errors, and ``covariance`` is the copy's, of
+    all of them. A held reading the fit puts beyond :data:`HELD_LIMIT_SE` standard errors from 0 is warned about
+    (PtzcalWarning: the data contradict the motion).
     """
     import dataclasses
 
@@ -350,25 +352,53 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     a, J_angles, J_errors = readings_from_ideal_angles([im.pan for im in images], [tilt1 + im.tilt for im in images],
                                                        [im.roll for im in images], tilt1, head_errors, first_tilt=True)
     head_error_se = (*head_error_se, tilt1_se)                       # the errors' and the first tilt's, independent
-    Jb = np.zeros((3 * n, 3 * n))
+    Jb = np.eye(len(fit.covariance))  # the angles' block: the readings' Jacobian; the rest (focal, centre) kept
     for m in range(n):  # a handful of images: the block-diagonal Jacobian of the readings in the angles
         Jb[3 * m:3 * m + 3, 3 * m:3 * m + 3] = J_angles[m]
-    cov = Jb @ fit.covariance[:3 * n, :3 * n] @ Jb.T
-    G = J_errors.reshape(3 * n, 3)
-    a = a.ravel()
+    cov = Jb @ fit.covariance @ Jb.T                                  # readings, then the shared parameters
+    rest = len(cov) - 3 * n
+    G = np.vstack([J_errors.reshape(3 * n, 3), np.zeros((rest, 3))])
+    a = np.concatenate([a.ravel(), np.zeros(rest)])                   # the shared parameters: their change
     held = np.array([3 * m + i for m in range(n) for i in _HELD[motion]], dtype=int)
     if len(held):  # the held readings' estimate is 0: a -> M a with M = I - C_ah C_hh^-1 P_h (the fit's C only)
         _check_held(a, cov + (G * np.square(head_error_se)) @ G.T, held, motion)
-        M = np.eye(3 * n)
+        M = np.eye(len(cov))
         M[:, held] -= np.linalg.solve(cov[np.ix_(held, held)], cov[held]).T
         a, cov, G = M @ a, M @ cov @ M.T, M @ G
         a[held] = 0.0
     cov = cov + (G * np.square(head_error_se)) @ G.T
-    se = np.sqrt(np.maximum(np.diag(cov), 0)).reshape(n, 3)
-    a = a.reshape(n, 3)
+    se = np.sqrt(np.maximum(np.diag(cov), 0))
     shown = 3 - len(_HELD[motion])                                    # the angles the motion reports
     out = [fit.images[0]] + [dataclasses.replace(
         im, pan=float(r[0]), tilt=float(r[1]), roll=float(r[2]), pan_se=float(s[0]),
         tilt_se=float(s[1]) if shown > 1 else None, roll_se=float(s[2]) if shown > 2 else None)
-        for im, r, s in zip(images, a, se, strict=True)]
-    return dataclasses.replace(fit, images=out, **{name: motion})
+        for im, r, s in zip(images, a[:3 * n].reshape(n, 3), se[:3 * n].reshape(n, 3), strict=True)]
+    fit = _with_shared(fit, out, a[3 * n:], cov, n)
+    return dataclasses.replace(fit, **{name: motion})
+
+
+def _with_shared(fit, images, change, cov, n: int):
+    """A copy of ``fit`` with ``images`` and its shared parameters (after the angles of its ``n`` images in
+    ``cov``) moved by ``change`` with the standard errors of ``cov``, which it keeps: the focal length and the
+    principal point of a ``RotationFit``, the focal length per image (and the ratios) of a ``ZoomRotationFit``."""
+    import dataclasses
+
+    se = np.sqrt(np.maximum(np.diag(cov)[3 * n:], 0))
+    if not len(change):
+        return dataclasses.replace(fit, images=images, covariance=cov)
+    if hasattr(fit, "intrinsics"):                                    # RotationFit: [focal] [ox, oy]
+        intr, shared, k = fit.intrinsics, dict(fit.standard_errors), 0
+        if fit.focal_estimated:
+            intr = intr.replace(fx=intr.fx + change[0], fy=intr.fy + change[0])
+            shared["focal_px"], k = float(se[0]), 1
+        if fit.center_estimated:
+            intr = intr.replace(ox=intr.ox + change[k], oy=intr.oy + change[k + 1])
+            shared["ox"], shared["oy"] = float(se[k]), float(se[k + 1])
+        return dataclasses.replace(fit, images=images, intrinsics=intr, standard_errors=shared, covariance=cov)
+    from .zoom_pair import _focal_ratios  # ZoomRotationFit: a focal length per image
+
+    f = np.array([im.focal_px for im in images]) + change
+    ratio, ratio_se = _focal_ratios(cov, f, 3 * n, True)
+    images = [dataclasses.replace(im, focal_px=float(f[m]), focal_se=float(se[m]), focal_ratio=float(ratio[m]),
+                                  focal_ratio_se=ratio_se[m]) for m, im in enumerate(images)]
+    return dataclasses.replace(fit, images=images, covariance=cov)

@@ -166,7 +166,7 @@ class RotationFit(AngleDegrees):
     pairs: list[MatchedPair] = field(default_factory=list, repr=False)  # per pair: points, homography, inliers
     consistency_residual: float | None = None
     consistency_se: float | None = None
-    covariance: np.ndarray | None = field(default=None, repr=False)  # of the per-image angle parameters
+    covariance: np.ndarray | None = field(default=None, repr=False)  # per-image angles, then [focal] [ox, oy]
     features: str | None = None  # what matched the images (ptzcal.features.estimate_rotation), None for given matches
     #: the intrinsics whose lens distortion was removed from the matches before the fit (``pairs`` and
     #: ``residuals`` are in its ideal pinhole pixels, :func:`undistorted_pixels`); None without distortion
@@ -726,7 +726,7 @@ def _result(problem: _Problem, x: np.ndarray, cov: np.ndarray, rms_px: float, ho
                        images=images, matches=int(sum(len(p.pts_i) for p in prepared)),
                        inliers=int(sum(p.n_inliers for p in prepared)), rms_px=rms_px,
                        homography_rms_px=homography_rms_px, pure_rotation=True, standard_errors=shared_se,
-                       residuals=residuals, pairs=prepared, covariance=cov[:n_rot, :n_rot],
+                       residuals=residuals, pairs=prepared, covariance=cov,
                        undistorted_with=given if has_distortion(given) else None)
 
 def _check_pairs(pairs, n_images: int) -> None:
@@ -915,7 +915,7 @@ def pairwise_consistency(fit_ab: RotationFit, fit_bc: RotationFit, fit_ac: Rotat
             ts = [t.copy() for t in thetas]
             ts[k] = thetas[k] + d
             Jk[:, c] = (resid(ts) - e) / 1e-7
-        cov_e += Jk @ f.covariance @ Jk.T
+        cov_e += Jk @ f.covariance[:thetas[k].size, :thetas[k].size] @ Jk.T
     angle = float(np.linalg.norm(e))
     u = e / angle if angle > 0 else np.array([0.0, 1.0, 0.0])
     return angle, float(np.sqrt(u @ cov_e @ u))
