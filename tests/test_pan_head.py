@@ -200,3 +200,32 @@ def test_holding_the_readings_conditions_the_focal_lengths_too(zoom_changed):
     z = np.array(z)
     assert np.all((0.7 < np.sqrt(np.mean(z ** 2, axis=0))) & (np.sqrt(np.mean(z ** 2, axis=0)) < 1.35)), z
     assert np.max(narrower) < 0.8, np.max(narrower)
+
+
+def test_what_the_held_reading_check_cannot_see_is_reported():
+    """--motion pan after 30 deg of pan at 35 deg: a real tilt of 0.02 deg is far below what the check warns about
+    (5 SE of the held tilt, the head errors' included: ~0.04 deg) yet shifts pan by several of its SEs. The report
+    says so: the warning threshold, the shift per degree of real tilt (which predicts the shift within 10 %) and the
+    tilt that shifts pan by one SE (below the threshold)."""
+    import warnings
+
+    se = np.radians([0.012, 0.011])
+    ims, reports = [], []
+    for dt in (0.0, 0.02):
+        x1, x2 = head_pair(30.0, dt, 1)
+        report = []
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")          # not warned: the check cannot see it
+            ims.append(fit_in_head_readings(_fit(x1, x2, "full"), ERRORS, se, motion="pan",
+                                            held_report=report).images[1])
+        reports.append(report)
+    tilt = next(r for r in reports[0] if r["reading"] == "tilt")
+    assert tilt["image"] == 2 and 0.03 < tilt["warned_beyond_deg"] < 0.05
+    shift = np.degrees(ims[1].pan - ims[0].pan)
+    assert abs(shift) > 3 * np.degrees(ims[0].pan_se)                  # several SE, unwarned
+    # the shift per degree predicts it (matches 100x less noisy: the two pairs' noise draws then do not matter;
+    # the conditioning's map does not depend on the noise level)
+    quiet = [fit_in_head_readings(_fit(*head_pair(30.0, dt, 1, noise_px=0.003), "full"), ERRORS, se,
+                                  motion="pan").images[1].pan for dt in (0.0, 0.02)]
+    assert np.degrees(quiet[1] - quiet[0]) == pytest.approx(tilt["shift_per_deg"]["pan_deg"] * 0.02, rel=0.05)
+    assert tilt["one_se_shift_at_deg"] < tilt["warned_beyond_deg"] / 5

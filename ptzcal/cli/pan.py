@@ -113,11 +113,13 @@ def pan(images, intrinsics_file, zoom, extrapolate, zoom_changed, focal_px, mode
 
 
 def _head_errors(model, tilt_given: bool, tilt_se_deg: float = 0.0):
-    """The model's head errors and their standard errors when --tilt gives the first image's tilt reading, else None
+    """The model's head errors, their standard errors and a list for the held readings' report
+    (:func:`ptzcal.geometry.head.fit_in_head_readings`) when --tilt gives the first image's tilt reading, else None
     (with a warning when they matter). For the ideal head a device tilt's standard error (``tilt_se_deg``, from
     the tilt mapping) is not carried into the angles' (only the head's readings are fitted with it): warned."""
     head = model.head_errors_to_apply(tilt_given, "pan without --tilt",
                                       "--tilt, the head's tilt reading at the first image,")
+    head = None if head is None else (*head, [])                     # and the held readings' report
     if head is None and tilt_se_deg > 0:
         import warnings
 
@@ -137,12 +139,17 @@ def _on_head(fit, head, motion, tilt_se_deg: float = 0.0):
         return fit
     from ..geometry.head import fit_in_head_readings
 
-    return fit_in_head_readings(fit, *head, motion=motion, tilt1_se=float(np.radians(tilt_se_deg)))
+    return fit_in_head_readings(fit, *head[:2], motion=motion, tilt1_se=float(np.radians(tilt_se_deg)),
+                                held_report=head[2])
 
 
 def _with_head(result: dict, head) -> dict:
-    """The result with ``head_errors_applied`` (degrees) when its angles are the head's readings."""
-    return result if head is None else {**result, "head_errors_applied": options.head_errors_deg(head[0])}
+    """The result with ``head_errors_applied`` (degrees) when its angles are the head's readings, and
+    ``held_readings`` (what the held-reading check can and cannot see, docs/pan.md) when the motion held some."""
+    if head is None:
+        return result
+    held = {"held_readings": head[2]} if head[2] else {}
+    return {**result, "head_errors_applied": options.head_errors_deg(head[0]), **held}
 
 
 def _first_tilt(tilt_value, units, model, intrinsics_file) -> tuple[float, float]:

@@ -322,7 +322,27 @@ def _check_held(a, cov, held, motion: str) -> None:
                       f"are given as if it had not: use --motion {wider}", PtzcalWarning, stacklevel=3)
 
 
-def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full", tilt1_se: float = 0.0):
+def _held_rows(M, cov, check_cov, held, shown: int) -> list[dict]:
+    """What the held-reading check can see and what it cannot, per held reading (degrees): the move it warns
+    beyond (:data:`HELD_LIMIT_SE` of ``check_cov``'s SE, at least 0.001 deg), how far a real move of the held
+    reading shifts the same image's reported readings per degree (``M``'s column: the conditioning takes such a
+    move for fit noise), and the move that shifts one of them by its standard error (``cov``'s, final)."""
+    names, rows = ("pan", "tilt", "roll"), []
+    for h in held:
+        m, shifts = h // 3, {}
+        for i in range(shown):
+            shifts[f"{names[i]}_deg"] = float(M[3 * m + i, h])
+        one_se = min((np.sqrt(cov[3 * m + i, 3 * m + i]) / abs(M[3 * m + i, h]) for i in range(shown)
+                      if M[3 * m + i, h]), default=np.inf)
+        rows.append({"image": int(m + 2), "reading": names[h % 3],
+                     "warned_beyond_deg": float(np.degrees(max(HELD_LIMIT_SE * np.sqrt(check_cov[h, h]),
+                                                               np.radians(1e-3)))),
+                     "shift_per_deg": shifts, "one_se_shift_at_deg": float(np.degrees(one_se))})
+    return rows
+
+
+def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str = "full", tilt1_se: float = 0.0,
+                         held_report: list | None = None):
     """A copy of a rotation fit of the ``full`` motion (``ptzcal.geometry.rotation_fit.RotationFit`` or
     ``ptzcal.geometry.zoom_pair.ZoomRotationFit``: ``tilt1``, ``images`` 1.. posed relative to the first as an
     ideal head's (ψ, τ - τ1, ρ), ``covariance`` of those three per image first) whose images' pan, tilt, roll and
@@ -339,7 +359,11 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     The fit's other parameters (focal lengths, principal point) are conditioned with the readings, jointly: they
     move by ``-C_xh C_hh^-1 a_h`` and take the conditioned standard errors, and ``covariance`` is the copy's, of
     all of them. A held reading the fit puts beyond :data:`HELD_LIMIT_SE` standard errors from 0 is warned about
-    (PtzcalWarning: the data contradict the motion).
+    (PtzcalWarning: the data contradict the motion). It cannot see a smaller real move, which the conditioning
+    takes for fit noise and passes on to the other readings (after 30° of pan at 35° of tilt, pan by several of its
+    standard errors per 0.01° of real tilt): ``held_report``, a list, receives per held reading the move it warns
+    beyond, the shift per degree of real move and the move that shifts a reported reading by its SE
+    (:func:`_held_rows`, degrees).
     """
     import dataclasses
 
@@ -361,7 +385,8 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     a = np.concatenate([a.ravel(), np.zeros(rest)])                   # the shared parameters: their change
     held = np.array([3 * m + i for m in range(n) for i in _HELD[motion]], dtype=int)
     if len(held):  # the held readings' estimate is 0: a -> M a with M = I - C_ah C_hh^-1 P_h (the fit's C only)
-        _check_held(a, cov + (G * np.square(head_error_se)) @ G.T, held, motion)
+        check_cov = cov + (G * np.square(head_error_se)) @ G.T
+        _check_held(a, check_cov, held, motion)
         M = np.eye(len(cov))
         M[:, held] -= np.linalg.solve(cov[np.ix_(held, held)], cov[held]).T
         a, cov, G = M @ a, M @ cov @ M.T, M @ G
@@ -369,6 +394,8 @@ def fit_in_head_readings(fit, head_errors, head_error_se=(0.0, 0.0), motion: str
     cov = cov + (G * np.square(head_error_se)) @ G.T
     se = np.sqrt(np.maximum(np.diag(cov), 0))
     shown = 3 - len(_HELD[motion])                                    # the angles the motion reports
+    if held_report is not None and len(held):
+        held_report.extend(_held_rows(M, cov, check_cov, held, shown))
     out = [fit.images[0]] + [dataclasses.replace(
         im, pan=float(r[0]), tilt=float(r[1]), roll=float(r[2]), pan_se=float(s[0]),
         tilt_se=float(s[1]) if shown > 1 else None, roll_se=float(s[2]) if shown > 2 else None)

@@ -305,6 +305,8 @@ def test_pan_with_the_first_tilt_reports_the_head_readings(runner, cli, tmp_path
     se = r["standard_errors"]
     assert r["model"] == motion and r["first_tilt_deg"] == 35.0 and "warnings" not in r
     assert r["head_errors_applied"] == pytest.approx({"tilt_axis_error_deg": 0.3, "base_roll_deg": -0.2}, abs=1e-12)
+    assert [h["reading"] for h in r.get("held_readings", [])] == {"pan": ["tilt", "roll"], "pan-tilt": ["roll"],
+                                                                   "full": []}[motion]
     assert abs(r["pan_deg"] - 30.0) < 4 * se["pan_deg"]
     if motion == "pan":
         assert r["tilt_deg"] == 0.0 and "tilt_deg" not in se
