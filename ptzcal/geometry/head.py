@@ -137,7 +137,10 @@ def as_head_errors(value, name: str = "head errors") -> tuple[float, float]:
 
 def head_readings(base_from_camera, head_errors=(0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The head's readings (pan ψ, tilt τ) and the roll r left over, radians, of camera-to-base rotation(s)
-    ``B`` (..., 3, 3) of a head with ``head_errors`` = (δ, ρ): ``B = head_rotation(ψ, τ, δ, ρ) Rz(r)``, exact.
+    ``B`` (..., 3, 3) of a head with ``head_errors`` = (δ, ρ): ``B = head_rotation(ψ, τ, δ, ρ) Rz(r)``, exact for a
+    rotation the head can take. With a tilt-axis error the optical axis cannot point closer than δ to the pan
+    axis: such a rotation gets the nearest readings (tilt ±90 deg) and a PtzcalWarning saying how many and how far
+    their optical axis is off (:func:`unreachable_miss`).
 
     The optical axis ``B [0, 0, 1]`` gives ψ and τ (:func:`pose_from_direction`; ρ and r turn about it), and
     ``Rz(ρ + r) = (Ry(ψ) Rz(δ) Rx(τ))^T B`` the roll; for a rotation the head can take, r = 0. For the ideal head
@@ -160,8 +163,43 @@ def head_readings(base_from_camera, head_errors=(0.0, 0.0)) -> tuple[np.ndarray,
         tilt = np.arctan2(-B[..., 1, 2], np.hypot(B[..., 0, 2], B[..., 2, 2]))
         return pan, tilt, np.arctan2(B[..., 1, 0], B[..., 1, 1])
     pan, tilt = pose_from_direction(B[..., :, 2], delta)
+    _warn_unreachable(unreachable_miss(B, delta))
     M = np.swapaxes(Ry(pan) @ Rz(delta) @ Rx(tilt), -1, -2) @ B            # Rz(ρ + r)
     return pan, tilt, wrap_angle(np.arctan2(M[..., 1, 0], M[..., 0, 0]) - rho)
+
+
+#: an optical axis further than this (radians) from every one the head can take is warned about: not rounding
+UNREACHABLE_TOLERANCE = 1e-9
+
+
+def unreachable_miss(base_from_camera, tilt_axis_error) -> np.ndarray:
+    """How far (radians, (...,)) the optical axis ``B [0, 0, 1]`` of camera-to-base rotation(s) ``B`` (..., 3, 3) is
+    from the nearest one a head with tilt-axis error δ can take: those make at least ``90° - |δ|`` with the pan
+    axis (the tilt axis leans by δ), so ``max(0, asin(|d_y|) - (90° - |δ|))`` for the unit axis d; 0 for the ideal
+    head.
+
+    >>> import numpy as np
+    >>> from ptzcal.geometry.rotations import Rx
+    >>> round(float(np.degrees(unreachable_miss(Rx(np.radians(-90.0)), np.radians(0.3)))), 9)  # straight up
+    0.3
+    """
+    d = np.asarray(base_from_camera, dtype=np.float64)[..., :, 2]
+    up = np.abs(d[..., 1]) / np.linalg.norm(d, axis=-1)
+    return np.maximum(0.0, np.arcsin(np.clip(up, 0.0, 1.0)) - (np.pi / 2 - abs(float(tilt_axis_error))))
+
+
+def _warn_unreachable(miss) -> None:
+    """PtzcalWarning naming how many rotations the head cannot take and how far off their nearest readings are."""
+    far = np.asarray(miss) > UNREACHABLE_TOLERANCE
+    if far.any():
+        import warnings
+
+        from ..errors import PtzcalWarning
+
+        warnings.warn(f"{int(far.sum())} of {far.size} rotation(s) point closer to the pan axis than the head can "
+                      "(its tilt axis leans by the tilt-axis error): their readings are the nearest the head "
+                      f"reaches, tilt +-90 deg, with the optical axis up to {np.degrees(np.max(miss)):.3g} deg off",
+                      PtzcalWarning, stacklevel=3)
 
 
 def _vee(S) -> np.ndarray:

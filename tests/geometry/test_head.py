@@ -46,6 +46,34 @@ def test_head_readings_invert_the_head_rotation_with_a_left_over_roll():
     assert np.abs(t - tilt).max() < 1e-12 and np.abs(r - roll).max() < 1e-12
 
 
+def test_head_readings_of_a_rotation_the_head_cannot_take_say_how_far_off_they_are():
+    """With a tilt-axis error of 0.3 deg the optical axis cannot point within 0.3 deg of the pan axis: B = Ry(0.4)
+    Rx(89.8 / 89.9 / 90 deg) all got the readings (-67.08, 90, -89.8) and missed B by 0.1 / 0.2 / 0.3 deg with
+    no sign of it. Now a warning gives the count and the miss, which is what the readings' rotation misses by;
+    rotations the head takes, up to within 1e-9 of tilt +-90 deg, are not warned about."""
+    import re
+    import warnings
+
+    from ptzcal.errors import PtzcalWarning
+    from ptzcal.geometry.head import unreachable_miss
+    from ptzcal.geometry.rotations import Rx, Ry
+
+    B = np.stack([Ry(0.4) @ Rx(np.radians(t)) for t in (89.8, 89.9, 90.0, 45.0)])
+    with pytest.warns(PtzcalWarning, match=re.escape("3 of 4 rotation(s) point closer to the pan axis than the head "
+                                                     "can") + ".*up to 0.3 deg off"):
+        p, t, _ = head_readings(B, ERRORS)
+    axis = head_rotation(p, t, *ERRORS)[:, :, 2]
+    miss = np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", axis, B[:, :, 2]), -1, 1)))
+    assert np.allclose(miss[:3], [0.1, 0.2, 0.3], atol=1e-6)
+    assert np.allclose(np.degrees(unreachable_miss(B, ERRORS[0])), [0.1, 0.2, 0.3, 0.0], atol=1e-9)
+    rng = np.random.default_rng(5)
+    tilt = np.where(rng.random(2000) < 0.5, 1.0, -1.0) * (np.pi / 2 - rng.uniform(0, 1e-9, 2000))
+    reachable = head_rotation(rng.uniform(-3.1, 3.1, 2000), tilt, np.radians(2.0), np.radians(-1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        head_readings(reachable, (np.radians(2.0), np.radians(-1.0)))
+
+
 def test_head_readings_of_the_ideal_head_are_the_ideal_decomposition():
     rng = np.random.default_rng(12)
     pan, tilt, roll = rng.uniform(-3.1, 3.1, 200), rng.uniform(-1.5, 1.5, 200), rng.uniform(-3, 3, 200)
