@@ -22,31 +22,9 @@ import warnings
 import numpy as np
 
 from benchmarks.common import best_time, main
+from ptzcal.synth.stack import make_stack
 
 TARGET_SPEEDUP = 20.0
-
-
-def make_stack(n: int, seed: int = 0, skew: bool = False):
-    """n random cameras P = s K [R | -R C] with random non-zero scales s of both signs; returns P, K, R, C."""
-    from scipy.spatial.transform import Rotation
-
-    rng = np.random.default_rng(seed)
-    R = Rotation.random(n, random_state=seed).as_matrix()
-    K = np.zeros((n, 3, 3))
-    K[:, 0, 0] = rng.uniform(300, 5000, n)
-    K[:, 1, 1] = K[:, 0, 0] * rng.uniform(0.9, 1.1, n)
-    K[:, 0, 2] = rng.uniform(200, 2000, n)
-    K[:, 1, 2] = rng.uniform(150, 1500, n)
-    K[:, 2, 2] = 1.0
-    if skew:
-        K[:, 0, 1] = rng.uniform(-0.02, 0.02, n) * K[:, 0, 0]
-    dist = rng.uniform(2, 50, n)
-    side = np.clip(0.3 * rng.normal(size=(n, 3)), -0.5, 0.5)  # |r3 . side| < 0.87: the world origin is in front
-    C = -(R[:, 2, :] + side) * dist[:, None]
-    T = -np.einsum("nij,nj->ni", R, C)
-    P = K @ np.concatenate([R, T[..., None]], axis=-1)
-    s = rng.uniform(0.01, 100, n) * rng.choice([-1.0, 1.0], n)
-    return P * s[:, None, None], K, R, C
 
 
 def cv2_loop(P):

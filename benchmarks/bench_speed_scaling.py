@@ -26,11 +26,12 @@ import warnings
 import numpy as np
 
 from benchmarks import plots
-from benchmarks.bench_decompose import cv2_loop, make_stack, ours_unblocked
+from benchmarks.bench_decompose import cv2_loop, ours_unblocked
 from benchmarks.bench_estimate import textbook_dlt, volume_points
 from benchmarks.common import best_time, main
 from ptzcal.geometry import dlt
 from ptzcal.geometry.decompose import decompose
+from ptzcal.synth.stack import make_stack
 
 LOOP_CAP = 10_000
 

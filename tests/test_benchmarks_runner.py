@@ -1,6 +1,10 @@
-"""The benchmark runner (benchmarks/__main__.py): discovery and the BENCHMARKS.md page, without running benchmarks."""
+"""The benchmark runner (benchmarks/__main__.py): discovery and the BENCHMARKS.md page; and quick runs of a few
+benchmarks (their accuracy targets, never their timings). Tests elsewhere take their fixtures from ptzcal.synth,
+not from benchmarks/."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from benchmarks import __main__ as runner
 
@@ -69,3 +73,53 @@ def test_importing_a_benchmark_makes_no_folder():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["0", "refused"], out.stdout
+
+
+def test_decompose_quick_smoke():
+    """benchmarks/bench_decompose.py runs (quick); checks its accuracy and proper-rotation targets, never timings."""
+    from benchmarks.bench_decompose import run
+
+    result = run(quick=True)
+    assert result["name"] == "decompose" and len(result["tables"]) == 4  # speed, rotvec, exact, noisy
+    accuracy, rotations_ok, rotvec_ok = result["targets"][2], result["targets"][3], result["targets"][5]
+    assert accuracy["met"] and rotations_ok["met"] and rotvec_ok["met"]
+
+
+def test_estimate_quick_smoke():
+    """benchmarks/bench_estimate.py runs (quick: a few s); checks the same-RMS target, never timings."""
+    from benchmarks.bench_estimate import run
+
+    result = run(quick=True)
+    assert result["name"] == "estimate" and len(result["tables"]) == 2
+    same_rms = result["targets"][1]
+    assert same_rms["met"], same_rms
+    accuracy = np.array([row[1:] for row in result["tables"][1]["rows"]], dtype=float)
+    assert accuracy.shape == (5, 8) and np.isfinite(accuracy).all() and (accuracy > 0).all()
+
+
+def test_aim_quick_smoke():
+    # runs benchmarks/bench_aim.py at its quick size (~2 s); checks its accuracy targets, never its timings
+    from benchmarks.bench_aim import run
+
+    result = run(quick=True)
+    assert [t["title"].split(":")[0] for t in result["tables"]][:1] == ["Speed"]
+    accuracy = [t for t in result["targets"] if "faster" not in t["target"] and not t["target"].startswith(">=")]
+    assert len(accuracy) == 5 and all(t["met"] for t in accuracy), accuracy
+
+
+def test_no_other_test_imports_the_benchmarks():
+    """Tests take their fixtures from ptzcal.synth (or tests' own helpers): only this file imports benchmarks/."""
+    import ast
+    from pathlib import Path
+
+    here = Path(__file__).resolve()
+    importers = []
+    for path in sorted(here.parent.rglob("*.py")):
+        if path == here:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(n == "benchmarks" or n.startswith("benchmarks.") for n in names):
+                importers.append(f"{path.relative_to(here.parent)}:{node.lineno}")
+    assert importers == [], importers

@@ -230,16 +230,6 @@ def test_distortion_fold_is_not_in_view():
     assert r.in_view.tolist() == [True, False]  # ... but it is not in view
 
 
-def test_benchmark_quick_smoke():
-    # runs benchmarks/bench_aim.py at its quick size (~2 s); checks its accuracy targets, never its timings
-    from benchmarks.bench_aim import run
-
-    result = run(quick=True)
-    assert [t["title"].split(":")[0] for t in result["tables"]][:1] == ["Speed"]
-    accuracy = [t for t in result["targets"] if "faster" not in t["target"] and not t["target"].startswith(">=")]
-    assert len(accuracy) == 5 and all(t["met"] for t in accuracy), accuracy
-
-
 def test_many_pixels_in_blocks_match_the_formula(rng):
     # more pixels than one block of aim's blocked path (8192), with skew
     cam = Intrinsics(fx=1500.0, fy=1480.0, ox=955.0, oy=545.0, skew=3.0)

@@ -132,7 +132,7 @@ def test_rotation_from_rotvec_edge_angles(rng):
 
 
 def _stack(n, seed):
-    from benchmarks.bench_decompose import make_stack
+    from ptzcal.synth.stack import make_stack
 
     return make_stack(n, seed=seed)
 

@@ -26,7 +26,7 @@ def compose(K, R, C):
 
 def random_cameras(rng, n, skew=False):
     """n random cameras with the world origin in front: K, R (proper), C, T and P = s K [R | T], s random +-."""
-    from benchmarks.bench_decompose import make_stack
+    from ptzcal.synth.stack import make_stack
 
     P, K, R, C = make_stack(n, seed=int(rng.integers(1 << 31)), skew=skew)
     T = -np.einsum("nij,nj->ni", R, C)
@@ -417,15 +417,6 @@ def test_merton_authors_matrices_give_the_published_intrinsics(shared_data, view
     assert_close(rq.camera_center, Cc, rel=1e-9)
     assert abs(rq.fx - d.fx) < 0.01 and abs(rq.ox - d.ox) < 1e-9  # the authors' P has (almost) no skew
     assert d.handedness == "right"
-
-
-def test_benchmark_quick_smoke():
-    from benchmarks.bench_decompose import run
-
-    result = run(quick=True)
-    assert result["name"] == "decompose" and len(result["tables"]) == 4  # speed, rotvec, exact, noisy
-    accuracy, rotations_ok, rotvec_ok = result["targets"][2], result["targets"][3], result["targets"][5]
-    assert accuracy["met"] and rotations_ok["met"] and rotvec_ok["met"]
 
 
 def test_a_singular_matrix_written_to_ten_digits_is_refused_as_singular():

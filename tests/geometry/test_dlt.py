@@ -242,18 +242,6 @@ def test_merton_college_reaches_authors_rms(shared_data, view, n, authors_rms, f
     assert same_up_to_scale(skew.camera_matrix, P_authors) < 1e-3
 
 
-def test_benchmark_quick_smoke():
-    """benchmarks/bench_estimate.py runs (quick: a few s); checks the same-RMS target, never timings."""
-    from benchmarks.bench_estimate import run
-
-    result = run(quick=True)
-    assert result["name"] == "estimate" and len(result["tables"]) == 2
-    same_rms = result["targets"][1]
-    assert same_rms["met"], same_rms
-    accuracy = np.array([row[1:] for row in result["tables"][1]["rows"]], dtype=float)
-    assert accuracy.shape == (5, 8) and np.isfinite(accuracy).all() and (accuracy > 0).all()
-
-
 @settings(deadline=None)
 @given(cam=intrinsics(skew=True), R=rotations(), seed=st.integers(0, 2 ** 31))
 def test_round_trip_arbitrary_cameras(cam, R, seed):
