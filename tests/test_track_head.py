@@ -90,3 +90,29 @@ def test_each_frame_carries_the_rotation_its_readings_come_from_and_the_overlay_
     drawn = draw_overlay(frames[19], r, c)
     ideal = draw_overlay(frames[19], dataclasses.replace(r, base_from_camera=None), c)
     assert (drawn != ideal).any(axis=2).sum() > 100
+
+
+def _rms_z(results, truth):
+    e = np.array([[r.pan_deg, r.tilt_deg, r.roll_deg] for r in results]) - truth
+    s = np.array([[r.pan_se_deg, r.tilt_se_deg, r.roll_se_deg] for r in results])
+    return np.sqrt(np.mean((e[1:] / s[1:]) ** 2, axis=0))
+
+
+def test_the_readings_standard_errors_are_the_rotations_carried_through_the_jacobian(frames):
+    """Errors against standard errors of the head's readings on this render (pan, tilt, roll RMS z 1.40 / 0.73 /
+    1.38): the same frames read as an ideal head, against that reading's own exact truth (the ideal readings of
+    the true rotations relative to the start), give the same z within 3 % (1.41 / 0.73 / 1.39): the conversion
+    carries the tracker's rotation SEs exactly, and what is above 1 is the tracker's own on this render (the ideal
+    head's render of the same sweep: 0.51 / 0.73 / 1.00). A wrong Jacobian (say, ideal-head SEs for the readings)
+    or a dropped covariance would break the match."""
+    from ptzcal.geometry.head import head_readings
+
+    pan, tilt = head_sweep()
+    real = list(track(frames, focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0], head_errors=ERRORS))
+    ideal = list(track(frames, focal_px=F0, start_pan_deg=pan[0], start_tilt_deg=tilt[0]))
+    B = head_rotation(np.radians(pan), np.radians(tilt), *ERRORS)
+    B_ideal = head_rotation(np.radians(pan[0]), np.radians(tilt[0])) @ B[0].T @ B  # the ideal tracker's rotations
+    z_real = _rms_z(real, np.column_stack([pan, tilt, np.zeros(N)]))
+    z_ideal = _rms_z(ideal, np.degrees(np.column_stack(head_readings(B_ideal))))
+    assert np.allclose(z_real, z_ideal, rtol=0.03), (z_real, z_ideal)
+    assert np.all((z_real > 0.4) & (z_real < 1.6)), z_real
