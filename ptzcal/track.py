@@ -191,6 +191,7 @@ class FrameResult:
     keyframe: int = -1
     points: np.ndarray | None = field(default=None, repr=False)   # inlier pixels in this frame (for drawing)
     base_from_camera: np.ndarray | None = field(default=None, repr=False)
+    head_errors: tuple[float, float] = field(default=(0.0, 0.0), repr=False)  # (δ, ρ) rad the readings are of
 
     def row(self) -> dict:
         """The CSV row (``ptzcal.io.track_csv.TRACK_COLUMNS``)."""
@@ -746,7 +747,7 @@ class Tracker:
         return FrameResult(k, t, float(np.degrees(pan)), float(np.degrees(tilt)), float(np.degrees(roll)), f_full,
                            float(np.degrees(se[0])), float(np.degrees(se[1])), float(np.degrees(se[2])),
                            f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts,
-                           np.array(B, dtype=np.float64))
+                           np.array(B, dtype=np.float64), tuple(self.head_errors))
 
 
 def _relocalization_features(gray):

@@ -1,9 +1,10 @@
 """Pictures of a track: pan, tilt and focal against time (``--plot``), and the overlay of a frame (``--draw``).
 
 Both are drawn with OpenCV (no matplotlib needed). The overlay shows the tracked points of the frame and a grid
-of constant pan and constant tilt every ``GRID_DEG`` degrees projected from the estimated pose (``x ~ K B^T d``
-for base-frame directions d), with the horizon (tilt 0) drawn thicker: when the estimate is right the grid
-sticks to the scene as the camera turns and zooms.
+of constant pan and constant tilt readings every ``GRID_DEG`` degrees, the optical axes of the head at those
+readings (with the frame's head errors: a tilt-axis error moves them) projected from the estimated pose
+(``x ~ K B^T d``), with the horizon (tilt 0) drawn thicker: when the estimate is right the grid sticks to the
+scene as the camera turns and zooms, and the frame's centre sits on the grid where its readings are.
 """
 
 from __future__ import annotations
@@ -15,9 +16,16 @@ STATUS_COLOURS = {"tracked": (80, 200, 60), "keyframe": (240, 160, 40), "relocal
                   "lost": (40, 40, 230)}
 
 
-def _directions(pan_deg: np.ndarray, tilt_deg: np.ndarray) -> np.ndarray:
+def _directions(pan_deg: np.ndarray, tilt_deg: np.ndarray, tilt_axis_error: float = 0.0) -> np.ndarray:
+    """Base-frame optical axes (N, 3) of the head at readings (pan, tilt) degrees: ``Ry(p) Rz(δ) Rx(t) [0, 0, 1]``
+    (the base roll turns the image about it, :func:`ptzcal.geometry.head.head_rotation`); for the ideal head
+    (δ = 0) azimuth and elevation."""
     p, t = np.radians(pan_deg), np.radians(tilt_deg)
-    return np.stack([np.cos(t) * np.sin(p), -np.sin(t), np.cos(t) * np.cos(p)], axis=-1)
+    if not tilt_axis_error:
+        return np.stack([np.cos(t) * np.sin(p), -np.sin(t), np.cos(t) * np.cos(p)], axis=-1)
+    from .geometry.head import head_rotation
+
+    return head_rotation(p, t, tilt_axis_error)[..., :, 2]
 
 
 def draw_overlay(frame: np.ndarray, result, principal_point) -> np.ndarray:
@@ -33,11 +41,12 @@ def draw_overlay(frame: np.ndarray, result, principal_point) -> np.ndarray:
         if B is None:
             B = Ry(np.radians(result.pan_deg)) @ Rx(np.radians(result.tilt_deg)) @ Rz(np.radians(result.roll_deg))
         K = np.array([[result.focal_px, 0, principal_point[0]], [0, result.focal_px, principal_point[1]], [0, 0, 1]])
+        delta = getattr(result, "head_errors", (0.0, 0.0))[0]      # the grid of the head's readings
         fine = np.linspace(-89.0, 89.0, 357)
         lines = [(np.full_like(fine, a), fine, False) for a in np.arange(-180, 180, GRID_DEG)]  # constant pan
         lines += [(np.linspace(-180, 180, 721), np.full(721, a), a == 0) for a in np.arange(-85, 90, GRID_DEG)]
         for pan, tilt, horizon in lines:
-            d = _directions(pan, tilt) @ B                          # camera-frame rays B^T d, one per row
+            d = _directions(pan, tilt, delta) @ B                   # camera-frame rays B^T d, one per row
             ok = d[:, 2] > 1e-3
             x = (d[:, :2] / np.where(ok, d[:, 2], 1.0)[:, None]) * result.focal_px + K[:2, 2]
             x[~ok] = np.nan

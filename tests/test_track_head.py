@@ -92,6 +92,29 @@ def test_each_frame_carries_the_rotation_its_readings_come_from_and_the_overlay_
     assert (drawn != ideal).any(axis=2).sum() > 100
 
 
+def test_the_overlay_grid_is_the_real_heads_reading_lines():
+    """With a tilt-axis error the line where the head reads pan 10 is not the base's azimuth 10 line (about
+    atan(sin δ tan t) apart): the grid drawn is the head's, so the optical axes of readings (10, 36..44) all fall on
+    drawn pixels, and the ideal head's grid misses them (δ = 2 deg here to make it several pixels)."""
+    import dataclasses
+
+    from ptzcal.track import FrameResult
+    from ptzcal.track_draw import draw_overlay
+
+    errors = (np.radians(2.0), np.radians(-1.0))
+    B = head_rotation(np.radians(10.0), np.radians(40.0), *errors)
+    r = FrameResult(0, 0.0, 10.0, 40.0, 0.0, F0, 0, 0, 0, 0, 100, 0.2, "tracked", 0, None, B, errors)
+    c = (240.0, 135.0)
+    black = np.zeros((SIZE[1], SIZE[0]), np.uint8)
+    t = np.radians([36.0, 37.0, 38.0, 39.0, 41.0, 42.0, 43.0, 44.0])           # off the tilt lines (every 5 deg)
+    rays = head_rotation(np.radians(10.0), t, *errors)[..., :, 2] @ B           # camera-frame rays B^T d
+    px = np.rint(rays[:, :2] / rays[:, 2:] * F0 + c).astype(int)
+    for drawn, hit in ((draw_overlay(black, r, c), True),
+                       (draw_overlay(black, dataclasses.replace(r, head_errors=(0.0, 0.0)), c), False)):
+        lit = drawn[px[:, 1], px[:, 0]].max(axis=1) > 100
+        assert lit.all() if hit else not lit.any(), (hit, lit)
+
+
 def _rms_z(results, truth):
     e = np.array([[r.pan_deg, r.tilt_deg, r.roll_deg] for r in results]) - truth
     s = np.array([[r.pan_se_deg, r.tilt_se_deg, r.roll_se_deg] for r in results])
