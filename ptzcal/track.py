@@ -152,6 +152,12 @@ WINDOW_KEYFRAMES = 6
 MATCH_KEYFRAMES = 4
 MATCH_FRACTION = 0.2
 MATCH_ZOOM = 1.6
+#: a lens whose distortion changes with zoom (:class:`ZoomDistortion`): the undistortion maps are rebuilt for a
+#: frame when the distortion at its focal length moves a point of the image border by more than this (working px)
+#: from where the current maps take it (about 2 ms at 640x360; at a fixed zoom never). The zoom table is sampled
+#: at ``ZOOM_SAMPLES`` zoom values to find the zoom of a focal length
+REMAP_TOLERANCE_PX = 0.01
+ZOOM_SAMPLES = 512
 #: video frames decoded ahead of the tracker by the reader thread
 READ_AHEAD = 8
 #: self-calibration of the first focal length (no focal given): frames looked at at most, every how many frames
@@ -274,18 +280,29 @@ class Tracker:
     readings. ``head_error_se`` (radians) adds the errors' uncertainty to the angles' standard errors.
     ``distortion``: OpenCV's coefficients of the lens (with ``focal_px`` and the principal point as K): every frame
     is undistorted (``cv2.remap`` at the working resolution) and tracked as an ideal pinhole camera; the first
-    frame's distortion is applied to every frame (exact at a fixed zoom).
+    frame's distortion is applied to every frame (exact at a fixed zoom). ``lens``: a :class:`ZoomDistortion` (a
+    PTZ model's zoom table) instead: each frame is undistorted with the distortion at its own focal length (the
+    predicted one; the maps rebuilt when that moves a pixel by ``REMAP_TOLERANCE_PX``).
     """
 
     def __init__(self, focal_px: float, principal_point=None, start_pan_deg: float = 0.0,
                  start_tilt_deg: float = 0.0, fps: float = 30.0, focal_se_px: float = 0.0, distortion=None,
-                 window_keyframes: int = WINDOW_KEYFRAMES, *, head_errors=(0.0, 0.0), head_error_se=(0.0, 0.0)):
+                 window_keyframes: int = WINDOW_KEYFRAMES, *, head_errors=(0.0, 0.0), head_error_se=(0.0, 0.0),
+                 lens: ZoomDistortion | None = None):
         from .geometry.validate import as_finite, as_positive
 
         self.f0 = as_positive(focal_px, "focal_px", "pixels")
-        d = None if distortion is None else np.asarray(as_finite(distortion, "distortion"), float).ravel()
-        self.distortion = d if d is not None and np.any(d != 0) else None
+        if lens is not None and distortion is not None:
+            raise InputError("give the lens distortion once: distortion (fixed) or lens (per zoom), not both")
+        self.lens = lens if lens is not None and np.any(lens.coefficients != 0) else None   # none: a pinhole
+        d = self.lens.at(self.f0) if self.lens is not None else (
+            None if distortion is None else np.asarray(as_finite(distortion, "distortion"), float).ravel())
+        self.distortion = d if self.lens is not None or (d is not None and np.any(d != 0)) else None
         self.maps = None                                        # working-resolution undistortion maps
+        self.maps_for: tuple | None = None                      # (focal working px, coefficients) they undistort
+        self.full_maps = None                                   # full-resolution ones (drawing), and theirs
+        self.full_maps_for: tuple | None = None
+        self.remaps = 0                                         # undistortion maps built
         self.cov0 = np.diag([0.0, 0.0, 0.0, (float(focal_se_px) / self.f0) ** 2])   # of the first keyframe
         self._joint = _JointCovariance()    # of every keyframe's (base rotation vector, log f)
         self._keyframe_smooth: tuple = (None, None)            # the current keyframe and its low-passed copy
@@ -331,44 +348,56 @@ class Tracker:
 
     # ------------------------------------------------------------------------------------------ steps
     def _working(self, gray: np.ndarray) -> np.ndarray:
-        """The frame at the working resolution (INTER_AREA); the first frame fixes the size and the scale."""
-        import cv2
-
-        from .matching import downscale
-
+        """The frame at the working resolution (:class:`_WorkingSize`: the first frame fixes the size and the scale),
+        undistorted (:meth:`_undistorted`)."""
         if self.s is None:
-            self.size = gray.shape
-            if self.c is None:
-                self.c = np.array([(gray.shape[1] - 1) / 2.0, (gray.shape[0] - 1) / 2.0])
-            small, self.s = downscale(gray, WORK_MAX_SIDE)
-            self.work_size = (small.shape[1], small.shape[0])
-            self.cw = (self.c + 0.5) / self.s - 0.5
-            if self.distortion is not None:
-                self.maps = _undistortion_maps(self.f0 / self.s, self.cw, self.distortion, self.work_size)
-            return self._undistorted(small)
-        if gray.shape != self.size:
-            raise InputError(f"frame {self.n} is {gray.shape[1]}x{gray.shape[0]}, the first was "
-                             f"{self.size[1]}x{self.size[0]}")
-        small = gray if self.s == 1.0 else cv2.resize(gray, self.work_size, interpolation=cv2.INTER_AREA)
-        return self._undistorted(small)
+            self.work = _WorkingSize(gray, self.c)
+            self.size, self.c, self.s, self.work_size, self.cw = (self.work.size, self.work.c, self.work.s,
+                                                                  self.work.work_size, self.work.cw)
+        return self._undistorted(self.work.resize(gray, self.n))
 
     def _undistorted(self, small):
+        """``small`` without the lens distortion: the maps of the first frame's distortion (a fixed lens), or with a
+        :class:`ZoomDistortion` those of the distortion at the frame's predicted focal length, rebuilt when that
+        moves an image point by more than ``REMAP_TOLERANCE_PX`` from where the current maps take it."""
         import cv2
 
-        if self.maps is None:
+        if self.distortion is None:
             return small
+        if self.maps is None:
+            self._remap(self.f0 / self.s, self.distortion)
+        elif self.lens is not None:
+            self.raw = small                                    # for a relocalized frame's focal (_relocalize)
+            f = self._predict()[1]
+            if self._remap_needed(f):
+                self._remap(f, self.lens.at(f * self.s))
         return cv2.remap(small, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+    def _remap(self, f: float, d) -> None:
+        self.maps, self.maps_for = _undistortion_maps(f, self.cw, d, self.work_size), (f, d)
+        self.remaps += 1
+
+    def _remap_needed(self, f: float) -> bool:
+        """True when the distortion at focal ``f`` (working px) moves a border point of the image by more than
+        ``REMAP_TOLERANCE_PX`` from where the current maps take it."""
+        f_maps, d_maps = self.maps_for
+        if f == f_maps:
+            return False
+        shift = _distortion_shift_px((f_maps, d_maps), (f, self.lens.at(f * self.s)), self.cw, self.work_size)
+        return shift > REMAP_TOLERANCE_PX
 
     def undistort_frame(self, frame: np.ndarray) -> np.ndarray:
         """``frame`` (full resolution) as the ideal pinhole camera the poses refer to (the frame itself without
-        distortion): what an overlay of the poses is drawn on."""
+        distortion, at the focal length and distortion of the last frame pushed): what an overlay of the poses is
+        drawn on."""
         import cv2
 
         if self.distortion is None:
             return frame
-        if getattr(self, "full_maps", None) is None:
+        f, d = self.maps_for
+        if self.full_maps_for is None or self.full_maps_for[0] != f or self.full_maps_for[1] is not d:
             h, w = frame.shape[:2]
-            self.full_maps = _undistortion_maps(self.f0, self.c, self.distortion, (w, h))
+            self.full_maps, self.full_maps_for = _undistortion_maps(f * self.s, self.c, d, (w, h)), (f, d)
         return cv2.remap(frame, self.full_maps[0], self.full_maps[1], cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_CONSTANT)
 
@@ -457,6 +486,7 @@ class Tracker:
                 fit = self._relocalization_fit(kf, gray, H, pose, x1)
                 if not self._relocalization_holds(kf, fit, pose, x1):
                     continue
+                fit, gray = self._at_own_focal(kf, gray, fit, x1)
                 self.current = kf
                 self.history = []
                 if self._needs_keyframe(kf, fit):                  # at the edge of kf: track on from this frame
@@ -464,6 +494,22 @@ class Tracker:
                 return self._result(k, t, fit["B"], fit["f"], fit["cov"], fit["inliers"], fit["rms"],
                                     "relocalized", kf, fit["pts"])
         return None
+
+    def _at_own_focal(self, kf: Keyframe, gray, fit: dict, x1) -> tuple[dict, np.ndarray]:
+        """A relocalized frame of a lens whose distortion changes with zoom (:class:`ZoomDistortion`) was undistorted
+        at the focal length predicted from the last tracked frame, and the camera may have zoomed since (a cut):
+        when the distortion at the fitted focal moves an image point by more than ``REMAP_TOLERANCE_PX``, the frame
+        is undistorted again at that focal and refitted from the fit's pose. Returns the fit and the frame."""
+        import cv2
+
+        if self.lens is None or not self._remap_needed(fit["f"]):
+            return fit, gray
+        self._remap(fit["f"], self.lens.at(fit["f"] * self.s))
+        again = cv2.remap(self.raw, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        pose = (fit["B"], fit["f"])
+        refit = self._relocalization_fit(kf, again, H / H[2, 2], pose, x1)
+        return (refit, again) if self._relocalization_holds(kf, refit, pose, x1) else (fit, gray)
 
     def _feature_homographies(self, kf: Keyframe, feats, tries: int = 3):
         """Homographies keyframe -> frame from SIFT matches (:func:`_relocalization_features`, the keyframe's
@@ -1053,7 +1099,7 @@ def _image_files(files, name):
 
 def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_pan_deg: float = 0.0,
           start_tilt_deg: float = 0.0, fps: float | None = None, *, head_errors=(0.0, 0.0),
-          head_error_se=(0.0, 0.0)) -> Iterator[FrameResult]:
+          head_error_se=(0.0, 0.0), model=None) -> Iterator[FrameResult]:
     """Yield a :class:`FrameResult` per frame of a video path, a glob / list of image files, or an iterable of
     arrays (a live stream can be fed frame by frame).
 
@@ -1063,11 +1109,14 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     (:func:`self_calibrate_first_focal`: the frames are held, or a file reread, until the camera has turned
     enough; DegenerateDataError when it does not within ``SELFCAL_MAX_FRAMES``). ``head_errors`` (tilt-axis error,
     base roll, radians) and ``head_error_se``: the head's own errors, the start angles then its readings at the
-    first frame (:class:`Tracker`).
+    first frame (:class:`Tracker`). ``model``: the :class:`ptzcal.model.PTZModel` the intrinsics come from; with a
+    zoom table of 2 steps or more each frame is undistorted with the distortion at its own focal length
+    (:class:`ZoomDistortion`), not the first frame's.
     """
-    start = _start(frames_or_path, focal_px, intrinsics, gray=True)
+    start = _start(frames_or_path, focal_px, intrinsics, gray=True, model=model)
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
-                      start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se)
+                      start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se,
+                      lens=start.lens)
     for frame in start.frames:
         yield tracker.push(frame)
 
@@ -1137,17 +1186,14 @@ class _FrameZeroFollower:
 
     def push(self, gray) -> bool:
         """Match the frame; False when frame 0 is out of view."""
-        import cv2
-
         from . import matching
 
         if self.g0 is None:
-            self.g0, self.s = matching.downscale(gray, WORK_MAX_SIDE)
-            c = (np.array([gray.shape[1] - 1, gray.shape[0] - 1]) / 2.0 if self.c is None else np.asarray(self.c))
-            self.cw = (c + 0.5) / self.s - 0.5
+            self.work = _WorkingSize(gray, self.c)
+            self.g0, self.s, self.cw = self.work.resize(gray, 0), self.work.s, self.work.cw
             self.corners = matching.corners_for_tracking(self.g0, KEYFRAME_CORNERS)
             return True
-        small = gray if self.s == 1.0 else cv2.resize(gray, self.g0.shape[::-1], interpolation=cv2.INTER_AREA)
+        small = self.work.resize(gray, self.matched + 1)
         x1, x2, _, H = matching.refine_correspondences(self.g0, small, self.H, self.corners, passes=PASSES,
                                                        levels=RELOCALIZE_LEVELS)
         if len(x1) < 3 * MIN_INLIERS:
@@ -1190,17 +1236,19 @@ class _Start:
     center: tuple | None
     distortion: tuple | None = None
     selfcal: FocalSelfCalibration | None = None
+    lens: ZoomDistortion | None = None
 
 
-def _start(source, focal_px, intrinsics, gray: bool) -> _Start:
+def _start(source, focal_px, intrinsics, gray: bool, model=None) -> _Start:
     """The frames of ``source`` and the first frame's focal length: given, or self-calibrated (a file source is
     opened twice, anything else is held in memory up to the calibrating frame)."""
     import itertools
 
+    lens = _lens(model, focal_px, intrinsics)
     frames, fps, count, name = open_frames(source, gray=gray)
     if focal_px is not None or intrinsics is not None:
         f, c, dist = _first_focal(focal_px, intrinsics)
-        return _Start(frames, fps, count, name, f, 0.0, c, dist)
+        return _Start(frames, fps, count, name, f, 0.0, c, None if lens else dist, lens=lens)
     rereadable = isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
     cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
@@ -1224,13 +1272,14 @@ class TrackOutputs:
 def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intrinsics=None,
               start_pan_deg: float = 0.0, start_tilt_deg: float = 0.0, fps: float | None = None,
               progress: Callable[[int, int | None], None] | bool | None = None, *, head_errors=(0.0, 0.0),
-              head_error_se=(0.0, 0.0)) -> dict:
+              head_error_se=(0.0, 0.0), model=None) -> dict:
     """Track every frame of ``source`` (see :func:`track`), write ``outputs``, return the summary mapping.
 
     ``progress``: a callable ``(frames done, frame count or None)`` called after each frame, or True for a
     one-line progress bar on stderr. ``head_errors``, ``head_error_se``: the head's own errors (:class:`Tracker`;
     the start angles are then its readings). The summary: frame count, statuses, keyframes, the last pose, the median
-    rms, the processing rate (frames per second, whole loop including decoding) and the files written.
+    rms, the processing rate (frames per second, whole loop including decoding) and the files written; with a
+    ``model`` whose zoom table gives the distortion per zoom (see :func:`track`), ``distortion``: how.
     """
     import time
 
@@ -1239,10 +1288,11 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     if progress is True:
         progress = _stderr_bar
     t0 = time.perf_counter()
-    start = _start(source, focal_px, intrinsics, gray=not outputs.draw)
+    start = _start(source, focal_px, intrinsics, gray=not outputs.draw, model=model)
     fps, count, name = fps or start.fps, start.count, start.name
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px,
-                      start.distortion, head_errors=head_errors, head_error_se=head_error_se)
+                      start.distortion, head_errors=head_errors, head_error_se=head_error_se,
+                      lens=start.lens)
     rows, results, writer = [], [], None
     try:
         for k, frame in enumerate(start.frames):
@@ -1273,6 +1323,9 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     summary = _summary(rows, tracker, elapsed, name, outputs)
     if start.selfcal is not None:
         summary["first_focal_self_calibrated"] = dataclasses.asdict(start.selfcal)
+    if tracker.lens is not None:
+        summary["distortion"] = {"per_zoom": start.lens.source or "model", "undistortion_maps_built": tracker.remaps,
+                                 "table_focal_px": [float(start.lens.focal_px[0]), float(start.lens.focal_px[-1])]}
     return summary
 
 
@@ -1287,6 +1340,114 @@ def _first_focal(focal_px, intrinsics):
                          f"fy {intrinsics.fy:g}, skew {intrinsics.skew:g}")
     dist = tuple(float(d) for d in getattr(intrinsics, "distortion", ()) or ())
     return intrinsics.fx, (intrinsics.ox, intrinsics.oy), (dist if any(d != 0 for d in dist) else None)
+
+
+def _lens(model, focal_px, intrinsics) -> ZoomDistortion | None:
+    """The distortion per zoom of ``model`` (a :class:`ptzcal.model.PTZModel` with a zoom table of 2 steps or more,
+    else None: the first frame's distortion, as without a model). It needs the first frame's focal length given,
+    and distortion in ``intrinsics`` that is the table's at their fx (within 0.1 px over the image border)."""
+    if model is None or len(getattr(model, "zoom_table", ())) < 2:
+        return None
+    if focal_px is None and intrinsics is None:
+        raise InputError("the distortion per zoom of a model needs the first frame's focal length (its intrinsics "
+                         "at the first frame's zoom)", source=model.source)
+    lens = ZoomDistortion(model)
+    if intrinsics is not None and (dist := tuple(getattr(intrinsics, "distortion", ()) or ())):
+        f, c = intrinsics.fx, np.array([intrinsics.ox, intrinsics.oy])
+        size = (intrinsics.image_width or round(2 * c[0] + 1), intrinsics.image_height or round(2 * c[1] + 1))
+        table = lens.at(f)
+        n = max(len(dist), len(table))
+        own, other = np.pad(np.asarray(dist, float), (0, n - len(dist))), np.pad(table, (0, n - len(table)))
+        if _distortion_shift_px((f, own), (f, other), c, size) > 0.1:
+            raise InputError(f"the intrinsics' distortion {[round(x, 6) for x in dist]} is not the zoom table's at "
+                             f"their fx {f:g} px ({[round(float(x), 6) for x in table]}): give the zoom of the first "
+                             "frame (--zoom), whose intrinsics the table gives", source=model.source)
+    return lens
+
+
+class _WorkingSize:
+    """Frames at the working resolution: the first frame (gray, full resolution) fixes the size, the scale ``s``
+    (full-resolution pixels per working pixel, longer side at most ``WORK_MAX_SIDE``; ``x_full = (x + 0.5) s -
+    0.5``) and the principal point ``c`` (default the image centre) and ``cw`` in working pixels."""
+
+    def __init__(self, gray: np.ndarray, c=None):
+        from .matching import downscale
+
+        self.size = gray.shape
+        self.c = np.array([(gray.shape[1] - 1) / 2.0, (gray.shape[0] - 1) / 2.0]) if c is None else np.asarray(c)
+        self.first, self.s = downscale(gray, WORK_MAX_SIDE)
+        self.work_size = (self.first.shape[1], self.first.shape[0])
+        self.cw = (self.c + 0.5) / self.s - 0.5
+
+    def resize(self, gray: np.ndarray, k: int) -> np.ndarray:
+        """Frame ``k`` at the working resolution (INTER_AREA); InputError when its size is not the first's."""
+        import cv2
+
+        if gray.shape != self.size:
+            raise InputError(f"frame {k} is {gray.shape[1]}x{gray.shape[0]}, the first was "
+                             f"{self.size[1]}x{self.size[0]}")
+        if self.s == 1.0:
+            return gray
+        return cv2.resize(gray, self.work_size, interpolation=cv2.INTER_AREA)
+
+
+class ZoomDistortion:
+    """The lens distortion at a focal length, from a PTZ model's zoom table (``ptzcal selfcal`` writes one whose
+    steps have their own k1, k2: 0 where the images did not see it).
+
+    The distortion of a frame of focal ``f`` is the model's at the zoom ``z`` with ``fx(z) = f``: the model's own
+    interpolation over zoom (:meth:`ptzcal.model.PTZModel.evaluate`, PCHIP) sampled at ``ZOOM_SAMPLES`` zoom values,
+    ``fx`` inverted on those samples (linearly between them). A focal length beyond the table's takes its end
+    step's distortion. The table's fx must be monotone in zoom (else a focal length does not tell the zoom).
+
+    >>> from ptzcal.model import PTZModel, ZoomStep
+    >>> m = PTZModel(image_width=640, image_height=360, zoom_table=(
+    ...     ZoomStep(0, 500, 500, 319.5, 179.5, distortion_model="plumb_bob", distortion=(-0.2, 0.04, 0, 0, 0)),
+    ...     ZoomStep(1, 1000, 1000, 319.5, 179.5, distortion_model="plumb_bob", distortion=(0, 0, 0, 0, 0))))
+    >>> lens = ZoomDistortion(m)
+    >>> float(lens.at(500.0)[0]), float(lens.at(1000.0)[0]), float(lens.at(2000.0)[0])
+    (-0.2, 0.0, 0.0)
+    """
+
+    def __init__(self, model, samples: int | None = None):
+        if len(getattr(model, "zoom_table", ())) < 2:
+            raise InputError("a distortion per zoom needs a model with a zoom table of 2 steps at least",
+                             source=getattr(model, "source", None))
+        lo, hi = model.zoom_range
+        v = model.evaluate(np.linspace(lo, hi, samples or ZOOM_SAMPLES))
+        fx, dist = np.asarray(v["fx"], float), np.asarray(v["distortion"], float)
+        step = np.diff(fx)
+        if not (np.all(step > 0) or np.all(step < 0)):
+            fxs = ", ".join(f"{q.fx:g}" for q in model.zoom_table)
+            raise InputError(f"the zoom table's fx is not monotone in zoom ({fxs} px): a frame's focal length does "
+                             "not tell its zoom, nor its distortion", source=model.source, key="ptz.zoom")
+        order = np.argsort(fx)
+        self.focal_px, self.coefficients = fx[order], dist[order]
+        self.source = model.source
+
+    def at(self, focal_px: float) -> np.ndarray:
+        """The coefficients (n,) at ``focal_px`` (full-resolution pixels)."""
+        f = float(np.clip(focal_px, self.focal_px[0], self.focal_px[-1]))
+        i = int(np.clip(np.searchsorted(self.focal_px, f), 1, len(self.focal_px) - 1))
+        w = (f - self.focal_px[i - 1]) / (self.focal_px[i] - self.focal_px[i - 1])
+        return (1 - w) * self.coefficients[i - 1] + w * self.coefficients[i]
+
+
+def _distortion_shift_px(a, b, c, size) -> float:
+    """Largest distance (px) between where two lenses ``a`` and ``b``, each ``(focal px, coefficients)`` with the
+    principal point ``c``, put the distorted image of the same ideal pixel, over the border of an image of ``size``
+    (w, h) (corners and edge midpoints: radial and tangential distortion grow outwards)."""
+    import cv2
+
+    w, h = size
+    border = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1], [(w - 1) / 2, 0], [(w - 1) / 2, h - 1],
+                       [0, (h - 1) / 2], [w - 1, (h - 1) / 2]], float)
+    out = []
+    for f, d in (a, b):
+        rays = np.c_[(border - c) / f, np.ones(len(border))]
+        px, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), _K(f, c), np.asarray(d, float))
+        out.append(px.reshape(-1, 2))
+    return float(np.max(np.linalg.norm(out[0] - out[1], axis=1)))
 
 
 def _undistortion_maps(f: float, c, distortion, size):
@@ -1365,4 +1526,4 @@ def _stderr_bar(done: int, count: int | None) -> None:
 
 
 __all__ = ["FocalSelfCalibration", "FrameResult", "MIN_INLIERS", "STATUSES", "TrackOutputs", "Tracker",
-           "angles_from_base", "open_frames", "run_track", "self_calibrate_first_focal", "track"]
+           "ZoomDistortion", "angles_from_base", "open_frames", "run_track", "self_calibrate_first_focal", "track"]

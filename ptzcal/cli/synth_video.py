@@ -22,15 +22,18 @@ def _ranges(ctx, param, value):
 
 
 def _coefficients(ctx, param, value):
-    """``--distortion k1,k2,p1,p2[,k3...]`` as a tuple of floats (None when absent)."""
+    """``--distortion k1,k2,p1,p2[,k3...]`` as a tuple of floats (None when absent), checked as every camera file's
+    distortion is (:func:`ptzcal.synth.video.frame_distortions`)."""
     if value is None:
         return None
-    from ..geometry.camera import DISTORTION_COUNTS
+    from ..errors import InputError
+    from ..synth.video import frame_distortions
 
     coeffs = options.float_list()(ctx, param, value)
-    if len(coeffs) not in DISTORTION_COUNTS or not all(abs(c) < 1e6 for c in coeffs):
-        raise click.BadParameter(f"expected {', '.join(map(str, DISTORTION_COUNTS[1:]))} finite coefficients, "
-                                 f"got {len(coeffs)}")
+    try:
+        frame_distortions(coeffs, 1)
+    except InputError as exc:
+        raise click.BadParameter(exc.reason) from None
     return coeffs
 
 

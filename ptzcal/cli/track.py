@@ -59,7 +59,7 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
         # taken as level and every pan after it off (4.6 deg after a 40-frame pan at 30 deg of tilt), read as absolute
         raise click.UsageError("--start-pan needs --start-tilt: the pan readings after the first frame depend on its "
                                "tilt (without both, angles are relative to a first frame taken as level)")
-    intr, head = None, {}
+    intr, head, model = None, {}, None
     if intrinsics_file:
         from ..io.camera_files import load_model
 
@@ -72,7 +72,7 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     source = video[0] if len(video) == 1 else list(video)
     show = not quiet and sys.stderr.isatty()
     summary = run_track(source, focal_px=focal_px, intrinsics=intr, start_pan_deg=start_pan_deg or 0.0,
-                        start_tilt_deg=start_tilt_deg or 0.0, fps=fps, progress=show,
+                        start_tilt_deg=start_tilt_deg or 0.0, fps=fps, progress=show, model=model,
                         outputs=TrackOutputs(csv=output, plot=plot_out, draw=draw_out), **head)
     if head:
         summary["head_errors_applied"] = options.head_errors_deg(head["head_errors"])

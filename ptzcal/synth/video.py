@@ -180,6 +180,39 @@ def _paste(frame: np.ndarray, occ: list[dict], k: int) -> None:
         frame[y:y + ph, x:x + pw] = o["patch"]
 
 
+def frame_distortions(distortion, n_frames: int) -> list | None:
+    """The lens distortion of each of ``n_frames`` frames: ``distortion`` is None (a pinhole camera), OpenCV's
+    coefficients (one lens at every focal length) or one row of coefficients per frame (a lens whose distortion
+    changes with zoom, e.g. a PTZ model's at each frame's focal length). Each set is validated by
+    :func:`ptzcal.geometry.camera.check_distortion` (the rule every camera file follows); InputError naming the frame
+    otherwise.
+
+    >>> frame_distortions((-0.1, 0.01, 0, 0), 2)
+    [(-0.1, 0.01, 0.0, 0.0), (-0.1, 0.01, 0.0, 0.0)]
+    """
+    from ..geometry.camera import check_distortion, distortion_model_for
+
+    if distortion is None:
+        return None
+    try:
+        d = np.asarray(distortion, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"distortion must be numbers, got {distortion!r}", key="distortion") from None
+    rows = [d] * n_frames if d.ndim == 1 else list(d) if d.ndim == 2 and len(d) == n_frames else None
+    if rows is None:
+        raise InputError(f"distortion must be one set of coefficients or one per frame ({n_frames} rows), got shape "
+                         f"{d.shape}", key="distortion")
+    out = []
+    for k, row in enumerate(rows):
+        try:
+            check_distortion(distortion_model_for(len(row)), tuple(row))
+        except InputError as exc:
+            where = f"frame {k}: " if d.ndim == 2 else ""
+            raise InputError(f"{where}{exc.reason}", key="distortion") from None
+        out.append(tuple(float(c) for c in row))
+    return out
+
+
 def render_video(photo: np.ndarray, trajectory: dict, size: tuple[int, int] = (1280, 720),
                  deg_per_px: float | None = None, occluded: float = 0.0, jpeg_quality: int | None = 90,
                  seed: int = 0, cuts: tuple = (), distortion=None):
@@ -189,13 +222,15 @@ def render_video(photo: np.ndarray, trajectory: dict, size: tuple[int, int] = (1
     is sampled near its own resolution); the texture is centred on the trajectory's mean pan and tilt.
     ``cuts``: (first, last) frame ranges that show another scene (the photograph mirrored and inverted, seen by the
     same camera): a cut away and back, which a tracker must report as lost. ``distortion``: OpenCV's coefficients
-    of the lens, applied at every frame's focal length.
+    of the lens, applied at every frame's focal length, or one set per frame (a distortion that changes with zoom;
+    :func:`frame_distortions`).
     """
     import cv2
 
     from ..geometry.rotations import base_from_camera
 
     pan, tilt, focal = (np.asarray(trajectory[k], dtype=np.float64) for k in ("pan_deg", "tilt_deg", "focal_px"))
+    lens = frame_distortions(distortion, len(pan))
     if deg_per_px is None:
         deg_per_px = float(np.degrees(1.0 / np.median(focal)))
     args = (deg_per_px, float(np.mean(pan)), float(np.mean(tilt)))
@@ -205,7 +240,7 @@ def render_video(photo: np.ndarray, trajectory: dict, size: tuple[int, int] = (1
     for k in range(len(pan)):
         cut = any(a <= k <= b for a, b in cuts)
         frame = (other if cut else tex).render(base_from_camera(np.radians(pan[k]), np.radians(tilt[k])), focal[k],
-                                               size, distortion)
+                                               size, None if lens is None else lens[k])
         _paste(frame, occ, k)
         if jpeg_quality is not None:
             ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
@@ -259,6 +294,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
     else:
         traj = generated_trajectory(n_frames, fps, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, focal_px,
                                     zoom_ratio, seed)
+    lens = frame_distortions(distortion, len(traj["pan_deg"]))
     for path in (output, truth_out):
         check_writable(path)
     folder = os.path.dirname(os.path.abspath(output))
@@ -269,7 +305,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
         if not writer.isOpened():
             raise InputError("OpenCV cannot write an MPEG-4 video there", source=output)
         for _, frame in render_video(photo, traj, tuple(size), occluded=occluded, jpeg_quality=jpeg_quality,
-                                     seed=seed, cuts=cuts, distortion=distortion):
+                                     seed=seed, cuts=cuts, distortion=lens):
             writer.write(frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
         writer.release()
         with open(tmp, "rb") as fh:
@@ -286,8 +322,8 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
             "first": {"pan_deg": float(traj["pan_deg"][0]), "tilt_deg": float(traj["tilt_deg"][0]),
                       "focal_px": float(traj["focal_px"][0])},
             "occluded_fraction": occluded, "jpeg_quality": jpeg_quality, "cuts": [list(c) for c in cuts],
-            "distortion": None if distortion is None else [float(d) for d in distortion]}
+            "distortion": None if lens is None else list(lens[0]) if len(set(lens)) == 1 else "per frame"}
 
 
-__all__ = ["TRACK_COLUMNS", "SphereTexture", "generated_trajectory", "occluders", "recorded_trajectory",
-           "render_video", "sweep_trajectory", "truth_rows", "write_video"]
+__all__ = ["TRACK_COLUMNS", "SphereTexture", "frame_distortions", "generated_trajectory", "occluders",
+           "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows", "write_video"]
