@@ -97,6 +97,10 @@ RELOCALIZE_FEATURES = 2000
 RELOCALIZE_MAX_ZOOM = 4.0
 RELOCALIZE_AGREE_DEG = 1.0
 RELOCALIZE_AGREE_ZOOM = 1.05
+#: with a lens whose distortion changes with zoom, a lost frame's focal length is unknown: the MAGSAC threshold of
+#: its SIFT matches is widened by what the distortion can move a point over the table, at most this (working px;
+#: :meth:`Tracker._frame_points`)
+RELOCALIZE_LENS_SLACK_PX = 12.0
 #: ... and its inliers must spread over at least this fraction of the area of the keyframe the frame sees
 #: (second-moment ellipses; :meth:`Tracker._relocalization_holds`)
 RELOCALIZE_SPREAD = 0.25
@@ -104,10 +108,12 @@ RELOCALIZE_SPREAD = 0.25
 #: of a pixel, a wrong one (another scene during a cut, a wrong ORB homography) several pixels, whatever its
 #: inlier count (the inlier threshold follows the residuals' own spread)
 MAX_RMS_PX = 1.0
-#: a relocalization is accepted with this many inliers at least: a wrong homography leaves about MIN_INLIERS
-#: at 4-5 px. The bar is lower than a tracked frame's keyframe bar (3 MIN_INLIERS): after a cut the camera may
-#: have moved to the edge of every keyframe, and a new keyframe is made at once from the relocalized frame.
-RELOCALIZE_MIN_INLIERS = 40
+#: a relocalization is accepted with this many inliers at least. The bar is lower than a tracked frame's keyframe
+#: bar (3 MIN_INLIERS): after a cut the camera may have moved to the edge of every keyframe, and a new keyframe is
+#: made at once from the relocalized frame. It was 40 while a wrong ORB homography could leave about MIN_INLIERS;
+#: wrong relocalizations are refused by their geometry now (:meth:`Tracker._relocalization_holds`: the cut's
+#: other scene gave 33-88 inliers), and after a 1.4x zoom through a cut at 480x270 the right one had 37 (0.05 px)
+RELOCALIZE_MIN_INLIERS = MIN_INLIERS
 #: frames between two looks for a better anchored keyframe (loop closure) while tracking
 LOOP_CHECK_FRAMES = 10
 #: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes of a careful fit (keyframes, loop closure,
@@ -473,39 +479,63 @@ class Tracker:
         """SIFT matches of the frame against the keyframes nearest the last pose; tracking resumes from the first
         whose homography is a rotation and zoom of it (:meth:`_pose_from_homography`) and whose careful fit from
         there holds (:meth:`_relocalization_holds`)."""
-        feats = _relocalization_features(gray)
+        feats = _relocalization_features(gray if self.lens is None else self.raw)
         if feats is None:
             return None
         B_ref = self.history[-1][0] if self.history else self.current.B
         order = sorted(self.keyframes, key=lambda kf: -float(kf.B[:, 2] @ B_ref[:, 2]))
         for kf in order[:RELOCALIZE_TRIES]:
-            for H, x1, x2 in self._feature_homographies(kf, feats):
+            for H, x1, x2, f in self._feature_homographies(kf, feats):
                 pose = self._pose_from_homography(kf, H, x1, x2)
                 if pose is None:
                     continue
-                fit = self._relocalization_fit(kf, gray, H, pose, x1)
+                frame = gray if f is None else self._raw_undistorted_at(f)
+                fit = self._relocalization_fit(kf, frame, H, pose, x1)
                 if not self._relocalization_holds(kf, fit, pose, x1):
                     continue
-                fit, gray = self._at_own_focal(kf, gray, fit, x1)
+                fit, frame = self._at_own_focal(kf, frame, fit, x1)
                 self.current = kf
                 self.history = []
                 if self._needs_keyframe(kf, fit):                  # at the edge of kf: track on from this frame
-                    kf, fit = self._add_keyframe(gray, k, fit, kf)
+                    kf, fit = self._add_keyframe(frame, k, fit, kf)
                 return self._result(k, t, fit["B"], fit["f"], fit["cov"], fit["inliers"], fit["rms"],
                                     "relocalized", kf, fit["pts"])
         return None
+
+    def _frame_points(self, x) -> tuple[np.ndarray, float]:
+        """The frame's ends ``x`` of SIFT matches as pinhole pixels, and the MAGSAC threshold (px) for them: the frame
+        was undistorted before (``x`` itself, ``COARSE_THRESHOLD_PX``), or with a :class:`ZoomDistortion` ``x`` are
+        pixels of the distorted frame, whose focal length after a loss is unknown: undistorted at the last tracked
+        focal, with the threshold widened by what the table's distortion at another focal can move a border point
+        (at most ``RELOCALIZE_LENS_SLACK_PX``); each homography's own focal then undistorts its inliers
+        (:meth:`_feature_homographies`). Undistorted at the last focal with the plain threshold, a frame the camera
+        had zoomed 1.37x from during a cut (k1 -0.19 -> -0.07) gave no homography over the frame at all."""
+        from .matching import COARSE_THRESHOLD_PX
+
+        if self.lens is None:
+            return x, COARSE_THRESHOLD_PX
+        f, d = self.maps_for
+        ends = [(g / self.s, self.lens.at(g)) for g in (self.lens.focal_px[0], self.lens.focal_px[-1])]
+        slack = max(_distortion_shift_px((f, d), end, self.cw, self.work_size) for end in ends)
+        return (_undistorted_points(x, f, d, self.cw),
+                COARSE_THRESHOLD_PX + min(slack, RELOCALIZE_LENS_SLACK_PX))
+
+    def _raw_undistorted_at(self, f: float) -> np.ndarray:
+        """This push's working frame undistorted with the lens at focal ``f`` (working px; the maps rebuilt)."""
+        import cv2
+
+        self._remap(f, self.lens.at(f * self.s))
+        return cv2.remap(self.raw, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
     def _at_own_focal(self, kf: Keyframe, gray, fit: dict, x1) -> tuple[dict, np.ndarray]:
         """A relocalized frame of a lens whose distortion changes with zoom (:class:`ZoomDistortion`) was undistorted
         at the focal length predicted from the last tracked frame, and the camera may have zoomed since (a cut):
         when the distortion at the fitted focal moves an image point by more than ``REMAP_TOLERANCE_PX``, the frame
         is undistorted again at that focal and refitted from the fit's pose. Returns the fit and the frame."""
-        import cv2
 
         if self.lens is None or not self._remap_needed(fit["f"]):
             return fit, gray
-        self._remap(fit["f"], self.lens.at(fit["f"] * self.s))
-        again = cv2.remap(self.raw, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        again = self._raw_undistorted_at(fit["f"])
         H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
         pose = (fit["B"], fit["f"])
         refit = self._relocalization_fit(kf, again, H / H[2, 2], pose, x1)
@@ -513,8 +543,10 @@ class Tracker:
 
     def _feature_homographies(self, kf: Keyframe, feats, tries: int = 3):
         """Homographies keyframe -> frame from SIFT matches (:func:`_relocalization_features`, the keyframe's
-        computed once), strongest first, with their inliers ``(H, x1, x2)``: MAGSAC, then MAGSAC again on what the
-        previous ones left (moving objects seen in both images give a homography of their own)."""
+        computed once), strongest first, with their inliers and the frame's focal they undistort it at
+        ``(H, x1, x2, f)`` (:meth:`_frame_points`; ``f`` None: the frame as it is): MAGSAC, then MAGSAC again on
+        what the previous ones left (moving objects seen in both images give a homography of their own). With a
+        :class:`ZoomDistortion` each homography's own focal decides: its inliers undistorted there, refitted."""
         import cv2
 
         from . import features, matching
@@ -524,17 +556,25 @@ class Tracker:
         mine = self.reloc_features[kf.index]
         if mine is None:
             return
-        x1, x2 = features.match(mine, feats)
-        for _ in range(tries):
-            if len(x1) < MIN_INLIERS:
-                return
-            H, mask = cv2.findHomography(x1, x2, cv2.USAC_MAGSAC, matching.COARSE_THRESHOLD_PX, maxIters=5000,
-                                         confidence=0.999)
-            if H is None or mask is None or mask.sum() < MIN_INLIERS or not np.all(np.isfinite(H)):
-                return
-            inl = mask.ravel().astype(bool)
-            yield H / H[2, 2], x1[inl], x2[inl]
-            x1, x2 = x1[~inl], x2[~inl]
+        x1, raw = features.match(mine, feats)
+        x2, threshold = self._frame_points(raw)
+        for inl, H in _homographies(x1, x2, tries, threshold):
+            if self.lens is None:
+                yield H, x1[inl], x2[inl], None
+                continue
+            f = None
+            for _ in range(2):                                     # its focal, its distortion, its focal again
+                f = _focal_of_homography(H, kf.focal_px, self.cw)
+                if not (np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM):
+                    break
+                moved = _undistorted_points(raw[inl], f, self.lens.at(f * self.s), self.cw)
+                H, mask = cv2.findHomography(x1[inl], moved, cv2.USAC_MAGSAC, matching.COARSE_THRESHOLD_PX,
+                                             maxIters=1000, confidence=0.999)
+                if H is None or mask is None or mask.sum() < MIN_INLIERS or not np.all(np.isfinite(H)):
+                    break
+                inl, H = inl[mask.ravel().astype(bool)], H / H[2, 2]
+            else:
+                yield H, x1[inl], _undistorted_points(raw[inl], f, self.lens.at(f * self.s), self.cw), f
 
     def _pose_from_homography(self, kf: Keyframe, H, x1, x2) -> tuple[np.ndarray, float] | None:
         """Pose and focal of a frame from a keyframe-to-frame homography ``H ~ K_t R K_k^-1`` and its inliers
@@ -551,9 +591,7 @@ class Tracker:
         from .matching import COARSE_THRESHOLD_PX
 
         Kk = _K(kf.focal_px, self.cw)
-        M = np.linalg.inv(_K(1.0, self.cw)) @ H @ Kk                  # = s diag(f_t, f_t, 1) R (rows of R: unit)
-        n = np.linalg.norm(M, axis=1)
-        f = float((n[0] + n[1]) / (2 * n[2]))
+        f = _focal_of_homography(H, kf.focal_px, self.cw)
         if not 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM:
             return None
         R = nearest_rotation(np.linalg.inv(_K(f, self.cw)) @ H @ Kk)
@@ -794,6 +832,43 @@ class Tracker:
                            float(np.degrees(se[0])), float(np.degrees(se[1])), float(np.degrees(se[2])),
                            f_full * float(se[3]), int(inliers), float(rms * self.s), status, kf.index, pts,
                            np.array(B, dtype=np.float64), tuple(self.head_errors))
+
+
+def _focal_of_homography(H, focal_k: float, c) -> float:
+    """The focal length f_t of a homography ``H ~ K_t R K_k^-1`` from a camera of focal ``focal_k`` (both with the
+    principal point ``c``): ``K(1)^-1 H K_k = s diag(f_t, f_t, 1) R``, whose rows have the norms ``s f_t, s f_t, s``."""
+    n = np.linalg.norm(np.linalg.inv(_K(1.0, c)) @ H @ _K(focal_k, c), axis=1)
+    return float((n[0] + n[1]) / (2 * n[2]))
+
+
+def _undistorted_points(x, f: float, distortion, c) -> np.ndarray:
+    """Pixels ``x`` (N, 2) of a distorted image (a lens of focal ``f`` px, OpenCV's ``distortion``, principal point
+    ``c``) as the ideal pinhole camera of the same K sees them (:func:`ptzcal.geometry.aim.rays_from_pixels`)."""
+    from .geometry.aim import rays_from_pixels
+    from .geometry.camera import Intrinsics, distortion_model_for
+
+    cam = Intrinsics(fx=f, fy=f, ox=float(c[0]), oy=float(c[1]), distortion_model=distortion_model_for(len(distortion)),
+                     distortion=tuple(float(v) for v in distortion))
+    rays = rays_from_pixels(cam, np.asarray(x, float))
+    return f * rays[:, :2] / rays[:, 2:3] + c
+
+
+def _homographies(x1, x2, tries: int, threshold_px: float):
+    """``(inlier indices, H)`` of up to ``tries`` homographies x1 -> x2, strongest first: MAGSAC (``threshold_px``),
+    then MAGSAC again on what the previous ones left; each with ``MIN_INLIERS`` at least."""
+    import cv2
+
+    left = np.arange(len(x1))
+    for _ in range(tries):
+        if len(left) < MIN_INLIERS:
+            return
+        H, mask = cv2.findHomography(x1[left], x2[left], cv2.USAC_MAGSAC, threshold_px, maxIters=5000,
+                                     confidence=0.999)
+        if H is None or mask is None or mask.sum() < MIN_INLIERS or not np.all(np.isfinite(H)):
+            return
+        inl = mask.ravel().astype(bool)
+        yield left[inl], H / H[2, 2]
+        left = left[~inl]
 
 
 def _relocalization_features(gray):

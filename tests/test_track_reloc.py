@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ptzcal.io.track_csv import read_track_csv
-from ptzcal.synth.video import render_video, write_video
+from ptzcal.synth.video import generated_trajectory, render_video, write_video
 from ptzcal.track import _K, Tracker, _homogeneous, track
 from tests.conftest import data_path
 
@@ -144,3 +144,19 @@ def test_a_relocalizing_fit_that_left_the_homography_pose_or_sits_on_one_spot_is
     u = x[:, :2] / x[:, 2:3]
     inside = kf.corners[(x[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(tracker.work_size) - 1), axis=1)]
     assert tracker._relocalization_holds(kf, {**fit, "B": edge, "f": 2100.0, "pts1": inside}, edge_pose, none)
+
+
+def test_after_a_zoomed_cut_a_small_video_is_relocalized_at_once(photo):
+    # 480x270: after the cut (frames 60..74, zoom 1.37x, pan 20 deg) the right relocalization has 37 inliers at
+    # 0.05 px; with 40 asked for (what a wrong ORB homography could reach) it stayed lost 4 frames more
+    n, cut = 100, (60, 74)
+    traj = generated_trajectory(n, focal0_px=420.0, seed=1, pan_amplitude_deg=20.0)
+    frames = [f for _, f in render_video(photo, traj, (480, 270), jpeg_quality=90, cuts=(cut,), occluded=0.2, seed=1)]
+    results = list(track(frames, focal_px=420.0, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
+    status = [r.status for r in results]
+    assert [k for k, s in enumerate(status) if s == "lost"] == list(range(cut[0], cut[1] + 1)), status
+    assert status[cut[1] + 1] == "relocalized"
+    pan = np.array([r.pan_deg for r in results]) - traj["pan_deg"]
+    tilt = np.array([r.tilt_deg for r in results]) - traj["tilt_deg"]
+    err = np.maximum(np.abs(pan), np.abs(tilt))[cut[1] + 1:]
+    assert err[0] <= 0.02 and err.max() <= 0.1, err

@@ -171,3 +171,29 @@ def test_track_with_a_zoom_table_model_through_the_cli(runner, cli, tmp_path, zo
            zip(rows, truth_rows, strict=True)]
     focal = [abs(r["focal_px"] / t["focal_px"] - 1) for r, t in zip(rows, truth_rows, strict=True)]
     assert np.median(err) <= 0.005 and max(err) <= 0.02 and np.median(focal) <= 0.001, (np.median(err), max(err))
+
+
+def test_after_a_cut_through_which_the_camera_zoomed_the_lens_of_the_new_zoom_is_used(zooming):
+    # the quick benchmark's path (640x360, cut 90..104, the camera zooms 1.32x meanwhile) through a lens whose k1
+    # goes -0.25 (550 px) -> -0.12 (730 px) -> 0 (950 px): the first frame back was undistorted at the last tracked
+    # focal (k1 -0.16 there, -0.06 at the frame's): its SIFT keypoints are undistorted again at the homography's
+    # focal and the frame at the fitted one; it is relocalized at once, with the truth's pose
+    *_, photo = zooming
+    size, c = (640, 360), (319.5, 179.5)
+    model = PTZModel(image_width=size[0], image_height=size[1], zoom_table=tuple(
+        ZoomStep(z, f, f, *c, distortion_model="plumb_bob", distortion=(*k, 0.0, 0.0, 0.0)) for z, f, k in (
+            (0.0, 550.0, (-0.25, 0.08)), (1.0, 730.0, (-0.12, 0.03)), (2.0, 950.0, (0.0, 0.0)))))
+    traj = generated_trajectory(150, focal0_px=550.0, seed=1)
+    cut = (90, 104)
+    lens = [_distortion_at(model, f) for f in traj["focal_px"]]
+    frames = [f for _, f in render_video(photo, traj, size, jpeg_quality=90, distortion=lens, cuts=(cut,),
+                                         occluded=0.2, seed=1)]
+    results = list(track(frames, intrinsics=model.intrinsics_at(0.0), model=model,
+                         start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
+    status = [r.status for r in results]
+    assert [k for k, s in enumerate(status) if s == "lost"] == list(range(cut[0], cut[1] + 1)), status
+    assert status[cut[1] + 1] == "relocalized"
+    err, focal = _errors(results, traj)
+    after = slice(cut[1] + 1, None)
+    assert err[cut[1] + 1] <= 0.005 and np.max(err[after]) <= 0.02 and np.median(focal[after]) <= 0.001, (
+        err[cut[1] + 1], np.max(err[after]))
