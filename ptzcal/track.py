@@ -1323,7 +1323,8 @@ def _start(source, focal_px, intrinsics, gray: bool, model=None) -> _Start:
     frames, fps, count, name = open_frames(source, gray=gray)
     if focal_px is not None or intrinsics is not None:
         f, c, dist = _first_focal(focal_px, intrinsics)
-        return _Start(frames, fps, count, name, f, 0.0, c, None if lens else dist, lens=lens)
+        se = _first_focal_se(model, f, lens) if intrinsics is not None else 0.0
+        return _Start(frames, fps, count, name, f, se, c, None if lens else dist, lens=lens)
     rereadable = isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
     cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
@@ -1417,6 +1418,19 @@ def _first_focal(focal_px, intrinsics):
     return intrinsics.fx, (intrinsics.ox, intrinsics.oy), (dist if any(d != 0 for d in dist) else None)
 
 
+def _first_focal_se(model, focal_px: float, lens: ZoomDistortion | None) -> float:
+    """The standard error (px) of the first frame's focal length ``focal_px`` read from ``model`` (0 without a
+    model or without fx errors in it): the reference intrinsics' (no zoom table), else the table's at the zoom
+    whose fx is ``focal_px`` (:meth:`ptzcal.model.PTZModel.standard_errors_at`, the steps' errors through the
+    interpolation)."""
+    if model is None:
+        return 0.0
+    reference = model.intrinsics is not None and abs(model.intrinsics.fx - focal_px) <= 1e-9 * focal_px
+    zoom = None if reference or len(model.zoom_table) < 2 else (lens or ZoomDistortion(model)).zoom_at(focal_px)
+    errors = model.standard_errors_at(zoom) or {}
+    return float(errors.get("fx") or 0.0)
+
+
 def _lens(model, focal_px, intrinsics) -> ZoomDistortion | None:
     """The distortion per zoom of ``model`` (a :class:`ptzcal.model.PTZModel` with a zoom table of 2 steps or more,
     else None: the first frame's distortion, as without a model). It needs the first frame's focal length given,
@@ -1498,14 +1512,23 @@ class ZoomDistortion:
                              "not tell its zoom, nor its distortion", source=model.source, key="ptz.zoom")
         order = np.argsort(fx)
         self.focal_px, self.coefficients = fx[order], dist[order]
+        self.zoom = np.linspace(lo, hi, len(fx))[order]
         self.source = model.source
 
     def at(self, focal_px: float) -> np.ndarray:
         """The coefficients (n,) at ``focal_px`` (full-resolution pixels)."""
+        i, w = self._between(focal_px)
+        return (1 - w) * self.coefficients[i - 1] + w * self.coefficients[i]
+
+    def zoom_at(self, focal_px: float) -> float:
+        """The zoom value whose fx is ``focal_px`` (the table's end beyond its focal range)."""
+        i, w = self._between(focal_px)
+        return float((1 - w) * self.zoom[i - 1] + w * self.zoom[i])
+
+    def _between(self, focal_px: float) -> tuple[int, float]:
         f = float(np.clip(focal_px, self.focal_px[0], self.focal_px[-1]))
         i = int(np.clip(np.searchsorted(self.focal_px, f), 1, len(self.focal_px) - 1))
-        w = (f - self.focal_px[i - 1]) / (self.focal_px[i] - self.focal_px[i - 1])
-        return (1 - w) * self.coefficients[i - 1] + w * self.coefficients[i]
+        return i, (f - self.focal_px[i - 1]) / (self.focal_px[i] - self.focal_px[i - 1])
 
 
 def _distortion_shift_px(a, b, c, size) -> float:

@@ -68,6 +68,12 @@ def test_a_cut_to_another_photograph_is_lost_and_the_camera_is_found_when_it_com
     elsewhere = [f for _, f in render_video(other, traj, size, jpeg_quality=90)]
     frames[cut[0]:cut[1] + 1] = elsewhere[cut[0]:cut[1] + 1]
     results = list(track(frames, focal_px=420.0, start_tilt_deg=-3.0))
+    _relocalized_at_once(results, traj, cut)
+
+
+def _relocalized_at_once(results, traj, cut):
+    """The cut, and only the cut, is lost; the first frame after it is relocalized within 0.02 deg, the rest
+    within 0.1 deg of the trajectory ``traj``."""
     status = [r.status for r in results]
     assert [k for k, s in enumerate(status) if s == "lost"] == list(range(cut[0], cut[1] + 1)), status
     assert status[cut[1] + 1] == "relocalized"
@@ -153,10 +159,4 @@ def test_after_a_zoomed_cut_a_small_video_is_relocalized_at_once(photo):
     traj = generated_trajectory(n, focal0_px=420.0, seed=1, pan_amplitude_deg=20.0)
     frames = [f for _, f in render_video(photo, traj, (480, 270), jpeg_quality=90, cuts=(cut,), occluded=0.2, seed=1)]
     results = list(track(frames, focal_px=420.0, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
-    status = [r.status for r in results]
-    assert [k for k, s in enumerate(status) if s == "lost"] == list(range(cut[0], cut[1] + 1)), status
-    assert status[cut[1] + 1] == "relocalized"
-    pan = np.array([r.pan_deg for r in results]) - traj["pan_deg"]
-    tilt = np.array([r.tilt_deg for r in results]) - traj["tilt_deg"]
-    err = np.maximum(np.abs(pan), np.abs(tilt))[cut[1] + 1:]
-    assert err[0] <= 0.02 and err.max() <= 0.1, err
+    _relocalized_at_once(results, traj, cut)

@@ -197,3 +197,24 @@ def test_after_a_cut_through_which_the_camera_zoomed_the_lens_of_the_new_zoom_is
     after = slice(cut[1] + 1, None)
     assert err[cut[1] + 1] <= 0.005 and np.max(err[after]) <= 0.02 and np.median(focal[after]) <= 0.001, (
         err[cut[1] + 1], np.max(err[after]))
+
+
+def test_the_first_focal_length_carries_the_models_standard_error(zooming):
+    model, traj, frames, _ = zooming
+    intr = model.intrinsics_at(0.0)
+    start = dict(start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0])
+    # the reference intrinsics' error (no zoom table)
+    plain = model_from_intrinsics(intr, standard_errors={"fx": 2.0})
+    assert next(track(frames[:1], intrinsics=intr, model=plain, **start)).focal_se_px == pytest.approx(2.0)
+    # the zoom table's, carried through its interpolation to the first frame's zoom
+    from dataclasses import replace
+
+    steps = tuple(replace(s, extra={"standard_errors": {"fx": 1.5 + s.zoom}}) for s in model.zoom_table)
+    table = replace(model, zoom_table=steps)
+    for z in (0.0, 0.4):
+        at = table.intrinsics_at(z)
+        want = table.standard_errors_at(z)["fx"]
+        got = next(track(frames[:1], intrinsics=at, model=table, **start)).focal_se_px
+        assert got == pytest.approx(want, rel=1e-3) and want > 1.0, (z, got, want)
+    # nothing given: 0, as before
+    assert next(track(frames[:1], intrinsics=intr, **start)).focal_se_px == 0.0
