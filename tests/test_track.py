@@ -340,21 +340,18 @@ def test_the_measuring_pass_low_passes_against_the_bilinear_phase_error():
     assert abs(smooth[0] - 3.2) < 0.01 and abs(smooth[1] - 2.0) < 0.005, smooth
 
 
-@pytest.mark.slow
-def test_standard_errors_cover_a_compressed_sweep(photo, tmp_path):
-    # MPEG-4 (ptzcal synth video's writer) moves each frame's scene by a smooth field of 0.01-0.03 px, and the
-    # keyframe links of a long sweep add it up: two 640x360 sweeps of 100 deg at 1100 px (9 keyframes each, no
-    # return), tracked from the video files. RMS error / SE pooled over both: 2.8 (3.6 and 1.5) with only the
-    # common 0.005 px shift in the covariance, 1.1 with each keyframe pair's error field (keyframe_window.field)
+def _compressed_sweep_z(photo, folder, size, n_frames, focal_px, tilts):
+    """RMS error / SE of pan and tilt over sweeps of 100 deg rendered through MPEG-4 (ptzcal synth video's writer:
+    each frame's scene moved by a smooth field of 0.01-0.03 px) and tracked from the files, one per start tilt."""
     from ptzcal.io.track_csv import read_track_csv
     from ptzcal.synth.video import write_video
     from ptzcal.track import open_frames
 
     z = []
-    for tilt0 in (-5.0, -2.0):
-        video, truth_csv = tmp_path / f"sweep{tilt0}.mp4", tmp_path / f"sweep{tilt0}.csv"
-        write_video(photo, str(video), str(truth_csv), size=(640, 360), n_frames=400, pan_sweep_deg=100.0,
-                    tilt_amplitude_deg=2.0, zoom_ratio=1.3, focal_px=1100.0, tilt0_deg=tilt0)
+    for tilt0 in tilts:
+        video, truth_csv = folder / f"sweep{tilt0}.mp4", folder / f"sweep{tilt0}.csv"
+        write_video(photo, str(video), str(truth_csv), size=size, n_frames=n_frames, pan_sweep_deg=100.0,
+                    tilt_amplitude_deg=2.0, zoom_ratio=1.3, focal_px=focal_px, tilt0_deg=tilt0)
         truth = read_track_csv(str(truth_csv))
         tracker = Tracker(truth[0]["focal_px"], None, truth[0]["pan_deg"], truth[0]["tilt_deg"])
         results = [tracker.push(f) for f in open_frames(str(video), gray=True)[0]]
@@ -363,5 +360,19 @@ def test_standard_errors_cover_a_compressed_sweep(photo, tmp_path):
                         for r, t in zip(results, truth, strict=True)])
         se = np.array([[r.pan_se_deg, r.tilt_se_deg] for r in results])
         z.append(err[1:] / se[1:])
-    rms = float(np.sqrt(np.mean(np.concatenate(z) ** 2)))
+    return float(np.sqrt(np.mean(np.concatenate(z) ** 2)))
+
+
+def test_standard_errors_cover_a_small_compressed_sweep(photo, tmp_path):
+    # the keyframe links of a sweep without return add up the frames' codec fields: three 480x270 sweeps at
+    # 800 px (9 keyframes each), pooled RMS error / SE 3.3 (4.3, 2.3, 3.1) with only the common 0.005 px shift
+    # in the covariance, 1.3 (1.6, 1.3, 1.0) with each keyframe pair's error field (keyframe_window.field_columns)
+    rms = _compressed_sweep_z(photo, tmp_path, (480, 270), 300, 800.0, (-5.0, -2.0, 0.0))
+    assert 0.67 < rms < 1.6, rms
+
+
+@pytest.mark.slow
+def test_standard_errors_cover_a_compressed_sweep(photo, tmp_path):
+    # two 640x360 sweeps at 1100 px: pooled 2.8 (3.6 and 1.5) before, 1.1 (1.4 and 0.8) with the error field
+    rms = _compressed_sweep_z(photo, tmp_path, (640, 360), 400, 1100.0, (-5.0, -2.0))
     assert 0.67 < rms < 1.5, rms
