@@ -9,7 +9,7 @@ import pytest
 
 from ptzcal.errors import InputError
 from ptzcal.fleet import CheckSettings, check_fleet, check_job, open_engine, run_checks, summarize
-from ptzcal.io.fleet_files import FleetJob, ReportWriter, read_manifest, read_report
+from ptzcal.io.fleet_files import FleetJob, ReportWriter, read_manifest, read_report, write_synth_fleet
 from ptzcal.synth.fleet import BROKEN_KINDS, make_fleet
 
 from .fleet_helpers import by_key, make_fleet_dir, read_csv
@@ -440,8 +440,6 @@ def _still_fleet_z(tmp_path, presets: int) -> np.ndarray:
     calibrated and checked on): each drift (pan, tilt) in units of its standard error, (2 presets,) values."""
     import cv2
 
-    from ptzcal.io.fleet_files import write_synth_fleet
-
     from .conftest import data_path
 
     photo = cv2.imread(str(data_path("sf-pair", "San_Francisco_2315.jpg")))
@@ -466,3 +464,4 @@ def test_lk_standard_errors_of_presets_that_did_not_move_short(tmp_path):
     # the first 12 presets of the test above (24 values). Measured: RMS 0.89, max 2.2 (old: 1.48, max 3.7)
     z = _still_fleet_z(tmp_path, 12)
     assert 0.4 <= np.sqrt(np.mean(z ** 2)) <= 1.25 and np.max(np.abs(z)) < 3.0, z
+
