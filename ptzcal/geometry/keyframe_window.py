@@ -53,8 +53,10 @@ SIGMA_FLOOR_PX = 0.01
 #: not average down. The part of it a rotation and zoom absorb (a shift per axis, a scale and a rotation about the
 #: principal point) is invisible in the residuals; the part they cannot absorb (a scale of one axis against the
 #: other and a shear) is visible, and its amplitude is taken for each absorbed component, the scale's times
-#: ``FIELD_ZOOM_GAIN`` (a zooming camera's codec field is mostly radial: calibrated on the keyframe links of one
-#: rendered 1280x720 sweep, checked on other paths: docs/track.md)
+#: ``FIELD_ZOOM_GAIN``, an empirical constant: fitted to the keyframe links of one rendered 1280x720 MPEG-4 sweep
+#: (sweeps without zoom need it as much, so it is not a property of zooming), checked on other paths and sizes of
+#: the same photograph and codec; the best value depends on the resolution (about 4 at 480x270, where the SEs are
+#: about 1.3x short): docs/track.md
 FIELD_ZOOM_GAIN = 2.0
 
 

@@ -237,10 +237,11 @@ def test_an_error_common_to_a_set_of_matches_is_in_the_covariance_when_declared(
 
 def _field(rng, a):
     """A smooth displacement field (px) of one image over one overlap, ``e(x) = t + S (x - c) / c_x``: the shift,
-    rotation, anisotropic scale and shear of standard deviation ``a`` each, the isotropic scale ``FIELD_ZOOM_GAIN a``
-    (the model of keyframe_window.field_columns)."""
+    rotation, anisotropic scale and shear of standard deviation ``a`` each, the isotropic scale ``2 a`` (the model
+    keyframe_window.field_columns assumes, written here as a literal so that a change of FIELD_ZOOM_GAIN fails the
+    tests that use this field)."""
     t = rng.normal(0, a, 2)
-    iso, rot, aniso, shear = rng.normal(0, a, 4) * [kw.FIELD_ZOOM_GAIN, 1, 1, 1]
+    iso, rot, aniso, shear = rng.normal(0, a, 4) * [2.0, 1, 1, 1]
     S = np.array([[iso + aniso, shear - rot], [shear + rot, iso - aniso]]) / np.sqrt(2)
     return lambda x: t + (x - C) / C[0] @ S.T
 
