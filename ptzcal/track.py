@@ -1097,8 +1097,10 @@ def open_frames(source, gray: bool = False) -> tuple[Iterator[np.ndarray], float
 def _video(path: str, gray: bool = False):
     import cv2
 
+    from .io.atomic import register_input
     from .io.images import native_stderr
 
+    register_input(path)  # no output of the command may replace the video (-o, --plot, --draw, --summary)
     with native_stderr() as said:  # FFmpeg prints its own line ("moov atom not found") on fd 2
         cap = cv2.VideoCapture(path)
         opened = cap.isOpened()

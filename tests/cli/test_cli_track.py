@@ -217,3 +217,32 @@ def test_track_applies_a_selfcal_models_head_errors_from_the_start_readings(runn
     assert ideal.exit_code == 0, ideal.output
     assert "head_errors_applied" not in yaml.safe_load(ideal.stdout)
     assert abs(read_track_csv(tmp_path / "ideal.csv")[-1]["tilt_deg"] - tilt[-1]) > 0.06
+
+
+@pytest.fixture(scope="module")
+def small_video(tmp_path_factory):
+    """8 frames of 200x150, a 2 deg pan at f 230 px (a second of tracking)."""
+    from click.testing import CliRunner
+
+    from ptzcal.cli.main import cli
+
+    d = tmp_path_factory.mktemp("small")
+    res = CliRunner().invoke(cli, ["synth", "video", str(data_path("sf-pair", "San_Francisco_2315.jpg")), "-o",
+                                   str(d / "v.mp4"), "--truth", str(d / "t.csv"), "--frames", "8", "--size",
+                                   "200x150", "--focal", "230", "--pan-amplitude", "2"])
+    assert res.exit_code == 0, res.output
+    return d / "v.mp4"
+
+
+@pytest.mark.parametrize("option", ["-o", "--plot", "--draw", "--summary"])
+def test_track_refuses_to_overwrite_the_video(runner, cli, small_video, tmp_path, option):
+    import shutil
+
+    v = tmp_path / "v.mp4"
+    shutil.copy(small_video, v)
+    before = v.read_bytes()
+    args = ["track", str(v), "--focal", "230"] + ([] if option == "-o" else ["-o", str(tmp_path / "t.csv")])
+    res = runner.invoke(cli, args + [option, str(v)])
+    assert res.exit_code == 1, res.output
+    assert f"refusing to overwrite {v}: it is an input" in res.stderr
+    assert v.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
