@@ -1322,16 +1322,21 @@ def _start(source, focal_px, intrinsics, gray: bool, model=None) -> _Start:
     import itertools
 
     lens = _lens(model, focal_px, intrinsics)
-    frames, fps, count, name = open_frames(source, gray=gray)
+    opened, fps, count, name = open_frames(source, gray=gray)
+    first = next(opened, None)
+    if first is None:
+        raise InputError("no frames could be read", source=name)
+    frames = itertools.chain([first], opened)
     if focal_px is not None or intrinsics is not None:
         f, c, dist = _first_focal(focal_px, intrinsics)
+        _check_image_size(intrinsics, first, name, model)
         se = _first_focal_se(model, f, lens) if intrinsics is not None else 0.0
         return _Start(frames, fps, count, name, f, se, c, None if lens else dist, lens=lens)
     rereadable = isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
     cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
     if rereadable:
-        frames.close() if hasattr(frames, "close") else None
+        opened.close() if hasattr(opened, "close") else None
         frames = open_frames(source, gray=gray)[0]
     else:
         frames = itertools.chain(seen, frames)
@@ -1405,6 +1410,21 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         summary["distortion"] = {"per_zoom": start.lens.source or "model", "undistortion_maps_built": tracker.remaps,
                                  "table_focal_px": [float(start.lens.focal_px[0]), float(start.lens.focal_px[-1])]}
     return summary
+
+
+def _check_image_size(intrinsics, first, name: str, model=None) -> None:
+    """InputError naming the model file, its image size and the frames' when ``intrinsics`` are for another image
+    size than the first frame (a model without an image size is used as it is): the comparison of
+    :func:`ptzcal.geometry.rotation_fit.resolve_intrinsics`."""
+    from .geometry.rotation_fit import IntrinsicsSizeError, resolve_intrinsics
+
+    if intrinsics is None or getattr(intrinsics, "image_size", None) is None or not hasattr(first, "shape"):
+        return
+    try:
+        resolve_intrinsics(intrinsics, image_size=(first.shape[1], first.shape[0]))
+    except IntrinsicsSizeError as exc:
+        raise InputError(exc.reason.replace("but the images are", f"but the frames of {name} are"),
+                         source=getattr(model, "source", None) or getattr(intrinsics, "source", None)) from None
 
 
 def _first_focal(focal_px, intrinsics):

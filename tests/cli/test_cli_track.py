@@ -246,3 +246,19 @@ def test_track_refuses_to_overwrite_the_video(runner, cli, small_video, tmp_path
     assert res.exit_code == 1, res.output
     assert f"refusing to overwrite {v}: it is an input" in res.stderr
     assert v.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+
+
+def test_track_refuses_a_model_of_another_image_size(runner, cli, small_video, tmp_path):
+    """A model of 400x300 images on 200x150 frames: fx twice the frames' and the principal point off-centre. Refused
+    naming the file and both sizes; a model without an image size is used as it is."""
+    cam = "intrinsics: {fx: %g, fy: %g, ox: %g, oy: %g, skew: 0}\n"
+    (tmp_path / "big.yaml").write_text(cam % (460, 460, 199.5, 149.5) + "image_width: 400\nimage_height: 300\n")
+    res = runner.invoke(cli, ["track", str(small_video), "--intrinsics", str(tmp_path / "big.yaml"), "-o",
+                              str(tmp_path / "t.csv")])
+    assert res.exit_code == 1, res.output
+    assert "big.yaml" in res.stderr and "400x300" in res.stderr and "200x150" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "t.csv").exists()
+    (tmp_path / "nosize.yaml").write_text(cam % (230, 230, 99.5, 74.5))
+    res = runner.invoke(cli, ["track", str(small_video), "--intrinsics", str(tmp_path / "nosize.yaml"), "-o",
+                              str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
