@@ -37,6 +37,16 @@ def _coefficients(ctx, param, value):
     return coeffs
 
 
+def _usage(option: str, check, *args):
+    """``check(*args)`` (a library rule), its InputError as a usage error naming ``option`` (exit 2)."""
+    from ..errors import InputError
+
+    try:
+        return check(*args)
+    except InputError as exc:
+        raise click.BadParameter(exc.reason, param_hint=option) from None
+
+
 @click.command()
 @click.argument("photo", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), callback=options.check_output,
@@ -82,7 +92,9 @@ def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, 
     (absolute pan and tilt, roll 0, standard errors 0, status truth, or lost in --cut frames). Prints a summary.
     """
     from ..io.images import read_image
-    from ..synth.video import write_video
+    from ..synth.video import check_video_size, write_video
+
+    _usage("--image-size", check_video_size, image_size)
 
     summary = write_video(read_image(photo, gray=False), output, truth_out, size=image_size, n_frames=n_frames,
                           fps=fps, trajectory_file=trajectory_file, step=step, focal_scale=focal_scale,

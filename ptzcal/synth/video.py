@@ -260,6 +260,23 @@ def truth_rows(trajectory: dict, cuts: tuple = ()) -> list[dict]:
     return rows
 
 
+def check_video_size(size) -> tuple[int, int]:
+    """``size`` (width, height) if OpenCV's MPEG-4 writer keeps it, else InputError naming the nearest size it keeps.
+
+    The ``mp4v`` encoder needs an even width and height: it silently drops an odd last column or row (321x181 is
+    written 320x180), and the truth would then describe another camera (principal point half a pixel off).
+
+    >>> check_video_size((320, 180))
+    (320, 180)
+    """
+    w, h = (int(v) for v in size)
+    if w % 2 or h % 2:
+        raise InputError(f"an MPEG-4 video needs an even width and height (the writer would write "
+                         f"{w - w % 2}x{h - h % 2}), got {w}x{h}: give {w - w % 2}x{h - h % 2} or "
+                         f"{w + w % 2}x{h + h % 2}")
+    return w, h
+
+
 def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720), n_frames: int = 300,
                 fps: float = 30.0, trajectory_file=None, step: int = 10, focal_scale: float = 1.0,
                 focal_px: float = 1100.0, zoom_ratio: float = 1.6, pan_amplitude_deg: float = 20.0,
@@ -294,6 +311,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
     else:
         traj = generated_trajectory(n_frames, fps, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, focal_px,
                                     zoom_ratio, seed)
+    size = check_video_size(size)
     lens = frame_distortions(distortion, len(traj["pan_deg"]))
     for path in (output, truth_out):
         check_writable(path)
@@ -308,6 +326,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
                                      seed=seed, cuts=cuts, distortion=lens):
             writer.write(frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
         writer.release()
+        _check_written(tmp, size, output)
         with open(tmp, "rb") as fh:
             data = fh.read()
     finally:
@@ -325,5 +344,19 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
             "distortion": None if lens is None else list(lens[0]) if len(set(lens)) == 1 else "per frame"}
 
 
-__all__ = ["TRACK_COLUMNS", "SphereTexture", "frame_distortions", "generated_trajectory", "occluders",
-           "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows", "write_video"]
+def _check_written(path: str, size: tuple[int, int], output: str) -> None:
+    """The video at ``path`` read back (cv2.VideoCapture) has the frame size the summary states, else InputError."""
+    import cv2
+
+    cap = cv2.VideoCapture(path)
+    try:
+        got = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    finally:
+        cap.release()
+    if got != tuple(size):
+        raise InputError(f"OpenCV's MPEG-4 writer wrote {got[0]}x{got[1]} frames, not {size[0]}x{size[1]}",
+                         source=output)
+
+
+__all__ = ["TRACK_COLUMNS", "SphereTexture", "check_video_size", "frame_distortions", "generated_trajectory",
+           "occluders", "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows", "write_video"]

@@ -1,0 +1,18 @@
+"""ptzcal.synth.video at the Python boundary: the rules write_video checks before it renders anything."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptzcal.errors import InputError
+from ptzcal.synth.video import write_video
+
+PHOTO = np.random.default_rng(4).integers(0, 256, (120, 180, 3), dtype=np.uint8)
+
+
+def test_write_video_refuses_an_odd_size_the_writer_would_change(tmp_path):
+    with pytest.raises(InputError, match="320x180"):
+        write_video(PHOTO, str(tmp_path / "v.mp4"), str(tmp_path / "t.csv"), size=(321, 181), n_frames=3,
+                    focal_px=80.0)
+    assert not list(tmp_path.iterdir())
