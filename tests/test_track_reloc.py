@@ -140,16 +140,25 @@ def test_a_relocalizing_fit_that_left_the_homography_pose_or_sits_on_one_spot_is
     # as many inliers, as good a fit, on one window 60 x 90 px (what the cut's mirrored scene matched)
     spot = rng.uniform([300, 100], [360, 190], (200, 2))
     assert not tracker._relocalization_holds(kf, {**fit, "pts1": spot}, pose, none)
-    # ... which is enough when the frame sees only that part of the keyframe (at its edge, zoomed in 5x)
-    edge = base_from_camera(np.radians(24.0), np.radians(0.0))
-    edge_pose = (edge, 2100.0)
+    # ... which is enough when the frame sees only that part of the keyframe (at its edge, zoomed in 3.5x: within
+    # what the homography guard accepts, so a case that reaches this guard)
+    edge = base_from_camera(np.radians(33.0), np.radians(0.0))
+    edge_pose = (edge, 1470.0)
     seen = tracker._visible_fraction(kf, *edge_pose)
     assert 0 < seen < 0.1, seen
-    H = _K(2100.0, tracker.cw) @ edge.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, tracker.cw))
+    H = _K(1470.0, tracker.cw) @ edge.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, tracker.cw))
     x = _homogeneous(kf.corners) @ H.T
     u = x[:, :2] / x[:, 2:3]
     inside = kf.corners[(x[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(tracker.work_size) - 1), axis=1)]
-    assert tracker._relocalization_holds(kf, {**fit, "B": edge, "f": 2100.0, "pts1": inside}, edge_pose, none)
+    # its homography passes the rotation-and-zoom guard (exact matches at random points of the part seen)
+    x1 = rng.uniform([0, 0], np.array(tracker.work_size) - 1, (4000, 2))
+    x2 = _homogeneous(x1) @ H.T
+    x2 = x2[:, :2] / x2[:, 2:3]
+    in_frame = np.all((x2 >= 0) & (x2 <= np.array(tracker.work_size) - 1), axis=1)
+    assert in_frame.sum() >= 30, in_frame.sum()
+    reached = tracker._pose_from_homography(kf, H / H[2, 2], x1[in_frame], x2[in_frame])
+    assert reached is not None and abs(reached[1] / 1470.0 - 1) < 1e-6
+    assert tracker._relocalization_holds(kf, {**fit, "B": edge, "f": 1470.0, "pts1": inside}, edge_pose, none)
 
 
 def test_after_a_zoomed_cut_a_small_video_is_relocalized_at_once(photo):
