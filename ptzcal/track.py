@@ -38,7 +38,9 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   The following frames are matched by SIFT descriptors against the keyframes (nearest pose first; SIFT finds the
   same keypoints when the camera zoomed during a cut); when one matches as a rotation and zoom of it, with inliers
   spread over what the frame sees of it, tracking resumes from it (``relocalized``; a new keyframe there when
-  the old one is barely in view).
+  the old one is barely in view). Relocalization backs off during a long loss: the first
+  ``RELOCALIZE_EVERY_FRAME`` lost frames are tried, then every 2nd, 4th, ... ``RELOCALIZE_MAX_GAP``-th
+  (:func:`relocalization_schedule`), and any frame whose scene changed from the previous one (a cut back).
 
 Angles are relative to the first frame, or absolute from ``start_pan_deg`` / ``start_tilt_deg`` (the head's
 readings at the first frame): ``pan`` about the base's vertical axis (positive right), ``tilt`` up, ``roll`` about
@@ -114,6 +116,17 @@ MAX_RMS_PX = 1.0
 #: wrong relocalizations are refused by their geometry now (:meth:`Tracker._relocalization_holds`: the cut's
 #: other scene gave 33-88 inliers), and after a 1.4x zoom through a cut at 480x270 the right one had 37 (0.05 px)
 RELOCALIZE_MIN_INLIERS = MIN_INLIERS
+#: back-off of relocalization while lost (:func:`relocalization_schedule`): a lost frame's attempt costs 50 ms
+#: (190 ms at a load of 6; SIFT on the frame, then matching), so only the first ``RELOCALIZE_EVERY_FRAME`` lost
+#: frames of a run are all tried, then every 2nd, 4th, ... up to every ``RELOCALIZE_MAX_GAP``-th: a return that no
+#: scene change announces is found at most ``RELOCALIZE_MAX_GAP - 1`` frames late. A frame whose
+#: 80 x 45 thumbnail correlates less than ``SCENE_CHANGE_NCC`` with the previous frame's (a cut back, a whip pan)
+#: is tried as well: on the quick benchmark's renders consecutive frames correlate 0.71-1.0 (occluders, zoom,
+#: within the cut too), the cut and the return 0.14-0.41
+RELOCALIZE_EVERY_FRAME = 4
+RELOCALIZE_MAX_GAP = 8
+SCENE_CHANGE_NCC = 0.6
+THUMBNAIL_SIZE = (80, 45)
 #: frames between two looks for a better anchored keyframe (loop closure) while tracking
 LOOP_CHECK_FRAMES = 10
 #: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes of a careful fit (keyframes, loop closure,
@@ -330,6 +343,9 @@ class Tracker:
         self.history: list[tuple[np.ndarray, float]] = []    # last good (B, f), most recent last
         self.n = 0
         self.lost_run = 0
+        self.next_try = 0                                       # lost frame of the run to try next, and its gap
+        self.try_gap = 1
+        self.thumbnail = None                                   # the previous lost frame's (scene changes)
         self.last_loop_check = 0
 
     # ------------------------------------------------------------------------------------------ public
@@ -343,13 +359,13 @@ class Tracker:
             kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.cov0)
             return self._result(k, t, kf.B, kf.focal_px, kf.cov, len(kf.corners), 0.0, "keyframe", kf)
         out = self._track(gray, k, t) if self.lost_run == 0 else None
-        if out is None:
+        if out is None and self._relocalization_due(gray):
             out = self._relocalize(gray, k, t)
         if out is None:
             self.lost_run += 1
             nan = float("nan")
             return FrameResult(k, t, nan, nan, nan, nan, nan, nan, nan, nan, 0, nan, "lost")
-        self.lost_run = 0
+        self.lost_run, self.next_try, self.try_gap, self.thumbnail = 0, 0, 1, None
         return out
 
     # ------------------------------------------------------------------------------------------ steps
@@ -474,6 +490,18 @@ class Tracker:
         axis = float(np.degrees(np.arccos(np.clip(kf.B[:, 2] @ B[:, 2], -1, 1))))
         half_fov = float(np.degrees(np.arctan(self.cw[0] / max(f, kf.focal_px))))
         return axis < 0.5 * half_fov and 1 / KEYFRAME_ZOOM < f / kf.focal_px < KEYFRAME_ZOOM
+
+    def _relocalization_due(self, gray) -> bool:
+        """Whether this lost frame (the ``lost_run``-th of its run, from 0) is tried: on the back-off schedule
+        (:func:`relocalization_schedule`), or when its scene changed from the previous frame's (a cut back)."""
+        thumbnail = _thumbnail(gray)
+        changed = thumbnail is not None and (self.thumbnail is None or
+                                             float(thumbnail @ self.thumbnail) < SCENE_CHANGE_NCC)
+        self.thumbnail = thumbnail
+        if self.lost_run < self.next_try:
+            return changed
+        self.next_try, self.try_gap = _next_try(self.lost_run, self.try_gap)
+        return True
 
     def _relocalize(self, gray, k, t) -> FrameResult | None:
         """SIFT matches of the frame against the keyframes nearest the last pose; tracking resumes from the first
@@ -869,6 +897,41 @@ def _homographies(x1, x2, tries: int, threshold_px: float):
         inl = mask.ravel().astype(bool)
         yield left[inl], H / H[2, 2]
         left = left[~inl]
+
+
+def _next_try(i: int, gap: int) -> tuple[int, int]:
+    """After the scheduled relocalization attempt at the ``i``-th lost frame of a run (from 0), reached by a gap of
+    ``gap`` frames: the next scheduled one and its gap (every frame for the first ``RELOCALIZE_EVERY_FRAME``, then
+    the gap doubles up to ``RELOCALIZE_MAX_GAP``)."""
+    if i + 1 < RELOCALIZE_EVERY_FRAME:
+        return i + 1, 1
+    gap = min(2 * gap, RELOCALIZE_MAX_GAP)
+    return i + gap, gap
+
+
+def relocalization_schedule(n_lost: int) -> list[int]:
+    """The lost frames (indices in a run of ``n_lost``, from 0) at which relocalization is tried when no scene change
+    triggers it: ``[0, 1, 2, 3, 5, 9, 17, 25, 33, ...]``.
+
+    >>> relocalization_schedule(30)
+    [0, 1, 2, 3, 5, 9, 17, 25]
+    """
+    out, i, gap = [], 0, 1
+    while i < n_lost:
+        out.append(i)
+        i, gap = _next_try(i, gap)
+    return out
+
+
+def _thumbnail(gray) -> np.ndarray:
+    """The frame at ``THUMBNAIL_SIZE`` (INTER_AREA), zero mean and unit norm (flattened): the dot product of two is
+    their normalized cross-correlation. None for a flat frame (black, the lens covered: no scene to change)."""
+    import cv2
+
+    t = cv2.resize(gray, THUMBNAIL_SIZE, interpolation=cv2.INTER_AREA).astype(np.float64).ravel()
+    t -= t.mean()
+    norm = np.linalg.norm(t)
+    return t / norm if norm > np.sqrt(t.size) else None      # a standard deviation of 1 gray level
 
 
 def _relocalization_features(gray):
