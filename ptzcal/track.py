@@ -477,7 +477,9 @@ class Tracker:
         than ``current`` (smaller pan/tilt variance: fewer keyframe links from the first frame). Returns
         ``(fit, keyframe)`` or None."""
         for kf in self.keyframes:
-            if kf is current or kf.var[:2].sum() >= current.var[:2].sum() or not self._overlaps(kf, fit["B"], fit["f"]):
+            if kf is current or self._pan_tilt_variance(kf) >= self._pan_tilt_variance(current):
+                continue
+            if not self._overlaps(kf, fit["B"], fit["f"]):
                 continue
             if self._visible_fraction(kf, fit["B"], fit["f"]) < KEYFRAME_FRACTION:
                 continue
@@ -485,6 +487,10 @@ class Tracker:
             if again is not None and not self._needs_keyframe(kf, again):
                 return again, kf
         return None
+
+    def _pan_tilt_variance(self, kf: Keyframe) -> float:
+        """The sum of the variances of the keyframe's pan and tilt readings (rad^2; with the head errors)."""
+        return float(_angle_variances(kf.B, kf.cov, self.head_errors)[:2].sum())
 
     def _overlaps(self, kf: Keyframe, B, f) -> bool:
         axis = float(np.degrees(np.arccos(np.clip(kf.B[:, 2] @ B[:, 2], -1, 1))))
@@ -1110,17 +1116,14 @@ def _homogeneous(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _angle_variances(B, cov) -> np.ndarray:
-    """Variances of (pan, tilt, roll, log f) from the covariance (4, 4) of (base-frame rotation vector, log f)
-    (numerical Jacobian of the angles of ``R(e) B``)."""
-    a0 = np.array(angles_from_base(B))
-    J = np.empty((3, 3))
-    for i in range(3):
-        w = np.zeros(3)
-        w[i] = 1e-7
-        J[:, i] = (np.array(angles_from_base(_rodrigues(w) @ B)) - a0) / 1e-7
-    c3 = J @ cov[:3, :3] @ J.T
-    return np.array([c3[0, 0], c3[1, 1], c3[2, 2], cov[3, 3]])
+def _angle_variances(B, cov, head_errors=(0.0, 0.0)) -> np.ndarray:
+    """Variances of the head's readings (pan, tilt, roll) rad^2 and of log f from the covariance (4, 4) of
+    (base-frame rotation vector, log f), through :func:`ptzcal.geometry.head.head_readings_jacobian` (the head
+    errors' own uncertainty not included); inf where the readings are undefined (tilt ±90 deg)."""
+    _, J = head_readings_jacobian(B, head_errors)
+    c3 = J[0, :, :3] @ cov[:3, :3] @ J[0, :, :3].T
+    var = np.array([c3[0, 0], c3[1, 1], c3[2, 2], cov[3, 3]])
+    return np.where(np.isnan(var), np.inf, var)
 
 
 def _gray(image, k: int) -> np.ndarray:
