@@ -47,7 +47,7 @@ intrinsics = click.option(
     help="Camera file with the intrinsics: ptzcal model, decompose output, OpenCV or ROS YAML.")
 
 #: ``--seed N`` for reproducible synthetic data.
-seed = click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+seed = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Random seed.")
 
 
 def input_file(name="input", required=True):

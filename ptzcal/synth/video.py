@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.validate import as_rng
 from ..io.track_csv import TRACK_COLUMNS  # noqa: F401 - the truth is written in the track format
 
 
@@ -41,7 +42,7 @@ def generated_trajectory(n_frames: int, fps: float = 30.0, pan_amplitude_deg: fl
     """
     if n_frames < 2:
         raise InputError(f"a video needs at least 2 frames, got {n_frames}")
-    rng = np.random.default_rng(seed)
+    rng = as_rng(seed)
     t = np.arange(n_frames) / fps
     u = t / t[-1]                                                   # 0 .. 1 over the video
     ph = rng.uniform(0, 2 * np.pi, 2)
@@ -152,7 +153,7 @@ def occluders(n_frames: int, size: tuple[int, int], fraction: float, photo: np.n
     top-left corners."""
     if not 0 <= fraction < 1:
         raise InputError(f"the occluded fraction must be in [0, 1), got {fraction}")
-    rng = np.random.default_rng(seed)
+    rng = as_rng(seed)
     w, h = size
     out = []
     if fraction == 0:

@@ -47,3 +47,9 @@ def test_an_odd_size_the_writer_cannot_keep_is_refused_naming_the_nearest(runner
     assert res.exit_code == 2 and "--image-size" in res.stderr and size in res.stderr and nearest in res.stderr, \
         res.output
     assert not (photo.parent / "v.mp4").exists() and not (photo.parent / "t.csv").exists()
+
+
+def test_a_negative_seed_is_a_usage_error_naming_the_option(runner, cli, photo):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--seed", "-1")
+    assert res.exit_code == 2 and "--seed" in res.stderr and "internal error" not in res.stderr, res.output
+    assert not (photo.parent / "v.mp4").exists()

@@ -16,3 +16,10 @@ def test_write_video_refuses_an_odd_size_the_writer_would_change(tmp_path):
         write_video(PHOTO, str(tmp_path / "v.mp4"), str(tmp_path / "t.csv"), size=(321, 181), n_frames=3,
                     focal_px=80.0)
     assert not list(tmp_path.iterdir())
+
+
+def test_write_video_refuses_a_negative_seed_as_every_synth_generator_does(tmp_path):
+    with pytest.raises(InputError, match="random seed"):
+        write_video(PHOTO, str(tmp_path / "v.mp4"), str(tmp_path / "t.csv"), size=(64, 48), n_frames=3,
+                    focal_px=80.0, seed=-1)
+    assert not list(tmp_path.iterdir())
