@@ -1262,6 +1262,20 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
                       lens=start.lens)
     for frame in start.frames:
         yield tracker.push(frame)
+    _warn_if_short(tracker.n, start.count, start.name)
+
+
+def _warn_if_short(read: int, count: int | None, name: str) -> None:
+    """PtzcalWarning when fewer frames were read than the source declares (a video that stops decoding part-way:
+    OpenCV's reader just ends; the frames after it are not tracked)."""
+    import warnings
+
+    from .errors import PtzcalWarning
+
+    if count and read < count:
+        warnings.warn(f"{name}: read {read} of the {count} frames it declares (the video stops decoding at frame "
+                      f"{read}: damaged or cut short?); the frames after it are not tracked", PtzcalWarning,
+                      stacklevel=3)
 
 
 @dataclass
@@ -1461,6 +1475,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         progress(-1, count)
     if not rows:
         raise InputError("no frames could be read", source=name)
+    _warn_if_short(len(rows), count, name)
     write_track_csv(outputs.csv, rows)
     if outputs.plot:
         from .io.atomic import write_png

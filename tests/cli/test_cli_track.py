@@ -262,3 +262,30 @@ def test_track_refuses_a_model_of_another_image_size(runner, cli, small_video, t
     res = runner.invoke(cli, ["track", str(small_video), "--intrinsics", str(tmp_path / "nosize.yaml"), "-o",
                               str(tmp_path / "t.csv")])
     assert res.exit_code == 0, res.output
+
+
+def test_track_warns_when_the_video_stops_decoding(runner, cli, tmp_path):
+    """30 frames with 20 kB zeroed at 30 % of the file: OpenCV's reader ends after 10 frames while the container
+    declares 30. The CSV has the 10 and the summary's warnings say so (exit 0: the frames read are tracked)."""
+    import cv2
+
+    v = tmp_path / "v.mp4"
+    res = runner.invoke(cli, ["synth", "video", str(data_path("sf-pair", "San_Francisco_2315.jpg")), "-o", str(v),
+                              "--truth", str(tmp_path / "t.csv"), "--frames", "30", "--size", "200x150", "--focal",
+                              "230", "--pan-amplitude", "2"])
+    assert res.exit_code == 0, res.output
+    data = bytearray(v.read_bytes())
+    at = int(0.3 * len(data))
+    data[at:at + 20000] = bytes(20000)
+    (tmp_path / "c.mp4").write_bytes(bytes(data))
+    cap = cv2.VideoCapture(str(tmp_path / "c.mp4"))
+    declared, read = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), 0
+    while cap.read()[0]:
+        read += 1
+    cap.release()
+    assert declared == 30 and 0 < read < 30, (declared, read)
+    res = runner.invoke(cli, ["track", str(tmp_path / "c.mp4"), "--focal", "230", "-o", str(tmp_path / "c.csv")])
+    assert res.exit_code == 0, res.output
+    summary = yaml.safe_load(res.stdout)
+    assert summary["frames"] == read == len(read_track_csv(tmp_path / "c.csv"))
+    assert any(f"read {read} of the 30 frames" in w for w in summary["warnings"]), summary
