@@ -77,14 +77,14 @@ MIN_FINE_MATCHES = 60
 SYSTEMATIC_PX = 0.0015
 #: amplitude (px) of the phase bias the debiased pass leaves where the matches' sub-pixel phases agree (systematic_px)
 COHERENT_BIAS_PX = 0.03
-#: the debiased last pass (refine_correspondences ``debias``): Gaussian blur (px) of both images, the shifts
-#: (px, along both axes, in image 2) of the two warps whose tracks are averaged (half a pixel apart, so that the
-#: warp's phase bias changes sign between them, and neither at a whole pixel: there an 8-bit warp by a homography
-#: within a few thousandths of a pixel of the identity, as on two frames of a camera that did not move, rounds
-#: back to image 2 itself and Lucas-Kanade cannot see the error of the homography it was given,
-#: _debiased_forward), and its Lucas-Kanade window (px)
+#: the debiased last pass (refine_correspondences ``debias``): Gaussian blur (px) of both images, the shifts (px,
+#: in image 2, per axis) of the two warps whose tracks are averaged (half a pixel apart, so that the warp's phase
+#: bias changes sign between them; 0 and 1/2 instead on an axis where that would read image 2 near whole pixels),
+#: the resultant length above which the matches' sub-pixel phases count as agreeing (both: _debias_shifts), and its
+#: Lucas-Kanade window (px)
 DEBIAS_BLUR_PX = 1.0
 DEBIAS_SHIFTS_PX = (0.25, 0.75)
+DEBIAS_PHASES_AGREE = 0.5
 DEBIAS_WINDOW = 21
 #: what the crops of the debiased pass keep beyond the window (px): the blur's radius (3 sigma), the sub-pixel
 #: reading of image 1 (bicubic, 2) and Lucas-Kanade's at a sub-pixel offset (1), so that no track sees a border
@@ -327,6 +327,23 @@ def _track_pass(gray1, gray2, H, x1, fb, levels: int, fb_check: bool, overlap_on
     return _transfer(H, xw + o), ok, fb
 
 
+def _debias_shifts(H, x1) -> np.ndarray:
+    """The shifts (2, 2: (x, y) px in image 2, one row per warp) of :func:`_debiased_forward`'s two warps for the
+    homography ``H`` and image 1's corners ``x1`` (N, 2, whole pixels): per axis ``DEBIAS_SHIFTS_PX`` (1/4, 3/4),
+    or (0, 1/2) where the phases ``frac(H x1)`` agree (resultant length of their circular mean ``p`` over
+    ``DEBIAS_PHASES_AGREE``) and ``p`` lies within 1/8 of 1/4 or 3/4, which would put a warp within 1/8 px of
+    whole pixels. So on a camera that did not move, or drifted by any fraction of a pixel, both warps read image 2
+    at least 1/8 px (typically 1/4) from whole pixels on both axes: with the fixed 1/4 and 3/4, a drift of
+    (1/4, 1/4) px put the second warp at whole pixels and 0.6 of the homography's error came back. Where the phases
+    cycle over the frame (a turn of more than about 0.1 degree) the warps cannot be at whole pixels everywhere and
+    the fixed shifts stay. The shifts stay multiples of 1/4: at other ones (1/8, 5/8; 0.1, 0.6) the control tracks'
+    even-harmonic bias does not cancel and the smooth error of a 6-degree turn grew from 0.001 to 0.005 px."""
+    z = np.mean(np.exp(2j * np.pi * _transfer(H, x1)), axis=0) if len(x1) else np.zeros(2)
+    p = np.angle(z) / (2 * np.pi) % 0.5
+    near_whole = (np.abs(z) > DEBIAS_PHASES_AGREE) & (np.abs(p - 0.25) < 0.125)
+    return np.asarray(DEBIAS_SHIFTS_PX)[:, None] - 0.25 * near_whole
+
+
 def _debiased_forward(gray1, gray2, H, x1, box):
     """Full-resolution Lucas-Kanade of ``x1`` (N, 2, whole pixels) with most of the interpolation bias removed:
     ``(x2 (N, 2), ok (N,))``.
@@ -335,20 +352,24 @@ def _debiased_forward(gray1, gray2, H, x1, box):
     interpolated image is shifted by an odd, 1-periodic function of that phase (about ``-0.02 sin(2 pi p)`` px on
     the benchmark's renders). H x1 sweeps the phases slowly over the frame, so the bias is a smooth displacement
     field that does not average down with more corners: it was most of a pair's focal length error (0.01 %;
-    docs/pan.md "Accuracy"). So each corner is tracked twice (``DEBIAS_SHIFTS_PX``, s = 1/4 and 3/4): into
-    ``I2(T_s H x)``, image 2 read s px on along both axes (the warp's bias changes sign between the two, and
+    docs/pan.md "Accuracy"). So each corner is tracked twice: into ``I2(T_s H x)``, image 2 read s px on
+    (:func:`_debias_shifts`: s and s + 1/2 along each axis, so the warp's bias changes sign between the two, and
     Lucas-Kanade's own bilinear reading runs at an offset of s), each track corrected by the same track on image 1
     read s px on, ``I1(T_s x)``, whose exact answer is known (``-s``): what the two kernels do to this texture (and
     identical images give exactly zero). The two matches in image 2 are averaged. Both images are blurred first by
     a Gaussian of ``DEBIAS_BLUR_PX``: the interpolation's errors (and aliasing) sit at the highest frequencies,
     where the blur leaves little weight; the Lucas-Kanade window is ``DEBIAS_WINDOW``.
 
-    Neither warp reads image 2 at whole pixels: the warps are 8-bit, and where ``H`` is within a few thousandths of
-    a pixel of the identity (two frames of a camera that did not move, H the previous pass's estimate) such a warp
-    rounds back to image 2 itself, Lucas-Kanade sees no displacement, and ``H``'s own error comes back as the
-    answer. Measured with shifts 0 and 1/2 on a clean 1280x960 render tracked into itself through ``H`` = a shift
-    of t = 0.004 px: 0.6 t came back (1/4 and 3/4: 0.05 t); on noisy still frames the previous pass's error (about
-    0.002 px, shared by every match) survived that way, invisible in the residuals (docs/pan.md).
+    The shifts are chosen per pair so that, where the phases of ``H x1`` agree, neither warp reads image 2 at
+    whole pixels: the warps are 8-bit, and where ``H`` is within a few thousandths of a pixel of a whole-pixel
+    shift (two frames of a camera that did not move, H the previous pass's estimate) such a warp rounds back to
+    image 2 itself, Lucas-Kanade sees no displacement, and ``H``'s own error comes back as the answer. Measured:
+    a clean 1280x960 render tracked into itself through ``H`` = a shift of 0.004 px gave back 0.6 of it with fixed
+    shifts 0 and 1/2; a 960x720 render and the same moved by t0 (noise 2), through ``H`` = that shift plus
+    0.002-0.005 px, 0.56-0.60 with fixed 1/4 and 3/4 at t0 = (1/4, 1/4) and (3/4, 3/4), at most 0.11 at t0 = 0,
+    (1/4, 1/4), (1/2, 1/2), (3/4, 3/4) with :func:`_debias_shifts` (tests/test_matching.py). On noisy still frames
+    the previous pass's error (about 0.002 px, shared by every match) survived that way, invisible in the
+    residuals (docs/pan.md).
 
     On the 16 benchmark pairs (then with shifts 0 and 1/2): focal error RMS 0.075 -> 0.019 px, K-known pan/tilt
     RMS 0.0001 -> 0.00003 degree; 1/4 and 3/4 lowered the focal error further (40 random moves), for two more warps
@@ -359,24 +380,25 @@ def _debiased_forward(gray1, gray2, H, x1, box):
     def blur(g):
         return cv2.GaussianBlur(g, (0, 0), DEBIAS_BLUR_PX)
 
+    shifts = _debias_shifts(H, x1)
     x2 = np.zeros_like(x1)
     ok = np.ones(len(x1), bool)
     sub1 = None
-    for s in DEBIAS_SHIFTS_PX:
-        T = np.array([[1.0, 0.0, s], [0.0, 1.0, s], [0.0, 0.0, 1.0]])
+    for s in shifts:
+        T = np.array([[1.0, 0.0, s[0]], [0.0, 1.0, s[1]], [0.0, 0.0, 1.0]])
         crop1, warped, o = _warp_overlap(gray1, gray2, T @ H, box, 0, DEBIAS_WINDOW, DEBIAS_EXTRA_PX)
         if sub1 is None:  # the same box, so the same crop of image 1, for every shift
             sub1 = blur(crop1)
         guess = x1 - o - s  # where x1 sits in this warp, to the hundredths of a pixel H turns s px into
         xw, ok_s = lk_forward(sub1, blur(warped), x1 - o, DEBIAS_WINDOW, guess2=guess)
-        if s:  # the same track, from the same start, on image 1 read at T x: its answer is the guess itself
+        if np.any(s):  # the same track, from the same start, on image 1 read at T x: its answer is the guess itself
             own = cv2.warpPerspective(crop1, T, crop1.shape[::-1], flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
                                       borderMode=cv2.BORDER_REPLICATE)
             xc, ok_c = lk_forward(sub1, blur(own), x1 - o, DEBIAS_WINDOW, guess2=guess)
             xw, ok_s = xw - (xc - guess), ok_s & ok_c
         x2 += _transfer(T @ H, xw + o)
         ok &= ok_s
-    return x2 / len(DEBIAS_SHIFTS_PX), ok
+    return x2 / len(shifts), ok
 
 
 def refine_correspondences(gray1: np.ndarray, gray2: np.ndarray, H: np.ndarray, corners1: np.ndarray | None = None,

@@ -167,19 +167,32 @@ def test_debiased_pass_is_exact_on_identical_images(pair):
     assert len(x1) > 300 and np.max(np.abs(x2 - x1)) < 1e-9 and np.allclose(H, np.eye(3), atol=1e-12)
 
 
-def test_debiased_pass_sees_an_error_of_thousandths_in_the_homography(pair):
-    # two frames of a camera that did not move: the pass is given the previous pass's homography, a few thousandths
-    # of a pixel from the identity. An 8-bit warp at whole pixels rounds such a shift back to the image itself and
-    # Lucas-Kanade returns the homography's error as the answer (measured with the old shifts 0 and 1/2: 0.6 of it
-    # came back, 0.5-1 SE of a still preset's drift); with no warp at whole pixels, 0.04-0.09 of it
+def test_debiased_pass_sees_an_error_of_thousandths_in_the_homography_at_any_drift(pair):
+    # two frames of a camera that did not move, or drifted by a fraction of a pixel: the pass is given the previous
+    # pass's homography, a few thousandths of a pixel from the true shift t0. An 8-bit warp that reads image 2 at
+    # whole pixels rounds such an error back to the image itself and Lucas-Kanade returns the homography's error as
+    # the answer: with fixed shifts 0 and 1/2, 0.6 of it came back at t0 = 0; with fixed 1/4 and 3/4, 0.56-0.60 at
+    # t0 = (1/4, 1/4) and (3/4, 3/4) (a quarter-pixel diagonal drift). The shifts follow the pair's phase now: at
+    # most 0.11 of it at any of these t0 (40 draws)
+    import cv2
+
     v1, _, _ = pair
     x1 = matching.corners_for_tracking(v1)
     x1 = x1[np.all((x1 > 30) & (x1 < [W - 31, H - 31]), axis=1)]
-    for t in ([0.004, -0.003], [-0.002, 0.001]):
-        T = np.array([[1.0, 0.0, t[0]], [0.0, 1.0, t[1]], [0.0, 0.0, 1.0]])
-        x2, ok = matching._debiased_forward(v1, v1.copy(), T, x1, x1)
-        back = np.mean(x2[ok] - x1[ok], axis=0)
-        assert ok.mean() > 0.95 and np.all(np.abs(back) < 0.15 * np.abs(t)), (t, back)
+    rng = np.random.default_rng(7)
+
+    def shift(t):
+        return np.array([[1.0, 0.0, t[0]], [0.0, 1.0, t[1]], [0.0, 0.0, 1.0]])
+
+    for t0 in ([0.25, 0.25], [0.75, 0.75], [0.0, 0.0], [0.5, 0.5]):
+        moved = cv2.warpAffine(v1.astype(np.float32), shift(-np.array(t0))[:2], (W, H), flags=cv2.INTER_CUBIC)
+        v2 = np.clip(np.rint(moved + rng.normal(0.0, 2.0, moved.shape)), 0, 255).astype(np.uint8)
+        err = rng.uniform(0.002, 0.005, 2) * rng.choice([-1.0, 1.0], 2)
+        x2, ok = matching._debiased_forward(v1, v2, shift(t0), x1, x1)
+        x2_err, ok_err = matching._debiased_forward(v1, v2, shift(np.add(t0, err)), x1, x1)
+        ok &= ok_err
+        back = np.mean(x2_err[ok] - x2[ok], axis=0) / err
+        assert ok.mean() > 0.95 and np.all(np.abs(back) < 0.15), (t0, err, back)
 
 
 def test_refine_default_runs_the_plain_passes_only(pair, monkeypatch):
@@ -199,3 +212,19 @@ def test_refine_default_runs_the_plain_passes_only(pair, monkeypatch):
     assert calls == [] and len(x1) > 300
     matching.refine_correspondences(v1, v2, H, debias=True)
     assert len(calls) == 1, calls
+
+
+def test_debias_shifts_keep_agreeing_phases_off_whole_pixels_and_moving_pairs_fixed(pair):
+    # where the phases of H x1 agree (any sub-pixel drift), both warps read image 2 at least 1/8 px from whole pixels
+    # on both axes, half a pixel apart, at multiples of 1/4 (where the control tracks' bias cancels); on a turn of
+    # 6 degrees, whose phases cycle over the frame, the fixed 1/4 and 3/4 px
+    v1, _, H_true = pair
+    x1 = matching.corners_for_tracking(v1)
+    for tx in np.arange(0.0, 1.0, 1.0 / 32):
+        for ty in (0.0, 0.125, 0.25, 0.3, 0.5, 0.75, 0.9):
+            T = np.array([[1.0, 0.0, 3.0 + tx], [0.0, 1.0, -2.0 + ty], [0.0, 0.0, 1.0]])
+            s = matching._debias_shifts(T, x1)
+            reads = (np.array([tx, ty]) + s) % 1.0
+            assert np.all(np.minimum(reads, 1.0 - reads) >= 0.125 - 1e-9), (tx, ty, s)
+            assert np.allclose(s[1] - s[0], 0.5) and np.allclose(4 * s, np.rint(4 * s)), s
+    assert np.array_equal(matching._debias_shifts(H_true, x1), [[0.25, 0.25], [0.75, 0.75]])
