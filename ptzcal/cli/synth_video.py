@@ -47,6 +47,30 @@ def _usage(option: str, check, *args):
         raise click.BadParameter(exc.reason, param_hint=option) from None
 
 
+#: options that shape a generated trajectory, and those that read a recorded one (--trajectory): parameter -> option
+_GENERATED = {"focal_px": "--focal", "zoom_ratio": "--zoom-ratio", "pan_amplitude_deg": "--pan-amplitude",
+              "tilt_amplitude_deg": "--tilt-amplitude", "tilt0_deg": "--start-tilt"}
+_RECORDED = {"step": "--step", "focal_scale": "--focal-scale"}
+
+
+def _check_trajectory_options(ctx: click.Context, recorded: bool, occluders: float) -> None:
+    """A usage error for an option the chosen trajectory would read and ignore: the generated path's options with
+    --trajectory (and --seed, which then only draws the occluders), --step and --focal-scale without it."""
+    from click.core import ParameterSource
+
+    def given(names):
+        return [opt for name, opt in names.items()
+                if ctx.get_parameter_source(name) not in (ParameterSource.DEFAULT, ParameterSource.DEFAULT_MAP)]
+
+    if recorded:
+        ignored = given(_GENERATED) + (given({"seed": "--seed"}) if occluders == 0 else [])
+        if ignored:
+            raise click.UsageError(f"{ignored[0]} shapes a generated trajectory (--seed: and the occluders), and "
+                                   f"--trajectory gives a recorded one: give one or the other")
+    elif given(_RECORDED):
+        raise click.UsageError(f"{given(_RECORDED)[0]} applies to a recorded trajectory: give --trajectory too")
+
+
 @click.command()
 @click.argument("photo", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), callback=options.check_output,
@@ -92,9 +116,12 @@ def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, 
     (absolute pan and tilt, roll 0, standard errors 0, status truth, or lost in --cut frames). Prints a summary.
     """
     from ..io.images import read_image
-    from ..synth.video import check_video_size, write_video
+    from ..synth.video import check_cuts, check_video_size, write_video
 
     _usage("--image-size", check_video_size, image_size)
+    _check_trajectory_options(click.get_current_context(), trajectory_file is not None, occluders)
+    if trajectory_file is None:   # a recorded trajectory's frame count is known once it is read (write_video)
+        _usage("--cut", check_cuts, cuts, n_frames)
 
     summary = write_video(read_image(photo, gray=False), output, truth_out, size=image_size, n_frames=n_frames,
                           fps=fps, trajectory_file=trajectory_file, step=step, focal_scale=focal_scale,

@@ -278,6 +278,20 @@ def check_video_size(size) -> tuple[int, int]:
     return w, h
 
 
+def check_cuts(cuts, n_frames: int) -> tuple:
+    """``cuts`` ((first, last) frame ranges) if every one lies inside a video of ``n_frames`` frames, else InputError
+    naming the cut and the frame count (a cut past the end would be listed in the summary and show nowhere).
+
+    >>> check_cuts([(3, 5)], 10)
+    ((3, 5),)
+    """
+    out = tuple((int(a), int(b)) for a, b in cuts)
+    for a, b in out:
+        if not 0 <= a <= b < n_frames:
+            raise InputError(f"the cut {a}:{b} is not inside the video's frames 0:{n_frames - 1} ({n_frames} frames)")
+    return out
+
+
 def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720), n_frames: int = 300,
                 fps: float = 30.0, trajectory_file=None, step: int = 10, focal_scale: float = 1.0,
                 focal_px: float = 1100.0, zoom_ratio: float = 1.6, pan_amplitude_deg: float = 20.0,
@@ -312,7 +326,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
     else:
         traj = generated_trajectory(n_frames, fps, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, focal_px,
                                     zoom_ratio, seed)
-    size = check_video_size(size)
+    size, cuts = check_video_size(size), check_cuts(cuts, len(traj["pan_deg"]))
     lens = frame_distortions(distortion, len(traj["pan_deg"]))
     for path in (output, truth_out):
         check_writable(path)
@@ -359,5 +373,6 @@ def _check_written(path: str, size: tuple[int, int], output: str) -> None:
                          source=output)
 
 
-__all__ = ["TRACK_COLUMNS", "SphereTexture", "check_video_size", "frame_distortions", "generated_trajectory",
-           "occluders", "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows", "write_video"]
+__all__ = ["TRACK_COLUMNS", "SphereTexture", "check_cuts", "check_video_size", "frame_distortions",
+           "generated_trajectory", "occluders", "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows",
+           "write_video"]

@@ -19,10 +19,10 @@ def photo(tmp_path):
     return path
 
 
-def _synth(runner, cli, photo, *extra):
+def _synth(runner, cli, photo, *extra, generated=("--frames", "4", "--focal", "80")):
     d = photo.parent
     return runner.invoke(cli, ["synth", "video", str(photo), "-o", str(d / "v.mp4"), "--truth", str(d / "t.csv"),
-                               "--frames", "4", "--focal", "80", "--format", "json", *extra])
+                               *generated, "--format", "json", *extra])
 
 
 def _written_size(path) -> tuple[int, int]:
@@ -53,3 +53,50 @@ def test_a_negative_seed_is_a_usage_error_naming_the_option(runner, cli, photo):
     res = _synth(runner, cli, photo, "--image-size", "64x48", "--seed", "-1")
     assert res.exit_code == 2 and "--seed" in res.stderr and "internal error" not in res.stderr, res.output
     assert not (photo.parent / "v.mp4").exists()
+
+
+@pytest.fixture
+def trajectory(tmp_path):
+    path = tmp_path / "traj.txt"
+    path.write_text("".join(f"{0.5 * k} {-5 + 0.1 * k} {90 + k}\n" for k in range(4)), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("option", [("--focal", "300"), ("--zoom-ratio", "3"), ("--pan-amplitude", "50"),
+                                    ("--tilt-amplitude", "2"), ("--start-tilt", "20"), ("--seed", "5")])
+def test_a_generated_trajectory_option_with_trajectory_is_refused_naming_both(runner, cli, photo, trajectory, option):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--trajectory", str(trajectory), *option, generated=())
+    assert res.exit_code == 2 and option[0] in res.stderr and "--trajectory" in res.stderr, res.output
+    assert not (photo.parent / "v.mp4").exists()
+
+
+def test_the_seed_with_a_trajectory_draws_the_occluders(runner, cli, photo, trajectory):
+    import cv2
+
+    def first_frame(seed):
+        res = runner.invoke(cli, ["synth", "video", str(photo), "-o", str(photo.parent / f"v{seed}.mp4"), "--truth",
+                                  str(photo.parent / f"t{seed}.csv"), "--image-size", "64x48", "--trajectory",
+                                  str(trajectory), "--step", "2", "--occluders", "0.3", "--seed", seed])
+        assert res.exit_code == 0, res.output
+        return cv2.VideoCapture(str(photo.parent / f"v{seed}.mp4")).read()[1]
+
+    assert not np.array_equal(first_frame("1"), first_frame("2"))
+
+
+@pytest.mark.parametrize("option", [("--focal-scale", "2"), ("--step", "3")])
+def test_a_recorded_trajectory_option_without_trajectory_is_refused(runner, cli, photo, option):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", *option)
+    assert res.exit_code == 2 and option[0] in res.stderr and "--trajectory" in res.stderr, res.output
+
+
+def test_a_cut_past_the_last_frame_is_refused_naming_both(runner, cli, photo, trajectory):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--cut", "3:5")
+    assert res.exit_code == 2 and "--cut" in res.stderr and "3:5" in res.stderr and "4 frames" in res.stderr, \
+        res.output
+    # a recorded trajectory's frame count is known once it is read: 4 rows every 2 frames = 7 frames
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--trajectory", str(trajectory), "--step", "2", "--cut",
+                 "6:7", generated=())
+    assert res.exit_code == 1 and "6:7" in res.stderr and "7 frames" in res.stderr, res.output
+    assert not (photo.parent / "v.mp4").exists()
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--cut", "2:3")
+    assert res.exit_code == 0, res.output

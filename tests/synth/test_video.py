@@ -23,3 +23,10 @@ def test_write_video_refuses_a_negative_seed_as_every_synth_generator_does(tmp_p
         write_video(PHOTO, str(tmp_path / "v.mp4"), str(tmp_path / "t.csv"), size=(64, 48), n_frames=3,
                     focal_px=80.0, seed=-1)
     assert not list(tmp_path.iterdir())
+
+
+def test_write_video_refuses_a_cut_past_the_last_frame(tmp_path):
+    with pytest.raises(InputError, match="40:50.*30 frames"):
+        write_video(PHOTO, str(tmp_path / "v.mp4"), str(tmp_path / "t.csv"), size=(64, 48), n_frames=30,
+                    focal_px=80.0, cuts=((40, 50),))
+    assert not list(tmp_path.iterdir())
