@@ -292,6 +292,21 @@ def check_cuts(cuts, n_frames: int) -> tuple:
     return out
 
 
+def check_tilts(tilt_deg, source: str | None = None) -> None:
+    """InputError naming the first frame whose tilt is at or past straight up or down (``|tilt| >=`` MAX_TILT_DEG):
+    there pan is undefined (gimbal lock) and past it the pose reads as another pan and tilt, so a truth there is one
+    ``ptzcal track`` can never report. ``source``: the trajectory file (a spline between rows can overshoot)."""
+    from ..geometry.rotations import MAX_TILT_DEG
+
+    tilt = np.asarray(tilt_deg, dtype=np.float64)
+    over = np.flatnonzero(~(np.abs(tilt) < MAX_TILT_DEG))
+    if over.size:
+        k = int(over[0])
+        raise InputError(f"the trajectory's tilt reaches {tilt[k]:.6g} deg at frame {k} (range {tilt.min():.6g}.."
+                         f"{tilt.max():.6g}): a tilt must stay inside +-{MAX_TILT_DEG:g} deg (straight up or down "
+                         f"leaves the pan undefined)", source=source)
+
+
 def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720), n_frames: int = 300,
                 fps: float = 30.0, trajectory_file=None, step: int = 10, focal_scale: float = 1.0,
                 focal_px: float = 1100.0, zoom_ratio: float = 1.6, pan_amplitude_deg: float = 20.0,
@@ -327,6 +342,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
         traj = generated_trajectory(n_frames, fps, pan_amplitude_deg, tilt_amplitude_deg, tilt0_deg, focal_px,
                                     zoom_ratio, seed)
     size, cuts = check_video_size(size), check_cuts(cuts, len(traj["pan_deg"]))
+    check_tilts(traj["tilt_deg"], None if trajectory_file is None else str(trajectory_file))
     lens = frame_distortions(distortion, len(traj["pan_deg"]))
     for path in (output, truth_out):
         check_writable(path)
@@ -373,6 +389,6 @@ def _check_written(path: str, size: tuple[int, int], output: str) -> None:
                          source=output)
 
 
-__all__ = ["TRACK_COLUMNS", "SphereTexture", "check_cuts", "check_video_size", "frame_distortions",
+__all__ = ["TRACK_COLUMNS", "SphereTexture", "check_cuts", "check_tilts", "check_video_size", "frame_distortions",
            "generated_trajectory", "occluders", "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows",
            "write_video"]

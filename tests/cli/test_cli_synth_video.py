@@ -100,3 +100,26 @@ def test_a_cut_past_the_last_frame_is_refused_naming_both(runner, cli, photo, tr
     assert not (photo.parent / "v.mp4").exists()
     res = _synth(runner, cli, photo, "--image-size", "64x48", "--cut", "2:3")
     assert res.exit_code == 0, res.output
+
+
+@pytest.mark.parametrize("option", [("--start-tilt", "95"), ("--start-tilt", "90"), ("--tilt-amplitude", "100")])
+def test_a_path_whose_tilt_reaches_the_pole_is_refused(runner, cli, photo, option):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", *option)
+    assert res.exit_code == 1 and "tilt" in res.stderr and "90" in res.stderr, res.output
+    assert not (photo.parent / "v.mp4").exists() and not (photo.parent / "t.csv").exists()
+
+
+def test_a_recorded_path_at_the_pole_is_refused_naming_the_file(runner, cli, photo, tmp_path):
+    path = tmp_path / "pole.txt"
+    path.write_text("0 85 100\n1 90 100\n2 85 100\n", encoding="utf-8")
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--trajectory", str(path), generated=())
+    assert res.exit_code == 1 and "pole.txt" in res.stderr and "frame 10" in res.stderr, res.output
+
+
+def test_a_path_near_the_pole_is_written(runner, cli, photo):
+    from ptzcal.io.track_csv import read_track_csv
+
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--start-tilt", "85", "--tilt-amplitude", "1")
+    assert res.exit_code == 0, res.output
+    tilts = [r["tilt_deg"] for r in read_track_csv(photo.parent / "t.csv")]
+    assert tilts[0] == 85.0 and max(tilts) < 90
