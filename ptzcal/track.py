@@ -41,6 +41,9 @@ Method (design section 9.4), built on the Lucas-Kanade machinery of :mod:`ptzcal
   the old one is barely in view). Relocalization backs off during a long loss: the first
   ``RELOCALIZE_EVERY_FRAME`` lost frames are tried, then every 2nd, 4th, ... ``RELOCALIZE_MAX_GAP``-th
   (:func:`relocalization_schedule`), and any frame whose scene changed from the previous one (a cut back).
+- **A dark start.** The first keyframe is the first frame with ``MIN_INLIERS`` corners (a frame with fewer could
+  never be tracked against); the frames before it (black, a fade-in) are ``lost``, the start angles are that
+  frame's, and a PtzcalWarning names it. A video with no such frame is all lost, with a warning.
 
 Angles are relative to the first frame, or absolute from ``start_pan_deg`` / ``start_tilt_deg`` (the head's
 readings at the first frame): ``pan`` about the base's vertical axis (positive right), ``tilt`` up, ``roll`` about
@@ -356,8 +359,7 @@ class Tracker:
         k, self.n = self.n, self.n + 1
         t = k / self.fps if time_s is None else float(time_s)
         if self.current is None:
-            kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.cov0)
-            return self._result(k, t, kf.B, kf.focal_px, kf.cov, len(kf.corners), 0.0, "keyframe", kf)
+            return self._first_keyframe(gray, k, t)
         out = self._track(gray, k, t) if self.lost_run == 0 else None
         if out is None and self._relocalization_due(gray):
             out = self._relocalize(gray, k, t)
@@ -369,6 +371,27 @@ class Tracker:
         return out
 
     # ------------------------------------------------------------------------------------------ steps
+    def _first_keyframe(self, gray, k: int, t: float) -> FrameResult:
+        """The first keyframe, at the first frame with ``MIN_INLIERS`` corners at least (a frame with fewer can never
+        be tracked against: every frame after it would be lost). Frames before it (dark, blank, a fade-in) are lost,
+        and the start pose (``start_pan_deg``, ``start_tilt_deg``: relative angles are 0 there) is that frame's; a
+        PtzcalWarning says so when it is not frame 0."""
+        import warnings
+
+        from .errors import PtzcalWarning
+
+        kf = self._new_keyframe(gray, k, self.B0, self.f0 / self.s, self.cov0)
+        if len(kf.corners) < MIN_INLIERS:                  # undone: no keyframe yet
+            self.keyframes, self.current, self._joint = [], None, _JointCovariance()
+            nan = float("nan")
+            return FrameResult(k, t, nan, nan, nan, nan, nan, nan, nan, nan, 0, nan, "lost")
+        if k > 0:
+            warnings.warn(f"frames 0 to {k - 1} have fewer than {MIN_INLIERS} corners to track (dark or blank): "
+                          f"they are lost, and frame {k}, the first with texture, is the first keyframe: the start "
+                          "pan and tilt (0 without --start-pan/--start-tilt) are taken as its", PtzcalWarning,
+                          stacklevel=3)
+        return self._result(k, t, kf.B, kf.focal_px, kf.cov, len(kf.corners), 0.0, "keyframe", kf)
+
     def _working(self, gray: np.ndarray) -> np.ndarray:
         """The frame at the working resolution (:class:`_WorkingSize`: the first frame fixes the size and the scale),
         undistorted (:meth:`_undistorted`)."""
@@ -1262,16 +1285,20 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
                       lens=start.lens)
     for frame in start.frames:
         yield tracker.push(frame)
-    _warn_if_short(tracker.n, start.count, start.name)
+    _warn_untracked(tracker.n, start.count, start.name, tracker)
 
 
-def _warn_if_short(read: int, count: int | None, name: str) -> None:
+def _warn_untracked(read: int, count: int | None, name: str, tracker: Tracker | None = None) -> None:
     """PtzcalWarning when fewer frames were read than the source declares (a video that stops decoding part-way:
-    OpenCV's reader just ends; the frames after it are not tracked)."""
+    OpenCV's reader just ends; the frames after it are not tracked), and when no frame had the texture for a first
+    keyframe (``tracker``: all lost)."""
     import warnings
 
     from .errors import PtzcalWarning
 
+    if tracker is not None and read and not tracker.keyframes:
+        warnings.warn(f"{name}: none of the {read} frames has {MIN_INLIERS} corners to track (dark, blank or too "
+                      f"small: {tracker.size[1]}x{tracker.size[0]}): every frame is lost", PtzcalWarning, stacklevel=3)
     if count and read < count:
         warnings.warn(f"{name}: read {read} of the {count} frames it declares (the video stops decoding at frame "
                       f"{read}: damaged or cut short?); the frames after it are not tracked", PtzcalWarning,
@@ -1475,7 +1502,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         progress(-1, count)
     if not rows:
         raise InputError("no frames could be read", source=name)
-    _warn_if_short(len(rows), count, name)
+    _warn_untracked(len(rows), count, name, tracker)
     write_track_csv(outputs.csv, rows)
     if outputs.plot:
         from .io.atomic import write_png

@@ -289,3 +289,30 @@ def test_track_warns_when_the_video_stops_decoding(runner, cli, tmp_path):
     summary = yaml.safe_load(res.stdout)
     assert summary["frames"] == read == len(read_track_csv(tmp_path / "c.csv"))
     assert any(f"read {read} of the 30 frames" in w for w in summary["warnings"]), summary
+
+
+def test_track_starts_at_the_first_frame_with_texture(runner, cli, small_video, tmp_path):
+    """Three black frames before the 8 of the video: they are lost, frame 3 is the first keyframe with the start
+    readings (the old tracker keyframed the black frame 0, 0 corners, and lost every frame after it, silently); a
+    video without texture at all is all lost with a warning."""
+    import cv2
+
+    cap = cv2.VideoCapture(str(small_video))
+    frames = [np.zeros((150, 200, 3), np.uint8)] * 3 + [cap.read()[1] for _ in range(8)]
+    cap.release()
+    for k, frame in enumerate(frames):
+        cv2.imwrite(str(tmp_path / f"f{k:02d}.png"), frame)
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "--start-pan", "10",
+                              "--start-tilt", "-5", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
+    rows = read_track_csv(tmp_path / "t.csv")
+    assert [r["status"] for r in rows[:4]] == ["lost"] * 3 + ["keyframe"]
+    assert all(r["status"] != "lost" for r in rows[4:]), [r["status"] for r in rows]
+    assert rows[3]["pan_deg"] == pytest.approx(10) and rows[3]["tilt_deg"] == pytest.approx(-5)
+    warned = yaml.safe_load(res.stdout)["warnings"]
+    assert any("frames 0 to 2 have fewer than 30 corners" in w and "frame 3" in w for w in warned), warned
+    for k in range(3, 11):
+        (tmp_path / f"f{k:02d}.png").unlink()
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
+    assert any("none of the 3 frames has 30 corners" in w for w in yaml.safe_load(res.stdout)["warnings"])
