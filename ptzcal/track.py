@@ -1279,6 +1279,7 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     zoom table of 2 steps or more each frame is undistorted with the distortion at its own focal length
     (:class:`ZoomDistortion`), not the first frame's.
     """
+    check_start_tilt(start_tilt_deg)
     start = _start(frames_or_path, focal_px, intrinsics, gray=True, model=model)
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
                       start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se,
@@ -1286,6 +1287,28 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     for frame in start.frames:
         yield tracker.push(frame)
     _warn_untracked(tracker.n, start.count, start.name, tracker)
+
+
+def check_start_tilt(start_tilt_deg: float, name: str = "start tilt") -> float:
+    """``start_tilt_deg`` as a float when it is a tilt the tracker can start from: finite and strictly within
+    +-``MAX_TILT_DEG`` (90). At +-90 the pan is undefined (gimbal lock: the next frame's pan is arbitrary), and past
+    it the pose is that of pan + 180 deg at a tilt within +-90, which is what would come back. InputError naming
+    ``name`` otherwise.
+
+    >>> check_start_tilt(-5)
+    -5.0
+    """
+    from .geometry.rotations import MAX_TILT_DEG
+
+    try:
+        tilt = float(start_tilt_deg)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number of degrees, got {start_tilt_deg!r}") from None
+    if not abs(tilt) < MAX_TILT_DEG:
+        raise InputError(f"{name} {tilt:g} deg is not within -{MAX_TILT_DEG:g}..{MAX_TILT_DEG:g} deg (exclusive): at "
+                         "straight up or down the pan is undefined, and past it the same pose is pan + 180 deg at "
+                         "a tilt within the range")
+    return tilt
 
 
 def _warn_untracked(read: int, count: int | None, name: str, tracker: Tracker | None = None) -> None:
@@ -1477,6 +1500,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
 
     if progress is True:
         progress = _stderr_bar
+    check_start_tilt(start_tilt_deg)
     t0 = time.perf_counter()
     start = _start(source, focal_px, intrinsics, gray=not outputs.draw, model=model)
     fps, count, name = fps or start.fps, start.count, start.name
@@ -1754,4 +1778,5 @@ def _stderr_bar(done: int, count: int | None) -> None:
 
 
 __all__ = ["FocalSelfCalibration", "FrameResult", "MIN_INLIERS", "STATUSES", "TrackOutputs", "Tracker",
-           "ZoomDistortion", "angles_from_base", "open_frames", "run_track", "self_calibrate_first_focal", "track"]
+           "ZoomDistortion", "angles_from_base", "check_start_tilt", "open_frames", "run_track",
+           "self_calibrate_first_focal", "track"]

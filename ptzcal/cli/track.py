@@ -10,6 +10,17 @@ from . import options
 from .options import FiniteFloat
 
 
+def _start_tilt(ctx, param, value):
+    """--start-tilt within +-90 deg, exclusive (:func:`ptzcal.track.check_start_tilt`): a usage error otherwise."""
+    from ..errors import InputError
+    from ..track import check_start_tilt
+
+    try:
+        return None if value is None else check_start_tilt(value, "the start tilt")
+    except InputError as exc:
+        raise click.BadParameter(exc.reason, ctx, param) from None
+
+
 @click.command()
 @click.argument("video", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @options.intrinsics
@@ -21,7 +32,7 @@ from .options import FiniteFloat
               help="The head's pan reading at the first frame (degrees); pan is relative to the first frame without "
                    "it. Needs --start-tilt: pan is about the base's vertical axis, so how far a camera that started "
                    "tilted panned depends on its tilt.")
-@click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=None,
+@click.option("--start-tilt", "start_tilt_deg", type=FiniteFloat(), default=None, callback=_start_tilt,
               help="The head's tilt reading at the first frame (degrees, positive up; without it the first frame is "
                    "taken as level). With it a model file's selfcal.head_errors are applied.")
 @click.option("--fps", type=FiniteFloat(minimum=0.0), default=None,

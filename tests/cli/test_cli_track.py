@@ -316,3 +316,21 @@ def test_track_starts_at_the_first_frame_with_texture(runner, cli, small_video, 
     res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
     assert res.exit_code == 0, res.output
     assert any("none of the 3 frames has 30 corners" in w for w in yaml.safe_load(res.stdout)["warnings"])
+
+
+@pytest.mark.parametrize("tilt", ["90", "-90", "95", "-180"])
+def test_track_refuses_a_start_tilt_at_or_past_straight_up_or_down(runner, cli, small_video, tmp_path, tilt):
+    """At +-90 deg the pan is undefined (the old tracker returned pan 103 deg on frame 1), past it the first row
+    was another reading (pan 180, tilt 85 for 95): refused as a usage error, and by the library."""
+    from ptzcal.errors import InputError
+    from ptzcal.track import track
+
+    res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "--start-tilt", tilt, "-o",
+                              str(tmp_path / "t.csv")])
+    assert res.exit_code == 2 and "--start-tilt" in res.stderr and "-90..90" in res.stderr, res.output
+    assert not (tmp_path / "t.csv").exists()
+    with pytest.raises(InputError, match="start tilt"):
+        next(track(str(small_video), focal_px=230, start_tilt_deg=float(tilt)))
+    res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "--start-tilt", "89", "-o",
+                              str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
