@@ -1152,9 +1152,13 @@ def _angle_variances(B, cov, head_errors=(0.0, 0.0)) -> np.ndarray:
 def _gray(image, k: int) -> np.ndarray:
     import cv2
 
-    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim not in (2, 3) or image.size == 0:
+    if (not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim not in (2, 3) or image.size == 0
+            or (image.ndim == 3 and image.shape[2] not in (1, 3, 4))):
         what = f"{image.dtype} {image.shape}" if isinstance(image, np.ndarray) else type(image).__name__
-        raise InputError(f"frame {k} must be a uint8 image (H, W) or (H, W, 3), got {what}")
+        raise InputError(f"frame {k} must be a uint8 image (H, W) or (H, W, 1) gray, (H, W, 3) BGR or (H, W, 4) "
+                         f"BGRA, got {what}")
+    if image.ndim == 3 and image.shape[2] == 1:
+        return image[:, :, 0]
     if image.ndim == 3:
         return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     return image

@@ -334,3 +334,23 @@ def test_track_refuses_a_start_tilt_at_or_past_straight_up_or_down(runner, cli, 
     res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "--start-tilt", "89", "-o",
                               str(tmp_path / "t.csv")])
     assert res.exit_code == 0, res.output
+
+
+def test_track_library_refuses_no_frames_and_odd_channels(small_video):
+    """No frames (a list or an iterator): InputError, not IndexError; (H, W, 1) is gray (tracked as the 2-D
+    frame), (H, W, 2) an InputError naming the shape, not OpenCV's error."""
+    import cv2
+
+    from ptzcal.errors import InputError
+    from ptzcal.track import track
+
+    for empty in ([], iter([])):
+        with pytest.raises(InputError, match="no frames could be read"):
+            list(track(empty, focal_px=230))
+    cap = cv2.VideoCapture(str(small_video))
+    gray = [cv2.cvtColor(cap.read()[1], cv2.COLOR_BGR2GRAY) for _ in range(4)]
+    cap.release()
+    plain = [(r.pan_deg, r.status) for r in track(gray, focal_px=230)]
+    assert [(r.pan_deg, r.status) for r in track([g[:, :, None] for g in gray], focal_px=230)] == plain
+    with pytest.raises(InputError, match=r"frame 0 must be .*\(150, 200, 2\)"):
+        list(track([np.dstack([g, g]) for g in gray], focal_px=230))
