@@ -116,9 +116,10 @@ def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, 
     (absolute pan and tilt, roll 0, standard errors 0, status truth, or lost in --cut frames). Prints a summary.
     """
     from ..io.images import read_image
-    from ..synth.video import check_cuts, check_video_size, write_video
+    from ..synth.video import check_cuts, check_video_size, mpeg4_fps, write_video
 
     _usage("--image-size", check_video_size, image_size)
+    _usage("--fps", mpeg4_fps, fps)
     _check_trajectory_options(click.get_current_context(), trajectory_file is not None, occluders)
     if trajectory_file is None:   # a recorded trajectory's frame count is known once it is read (write_video)
         _usage("--cut", check_cuts, cuts, n_frames)

@@ -261,6 +261,46 @@ def truth_rows(trajectory: dict, cuts: tuple = ()) -> list[dict]:
     return rows
 
 
+#: the largest numerator of a frame rate in an MPEG-4 video (16-bit ``vop_time_increment_resolution``; FFmpeg's mpeg4
+#: encoder refuses a larger time base)
+MPEG4_MAX_RATE = 65535
+
+
+def _mpeg4_rate(fps: float) -> tuple[int, int] | None:
+    """OpenCV's frame rate for ``fps`` as ``(rate, base)``, base a power of ten, ``|rate / base - fps| <= 0.001``
+    (cap_ffmpeg_impl.hpp), or None when the MPEG-4 encoder cannot take it (rate 0, or ``rate / gcd`` above
+    MPEG4_MAX_RATE)."""
+    import math
+
+    if not 0 < fps <= MPEG4_MAX_RATE + 0.001:
+        return None
+    rate, base = int(fps + 0.5), 1
+    while abs(rate / base - fps) > 0.001:
+        base *= 10
+        rate = int(fps * base + 0.5)
+    return (rate, base) if rate > 0 and rate // math.gcd(rate, base) <= MPEG4_MAX_RATE else None
+
+
+def mpeg4_fps(fps: float) -> float:
+    """The frame rate OpenCV's MPEG-4 writer stores for ``fps``: ``fps`` rounded to within 0.001 (the first of
+    ``fps`` to 0, 1, 2, 3 decimals that is), as a ratio whose reduced numerator is at most MPEG4_MAX_RATE; else
+    InputError naming the nearest rate it can store (OpenCV only says it cannot open the writer).
+
+    >>> mpeg4_fps(30.0), mpeg4_fps(29.97), mpeg4_fps(12.3456)
+    (30.0, 29.97, 12.346)
+    """
+    from ..geometry.validate import as_positive
+
+    fps = as_positive(fps, "fps")
+    written = _mpeg4_rate(fps)
+    if written is None:
+        nearest = MPEG4_MAX_RATE if fps > MPEG4_MAX_RATE else 0.001 if fps < 0.001 else \
+            next(r for r in (round(fps, d) for d in (2, 1, 0)) if _mpeg4_rate(r) is not None)
+        raise InputError(f"an MPEG-4 video cannot have {fps:.10g} fps (OpenCV's writer stores the rate to 0.001 fps as "
+                         f"a ratio with a numerator of at most {MPEG4_MAX_RATE}): give e.g. {nearest:g}")
+    return written[0] / written[1]
+
+
 def check_video_size(size) -> tuple[int, int]:
     """``size`` (width, height) if OpenCV's MPEG-4 writer keeps it, else InputError naming the nearest size it keeps.
 
@@ -331,6 +371,7 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
 
     if trajectory_file is not None and pan_sweep_deg is not None:
         raise InputError("give a trajectory file or a pan sweep, not both")
+    fps = _written_fps(fps)
     if pan_sweep_deg is not None:
         traj = sweep_trajectory(n_frames, fps, pan_sweep_deg, tilt_amplitude_deg, tilt0_deg, focal_px, zoom_ratio)
     elif trajectory_file is not None:
@@ -352,7 +393,8 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
     try:
         writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), tuple(size))
         if not writer.isOpened():
-            raise InputError("OpenCV cannot write an MPEG-4 video there", source=output)
+            raise InputError(f"OpenCV cannot open an MPEG-4 writer there ({size[0]}x{size[1]} frames at {fps:g} fps)",
+                             source=output)
         for _, frame in render_video(photo, traj, tuple(size), occluded=occluded, jpeg_quality=jpeg_quality,
                                      seed=seed, cuts=cuts, distortion=lens):
             writer.write(frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
@@ -375,6 +417,20 @@ def write_video(photo: np.ndarray, output: str, truth_out: str, size=(1280, 720)
             "distortion": None if lens is None else list(lens[0]) if len(set(lens)) == 1 else "per frame"}
 
 
+def _written_fps(fps: float) -> float:
+    """:func:`mpeg4_fps`, with a PtzcalWarning when the video will not have ``fps`` exactly (the truth's times and
+    the summary use the rate written)."""
+    import warnings
+
+    from ..errors import PtzcalWarning
+
+    written = mpeg4_fps(fps)
+    if written != fps:
+        warnings.warn(f"the MPEG-4 video has {written:g} fps, not {fps:.10g} (OpenCV's writer keeps 0.001 fps): the "
+                      f"truth's times are at {written:g} fps", PtzcalWarning, stacklevel=3)
+    return written
+
+
 def _check_written(path: str, size: tuple[int, int], output: str) -> None:
     """The video at ``path`` read back (cv2.VideoCapture) has the frame size the summary states, else InputError."""
     import cv2
@@ -390,5 +446,5 @@ def _check_written(path: str, size: tuple[int, int], output: str) -> None:
 
 
 __all__ = ["TRACK_COLUMNS", "SphereTexture", "check_cuts", "check_tilts", "check_video_size", "frame_distortions",
-           "generated_trajectory", "occluders", "recorded_trajectory", "render_video", "sweep_trajectory", "truth_rows",
-           "write_video"]
+           "generated_trajectory", "mpeg4_fps", "occluders", "recorded_trajectory", "render_video", "sweep_trajectory",
+           "truth_rows", "write_video"]

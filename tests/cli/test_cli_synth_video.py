@@ -123,3 +123,24 @@ def test_a_path_near_the_pole_is_written(runner, cli, photo):
     assert res.exit_code == 0, res.output
     tilts = [r["tilt_deg"] for r in read_track_csv(photo.parent / "t.csv")]
     assert tilts[0] == 85.0 and max(tilts) < 90
+
+
+@pytest.mark.parametrize(("fps", "nearest"), [("1e-9", "0.001"), ("70000", "65535"), ("6553.51", "6553.5")])
+def test_a_frame_rate_the_writer_cannot_store_is_a_usage_error_naming_the_nearest(runner, cli, photo, fps, nearest):
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--fps", fps)
+    assert res.exit_code == 2 and "--fps" in res.stderr and nearest in res.stderr, res.output
+    assert "cannot write" not in res.stderr and not (photo.parent / "v.mp4").exists()
+
+
+def test_a_frame_rate_the_writer_rounds_is_stated_and_the_truth_follows_it(runner, cli, photo):
+    import cv2
+
+    from ptzcal.io.track_csv import read_track_csv
+
+    res = _synth(runner, cli, photo, "--image-size", "64x48", "--fps", "12.3456")
+    assert res.exit_code == 0, res.output
+    assert "12.346 fps, not 12.3456" in res.stderr and json.loads(res.stdout)["fps"] == 12.346
+    cap = cv2.VideoCapture(str(photo.parent / "v.mp4"))
+    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(12.346, abs=1e-9)
+    cap.release()
+    assert read_track_csv(photo.parent / "t.csv")[3]["time_s"] == pytest.approx(3 / 12.346, abs=1e-9)
