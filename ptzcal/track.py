@@ -1498,8 +1498,10 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     rms, the processing rate (frames per second, whole loop including decoding) and the files written; with a
     ``model`` whose zoom table gives the distortion per zoom (see :func:`track`), ``distortion``: how.
     """
+    import contextlib
     import time
 
+    from .io.atomic import atomic_path
     from .io.track_csv import write_track_csv
 
     if progress is True:
@@ -1511,25 +1513,12 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps, start.focal_se_px,
                       start.distortion, head_errors=head_errors, head_error_se=head_error_se,
                       lens=start.lens)
-    rows, results, writer = [], [], None
-    try:
-        for k, frame in enumerate(start.frames):
-            r = tracker.push(frame)
-            rows.append(r.row())
-            if outputs.plot or outputs.draw:
-                results.append(r)
-            if outputs.draw:
-                writer = _draw_frame(writer, outputs.draw, tracker.undistort_frame(frame), r, tracker.c, fps)
-            if progress:
-                progress(k + 1, count)
-    finally:
-        if writer is not None:
-            writer[0].release()
+    with contextlib.ExitStack() as staged:
+        # the overlay is written straight into the output's temporary file (deleted on an error or a signal, renamed
+        # onto --draw when the command succeeds: io.atomic)
+        draw_tmp = staged.enter_context(atomic_path(_overlay_target(outputs.draw))) if outputs.draw else None
+        rows = _track_rows(start.frames, tracker, draw_tmp, outputs.draw, fps, progress, count)
     elapsed = time.perf_counter() - t0
-    if progress:
-        progress(-1, count)
-    if not rows:
-        raise InputError("no frames could be read", source=name)
     _warn_untracked(len(rows), count, name, tracker)
     write_track_csv(outputs.csv, rows)
     if outputs.plot:
@@ -1537,8 +1526,6 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         from .track_draw import plot_track
 
         write_png(outputs.plot, plot_track(rows))
-    if writer is not None:
-        _commit_video(writer[1], outputs.draw)
     summary = _summary(rows, tracker, elapsed, name, outputs)
     if start.selfcal is not None:
         summary["first_focal_self_calibrated"] = dataclasses.asdict(start.selfcal)
@@ -1721,35 +1708,54 @@ def _undistortion_maps(f: float, c, distortion, size):
     return m1, m2, valid
 
 
-def _draw_frame(writer, path, frame, result, c, fps):
-    """Append the overlay of one frame to the video at ``path`` (a temporary file next to it until the end)."""
+def _track_rows(frames, tracker: Tracker, draw_tmp: str | None, draw_name: str | None, fps: float, progress,
+                count: int | None) -> list[dict]:
+    """The CSV rows of every frame, the overlay of each appended to the video ``draw_tmp`` (the temporary file of
+    the output ``draw_name``) when given."""
+    rows, writer = [], None
+    try:
+        for k, frame in enumerate(frames):
+            r = tracker.push(frame)
+            rows.append(r.row())
+            if draw_tmp is not None:
+                writer = _draw_frame(writer, draw_tmp, draw_name, tracker.undistort_frame(frame), r, tracker.c, fps)
+            if progress:
+                progress(k + 1, count)
+    finally:
+        if writer is not None:
+            writer.release()
+    if progress:
+        progress(-1, count)
+    return rows
+
+
+#: the suffixes of an overlay video (MPEG-4 in an MP4 or QuickTime container)
+OVERLAY_SUFFIXES = (".mp4", ".m4v", ".mov")
+
+
+def _overlay_target(path: str) -> str:
+    """``path`` when its suffix names an MPEG-4 container (``OVERLAY_SUFFIXES``), else InputError: the overlay is
+    MPEG-4 whatever the name says."""
+    if os.path.splitext(os.fspath(path))[1].lower() not in OVERLAY_SUFFIXES:
+        raise InputError(f"cannot write {path}: the overlay is an MPEG-4 video; name it "
+                         f"{' or '.join(OVERLAY_SUFFIXES)}")
+    return path
+
+
+def _draw_frame(writer, tmp: str, name: str, frame, result, c, fps):
+    """Append the overlay of one frame to the video file ``tmp`` (the output ``name``'s temporary file); the
+    ``cv2.VideoWriter``, opened on the first frame."""
     import cv2
 
     from .track_draw import draw_overlay
 
     img = draw_overlay(frame, result, c)
     if writer is None:
-        import tempfile
-
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".mp4", dir=folder)
-        os.close(fd)
-        w = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (img.shape[1], img.shape[0]))
-        if not w.isOpened():
-            os.unlink(tmp)
-            raise InputError("OpenCV cannot write an MPEG-4 video there", source=path)
-        writer = (w, tmp)
-    writer[0].write(img)
+        writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (img.shape[1], img.shape[0]))
+        if not writer.isOpened():
+            raise InputError("OpenCV cannot write an MPEG-4 video there", source=name)
+    writer.write(img)
     return writer
-
-
-def _commit_video(tmp: str, path: str) -> None:
-    from .io.atomic import write_bytes
-
-    with open(tmp, "rb") as fh:
-        data = fh.read()
-    os.unlink(tmp)
-    write_bytes(path, data)
 
 
 def _summary(rows, tracker: Tracker, elapsed: float, name: str, outputs: TrackOutputs) -> dict:

@@ -44,7 +44,8 @@ def _start_tilt(ctx, param, value):
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
               help="PNG of pan, tilt and focal length against time.")
 @click.option("--draw", "draw_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
-              help="Overlay video (MPEG-4): tracked points and the pan/tilt grid of the estimated pose.")
+              help="Overlay video (MPEG-4: .mp4, .m4v or .mov): tracked points and the pan/tilt grid of the estimated "
+                   "pose.")
 @click.option("--quiet", is_flag=True, help="No progress bar (it is off anyway when stderr is not a terminal).")
 @options.fmt()
 def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, start_tilt_deg, fps, output,

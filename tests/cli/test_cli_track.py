@@ -354,3 +354,68 @@ def test_track_library_refuses_no_frames_and_odd_channels(small_video):
     assert [(r.pan_deg, r.status) for r in track([g[:, :, None] for g in gray], focal_px=230)] == plain
     with pytest.raises(InputError, match=r"frame 0 must be .*\(150, 200, 2\)"):
         list(track([np.dstack([g, g]) for g in gray], focal_px=230))
+
+
+def test_track_draw_leaves_nothing_behind_on_an_error(runner, cli, small_video, tmp_path):
+    """Frame 3 of another size fails the command after the overlay was started: neither the overlay nor its
+    temporary file is left (the old temporary was outside the output session and stayed); an overlay that cannot
+    be written is named as given, not by its temporary; a suffix other than MPEG-4's is refused before tracking."""
+    import os
+
+    import cv2
+
+    cap = cv2.VideoCapture(str(small_video))
+    frames = [cap.read()[1] for _ in range(5)]
+    cap.release()
+    frames[3] = cv2.resize(frames[3], (210, 150))
+    out = tmp_path / "out"
+    out.mkdir()
+    for k, frame in enumerate(frames):
+        cv2.imwrite(str(tmp_path / f"f{k}.png"), frame)
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(out / "t.csv"),
+                              "--draw", str(out / "m.mp4")])
+    assert res.exit_code == 1 and "frame 3 is 210x150" in res.stderr, res.output
+    assert os.listdir(out) == []
+    if os.path.isdir("/proc/self"):
+        res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "-o", str(out / "t.csv"), "--draw",
+                                  "/proc/a.mp4"])
+        assert res.exit_code == 1 and "cannot write /proc/a.mp4" in res.stderr, res.stderr
+    res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "-o", str(out / "t.csv"), "--draw",
+                              str(out / "d.png")])
+    assert res.exit_code == 1 and "MPEG-4" in res.stderr and os.listdir(out) == []
+
+
+def test_track_draw_leaves_nothing_behind_on_sigint(small_video, tmp_path):
+    """^C while the overlay is being written: exit 130 and no file, not even the overlay's temporary."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import cv2
+
+    from tests.conftest import ROOT
+
+    cap = cv2.VideoCapture(str(small_video))
+    cv2_frames = [cap.read()[1] for _ in range(8)]
+    cap.release()
+    long = cv2.VideoWriter(str(tmp_path / "long.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 30, (200, 150))
+    for k in range(400):
+        long.write(cv2_frames[k % 8])
+    long.release()
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "ptzcal", "track", str(tmp_path / "long.mp4"), "--focal", "230",
+                             "-o", str(out / "t.csv"), "--draw", str(out / "d.mp4")], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while not any(n.startswith(".d.mp4") for n in os.listdir(out)) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert any(n.startswith(".d.mp4") for n in os.listdir(out)), "the overlay was never started"
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and b"no output file written" in err, err
+    assert os.listdir(out) == []
