@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import click
@@ -19,6 +20,24 @@ def _start_tilt(ctx, param, value):
         return None if value is None else check_start_tilt(value, "the start tilt")
     except InputError as exc:
         raise click.BadParameter(exc.reason, ctx, param) from None
+
+
+#: the summary's format a --summary file's suffix names
+_SUFFIX_FORMATS = {".json": "json", ".yaml": "yaml", ".yml": "yaml"}
+
+
+def _summary_format(summary_out, fmt: str) -> str:
+    """The summary's format: --format when given, else the one --summary's suffix names (.json, .yaml, .yml), else
+    YAML; a --format the suffix contradicts is a usage error naming both."""
+    named = _SUFFIX_FORMATS.get(os.path.splitext(summary_out or "")[1].lower())
+    ctx = click.get_current_context()
+    given = ctx.get_parameter_source("fmt") not in (click.core.ParameterSource.DEFAULT, None)
+    if named is None or named == fmt:
+        return fmt
+    if given:
+        raise click.UsageError(f"--format {fmt} contradicts --summary {summary_out} (a {named.upper()} file name): "
+                               "give one, or a file name of that format")
+    return named
 
 
 @click.command()
@@ -64,6 +83,10 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     """
     from ..track import TrackOutputs, run_track
 
+    if intrinsics_file is None and (zoom is not None or extrapolate):
+        raise click.UsageError(f"{'--zoom' if zoom is not None else '--extrapolate'} needs --intrinsics MODEL (a model "
+                               "file with a zoom table)")
+    fmt = _summary_format(summary_out, fmt)
     if intrinsics_file is not None and focal_px is not None:
         raise click.UsageError("give the first frame's focal length once: --intrinsics FILE or --focal PX, not both")
     if start_pan_deg is not None and start_tilt_deg is None:

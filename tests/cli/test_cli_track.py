@@ -419,3 +419,21 @@ def test_track_draw_leaves_nothing_behind_on_sigint(small_video, tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and b"no output file written" in err, err
     assert os.listdir(out) == []
+
+
+def test_track_refuses_options_it_would_ignore(runner, cli, small_video, tmp_path):
+    """--zoom / --extrapolate without --intrinsics were read and ignored; --format json --summary s.yaml wrote JSON
+    into a .yaml file: usage errors naming both. Without --format the summary follows its file's suffix."""
+    import json
+
+    base = ["track", str(small_video), "--focal", "230", "-o", str(tmp_path / "t.csv")]
+    for extra, named in ((["--zoom", "0.5"], "--zoom"), (["--extrapolate"], "--extrapolate"),
+                         (["--format", "json", "--summary", str(tmp_path / "s.yaml")], "--format json")):
+        res = runner.invoke(cli, base + extra)
+        assert res.exit_code == 2 and named in res.stderr, res.output
+    assert not (tmp_path / "t.csv").exists() and not (tmp_path / "s.yaml").exists()
+    res = runner.invoke(cli, base + ["--summary", str(tmp_path / "s.json")])
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "s.json").read_text())["frames"] == 8
+    res = runner.invoke(cli, base + ["--format", "yaml", "--summary", str(tmp_path / "s.yml")])
+    assert res.exit_code == 0 and yaml.safe_load((tmp_path / "s.yml").read_text())["frames"] == 8
