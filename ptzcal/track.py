@@ -65,6 +65,7 @@ Example
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import glob
 import os
@@ -1288,9 +1289,22 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
                       start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se,
                       lens=start.lens)
-    for frame in start.frames:
-        yield tracker.push(frame)
+    with _naming(start.name):
+        for frame in start.frames:
+            yield tracker.push(frame)
     _warn_untracked(tracker.n, start.count, start.name, tracker)
+
+
+@contextlib.contextmanager
+def _naming(name: str):
+    """ptzcal's errors raised in the block name the source ``name`` (the video, the frames' folder or glob) when
+    they name no file of their own (a frame of another size, a first focal length that cannot be self-calibrated)."""
+    from .errors import PtzcalError
+
+    try:
+        yield
+    except PtzcalError as exc:
+        raise exc.with_source(name) from exc.__cause__
 
 
 def check_start_tilt(start_tilt_deg: float, name: str = "start tilt") -> float:
@@ -1468,7 +1482,8 @@ def _start(source, focal_px, intrinsics, gray: bool, model=None) -> _Start:
         return _Start(frames, fps, count, name, f, se, c, None if lens else dist, lens=lens)
     rereadable = isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(x, (str, os.PathLike)) for x in source))
-    cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
+    with _naming(name):
+        cal, seen = self_calibrate_first_focal(frames, keep=not rereadable)
     if rereadable:
         opened.close() if hasattr(opened, "close") else None
         frames = open_frames(source, gray=gray)[0]
@@ -1498,7 +1513,6 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
     rms, the processing rate (frames per second, whole loop including decoding) and the files written; with a
     ``model`` whose zoom table gives the distortion per zoom (see :func:`track`), ``distortion``: how.
     """
-    import contextlib
     import time
 
     from .io.atomic import atomic_path
@@ -1517,7 +1531,8 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
         # the overlay is written straight into the output's temporary file (deleted on an error or a signal, renamed
         # onto --draw when the command succeeds: io.atomic)
         draw_tmp = staged.enter_context(atomic_path(_overlay_target(outputs.draw))) if outputs.draw else None
-        rows = _track_rows(start.frames, tracker, draw_tmp, outputs.draw, fps, progress, count)
+        with _naming(name):
+            rows = _track_rows(start.frames, tracker, draw_tmp, outputs.draw, fps, progress, count)
     elapsed = time.perf_counter() - t0
     _warn_untracked(len(rows), count, name, tracker)
     write_track_csv(outputs.csv, rows)
@@ -1592,7 +1607,13 @@ def _lens(model, focal_px, intrinsics) -> ZoomDistortion | None:
         table = lens.at(f)
         n = max(len(dist), len(table))
         own, other = np.pad(np.asarray(dist, float), (0, n - len(dist))), np.pad(table, (0, n - len(table)))
-        if _distortion_shift_px((f, own), (f, other), c, size) > 0.1:
+        shift_px = _distortion_shift_px((f, own), (f, other), c, size)
+        if shift_px > 0.1 and not lens.focal_px[0] <= f <= lens.focal_px[-1]:
+            raise InputError(f"the intrinsics' fx {f:g} px is beyond the zoom table's ({lens.focal_px[0]:g} to "
+                             f"{lens.focal_px[-1]:g} px; extrapolated?): a distortion per zoom is not extrapolated "
+                             "(beyond the table a frame gets its end step's), so extrapolation cannot be used with a "
+                             "zoom table's distortion; give a zoom within the table", source=model.source)
+        if shift_px > 0.1:
             raise InputError(f"the intrinsics' distortion {[round(x, 6) for x in dist]} is not the zoom table's at "
                              f"their fx {f:g} px ({[round(float(x), 6) for x in table]}): give the zoom of the first "
                              "frame (--zoom), whose intrinsics the table gives", source=model.source)

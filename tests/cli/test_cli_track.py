@@ -437,3 +437,29 @@ def test_track_refuses_options_it_would_ignore(runner, cli, small_video, tmp_pat
     assert json.loads((tmp_path / "s.json").read_text())["frames"] == 8
     res = runner.invoke(cli, base + ["--format", "yaml", "--summary", str(tmp_path / "s.yml")])
     assert res.exit_code == 0 and yaml.safe_load((tmp_path / "s.yml").read_text())["frames"] == 8
+
+
+def test_track_errors_name_the_source(runner, cli, small_video, tmp_path):
+    """A frame of another size and a first focal length that cannot be self-calibrated name the frames / the video;
+    --zoom beyond a zoom table with --extrapolate says that a distortion per zoom is not extrapolated (it said to
+    give --zoom, which was given)."""
+    import cv2
+
+    from tests.conftest import ROOT
+
+    cap = cv2.VideoCapture(str(small_video))
+    frames = [cap.read()[1] for _ in range(3)]
+    cap.release()
+    (tmp_path / "mixed").mkdir()
+    for k, frame in enumerate(frames[:2] + [cv2.resize(frames[2], (210, 150))]):
+        cv2.imwrite(str(tmp_path / "mixed" / f"{k}.png"), frame)
+    res = runner.invoke(cli, ["track", str(tmp_path / "mixed"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and f"{tmp_path / 'mixed'}: frame 2 is 210x150" in res.stderr, res.stderr
+    res = runner.invoke(cli, ["track", str(tmp_path / "mixed" / "0.png"), "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and f"{tmp_path / 'mixed' / '0.png'}: the first frame's focal length could not be" \
+        in res.stderr, res.stderr
+    model = ROOT / "tests" / "regression" / "inputs" / "selfcal_model.yaml"
+    res = runner.invoke(cli, ["track", str(small_video), "--intrinsics", str(model), "--zoom", "1.5",
+                              "--extrapolate", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and "extrapolation cannot be used with a zoom table's distortion" in res.stderr
+    assert "selfcal_model.yaml" in res.stderr and "(--zoom)" not in res.stderr, res.stderr
