@@ -1284,7 +1284,7 @@ def track(frames_or_path, focal_px: float | None = None, intrinsics=None, start_
     zoom table of 2 steps or more each frame is undistorted with the distortion at its own focal length
     (:class:`ZoomDistortion`), not the first frame's.
     """
-    check_start_tilt(start_tilt_deg)
+    _check_inputs(start_tilt_deg, fps, head_errors, head_error_se)
     start = _start(frames_or_path, focal_px, intrinsics, gray=True, model=model)
     tracker = Tracker(start.focal_px, start.center, start_pan_deg, start_tilt_deg, fps or start.fps,
                       start.focal_se_px, start.distortion, head_errors=head_errors, head_error_se=head_error_se,
@@ -1305,6 +1305,29 @@ def _naming(name: str):
         yield
     except PtzcalError as exc:
         raise exc.with_source(name) from exc.__cause__
+
+
+def _check_inputs(start_tilt_deg, fps, head_errors, head_error_se) -> None:
+    """The start tilt (:func:`check_start_tilt`), ``fps`` (None or a positive number: 0 is not the video's) and the
+    head errors (radians, each within +-``MAX_HEAD_ERROR_DEG``, a model file's limit; the standard errors in [0,
+    that)), checked once at the library's boundary with the CLI's limits; InputError naming the argument."""
+    from .geometry.head import as_head_errors
+    from .geometry.validate import as_positive
+    from .synth.sweep import MAX_HEAD_ERROR_DEG  # the limit of model files' selfcal.head_errors too
+
+    check_start_tilt(start_tilt_deg)
+    if fps is not None:
+        as_positive(fps, "fps")
+    limit = np.radians(MAX_HEAD_ERROR_DEG)
+    for name, value, low in (("head_errors", head_errors, -limit), ("head_error_se", head_error_se, 0.0)):
+        errors = as_head_errors(value, name)
+        if not all(low <= e < limit and -limit < e for e in errors):
+            hint = (f": radians are expected (was it degrees? np.radians: "
+                    f"{tuple(round(float(np.radians(e)), 6) for e in errors)})" if max(map(abs, errors)) >= limit
+                    else "")
+            raise InputError(f"{name} must be (tilt-axis error, base roll) in radians, each within "
+                             f"{'+-' if low else '[0, '}{limit:.6g}{'' if low else ')'} ({MAX_HEAD_ERROR_DEG:g} deg), "
+                             f"got {errors}{hint}")
 
 
 def check_start_tilt(start_tilt_deg: float, name: str = "start tilt") -> float:
@@ -1520,7 +1543,7 @@ def run_track(source, outputs: TrackOutputs, focal_px: float | None = None, intr
 
     if progress is True:
         progress = _stderr_bar
-    check_start_tilt(start_tilt_deg)
+    _check_inputs(start_tilt_deg, fps, head_errors, head_error_se)
     t0 = time.perf_counter()
     start = _start(source, focal_px, intrinsics, gray=not outputs.draw, model=model)
     fps, count, name = fps or start.fps, start.count, start.name

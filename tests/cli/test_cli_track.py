@@ -463,3 +463,20 @@ def test_track_errors_name_the_source(runner, cli, small_video, tmp_path):
                               "--extrapolate", "-o", str(tmp_path / "t.csv")])
     assert res.exit_code == 1 and "extrapolation cannot be used with a zoom table's distortion" in res.stderr
     assert "selfcal_model.yaml" in res.stderr and "(--zoom)" not in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("bad, match", [({"fps": 0}, "fps must be a positive"),
+                                        ({"head_errors": (1.0, 0.0)}, "head_errors must be .* radians"),
+                                        ({"head_error_se": (0.001, -0.001)}, r"head_error_se must be .*\[0, ")])
+def test_track_library_boundary_has_the_clis_limits(small_video, tmp_path, bad, match):
+    """fps=0 was taken as the video's (the CLI refuses it), head errors of 1 rad (57 deg: degrees passed as radians)
+    were applied while model files stop at 10 deg."""
+    from ptzcal.errors import InputError
+    from ptzcal.track import TrackOutputs, run_track, track
+
+    with pytest.raises(InputError, match=match):
+        next(track(str(small_video), focal_px=230, start_tilt_deg=10, **bad))
+    with pytest.raises(InputError, match=match):
+        run_track(str(small_video), TrackOutputs(csv=str(tmp_path / "t.csv")), focal_px=230, start_tilt_deg=10,
+                  **bad)
+    assert not (tmp_path / "t.csv").exists()
