@@ -110,6 +110,12 @@ RELOCALIZE_LENS_SLACK_PX = 12.0
 #: ... and its inliers must spread over at least this fraction of the area of the keyframe the frame sees
 #: (second-moment ellipses; :meth:`Tracker._relocalization_holds`)
 RELOCALIZE_SPREAD = 0.25
+#: ... and fill at least this fraction of the ``FILL_CELL_PX`` cells of the keyframe holding one of its points the
+#: frame sees (:meth:`Tracker._fills`): right relocalizations filled 0.22 (1.54x zoom, 640x360), 0.24 (1.37x,
+#: 480x270), 0.36-0.98; a 1280x720 render's occluders, moving across the cut and captured by the keyframe, 0.066
+#: (61 inliers on two of them, spread enough for the ellipse test, 0.8 deg off)
+RELOCALIZE_FILL = 0.12
+FILL_CELL_PX = 32
 #: a fit is accepted only when its inliers' RMS residual is at most this (working px): a right fit leaves tenths
 #: of a pixel, a wrong one (another scene during a cut, a wrong ORB homography) several pixels, whatever its
 #: inlier count (the inlier threshold follows the residuals' own spread)
@@ -124,13 +130,13 @@ RELOCALIZE_MIN_INLIERS = MIN_INLIERS
 #: (190 ms at a load of 6; SIFT on the frame, then matching), so only the first ``RELOCALIZE_EVERY_FRAME`` lost
 #: frames of a run are all tried, then every 2nd, 4th, ... up to every ``RELOCALIZE_MAX_GAP``-th: a return that no
 #: scene change announces is found at most ``RELOCALIZE_MAX_GAP - 1`` frames late. A frame whose
-#: 80 x 45 thumbnail correlates less than ``SCENE_CHANGE_NCC`` with the previous frame's (a cut back, a whip pan)
-#: is tried as well: on the quick benchmark's renders consecutive frames correlate 0.71-1.0 (occluders, zoom,
-#: within the cut too), the cut and the return 0.14-0.41
+#: 40 x 23 thumbnail correlates less than ``SCENE_CHANGE_NCC`` with the previous frame's (a cut back, a whip pan)
+#: is tried as well: on the quick benchmark's path (seeds 1-10) consecutive frames correlate 0.80-1.0 (occluders,
+#: zoom; within the cut 0.83-1.0), the return to the scene 0.27-0.70 (80 x 45: 0.71-1.0 against up to 0.67)
 RELOCALIZE_EVERY_FRAME = 4
 RELOCALIZE_MAX_GAP = 8
-SCENE_CHANGE_NCC = 0.6
-THUMBNAIL_SIZE = (80, 45)
+SCENE_CHANGE_NCC = 0.77
+THUMBNAIL_SIZE = (40, 23)
 #: frames between two looks for a better anchored keyframe (loop closure) while tracking
 LOOP_CHECK_FRAMES = 10
 #: soft-L1 scale of the per-frame fit (px) and the Lucas-Kanade passes of a careful fit (keyframes, loop closure,
@@ -694,7 +700,23 @@ class Tracker:
         angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
         if angle > RELOCALIZE_AGREE_DEG or abs(np.log(fit["f"] / pose[1])) > np.log(RELOCALIZE_AGREE_ZOOM):
             return False
-        return self._covers(kf, fit["B"], fit["f"], fit["pts1"], x1)
+        return self._covers(kf, fit["B"], fit["f"], fit["pts1"], x1) and self._fills(kf, fit, x1)
+
+    def _fills(self, kf: Keyframe, fit: dict, x1) -> bool:
+        """True when the fit's inliers fall in at least ``RELOCALIZE_FILL`` of the ``FILL_CELL_PX`` cells of the
+        keyframe that hold one of its points (corners and SIFT keypoints ``x1``) the fit's pose puts in the frame:
+        a few textured objects the keyframe captured, moving across the cut's other scene, are spread (the
+        second-moment test passes) but fill few cells."""
+        points = np.vstack([kf.corners, x1])
+        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        xh = _homogeneous(points) @ H.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = xh[:, :2] / xh[:, 2:3]
+        seen = points[(xh[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(self.work_size) - 1), axis=1)]
+        cells = np.unique((seen // FILL_CELL_PX).astype(int), axis=0)
+        filled = np.unique((np.asarray(fit["pts1"]) // FILL_CELL_PX).astype(int), axis=0)
+        common = (cells[:, None, :] == filled[None, :, :]).all(axis=2).any(axis=1).sum()
+        return len(cells) > 0 and common >= RELOCALIZE_FILL * len(cells)
 
     def _covers(self, kf: Keyframe, B, f, pts1, x1) -> bool:
         """True when the keyframe points ``pts1`` (N, 2) spread over at least ``RELOCALIZE_SPREAD`` of the area

@@ -169,3 +169,27 @@ def test_after_a_zoomed_cut_a_small_video_is_relocalized_at_once(photo):
     frames = [f for _, f in render_video(photo, traj, (480, 270), jpeg_quality=90, cuts=(cut,), occluded=0.2, seed=1)]
     results = list(track(frames, focal_px=420.0, start_pan_deg=traj["pan_deg"][0], start_tilt_deg=traj["tilt_deg"][0]))
     _relocalized_at_once(results, traj, cut)
+
+
+def test_occluders_the_keyframe_captured_do_not_relocalize_a_cut(photo, monkeypatch):
+    # 1280x720, moving occluders on 20 % of the frame, another scene from frame 100: the occluders keyframe 2 holds
+    # are still in view, spread over the frame (the second-moment test passes), and matched as a rotation of it
+    # 1.1 deg off the truth, then tracked on. They fill few of the keyframe's cells (0.07; right ones 0.22-0.98)
+    import itertools
+
+    import ptzcal.track as tracking
+
+    traj = generated_trajectory(500, 30.0, 20.0, 5.0, -5.0, 1100.0, 1.6, 1)
+    frames = [f for _, f in itertools.islice(render_video(photo, traj, (1280, 720), occluded=0.2, jpeg_quality=90,
+                                                          seed=1, cuts=((100, 399),)), 106)]
+
+    def tracked(fill):
+        monkeypatch.setattr(tracking, "RELOCALIZE_FILL", fill)
+        tracker = Tracker(1100.0, start_tilt_deg=-5.0)
+        return [tracker.push(f) for f in frames]
+
+    results = tracked(tracking.RELOCALIZE_FILL)
+    assert [k for k, r in enumerate(results) if r.status == "lost"] == list(range(100, 106))
+    # without the fill test the cut is taken for the scene (what the guard is for)
+    wrong = [r for r in tracked(0.0)[100:] if r.status != "lost"]
+    assert wrong and abs(wrong[0].pan_deg - traj["pan_deg"][wrong[0].frame]) > 0.5
