@@ -1188,6 +1188,11 @@ def _gray(image, k: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------------------ frame sources
+#: the files of a frames folder that are frames: the image formats OpenCV reads
+FRAME_SUFFIXES = (".png", ".jpg", ".jpeg", ".jpe", ".tif", ".tiff", ".bmp", ".dib", ".pgm", ".ppm", ".pbm", ".pnm",
+                  ".pxm", ".webp", ".jp2", ".exr", ".hdr", ".pic", ".pfm", ".sr", ".ras")
+
+
 def open_frames(source, gray: bool = False) -> tuple[Iterator[np.ndarray], float, int | None, str]:
     """Frames of a video file (anything ``cv2.VideoCapture`` reads), a glob pattern or a list of image files, or an
     iterable of arrays. Returns ``(frames, fps, frame count or None, name)``; InputError naming the source when it
@@ -1196,8 +1201,9 @@ def open_frames(source, gray: bool = False) -> tuple[Iterator[np.ndarray], float
         path = os.fspath(source)
         if not os.path.exists(path):
             raise InputError("video not found", source=path)
-        if os.path.isdir(path):
-            files = sorted(glob.glob(os.path.join(path, "*")))
+        if os.path.isdir(path):  # its image files: a README, a subfolder or a hidden file is no frame
+            files = sorted(f for f in glob.glob(os.path.join(path, "*"))
+                           if os.path.splitext(f)[1].lower() in FRAME_SUFFIXES and not os.path.isdir(f))
             return _image_files(files, path)
         return _video(path, gray)
     if isinstance(source, (str, os.PathLike)):

@@ -480,3 +480,21 @@ def test_track_library_boundary_has_the_clis_limits(small_video, tmp_path, bad, 
         run_track(str(small_video), TrackOutputs(csv=str(tmp_path / "t.csv")), focal_px=230, start_tilt_deg=10,
                   **bad)
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_track_a_frames_folder_skips_what_is_not_an_image(runner, cli, small_video, tmp_path):
+    """A README.txt and a subfolder next to the frames are not frames (they were refused: "is a folder, not an
+    image file"); a folder without images is "no frames found"."""
+    import cv2
+
+    cap = cv2.VideoCapture(str(small_video))
+    for k in range(4):
+        cv2.imwrite(str(tmp_path / f"{k}.png"), cap.read()[1])
+    cap.release()
+    (tmp_path / "README.txt").write_text("frames of camera 3\n")
+    (tmp_path / "sub").mkdir()
+    res = runner.invoke(cli, ["track", str(tmp_path), "--focal", "230", "-o", str(tmp_path / "sub" / "t.csv")])
+    assert res.exit_code == 0, res.output
+    assert yaml.safe_load(res.stdout)["frames"] == 4
+    res = runner.invoke(cli, ["track", str(tmp_path / "sub"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and "no frames found" in res.stderr, res.output
