@@ -22,6 +22,26 @@ def _start_tilt(ctx, param, value):
         raise click.BadParameter(exc.reason, ctx, param) from None
 
 
+#: the suffixes each file output of track may have (none: any name without a suffix): the format written
+_OUTPUT_SUFFIXES = {"output": (".csv", ".txt"), "plot_out": (".png",)}
+
+
+def _output_of_its_format(ctx, param, value):
+    """options.check_output, and a usage error for ``-`` (the summary has standard output) or a suffix that names
+    another format than the one written (``-o a.json`` would be CSV, ``--plot p.jpg`` PNG)."""
+    value = options.check_output(ctx, param, value)
+    if value is None:
+        return value
+    wanted = _OUTPUT_SUFFIXES[param.name]
+    suffix = os.path.splitext(value)[1].lower()
+    if value == "-":
+        raise click.BadParameter("the file to write, not - (standard output has the summary)", ctx, param)
+    if suffix and suffix not in wanted:
+        raise click.BadParameter(f"{value} names another format than the {wanted[0][1:].upper()} written there: "
+                                 f"name it {' or '.join(wanted)}", ctx, param)
+    return value
+
+
 #: the summary's format a --summary file's suffix names
 _SUFFIX_FORMATS = {".json": "json", ".yaml": "yaml", ".yml": "yaml"}
 
@@ -56,11 +76,11 @@ def _summary_format(summary_out, fmt: str) -> str:
                    "taken as level). With it a model file's selfcal.head_errors are applied.")
 @click.option("--fps", type=FiniteFloat(minimum=0.0), default=None,
               help="Frame rate for time_s (default: the video's; 30 for image files).")
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True,
-              callback=options.check_output, help="The per-frame CSV.")
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False, allow_dash=True), required=True,
+              callback=_output_of_its_format, help="The per-frame CSV.")
 @click.option("--summary", "summary_out", type=click.Path(dir_okay=False, allow_dash=True), default=None,
               callback=options.check_output, help="Write the summary there instead of standard output.")
-@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, callback=_output_of_its_format,
               help="PNG of pan, tilt and focal length against time.")
 @click.option("--draw", "draw_out", type=click.Path(dir_okay=False), default=None, callback=options.check_output,
               help="Overlay video (MPEG-4: .mp4, .m4v or .mov): tracked points and the pan/tilt grid of the estimated "

@@ -234,18 +234,20 @@ def small_video(tmp_path_factory):
     return d / "v.mp4"
 
 
-@pytest.mark.parametrize("option", ["-o", "--plot", "--draw", "--summary"])
-def test_track_refuses_to_overwrite_the_video(runner, cli, small_video, tmp_path, option):
+@pytest.mark.parametrize("option, name", [("-o", "v.csv"), ("--plot", "v.png"), ("--draw", "v.mp4"),
+                                          ("--summary", "v.mp4")])
+def test_track_refuses_to_overwrite_the_video(runner, cli, small_video, tmp_path, option, name):
+    """(The video named with the suffix of the output's format: FFmpeg reads it by its content.)"""
     import shutil
 
-    v = tmp_path / "v.mp4"
+    v = tmp_path / name
     shutil.copy(small_video, v)
     before = v.read_bytes()
     args = ["track", str(v), "--focal", "230"] + ([] if option == "-o" else ["-o", str(tmp_path / "t.csv")])
     res = runner.invoke(cli, args + [option, str(v)])
     assert res.exit_code == 1, res.output
     assert f"refusing to overwrite {v}: it is an input" in res.stderr
-    assert v.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+    assert v.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
 def test_track_refuses_a_model_of_another_image_size(runner, cli, small_video, tmp_path):
@@ -498,3 +500,14 @@ def test_track_a_frames_folder_skips_what_is_not_an_image(runner, cli, small_vid
     assert yaml.safe_load(res.stdout)["frames"] == 4
     res = runner.invoke(cli, ["track", str(tmp_path / "sub"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
     assert res.exit_code == 1 and "no frames found" in res.stderr, res.output
+
+
+@pytest.mark.parametrize("args, named", [(["-o", "-"], "standard output"), (["-o", "a.json"], "CSV"),
+                                         (["-o", "a.csv", "--plot", "p.jpg"], "PNG")])
+def test_track_outputs_are_named_for_their_format(runner, cli, small_video, tmp_path, monkeypatch, args, named):
+    """-o - wrote a file named "-", -o a.json a CSV, --plot p.jpg a PNG: usage errors naming the option, nothing
+    written."""
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(cli, ["track", str(small_video), "--focal", "230"] + args)
+    assert res.exit_code == 2 and named in res.stderr, res.output
+    assert list(tmp_path.iterdir()) == []
