@@ -393,8 +393,9 @@ class Tracker:
             nan = float("nan")
             return FrameResult(k, t, nan, nan, nan, nan, nan, nan, nan, nan, 0, nan, "lost")
         if k > 0:
-            warnings.warn(f"frames 0 to {k - 1} have fewer than {MIN_INLIERS} corners to track (dark or blank): "
-                          f"they are lost, and frame {k}, the first with texture, is the first keyframe: the start "
+            before = "frame 0 has" if k == 1 else f"frames 0 to {k - 1} have"
+            warnings.warn(f"{before} fewer than {MIN_INLIERS} corners to track (dark or blank): "
+                          f"lost, and frame {k}, the first with texture, is the first keyframe: the start "
                           "pan and tilt (0 without --start-pan/--start-tilt) are taken as its", PtzcalWarning,
                           stacklevel=3)
         return self._result(k, t, kf.B, kf.focal_px, kf.cov, len(kf.corners), 0.0, "keyframe", kf)

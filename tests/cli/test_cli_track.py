@@ -313,8 +313,14 @@ def test_track_starts_at_the_first_frame_with_texture(runner, cli, small_video, 
     assert rows[3]["pan_deg"] == pytest.approx(10) and rows[3]["tilt_deg"] == pytest.approx(-5)
     warned = yaml.safe_load(res.stdout)["warnings"]
     assert any("frames 0 to 2 have fewer than 30 corners" in w and "frame 3" in w for w in warned), warned
+    (tmp_path / "f00.png").unlink()
+    (tmp_path / "f01.png").unlink()
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
+    assert any(w.startswith("frame 0 has fewer than 30 corners") for w in yaml.safe_load(res.stdout)["warnings"])
     for k in range(3, 11):
         (tmp_path / f"f{k:02d}.png").unlink()
+    cv2.imwrite(str(tmp_path / "f00.png"), frames[0])
+    cv2.imwrite(str(tmp_path / "f01.png"), frames[0])
     res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
     assert res.exit_code == 0, res.output
     assert any("none of the 3 frames has 30 corners" in w for w in yaml.safe_load(res.stdout)["warnings"])
