@@ -96,7 +96,7 @@ def _track(v, rep, folder):
 def _unrefined(v, folder) -> Path:
     """The video tracked in process without the windowed refinement (``window_keyframes=0``): the track CSV."""
     from ptzcal.io.track_csv import write_track_csv
-    from ptzcal.track import Tracker, open_frames
+    from ptzcal.tracking import Tracker, open_frames
 
     first = v["summary"]["first"]
     frames, fps, _, _ = open_frames(str(v["video"]), gray=True)

@@ -42,7 +42,7 @@ _LAZY = {
     "Mount": "geometry.world:Mount",
     "fit_mount": "geometry.mount_fit:fit_mount",
     "project_world": "geometry.world:project",
-    "track": "track:track",
+    "track": "tracking:track",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -550,16 +550,21 @@ class PTZModel:
 
     def head_errors_rad(self) -> tuple[float, float]:
         """(tilt-axis error, base roll) in radians from ``selfcal.head_errors``, (0, 0) when the file has none.
-        InputError naming the key for a value that is not a finite number of degrees below 10."""
-        return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), "a number of degrees below 10 in "
-                                       "size", lambda v: abs(v) < 10.0)
+        InputError naming the key for a value that is not a finite number of degrees below
+        :data:`~ptzcal.geometry.limits.MAX_HEAD_ERROR_DEG` (10) in size."""
+        from .geometry.limits import MAX_HEAD_ERROR_DEG as limit
+
+        return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), f"a number of degrees below "
+                                       f"{limit:g} in size", lambda v: abs(v) < limit)
 
     def head_error_se_rad(self) -> tuple[float, float]:
         """Standard errors (radians) of the head errors from ``selfcal.head_errors`` (``tilt_axis_error_deg_se``,
         ``base_roll_deg_se``), 0 where the file has none. InputError naming the key for a value that is not a
-        finite number of degrees in [0, 10)."""
-        return self._head_error_values(("tilt_axis_error_deg_se", "base_roll_deg_se"), "a number of degrees in "
-                                       "[0, 10)", lambda v: 0.0 <= v < 10.0)
+        finite number of degrees in [0, :data:`~ptzcal.geometry.limits.MAX_HEAD_ERROR_DEG`)."""
+        from .geometry.limits import MAX_HEAD_ERROR_DEG as limit
+
+        return self._head_error_values(("tilt_axis_error_deg_se", "base_roll_deg_se"), f"a number of degrees in "
+                                       f"[0, {limit:g})", lambda v: 0.0 <= v < limit)
 
     def _head_error_values(self, keys, wanted: str, ok) -> tuple[float, float]:
         found, out = self._head_error_block(), []

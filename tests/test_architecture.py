@@ -70,3 +70,26 @@ def test_the_checker_sees_an_upward_import():
     imports = [(1, "", "ptzcal"), (2, "model", "ptzcal"), (3, "cli.options", "ptzcal")]
     found = violations(PACKAGE / "io" / "text.py", imports)
     assert found == ["text.py:3: cli.options"]
+
+
+def test_no_public_name_is_also_a_submodule():
+    # ptzcal's public names are bound lazily (ptzcal.__getattr__); importing a submodule of the same name (as
+    # ptzcal/track.py was, beside the function ptzcal.track) sets the package attribute to the module, after
+    # which `ptzcal.track(...)` raised "'module' object is not callable" or `import ptzcal.track as t` gave
+    # the function, depending on what had been imported first
+    import ptzcal
+
+    submodules = {p.stem for p in PACKAGE.glob("*.py")} | {p.name for p in PACKAGE.iterdir() if p.is_dir()}
+    clash = sorted(set(ptzcal._LAZY) & submodules)
+    assert not clash, clash
+
+
+def test_ptzcal_track_is_the_function_after_the_tracking_module_is_imported():
+    import subprocess
+    import sys
+
+    code = ("import ptzcal.tracking, ptzcal.cli.track, ptzcal\n"
+            "assert ptzcal.track is ptzcal.tracking.track, ptzcal.track\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=PACKAGE.parent, timeout=120)
+    assert proc.returncode == 0, proc.stderr

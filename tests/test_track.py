@@ -1,4 +1,4 @@
-"""ptzcal.track on rendered videos of a real photograph (ptzcal.synth.video): accuracy against the truth, occluders,
+"""ptzcal.tracking on rendered videos of a real photograph (ptzcal.synth.video): accuracy against the truth, occluders,
 cuts, keyframes and loop closure, the frame sources and the refusals."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 
 from ptzcal.errors import InputError
 from ptzcal.synth.video import generated_trajectory, render_video, truth_rows
-from ptzcal.track import Tracker, track
+from ptzcal.tracking import Tracker, track
 from tests.conftest import data_path
 
 SIZE = (480, 270)
@@ -192,7 +192,7 @@ class _FakeCapture:
 def test_video_frames_are_read_ahead_by_a_thread_in_order_and_released():
     import threading
 
-    from ptzcal.track import READ_AHEAD, _read_ahead
+    from ptzcal.tracking import READ_AHEAD, _read_ahead
 
     cap = _FakeCapture(50)
     assert [int(f[0, 0]) for f in _read_ahead(cap)] == list(range(1, 51)) and cap.released
@@ -214,7 +214,7 @@ def test_identical_frames_do_not_claim_a_zero_standard_error(clean):
 
 
 def test_the_first_focal_is_self_calibrated_when_not_given(clean):
-    from ptzcal.track import SELFCAL_RELATIVE_SE, self_calibrate_first_focal
+    from ptzcal.tracking import SELFCAL_RELATIVE_SE, self_calibrate_first_focal
 
     traj, frames, _ = clean
     cal, held = self_calibrate_first_focal(iter(frames))
@@ -308,7 +308,7 @@ def _shifted_pair(shift_px):
 
 def _measured_shift(gray1, gray2, H, smooth=False, dither=True):
     from ptzcal import matching
-    from ptzcal.track import _lk_one_pass, _smoothed
+    from ptzcal.tracking import _lk_one_pass, _smoothed
 
     corners = matching.corners_for_tracking(gray1, 500)
     corners = corners[np.all((corners > 20) & (corners < np.array(gray1.shape[::-1]) - 20), axis=1)]
@@ -345,7 +345,7 @@ def _compressed_sweep_z(photo, folder, size, n_frames, focal_px, tilts):
     each frame's scene moved by a smooth field of 0.01-0.03 px) and tracked from the files, one per start tilt."""
     from ptzcal.io.track_csv import read_track_csv
     from ptzcal.synth.video import write_video
-    from ptzcal.track import open_frames
+    from ptzcal.tracking import open_frames
 
     z = []
     for tilt0 in tilts:

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import ptzcal.track as tracking
+import ptzcal.tracking as tracking
 from ptzcal.io.track_csv import read_track_csv
 from ptzcal.synth.video import render_video, write_video
-from ptzcal.track import RELOCALIZE_EVERY_FRAME, RELOCALIZE_MAX_GAP, Tracker, relocalization_schedule, track
+from ptzcal.tracking import RELOCALIZE_EVERY_FRAME, RELOCALIZE_MAX_GAP, Tracker, relocalization_schedule, track
 from tests.conftest import data_path
 
 

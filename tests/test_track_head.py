@@ -1,4 +1,4 @@
-"""ptzcal.track on a head with its own errors (tilt-axis error 0.3 deg, base roll -0.2 deg) panning 30 deg at 35 deg
+"""ptzcal.tracking on a head with its own errors (tilt-axis error 0.3 deg, base roll -0.2 deg) panning 30 deg at 35 deg
 of tilt, rendered from a real photograph: with the errors the angles are the head's readings; read as an ideal head's
 they drift off in tilt by about (tilt-axis error + base roll x cos(tilt)) x sin(pan travel)."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from ptzcal.geometry.head import head_rotation
 from ptzcal.synth.video import SphereTexture
-from ptzcal.track import track
+from ptzcal.tracking import track
 from tests.conftest import data_path
 
 ERRORS = (float(np.radians(0.3)), float(np.radians(-0.2)))
@@ -98,8 +98,8 @@ def test_the_overlay_grid_is_the_real_heads_reading_lines():
     drawn pixels, and the ideal head's grid misses them (δ = 2 deg here to make it several pixels)."""
     import dataclasses
 
-    from ptzcal.track import FrameResult
     from ptzcal.track_draw import draw_overlay
+    from ptzcal.tracking import FrameResult
 
     errors = (np.radians(2.0), np.radians(-1.0))
     B = head_rotation(np.radians(10.0), np.radians(40.0), *errors)

@@ -1,4 +1,4 @@
-"""Relocalization of ptzcal.track after a cut (the camera zoomed and turned meanwhile) on seeded rendered videos,
+"""Relocalization of ptzcal.tracking after a cut (the camera zoomed and turned meanwhile) on seeded rendered videos,
 against the truth CSV; and the guards that refuse a wrong relocalization (another scene, a homography that is not a
 rotation and zoom of the keyframe)."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from ptzcal.io.track_csv import read_track_csv
 from ptzcal.synth.video import generated_trajectory, render_video, write_video
-from ptzcal.track import _K, Tracker, _homogeneous, track
+from ptzcal.tracking import _K, Tracker, _homogeneous, track
 from tests.conftest import data_path
 
 
@@ -177,7 +177,7 @@ def test_occluders_the_keyframe_captured_do_not_relocalize_a_cut(photo, monkeypa
     # 1.1 deg off the truth, then tracked on. They fill few of the keyframe's cells (0.07; right ones 0.22-0.98)
     import itertools
 
-    import ptzcal.track as tracking
+    import ptzcal.tracking as tracking
 
     traj = generated_trajectory(500, 30.0, 20.0, 5.0, -5.0, 1100.0, 1.6, 1)
     frames = [f for _, f in itertools.islice(render_video(photo, traj, (1280, 720), occluded=0.2, jpeg_quality=90,

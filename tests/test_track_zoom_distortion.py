@@ -1,4 +1,4 @@
-"""ptzcal.track with a lens whose distortion changes with zoom (a selfcal model's zoom table: k1, k2 per step, 0
+"""ptzcal.tracking with a lens whose distortion changes with zoom (a selfcal model's zoom table: k1, k2 per step, 0
 where the images did not see it), on seeded videos rendered through that lens at every frame's focal length, against
 the truth; the first frame's distortion applied to every frame (what track did before) misses the targets there."""
 
@@ -10,7 +10,7 @@ import pytest
 from ptzcal.errors import InputError
 from ptzcal.model import PTZModel, ZoomStep, model_from_intrinsics
 from ptzcal.synth.video import frame_distortions, generated_trajectory, render_video
-from ptzcal.track import Tracker, ZoomDistortion, track
+from ptzcal.tracking import Tracker, ZoomDistortion, track
 from tests.conftest import data_path
 
 SIZE = (480, 270)

@@ -12,9 +12,9 @@ from .options import FiniteFloat
 
 
 def _start_tilt(ctx, param, value):
-    """--start-tilt within +-90 deg, exclusive (:func:`ptzcal.track.check_start_tilt`): a usage error otherwise."""
+    """--start-tilt within +-90 deg, exclusive (:func:`ptzcal.tracking.check_start_tilt`): a usage error otherwise."""
     from ..errors import InputError
-    from ..track import check_start_tilt
+    from ..tracking import check_start_tilt
 
     try:
         return None if value is None else check_start_tilt(value, "the start tilt")
@@ -101,7 +101,7 @@ def track(video, intrinsics_file, zoom, extrapolate, focal_px, start_pan_deg, st
     standard errors, inliers, rms_px and status (tracked, keyframe, lost: no estimate, relocalized). The summary
     (YAML or JSON) counts the statuses and gives the speed.
     """
-    from ..track import TrackOutputs, run_track
+    from ..tracking import TrackOutputs, run_track
 
     if intrinsics_file is None and (zoom is not None or extrapolate):
         raise click.UsageError(f"{'--zoom' if zoom is not None else '--extrapolate'} needs --intrinsics MODEL (a model "

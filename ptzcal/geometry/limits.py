@@ -23,3 +23,7 @@ MAX_ANGLE_DEG = 1e6
 #: |world coordinate| in world units, and the span of a point set (squares and products must stay finite)
 MAX_WORLD_UNITS = 1e100
 MIN_WORLD_SPAN = 1e-100
+#: |tilt-axis error|, |base roll| and their standard errors in degrees (a model file's selfcal.head_errors, synth
+#: sweep's options, the tracker's head_errors): beyond it a head does not have small errors, and the value is
+#: more likely radians taken for degrees (or the reverse); the bound is exclusive
+MAX_HEAD_ERROR_DEG = 10.0

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.camera import Intrinsics
 from ..geometry.head import head_rotation
+from ..geometry.limits import MAX_HEAD_ERROR_DEG
 from ..geometry.validate import as_count, as_finite, as_rng
 from ..model import PTZModel, UnitMapping, ZoomStep
 from .render import CAMERA_BLUR_PX, jpeg_roundtrip, render_from_photo  # noqa: F401 (jpeg_roundtrip: synth sweep's)
@@ -45,8 +46,6 @@ from .rig import point_count
 #: at most this many frames and matches per pair (memory)
 MAX_FRAMES = 100_000
 MAX_POINTS = 1_000_000
-#: head errors beyond this (degrees) are not a head with small errors
-MAX_HEAD_ERROR_DEG = 10.0
 
 
 @dataclass
@@ -76,9 +75,9 @@ class HeadErrors:
     def __post_init__(self):
         for name in ("tilt_axis_error_deg", "base_roll_deg"):
             v = as_finite(getattr(self, name), name.replace("_", " "))
-            if v.ndim or abs(float(v)) > MAX_HEAD_ERROR_DEG:
-                raise InputError(f"{name.replace('_', ' ')} must be one angle within +-{MAX_HEAD_ERROR_DEG:g} deg, "
-                                 f"got {getattr(self, name)!r}")
+            if v.ndim or not abs(float(v)) < MAX_HEAD_ERROR_DEG:
+                raise InputError(f"{name.replace('_', ' ')} must be one angle within "
+                                 f"+-{MAX_HEAD_ERROR_DEG:g} deg (exclusive), got {getattr(self, name)!r}")
             object.__setattr__(self, name, float(v))
 
     def bases(self, pan_deg, tilt_deg) -> np.ndarray:

@@ -331,7 +331,7 @@ def test_track_refuses_a_start_tilt_at_or_past_straight_up_or_down(runner, cli, 
     """At +-90 deg the pan is undefined (the old tracker returned pan 103 deg on frame 1), past it the first row
     was another reading (pan 180, tilt 85 for 95): refused as a usage error, and by the library."""
     from ptzcal.errors import InputError
-    from ptzcal.track import track
+    from ptzcal.tracking import track
 
     res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "--start-tilt", tilt, "-o",
                               str(tmp_path / "t.csv")])
@@ -350,7 +350,7 @@ def test_track_library_refuses_no_frames_and_odd_channels(small_video):
     import cv2
 
     from ptzcal.errors import InputError
-    from ptzcal.track import track
+    from ptzcal.tracking import track
 
     for empty in ([], iter([])):
         with pytest.raises(InputError, match="no frames could be read"):
@@ -480,7 +480,7 @@ def test_track_library_boundary_has_the_clis_limits(small_video, tmp_path, bad, 
     """fps=0 was taken as the video's (the CLI refuses it), head errors of 1 rad (57 deg: degrees passed as radians)
     were applied while model files stop at 10 deg."""
     from ptzcal.errors import InputError
-    from ptzcal.track import TrackOutputs, run_track, track
+    from ptzcal.tracking import TrackOutputs, run_track, track
 
     with pytest.raises(InputError, match=match):
         next(track(str(small_video), focal_px=230, start_tilt_deg=10, **bad))

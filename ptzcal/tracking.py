@@ -294,6 +294,11 @@ def angles_from_base(B: np.ndarray, head_errors=(0.0, 0.0)) -> tuple[float, floa
     return float(pan), float(tilt), float(roll)
 
 
+def _zoom_within_limit(f: float, kf: Keyframe) -> bool:
+    """A relocalization's focal ``f`` is finite and within ``RELOCALIZE_MAX_ZOOM`` of keyframe ``kf``'s (either way)."""
+    return bool(np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM)
+
+
 def _K(f: float, c: np.ndarray) -> np.ndarray:
     return np.array([[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]])
 
@@ -495,13 +500,17 @@ class Tracker:
         return self._visible_fraction(kf, fit["B"], fit["f"]) < KEYFRAME_FRACTION
 
     def _visible_fraction(self, kf: Keyframe, B, f) -> float:
+        inside = self._seen(kf, B, f, kf.corners)
+        return float(inside.mean()) if len(inside) else 0.0
+
+    def _seen(self, kf: Keyframe, B, f, points) -> np.ndarray:
+        """Which of the keyframe's ``points`` (N, 2, working px) the pose ``(B, f)`` puts ahead of the camera and
+        inside the frame: (N,) bool, through the rotation's homography ``K(f) B^T B_k K(f_k)^-1``."""
         H = _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        x = _homogeneous(kf.corners) @ H.T
+        x = _homogeneous(points) @ H.T
         with np.errstate(divide="ignore", invalid="ignore"):
             u = x[:, :2] / x[:, 2:3]
-        w, h = self.work_size
-        inside = (x[:, 2] > 0) & np.all((u >= 0) & (u <= [w - 1, h - 1]), axis=1)
-        return float(inside.mean()) if len(inside) else 0.0
+        return (x[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(self.work_size) - 1), axis=1)
 
     def _loop_closure(self, gray, fit, current: Keyframe):
         """Fit against the earliest keyframe that sees the same directions at a similar zoom and is better anchored
@@ -630,7 +639,7 @@ class Tracker:
             f = None
             for _ in range(2):                                     # its focal, its distortion, its focal again
                 f = _focal_of_homography(H, kf.focal_px, self.cw)
-                if not (np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM):
+                if not _zoom_within_limit(f, kf):
                     break
                 moved = _undistorted_points(raw[inl], f, self.lens.at(f * self.s), self.cw)
                 H, mask = cv2.findHomography(x1[inl], moved, cv2.USAC_MAGSAC, matching.COARSE_THRESHOLD_PX,
@@ -657,7 +666,7 @@ class Tracker:
 
         Kk = _K(kf.focal_px, self.cw)
         f = _focal_of_homography(H, kf.focal_px, self.cw)
-        if not 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM:
+        if not _zoom_within_limit(f, kf):
             return None
         R = nearest_rotation(np.linalg.inv(_K(f, self.cw)) @ H @ Kk)
         rays = _homogeneous(x1) @ (kf.B @ np.linalg.inv(Kk)).T          # keyframe rays in the base frame
@@ -665,7 +674,7 @@ class Tracker:
             B, f, res, _ = _gauss_newton(rays, x2, kf.B @ R.T, f, self.cw, ROBUST_ITERATIONS, robust=True)
             ahead = (rays @ B)[:, 2] > 0
         close = ahead & (np.hypot(res[:, 0], res[:, 1]) <= COARSE_THRESHOLD_PX)
-        if not (np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM):
+        if not _zoom_within_limit(f, kf):
             return None
         if close.sum() < 0.5 * len(x1) or not self._covers(kf, B, f, x1[close], x1):
             return None
@@ -709,11 +718,7 @@ class Tracker:
         a few textured objects the keyframe captured, moving across the cut's other scene, are spread (the
         second-moment test passes) but fill few cells."""
         points = np.vstack([kf.corners, x1])
-        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        xh = _homogeneous(points) @ H.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = xh[:, :2] / xh[:, 2:3]
-        seen = points[(xh[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(self.work_size) - 1), axis=1)]
+        seen = points[self._seen(kf, fit["B"], fit["f"], points)]
         cells = np.unique((seen // FILL_CELL_PX).astype(int), axis=0)
         filled = np.unique((np.asarray(fit["pts1"]) // FILL_CELL_PX).astype(int), axis=0)
         common = (cells[:, None, :] == filled[None, :, :]).all(axis=2).any(axis=1).sum()
@@ -724,11 +729,7 @@ class Tracker:
         (second-moment ellipse) of the keyframe's points (its corners and ``x1``) that the pose ``(B, f)`` puts in
         the frame."""
         points = np.vstack([kf.corners, x1])
-        H = _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
-        xh = _homogeneous(points) @ H.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = xh[:, :2] / xh[:, 2:3]
-        seen = points[(xh[:, 2] > 0) & np.all((u >= 0) & (u <= np.array(self.work_size) - 1), axis=1)]
+        seen = points[self._seen(kf, B, f, points)]
         if len(seen) < 3 or len(pts1) < 3:
             return False
         area = np.sqrt(max(np.linalg.det(np.cov(np.asarray(pts1).T)), 0.0))
@@ -1341,8 +1342,8 @@ def _check_inputs(start_tilt_deg, fps, head_errors, head_error_se) -> None:
     head errors (radians, each within +-``MAX_HEAD_ERROR_DEG``, a model file's limit; the standard errors in [0,
     that)), checked once at the library's boundary with the CLI's limits; InputError naming the argument."""
     from .geometry.head import as_head_errors
+    from .geometry.limits import MAX_HEAD_ERROR_DEG
     from .geometry.validate import as_positive
-    from .synth.sweep import MAX_HEAD_ERROR_DEG  # the limit of model files' selfcal.head_errors too
 
     check_start_tilt(start_tilt_deg)
     if fps is not None:
