@@ -87,26 +87,26 @@ def check_correspondences(world, image, min_points: int = MIN_POINTS) -> tuple[n
     if world.shape[0] != image.shape[0]:
         raise InputError(f"world points ({world.shape[0]}) and image points ({image.shape[0]}) "
                          "must have the same count")
-    big = np.abs(image).max(axis=1) > MAX_PIXEL
-    if big.any():
-        i = int(np.flatnonzero(big)[0])
+    if _max_abs(image) > MAX_PIXEL:  # the row-wise search only when it fails
+        i = int(np.flatnonzero(np.abs(image).max(axis=1) > MAX_PIXEL)[0])
         raise InputError(f"image point at row {i} is ({image[i, 0]:g}, {image[i, 1]:g}): pixel coordinates must be "
                          f"within {MAX_PIXEL:g}")
     _check_duplicates(world)
-    image_span = float(np.abs(image - _mean_rows(image)).max())
+    image_span = _max_distance_from(image, _mean_rows(image))
     if not image_span > MIN_IMAGE_SPAN_PX:
         raise DegenerateDataError(f"all image points lie within {image_span:.3g} px of their centroid: the DLT "
                                   "system is rank deficient (the points do not determine the camera)")
-    centred = world - _mean_rows(world)
-    span = float(np.abs(centred).max())
+    cw = _mean_rows(world)
+    span = _max_distance_from(world, cw)
     if not MIN_WORLD_SPAN <= span <= MAX_WORLD_UNITS:  # squares of the coordinates would under- or overflow
         raise InputError(f"world points span {span:.3g} units: give them in a unit where they span "
                          f"{MIN_WORLD_SPAN:g} to {MAX_WORLD_UNITS:g}")
-    if np.abs(world).max() > MAX_WORLD_UNITS:
+    if _max_abs(world) > MAX_WORLD_UNITS:
         i = int(np.flatnonzero(np.abs(world).max(axis=1) > MAX_WORLD_UNITS)[0])
         raise InputError(f"world point at row {i} is {world[i].tolist()}: give world points in a unit where they are "
                          f"within {MAX_WORLD_UNITS:g}")
     # singular values of the centred points from the 3 x 3 scatter matrix (cheap for large N)
+    centred = world - cw
     s = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
     if s[1] <= PLANAR_TOL * s[0]:
         raise DegenerateDataError("world points are collinear: a camera matrix needs points spread in 3D "
@@ -135,6 +135,18 @@ def _check_duplicates(world: np.ndarray) -> None:
         row, orig = int(cand[dup[0]]), int(cand[first[inverse[dup[0]]]])
         raise DegenerateDataError(f"world point at row {row} duplicates row {orig} "
                                   f"({np.count_nonzero(counts > 1)} duplicated point(s)); remove duplicates")
+
+
+def _max_abs(a: np.ndarray) -> float:
+    """``np.abs(a).max()`` without the temporary: the larger of ``max(a)`` and ``-min(a)``."""
+    return max(float(a.max()), -float(a.min()))
+
+
+def _max_distance_from(a: np.ndarray, c: np.ndarray) -> float:
+    """``max |a - c|`` over all entries of a thin (N, k) array, from each column's max and min (rounding is
+    monotone, so ``max_i (a_ik - c_k) = max_i a_ik - c_k`` exactly): no (N, k) temporary."""
+    cols = (a[:, k] for k in range(a.shape[1]))  # k columns, not a loop over points
+    return max(max(float(col.max()) - ck, ck - float(col.min())) for col, ck in zip(cols, c.tolist(), strict=True))
 
 
 def _mean_rows(a: np.ndarray) -> np.ndarray:
@@ -750,7 +762,7 @@ def estimate(world, image, method: str = "dlt", refine: bool = True, free_skew: 
     P = _linear_estimate(W, I, method, notes)
     result = dict(method=method, points=world.shape[0], inliers=mask,
                   ransac_px=None if ransac_px is None else float(ransac_px),
-                  points_centroid=W.mean(axis=0), free_skew=free_skew, warnings=notes)
+                  points_centroid=_mean_rows(W), free_skew=free_skew, warnings=notes)
     if not refine:
         return _finish(P, world, image, mask, refined=False, **result)
     fit = _refine(W, I, P, free_skew, max_iterations, method, notes)
@@ -1029,19 +1041,20 @@ def _finish(P, world, image, mask, **kw) -> CameraEstimate:
     P = normalize_camera_matrix(P, world if everything else world[mask])
     res = _reprojection_errors(P, world, image)
     r_in = res if everything else res[mask]
-    if not np.all(np.isfinite(P)) or not np.all(np.isfinite(r_in)):
+    max_px = float(r_in.max())  # errors are >= 0 or inf (never NaN): finite max <=> all finite
+    if not np.all(np.isfinite(P)) or not np.isfinite(max_px):
         raise EstimationError("the estimated camera puts some points on or behind its principal plane "
                               "(non-finite reprojection): the data do not fit a pinhole camera")
     with np.errstate(over="ignore"):
-        rms = float(np.sqrt(np.mean(r_in ** 2)))
+        rms = float(np.sqrt((r_in @ r_in) / r_in.size))  # sqrt(mean(r^2)) without an (N,) temporary
     if not np.isfinite(rms):
-        raise EstimationError(f"the estimated camera misses the points by up to {float(r_in.max()):.3g} px: the data "
+        raise EstimationError(f"the estimated camera misses the points by up to {max_px:.3g} px: the data "
                               "do not fit a pinhole camera")
     note = _stand_out_note(res, mask, kw.pop("fit", None))
     if note:
         _warn(kw["warnings"], note)
     return CameraEstimate(camera_matrix=P, refined=kw.pop("refined"), residuals_px=res,
-                          rms_px=rms, max_px=float(r_in.max()), **kw)
+                          rms_px=rms, max_px=max_px, **kw)
 
 
 def worst_points(residuals_px, inliers=None, count: int = WORST_POINTS) -> list[dict]:
@@ -1075,8 +1088,9 @@ def _stand_out_note(res: np.ndarray, mask: np.ndarray, fit: _Fit | None = None) 
     d = 2 * n - params
     if n < STAND_OUT_MIN_POINTS or d <= 4:
         return None
-    stat = res[rows] ** 2 if fit is None else fit.standardized_squared_errors()
-    ssr = float(res[rows] @ res[rows])
+    r = res[rows]
+    stat = r * r if fit is None else fit.standardized_squared_errors()
+    ssr = float(r @ r)
     worst = int(np.argmax(stat))
     s2 = (ssr - float(stat[worst])) / (d - 2)
     if not s2 > 0:

@@ -189,6 +189,29 @@ def test_bad_input(make, exc, match):
         dlt.dlt_normalized(world, image)
 
 
+def test_limit_checks_name_the_row_and_the_spread():
+    """The bounds and spreads of check_correspondences, from column extremes, on both signs."""
+    rig = make_rig(0, n_points=20, noise_px=0.5)
+    image = rig.image.copy()
+    image[7, 1] = -2e9
+    with pytest.raises(InputError, match=r"image point at row 7 is \(.*, -2e\+09\): pixel coordinates must be within"):
+        dlt.estimate(rig.world, image)
+    world = rig.world * 1e98 + 0.99e100
+    world[4, 2] = 1.01e100
+    with pytest.raises(InputError, match=r"world point at row 4 is .*: give world points in a unit"):
+        dlt.estimate(world, rig.image)
+    world = rig.world.copy()
+    world[5] = [-1e101, 0.0, 0.0]  # below the others
+    span = float(np.abs(world - world.mean(axis=0)).max())
+    with pytest.raises(InputError, match=f"world points span {span:.3g} units".replace("+", r"\+")):
+        dlt.estimate(world, rig.image)
+    tight = np.tile([[300.0, 200.0]], (20, 1))
+    tight[3, 1] -= 4e-10  # below the others: the spread is the centroid minus the minimum
+    spread = float(np.abs(tight - tight.mean(axis=0)).max())
+    with pytest.raises(DegenerateDataError, match=f"all image points lie within {spread:.3g} px of their centroid"):
+        dlt.estimate(rig.world, tight)
+
+
 def test_bad_method():
     rig = make_rig(0, n_points=20)
     with pytest.raises(InputError, match="method must be one of"):
