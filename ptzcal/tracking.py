@@ -1384,8 +1384,9 @@ def check_start_tilt(start_tilt_deg: float, name: str = "start tilt") -> float:
 
 def _warn_untracked(read: int, count: int | None, name: str, tracker: Tracker | None = None) -> None:
     """PtzcalWarning when fewer frames were read than the source declares (a video that stops decoding part-way:
-    OpenCV's reader just ends; the frames after it are not tracked), and when no frame had the texture for a first
-    keyframe (``tracker``: all lost)."""
+    OpenCV's reader just ends; the frames after it are not tracked), when no frame had the texture for a first
+    keyframe (``tracker``: all lost), and when every frame after the first keyframe is lost (nothing of it was found
+    again: the rows hold one pose)."""
     import warnings
 
     from .errors import PtzcalWarning
@@ -1393,6 +1394,12 @@ def _warn_untracked(read: int, count: int | None, name: str, tracker: Tracker | 
     if tracker is not None and read and not tracker.keyframes:
         warnings.warn(f"{name}: none of the {read} frames has {MIN_INLIERS} corners to track (dark, blank or too "
                       f"small: {tracker.size[1]}x{tracker.size[0]}): every frame is lost", PtzcalWarning, stacklevel=3)
+    if tracker is not None and len(tracker.keyframes) == 1:
+        first, after = tracker.keyframes[0].frame, read - tracker.keyframes[0].frame - 1
+        if after > 0 and tracker.lost_run == after:
+            warnings.warn(f"{name}: every frame after frame {first} is lost ({after} frames): none was matched to "
+                          f"it; is the focal length right (--focal, --intrinsics), or does the video cut or move too "
+                          f"fast right after it?", PtzcalWarning, stacklevel=3)
     if count and read < count:
         warnings.warn(f"{name}: read {read} of the {count} frames it declares (the video stops decoding at frame "
                       f"{read}: damaged or cut short?); the frames after it are not tracked", PtzcalWarning,

@@ -326,6 +326,28 @@ def test_track_starts_at_the_first_frame_with_texture(runner, cli, small_video, 
     assert any("none of the 3 frames has 30 corners" in w for w in yaml.safe_load(res.stdout)["warnings"])
 
 
+def test_track_warns_when_nothing_after_the_first_keyframe_is_found_again(runner, cli, small_video, tmp_path):
+    """Frame 0 of the video, then 5 frames of another texture (seeded, smoothed noise: corners everywhere, none of
+    frame 0's): every frame after the keyframe is lost, and the rows hold one pose; the summary says so (it said
+    nothing). The video itself gives no such warning."""
+    import cv2
+
+    cap = cv2.VideoCapture(str(small_video))
+    first = cap.read()[1]
+    cap.release()
+    rng = np.random.default_rng(5)
+    other = [cv2.GaussianBlur(rng.integers(0, 256, first.shape, dtype=np.uint8), (0, 0), 2) for _ in range(5)]
+    for k, frame in enumerate([first, *other]):
+        cv2.imwrite(str(tmp_path / f"f{k:02d}.png"), frame)
+    res = runner.invoke(cli, ["track", str(tmp_path / "f*.png"), "--focal", "230", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 0, res.output
+    assert [r["status"] for r in read_track_csv(tmp_path / "t.csv")] == ["keyframe"] + ["lost"] * 5
+    warned = yaml.safe_load(res.stdout)["warnings"]
+    assert any("every frame after frame 0 is lost (5 frames)" in w for w in warned), warned
+    res = runner.invoke(cli, ["track", str(small_video), "--focal", "230", "-o", str(tmp_path / "v.csv")])
+    assert not any("is lost" in w for w in yaml.safe_load(res.stdout).get("warnings", [])), res.stdout
+
+
 @pytest.mark.parametrize("tilt", ["90", "-90", "95", "-180"])
 def test_track_refuses_a_start_tilt_at_or_past_straight_up_or_down(runner, cli, small_video, tmp_path, tilt):
     """At +-90 deg the pan is undefined (the old tracker returned pan 103 deg on frame 1), past it the first row
