@@ -40,6 +40,7 @@ from .geometry.rotation_fit import (
     pairwise_consistency,
     resolve_intrinsics,
 )
+from .geometry.rotation_fit import SYSTEMATIC_PX as _FIT_FLOOR_PX  # of matches whose refinement gives no floor
 from .geometry.validate import as_choice, as_count, as_finite, as_image_size, as_positive
 from .io.images import read_image
 
@@ -87,12 +88,6 @@ class MatchedPairs:
     fell_back: list
     systematic_px: float
 
-
-def _default_floor_px() -> float:
-    """The floor of matches whose refinement gives none of its own (detectors, plain passes, given points)."""
-    from .geometry.rotation_fit import SYSTEMATIC_PX
-
-    return SYSTEMATIC_PX
 
 
 def _detector(method: str, max_features: int):
@@ -274,7 +269,7 @@ def estimate_rotation(*images, pts1=None, pts2=None, intrinsics: Intrinsics | No
     if estimate_center:  # refuse before detecting anything
         check_center_estimable(n_images, motion, names[0] if len(grays) == 2 or pts1 is not None and names else None)
     if pts1 is not None or pts2 is not None:
-        matched = MatchedPairs(_pairs_from_points(pts1, pts2, grays), None, [], _default_floor_px())
+        matched = MatchedPairs(_pairs_from_points(pts1, pts2, grays), None, [], _FIT_FLOOR_PX)
     else:
         matched = match_images(grays, names, features, max_features, fast, ratio)
     pairs, floor_px = matched.pairs, matched.systematic_px
@@ -357,7 +352,7 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
 
     feats = detect_all(grays, names, features, max_features, fast, threads)
     pairs = pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, 4 * MIN_MATCHES)
-    return MatchedPairs(pairs, features, [], _default_floor_px())
+    return MatchedPairs(pairs, features, [], _FIT_FLOOR_PX)
 
 
 def _match_coarse_to_fine(grays, names, max_features, ratio) -> MatchedPairs:
@@ -377,7 +372,7 @@ def _match_coarse_to_fine(grays, names, max_features, ratio) -> MatchedPairs:
 
     pairs, fell_back, floors = coarse_to_fine(grays, names, fallback, MIN_MATCHES, 4 * MIN_MATCHES)
     how = f"lk (full-resolution SIFT for {'; '.join(fell_back)})" if fell_back else "lk"
-    floor_px = max(_default_floor_px() if f is None else f for f in floors)
+    floor_px = max(_FIT_FLOOR_PX if f is None else f for f in floors)
     return MatchedPairs(pairs, how, fell_back, floor_px)
 
 

@@ -42,7 +42,8 @@ from .geometry.camera import (  # the distortion table and its check live with I
     check_distortion,
     distortion_model_for,
 )
-from .geometry.limits import MAX_PIXEL_PX, MIN_FOCAL_PX
+from .geometry.head import is_ideal_head
+from .geometry.limits import MAX_HEAD_ERROR_DEG, MAX_PIXEL_PX, MIN_FOCAL_PX
 from .geometry.validate import (
     MAX_IMAGE_SIDE,  # image width / height in pixels: one limit for model and geometry
     finite_number,  # the one number check (also of Intrinsics)
@@ -552,8 +553,7 @@ class PTZModel:
         """(tilt-axis error, base roll) in radians from ``selfcal.head_errors``, (0, 0) when the file has none.
         InputError naming the key for a value that is not a finite number of degrees below
         :data:`~ptzcal.geometry.limits.MAX_HEAD_ERROR_DEG` (10) in size."""
-        from .geometry.limits import MAX_HEAD_ERROR_DEG as limit
-
+        limit = MAX_HEAD_ERROR_DEG
         return self._head_error_values(("tilt_axis_error_deg", "base_roll_deg"), f"a number of degrees below "
                                        f"{limit:g} in size", lambda v: abs(v) < limit)
 
@@ -561,8 +561,7 @@ class PTZModel:
         """Standard errors (radians) of the head errors from ``selfcal.head_errors`` (``tilt_axis_error_deg_se``,
         ``base_roll_deg_se``), 0 where the file has none. InputError naming the key for a value that is not a
         finite number of degrees in [0, :data:`~ptzcal.geometry.limits.MAX_HEAD_ERROR_DEG`)."""
-        from .geometry.limits import MAX_HEAD_ERROR_DEG as limit
-
+        limit = MAX_HEAD_ERROR_DEG
         return self._head_error_values(("tilt_axis_error_deg_se", "base_roll_deg_se"), f"a number of degrees in "
                                        f"[0, {limit:g})", lambda v: 0.0 <= v < limit)
 
@@ -582,8 +581,6 @@ class PTZModel:
     def mount_head_errors_differ(self) -> bool:
         """The mount carries non-zero head errors (set in Python, ``Mount.head_errors``) other than the model's
         ``selfcal.head_errors`` (:meth:`head_errors_rad`): the one test of that contradiction."""
-        from .geometry.head import is_ideal_head
-
         if self.mount is None or is_ideal_head(self.mount.head_errors):
             return False
         return not np.allclose(self.mount.head_errors, self.head_errors_rad(), rtol=0, atol=1e-15)
@@ -613,8 +610,6 @@ class PTZModel:
         """``(head errors, their standard errors)`` radians (:meth:`head_errors_rad`, :meth:`head_error_se_rad`) for
         a command ``what`` that applies them when it knows the head's readings, or None: for the ideal head, and
         without the readings, with :meth:`warn_ideal_head` (``give``: the option that gives them)."""
-        from .geometry.head import is_ideal_head
-
         errors = self.head_errors_rad()
         if is_ideal_head(errors):
             return None

@@ -280,11 +280,6 @@ class Keyframe:
         """(4, 4) covariance of (base-frame rotation vector rad, log focal): its block of the joint covariance."""
         return self.joint.block(self.index)
 
-    @property
-    def var(self) -> np.ndarray:
-        """Variances of (pan, tilt, roll) rad^2 and of log focal."""
-        return _angle_variances(self.B, self.cov)
-
 
 def angles_from_base(B: np.ndarray, head_errors=(0.0, 0.0)) -> tuple[float, float, float]:
     """Pan, tilt, roll (radians) of a camera-to-base rotation ``B = Ry(pan) Rx(tilt) Rz(roll)`` of the ideal head,
@@ -297,6 +292,11 @@ def angles_from_base(B: np.ndarray, head_errors=(0.0, 0.0)) -> tuple[float, floa
 def _zoom_within_limit(f: float, kf: Keyframe) -> bool:
     """A relocalization's focal ``f`` is finite and within ``RELOCALIZE_MAX_ZOOM`` of keyframe ``kf``'s (either way)."""
     return bool(np.isfinite(f) and 1 / RELOCALIZE_MAX_ZOOM <= f / kf.focal_px <= RELOCALIZE_MAX_ZOOM)
+
+
+def _rotation_deg(R: np.ndarray) -> float:
+    """The angle (degrees) of rotation ``R`` (3, 3): ``arccos((trace R - 1) / 2)``."""
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
 
 
 def _K(f: float, c: np.ndarray) -> np.ndarray:
@@ -503,10 +503,15 @@ class Tracker:
         inside = self._seen(kf, B, f, kf.corners)
         return float(inside.mean()) if len(inside) else 0.0
 
+    def _homography(self, kf: Keyframe, B, f) -> np.ndarray:
+        """The homography ``K(f) B^T B_k K(f_k)^-1`` (3, 3, not normalized) from keyframe ``kf``'s working pixels
+        to those of a frame of pose ``(B, f)``."""
+        return _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+
     def _seen(self, kf: Keyframe, B, f, points) -> np.ndarray:
         """Which of the keyframe's ``points`` (N, 2, working px) the pose ``(B, f)`` puts ahead of the camera and
         inside the frame: (N,) bool, through the rotation's homography ``K(f) B^T B_k K(f_k)^-1``."""
-        H = _K(f, self.cw) @ B.T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        H = self._homography(kf, B, f)
         x = _homogeneous(points) @ H.T
         with np.errstate(divide="ignore", invalid="ignore"):
             u = x[:, :2] / x[:, 2:3]
@@ -610,7 +615,7 @@ class Tracker:
         if self.lens is None or not self._remap_needed(fit["f"]):
             return fit, gray
         again = self._raw_undistorted_at(fit["f"])
-        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        H = self._homography(kf, fit["B"], fit["f"])
         pose = (fit["B"], fit["f"])
         refit = self._relocalization_fit(kf, again, H / H[2, 2], pose, x1)
         return (refit, again) if self._relocalization_holds(kf, refit, pose, x1) else (fit, gray)
@@ -707,7 +712,7 @@ class Tracker:
         if fit is None or fit["inliers"] < RELOCALIZE_MIN_INLIERS:
             return False
         R = fit["B"].T @ pose[0]
-        angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+        angle = _rotation_deg(R)
         if angle > RELOCALIZE_AGREE_DEG or abs(np.log(fit["f"] / pose[1])) > np.log(RELOCALIZE_AGREE_ZOOM):
             return False
         return self._covers(kf, fit["B"], fit["f"], fit["pts1"], x1) and self._fills(kf, fit, x1)
@@ -768,7 +773,7 @@ class Tracker:
         fit = _fit_pose(kf, x1, x2, B_pred, f_pred, self.cw)
         if fit is None:
             return None
-        H = _K(fit["f"], self.cw) @ fit["B"].T @ kf.B @ np.linalg.inv(_K(kf.focal_px, self.cw))
+        H = self._homography(kf, fit["B"], fit["f"])
         x1, x2 = _lk_one_pass(self._smooth_keyframe(kf), self._smooth(gray), H / H[2, 2], fit["pts1"], 0,
                               dither=True)
         if len(x1) < MIN_INLIERS:
@@ -822,7 +827,7 @@ class Tracker:
         for other in self._overlapping(kf):
             self._link(kf, other)
         self._refine_window()
-        return kf, {**fit, "B": kf.B, "f": kf.focal_px, "cov": kf.cov, "var": kf.var}
+        return kf, {**fit, "B": kf.B, "f": kf.focal_px, "cov": kf.cov}
 
     def _close_loop(self, current: Keyframe, old: Keyframe) -> None:
         """Loop closure: the current keyframe matched with the earlier one the camera came back to (both ways),
@@ -1105,7 +1110,7 @@ def _fit_pose(kf: Keyframe, x1, x2, B_pred, f_pred, c, field: bool = False) -> d
     T[:3, :3] = B                                          # rotation vector about B -> in the base frame
     cov_fit = T @ cov @ T.T
     cov = cov_fit + kf.cov                                 # the keyframe's own error moves the frame with it
-    return {"B": B, "f": float(f), "cov": cov, "cov_fit": cov_fit, "var": _angle_variances(B, cov),
+    return {"B": B, "f": float(f), "cov": cov, "cov_fit": cov_fit,
             "inliers": int(keep.sum()),
             "rms": rms, "pts": x2[keep], "pts1": x1[keep]}
 
@@ -1504,7 +1509,7 @@ class _FrameZeroFollower:
         if im.focal_se is None or not np.isfinite(im.focal_se):
             return None
         R = fit.images[1].R_1k
-        angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+        angle = _rotation_deg(R)
         if angle < SELFCAL_MIN_ROTATION_DEG:
             return None
         return FocalSelfCalibration(float(im.focal_px * self.s), float(im.focal_se * self.s), k, angle)
@@ -1646,7 +1651,7 @@ def _first_focal_se(model, focal_px: float, lens: ZoomDistortion | None) -> floa
     if model is None:
         return 0.0
     reference = model.intrinsics is not None and abs(model.intrinsics.fx - focal_px) <= 1e-9 * focal_px
-    zoom = None if reference or len(model.zoom_table) < 2 else (lens or ZoomDistortion(model)).zoom_at(focal_px)
+    zoom = None if reference or len(model.zoom_table) < 2 else lens.zoom_at(focal_px)
     errors = model.standard_errors_at(zoom) or {}
     return float(errors.get("fx") or 0.0)
 

@@ -33,7 +33,6 @@ from ..errors import InputError
 
 #: the blur (px, Gaussian sigma) a camera's optics and pixels leave in its own image: Lowe's assumption for SIFT
 CAMERA_BLUR_PX = 0.5
-INTERPOLATIONS = ("linear", "lanczos")
 
 
 def anti_alias_sigma(photo_focal_px: float, frame_focal_px: float, camera_blur_px: float = CAMERA_BLUR_PX) -> float:
@@ -126,4 +125,4 @@ def jpeg_roundtrip(image: np.ndarray, quality: int) -> np.ndarray:
     return cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
 
 
-__all__ = ["CAMERA_BLUR_PX", "INTERPOLATIONS", "anti_alias_sigma", "jpeg_roundtrip", "photo_map", "render_from_photo"]
+__all__ = ["CAMERA_BLUR_PX", "anti_alias_sigma", "jpeg_roundtrip", "photo_map", "render_from_photo"]
