@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import DegenerateDataError, EstimationError, InputError, PtzcalWarning
 from .geometry.camera import Intrinsics
-from .geometry.homography import MIN_MATCHES, transfer
+from .geometry.homography import MIN_FAR_PAIR_MATCHES, MIN_MATCHES, transfer
 from .geometry.rotation_fit import (
     MOTIONS,
     RotationFit,
@@ -351,7 +351,7 @@ def match_images(grays, names, features: str = "sift", max_features: int | None 
     from .matching import pairs_of
 
     feats = detect_all(grays, names, features, max_features, fast, threads)
-    pairs = pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, 4 * MIN_MATCHES)
+    pairs = pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, MIN_FAR_PAIR_MATCHES)
     return MatchedPairs(pairs, features, [], _FIT_FLOOR_PX)
 
 
@@ -370,7 +370,7 @@ def _match_coarse_to_fine(grays, names, max_features, ratio) -> MatchedPairs:
                 sift[k] = detect(grays[k], "sift", max_features, False, names[k])
         return match(sift[i], sift[j], ratio)
 
-    pairs, fell_back, floors = coarse_to_fine(grays, names, fallback, MIN_MATCHES, 4 * MIN_MATCHES)
+    pairs, fell_back, floors = coarse_to_fine(grays, names, fallback, MIN_MATCHES, MIN_FAR_PAIR_MATCHES)
     how = f"lk (full-resolution SIFT for {'; '.join(fell_back)})" if fell_back else "lk"
     floor_px = max(_FIT_FLOOR_PX if f is None else f for f in floors)
     return MatchedPairs(pairs, how, fell_back, floor_px)

@@ -27,6 +27,7 @@ import numpy as np
 
 from .errors import EstimationError, InputError, PtzcalError, PtzcalWarning
 from .geometry.camera import Intrinsics
+from .geometry.homography import MIN_FAR_PAIR_MATCHES
 from .geometry.rotation_fit import MIN_MATCHES
 from .geometry.validate import as_choice, as_image_size
 from .geometry.zoom_pair import MOTIONS, ZoomRotationFit, fit_zoom_rotations, undistort_to_pinhole
@@ -115,7 +116,7 @@ def match_all(grays, names, features="sift", max_features=None, fast=False, rati
     from .matching import pairs_of
 
     feats = [detect(g, features, max_features, fast, n) for g, n in zip(grays, names, strict=True)]
-    return pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, 4 * MIN_MATCHES)
+    return pairs_of(names, lambda i, j: match(feats[i], feats[j], ratio), MIN_MATCHES, MIN_FAR_PAIR_MATCHES)
 
 
 def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list]:
@@ -141,7 +142,7 @@ def coarse_pairs(grays, names, max_features=None, ratio=0.8) -> tuple[list, list
         fell_back.append(pair_name(names, i, j))
         return match(feats[i], feats[j], ratio)
 
-    return pairs_of(names, matcher, MIN_MATCHES, 4 * MIN_MATCHES), fell_back
+    return pairs_of(names, matcher, MIN_MATCHES, MIN_FAR_PAIR_MATCHES), fell_back
 
 
 def pinhole_image(gray: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:

@@ -29,6 +29,8 @@ from .validate import as_count, as_matrix, as_points, as_positive
 
 #: fewest matches (and inliers) a pair needs
 MIN_MATCHES = 8
+#: fewest a pair of images that are not consecutive needs to be kept (they may not overlap at all)
+MIN_FAR_PAIR_MATCHES = 4 * MIN_MATCHES
 #: robust homography threshold (px)
 HOMOGRAPHY_THRESHOLD_PX = 3.0
 

@@ -47,6 +47,7 @@ from .aim import pixels_from_rays, rays_from_pixels
 from .camera import Intrinsics
 from .homography import (
     COVERAGE_GRID,
+    MIN_FAR_PAIR_MATCHES,
     MIN_MATCHES,
     check_parallax,
     check_spread,
@@ -450,7 +451,7 @@ def prepare_pairs(pairs, intrinsics: Intrinsics, source: str | None = None) -> l
     points are undistorted first (:func:`undistorted_pixels`): the pairs hold ideal pinhole pixels. A pair of
     consecutive images (j = i + 1) must pass (:func:`check_spread`, :func:`robust_homography`,
     :func:`check_parallax`: their errors are raised naming the pair); a pair further apart is optional and is
-    left out when it fails or has fewer than ``4 MIN_MATCHES`` inliers (the images may not overlap).
+    left out when it fails or has fewer than ``MIN_FAR_PAIR_MATCHES`` (32) inliers (the images may not overlap).
     """
     center = np.array([intrinsics.ox, intrinsics.oy])
     prepared = []
@@ -467,7 +468,7 @@ def prepare_pairs(pairs, intrinsics: Intrinsics, source: str | None = None) -> l
             if j == i + 1:
                 raise
             continue  # images further apart may not overlap: such a pair is optional
-        if j > i + 1 and mask.sum() < 4 * MIN_MATCHES:
+        if j > i + 1 and mask.sum() < MIN_FAR_PAIR_MATCHES:
             continue
         prepared.append(MatchedPair(i, j, p1, p2, H, mask, rms_h, where))
     return prepared
