@@ -9,6 +9,8 @@ scene as the camera turns and zooms, and the frame's centre sits on the grid whe
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 GRID_DEG = 5.0
@@ -28,6 +30,17 @@ def _directions(pan_deg: np.ndarray, tilt_deg: np.ndarray, tilt_axis_error: floa
     return head_rotation(p, t, tilt_axis_error)[..., :, 2]
 
 
+@functools.lru_cache(maxsize=4)
+def _grid(tilt_axis_error: float) -> tuple:
+    """The lines of the pan/tilt grid, every ``GRID_DEG``: ``(directions (N, 3) in the base frame, horizon)`` per
+    line, of constant pan and of constant tilt (the horizon, tilt 0, marked); the same for every frame of a track,
+    so built once per tilt-axis error (read only)."""
+    fine = np.linspace(-89.0, 89.0, 357)
+    lines = [(np.full_like(fine, a), fine, False) for a in np.arange(-180, 180, GRID_DEG)]  # constant pan
+    lines += [(np.linspace(-180, 180, 721), np.full(721, a), a == 0) for a in np.arange(-85, 90, GRID_DEG)]
+    return tuple((_directions(pan, tilt, tilt_axis_error), horizon) for pan, tilt, horizon in lines)
+
+
 def draw_overlay(frame: np.ndarray, result, principal_point) -> np.ndarray:
     """A BGR copy of ``frame`` with the pan/tilt grid of ``result``'s pose, its inlier points and a status line."""
     import cv2
@@ -42,11 +55,8 @@ def draw_overlay(frame: np.ndarray, result, principal_point) -> np.ndarray:
             B = Ry(np.radians(result.pan_deg)) @ Rx(np.radians(result.tilt_deg)) @ Rz(np.radians(result.roll_deg))
         K = np.array([[result.focal_px, 0, principal_point[0]], [0, result.focal_px, principal_point[1]], [0, 0, 1]])
         delta = getattr(result, "head_errors", (0.0, 0.0))[0]      # the grid of the head's readings
-        fine = np.linspace(-89.0, 89.0, 357)
-        lines = [(np.full_like(fine, a), fine, False) for a in np.arange(-180, 180, GRID_DEG)]  # constant pan
-        lines += [(np.linspace(-180, 180, 721), np.full(721, a), a == 0) for a in np.arange(-85, 90, GRID_DEG)]
-        for pan, tilt, horizon in lines:
-            d = _directions(pan, tilt, delta) @ B                   # camera-frame rays B^T d, one per row
+        for directions, horizon in _grid(float(delta)):
+            d = directions @ B                                      # camera-frame rays B^T d, one per row
             ok = d[:, 2] > 1e-3
             x = (d[:, :2] / np.where(ok, d[:, 2], 1.0)[:, None]) * result.focal_px + K[:2, 2]
             x[~ok] = np.nan
