@@ -19,6 +19,17 @@ import click
 from ..io.output import emit  # noqa: F401 - commands write results with options.emit(result, output, fmt)
 
 
+def usage_check(option: str | None, check, *args):
+    """``check(*args)`` (a library rule), its InputError as a usage error (exit 2) naming ``option`` (None inside a
+    click callback: the option being parsed)."""
+    from ..errors import InputError
+
+    try:
+        return check(*args)
+    except InputError as exc:
+        raise click.BadParameter(exc.reason, param_hint=option) from None
+
+
 def check_output(ctx, param, value):
     """Click callback for output-file options: a missing folder (or a folder given as the file) is an
     error before the command computes anything (exit 1, naming the file)."""

@@ -26,25 +26,11 @@ def _coefficients(ctx, param, value):
     distortion is (:func:`ptzcal.synth.video.frame_distortions`)."""
     if value is None:
         return None
-    from ..errors import InputError
     from ..synth.video import frame_distortions
 
     coeffs = options.float_list()(ctx, param, value)
-    try:
-        frame_distortions(coeffs, 1)
-    except InputError as exc:
-        raise click.BadParameter(exc.reason) from None
+    options.usage_check(None, frame_distortions, coeffs, 1)
     return coeffs
-
-
-def _usage(option: str, check, *args):
-    """``check(*args)`` (a library rule), its InputError as a usage error naming ``option`` (exit 2)."""
-    from ..errors import InputError
-
-    try:
-        return check(*args)
-    except InputError as exc:
-        raise click.BadParameter(exc.reason, param_hint=option) from None
 
 
 #: options that shape a generated trajectory, and those that read a recorded one (--trajectory): parameter -> option
@@ -118,11 +104,11 @@ def video(photo, output, truth_out, image_size, n_frames, fps, trajectory_file, 
     from ..io.images import read_image
     from ..synth.video import check_cuts, check_video_size, mpeg4_fps, write_video
 
-    _usage("--image-size", check_video_size, image_size)
-    _usage("--fps", mpeg4_fps, fps)
+    options.usage_check("--image-size", check_video_size, image_size)
+    options.usage_check("--fps", mpeg4_fps, fps)
     _check_trajectory_options(click.get_current_context(), trajectory_file is not None, occluders)
     if trajectory_file is None:   # a recorded trajectory's frame count is known once it is read (write_video)
-        _usage("--cut", check_cuts, cuts, n_frames)
+        options.usage_check("--cut", check_cuts, cuts, n_frames)
 
     summary = write_video(read_image(photo, gray=False), output, truth_out, size=image_size, n_frames=n_frames,
                           fps=fps, trajectory_file=trajectory_file, step=step, focal_scale=focal_scale,

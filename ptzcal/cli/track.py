@@ -13,13 +13,9 @@ from .options import FiniteFloat
 
 def _start_tilt(ctx, param, value):
     """--start-tilt within +-90 deg, exclusive (:func:`ptzcal.tracking.check_start_tilt`): a usage error otherwise."""
-    from ..errors import InputError
     from ..tracking import check_start_tilt
 
-    try:
-        return None if value is None else check_start_tilt(value, "the start tilt")
-    except InputError as exc:
-        raise click.BadParameter(exc.reason, ctx, param) from None
+    return None if value is None else options.usage_check(None, check_start_tilt, value, "the start tilt")
 
 
 #: the suffixes each file output of track may have (none: any name without a suffix): the format written
